@@ -1,0 +1,11 @@
+// ctrkit: kinematics and real-time control of concentric tube robots.
+// Umbrella header: include this, or only the headers you use.
+#pragma once
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/lie_group.hpp"
+#include "ctrkit/model.hpp"
+#include "ctrkit/robot.hpp"
+#include "ctrkit/segments.hpp"
+#include "ctrkit/shape.hpp"
+#include "ctrkit/tip_ivp.hpp"

@@ -1,0 +1,75 @@
+// Forward kinematics from the joints: the two-point boundary-value problem.
+//
+// The joints fix each tube's angle at its proximal end; the moments vanish at the
+// distal ends. We shoot on the unknown distal angles psi_2..psi_n (psi_1 = 0 by the
+// rigid-rotation symmetry): each Newton iterate is one tip initial-value pass, and
+// the residual is the mismatch of the input angles alpha_i(0). Its Jacobian comes
+// from the variational equations integrated with the same RK4 steps (so it is the
+// exact derivative of the discrete map), or from finite differences.
+#pragma once
+
+#include "ctrkit/tip_ivp.hpp"
+
+namespace ctrkit {
+
+enum class JacobianMethod { kVariational, kFiniteDifference };
+
+struct FKSettings {
+  IntegrationSettings integration;
+  /// Converged when every input angle matches to this (rad).
+  double tolerance = 1e-10;
+  int max_iterations = 30;
+  JacobianMethod jacobian = JacobianMethod::kVariational;
+  /// Finite-difference step on psi (rad) for JacobianMethod::kFiniteDifference.
+  double fd_step = 1e-7;
+};
+
+struct FKResult {
+  /// Tip frame in the base frame (g0): the tip tube's material frame; z = tangent.
+  Transform tip;
+  bool converged = false;
+  int iterations = 0;   ///< Newton steps taken
+  int passes = 0;       ///< tip initial-value passes (cost measure)
+  double residual = 0;  ///< max |alpha_i(0) - alpha_i,joint| at the end, rad
+  /// Twist of each tube, theta_i(d_i) - theta_i(distal end), rad: the warm-start state.
+  double twist[kMaxTubes] = {};
+  /// Angle of each tube at its distal end in the base frame, rad.
+  double distal_angle[kMaxTubes] = {};
+  /// Rigid rotation c = theta_1,joint - theta_1(0) of the reduced solution.
+  double rotation = 0.0;
+  Vec3 position() const { return tip.p; }
+  Vec3 tangent() const { return tip.R.col(2); }
+};
+
+/// Newton shooting solver; reuse one object for a sequence of configurations.
+/// solve() allocates nothing.
+class ForwardKinematics {
+ public:
+  explicit ForwardKinematics(const Robot& robot, FKSettings settings = {});
+
+  const Robot& robot() const { return tips_.robot(); }
+  const FKSettings& settings() const { return settings_; }
+
+  /// Solves for joint vector q (num_joints values). `twist_guess` (num_tubes
+  /// values) starts Newton from a previous solution; nullptr starts from zero
+  /// twist. Throws std::invalid_argument for non-finite joints.
+  const FKResult& solve(const double* q, const double* twist_guess = nullptr);
+  /// Solves starting from the last solution's twists.
+  const FKResult& solve_warm(const double* q) { return solve(q, last_.twist); }
+  const FKResult& last() const { return last_; }
+  /// The tip solver holding the segments and the distal angles of the last solve.
+  const TipSolver& tip_solver() const { return tips_; }
+  /// Distal angles psi (relative, psi_1 = 0) of the last solve.
+  const double* psi() const { return psi_; }
+
+ private:
+  void evaluate(const double* psi, double* residual, double* jacobian);
+  FKSettings settings_;
+  TipSolver tips_;
+  FKResult last_;
+  TipSolution sol_;
+  double psi_[kMaxTubes] = {};
+  double target_[kMaxTubes] = {};
+};
+
+}  // namespace ctrkit

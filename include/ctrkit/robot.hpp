@@ -1,0 +1,108 @@
+// Robot description: tubes made of constant sections, and the joints that move them.
+//
+// Conventions (docs/design.md): SI units; tubes numbered outermost first; arc length
+// s = 0 at the proximal end of tube 1; at zero rotation every tube bends toward +x.
+#pragma once
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace ctrkit {
+
+/// Largest number of tubes a robot may have. The solvers keep per-tube state in
+/// fixed-size arrays of this length so that no hot path allocates.
+inline constexpr int kMaxTubes = 8;
+
+/// A length of tube with constant precurvature and stiffness.
+struct Section {
+  double length = 0.0;               ///< m, > 0
+  double curvature = 0.0;            ///< precurvature kappa, 1/m (0: straight)
+  double bending_stiffness = 0.0;    ///< k_xy = E I, N m^2 (only ratios matter)
+  double torsional_stiffness = 0.0;  ///< k_z = G J, N m^2
+};
+
+/// One tube; its sections are listed from its proximal end.
+struct Tube {
+  std::string name;
+  std::vector<Section> sections;
+  double outer_diameter = 0.0;  ///< m; 0 when not given (drawing only)
+  double inner_diameter = 0.0;  ///< m; 0 when not given
+  double length() const;
+};
+
+/// Rotation of one tube about the centreline at its proximal end.
+struct RotationJoint {
+  std::string name;
+  double lower = -std::numeric_limits<double>::infinity();  ///< rad
+  double upper = std::numeric_limits<double>::infinity();   ///< rad
+};
+
+/// Translation of a group of tubes that move together along z.
+///
+/// With `relative_to_tube1` false the value is the proximal-end position l of the
+/// group in the base frame; with it true the value is the offset d = l - l_1 of the
+/// group from tube 1's proximal end (a carriage riding on tube 1's carriage).
+struct TranslationJoint {
+  std::string name;
+  std::vector<int> tubes;  ///< 0-based tube indices
+  bool relative_to_tube1 = false;
+  double lower = 0.0;  ///< m
+  double upper = 0.0;  ///< m
+};
+
+/// Everything a robot file says, in SI units, before validation.
+struct RobotDescription {
+  std::string name;
+  std::vector<Tube> tubes;                   ///< outermost first
+  std::vector<RotationJoint> rotations;      ///< one per tube, same order
+  std::vector<TranslationJoint> translations;
+  /// Inverse-kinematics scaling of the tangent error (m/rad, paper eq. 10); 0 = unset.
+  double ik_gamma = 0.0;
+};
+
+/// Where every tube is for one joint vector.
+struct TubePlacement {
+  double theta[kMaxTubes];  ///< rotation of each tube at its proximal end, rad
+  double offset[kMaxTubes];  ///< d_i = l_i - l_1, m (offset[0] = 0)
+  double l1 = 0.0;           ///< translation of tube 1 along the base z axis, m
+};
+
+/// A validated robot. Joint vector layout: q = (theta_1 .. theta_n, then the
+/// translation joints in the order of the description).
+class Robot {
+ public:
+  /// Validates the description; throws std::invalid_argument naming the field.
+  explicit Robot(RobotDescription description);
+
+  const RobotDescription& description() const { return desc_; }
+  const std::string& name() const { return desc_.name; }
+  int num_tubes() const { return static_cast<int>(desc_.tubes.size()); }
+  int num_joints() const { return num_tubes() + static_cast<int>(desc_.translations.size()); }
+  /// Number of translation joints that do not move tube 1: the reduced inputs
+  /// of the tip model besides the angles.
+  int num_free_translations() const { return static_cast<int>(free_translations_.size()); }
+  /// Indices (into description().translations) of the free translations.
+  const std::vector<int>& free_translations() const { return free_translations_; }
+  /// Index of the translation joint that moves tube 1, or -1 when tube 1 is fixed.
+  int base_translation() const { return base_translation_; }
+  const Tube& tube(int i) const { return desc_.tubes[static_cast<size_t>(i)]; }
+  std::string joint_name(int j) const;
+
+  /// Maps a joint vector (num_joints() values) to tube placements. No checks.
+  void place(const double* q, TubePlacement& out) const;
+  /// Offsets d_i of the tubes for the reduced model (theta_1 = l_1 = 0) given the
+  /// free translation values (num_free_translations() values).
+  void reduced_offsets(const double* free_translation_values, double* offset) const;
+  /// Empty when q is usable; otherwise a message naming the joint and the value
+  /// (non-finite values, values outside the joint limits).
+  std::string check_joints(const double* q, int count, bool enforce_limits = true) const;
+
+ private:
+  RobotDescription desc_;
+  std::vector<int> tube_translation_;  // per tube: translation joint index or -1
+  std::vector<int> free_translations_;
+  int base_translation_ = -1;
+};
+
+}  // namespace ctrkit

@@ -1,0 +1,81 @@
+// The tip initial-value solve (paper III.A): given each tube's angle at its own
+// distal end (psi_i) and zero torsional moment there, integrate from the tip back
+// to the proximal ends in one pass. Output: the input angles, and the tip frame.
+//
+// Integrator: classical RK4 for the torsion state, and for the backbone a
+// fourth-order Magnus step on SE(3) using the curvature at both ends of the step and
+// at its middle (Simpson nodes; the middle angle comes from the cubic Hermite
+// interpolant of the step). Segments without torsional coupling are solved in
+// closed form (a helix). The backbone is accumulated backward as
+// G(s) = g(s)^-1 g(s_max), so the pass needs no storage.
+#pragma once
+
+#include <vector>
+
+#include "ctrkit/lie_group.hpp"
+#include "ctrkit/model.hpp"
+#include "ctrkit/segments.hpp"
+
+namespace ctrkit {
+
+/// What a tip solve computes beyond the proximal angles.
+enum TipOutput : unsigned {
+  kTipTorsionOnly = 0,
+  kTipShape = 1u << 0,        ///< the tip frame
+  kTipSensitivity = 1u << 1,  ///< d(theta_i(d_i)) / d(psi_k)
+};
+
+struct TipSolution {
+  /// theta_i at each tube's proximal end (s = d_i), for the given psi.
+  double proximal[kMaxTubes];
+  /// Input angles alpha_i(0) = theta_i(d_i) - theta_1(0); alpha[0] = 0.
+  double alpha[kMaxTubes];
+  /// d proximal[i] / d psi[k] (with kTipSensitivity).
+  double dproximal[kMaxTubes][kMaxTubes];
+  /// Tip frame in the reduced base frame (theta_1(0) = l_1 = 0): the material
+  /// frame of the tip tube; its z axis is the tip tangent (with kTipShape).
+  Transform tip;
+  /// Bishop frame at the tip before removing the rigid rotation (with kTipShape).
+  Transform bishop_tip;
+};
+
+/// Receives the backbone state at every segment boundary during a shaped pass
+/// (used to sample the shape). `G` is g(s)^-1 g(s_max); `theta` is indexed by tube
+/// and valid for the tubes present at s.
+struct ShapeRecorder {
+  virtual ~ShapeRecorder() = default;
+  virtual void record(double s, const Transform& G, const double* theta) = 0;
+};
+
+/// Reusable solver for one robot: owns the segment table and all work memory.
+class TipSolver {
+ public:
+  explicit TipSolver(const Robot& robot, IntegrationSettings settings = {});
+
+  const Robot& robot() const { return *robot_; }
+  const IntegrationSettings& settings() const { return settings_; }
+  /// Sets the tube offsets d_i (num_tubes values, d_1 = 0) and rebuilds the
+  /// segments when they changed.
+  void set_offsets(const double* offset);
+  /// Sets offsets from the free translation values of the reduced model.
+  void set_free_translations(const double* values);
+  const SegmentTable& segments() const { return table_; }
+  const double* offsets() const { return offset_; }
+
+  /// One pass for tip angles psi (num_tubes values; only differences matter).
+  void solve(const double* psi, unsigned outputs, TipSolution& out,
+             ShapeRecorder* recorder = nullptr) const;
+
+  /// Rebuilds the segments with extra breaks (for shape sampling).
+  void set_offsets_with_breaks(const double* offset, const double* breaks, int num_breaks);
+
+ private:
+  const Robot* robot_;
+  IntegrationSettings settings_;
+  SegmentTable table_;
+  double offset_[kMaxTubes];
+  bool built_ = false;
+  bool has_extra_breaks_ = false;
+};
+
+}  // namespace ctrkit

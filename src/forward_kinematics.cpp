@@ -1,0 +1,181 @@
+#include "ctrkit/forward_kinematics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace ctrkit {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+
+// Solves A x = b in place for a small dense system (Gaussian elimination with
+// partial pivoting). Returns false when A is numerically singular.
+bool solve_small(int n, double (*a)[kMaxTubes], double* b) {
+  for (int col = 0; col < n; ++col) {
+    int piv = col;
+    for (int r = col + 1; r < n; ++r)
+      if (std::fabs(a[r][col]) > std::fabs(a[piv][col])) piv = r;
+    if (!(std::fabs(a[piv][col]) > 1e-300)) return false;
+    if (piv != col) {
+      for (int c = 0; c < n; ++c) std::swap(a[col][c], a[piv][c]);
+      std::swap(b[col], b[piv]);
+    }
+    for (int r = col + 1; r < n; ++r) {
+      const double f = a[r][col] / a[col][col];
+      for (int c = col; c < n; ++c) a[r][c] -= f * a[col][c];
+      b[r] -= f * b[col];
+    }
+  }
+  for (int r = n - 1; r >= 0; --r) {
+    double v = b[r];
+    for (int c = r + 1; c < n; ++c) v -= a[r][c] * b[c];
+    b[r] = v / a[r][r];
+  }
+  for (int r = 0; r < n; ++r)
+    if (!std::isfinite(b[r])) return false;
+  return true;
+}
+
+double max_abs(const double* v, int n) {
+  double m = 0.0;
+  for (int i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
+  return m;
+}
+
+double norm2(const double* v, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += v[i] * v[i];
+  return s;
+}
+
+}  // namespace
+
+ForwardKinematics::ForwardKinematics(const Robot& robot, FKSettings settings)
+    : settings_(settings), tips_(robot, settings.integration) {
+  if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
+    throw std::invalid_argument("FK tolerance must be in (0, 1) rad");
+  if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
+    throw std::invalid_argument("FK max_iterations must be in [1, 10000]");
+  if (!(settings_.fd_step > 0.0 && settings_.fd_step < 0.1))
+    throw std::invalid_argument("FK fd_step must be in (0, 0.1) rad");
+}
+
+// residual[k-1] = alpha_k(psi) - target_k for k = 1..n-1 (0-based tubes);
+// jacobian[r][c] = d residual[r] / d psi[c+1] when non-null.
+void ForwardKinematics::evaluate(const double* psi, double* residual, double* jacobian) {
+  const int n = robot().num_tubes();
+  const int u = n - 1;
+  const bool variational = settings_.jacobian == JacobianMethod::kVariational;
+  tips_.solve(psi, jacobian != nullptr && variational ? kTipSensitivity : kTipTorsionOnly, sol_);
+  ++last_.passes;
+  for (int k = 1; k < n; ++k) residual[k - 1] = sol_.alpha[k] - target_[k];
+  if (jacobian == nullptr) return;
+  if (variational) {
+    for (int r = 0; r < u; ++r)
+      for (int c = 0; c < u; ++c)
+        jacobian[r * u + c] = sol_.dproximal[r + 1][c + 1] - sol_.dproximal[0][c + 1];
+    return;
+  }
+  double shifted[kMaxTubes];
+  TipSolution probe;
+  for (int c = 0; c < u; ++c) {
+    for (int i = 0; i < n; ++i) shifted[i] = psi[i];
+    shifted[c + 1] += settings_.fd_step;
+    tips_.solve(shifted, kTipTorsionOnly, probe);
+    ++last_.passes;
+    for (int r = 0; r < u; ++r)
+      jacobian[r * u + c] = (probe.alpha[r + 1] - sol_.alpha[r + 1]) / settings_.fd_step;
+  }
+}
+
+const FKResult& ForwardKinematics::solve(const double* q, const double* twist_guess) {
+  const Robot& rb = robot();
+  const int n = rb.num_tubes();
+  for (int j = 0; j < rb.num_joints(); ++j)
+    if (!std::isfinite(q[j]))
+      throw std::invalid_argument("joint " + rb.joint_name(j) + " is not finite");
+  TubePlacement place;
+  rb.place(q, place);
+  tips_.set_offsets(place.offset);
+
+  // Targets: input angles relative to tube 1, reduced exactly to [-pi, pi].
+  const double theta1 = std::remainder(place.theta[0], kTwoPi);
+  target_[0] = 0.0;
+  for (int i = 1; i < n; ++i)
+    target_[i] = std::remainder(std::remainder(place.theta[i], kTwoPi) - theta1, kTwoPi);
+
+  double twist[kMaxTubes] = {};
+  if (twist_guess != nullptr)
+    for (int i = 0; i < n; ++i) twist[i] = std::isfinite(twist_guess[i]) ? twist_guess[i] : 0.0;
+  psi_[0] = 0.0;
+  for (int i = 1; i < n; ++i) psi_[i] = target_[i] - (twist[i] - twist[0]);
+
+  last_.passes = 0;
+  last_.iterations = 0;
+  last_.converged = false;
+  const int u = n - 1;
+  double r[kMaxTubes], jac[kMaxTubes * kMaxTubes];
+  if (u > 0) {
+    evaluate(psi_, r, jac);
+    double rnorm = norm2(r, u);
+    while (true) {
+      if (max_abs(r, u) < settings_.tolerance) {
+        last_.converged = true;
+        break;
+      }
+      if (last_.iterations >= settings_.max_iterations) break;
+      double a[kMaxTubes][kMaxTubes], step[kMaxTubes];
+      for (int i = 0; i < u; ++i) {
+        for (int c = 0; c < u; ++c) a[i][c] = jac[i * u + c];
+        step[i] = -r[i];
+      }
+      if (!solve_small(u, a, step)) break;
+      // Keep each iterate within a quarter turn of the last: far from the
+      // solution the linear model is not trustworthy beyond that.
+      const double big = max_abs(step, u);
+      if (big > 1.5) for (int i = 0; i < u; ++i) step[i] *= 1.5 / big;
+      // Backtracking: accept the first step length that lowers |r|.
+      double t = 1.0, trial[kMaxTubes], rt[kMaxTubes], jt[kMaxTubes * kMaxTubes];
+      bool accepted = false;
+      for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
+        trial[0] = 0.0;
+        for (int i = 0; i < u; ++i) trial[i + 1] = psi_[i + 1] + t * step[i];
+        evaluate(trial, rt, jt);
+        const double tn = norm2(rt, u);
+        if (std::isfinite(tn) && tn < rnorm) {
+          accepted = true;
+          rnorm = tn;
+          for (int i = 0; i < u; ++i) {
+            psi_[i + 1] = trial[i + 1];
+            r[i] = rt[i];
+          }
+          for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
+        }
+      }
+      ++last_.iterations;
+      if (!accepted) break;
+    }
+    last_.residual = max_abs(r, u);
+  } else {
+    last_.converged = true;
+    last_.residual = 0.0;
+  }
+
+  // Final pass with the backbone, at the converged distal angles.
+  tips_.solve(psi_, kTipShape, sol_);
+  ++last_.passes;
+  last_.rotation = q[0] - sol_.proximal[0];
+  Transform base;
+  base.R = rot_z(q[0]);
+  base.p = Vec3(0.0, 0.0, place.l1);
+  last_.tip = base * sol_.tip;
+  for (int i = 0; i < n; ++i) {
+    last_.twist[i] = sol_.proximal[i] - psi_[i];
+    last_.distal_angle[i] = q[i] - last_.twist[i];
+  }
+  return last_;
+}
+
+}  // namespace ctrkit

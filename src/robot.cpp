@@ -1,0 +1,182 @@
+#include "ctrkit/robot.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <stdexcept>
+#include <utility>
+
+namespace ctrkit {
+namespace {
+
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+[[noreturn]] void fail(const std::string& where, const std::string& what) {
+  throw std::invalid_argument(where + ": " + what);
+}
+
+void require_positive(const std::string& where, const char* field, double v) {
+  if (!(std::isfinite(v) && v > 0.0))
+    fail(where, std::string(field) + " must be a finite number > 0, got " + num(v));
+}
+
+std::string tube_label(size_t i) { return "tube " + std::to_string(i + 1); }
+
+void validate_tube(const Tube& tube, size_t i) {
+  const std::string where = tube_label(i);
+  if (tube.sections.empty()) fail(where, "has no sections");
+  for (size_t k = 0; k < tube.sections.size(); ++k) {
+    const Section& s = tube.sections[k];
+    const std::string w = where + ", section " + std::to_string(k + 1);
+    require_positive(w, "length", s.length);
+    if (!std::isfinite(s.curvature)) fail(w, "curvature must be finite, got " + num(s.curvature));
+    require_positive(w, "bending stiffness", s.bending_stiffness);
+    require_positive(w, "torsional stiffness", s.torsional_stiffness);
+  }
+  const double od = tube.outer_diameter, id = tube.inner_diameter;
+  if (!(std::isfinite(od) && od >= 0.0))
+    fail(where, "outer diameter must be a finite number >= 0, got " + num(od));
+  if (!(std::isfinite(id) && id >= 0.0))
+    fail(where, "inner diameter must be a finite number >= 0, got " + num(id));
+  if (id > 0.0 && od == 0.0) fail(where, "inner diameter given without an outer diameter");
+  if (od > 0.0 && id >= od)
+    fail(where, "inner diameter " + num(id) + " m must be smaller than outer diameter " + num(od) +
+                    " m");
+}
+
+}  // namespace
+
+double Tube::length() const {
+  double sum = 0.0;
+  for (const Section& s : sections) sum += s.length;
+  return sum;
+}
+
+Robot::Robot(RobotDescription description) : desc_(std::move(description)) {
+  const size_t n = desc_.tubes.size();
+  if (n == 0) fail("tubes", "a robot needs at least one tube");
+  if (n > static_cast<size_t>(kMaxTubes))
+    fail("tubes", "at most " + std::to_string(kMaxTubes) + " tubes are supported, got " +
+                      std::to_string(n));
+  for (size_t i = 0; i < n; ++i) validate_tube(desc_.tubes[i], i);
+  for (size_t i = 0; i + 1 < n; ++i) {
+    const Tube& outer = desc_.tubes[i];
+    const Tube& inner = desc_.tubes[i + 1];
+    if (outer.inner_diameter > 0.0 && inner.outer_diameter > outer.inner_diameter)
+      fail(tube_label(i + 1), "outer diameter " + num(inner.outer_diameter) +
+                                  " m does not fit inside " + tube_label(i) +
+                                  " (inner diameter " + num(outer.inner_diameter) + " m)");
+  }
+
+  if (desc_.rotations.empty()) desc_.rotations.resize(n);
+  if (desc_.rotations.size() != n)
+    fail("joints.rotations", "needs one entry per tube (" + std::to_string(n) + "), got " +
+                                 std::to_string(desc_.rotations.size()));
+  std::set<std::string> names;
+  auto add_name = [&](std::string& name, const std::string& fallback, const std::string& where) {
+    if (name.empty()) name = fallback;
+    if (!names.insert(name).second) fail(where, "joint name '" + name + "' is used twice");
+  };
+  for (size_t i = 0; i < n; ++i) {
+    RotationJoint& r = desc_.rotations[i];
+    const std::string where = "joints.rotations[" + std::to_string(i + 1) + "]";
+    add_name(r.name, "theta" + std::to_string(i + 1), where);
+    if (std::isnan(r.lower) || std::isnan(r.upper)) fail(where, "limits must not be NaN");
+    if (r.lower > r.upper)
+      fail(where, "lower limit " + num(r.lower) + " is above upper limit " + num(r.upper));
+  }
+
+  tube_translation_.assign(n, -1);
+  for (size_t j = 0; j < desc_.translations.size(); ++j) {
+    TranslationJoint& t = desc_.translations[j];
+    const std::string where = "joints.translations[" + std::to_string(j + 1) + "]";
+    add_name(t.name, "l" + std::to_string(j + 1), where);
+    if (t.tubes.empty()) fail(where, "moves no tube");
+    for (int tube : t.tubes) {
+      if (tube < 0 || tube >= static_cast<int>(n))
+        fail(where, "tube " + std::to_string(tube + 1) + " does not exist (the robot has " +
+                        std::to_string(n) + " tubes)");
+      if (tube_translation_[static_cast<size_t>(tube)] >= 0)
+        fail(where, tube_label(static_cast<size_t>(tube)) +
+                        " is already moved by another translation joint");
+      tube_translation_[static_cast<size_t>(tube)] = static_cast<int>(j);
+    }
+    if (!(std::isfinite(t.lower) && std::isfinite(t.upper)))
+      fail(where, "limits must be finite numbers, got [" + num(t.lower) + ", " + num(t.upper) + "]");
+    if (t.lower > t.upper)
+      fail(where, "lower limit " + num(t.lower) + " is above upper limit " + num(t.upper));
+    const bool moves_tube1 = tube_translation_[0] == static_cast<int>(j);
+    if (moves_tube1 && t.relative_to_tube1)
+      fail(where, "moves tube 1, so it cannot be relative to tube 1");
+    if (moves_tube1)
+      base_translation_ = static_cast<int>(j);
+    else
+      free_translations_.push_back(static_cast<int>(j));
+  }
+  if (!(std::isfinite(desc_.ik_gamma) && desc_.ik_gamma >= 0.0))
+    fail("ik_gamma", "must be a finite number >= 0, got " + num(desc_.ik_gamma));
+}
+
+std::string Robot::joint_name(int j) const {
+  const int n = num_tubes();
+  if (j < n) return desc_.rotations[static_cast<size_t>(j)].name;
+  return desc_.translations[static_cast<size_t>(j - n)].name;
+}
+
+void Robot::place(const double* q, TubePlacement& out) const {
+  const int n = num_tubes();
+  const double l1 = base_translation_ >= 0 ? q[n + base_translation_] : 0.0;
+  out.l1 = l1;
+  for (int i = 0; i < n; ++i) {
+    out.theta[i] = q[i];
+    const int j = tube_translation_[static_cast<size_t>(i)];
+    if (j < 0) {
+      out.offset[i] = -l1;  // fixed to the base at l = 0
+    } else if (desc_.translations[static_cast<size_t>(j)].relative_to_tube1) {
+      out.offset[i] = q[n + j];
+    } else {
+      out.offset[i] = q[n + j] - l1;
+    }
+  }
+  out.offset[0] = 0.0;
+}
+
+void Robot::reduced_offsets(const double* free_values, double* offset) const {
+  const int n = num_tubes();
+  for (int i = 0; i < n; ++i) offset[i] = 0.0;
+  for (size_t k = 0; k < free_translations_.size(); ++k) {
+    const TranslationJoint& t = desc_.translations[static_cast<size_t>(free_translations_[k])];
+    for (int tube : t.tubes) offset[tube] = free_values[k];
+  }
+}
+
+std::string Robot::check_joints(const double* q, int count, bool enforce_limits) const {
+  if (count != num_joints())
+    return "expected " + std::to_string(num_joints()) + " joint values, got " +
+           std::to_string(count);
+  for (int j = 0; j < count; ++j) {
+    const double v = q[j];
+    if (!std::isfinite(v)) return "joint " + joint_name(j) + " must be finite, got " + num(v);
+    if (!enforce_limits) continue;
+    double lo, hi;
+    if (j < num_tubes()) {
+      lo = desc_.rotations[static_cast<size_t>(j)].lower;
+      hi = desc_.rotations[static_cast<size_t>(j)].upper;
+    } else {
+      lo = desc_.translations[static_cast<size_t>(j - num_tubes())].lower;
+      hi = desc_.translations[static_cast<size_t>(j - num_tubes())].upper;
+    }
+    // A relative tolerance keeps values read back from decimal text inside.
+    const double tol = 1e-12 * (1.0 + std::fabs(lo) + std::fabs(hi));
+    if (v < lo - tol || v > hi + tol)
+      return "joint " + joint_name(j) + " = " + num(v) + " is outside its limits [" + num(lo) +
+             ", " + num(hi) + "]";
+  }
+  return {};
+}
+
+}  // namespace ctrkit

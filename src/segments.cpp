@@ -1,0 +1,135 @@
+#include "ctrkit/segments.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace ctrkit {
+namespace {
+// Breaks closer than this (m) are one break: it keeps rounding in the offsets
+// from creating zero-length segments.
+constexpr double kBreakTolerance = 1e-12;
+}  // namespace
+
+SegmentTable::SegmentTable(const Robot& robot) : robot_(&robot) {
+  size_t nbreaks = 1;
+  for (int i = 0; i < robot.num_tubes(); ++i) nbreaks += robot.tube(i).sections.size() + 1;
+  breaks_.reserve(nbreaks);
+  segments_.reserve(nbreaks);
+}
+
+int SegmentTable::total_steps() const {
+  int total = 0;
+  for (const Segment& s : segments_) total += s.steps > 0 ? s.steps : 1;
+  return total;
+}
+
+void SegmentTable::build(const double* offset, const IntegrationSettings& settings,
+                         const double* extra, int num_extra) {
+  if (!(settings.max_step >= 1e-6 && settings.max_step <= 1.0))
+    throw std::invalid_argument("max_step must be in [1e-6, 1] m, got " +
+                                std::to_string(settings.max_step));
+  if (!(settings.max_turn >= 1e-4 && settings.max_turn <= 2.0))
+    throw std::invalid_argument("max_turn must be in [1e-4, 2] rad, got " +
+                                std::to_string(settings.max_turn));
+  const Robot& robot = *robot_;
+  const int n = robot.num_tubes();
+  breaks_.clear();
+  breaks_.push_back(0.0);
+  s_min_ = 0.0;
+  s_max_ = -1e300;
+  for (int i = 0; i < n; ++i) {
+    double s = offset[i];
+    breaks_.push_back(s);
+    s_min_ = std::min(s_min_, s);
+    for (const Section& sec : robot.tube(i).sections) {
+      s += sec.length;
+      breaks_.push_back(s);
+    }
+    if (s >= s_max_) {  // >= : the innermost tube wins a tie
+      s_max_ = s;
+      tip_tube_ = i;
+    }
+  }
+  for (int k = 0; k < num_extra; ++k)
+    breaks_.push_back(std::min(std::max(extra[k], s_min_), s_max_));
+  std::sort(breaks_.begin(), breaks_.end());
+  size_t m = 0;
+  for (size_t k = 0; k < breaks_.size(); ++k)
+    if (m == 0 || breaks_[k] - breaks_[m - 1] > kBreakTolerance) breaks_[m++] = breaks_[k];
+  breaks_.resize(m);
+
+  segments_.clear();
+  for (size_t k = 0; k + 1 < breaks_.size(); ++k) {
+    const double a = breaks_[k], b = breaks_[k + 1];
+    if (b > s_max_ + kBreakTolerance) break;
+    Segment seg;
+    seg.s0 = a;
+    seg.s1 = b;
+    seg.bending = a >= -kBreakTolerance;
+    const double mid = 0.5 * (a + b);
+    double ksum = 0.0;
+    int num_curved = 0, last_curved = -1;
+    for (int i = 0; i < n; ++i) {
+      double x = mid - offset[i];
+      if (x < 0.0) continue;
+      const Section* found = nullptr;
+      for (const Section& sec : robot.tube(i).sections) {
+        if (x < sec.length) {
+          found = &sec;
+          break;
+        }
+        x -= sec.length;
+      }
+      if (found == nullptr) continue;
+      const int c = seg.count++;
+      seg.tube[c] = i;
+      seg.inv_kz[c] = 1.0 / found->torsional_stiffness;
+      seg.kk[c] = seg.bending ? found->bending_stiffness * found->curvature : 0.0;
+      ksum += found->bending_stiffness;
+      if (seg.kk[c] != 0.0) {
+        ++num_curved;
+        last_curved = i;
+      }
+    }
+    double coupling = 0.0;  // sum_j |k_xy,j kappa_j| / K: the scale of u_b
+    for (int c = 0; c < seg.count; ++c) {
+      seg.kk_over_K[c] = seg.kk[c] / ksum;
+      coupling += std::fabs(seg.kk_over_K[c]);
+    }
+    if (seg.bending && num_curved >= 2) {
+      // Fastest rate in the segment: the bound on the backbone curvature |u_b|,
+      // or a torsional frequency sqrt(|d(dm_i)/d theta| / k_z,i) of the
+      // linearised torsion equation (largest for a soft tube in stiff ones).
+      double rate = coupling;
+      for (int c = 0; c < seg.count; ++c)
+        rate = std::max(rate, std::sqrt(std::fabs(seg.kk[c]) * coupling * seg.inv_kz[c]));
+      const double steps = std::max(std::ceil((b - a) / settings.max_step),
+                                    std::ceil((b - a) * rate / settings.max_turn));
+      // The cap only guards against absurd curvatures; the bounds above rule.
+      seg.steps = static_cast<int>(std::min(std::max(1.0, steps), 1e6));
+    } else {
+      seg.steps = 0;
+      seg.curved = num_curved == 1 ? last_curved : -1;
+    }
+    segments_.push_back(seg);
+  }
+
+  // Births (distal ends) and proximal ends from presence in neighbouring segments.
+  auto mask = [](const Segment& s) {
+    std::uint32_t bits = 0;
+    for (int c = 0; c < s.count; ++c) bits |= 1u << s.tube[c];
+    return bits;
+  };
+  const size_t ns = segments_.size();
+  for (size_t k = 0; k < ns; ++k) {
+    const std::uint32_t here = mask(segments_[k]);
+    const std::uint32_t above = k + 1 < ns ? mask(segments_[k + 1]) : 0u;
+    const std::uint32_t below = k > 0 ? mask(segments_[k - 1]) : 0u;
+    segments_[k].born = here & ~above;
+    segments_[k].ends = here & ~below;
+  }
+}
+
+}  // namespace ctrkit

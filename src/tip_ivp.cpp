@@ -1,0 +1,254 @@
+#include "ctrkit/tip_ivp.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace ctrkit {
+namespace {
+
+// Full per-tube state during a pass (indexed by tube).
+struct PassState {
+  double theta[kMaxTubes];
+  double moment[kMaxTubes];
+  double dtheta[kMaxTubes][kMaxTubes];
+  double dmoment[kMaxTubes][kMaxTubes];
+};
+
+// Backbone step for the body twist xi(s) = (omega = (ub, 0), v = e_z) over a step
+// of length h, with omega given at the step's start (a), middle (m) and end (b):
+// fourth-order Magnus, Omega = h/6 (xi_a + 4 xi_m + xi_b) + h^2/12 [xi_a, xi_b].
+inline Transform magnus_step(const double ua[2], const double um[2], const double ub[2],
+                             double h) {
+  const double w6 = h / 6.0, c12 = h * h / 12.0;
+  const Vec3 w(w6 * (ua[0] + 4.0 * um[0] + ub[0]), w6 * (ua[1] + 4.0 * um[1] + ub[1]),
+               c12 * (ua[0] * ub[1] - ua[1] * ub[0]));
+  const Vec3 v(c12 * (ua[1] - ub[1]), -c12 * (ua[0] - ub[0]), h);
+  return exp_se3(w, v);
+}
+
+// Closed-form backbone of a segment with one curved tube, whose angle rotates at
+// the constant rate tau = m / k_z: in that tube's material frame the twist is
+// constant, (omega = (0, kappa_b, tau), v = e_z). Angles at the segment's ends.
+inline Transform helix_segment(double kappa_b, double tau, double theta_a, double theta_b,
+                               double len) {
+  return rot_z_transform(theta_a) * exp_se3(Vec3(0.0, kappa_b * len, tau * len),
+                                            Vec3(0.0, 0.0, len)) *
+         rot_z_transform(-theta_b);
+}
+
+template <bool kShape, bool kSens>
+void integrate(const SegmentTable& table, int n, const double* psi, TipSolution& out,
+               ShapeRecorder* recorder) {
+  PassState st;
+  Transform G;  // g(s)^-1 g(s_max)
+  const std::vector<Segment>& segs = table.segments();
+  const int tip_tube = table.tip_tube();
+
+  TorsionState y, k1, k2, k3, k4, tmp;
+  TorsionSensitivity sy, sk1, sk2, sk3, sk4, stmp;
+  const int columns = kSens ? n : 0;
+
+  // A tube not yet reached has theta = psi at its distal end: that is also the
+  // value a recorder must see at a boundary where the tube ends.
+  for (int i = 0; i < n; ++i) {
+    st.theta[i] = psi[i];
+    st.moment[i] = 0.0;
+  }
+  if (kShape && recorder != nullptr) recorder->record(table.s_max(), G, st.theta);
+
+  for (size_t k = segs.size(); k-- > 0;) {
+    const Segment& seg = segs[k];
+    const int m = seg.count;
+    // Tubes whose distal end is here start with theta = psi, zero moment.
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      if (seg.born & (1u << i)) {
+        st.theta[i] = psi[i];
+        st.moment[i] = 0.0;
+        if constexpr (kSens) {
+          for (int col = 0; col < n; ++col) {
+            st.dtheta[i][col] = col == i ? 1.0 : 0.0;
+            st.dmoment[i][col] = 0.0;
+          }
+        }
+      }
+      y.theta[c] = st.theta[i];
+      y.moment[c] = st.moment[i];
+      if constexpr (kSens) {
+        for (int col = 0; col < n; ++col) {
+          sy.theta[c][col] = st.dtheta[i][col];
+          sy.moment[c][col] = st.dmoment[i][col];
+        }
+      }
+    }
+    const double len = seg.s1 - seg.s0;
+
+    if (seg.steps == 0) {
+      // No torsional coupling: moments are constant, angles linear in s.
+      if (kShape && seg.bending) {
+        if (seg.curved >= 0) {
+          int cc = 0;
+          while (seg.tube[cc] != seg.curved) ++cc;
+          const double tau = y.moment[cc] * seg.inv_kz[cc];
+          const double theta_b = y.theta[cc];
+          G = helix_segment(seg.kk_over_K[cc], tau, theta_b - tau * len, theta_b, len) * G;
+        } else {  // straight: a pure translation along z
+          Transform t;
+          t.p = Vec3(0.0, 0.0, len);
+          G = t * G;
+        }
+      }
+      for (int c = 0; c < m; ++c) {
+        y.theta[c] -= y.moment[c] * seg.inv_kz[c] * len;
+        if constexpr (kSens)
+          for (int col = 0; col < columns; ++col)
+            sy.theta[c][col] -= sy.moment[c][col] * seg.inv_kz[c] * len;
+      }
+    } else {
+      const double h = len / seg.steps;
+      const double hs = -h;  // stepping toward smaller s
+      double u_top[2], u_bot[2], u_mid[2];
+      torsion_rhs<kSens>(seg, y, k1, u_top, columns, &sy, &sk1);
+      for (int step = 0; step < seg.steps; ++step) {
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + 0.5 * hs * k1.theta[c];
+          tmp.moment[c] = y.moment[c] + 0.5 * hs * k1.moment[c];
+          if constexpr (kSens)
+            for (int col = 0; col < columns; ++col) {
+              stmp.theta[c][col] = sy.theta[c][col] + 0.5 * hs * sk1.theta[c][col];
+              stmp.moment[c][col] = sy.moment[c][col] + 0.5 * hs * sk1.moment[c][col];
+            }
+        }
+        double scratch[2];
+        torsion_rhs<kSens>(seg, tmp, k2, scratch, columns, &stmp, &sk2);
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + 0.5 * hs * k2.theta[c];
+          tmp.moment[c] = y.moment[c] + 0.5 * hs * k2.moment[c];
+          if constexpr (kSens)
+            for (int col = 0; col < columns; ++col) {
+              stmp.theta[c][col] = sy.theta[c][col] + 0.5 * hs * sk2.theta[c][col];
+              stmp.moment[c][col] = sy.moment[c][col] + 0.5 * hs * sk2.moment[c][col];
+            }
+        }
+        torsion_rhs<kSens>(seg, tmp, k3, scratch, columns, &stmp, &sk3);
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + hs * k3.theta[c];
+          tmp.moment[c] = y.moment[c] + hs * k3.moment[c];
+          if constexpr (kSens)
+            for (int col = 0; col < columns; ++col) {
+              stmp.theta[c][col] = sy.theta[c][col] + hs * sk3.theta[c][col];
+              stmp.moment[c][col] = sy.moment[c][col] + hs * sk3.moment[c][col];
+            }
+        }
+        torsion_rhs<kSens>(seg, tmp, k4, scratch, columns, &stmp, &sk4);
+        const double w = hs / 6.0;
+        double theta_top[kMaxTubes], dtheta_top[kMaxTubes];
+        for (int c = 0; c < m; ++c) {
+          theta_top[c] = y.theta[c];
+          dtheta_top[c] = k1.theta[c];
+          y.theta[c] += w * (k1.theta[c] + 2.0 * (k2.theta[c] + k3.theta[c]) + k4.theta[c]);
+          y.moment[c] += w * (k1.moment[c] + 2.0 * (k2.moment[c] + k3.moment[c]) + k4.moment[c]);
+          if constexpr (kSens)
+            for (int col = 0; col < columns; ++col) {
+              sy.theta[c][col] += w * (sk1.theta[c][col] + 2.0 * (sk2.theta[c][col] +
+                                                                  sk3.theta[c][col]) +
+                                       sk4.theta[c][col]);
+              sy.moment[c][col] += w * (sk1.moment[c][col] + 2.0 * (sk2.moment[c][col] +
+                                                                    sk3.moment[c][col]) +
+                                        sk4.moment[c][col]);
+            }
+        }
+        // Derivative at the new point: next step's first stage, and the lower node.
+        torsion_rhs<kSens>(seg, y, k1, u_bot, columns, &sy, &sk1);
+        if constexpr (kShape) {
+          double theta_mid[kMaxTubes];
+          for (int c = 0; c < m; ++c)
+            theta_mid[c] = 0.5 * (y.theta[c] + theta_top[c]) +
+                           0.125 * h * (k1.theta[c] - dtheta_top[c]);
+          bending_curvature(seg, theta_mid, u_mid);
+          G = magnus_step(u_bot, u_mid, u_top, h) * G;
+          u_top[0] = u_bot[0];
+          u_top[1] = u_bot[1];
+        }
+      }
+    }
+
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      st.theta[i] = y.theta[c];
+      st.moment[i] = y.moment[c];
+      if constexpr (kSens)
+        for (int col = 0; col < n; ++col) {
+          st.dtheta[i][col] = sy.theta[c][col];
+          st.dmoment[i][col] = sy.moment[c][col];
+        }
+      if (seg.ends & (1u << i)) {
+        out.proximal[i] = y.theta[c];
+        if constexpr (kSens)
+          for (int col = 0; col < n; ++col) out.dproximal[i][col] = sy.theta[c][col];
+      }
+    }
+    if (kShape && recorder != nullptr && seg.bending) recorder->record(seg.s0, G, st.theta);
+  }
+
+  for (int i = 0; i < n; ++i) out.alpha[i] = out.proximal[i] - out.proximal[0];
+  if constexpr (kShape) {
+    out.bishop_tip = G;
+    out.tip = rot_z_transform(-out.proximal[0]) * G * rot_z_transform(psi[tip_tube]);
+  }
+}
+
+}  // namespace
+
+TipSolver::TipSolver(const Robot& robot, IntegrationSettings settings)
+    : robot_(&robot), settings_(settings), table_(robot) {
+  for (double& d : offset_) d = 0.0;
+}
+
+void TipSolver::set_offsets(const double* offset) {
+  const int n = robot_->num_tubes();
+  bool same = built_ && !has_extra_breaks_;
+  for (int i = 0; i < n && same; ++i) same = offset_[i] == offset[i];
+  if (same) return;
+  for (int i = 0; i < n; ++i) offset_[i] = offset[i];
+  table_.build(offset_, settings_);
+  built_ = true;
+  has_extra_breaks_ = false;
+}
+
+void TipSolver::set_free_translations(const double* values) {
+  double offset[kMaxTubes];
+  robot_->reduced_offsets(values, offset);
+  set_offsets(offset);
+}
+
+void TipSolver::set_offsets_with_breaks(const double* offset, const double* breaks,
+                                        int num_breaks) {
+  const int n = robot_->num_tubes();
+  for (int i = 0; i < n; ++i) offset_[i] = offset[i];
+  table_.build(offset_, settings_, breaks, num_breaks);
+  built_ = true;
+  has_extra_breaks_ = true;
+}
+
+void TipSolver::solve(const double* psi, unsigned outputs, TipSolution& out,
+                      ShapeRecorder* recorder) const {
+  if (!built_) throw std::logic_error("TipSolver::solve called before set_offsets");
+  const int n = robot_->num_tubes();
+  // Only differences of psi matter; subtracting psi_1 keeps the angles small.
+  double rel[kMaxTubes];
+  for (int i = 0; i < n; ++i) rel[i] = psi[i] - psi[0];
+  const bool shape = outputs & kTipShape, sens = outputs & kTipSensitivity;
+  if (shape && sens)
+    integrate<true, true>(table_, n, rel, out, recorder);
+  else if (shape)
+    integrate<true, false>(table_, n, rel, out, recorder);
+  else if (sens)
+    integrate<false, true>(table_, n, rel, out, recorder);
+  else
+    integrate<false, false>(table_, n, rel, out, recorder);
+  for (int i = 0; i < n; ++i) out.proximal[i] += psi[0];
+}
+
+}  // namespace ctrkit

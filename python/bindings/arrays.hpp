@@ -1,0 +1,45 @@
+// numpy <-> C++ helpers shared by the binding files.
+#pragma once
+
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include <cstddef>
+#include <initializer_list>
+#include <stdexcept>
+#include <string>
+
+namespace ctrkit::py {
+
+namespace nb = nanobind;
+
+using InMatrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using InVector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using OutArray = nb::ndarray<nb::numpy, double>;
+
+/// A new C-contiguous float64 numpy array of the given shape, zero-filled.
+inline OutArray new_array(std::initializer_list<size_t> shape) {
+  size_t count = 1;
+  for (size_t s : shape) count *= s;
+  double* data = new double[count > 0 ? count : 1]();
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  return OutArray(data, shape.size(), shape.begin(), owner);
+}
+
+/// Same, for integer-valued outputs.
+template <class T>
+inline nb::ndarray<nb::numpy, T> new_array_of(std::initializer_list<size_t> shape) {
+  size_t count = 1;
+  for (size_t s : shape) count *= s;
+  T* data = new T[count > 0 ? count : 1]();
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
+  return nb::ndarray<nb::numpy, T>(data, shape.size(), shape.begin(), owner);
+}
+
+inline void require_columns(const InMatrix& a, size_t cols, const char* what) {
+  if (a.shape(1) != cols)
+    throw std::invalid_argument(std::string(what) + " must have " + std::to_string(cols) +
+                                " columns, got " + std::to_string(a.shape(1)));
+}
+
+}  // namespace ctrkit::py

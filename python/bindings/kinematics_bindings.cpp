@@ -1,0 +1,221 @@
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <optional>
+#include <vector>
+
+#include "arrays.hpp"
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/shape.hpp"
+#include "ctrkit/tip_ivp.hpp"
+
+namespace ctrkit::py {
+namespace {
+
+void copy_transform(const Transform& t, double* position, double* rotation) {
+  for (int r = 0; r < 3; ++r) {
+    position[r] = t.p[r];
+    for (int c = 0; c < 3; ++c) rotation[3 * r + c] = t.R(r, c);
+  }
+}
+
+nb::dict fk_to_dict(const Robot& robot, const FKResult& res) {
+  const size_t n = static_cast<size_t>(robot.num_tubes());
+  OutArray position = new_array({3}), rotation = new_array({3, 3});
+  OutArray twist = new_array({n}), distal = new_array({n});
+  copy_transform(res.tip, position.data(), rotation.data());
+  for (size_t i = 0; i < n; ++i) {
+    twist.data()[i] = res.twist[i];
+    distal.data()[i] = res.distal_angle[i];
+  }
+  nb::dict d;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  d["converged"] = res.converged;
+  d["iterations"] = res.iterations;
+  d["passes"] = res.passes;
+  d["residual"] = res.residual;
+  d["twist"] = twist;
+  d["distal_angle"] = distal;
+  return d;
+}
+
+const double* optional_twist(const std::optional<InVector>& twist, const Robot& robot) {
+  if (!twist) return nullptr;
+  if (static_cast<int>(twist->shape(0)) != robot.num_tubes())
+    throw std::invalid_argument("twist guess must have " + std::to_string(robot.num_tubes()) +
+                                " values (one per tube), got " +
+                                std::to_string(twist->shape(0)));
+  return twist->data();
+}
+
+void check_rows(const Robot& robot, const InMatrix& q, bool enforce_limits) {
+  require_columns(q, static_cast<size_t>(robot.num_joints()), "joint array");
+  const int nj = robot.num_joints();
+  for (size_t row = 0; row < q.shape(0); ++row) {
+    const std::string err = robot.check_joints(q.data() + row * nj, nj, enforce_limits);
+    if (!err.empty()) throw std::invalid_argument("row " + std::to_string(row) + ": " + err);
+  }
+}
+
+nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bool warm_start,
+                  bool enforce_limits) {
+  check_rows(robot, q, enforce_limits);
+  const size_t rows = q.shape(0), n = static_cast<size_t>(robot.num_tubes());
+  const int nj = robot.num_joints();
+  OutArray position = new_array({rows, 3}), rotation = new_array({rows, 3, 3});
+  OutArray residual = new_array({rows}), twist = new_array({rows, n});
+  auto converged = new_array_of<bool>({rows});
+  auto iterations = new_array_of<int>({rows});
+  {
+    nb::gil_scoped_release release;
+    ForwardKinematics fk(robot, settings);
+    for (size_t r = 0; r < rows; ++r) {
+      const FKResult& res =
+          fk.solve(q.data() + r * nj, warm_start && r > 0 ? fk.last().twist : nullptr);
+      copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
+      residual.data()[r] = res.residual;
+      converged.data()[r] = res.converged;
+      iterations.data()[r] = res.iterations;
+      for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
+    }
+  }
+  nb::dict d;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  d["converged"] = converged;
+  d["iterations"] = iterations;
+  d["residual"] = residual;
+  d["twist"] = twist;
+  return d;
+}
+
+nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, InMatrix psi,
+                       InMatrix free_translations) {
+  const size_t n = static_cast<size_t>(robot.num_tubes());
+  const size_t nf = static_cast<size_t>(robot.num_free_translations());
+  require_columns(psi, n - 1, "distal angle array");
+  require_columns(free_translations, nf, "translation array");
+  const size_t rows = psi.shape(0);
+  if (free_translations.shape(0) != rows)
+    throw std::invalid_argument("distal angle and translation arrays must have the same rows");
+  for (size_t k = 0; k < rows * (n - 1); ++k)
+    if (!std::isfinite(psi.data()[k]))
+      throw std::invalid_argument("row " + std::to_string(k / (n - 1)) +
+                                  ": distal angles must be finite");
+  for (size_t k = 0; k < rows * nf; ++k)
+    if (!std::isfinite(free_translations.data()[k]))
+      throw std::invalid_argument("row " + std::to_string(k / nf) +
+                                  ": translations must be finite");
+  OutArray alpha = new_array({rows, n - 1}), position = new_array({rows, 3}),
+           rotation = new_array({rows, 3, 3});
+  {
+    nb::gil_scoped_release release;
+    TipSolver solver(robot, settings);
+    TipSolution sol;
+    double full[kMaxTubes];
+    full[0] = 0.0;
+    for (size_t r = 0; r < rows; ++r) {
+      solver.set_free_translations(free_translations.data() + r * nf);
+      for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
+      solver.solve(full, kTipShape, sol);
+      for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
+      copy_transform(sol.tip, position.data() + 3 * r, rotation.data() + 9 * r);
+    }
+  }
+  nb::dict d;
+  d["alpha"] = alpha;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  return d;
+}
+
+nb::dict shape(const Robot& robot, const FKSettings& settings, InVector q, InVector s,
+               std::optional<InVector> twist_guess) {
+  const std::string err =
+      robot.check_joints(q.data(), static_cast<int>(q.shape(0)), /*enforce_limits=*/false);
+  if (!err.empty()) throw std::invalid_argument(err);
+  ForwardKinematics fk(robot, settings);
+  const FKResult& res = fk.solve(q.data(), optional_twist(twist_guess, robot));
+  std::vector<double> samples(s.data(), s.data() + s.shape(0));
+  std::vector<BackboneFrame> frames = backbone_shape(fk, q.data(), samples);
+  const size_t m = frames.size(), n = static_cast<size_t>(robot.num_tubes());
+  OutArray position = new_array({m, 3}), rotation = new_array({m, 3, 3}),
+           theta = new_array({m, n});
+  auto present = new_array_of<bool>({m, n});
+  for (size_t k = 0; k < m; ++k) {
+    copy_transform(frames[k].frame, position.data() + 3 * k, rotation.data() + 9 * k);
+    for (size_t i = 0; i < n; ++i) {
+      theta.data()[k * n + i] = frames[k].theta[i];
+      present.data()[k * n + i] = (frames[k].present >> i) & 1u;
+    }
+  }
+  nb::dict d;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  d["theta"] = theta;
+  d["present"] = present;
+  d["fk"] = fk_to_dict(robot, res);
+  const double* off = fk.tip_solver().offsets();
+  OutArray offsets = new_array({n});
+  for (size_t i = 0; i < n; ++i) offsets.data()[i] = off[i];
+  d["offsets"] = offsets;
+  d["s_max"] = fk.tip_solver().segments().s_max();
+  return d;
+}
+
+}  // namespace
+
+void bind_kinematics(nb::module_& m) {
+  nb::class_<IntegrationSettings>(m, "IntegrationSettings")
+      .def(nb::init<>())
+      .def_rw("max_step", &IntegrationSettings::max_step, "longest step, m")
+      .def_rw("max_turn", &IntegrationSettings::max_turn,
+              "largest step * rate (backbone curvature or torsional frequency), rad");
+
+  nb::enum_<JacobianMethod>(m, "JacobianMethod")
+      .value("variational", JacobianMethod::kVariational)
+      .value("finite_difference", JacobianMethod::kFiniteDifference);
+
+  nb::class_<FKSettings>(m, "FKSettings")
+      .def(nb::init<>())
+      .def_rw("integration", &FKSettings::integration)
+      .def_rw("tolerance", &FKSettings::tolerance, "input-angle tolerance, rad")
+      .def_rw("max_iterations", &FKSettings::max_iterations)
+      .def_rw("jacobian", &FKSettings::jacobian)
+      .def_rw("fd_step", &FKSettings::fd_step, "finite-difference step, rad");
+
+  nb::class_<ForwardKinematics>(m, "ForwardKinematics")
+      .def(nb::init<const Robot&, FKSettings>(), nb::arg("robot"), nb::arg("settings") = FKSettings(),
+           nb::keep_alive<1, 2>())
+      .def(
+          "solve",
+          [](ForwardKinematics& fk, InVector q, std::optional<InVector> twist_guess) {
+            const Robot& r = fk.robot();
+            const std::string err = r.check_joints(q.data(), static_cast<int>(q.shape(0)), false);
+            if (!err.empty()) throw std::invalid_argument(err);
+            return fk_to_dict(r, fk.solve(q.data(), optional_twist(twist_guess, r)));
+          },
+          nb::arg("q"), nb::arg("twist_guess") = nb::none())
+      .def(
+          "solve_warm",
+          [](ForwardKinematics& fk, InVector q) {
+            const Robot& r = fk.robot();
+            const std::string err = r.check_joints(q.data(), static_cast<int>(q.shape(0)), false);
+            if (!err.empty()) throw std::invalid_argument(err);
+            return fk_to_dict(r, fk.solve_warm(q.data()));
+          },
+          nb::arg("q"));
+
+  m.def("fk_batch", &fk_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("q"),
+        nb::arg("warm_start"), nb::arg("enforce_limits"),
+        "Forward kinematics for every row of q (N x num_joints), in C++ without the GIL.");
+  m.def("tip_ivp_batch", &tip_ivp_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("psi"),
+        nb::arg("free_translations"),
+        "Tip initial-value solves: rows of distal angles psi_2..n and free translations.");
+  m.def("shape", &shape, nb::arg("robot"), nb::arg("settings"), nb::arg("q"), nb::arg("s"),
+        nb::arg("twist_guess") = nb::none(), "Backbone frames at arc lengths s.");
+}
+
+}  // namespace ctrkit::py

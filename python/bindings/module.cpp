@@ -1,0 +1,15 @@
+// ctrkit._core: the C++ core exposed to Python. Private: use the ctrkit package.
+#include <nanobind/nanobind.h>
+
+namespace nb = nanobind;
+
+namespace ctrkit::py {
+void bind_robot(nb::module_& m);
+void bind_kinematics(nb::module_& m);
+}  // namespace ctrkit::py
+
+NB_MODULE(_core, m) {
+  m.doc() = "ctrkit C++ core (private; use the ctrkit package)";
+  ctrkit::py::bind_robot(m);
+  ctrkit::py::bind_kinematics(m);
+}

@@ -1,0 +1,86 @@
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include "arrays.hpp"
+#include "ctrkit/robot.hpp"
+
+namespace ctrkit::py {
+
+void bind_robot(nb::module_& m) {
+  m.attr("MAX_TUBES") = kMaxTubes;
+
+  nb::class_<Section>(m, "Section")
+      .def(nb::init<>())
+      .def_rw("length", &Section::length)
+      .def_rw("curvature", &Section::curvature)
+      .def_rw("bending_stiffness", &Section::bending_stiffness)
+      .def_rw("torsional_stiffness", &Section::torsional_stiffness);
+
+  nb::class_<Tube>(m, "Tube")
+      .def(nb::init<>())
+      .def_rw("name", &Tube::name)
+      .def_rw("sections", &Tube::sections)
+      .def_rw("outer_diameter", &Tube::outer_diameter)
+      .def_rw("inner_diameter", &Tube::inner_diameter)
+      .def_prop_ro("length", &Tube::length);
+
+  nb::class_<RotationJoint>(m, "RotationJoint")
+      .def(nb::init<>())
+      .def_rw("name", &RotationJoint::name)
+      .def_rw("lower", &RotationJoint::lower)
+      .def_rw("upper", &RotationJoint::upper);
+
+  nb::class_<TranslationJoint>(m, "TranslationJoint")
+      .def(nb::init<>())
+      .def_rw("name", &TranslationJoint::name)
+      .def_rw("tubes", &TranslationJoint::tubes)
+      .def_rw("relative_to_tube1", &TranslationJoint::relative_to_tube1)
+      .def_rw("lower", &TranslationJoint::lower)
+      .def_rw("upper", &TranslationJoint::upper);
+
+  nb::class_<RobotDescription>(m, "RobotDescription")
+      .def(nb::init<>())
+      .def_rw("name", &RobotDescription::name)
+      .def_rw("tubes", &RobotDescription::tubes)
+      .def_rw("rotations", &RobotDescription::rotations)
+      .def_rw("translations", &RobotDescription::translations)
+      .def_rw("ik_gamma", &RobotDescription::ik_gamma);
+
+  nb::class_<Robot>(m, "Robot")
+      .def(nb::init<RobotDescription>(), nb::arg("description"))
+      .def_prop_ro("description", &Robot::description)
+      .def_prop_ro("name", &Robot::name)
+      .def_prop_ro("num_tubes", &Robot::num_tubes)
+      .def_prop_ro("num_joints", &Robot::num_joints)
+      .def_prop_ro("num_free_translations", &Robot::num_free_translations)
+      .def_prop_ro("free_translations", &Robot::free_translations)
+      .def_prop_ro("base_translation", &Robot::base_translation)
+      .def("joint_name", &Robot::joint_name)
+      .def(
+          "check_joints",
+          [](const Robot& r, InVector q, bool enforce_limits) {
+            return r.check_joints(q.data(), static_cast<int>(q.shape(0)), enforce_limits);
+          },
+          nb::arg("q"), nb::arg("enforce_limits") = true,
+          "Empty string when q is usable, else a message naming the joint.")
+      .def(
+          "place",
+          [](const Robot& r, InVector q) {
+            if (static_cast<int>(q.shape(0)) != r.num_joints())
+              throw std::invalid_argument("expected " + std::to_string(r.num_joints()) +
+                                          " joint values");
+            TubePlacement p;
+            r.place(q.data(), p);
+            const size_t n = static_cast<size_t>(r.num_tubes());
+            OutArray theta = new_array({n}), offset = new_array({n});
+            for (size_t i = 0; i < n; ++i) {
+              theta.data()[i] = p.theta[i];
+              offset.data()[i] = p.offset[i];
+            }
+            return nb::make_tuple(theta, offset, p.l1);
+          },
+          nb::arg("q"), "(theta, offset d, l1) of the tubes for joints q.");
+}
+
+}  // namespace ctrkit::py

@@ -1,0 +1,338 @@
+"""The Python face of a robot: load it, then ask for kinematics.
+
+All arrays are numpy float64 in SI units. Batch calls run in C++ over the whole
+array with the GIL released.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Optional, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from .robot_file import RobotFileError, RobotSpec, read_robot_file
+
+__all__ = [
+    "FKBatch",
+    "FKResult",
+    "FKSettings",
+    "IntegrationSettings",
+    "JacobianMethod",
+    "Robot",
+    "Shape",
+    "TipBatch",
+    "builtin_robots",
+    "load_robot",
+]
+
+FKSettings = _core.FKSettings
+IntegrationSettings = _core.IntegrationSettings
+JacobianMethod = _core.JacobianMethod
+
+ArrayLike = Union[Sequence[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class FKResult:
+    """Forward kinematics of one configuration, in the base frame."""
+
+    position: np.ndarray  #: tip position (3,), m
+    rotation: np.ndarray  #: tip tube's material frame (3, 3); column 2 is the tangent
+    converged: bool  #: Newton met the tolerance
+    iterations: int  #: Newton steps
+    residual: float  #: largest input-angle mismatch, rad
+    twist: np.ndarray  #: per-tube twist theta(d_i) - theta(distal end), rad (warm start)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.rotation[:, 2].copy()
+
+    def to_json(self) -> dict:
+        return {
+            "position": [float(v) for v in self.position],
+            "tangent": [float(v) for v in self.tangent],
+            "rotation": [[float(v) for v in row] for row in self.rotation],
+            "converged": bool(self.converged),
+            "iterations": int(self.iterations),
+        }
+
+
+@dataclass(frozen=True)
+class FKBatch:
+    """Forward kinematics of N configurations."""
+
+    position: np.ndarray  #: (N, 3), m
+    rotation: np.ndarray  #: (N, 3, 3)
+    converged: np.ndarray  #: (N,) bool
+    iterations: np.ndarray  #: (N,) int
+    residual: np.ndarray  #: (N,), rad
+    twist: np.ndarray  #: (N, n_tubes), rad
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.rotation[:, :, 2].copy()
+
+
+@dataclass(frozen=True)
+class TipBatch:
+    """Tip initial-value solves: the reduced model g1 (theta_1 = l_1 = 0)."""
+
+    alpha: np.ndarray  #: input angles alpha_2..n(0), (N, n-1), rad
+    position: np.ndarray  #: tip position in the reduced frame, (N, 3), m
+    rotation: np.ndarray  #: tip frame (N, 3, 3)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.rotation[:, :, 2].copy()
+
+
+@dataclass(frozen=True)
+class Shape:
+    """The backbone at arc lengths s, in the base frame."""
+
+    s: np.ndarray  #: (M,), m
+    position: np.ndarray  #: (M, 3), m
+    rotation: np.ndarray  #: (M, 3, 3) Bishop frames; column 2 is the tangent
+    theta: np.ndarray  #: (M, n_tubes) tube angles about the tangent, rad
+    present: np.ndarray  #: (M, n_tubes) bool: tube i exists at s
+    offsets: np.ndarray  #: (n_tubes,) proximal-end offsets d_i, m
+    fk: FKResult
+
+
+def _builtin_dir():
+    return resources.files("ctrkit") / "robots"
+
+
+def builtin_robots() -> list[str]:
+    """Names of the robots shipped with ctrkit."""
+    return sorted(p.name[: -len(".yaml")] for p in _builtin_dir().iterdir() if p.name.endswith(".yaml"))
+
+
+def load_robot(name_or_path: Union[str, Path]) -> "Robot":
+    """Loads a built-in robot by name, or a robot YAML file by path."""
+    text = str(name_or_path)
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") or path.exists() or "/" in text:
+        return Robot(read_robot_file(path))
+    names = builtin_robots()
+    if text in names:
+        with resources.as_file(_builtin_dir() / f"{text}.yaml") as p:
+            spec = read_robot_file(p)
+        return Robot(spec, builtin=text)
+    raise RobotFileError(
+        f"unknown robot {text!r}: not a file, and not a built-in ({', '.join(names)})"
+    )
+
+
+class Robot:
+    """A validated robot with its solvers."""
+
+    def __init__(self, spec: RobotSpec, builtin: Optional[str] = None):
+        self.spec = spec
+        self.core = _core.Robot(spec.description)
+        self.builtin = builtin
+
+    # --- description -----------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.core.name
+
+    @property
+    def description(self) -> str:
+        return self.spec.canonical.get("description", "")
+
+    @property
+    def num_tubes(self) -> int:
+        return self.core.num_tubes
+
+    @property
+    def num_joints(self) -> int:
+        return self.core.num_joints
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [self.core.joint_name(j) for j in range(self.num_joints)]
+
+    @property
+    def tube_names(self) -> list[str]:
+        return [t.name for t in self.core.description.tubes]
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """(num_joints, 2) lower and upper limits; rotations may be infinite."""
+        d = self.core.description
+        rows = [(r.lower, r.upper) for r in d.rotations] + [(t.lower, t.upper) for t in d.translations]
+        return np.array(rows, dtype=float)
+
+    @property
+    def ik_gamma(self) -> float:
+        return self.core.description.ik_gamma
+
+    @property
+    def hash(self) -> str:
+        return self.spec.hash
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, tubes={self.num_tubes}, joints={self.joint_names})"
+
+    def home(self) -> np.ndarray:
+        """A joint vector inside the limits: zero rotations, translations at mid-range."""
+        q = np.zeros(self.num_joints)
+        lim = self.joint_limits
+        for j in range(self.num_tubes, self.num_joints):
+            q[j] = 0.5 * (lim[j, 0] + lim[j, 1])
+        return q
+
+    def random_joints(self, count: int, rng: Optional[np.random.Generator] = None) -> np.ndarray:
+        """Uniform random joints: rotations in [-pi, pi] (or their limits), translations in limits."""
+        rng = rng or np.random.default_rng()
+        lim = self.joint_limits
+        lo = np.where(np.isinf(lim[:, 0]), -math.pi, lim[:, 0])
+        hi = np.where(np.isinf(lim[:, 1]), math.pi, lim[:, 1])
+        return lo + (hi - lo) * rng.random((count, self.num_joints))
+
+    # --- input checks ----------------------------------------------------
+    def _joints(self, q: ArrayLike, check_limits: bool) -> np.ndarray:
+        try:
+            arr = np.ascontiguousarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"joints must be {self.num_joints} numbers, got {q!r}") from None
+        if arr.shape != (self.num_joints,):
+            raise ValueError(
+                f"expected {self.num_joints} joint values ({', '.join(self.joint_names)}), "
+                f"got shape {arr.shape}"
+            )
+        err = self.core.check_joints(arr, check_limits)
+        if err:
+            raise ValueError(err)
+        return arr
+
+    def _matrix(self, a: ArrayLike, cols: int, what: str) -> np.ndarray:
+        try:
+            arr = np.ascontiguousarray(a, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be numbers") from None
+        if arr.ndim == 1 and cols == 0 and arr.size == 0:
+            arr = arr.reshape(0, 0)
+        if arr.ndim != 2 or arr.shape[1] != cols:
+            raise ValueError(f"{what} must have shape (N, {cols}), got {arr.shape}")
+        return arr
+
+    def tip_arc_length(self, q: ArrayLike) -> float:
+        """Arc length s_max of the tip (the furthest distal end) for joints q."""
+        _, offsets, _ = self.core.place(self._joints(q, False))
+        tubes = self.core.description.tubes
+        return float(max(offsets[i] + tubes[i].length for i in range(self.num_tubes)))
+
+    # --- kinematics ------------------------------------------------------
+    def fk(
+        self,
+        q: ArrayLike,
+        *,
+        twist_guess: Optional[ArrayLike] = None,
+        settings: Optional[FKSettings] = None,
+        check_limits: bool = True,
+    ) -> FKResult:
+        """Forward kinematics (boundary-value problem) for joints q.
+
+        ``twist_guess`` (one value per tube, e.g. ``previous.twist``) warm-starts
+        Newton; the default starts from untwisted tubes.
+        """
+        arr = self._joints(q, check_limits)
+        guess = None
+        if twist_guess is not None:
+            guess = np.ascontiguousarray(twist_guess, dtype=float)
+        solver = _core.ForwardKinematics(self.core, settings or FKSettings())
+        return _fk_result(solver.solve(arr, guess))
+
+    def fk_batch(
+        self,
+        q: ArrayLike,
+        *,
+        warm_start: bool = False,
+        settings: Optional[FKSettings] = None,
+        check_limits: bool = True,
+    ) -> FKBatch:
+        """Forward kinematics for every row of q (N x num_joints).
+
+        With ``warm_start`` each row starts from the previous row's solution
+        (for trajectories); otherwise every row starts cold.
+        """
+        arr = self._matrix(q, self.num_joints, "joint array")
+        out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits)
+        return FKBatch(**out)
+
+    def tip_ivp(
+        self,
+        psi: ArrayLike,
+        translations: Optional[ArrayLike] = None,
+        *,
+        settings: Optional[IntegrationSettings] = None,
+    ) -> TipBatch:
+        """Tip initial-value solves of the reduced model (paper III.A).
+
+        ``psi``: distal-end angles psi_2..psi_n relative to tube 1, shape (N, n-1)
+        (or one row). ``translations``: the free translation joints' offsets d
+        (relative to tube 1), shape (N, n_free); default zeros.
+        """
+        u = self.num_tubes - 1
+        nf = self.core.num_free_translations
+        psi_arr = np.asarray(psi, dtype=float)
+        if psi_arr.ndim <= 1:
+            psi_arr = psi_arr.reshape(1, u)
+        psi_arr = self._matrix(psi_arr, u, "distal angle array")
+        if translations is None:
+            tr = np.zeros((psi_arr.shape[0], nf))
+        else:
+            tr = np.asarray(translations, dtype=float)
+            if tr.ndim <= 1:
+                tr = tr.reshape(1, nf) if tr.size == nf else tr
+            tr = self._matrix(tr, nf, "translation array")
+        out = _core.tip_ivp_batch(self.core, settings or IntegrationSettings(), psi_arr, tr)
+        return TipBatch(**out)
+
+    def shape(
+        self,
+        q: ArrayLike,
+        s: Optional[ArrayLike] = None,
+        *,
+        num: int = 200,
+        settings: Optional[FKSettings] = None,
+        check_limits: bool = True,
+    ) -> Shape:
+        """Backbone frames at arc lengths ``s`` (default: ``num`` points from 0 to the tip)."""
+        arr = self._joints(q, check_limits)
+        if s is None:
+            if num < 2:
+                raise ValueError(f"num must be >= 2, got {num}")
+            s = np.linspace(0.0, self.tip_arc_length(arr), num)
+        try:
+            s_arr = np.ascontiguousarray(s, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError("arc lengths s must be numbers") from None
+        out = _core.shape(self.core, settings or FKSettings(), arr, s_arr)
+        return Shape(
+            s=s_arr,
+            position=out["position"],
+            rotation=out["rotation"],
+            theta=out["theta"],
+            present=out["present"],
+            offsets=out["offsets"],
+            fk=_fk_result(out["fk"]),
+        )
+
+
+def _fk_result(d: dict) -> FKResult:
+    return FKResult(
+        position=d["position"],
+        rotation=d["rotation"],
+        converged=bool(d["converged"]),
+        iterations=int(d["iterations"]),
+        residual=float(d["residual"]),
+        twist=d["twist"],
+    )

@@ -53,10 +53,11 @@ inline Mat3 hat(const Vec3& w) {
 inline Transform exp_se3(const Vec3& w, const Vec3& v) {
   const double t2 = w.squaredNorm();
   double a, b, c;  // sin t / t, (1 - cos t) / t^2, (t - sin t) / t^3
-  if (t2 < 1e-6) {
-    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0));
-    b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0));
-    c = 1.0 / 6.0 - t2 / 120.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0));
+  if (t2 < 1e-2) {
+    // Series: the closed forms lose digits to cancellation for small angles.
+    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)));
+    b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0)));
+    c = 1.0 / 6.0 - t2 / 120.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0 * (1.0 - t2 / 110.0)));
   } else {
     const double t = std::sqrt(t2);
     double s, co;

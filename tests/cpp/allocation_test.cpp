@@ -1,0 +1,51 @@
+// The hot paths allocate nothing: global operator new is counted around them.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "test_robots.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+TEST(Allocation, TipIVPAndForwardKinematicsAllocateNothing) {
+  Robot r = dupont2010();
+  TipSolver tips(r);
+  ForwardKinematics fk(r);
+  TipSolution sol;
+  double d[3] = {0.0, 0.0, -0.05};
+  tips.set_offsets(d);
+  const double warmup[5] = {0.1, 0.2, 0.3, 0.0, -0.05};
+  fk.solve(warmup);
+
+  const long before = g_allocations.load();
+  for (int k = 0; k < 100; ++k) {
+    d[2] = -0.02 - 0.0005 * k;  // new offsets: the segment table is rebuilt in place
+    tips.set_offsets(d);
+    const double psi[3] = {0.0, 0.01 * k, -0.02 * k};
+    tips.solve(psi, kTipShape | kTipSensitivity, sol);
+    const double q[5] = {0.01 * k, 1.0 - 0.01 * k, 2.0, 0.0001 * k, -0.02 - 0.0005 * k};
+    fk.solve(q);
+    fk.solve_warm(q);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  // The counter works: an allocation is seen.
+  auto* probe = new int(3);
+  EXPECT_EQ(g_allocations.load() - before, 1);
+  delete probe;
+}

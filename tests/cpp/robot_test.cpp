@@ -1,0 +1,142 @@
+#include "ctrkit/robot.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+// The message of the std::invalid_argument thrown for description d.
+std::string error_of(const RobotDescription& d) {
+  try {
+    Robot r(d);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Robot, Dupont2010JointLayout) {
+  Robot r = dupont2010();
+  EXPECT_EQ(r.num_tubes(), 3);
+  EXPECT_EQ(r.num_joints(), 5);
+  EXPECT_EQ(r.joint_name(0), "theta1");
+  EXPECT_EQ(r.joint_name(3), "l1");
+  EXPECT_EQ(r.joint_name(4), "l2");  // unnamed translation joints are l1, l2, ...
+  EXPECT_EQ(r.base_translation(), 0);
+  ASSERT_EQ(r.num_free_translations(), 1);
+  EXPECT_NEAR(r.tube(2).length(), 0.243, 1e-15);
+}
+
+TEST(Robot, PlaceFollowsMODELConventions) {
+  Robot r = dupont2010();
+  const double q[5] = {0.1, 0.2, 0.3, 0.02, -0.05};
+  TubePlacement p;
+  r.place(q, p);
+  EXPECT_DOUBLE_EQ(p.l1, 0.02);
+  EXPECT_DOUBLE_EQ(p.offset[0], 0.0);
+  EXPECT_DOUBLE_EQ(p.offset[1], 0.0);    // tube 2 moves with tube 1
+  EXPECT_DOUBLE_EQ(p.offset[2], -0.05);  // l3 is d_3, relative to tube 1
+  EXPECT_DOUBLE_EQ(p.theta[2], 0.3);
+  double d[3];
+  const double free_value = -0.03;
+  r.reduced_offsets(&free_value, d);
+  EXPECT_DOUBLE_EQ(d[2], -0.03);
+  EXPECT_DOUBLE_EQ(d[1], 0.0);
+}
+
+TEST(Robot, BaseReferencedTranslationIsRelativeToL1) {
+  RobotDescription d;
+  d.tubes = {tube({section(0.1, 0.2, 1.0)}), tube({section(0.2, 0.1, 0.5)})};
+  d.translations = {translation({0}, false, 0.0, 0.1), translation({1}, false, -0.1, 0.1)};
+  Robot r(d);
+  const double q[4] = {0, 0, 0.03, 0.01};
+  TubePlacement p;
+  r.place(q, p);
+  EXPECT_DOUBLE_EQ(p.offset[1], 0.01 - 0.03);
+}
+
+TEST(Robot, CheckJoints) {
+  Robot r = dupont2010();
+  const double ok[5] = {100.0, -7.0, 3.0, 0.0, -0.018};
+  EXPECT_EQ(r.check_joints(ok, 5), "");
+  const double out[5] = {0, 0, 0, 0, -0.1};
+  EXPECT_NE(r.check_joints(out, 5).find("l2 = -0.1 is outside its limits"), std::string::npos);
+  EXPECT_EQ(r.check_joints(out, 5, /*enforce_limits=*/false), "");
+  const double nan[5] = {0, std::nan(""), 0, 0, -0.02};
+  EXPECT_NE(r.check_joints(nan, 5).find("theta2 must be finite"), std::string::npos);
+  EXPECT_NE(r.check_joints(ok, 4).find("expected 5 joint values, got 4"), std::string::npos);
+}
+
+TEST(Robot, ValidationNamesTheField) {
+  RobotDescription d = dupont2010_description();
+  d.tubes[1].sections[0].length = -0.01;
+  EXPECT_NE(error_of(d).find("tube 2, section 1: length must be a finite number > 0, got -0.01"),
+            std::string::npos)
+      << error_of(d);
+
+  d = dupont2010_description();
+  d.tubes[2].sections[1].bending_stiffness = 0.0;
+  EXPECT_NE(error_of(d).find("tube 3, section 2: bending stiffness"), std::string::npos);
+
+  d = dupont2010_description();
+  d.tubes[0].sections[0].curvature = std::numeric_limits<double>::infinity();
+  EXPECT_NE(error_of(d).find("tube 1, section 1: curvature must be finite"), std::string::npos);
+
+  d = dupont2010_description();
+  d.tubes[0].inner_diameter = 3e-3;
+  EXPECT_NE(error_of(d).find("tube 1: inner diameter"), std::string::npos);
+
+  d = dupont2010_description();
+  d.tubes[2].outer_diameter = 2.0e-3;  // tube 2's ID is 1.97 mm
+  EXPECT_NE(error_of(d).find("tube 3: outer diameter 0.002 m does not fit inside tube 2"),
+            std::string::npos)
+      << error_of(d);
+
+  d = dupont2010_description();
+  d.translations[1].lower = 0.0;
+  d.translations[1].upper = -0.01;
+  EXPECT_NE(error_of(d).find("joints.translations[2]: lower limit 0 is above upper limit -0.01"),
+            std::string::npos);
+
+  d = dupont2010_description();
+  d.translations[1].tubes = {1};  // tube 2 is already in the l1 group
+  EXPECT_NE(error_of(d).find("already moved"), std::string::npos);
+
+  d = dupont2010_description();
+  d.translations[0].relative_to_tube1 = true;
+  EXPECT_NE(error_of(d).find("cannot be relative to tube 1"), std::string::npos);
+
+  d = dupont2010_description();
+  d.translations[1].tubes = {5};
+  EXPECT_NE(error_of(d).find("tube 6 does not exist"), std::string::npos);
+
+  d = dupont2010_description();
+  d.tubes.clear();
+  EXPECT_NE(error_of(d).find("at least one tube"), std::string::npos);
+
+  d = dupont2010_description();
+  d.tubes.assign(kMaxTubes + 1, d.tubes[2]);
+  EXPECT_NE(error_of(d).find("at most"), std::string::npos);
+
+  d = dupont2010_description();
+  d.translations[0].name = "theta2";
+  EXPECT_NE(error_of(d).find("'theta2' is used twice"), std::string::npos);
+
+  d = dupont2010_description();
+  d.rotations.resize(2);
+  EXPECT_NE(error_of(d).find("one entry per tube"), std::string::npos);
+
+  d = dupont2010_description();
+  d.ik_gamma = -1.0;
+  EXPECT_NE(error_of(d).find("ik_gamma"), std::string::npos);
+}

@@ -1,0 +1,167 @@
+#include "ctrkit/tip_ivp.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+// Planar chain of arcs in the x-z plane: (curvature, length) pieces from s = 0.
+struct Planar {
+  double x = 0, z = 0, phi = 0;  // phi: tangent angle from +z toward +x
+  void arc(double kappa, double len) {
+    if (kappa == 0.0) {
+      x += len * std::sin(phi);
+      z += len * std::cos(phi);
+    } else {
+      x += (std::cos(phi) - std::cos(phi + kappa * len)) / kappa;
+      z += (std::sin(phi + kappa * len) - std::sin(phi)) / kappa;
+      phi += kappa * len;
+    }
+  }
+};
+
+TipSolution solve(const Robot& r, const double* d, const double* psi,
+                  IntegrationSettings s = IntegrationSettings(), unsigned out = kTipShape) {
+  TipSolver solver(r, s);
+  solver.set_offsets(d);
+  TipSolution sol;
+  solver.solve(psi, out, sol);
+  return sol;
+}
+
+}  // namespace
+
+TEST(TipIVP, SingleTubeIsAnArc) {
+  const double L = 0.1, R = 0.2;
+  Robot r = single_arc(L, R);
+  const double d[1] = {0.0};
+  for (double psi : {0.0, 1.0, -2.5}) {
+    const TipSolution sol = solve(r, d, &psi);
+    EXPECT_NEAR(sol.tip.p.x(), R * (1 - std::cos(L / R)), 1e-15);
+    EXPECT_NEAR(sol.tip.p.y(), 0.0, 1e-15);
+    EXPECT_NEAR(sol.tip.p.z(), R * std::sin(L / R), 1e-15);
+    EXPECT_NEAR(sol.tip.R(0, 2), std::sin(L / R), 1e-15);
+    EXPECT_NEAR(sol.proximal[0], psi, 1e-15);  // no coupling, no twist
+  }
+}
+
+TEST(TipIVP, AlignedDupont2010IsAChainOfArcs) {
+  Robot r = dupont2010();
+  for (double d3 : {-0.018, -0.036, -0.06, -0.075}) {
+    const double d[3] = {0.0, 0.0, d3};
+    const double psi[3] = {0.0, 0.0, 0.0};
+    const TipSolution sol = solve(r, d, psi);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(sol.alpha[i], 0.0, 1e-15);
+    // Closed form: u_b = sum k kappa / sum k on each piece between breaks.
+    const double k1 = 1.0, k2 = 1.53;
+    const double c1 = 1 / 0.242, c2 = 1 / 0.260, c3 = 1 / 0.035;
+    const double curved3 = d3 + 0.186, end3 = d3 + 0.243;
+    double breaks[] = {0.0, 0.018, 0.150, 0.168, curved3, end3};
+    std::sort(std::begin(breaks), std::end(breaks));
+    Planar arc;
+    for (int k = 0; k + 1 < 6; ++k) {
+      const double a = breaks[k], b = breaks[k + 1], m = 0.5 * (a + b);
+      if (b - a < 1e-12) continue;
+      double num = 0, den = 0;
+      if (m < 0.150) { num += k1 * c1; den += k1; }
+      if (m < 0.168) { num += m > 0.018 ? k2 * c2 : 0.0; den += k2; }
+      if (m < end3) {
+        const bool curved = m > curved3;
+        num += curved ? 0.07 * c3 : 0.0;
+        den += curved ? 0.07 : 0.21;
+      }
+      arc.arc(num / den, b - a);
+    }
+    EXPECT_NEAR(sol.tip.p.x(), arc.x, 1e-12) << d3;
+    EXPECT_NEAR(sol.tip.p.y(), 0.0, 1e-15);
+    EXPECT_NEAR(sol.tip.p.z(), arc.z, 1e-12) << d3;
+    EXPECT_NEAR(std::atan2(sol.tip.R(0, 2), sol.tip.R(2, 2)), arc.phi, 1e-12) << d3;
+  }
+  // MODEL.md: about 126 degrees of total bend at l3 = -18 mm.
+  const double d[3] = {0.0, 0.0, -0.018}, psi[3] = {0, 0, 0};
+  const TipSolution sol = solve(r, d, psi);
+  EXPECT_NEAR(std::acos(sol.tip.R(2, 2)) * 180 / M_PI, 126.0, 0.5);
+}
+
+TEST(TipIVP, StraightTubesGiveAStraightLine) {
+  RobotDescription desc;
+  desc.tubes = {tube({section(0.1, 0.0, 1.0)}), tube({section(0.2, 0.0, 0.3)})};
+  Robot r(desc);
+  const double d[2] = {0.0, -0.03}, psi[2] = {0.0, 2.0};
+  const TipSolution sol = solve(r, d, psi);
+  EXPECT_NEAR(sol.tip.p.x(), 0.0, 1e-16);
+  EXPECT_NEAR(sol.tip.p.y(), 0.0, 1e-16);
+  EXPECT_NEAR(sol.tip.p.z(), 0.17, 1e-15);
+  EXPECT_NEAR(sol.alpha[1], 2.0, 1e-15);
+}
+
+// Halving the step divides the error by about 2^4 (RK4 + fourth-order Magnus).
+TEST(TipIVP, ConvergesAtFourthOrder) {
+  const double L = 0.128;
+  Robot r = two_arcs(L, 0.1, 1.0, L, 0.08, 1.2);
+  const double d[2] = {0.0, 0.0}, psi[2] = {0.0, 2.0};
+  IntegrationSettings ref;
+  ref.max_turn = 2.0;
+  ref.max_step = L / 2048;
+  const TipSolution exact = solve(r, d, psi, ref);
+  double prev_p = 0, prev_a = 0;
+  std::printf("  steps   tip error (m)   ratio   alpha error (rad)   ratio\n");
+  for (int steps = 4; steps <= 64; steps *= 2) {
+    IntegrationSettings s;
+    s.max_turn = 2.0;
+    s.max_step = L / steps;
+    const TipSolution sol = solve(r, d, psi, s);
+    const double ep = (sol.tip.p - exact.tip.p).norm();
+    const double ea = std::fabs(sol.alpha[1] - exact.alpha[1]);
+    std::printf("  %5d   %.3e       %5.1f   %.3e           %5.1f\n", steps, ep,
+                prev_p > 0 ? prev_p / ep : 0.0, ea, prev_a > 0 ? prev_a / ea : 0.0);
+    if (prev_p > 0) {
+      EXPECT_GT(prev_p / ep, 12.0) << steps;
+      EXPECT_LT(prev_p / ep, 20.0) << steps;
+      EXPECT_GT(prev_a / ea, 12.0) << steps;
+      EXPECT_LT(prev_a / ea, 20.0) << steps;
+    }
+    prev_p = ep;
+    prev_a = ea;
+  }
+}
+
+TEST(TipIVP, SensitivitiesMatchFiniteDifferences) {
+  Robot r = dupont2010();
+  const double d[3] = {0.0, 0.0, -0.07};
+  const double psi[3] = {0.0, 1.1, -2.3};
+  TipSolver solver(r);
+  solver.set_offsets(d);
+  TipSolution sol;
+  solver.solve(psi, kTipSensitivity, sol);
+  const double h = 1e-6;
+  for (int k = 0; k < 3; ++k) {
+    double pp[3] = {psi[0], psi[1], psi[2]}, pm[3] = {psi[0], psi[1], psi[2]};
+    pp[k] += h;
+    pm[k] -= h;
+    TipSolution a, b;
+    solver.solve(pp, kTipTorsionOnly, a);
+    solver.solve(pm, kTipTorsionOnly, b);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(sol.dproximal[i][k], (a.proximal[i] - b.proximal[i]) / (2 * h), 1e-8)
+          << i << "," << k;
+  }
+}
+
+TEST(TipIVP, OnlyAngleDifferencesMatter) {
+  Robot r = dupont2010();
+  const double d[3] = {0.0, 0.0, -0.05};
+  const double a[3] = {0.0, 0.7, 1.9}, b[3] = {5.0, 5.7, 6.9};
+  const TipSolution sa = solve(r, d, a), sb = solve(r, d, b);
+  EXPECT_NEAR(sa.alpha[1], sb.alpha[1], 1e-12);
+  EXPECT_NEAR(sa.alpha[2], sb.alpha[2], 1e-12);
+  EXPECT_LT((sa.tip.p - sb.tip.p).norm(), 1e-14);
+  EXPECT_NEAR(sb.proximal[0] - sa.proximal[0], 5.0, 1e-12);
+}

@@ -2,6 +2,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <chrono>
 #include <optional>
 #include <vector>
 
@@ -68,8 +69,10 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   OutArray residual = new_array({rows}), twist = new_array({rows, n});
   auto converged = new_array_of<bool>({rows});
   auto iterations = new_array_of<int>({rows});
+  double seconds = 0.0;
   {
     nb::gil_scoped_release release;
+    const auto t0 = std::chrono::steady_clock::now();
     ForwardKinematics fk(robot, settings);
     for (size_t r = 0; r < rows; ++r) {
       const FKResult& res =
@@ -80,6 +83,7 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
       iterations.data()[r] = res.iterations;
       for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
     }
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   nb::dict d;
   d["position"] = position;
@@ -88,6 +92,7 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   d["iterations"] = iterations;
   d["residual"] = residual;
   d["twist"] = twist;
+  d["seconds"] = seconds;  // the C++ loop alone, for overhead measurements
   return d;
 }
 
@@ -110,8 +115,10 @@ nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, 
                                   ": translations must be finite");
   OutArray alpha = new_array({rows, n - 1}), position = new_array({rows, 3}),
            rotation = new_array({rows, 3, 3});
+  double seconds = 0.0;
   {
     nb::gil_scoped_release release;
+    const auto t0 = std::chrono::steady_clock::now();
     TipSolver solver(robot, settings);
     TipSolution sol;
     double full[kMaxTubes];
@@ -123,11 +130,13 @@ nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, 
       for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
       copy_transform(sol.tip, position.data() + 3 * r, rotation.data() + 9 * r);
     }
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   nb::dict d;
   d["alpha"] = alpha;
   d["position"] = position;
   d["rotation"] = rotation;
+  d["seconds"] = seconds;
   return d;
 }
 

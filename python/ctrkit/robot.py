@@ -72,6 +72,7 @@ class FKBatch:
     iterations: np.ndarray  #: (N,) int
     residual: np.ndarray  #: (N,), rad
     twist: np.ndarray  #: (N, n_tubes), rad
+    seconds: float = 0.0  #: time spent in the C++ loop
 
     @property
     def tangent(self) -> np.ndarray:
@@ -85,6 +86,7 @@ class TipBatch:
     alpha: np.ndarray  #: input angles alpha_2..n(0), (N, n-1), rad
     position: np.ndarray  #: tip position in the reduced frame, (N, 3), m
     rotation: np.ndarray  #: tip frame (N, 3, 3)
+    seconds: float = 0.0  #: time spent in the C++ loop
 
     @property
     def tangent(self) -> np.ndarray:

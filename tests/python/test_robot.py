@@ -1,0 +1,118 @@
+"""The Python API: shapes, dtypes, batch = single, warm starts, input errors."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ctrkit
+
+CHECK = [0.0, 0.0, 0.0, 0.0, -0.018]
+
+
+def test_fk_check_configuration_is_planar_and_bends_126_degrees(dupont):
+    res = dupont.fk(CHECK)
+    assert res.converged and res.iterations == 0
+    assert res.position.shape == (3,) and res.rotation.shape == (3, 3)
+    assert abs(res.position[1]) < 1e-15
+    bend = math.degrees(math.acos(res.tangent[2]))
+    assert 125.5 < bend < 126.5
+    assert np.allclose(res.rotation.T @ res.rotation, np.eye(3), atol=1e-14)
+    j = res.to_json()
+    assert set(j) == {"position", "tangent", "rotation", "converged", "iterations"}
+
+
+def test_batch_equals_single_calls(niti4):
+    q = niti4.random_joints(12, np.random.default_rng(0))
+    batch = niti4.fk_batch(q)
+    assert batch.position.shape == (12, 3) and batch.rotation.shape == (12, 3, 3)
+    assert batch.converged.dtype == bool and batch.iterations.dtype.kind == "i"
+    for k in range(12):
+        single = niti4.fk(q[k])
+        assert np.allclose(single.position, batch.position[k], atol=1e-14)
+        assert np.allclose(single.rotation, batch.rotation[k], atol=1e-13)
+
+
+def test_warm_start_follows_a_trajectory_with_fewer_iterations(dupont):
+    t = np.linspace(0, 1, 200)
+    q = np.column_stack([0.3 * t, 2.0 * t, -3.0 * t, 0.02 * t, -0.075 + 0.05 * t])
+    cold = dupont.fk_batch(q)
+    warm = dupont.fk_batch(q, warm_start=True)
+    assert np.allclose(cold.position, warm.position, atol=1e-12)
+    assert warm.iterations[1:].mean() < cold.iterations[1:].mean()
+    again = dupont.fk(q[50], twist_guess=warm.twist[49])
+    assert again.iterations <= 2
+
+
+def test_settings_change_accuracy_and_jacobian_method(dupont):
+    q = [0.2, 1.0, -2.0, 0.01, -0.06]
+    coarse = ctrkit.FKSettings()
+    coarse.integration.max_step = 0.2
+    coarse.integration.max_turn = 1.0
+    fd = ctrkit.FKSettings()
+    fd.jacobian = ctrkit.JacobianMethod.finite_difference
+    a, b, c = dupont.fk(q), dupont.fk(q, settings=coarse), dupont.fk(q, settings=fd)
+    assert 1e-9 < np.linalg.norm(a.position - b.position) < 1e-4
+    assert np.linalg.norm(a.position - c.position) < 1e-11
+
+
+def test_tip_ivp_batch_shapes_and_aligned_case(dupont):
+    tip = dupont.tip_ivp(np.zeros((3, 2)), [[-0.018], [-0.05], [-0.075]])
+    assert tip.alpha.shape == (3, 2) and tip.position.shape == (3, 3)
+    assert np.allclose(tip.alpha, 0.0, atol=1e-15)
+    fk = dupont.fk(CHECK)
+    assert np.allclose(tip.position[0], fk.position, atol=1e-15)
+    single = dupont.tip_ivp([0.5, 1.0], [-0.05])
+    assert single.alpha.shape == (1, 2)
+
+
+def test_shape_runs_from_base_to_tip(dupont):
+    q = [0.5, 1.0, -1.0, 0.02, -0.05]
+    shape = dupont.shape(q, num=50)
+    assert shape.position.shape == (50, 3)
+    assert np.allclose(shape.position[0], [0, 0, 0.02])
+    assert np.linalg.norm(shape.position[-1] - shape.fk.position) < 1e-8
+    assert shape.present[:, 2].all()  # tube 3 runs to the tip
+    assert shape.present[-1].tolist() == [False, False, True]
+    assert np.allclose(shape.offsets, [0, 0, -0.05])
+    assert dupont.tip_arc_length(q) == pytest.approx(0.193)
+
+
+@pytest.mark.parametrize(
+    "q, message",
+    [
+        ([0, 0, 0, 0], "expected 5 joint values"),
+        ([0, 0, 0, 0, -0.1], "joint l3 = -0.1 is outside its limits [-0.075, -0.018]"),
+        ([0, float("nan"), 0, 0, -0.02], "joint theta2 must be finite, got nan"),
+        ([0, 0, float("inf"), 0, -0.02], "joint theta3 must be finite, got inf"),
+        ([0, 0, 0, 1e300, -0.02], "joint l1 = 1e+300 is outside its limits"),
+        (["a", 0, 0, 0, 0], "joints must be 5 numbers"),
+        ([[0, 0, 0, 0, -0.02]], "expected 5 joint values"),
+    ],
+)
+def test_bad_joint_vectors_get_clear_errors(dupont, q, message):
+    with pytest.raises(ValueError) as info:
+        dupont.fk(q)
+    assert message in str(info.value)
+
+
+def test_bad_batches_get_clear_errors(dupont):
+    with pytest.raises(ValueError, match="shape"):
+        dupont.fk_batch(np.zeros((3, 4)))
+    q = np.tile(CHECK, (4, 1))
+    q[2, 4] = np.nan
+    with pytest.raises(ValueError, match="row 2: joint l3 must be finite"):
+        dupont.fk_batch(q)
+    with pytest.raises(ValueError, match="distal angle array"):
+        dupont.tip_ivp(np.zeros((2, 3)), np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="translations must be finite"):
+        dupont.tip_ivp(np.zeros((1, 2)), [[np.inf]])
+    with pytest.raises(ValueError, match="outside"):
+        dupont.shape(CHECK, [0.0, 1.0])
+    with pytest.raises(ValueError, match="twist guess must have 3 values"):
+        dupont.fk(CHECK, twist_guess=[0.0])
+
+
+def test_limits_can_be_waived_for_model_studies(dupont):
+    res = dupont.fk([0, 0, 0, 0, -0.2], check_limits=False)
+    assert res.converged

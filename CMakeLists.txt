@@ -8,6 +8,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+include(GNUInstallDirs)  # before any target uses CMAKE_INSTALL_INCLUDEDIR
+
 option(CTRKIT_BUILD_TESTS "Build the C++ tests (GoogleTest)" OFF)
 option(CTRKIT_BUILD_BENCHMARKS "Build the C++ benchmarks" OFF)
 option(CTRKIT_BUILD_PYTHON "Build the Python extension ctrkit._core" ${SKBUILD})
@@ -44,7 +46,6 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(ctrkit PRIVATE -Wall -Wextra -fno-math-errno)
 endif()
 
-include(GNUInstallDirs)
 if(NOT SKBUILD)
   include(CMakePackageConfigHelpers)
   install(TARGETS ctrkit EXPORT ctrkitTargets

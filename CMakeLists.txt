@@ -33,7 +33,14 @@ add_library(ctrkit
   src/tip_ivp.cpp
   src/forward_kinematics.cpp
   src/shape.cpp
+  src/tip_grid.cpp
+  src/json.cpp
+  src/robot_json.cpp
+  src/fourier_model.cpp
+  src/model_file.cpp
 )
+find_package(Threads REQUIRED)
+target_link_libraries(ctrkit PUBLIC Threads::Threads)
 add_library(ctrkit::ctrkit ALIAS ctrkit)
 target_include_directories(ctrkit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -1,3 +1,5 @@
-add_executable(bench_kinematics bench_kinematics.cpp)
-target_include_directories(bench_kinematics PRIVATE ${PROJECT_SOURCE_DIR}/tests/cpp)
-target_link_libraries(bench_kinematics PRIVATE ctrkit)
+foreach(name bench_kinematics bench_model)
+  add_executable(${name} ${name}.cpp)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/cpp)
+  target_link_libraries(${name} PRIVATE ctrkit)
+endforeach()

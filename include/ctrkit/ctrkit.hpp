@@ -3,9 +3,14 @@
 #pragma once
 
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/json.hpp"
 #include "ctrkit/lie_group.hpp"
 #include "ctrkit/model.hpp"
+#include "ctrkit/model_file.hpp"
 #include "ctrkit/robot.hpp"
+#include "ctrkit/robot_json.hpp"
 #include "ctrkit/segments.hpp"
 #include "ctrkit/shape.hpp"
+#include "ctrkit/tip_grid.hpp"
 #include "ctrkit/tip_ivp.hpp"

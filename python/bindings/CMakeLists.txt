@@ -8,6 +8,7 @@ nanobind_add_module(_core NB_STATIC
   module.cpp
   robot_bindings.cpp
   kinematics_bindings.cpp
+  model_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

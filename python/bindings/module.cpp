@@ -6,10 +6,12 @@ namespace nb = nanobind;
 namespace ctrkit::py {
 void bind_robot(nb::module_& m);
 void bind_kinematics(nb::module_& m);
+void bind_model(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
   m.doc() = "ctrkit C++ core (private; use the ctrkit package)";
   ctrkit::py::bind_robot(m);
   ctrkit::py::bind_kinematics(m);
+  ctrkit::py::bind_model(m);
 }

@@ -1,0 +1,41 @@
+// Model files (docs/model-format.md): a fitted FourierModel with the robot it was
+// fitted for, written by the Python package and read here without Python.
+//
+// Layout (little-endian): magic "CTRKMODL", uint32 version, uint32 flags,
+// uint64 header length H, uint64 payload length P, H bytes of JSON header,
+// P bytes of float64 coefficients, uint32 CRC-32 of everything before it.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/json.hpp"
+
+namespace ctrkit {
+
+inline constexpr std::uint32_t kModelFormatVersion = 1;
+
+/// A model file that cannot be used; the message starts with the file name.
+class ModelFileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// CRC-32 (IEEE 802.3, as zlib computes it).
+std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0);
+
+struct LoadedModel {
+  FourierModel model;
+  json::Value header;  ///< the whole JSON header (validation figures, fit settings)
+};
+
+/// Reads and checks a model file: magic, version, sizes, checksum, header, robot,
+/// basis, coefficients. Throws ModelFileError naming the problem.
+LoadedModel load_model_file(const std::string& path);
+
+/// Same, from bytes already in memory (`name` is used in messages).
+LoadedModel load_model_bytes(const std::string& bytes, const std::string& name);
+
+}  // namespace ctrkit

@@ -1,0 +1,424 @@
+#include "ctrkit/fourier_model.hpp"
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"  // the 4-wide helpers are internal and inlined
+#endif
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <utility>
+
+#include "ctrkit/fast_math.hpp"
+
+// The two inner kernels are compiled twice, for AVX2/FMA (x86-64-v3) and for the
+// baseline, and the loader picks one for the running CPU. The build stays portable.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define CTRKIT_MULTIVERSION __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define CTRKIT_MULTIVERSION
+#endif
+
+namespace ctrkit {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+
+// The innermost contraction: out0[i] = sum_b in[i][b] f[b] (and out1 with df when
+// non-null), for `outer` rows i, each row `len` entries of kOutputStride outputs.
+// This pass reads every coefficient of a block once and dominates the cost, so
+// it is written for the vector units: the 8 outputs are two 4-wide vectors, and
+// the b loop is unrolled with independent accumulators to hide FMA latency.
+typedef double v4 __attribute__((vector_size(32)));
+
+inline v4 load4(const double* p) {
+  v4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(double* p, v4 v) { std::memcpy(p, &v, sizeof v); }
+
+CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, int len,
+                                       const double* __restrict f, const double* __restrict df,
+                                       double* __restrict out0, double* __restrict out1) {
+  static_assert(kOutputStride == 8, "two 4-wide vectors per entry");
+  for (int i = 0; i < outer; ++i) {
+    const double* row = in + static_cast<long>(i) * len * kOutputStride;
+    v4 a0 = {0, 0, 0, 0}, a1 = a0, b0 = a0, b1 = a0, c0 = a0, c1 = a0, d0 = a0, d1 = a0;
+    int b = 0;
+    if (df != nullptr) {
+      for (; b + 1 < len; b += 2) {
+        const double* c = row + b * kOutputStride;
+        const v4 x0 = load4(c), x1 = load4(c + 4), y0 = load4(c + 8), y1 = load4(c + 12);
+        a0 += f[b] * x0;
+        a1 += f[b] * x1;
+        b0 += f[b + 1] * y0;
+        b1 += f[b + 1] * y1;
+        c0 += df[b] * x0;
+        c1 += df[b] * x1;
+        d0 += df[b + 1] * y0;
+        d1 += df[b + 1] * y1;
+      }
+      for (; b < len; ++b) {
+        const double* c = row + b * kOutputStride;
+        const v4 x0 = load4(c), x1 = load4(c + 4);
+        a0 += f[b] * x0;
+        a1 += f[b] * x1;
+        c0 += df[b] * x0;
+        c1 += df[b] * x1;
+      }
+      store4(out1 + i * kOutputStride, c0 + d0);
+      store4(out1 + i * kOutputStride + 4, c1 + d1);
+    } else {
+      for (; b + 3 < len; b += 4) {
+        const double* c = row + b * kOutputStride;
+        a0 += f[b] * load4(c);
+        a1 += f[b] * load4(c + 4);
+        b0 += f[b + 1] * load4(c + 8);
+        b1 += f[b + 1] * load4(c + 12);
+        c0 += f[b + 2] * load4(c + 16);
+        c1 += f[b + 2] * load4(c + 20);
+        d0 += f[b + 3] * load4(c + 24);
+        d1 += f[b + 3] * load4(c + 28);
+      }
+      for (; b < len; ++b) {
+        const double* c = row + b * kOutputStride;
+        a0 += f[b] * load4(c);
+        a1 += f[b] * load4(c + 4);
+      }
+      a0 += c0 + d0;
+      a1 += c1 + d1;
+    }
+    store4(out0 + i * kOutputStride, a0 + b0);
+    store4(out0 + i * kOutputStride + 4, a1 + b1);
+  }
+}
+
+// dst[k] += w * src[k].
+inline void axpy(double* dst, const double* src, double w, int count) {
+  for (int k = 0; k < count; ++k) dst[k] += w * src[k];
+}
+
+// Real Fourier basis [1, cos x, sin x, ..., cos qx, sin qx] and its derivative.
+void fourier_basis(double x, int q, double* f, double* df) {
+  double s1, c1;
+  fast_sincos(x, s1, c1);
+  f[0] = 1.0;
+  df[0] = 0.0;
+  double c = 1.0, s = 0.0;
+  for (int k = 1; k <= q; ++k) {
+    const double cn = c * c1 - s * s1;  // angle addition: exact to a few ulp for q <~ 50
+    s = s * c1 + c * s1;
+    c = cn;
+    f[2 * k - 1] = c;
+    f[2 * k] = s;
+    df[2 * k - 1] = -k * s;
+    df[2 * k] = k * c;
+  }
+}
+
+}  // namespace
+
+int TranslationBasis::num_blocks() const {
+  if (kind == Kind::kFourier) return 2 * order + 1;
+  int total = 0;
+  for (const auto& p : pieces) total += 2 * static_cast<int>(p.size());
+  return total;
+}
+
+int TranslationBasis::max_active() const { return kind == Kind::kFourier ? 2 * order + 1 : 4; }
+
+void TranslationBasis::validate(const std::string& where) const {
+  if (kind == Kind::kFourier) {
+    if (order < 0 || order > 64) throw std::invalid_argument(where + ": Fourier order must be in [0, 64]");
+    if (!(std::isfinite(wavelength) && wavelength > 0.0))
+      throw std::invalid_argument(where + ": wavelength must be a finite number > 0");
+    if (!std::isfinite(origin)) throw std::invalid_argument(where + ": origin must be finite");
+    return;
+  }
+  if (pieces.empty()) throw std::invalid_argument(where + ": a spline needs at least one piece");
+  for (size_t p = 0; p < pieces.size(); ++p) {
+    const auto& nodes = pieces[p];
+    if (nodes.size() < 2)
+      throw std::invalid_argument(where + ": every spline piece needs at least 2 nodes");
+    for (size_t k = 0; k < nodes.size(); ++k) {
+      if (!std::isfinite(nodes[k])) throw std::invalid_argument(where + ": spline nodes must be finite");
+      if (k > 0 && !(nodes[k] > nodes[k - 1]))
+        throw std::invalid_argument(where + ": spline nodes must increase");
+    }
+    if (p > 0 && pieces[p - 1].back() != nodes.front())
+      throw std::invalid_argument(where + ": consecutive spline pieces must share their boundary node");
+  }
+}
+
+int TranslationBasis::active(double x, int* block, double* w, double* dw) const {
+  if (kind == Kind::kFourier) {
+    const double omega = kTwoPi / wavelength;
+    double s1, c1;
+    fast_sincos(omega * (x - origin), s1, c1);
+    block[0] = 0;
+    w[0] = 1.0;
+    dw[0] = 0.0;
+    double c = 1.0, s = 0.0;
+    for (int k = 1; k <= order; ++k) {
+      const double cn = c * c1 - s * s1;
+      s = s * c1 + c * s1;
+      c = cn;
+      block[2 * k - 1] = 2 * k - 1;
+      block[2 * k] = 2 * k;
+      w[2 * k - 1] = c;
+      w[2 * k] = s;
+      dw[2 * k - 1] = -k * omega * s;
+      dw[2 * k] = k * omega * c;
+    }
+    return 2 * order + 1;
+  }
+  // Spline: the piece containing x (the end pieces extrapolate), then the interval.
+  size_t p = 0;
+  int offset = 0;
+  while (p + 1 < pieces.size() && x > pieces[p].back()) {
+    offset += 2 * static_cast<int>(pieces[p].size());
+    ++p;
+  }
+  const std::vector<double>& nodes = pieces[p];
+  const int m = static_cast<int>(nodes.size());
+  int k = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
+  k = std::min(std::max(k, 0), m - 2);
+  const double h = nodes[static_cast<size_t>(k + 1)] - nodes[static_cast<size_t>(k)];
+  const double t = (x - nodes[static_cast<size_t>(k)]) / h, u = 1.0 - t;
+  // s(x) = u y_k + t y_k+1 + h^2/6 [(u^3 - u) M_k + (t^3 - t) M_k+1]
+  block[0] = offset + k;
+  block[1] = offset + k + 1;
+  block[2] = offset + m + k;
+  block[3] = offset + m + k + 1;
+  w[0] = u;
+  w[1] = t;
+  w[2] = h * h / 6.0 * (u * u * u - u);
+  w[3] = h * h / 6.0 * (t * t * t - t);
+  dw[0] = -1.0 / h;
+  dw[1] = 1.0 / h;
+  dw[2] = -h / 6.0 * (3.0 * u * u - 1.0);
+  dw[3] = h / 6.0 * (3.0 * t * t - 1.0);
+  return 4;
+}
+
+FourierModel::FourierModel(Robot robot, FourierModelSpec spec, std::vector<double> coefficients)
+    : robot_(std::move(robot)), spec_(std::move(spec)), coef_(std::move(coefficients)) {
+  const int n = robot_.num_tubes();
+  if (static_cast<int>(spec_.angle_orders.size()) != n - 1)
+    throw std::invalid_argument("model has " + std::to_string(spec_.angle_orders.size()) +
+                                " angle orders, the robot needs " + std::to_string(n - 1));
+  if (static_cast<int>(spec_.translations.size()) != robot_.num_free_translations())
+    throw std::invalid_argument("model has " + std::to_string(spec_.translations.size()) +
+                                " translation bases, the robot needs " +
+                                std::to_string(robot_.num_free_translations()));
+  for (size_t i = 0; i < spec_.angle_orders.size(); ++i) {
+    const int q = spec_.angle_orders[i];
+    if (q < 0 || q > 64) throw std::invalid_argument("angle order must be in [0, 64]");
+    angle_size_ *= 2 * q + 1;
+  }
+  block_stride_.assign(spec_.translations.size(), 1);
+  for (size_t t = spec_.translations.size(); t-- > 0;) {
+    spec_.translations[t].validate("translation basis " + std::to_string(t + 1));
+    block_stride_[t] = num_blocks_;
+    num_blocks_ *= spec_.translations[t].num_blocks();
+  }
+  const size_t expected = static_cast<size_t>(num_blocks_) * angle_size_ * kOutputStride;
+  if (coef_.size() != expected)
+    throw std::invalid_argument("model needs " + std::to_string(expected) + " coefficients, got " +
+                                std::to_string(coef_.size()));
+  for (double c : coef_)
+    if (!std::isfinite(c)) throw std::invalid_argument("model coefficients must be finite");
+}
+
+FourierEvaluator::FourierEvaluator(const FourierModel& model) : model_(&model) {
+  const int na = model.num_angles(), nt = model.num_translations();
+  const auto& orders = model.spec().angle_orders;
+  const int inner = na > 0 ? 2 * orders.back() + 1 : 1;
+  slot_len_ = model.angle_basis_size() / inner * kOutputStride;
+  slots_.assign(static_cast<size_t>((1 + na + nt) * slot_len_), 0.0);
+  spare_.assign(slots_.size(), 0.0);
+  big_.assign(static_cast<size_t>(2 * slot_len_), 0.0);
+  int fsize = 0;
+  for (int q : orders) fsize += 2 * (2 * q + 1);
+  fourier_.assign(static_cast<size_t>(std::max(fsize, 1)), 0.0);
+  int act = 0;
+  for (const auto& b : model.spec().translations) act += b.max_active();
+  active_block_.assign(static_cast<size_t>(std::max(act, 1)), 0);
+  active_w_.assign(active_block_.size(), 0.0);
+  active_dw_.assign(active_block_.size(), 0.0);
+  jac_reduced_.assign(static_cast<size_t>(kModelOutputs * std::max(na + nt, 1)), 0.0);
+  const Robot& r = model.robot();
+  base_joint_ = r.base_translation() >= 0 ? r.num_tubes() + r.base_translation() : -1;
+  for (int k : r.free_translations()) {
+    free_joint_.push_back(r.num_tubes() + k);
+    free_relative_.push_back(r.description().translations[static_cast<size_t>(k)].relative_to_tube1);
+  }
+}
+
+// The tensor-product sum is contracted one angle at a time, last angle first:
+// the first pass reads each active coefficient block once (with the basis and,
+// for the Jacobian, its derivative); the translation weights then combine the
+// small results, and the remaining angles contract those. Slots hold the value
+// (0), d/d alpha_i (1 + i) and d/d translation t (1 + na + t).
+void FourierEvaluator::reduced(const double* alpha, const double* translation, double* out,
+                               double* jac) {
+  const FourierModel& m = *model_;
+  const int na = m.num_angles(), nt = m.num_translations(), ni = na + nt;
+  const int size = m.angle_basis_size();
+  const auto& orders = m.spec().angle_orders;
+  const bool want_jac = jac != nullptr;
+
+  double* fb = fourier_.data();  // per angle: f (len), then f' (len)
+  int offsets[kMaxTubes] = {}, lens[kMaxTubes] = {};
+  for (int i = 0, at = 0; i < na; ++i) {
+    lens[i] = 2 * orders[static_cast<size_t>(i)] + 1;
+    offsets[i] = at;
+    fourier_basis(alpha[i], orders[static_cast<size_t>(i)], fb + at, fb + at + lens[i]);
+    at += 2 * lens[i];
+  }
+  const int inner = na > 0 ? lens[na - 1] : 1;
+  const int outer = size / inner;
+  const int nslots = want_jac ? 1 + ni : 1;
+  std::fill(slots_.begin(), slots_.begin() + static_cast<long>(nslots) * slot_len_, 0.0);
+
+  int counts[kMaxTubes] = {}, starts[kMaxTubes] = {};
+  for (int t = 0, pos = 0; t < nt; ++t) {
+    starts[t] = pos;
+    counts[t] = m.spec().translations[static_cast<size_t>(t)].active(
+        translation[t], &active_block_[static_cast<size_t>(pos)], &active_w_[static_cast<size_t>(pos)],
+        &active_dw_[static_cast<size_t>(pos)]);
+    pos += counts[t];
+  }
+  int idx[kMaxTubes] = {};
+  const long block_len = static_cast<long>(size) * kOutputStride;
+  const double* coef = m.coefficients().data();
+  while (true) {
+    long block = 0;
+    double w = 1.0;
+    for (int t = 0; t < nt; ++t) {
+      const size_t a = static_cast<size_t>(starts[t] + idx[t]);
+      block += static_cast<long>(active_block_[a]) * m.block_strides()[static_cast<size_t>(t)];
+      w *= active_w_[a];
+    }
+    const double* src = coef + block * block_len;
+    const double* u0 = src;
+    if (na > 0) {
+      const double* f = fb + offsets[na - 1];
+      contract_last(src, outer, inner, f, want_jac ? f + inner : nullptr, big_.data(),
+                    big_.data() + slot_len_);
+      u0 = big_.data();
+    }
+    axpy(slots_.data(), u0, w, slot_len_);
+    if (want_jac) {
+      if (na > 0) axpy(slots_.data() + static_cast<long>(na) * slot_len_, big_.data() + slot_len_, w, slot_len_);
+      for (int d = 0; d < nt; ++d) {
+        double wd = 1.0;
+        for (int t = 0; t < nt; ++t) {
+          const size_t a = static_cast<size_t>(starts[t] + idx[t]);
+          wd *= t == d ? active_dw_[a] : active_w_[a];
+        }
+        axpy(slots_.data() + static_cast<long>(1 + na + d) * slot_len_, u0, wd, slot_len_);
+      }
+    }
+    int t = nt - 1;
+    while (t >= 0 && ++idx[t] == counts[t]) idx[t--] = 0;
+    if (t < 0) break;
+  }
+
+  // Remaining angles, last to first; the value slot also yields d/d alpha_k.
+  int rows = outer;
+  for (int k = na - 2; k >= 0; --k) {
+    const double* f = fb + offsets[k];
+    const int len = lens[k];
+    rows /= len;
+    for (int sl = 0; sl < nslots; ++sl) {
+      if (want_jac && sl == 1 + k) continue;  // produced from the value slot below
+      const double* in = slots_.data() + static_cast<long>(sl) * slot_len_;
+      double* o0 = spare_.data() + static_cast<long>(sl) * slot_len_;
+      const bool value = sl == 0 && want_jac;
+      contract_last(in, rows, len, f, value ? f + len : nullptr, o0,
+                    value ? spare_.data() + static_cast<long>(1 + k) * slot_len_ : nullptr);
+    }
+    std::swap(slots_, spare_);
+  }
+
+  const double* raw = slots_.data();
+  // Normalise the tangent; its Jacobian is projected: (I - t t^T) / |t~|.
+  const double tn = std::sqrt(raw[3] * raw[3] + raw[4] * raw[4] + raw[5] * raw[5]);
+  const double inv = tn > 0.0 ? 1.0 / tn : 0.0;
+  for (int o = 0; o < 3; ++o) {
+    out[o] = raw[o];
+    out[3 + o] = raw[3 + o] * inv;
+  }
+  if (!want_jac) return;
+  for (int i = 0; i < ni; ++i) {
+    const double* col = slots_.data() + static_cast<long>(1 + i) * slot_len_;
+    const double dot = out[3] * col[3] + out[4] * col[4] + out[5] * col[5];
+    for (int o = 0; o < 3; ++o) {
+      jac[o * ni + i] = col[o];
+      jac[(3 + o) * ni + i] = (col[3 + o] - out[3 + o] * dot) * inv;
+    }
+  }
+}
+
+void FourierEvaluator::joints(const double* q, double* out, double* jac) {
+  const FourierModel& m = *model_;
+  const Robot& r = m.robot();
+  const int na = m.num_angles(), nt = m.num_translations(), ni = na + nt;
+  const int nj = r.num_joints();
+  double alpha[kMaxTubes], trans[kMaxTubes];
+  for (int i = 0; i < na; ++i) alpha[i] = q[i + 1] - q[0];
+  const double l1 = base_joint_ >= 0 ? q[base_joint_] : 0.0;
+  for (int t = 0; t < nt; ++t)
+    trans[t] = free_relative_[static_cast<size_t>(t)] ? q[free_joint_[static_cast<size_t>(t)]]
+                                                      : q[free_joint_[static_cast<size_t>(t)]] - l1;
+  double red[kModelOutputs];
+  reduced(alpha, trans, red, jac != nullptr ? jac_reduced_.data() : nullptr);
+  // g0 = [Rz(theta_1), l_1 e_z] g1 (eq. 6).
+  double s, c;
+  fast_sincos(q[0], s, c);
+  auto rot = [&](const double* v, double* o) {
+    o[0] = c * v[0] - s * v[1];
+    o[1] = s * v[0] + c * v[1];
+    o[2] = v[2];
+  };
+  rot(red, out);
+  out[2] += l1;
+  rot(red + 3, out + 3);
+  if (jac == nullptr) return;
+  std::fill(jac, jac + kModelOutputs * nj, 0.0);
+  const double* jr = jac_reduced_.data();
+  for (int part = 0; part < 2; ++part) {  // position rows, then tangent rows
+    const int r0 = 3 * part;
+    // theta_1: rigid rotation (e_z x v) minus the shift of every alpha_i.
+    const double* v = out + r0;
+    double col[3] = {-v[1], v[0], 0.0};
+    for (int i = 0; i < na; ++i) {
+      double in[3] = {jr[(r0 + 0) * ni + i], jr[(r0 + 1) * ni + i], jr[(r0 + 2) * ni + i]}, o3[3];
+      rot(in, o3);
+      for (int k = 0; k < 3; ++k) {
+        jac[(r0 + k) * nj + i + 1] = o3[k];
+        col[k] -= o3[k];
+      }
+    }
+    for (int k = 0; k < 3; ++k) jac[(r0 + k) * nj + 0] = col[k];
+    double dl1[3] = {0.0, 0.0, part == 0 ? 1.0 : 0.0};
+    for (int t = 0; t < nt; ++t) {
+      double in[3] = {jr[(r0 + 0) * ni + na + t], jr[(r0 + 1) * ni + na + t],
+                      jr[(r0 + 2) * ni + na + t]},
+             o3[3];
+      rot(in, o3);
+      const int j = free_joint_[static_cast<size_t>(t)];
+      for (int k = 0; k < 3; ++k) {
+        jac[(r0 + k) * nj + j] += o3[k];
+        if (!free_relative_[static_cast<size_t>(t)]) dl1[k] -= o3[k];
+      }
+    }
+    if (base_joint_ >= 0)
+      for (int k = 0; k < 3; ++k) jac[(r0 + k) * nj + base_joint_] += dl1[k];
+  }
+}
+
+}  // namespace ctrkit

@@ -13,14 +13,11 @@ import sys
 from typing import Callable, Optional, Sequence
 
 from ._version import __version__
+from .cli_common import UsageError, parse_numbers
 
 # Options whose values may start with '-' (negative numbers): argparse would take
 # "-0.5,0,0" for an option, so such values are glued to their option first.
-_VALUE_OPTIONS = ("--joints",)
-
-
-class UsageError(Exception):
-    """Bad input from the user: reported on one line, exit status 2."""
+_VALUE_OPTIONS = ("--joints", "--position", "--tangent", "--seed", "--wavelength")
 
 
 def _glue_negative_values(argv: Sequence[str]) -> list[str]:
@@ -35,21 +32,6 @@ def _glue_negative_values(argv: Sequence[str]) -> list[str]:
             out.append(a)
             i += 1
     return out
-
-
-def parse_numbers(text: str, what: str) -> list[float]:
-    """'1,2.5,-3' -> [1.0, 2.5, -3.0]; a clear UsageError otherwise."""
-    values = []
-    for part in text.split(","):
-        part = part.strip()
-        try:
-            v = float(part)
-        except ValueError:
-            raise UsageError(f"{what}: {part!r} is not a number") from None
-        if not math.isfinite(v):
-            raise UsageError(f"{what}: {part!r} is not a finite number")
-        values.append(v)
-    return values
 
 
 def _load(robot_arg: str):
@@ -151,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default="dupont2010", metavar="ROBOT")
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=cmd_demo)
+
+    from .cli_fit import add_commands
+
+    add_commands(sub)
     return parser
 
 
@@ -163,7 +149,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     try:
         return func(args)
-    except (UsageError, RobotFileError, ValueError) as exc:
+    except (UsageError, RobotFileError, ValueError, OSError) as exc:
         print(f"ctrkit: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

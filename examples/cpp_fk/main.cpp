@@ -1,8 +1,11 @@
 // Forward kinematics of the dupont2010 robot from C++, with no Python involved.
 //   ./cpp_fk [theta1 theta2 theta3 l1 l3]
+//   ./cpp_fk --model FILE [joints...]   the saved real-time model (ctrkit fit) at the joints
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <vector>
 
 #include <ctrkit/ctrkit.hpp>
 
@@ -42,7 +45,32 @@ ctrkit::Robot make_dupont2010() {
 
 }  // namespace
 
+// Loads a model file written by `ctrkit fit` and prints its tip at the joints
+// (all digits, so that the Python and C++ evaluations can be compared).
+int evaluate_model(const char* path, int argc, char** argv) {
+  try {
+    const ctrkit::LoadedModel loaded = ctrkit::load_model_file(path);
+    const ctrkit::Robot& robot = loaded.model.robot();
+    std::vector<double> q(static_cast<size_t>(robot.num_joints()), 0.0);
+    if (argc != robot.num_joints()) {
+      std::fprintf(stderr, "cpp_fk: %s needs %d joint values\n", robot.name().c_str(), robot.num_joints());
+      return 2;
+    }
+    for (int i = 0; i < argc; ++i) q[static_cast<size_t>(i)] = std::atof(argv[i]);
+    ctrkit::FourierEvaluator evaluator(loaded.model);
+    double out[6];
+    evaluator.joints(q.data(), out, nullptr);
+    std::printf("model %s: position %.17g %.17g %.17g tangent %.17g %.17g %.17g\n", robot.name().c_str(),
+                out[0], out[1], out[2], out[3], out[4], out[5]);
+    return 0;
+  } catch (const ctrkit::ModelFileError& e) {
+    std::fprintf(stderr, "cpp_fk: %s\n", e.what());
+    return 2;
+  }
+}
+
 int main(int argc, char** argv) {
+  if (argc >= 3 && std::string(argv[1]) == "--model") return evaluate_model(argv[2], argc - 3, argv + 3);
   const ctrkit::Robot robot = make_dupont2010();
   double q[5] = {0.0, 0.0, 0.0, 0.0, -0.018};
   if (argc == 6)

@@ -6,6 +6,7 @@
 #include <new>
 
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/fourier_model.hpp"
 #include "test_robots.hpp"
 
 namespace {
@@ -23,7 +24,7 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 using namespace ctrkit;
 using namespace ctrkit::testing;
 
-TEST(Allocation, TipIVPAndForwardKinematicsAllocateNothing) {
+TEST(Allocation, HotPathsAllocateNothing) {
   Robot r = dupont2010();
   TipSolver tips(r);
   ForwardKinematics fk(r);
@@ -44,8 +45,24 @@ TEST(Allocation, TipIVPAndForwardKinematicsAllocateNothing) {
     fk.solve_warm(q);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
+
+  // The model evaluator, with and without the Jacobian.
+  TranslationBasis spline;
+  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
+  FourierModel model(r, FourierModelSpec{{3, 4}, {spline}},
+                     std::vector<double>(static_cast<size_t>(10 * 7 * 9 * kOutputStride), 0.01));
+  FourierEvaluator ev(model);
+  double out[6], jac[30];
+  const long before_model = g_allocations.load();
+  for (int k = 0; k < 100; ++k) {
+    const double q[5] = {0.01 * k, 1.0, 2.0, 0.01, -0.07 + 0.0005 * k};
+    ev.joints(q, out, nullptr);
+    ev.joints(q, out, jac);
+  }
+  EXPECT_EQ(g_allocations.load() - before_model, 0);
+  const long before_probe = g_allocations.load();
   // The counter works: an allocation is seen.
   auto* probe = new int(3);
-  EXPECT_EQ(g_allocations.load() - before, 1);
+  EXPECT_EQ(g_allocations.load() - before_probe, 1);
   delete probe;
 }

@@ -1,0 +1,170 @@
+#include "ctrkit/fourier_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+TranslationBasis spline(std::vector<std::vector<double>> pieces) {
+  TranslationBasis b;
+  b.kind = TranslationBasis::Kind::kSpline;
+  b.pieces = std::move(pieces);
+  return b;
+}
+
+TranslationBasis fourier(int order, double wavelength, double origin) {
+  TranslationBasis b;
+  b.kind = TranslationBasis::Kind::kFourier;
+  b.order = order;
+  b.wavelength = wavelength;
+  b.origin = origin;
+  return b;
+}
+
+FourierModel random_model(const Robot& robot, std::vector<int> orders,
+                          std::vector<TranslationBasis> bases, unsigned seed) {
+  FourierModelSpec spec{std::move(orders), std::move(bases)};
+  long size = 1, blocks = 1;
+  for (int q : spec.angle_orders) size *= 2 * q + 1;
+  for (const auto& b : spec.translations) blocks *= b.num_blocks();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N(0.0, 0.01);
+  std::vector<double> c(static_cast<size_t>(blocks * size * kOutputStride), 0.0);
+  for (size_t k = 0; k < c.size(); ++k)
+    if (k % kOutputStride < 6) c[k] = N(rng);
+  // A dominant constant tangent component keeps |t~| away from zero.
+  for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kOutputStride + 5)] += 1.0;
+  return FourierModel(robot, std::move(spec), std::move(c));
+}
+
+// d out / d x by central differences, for a function of `count` inputs.
+template <class F>
+std::vector<double> numeric_jacobian(F&& f, std::vector<double> x) {
+  const size_t n = x.size();
+  std::vector<double> jac(6 * n);
+  for (size_t i = 0; i < n; ++i) {
+    const double h = 1e-6;
+    double a[6], b[6];
+    x[i] += h;
+    f(x.data(), a);
+    x[i] -= 2 * h;
+    f(x.data(), b);
+    x[i] += h;
+    for (int o = 0; o < 6; ++o) jac[o * n + i] = (a[o] - b[o]) / (2 * h);
+  }
+  return jac;
+}
+
+void expect_jacobians_match(const std::vector<double>& analytic, const std::vector<double>& numeric) {
+  double scale = 0.0;
+  for (double v : numeric) scale = std::max(scale, std::fabs(v));
+  for (size_t k = 0; k < analytic.size(); ++k)
+    EXPECT_NEAR(analytic[k], numeric[k], 1e-6 * scale) << k;
+}
+
+}  // namespace
+
+TEST(FourierModel, ReducedJacobianMatchesCentralDifferences) {
+  Robot r = dupont2010();
+  FourierModel m = random_model(r, {3, 4}, {spline({{-0.075, -0.06, -0.045, -0.036}, {-0.036, -0.027, -0.018}})}, 1);
+  FourierEvaluator ev(m);
+  std::vector<double> x = {0.7, -2.1, -0.05};
+  double out[6];
+  std::vector<double> jac(18);
+  ev.reduced(x.data(), x.data() + 2, out, jac.data());
+  auto f = [&](const double* v, double* o) { ev.reduced(v, v + 2, o, nullptr); };
+  expect_jacobians_match(jac, numeric_jacobian(f, x));
+  EXPECT_NEAR(std::sqrt(out[3] * out[3] + out[4] * out[4] + out[5] * out[5]), 1.0, 1e-15);
+}
+
+TEST(FourierModel, JointJacobianMatchesCentralDifferences) {
+  for (const Robot& r : {dupont2010(), niti4()}) {
+    const int nf = r.num_free_translations();
+    std::vector<TranslationBasis> bases;
+    for (int t = 0; t < nf; ++t) bases.push_back(t == 0 ? fourier(2, 0.1, -0.1) : spline({{-0.12, -0.1, -0.06, -0.03}}));
+    std::vector<int> orders(static_cast<size_t>(r.num_tubes() - 1), 2);
+    FourierModel m = random_model(r, orders, bases, 7);
+    FourierEvaluator ev(m);
+    std::vector<double> q(static_cast<size_t>(r.num_joints()));
+    for (size_t j = 0; j < q.size(); ++j) q[j] = j < static_cast<size_t>(r.num_tubes()) ? 0.3 + 0.7 * j : -0.04 + 0.005 * j;
+    double out[6];
+    std::vector<double> jac(6 * q.size());
+    ev.joints(q.data(), out, jac.data());
+    auto f = [&](const double* v, double* o) { ev.joints(v, o, nullptr); };
+    expect_jacobians_match(jac, numeric_jacobian(f, q));
+  }
+}
+
+TEST(FourierModel, MatchesADirectSumOfTheTensorProduct) {
+  Robot r = dupont2010();
+  FourierModel m = random_model(r, {2, 3}, {fourier(2, 0.114, -0.075)}, 3);
+  FourierEvaluator ev(m);
+  const double a2 = 0.4, a3 = -1.3, d = -0.05;
+  double out[6];
+  ev.reduced(std::vector<double>{a2, a3}.data(), &d, out, nullptr);
+  auto basis = [](double x, int q) {
+    std::vector<double> f = {1.0};
+    for (int k = 1; k <= q; ++k) {
+      f.push_back(std::cos(k * x));
+      f.push_back(std::sin(k * x));
+    }
+    return f;
+  };
+  const auto f2 = basis(a2, 2), f3 = basis(a3, 3), fl = basis(2 * M_PI * (d + 0.075) / 0.114, 2);
+  double raw[6] = {};
+  const auto& c = m.coefficients();
+  for (size_t b = 0; b < fl.size(); ++b)
+    for (size_t i = 0; i < f2.size(); ++i)
+      for (size_t j = 0; j < f3.size(); ++j)
+        for (int o = 0; o < 6; ++o)
+          raw[o] += fl[b] * f2[i] * f3[j] * c[((b * f2.size() + i) * f3.size() + j) * kOutputStride + o];
+  const double tn = std::sqrt(raw[3] * raw[3] + raw[4] * raw[4] + raw[5] * raw[5]);
+  for (int o = 0; o < 3; ++o) {
+    EXPECT_NEAR(out[o], raw[o], 1e-14);
+    EXPECT_NEAR(out[3 + o], raw[3 + o] / tn, 1e-14);
+  }
+}
+
+TEST(FourierModel, SplineBasisInterpolatesAndIsContinuousAtKnots) {
+  const TranslationBasis b = spline({{0.0, 0.1, 0.2}, {0.2, 0.3}});
+  int block[4];
+  double w[4], dw[4];
+  // At a node only its value block has weight (1).
+  for (double x : {0.0, 0.1, 0.2, 0.3}) {
+    const int k = b.active(x, block, w, dw);
+    double total = 0;
+    for (int i = 0; i < k; ++i)
+      if (block[i] < 3 || (block[i] >= 6 && block[i] < 8)) total += w[i];
+    EXPECT_NEAR(total, 1.0, 1e-15) << x;
+  }
+  EXPECT_EQ(b.num_blocks(), 10);
+  // Just left and right of the knot 0.2 the value weights meet.
+  b.active(0.2 - 1e-12, block, w, dw);
+  EXPECT_EQ(block[1], 2);
+  EXPECT_NEAR(w[1], 1.0, 1e-10);
+  b.active(0.2 + 1e-12, block, w, dw);
+  EXPECT_EQ(block[0], 6);
+  EXPECT_NEAR(w[0], 1.0, 1e-10);
+}
+
+TEST(FourierModel, RejectsInconsistentSpecs) {
+  Robot r = dupont2010();
+  EXPECT_THROW(random_model(r, {2}, {fourier(1, 0.1, 0)}, 1), std::invalid_argument);
+  EXPECT_THROW(random_model(r, {2, 2}, {}, 1), std::invalid_argument);
+  EXPECT_THROW(random_model(r, {2, 2}, {spline({{0.0}})}, 1), std::invalid_argument);
+  EXPECT_THROW(random_model(r, {2, 2}, {spline({{0.0, 0.1}, {0.2, 0.3}})}, 1), std::invalid_argument);
+  EXPECT_THROW(random_model(r, {2, 2}, {fourier(1, -0.1, 0)}, 1), std::invalid_argument);
+  FourierModelSpec spec{{1, 1}, {fourier(1, 0.1, 0)}};
+  EXPECT_THROW(FourierModel(r, spec, std::vector<double>(10, 0.0)), std::invalid_argument);
+  std::vector<double> c(3 * 9 * kOutputStride, 0.0);
+  c[4] = NAN;
+  EXPECT_THROW(FourierModel(r, spec, c), std::invalid_argument);
+}

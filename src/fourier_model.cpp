@@ -26,31 +26,41 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 
 // The innermost contraction: out0[i] = sum_b in[i][b] f[b] (and out1 with df when
-// non-null), for `outer` rows i, each row `len` entries of kOutputStride outputs.
-// This pass reads every coefficient of a block once and dominates the cost, so
-// it is written for the vector units: the 8 outputs are two 4-wide vectors, and
-// the b loop is unrolled with independent accumulators to hide FMA latency.
+// non-null), for `outer` rows i, each row `len` entries of 6 outputs. This pass
+// reads every coefficient of a block once and dominates the cost, so it is
+// written for the vector units: the 6 outputs are a 4-wide and a 2-wide vector,
+// and the b loop is unrolled with independent accumulators to hide FMA latency.
 typedef double v4 __attribute__((vector_size(32)));
+typedef double v2 __attribute__((vector_size(16)));
 
 inline v4 load4(const double* p) {
   v4 v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
+inline v2 load2(const double* p) {
+  v2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
 inline void store4(double* p, v4 v) { std::memcpy(p, &v, sizeof v); }
+inline void store2(double* p, v2 v) { std::memcpy(p, &v, sizeof v); }
 
 CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, int len,
                                        const double* __restrict f, const double* __restrict df,
                                        double* __restrict out0, double* __restrict out1) {
-  static_assert(kOutputStride == 8, "two 4-wide vectors per entry");
+  static_assert(kOutputStride == 6, "a 4-wide and a 2-wide vector per entry");
+  constexpr int S = kOutputStride;
   for (int i = 0; i < outer; ++i) {
-    const double* row = in + static_cast<long>(i) * len * kOutputStride;
-    v4 a0 = {0, 0, 0, 0}, a1 = a0, b0 = a0, b1 = a0, c0 = a0, c1 = a0, d0 = a0, d1 = a0;
+    const double* row = in + static_cast<long>(i) * len * S;
+    v4 a0 = {0, 0, 0, 0}, b0 = a0, c0 = a0, d0 = a0;
+    v2 a1 = {0, 0}, b1 = a1, c1 = a1, d1 = a1;
     int b = 0;
     if (df != nullptr) {
       for (; b + 1 < len; b += 2) {
-        const double* c = row + b * kOutputStride;
-        const v4 x0 = load4(c), x1 = load4(c + 4), y0 = load4(c + 8), y1 = load4(c + 12);
+        const double* c = row + b * S;
+        const v4 x0 = load4(c), y0 = load4(c + S);
+        const v2 x1 = load2(c + 4), y1 = load2(c + S + 4);
         a0 += f[b] * x0;
         a1 += f[b] * x1;
         b0 += f[b + 1] * y0;
@@ -61,37 +71,38 @@ CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, i
         d1 += df[b + 1] * y1;
       }
       for (; b < len; ++b) {
-        const double* c = row + b * kOutputStride;
-        const v4 x0 = load4(c), x1 = load4(c + 4);
+        const double* c = row + b * S;
+        const v4 x0 = load4(c);
+        const v2 x1 = load2(c + 4);
         a0 += f[b] * x0;
         a1 += f[b] * x1;
         c0 += df[b] * x0;
         c1 += df[b] * x1;
       }
-      store4(out1 + i * kOutputStride, c0 + d0);
-      store4(out1 + i * kOutputStride + 4, c1 + d1);
+      store4(out1 + i * S, c0 + d0);
+      store2(out1 + i * S + 4, c1 + d1);
     } else {
       for (; b + 3 < len; b += 4) {
-        const double* c = row + b * kOutputStride;
+        const double* c = row + b * S;
         a0 += f[b] * load4(c);
-        a1 += f[b] * load4(c + 4);
-        b0 += f[b + 1] * load4(c + 8);
-        b1 += f[b + 1] * load4(c + 12);
-        c0 += f[b + 2] * load4(c + 16);
-        c1 += f[b + 2] * load4(c + 20);
-        d0 += f[b + 3] * load4(c + 24);
-        d1 += f[b + 3] * load4(c + 28);
+        a1 += f[b] * load2(c + 4);
+        b0 += f[b + 1] * load4(c + S);
+        b1 += f[b + 1] * load2(c + S + 4);
+        c0 += f[b + 2] * load4(c + 2 * S);
+        c1 += f[b + 2] * load2(c + 2 * S + 4);
+        d0 += f[b + 3] * load4(c + 3 * S);
+        d1 += f[b + 3] * load2(c + 3 * S + 4);
       }
       for (; b < len; ++b) {
-        const double* c = row + b * kOutputStride;
+        const double* c = row + b * S;
         a0 += f[b] * load4(c);
-        a1 += f[b] * load4(c + 4);
+        a1 += f[b] * load2(c + 4);
       }
       a0 += c0 + d0;
       a1 += c1 + d1;
     }
-    store4(out0 + i * kOutputStride, a0 + b0);
-    store4(out0 + i * kOutputStride + 4, a1 + b1);
+    store4(out0 + i * S, a0 + b0);
+    store2(out0 + i * S + 4, a1 + b1);
   }
 }
 

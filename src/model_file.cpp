@@ -92,7 +92,7 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
       throw fail("header version does not match the file version");
     Robot robot(robot_description_from_json(header.at("robot", "header")));
     FourierModelSpec spec = spec_from_header(header);
-    // The file holds 6 outputs per entry; memory pads them to kOutputStride.
+    // The file holds 6 outputs per entry; memory holds kOutputStride per entry.
     const std::size_t values = plen / 8;
     const double count = header.at("coefficients", "header").at("count", "coefficients").number("count");
     if (count != static_cast<double>(values))

@@ -26,5 +26,5 @@ cmake -S examples/cpp_fk -B build/example -G Ninja \
 cmake --build build/example
 ./build/example/cpp_fk
 
-echo "== Python tests"
-python -m pytest -q
+echo "== Python tests (with the C++ example, for the model-file round trip)"
+CTRKIT_CPP_EXAMPLE="$PWD/build/example/cpp_fk" python -m pytest -q

@@ -17,9 +17,10 @@
 
 namespace ctrkit {
 
-/// Number of outputs, and their stride in the coefficient array (padded for SIMD).
+/// Number of outputs, and their stride in the coefficient array (unpadded: the
+/// evaluation is bound by memory traffic, so every byte read counts).
 inline constexpr int kModelOutputs = 6;
-inline constexpr int kOutputStride = 8;
+inline constexpr int kOutputStride = 6;
 
 /// The basis of one free translation input.
 struct TranslationBasis {

@@ -21,3 +21,16 @@ def niti4():
 @pytest.fixture(scope="session")
 def twotube():
     return ctrkit.load_robot("twotube")
+
+
+@pytest.fixture(scope="session")
+def default_fit(dupont):
+    """The default model of dupont2010 (searched orders), fitted once per session."""
+    from ctrkit.fitting import fit_model
+
+    return fit_model(dupont)
+
+
+@pytest.fixture(scope="session")
+def model_file(default_fit, tmp_path_factory):
+    return default_fit.model.save(tmp_path_factory.mktemp("model") / "dupont2010.ctrkmodel")

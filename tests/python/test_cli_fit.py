@@ -1,0 +1,61 @@
+"""ctrkit fit / eval / plot-fit, as a user runs them."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+KEYS = {"position_mean_mm", "position_max_mm", "angle_mean_deg", "angle_max_deg"}
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_fit_paper_json(tmp_path):
+    out = run("fit", "dupont2010", "--paper", "-o", str(tmp_path / "paper.ctrkmodel"), "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["coefficients"] == 125 and data["seconds"] > 0
+    assert set(data["midpoint"]) == KEYS and set(data["random"]) == KEYS
+    assert (tmp_path / "paper.ctrkmodel").exists()
+
+
+def test_eval_and_plot_fit(model_file, tmp_path):
+    out = run("eval", str(model_file), "--joints", "0.3,1,2.5,0.01,-0.05", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == {"position", "tangent"}
+    human = run("eval", str(model_file), "--joints", "-0.3,1,2.5,0.01,-0.05")
+    assert "exact model differs by" in human.stdout
+    png = tmp_path / "fit.png"
+    out = run("plot-fit", str(model_file), "-o", str(png), "--samples", "100")
+    assert out.returncode == 0, out.stderr
+    assert png.stat().st_size > 10000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["fit", "dupont2010", "--order", "2"], "spline basis takes 2 angle orders"),
+    (["fit", "dupont2010", "--basis", "fourier"], "needs --order"),
+    (["fit", "dupont2010", "--order", "2,x"], "'x' is not a whole number"),
+    (["fit", "dupont2010", "--grid", "2"], "--grid must be in [4, 400]"),
+    (["fit", "dupont2010", "--wavelength", "0.1"], "applies to the fourier basis only"),
+    (["fit", "dupont2010", "--grid", "10", "--order", "2,2"], "misses the accuracy targets"),
+    (["eval", "missing.ctrkmodel", "--joints", "0"], "cannot read"),
+])
+def test_fit_errors_exit_2(args, message, tmp_path):
+    out = run(*args, cwd=tmp_path)
+    assert out.returncode == 2, out.stdout
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], out.stderr
+    assert not list(tmp_path.glob("*.ctrkmodel"))  # nothing written
+
+
+def test_eval_rejects_bad_joints_and_bad_files(model_file, tmp_path):
+    out = run("eval", str(model_file), "--joints", "0,0,0,0,-1")
+    assert out.returncode == 2 and "outside its limits" in out.stderr
+    bad = tmp_path / "bad.ctrkmodel"
+    bad.write_bytes(model_file.read_bytes()[:1000])
+    out = run("eval", str(bad), "--joints", "0,0,0,0,-0.02")
+    assert out.returncode == 2 and "truncated" in out.stderr

@@ -1,0 +1,111 @@
+"""Fitting: knots, the paper's model, the default model's accuracy, and refusals."""
+
+import numpy as np
+import pytest
+
+import ctrkit
+from ctrkit.fitting import (FitError, FitOptions, Targets, _spline_blocks, _spline_operator, fit_model,
+                            translation_knots, translation_nodes)
+from ctrkit.robot_file import parse_robot
+
+PAPER = Targets()
+
+
+def test_dupont2010_kink_is_where_tube3_curvature_passes_tube1_end(dupont):
+    assert translation_knots(dupont, 0) == [pytest.approx(-0.036)]
+    pieces = translation_nodes(-0.075, -0.018, [-0.036], 40)
+    nodes = sorted({x for p in pieces for x in p})
+    assert len(nodes) == 40 and nodes[0] == -0.075 and nodes[-1] == -0.018
+    assert pieces[0][-1] == pieces[1][0] == -0.036
+    for p in pieces:
+        assert np.allclose(np.diff(p), np.diff(p)[0])
+
+
+def test_not_a_knot_spline_is_exact_for_cubics():
+    x = np.array([0.0, 0.1, 0.25, 0.3, 0.45, 0.6])
+    y = 2 * x**3 - x**2 + 0.5 * x + 1
+    assert np.allclose(_spline_operator(x) @ y, 12 * x - 2, atol=1e-9)
+    e = _spline_blocks([[0.0, 0.1, 0.2], [0.2, 0.3]])
+    assert e.shape == (10, 4)  # 3 + 3 + 2 + 2 blocks from 4 unique nodes
+
+
+def test_paper_model_has_125_coefficients_and_reports_its_errors(dupont):
+    res = fit_model(dupont, FitOptions(translation_basis="fourier", angle_orders=[2, 2],
+                                       translation_orders=[2], enforce_targets=False))
+    assert res.model.num_coefficients == 125
+    print("paper model:", res.midpoint, res.random)
+    # As the issue expects: tenths of a millimetre, far from the paper's figures.
+    assert 0.1 < res.midpoint["position_mean_mm"] < 1.0
+    assert not PAPER.met(res.midpoint)
+    assert res.midpoint["samples"] == 40 * 40 * 39
+
+
+def test_default_model_meets_the_paper_figures(default_fit):
+    print("default model:", default_fit.model.angle_orders, default_fit.model.num_coefficients,
+          default_fit.midpoint, default_fit.random, f"{default_fit.seconds:.1f} s")
+    assert PAPER.met(default_fit.midpoint)
+    assert PAPER.met(default_fit.random)
+    assert default_fit.random["samples"] == 1000
+    v = default_fit.model.header["validation"]
+    assert v["midpoint"]["angle_max_deg"] == default_fit.midpoint["angle_max_deg"]
+    assert default_fit.model.header["fit"]["min_det_dalpha_dpsi"] > 0
+
+
+def test_model_jacobian_matches_central_differences(default_fit, dupont):
+    model = default_fit.model
+    q = dupont.random_joints(20, np.random.default_rng(3))
+    out = model.evaluate(q, jacobian=True)
+    h = 1e-6
+    for k in range(len(q)):
+        num = np.zeros((6, 5))
+        for j in range(5):
+            a, b = q[k].copy(), q[k].copy()
+            a[j] += h
+            b[j] -= h
+            fa, fb = model.evaluate(a), model.evaluate(b)
+            num[:, j] = (np.concatenate([fa.position[0], fa.tangent[0]]) -
+                         np.concatenate([fb.position[0], fb.tangent[0]])) / (2 * h)
+        assert np.allclose(out.jacobian[k], num, rtol=1e-6, atol=1e-6 * np.abs(num).max())
+
+
+def test_data_are_deterministic_whatever_the_thread_count(dupont):
+    psi = np.random.default_rng(0).uniform(-3, 3, (500, 2))
+    d = np.full((500, 1), -0.05)
+    a = ctrkit._core.tip_ivp_grid(dupont.core, ctrkit.IntegrationSettings(), psi, d, 1, True)
+    b = ctrkit._core.tip_ivp_grid(dupont.core, ctrkit.IntegrationSettings(), psi, d, 2, True)
+    assert np.array_equal(a["tip"], b["tip"]) and np.array_equal(a["det"], b["det"])
+
+
+SNAPPING = {
+    "name": "snapper",
+    "tubes": [
+        {"sections": [{"length": 0.10, "radius": 0.05, "EI": 1.0}]},
+        {"sections": [{"length": 0.10, "radius": 0.05, "EI": 1.0}]},
+    ],
+}
+
+
+def test_a_robot_that_can_snap_is_refused(tmp_path):
+    # lambda = L sqrt((1 + nu) k1 k2) = 0.1 * sqrt(1.3) / 0.05 = 2.3 > pi / 2
+    robot = ctrkit.Robot(parse_robot(SNAPPING, "snapper.yaml"))
+    with pytest.raises(FitError, match=r"can snap.*det\(d alpha/d psi\) = -"):
+        fit_model(robot, FitOptions(grid=16, angle_orders=[3]))
+
+
+def test_missed_targets_are_refused_unless_allowed(dupont):
+    opts = FitOptions(grid=12, angle_orders=[2, 2], random_samples=50)
+    with pytest.raises(FitError, match="misses the accuracy targets: midpoint"):
+        fit_model(dupont, opts)
+    opts.enforce_targets = False
+    assert fit_model(dupont, opts).model.num_coefficients == 25 * 12
+
+
+def test_bad_options_are_refused(dupont):
+    with pytest.raises(FitError, match="grid must have at least 4"):
+        fit_model(dupont, FitOptions(grid=2))
+    with pytest.raises(FitError, match="give 2 angle orders"):
+        fit_model(dupont, FitOptions(grid=8, angle_orders=[2]))
+    with pytest.raises(FitError, match="only 64 samples per slice"):
+        fit_model(dupont, FitOptions(grid=8, angle_orders=[6, 6]))
+    with pytest.raises(FitError, match="translation basis must be"):
+        fit_model(dupont, FitOptions(translation_basis="poly"))

@@ -1,0 +1,89 @@
+"""Model files: round trip, and a clear error for each kind of damage."""
+
+import os
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+import ctrkit
+from ctrkit.model import ModelFileError, load_model, write_model_file
+
+
+def test_round_trip_gives_identical_tips(default_fit, model_file, dupont):
+    loaded = load_model(model_file, dupont)
+    q = dupont.random_joints(100, np.random.default_rng(5))
+    a, b = default_fit.model.evaluate(q), loaded.evaluate(q)
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.tangent, b.tangent)
+    assert loaded.angle_orders == default_fit.model.angle_orders
+    assert loaded.validation["random"]["position_max_mm"] == default_fit.random["position_max_mm"]
+    assert loaded.robot.hash == dupont.hash
+
+
+def _damaged(tmp_path, model_file, change):
+    data = bytearray(model_file.read_bytes())
+    data = change(data)
+    path = tmp_path / "damaged.ctrkmodel"
+    path.write_bytes(bytes(data))
+    return path
+
+
+def _rechecksum(data):
+    body = bytes(data[:-4])
+    return bytearray(body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF))
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d[: len(d) // 2], "truncated or damaged"),
+    (lambda d: d[:10], "not a ctrkit model file"),
+    (lambda d: d.__setitem__(len(d) // 2, d[len(d) // 2] ^ 1) or d, "checksum mismatch"),
+    (lambda d: b"PK\x03\x04" + d[4:], "not a ctrkit model file"),
+    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 2) + d[12:]), "model format version 2 is not supported"),
+])
+def test_each_damage_has_its_own_error(tmp_path, model_file, change, message):
+    path = _damaged(tmp_path, model_file, change)
+    with pytest.raises(ModelFileError) as info:
+        load_model(path)
+    assert str(info.value).startswith(str(path)) and message in str(info.value), str(info.value)
+
+
+def test_a_model_for_another_robot_is_refused(model_file, niti4):
+    with pytest.raises(ModelFileError, match="fitted for robot 'dupont2010'.*not for 'niti4'"):
+        load_model(model_file, niti4)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ModelFileError, match="cannot read"):
+        load_model(tmp_path / "none.ctrkmodel")
+
+
+def test_writes_are_atomic(tmp_path, default_fit, monkeypatch):
+    path = default_fit.model.save(tmp_path / "m.ctrkmodel")
+    before = path.read_bytes()
+
+    def boom(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        default_fit.model.save(path)
+    assert path.read_bytes() == before  # the old model is untouched
+    assert [p.name for p in tmp_path.iterdir()] == ["m.ctrkmodel"]  # no temporary left
+
+
+def test_cpp_example_gives_the_same_tip(model_file, dupont):
+    """A model written by Python, loaded by the C++ example program (no Python)."""
+    exe = os.environ.get("CTRKIT_CPP_EXAMPLE")
+    if not exe:
+        pytest.skip("set CTRKIT_CPP_EXAMPLE to the built examples/cpp_fk (tools/run_tests.sh does)")
+    import subprocess
+
+    model = load_model(model_file, dupont)
+    for q in dupont.random_joints(5, np.random.default_rng(8)):
+        out = subprocess.run([exe, "--model", str(model_file), *[repr(float(v)) for v in q]],
+                             capture_output=True, text=True, check=True).stdout.split()
+        values = np.array([float(v) for v in out[3:6] + out[7:10]])
+        py = model.evaluate(q)
+        assert np.max(np.abs(values[:3] - py.position[0])) <= 1e-12
+        assert np.max(np.abs(values[3:] - py.tangent[0])) <= 1e-12

@@ -93,9 +93,8 @@ void ForwardKinematics::evaluate(const double* psi, double* residual, double* ja
 const FKResult& ForwardKinematics::solve(const double* q, const double* twist_guess) {
   const Robot& rb = robot();
   const int n = rb.num_tubes();
-  for (int j = 0; j < rb.num_joints(); ++j)
-    if (!std::isfinite(q[j]))
-      throw std::invalid_argument("joint " + rb.joint_name(j) + " is not finite");
+  const std::string problem = rb.check_joints(q, rb.num_joints(), /*enforce_limits=*/false);
+  if (!problem.empty()) throw std::invalid_argument(problem);
   TubePlacement place;
   rb.place(q, place);
   tips_.set_offsets(place.offset);

@@ -161,6 +161,9 @@ std::string Robot::check_joints(const double* q, int count, bool enforce_limits)
   for (int j = 0; j < count; ++j) {
     const double v = q[j];
     if (!std::isfinite(v)) return "joint " + joint_name(j) + " must be finite, got " + num(v);
+    if (j >= num_tubes() && std::fabs(v) > kMaxTranslation)
+      return "joint " + joint_name(j) + " = " + num(v) + " m is beyond any robot (|value| <= " +
+             num(kMaxTranslation) + " m)";
     if (!enforce_limits) continue;
     double lo, hi;
     if (j < num_tubes()) {

@@ -14,6 +14,10 @@ namespace ctrkit {
 /// fixed-size arrays of this length so that no hot path allocates.
 inline constexpr int kMaxTubes = 8;
 
+/// Largest translation magnitude (m) any solver accepts, limits or not: beyond
+/// it no robot exists and the arithmetic would overflow.
+inline constexpr double kMaxTranslation = 1e3;
+
 /// A length of tube with constant precurvature and stiffness.
 struct Section {
   double length = 0.0;               ///< m, > 0
@@ -95,7 +99,8 @@ class Robot {
   /// free translation values (num_free_translations() values).
   void reduced_offsets(const double* free_translation_values, double* offset) const;
   /// Empty when q is usable; otherwise a message naming the joint and the value
-  /// (non-finite values, values outside the joint limits).
+  /// (non-finite values, translations beyond kMaxTranslation, values outside the
+  /// joint limits when enforced).
   std::string check_joints(const double* q, int count, bool enforce_limits = true) const;
 
  private:

@@ -110,9 +110,9 @@ nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, 
       throw std::invalid_argument("row " + std::to_string(k / (n - 1)) +
                                   ": distal angles must be finite");
   for (size_t k = 0; k < rows * nf; ++k)
-    if (!std::isfinite(free_translations.data()[k]))
+    if (!(std::fabs(free_translations.data()[k]) <= kMaxTranslation))
       throw std::invalid_argument("row " + std::to_string(k / nf) +
-                                  ": translations must be finite");
+                                  ": translations must be finite and within 1000 m");
   OutArray alpha = new_array({rows, n - 1}), position = new_array({rows, 3}),
            rotation = new_array({rows, 3, 3});
   double seconds = 0.0;

@@ -27,8 +27,8 @@ nb::dict tip_ivp_grid(const Robot& robot, const IntegrationSettings& settings, I
   for (size_t k = 0; k < rows * (n - 1); ++k)
     if (!std::isfinite(psi.data()[k])) throw std::invalid_argument("distal angles must be finite");
   for (size_t k = 0; k < rows * nf; ++k)
-    if (!std::isfinite(translations.data()[k]))
-      throw std::invalid_argument("translations must be finite");
+    if (!(std::fabs(translations.data()[k]) <= kMaxTranslation))
+      throw std::invalid_argument("translations must be finite and within 1000 m");
   OutArray alpha = new_array({rows, n - 1}), tip = new_array({rows, 6}), det = new_array({rows});
   TipGridOutput out{alpha.data(), tip.data(), with_det ? det.data() : nullptr};
   {

@@ -178,6 +178,8 @@ TEST(ForwardKinematics, RejectsNonFiniteJointsAndBadSettings) {
   EXPECT_THROW(fk.solve(q), std::invalid_argument);
   const double q2[5] = {0, 0, INFINITY, 0, -0.02};
   EXPECT_THROW(fk.solve(q2), std::invalid_argument);
+  const double q3[5] = {0, 0, 0, 9.9e307, 9.9e307};  // found by the Python fuzz test
+  EXPECT_THROW(fk.solve(q3), std::invalid_argument);
   FKSettings s;
   s.tolerance = 0.0;
   EXPECT_THROW(ForwardKinematics(r, s), std::invalid_argument);

@@ -85,7 +85,8 @@ def test_shape_runs_from_base_to_tip(dupont):
         ([0, 0, 0, 0, -0.1], "joint l3 = -0.1 is outside its limits [-0.075, -0.018]"),
         ([0, float("nan"), 0, 0, -0.02], "joint theta2 must be finite, got nan"),
         ([0, 0, float("inf"), 0, -0.02], "joint theta3 must be finite, got inf"),
-        ([0, 0, 0, 1e300, -0.02], "joint l1 = 1e+300 is outside its limits"),
+        ([0, 0, 0, 1e300, -0.02], "joint l1 = 1e+300 m is beyond any robot"),
+        ([0, 0, 0, 0.01, 0.5], "joint l3 = 0.5 is outside its limits"),
         (["a", 0, 0, 0, 0], "joints must be 5 numbers"),
         ([[0, 0, 0, 0, -0.02]], "expected 5 joint values"),
     ],
@@ -107,6 +108,8 @@ def test_bad_batches_get_clear_errors(dupont):
         dupont.tip_ivp(np.zeros((2, 3)), np.zeros((2, 1)))
     with pytest.raises(ValueError, match="translations must be finite"):
         dupont.tip_ivp(np.zeros((1, 2)), [[np.inf]])
+    with pytest.raises(ValueError, match="within 1000 m"):
+        dupont.tip_ivp(np.zeros((1, 2)), [[1e300]])
     with pytest.raises(ValueError, match="outside"):
         dupont.shape(CHECK, [0.0, 1.0])
     with pytest.raises(ValueError, match="twist guess must have 3 values"):

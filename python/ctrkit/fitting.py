@@ -498,10 +498,15 @@ def _search(fitter: _Fitter, search: list):
             break
         q += 2
     if passing is None:
-        best = min(search, key=lambda r: r[2]["angle_max_deg"]) if search else None
-        raise FitError("no angle order up to the grid and the coefficient budget "
-                       f"({budget} per output) meets the targets; best: orders {best[0] if best else '-'}, "
-                       f"{_fmt(best[2]) if best else '-'}")
+        if not search:
+            raise FitError(f"even angle order 4 needs {fitter.degrees_of_freedom([4] * fitter.na)} coefficients "
+                           f"per output, over the budget of {budget} (or 9 points exceed the grid of {grid}): "
+                           "give the orders (--order) or a coarser translation grid")
+        best = min(search, key=lambda r: r[2]["angle_max_deg"])
+        if fitter.options.enforce_targets:
+            raise FitError("no angle order up to the grid and the coefficient budget "
+                           f"({budget} per output) meets the targets; best: orders {best[0]}, {_fmt(best[2])}")
+        passing = best[0]
     # Lower each order (by at most 2) while the targets still hold.
     for i in range(fitter.na):
         for _ in range(2):

@@ -38,6 +38,7 @@ add_library(ctrkit
   src/robot_json.cpp
   src/fourier_model.cpp
   src/model_file.cpp
+  src/inverse_kinematics.cpp
 )
 find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)

@@ -4,6 +4,7 @@
 
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/fourier_model.hpp"
+#include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/json.hpp"
 #include "ctrkit/lie_group.hpp"
 #include "ctrkit/model.hpp"

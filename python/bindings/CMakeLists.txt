@@ -9,6 +9,7 @@ nanobind_add_module(_core NB_STATIC
   robot_bindings.cpp
   kinematics_bindings.cpp
   model_bindings.cpp
+  ik_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

@@ -7,6 +7,7 @@ namespace ctrkit::py {
 void bind_robot(nb::module_& m);
 void bind_kinematics(nb::module_& m);
 void bind_model(nb::module_& m);
+void bind_ik(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
@@ -14,4 +15,5 @@ NB_MODULE(_core, m) {
   ctrkit::py::bind_robot(m);
   ctrkit::py::bind_kinematics(m);
   ctrkit::py::bind_model(m);
+  ctrkit::py::bind_ik(m);
 }

@@ -134,9 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=cmd_demo)
 
-    from .cli_fit import add_commands
+    from . import cli_fit, cli_ik
 
-    add_commands(sub)
+    cli_fit.add_commands(sub)
+    cli_ik.add_commands(sub)
     return parser
 
 

@@ -25,7 +25,7 @@ from ._version import __version__
 from .robot import Robot
 from .robot_file import RobotFileError, parse_robot
 
-__all__ = ["MODEL_FORMAT_VERSION", "Model", "ModelFileError", "ModelOutput", "load_model"]
+__all__ = ["MODEL_FORMAT_VERSION", "Model", "ModelFileError", "ModelOutput", "cached_model", "load_model"]
 
 MODEL_FORMAT_VERSION = 1
 _MAGIC = b"CTRKMODL"
@@ -225,3 +225,31 @@ def _canonical_to_file(c: dict) -> dict:
         ],
         "joints": c["joints"],
     }
+
+
+def cache_dir() -> Path:
+    """Where default models are kept: $CTRKIT_CACHE, else $XDG_CACHE_HOME/ctrkit, else ~/.cache/ctrkit."""
+    if os.environ.get("CTRKIT_CACHE"):
+        return Path(os.environ["CTRKIT_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "ctrkit"
+
+
+def cached_model(robot: Robot, on_fit=None) -> Model:
+    """The robot's default model from the cache, fitted and saved there on first use.
+
+    The file name carries the robot's hash, so an edited robot file gets its own
+    model. ``on_fit(path)`` is called before a fit starts (it takes a while)."""
+    from .fitting import fit_model
+
+    path = cache_dir() / f"{robot.name}-{robot.hash[:16]}.ctrkmodel"
+    if path.exists():
+        try:
+            return load_model(path, robot)
+        except ModelFileError:
+            pass  # damaged or stale: fit again
+    if on_fit is not None:
+        on_fit(path)
+    model = fit_model(robot).model
+    model.save(path)
+    return load_model(path, robot)

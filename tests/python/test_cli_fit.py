@@ -59,3 +59,20 @@ def test_eval_rejects_bad_joints_and_bad_files(model_file, tmp_path):
     bad.write_bytes(model_file.read_bytes()[:1000])
     out = run("eval", str(bad), "--joints", "0,0,0,0,-0.02")
     assert out.returncode == 2 and "truncated" in out.stderr
+
+
+def test_ik_json_and_errors(model_file):
+    out = run("ik", str(model_file), "--position", "0.0356,0.0426,0.1888", "--tangent", "-0.1137,0.8077,0.5786",
+              "--exact", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == {"joints", "position", "tangent", "position_error", "angle_error", "iterations", "status"}
+    assert data["status"] == "converged" and data["position_error"] < 1e-6
+    far = run("ik", str(model_file), "--position", "0.3,0,0", "--tangent", "0,0,1", "--json")
+    assert far.returncode == 1 and json.loads(far.stdout)["status"] == "unreachable"
+    for args, message in [(["--position", "0,0", "--tangent", "0,0,1"], "take 3 values"),
+                          (["--position", "0,0,0.1", "--tangent", "0,0,0"], "must not be zero"),
+                          (["--position", "0,0,nan", "--tangent", "0,0,1"], "not a finite number"),
+                          (["--position", "0,0,0.1", "--tangent", "0,0,1", "--seed", "1,2"], "has 5 joints")]:
+        bad = run("ik", str(model_file), *args)
+        assert bad.returncode == 2 and message in bad.stderr, bad.stderr

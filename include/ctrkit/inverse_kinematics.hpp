@@ -1,0 +1,99 @@
+// Real-time inverse kinematics (paper III.B, eq. 9-10): given a desired tip
+// position and tangent (roll free), find joints by damped Gauss-Newton
+// (Levenberg-Marquardt) on the error vector
+//   d = [p - p_des;  gamma * phi * (t x t_des) / |t x t_des|],  phi = angle(t, t_des)
+// with the analytic Jacobian of the real-time model. Every iterate respects the
+// translation limits (a projected, active-set step); a step is taken only if it
+// lowers |d|, so the error never increases; the seed is the previous cycle's
+// solution, so rotations never jump by 2 pi and the branch is kept.
+//
+// ExactRefinement finishes on the exact boundary-value model: the same damped
+// Newton method in the coordinates of the tip initial-value solve (theta_1,
+// distal angles psi_2..n, translations), where each evaluation is one pass and
+// the joint rotations follow as theta_i = theta_1 + alpha_i(psi).
+#pragma once
+
+#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_ivp.hpp"
+
+namespace ctrkit {
+
+inline constexpr int kMaxJoints = 2 * kMaxTubes;
+
+enum class IKStatus {
+  kConverged,    ///< within both tolerances
+  kBudget,       ///< iteration or time budget spent; the best iterate so far
+  kUnreachable,  ///< no step lowers the error (or the error stalls): the closest reachable point, locally
+  kInvalid,      ///< the target or seed was not usable (NaN, zero tangent, wrong size)
+};
+
+const char* to_string(IKStatus s);
+
+struct IKSettings {
+  /// Tangent-error scale (m/rad, eq. 10); 0: the robot's ik_gamma, else 180 mm / pi.
+  double gamma = 0.0;
+  double position_tolerance = 1e-6;  ///< m
+  double angle_tolerance = 1e-5;     ///< rad
+  int max_iterations = 50;
+  /// Wall-clock budget per call in microseconds; 0: none.
+  double max_microseconds = 0.0;
+  double initial_damping = 1e-4;  ///< Levenberg-Marquardt lambda, relative to diag(J^T J)
+  /// Largest change per iteration (a trust region: far from the solution the
+  /// linear model is not to be trusted further), rad and m.
+  double max_rotation_step = 0.5;
+  double max_translation_step = 0.01;
+  /// Tolerances of ExactRefinement (tighter: it removes the approximation error).
+  double exact_position_tolerance = 1e-7;  ///< m
+  double exact_angle_tolerance = 1e-7;     ///< rad
+};
+
+struct IKResult {
+  double q[kMaxJoints] = {};
+  IKStatus status = IKStatus::kInvalid;
+  int iterations = 0;           ///< accepted steps
+  int evaluations = 0;          ///< model evaluations (cost measure)
+  double position_error = 0.0;  ///< m, |p - p_des| at q
+  double angle_error = 0.0;     ///< rad, angle(t, t_des) at q
+  Vec3 position = Vec3::Zero();
+  Vec3 tangent = Vec3::UnitZ();
+  double microseconds = 0.0;
+};
+
+/// Damped Gauss-Newton on the real-time model. solve() allocates nothing.
+class InverseKinematics {
+ public:
+  explicit InverseKinematics(const FourierModel& model, IKSettings settings = {});
+  const IKSettings& settings() const { return settings_; }
+  double gamma() const { return gamma_; }
+  /// `seed`: num_joints values (the previous cycle's solution).
+  const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
+  /// Without a previous solution: rotates and translates `home` rigidly (eq. 6)
+  /// toward the target, then solves; if that stalls, restarts from the home with
+  /// the relative angles turned by pi, within the same iteration budget.
+  const IKResult& solve_cold(const Vec3& position, const Vec3& tangent, const double* home);
+  const IKResult& last() const { return result_; }
+
+ private:
+  FourierEvaluator eval_;
+  IKSettings settings_;
+  double gamma_;
+  IKResult result_;
+};
+
+/// Damped Newton on the exact model, warm-started by an approximate solution.
+class ExactRefinement {
+ public:
+  explicit ExactRefinement(const Robot& robot, IKSettings settings = {},
+                           IntegrationSettings integration = {});
+  /// `seed`: joints near the solution (e.g. the real-time model's).
+  const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
+
+ private:
+  const Robot* robot_;
+  IKSettings settings_;
+  IntegrationSettings integration_;
+  double gamma_;
+  IKResult result_;
+};
+
+}  // namespace ctrkit

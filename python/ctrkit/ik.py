@@ -1,0 +1,129 @@
+"""Inverse kinematics on the real-time model (paper III.B), with exact refinement.
+
+``IKSolver.solve`` is one control cycle: damped Gauss-Newton from a seed (the
+previous cycle's joints), within the iteration and time budget of the
+settings. Without a seed it solves from the robot's home configuration (with
+restarts). ``exact=True`` finishes on the exact boundary-value model, so the
+joints carry no approximation error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from . import _core
+from .model import Model
+
+__all__ = ["IKBatch", "IKResult", "IKSettings", "IKSolver"]
+
+IKSettings = _core.IKSettings
+STATUS = _core.IK_STATUS
+
+
+@dataclass(frozen=True)
+class IKResult:
+    joints: np.ndarray  #: (num_joints,)
+    position: np.ndarray  #: achieved tip position (m), on the model solved
+    tangent: np.ndarray  #: achieved tangent
+    status: str  #: converged, budget, unreachable or invalid
+    iterations: int
+    position_error: float  #: m
+    angle_error: float  #: rad
+    microseconds: float
+
+    def to_json(self) -> dict:
+        return {"joints": [float(v) for v in self.joints], "position": [float(v) for v in self.position],
+                "tangent": [float(v) for v in self.tangent], "position_error": float(self.position_error),
+                "angle_error": float(self.angle_error), "iterations": int(self.iterations),
+                "status": self.status}
+
+
+@dataclass(frozen=True)
+class IKBatch:
+    joints: np.ndarray  #: (N, num_joints)
+    status: np.ndarray  #: (N,) strings
+    iterations: np.ndarray
+    position_error: np.ndarray
+    angle_error: np.ndarray
+    microseconds: np.ndarray  #: the approximate solve of each target
+    exact_microseconds: np.ndarray  #: the exact refinement (0 without)
+
+
+def _vec3(v, what) -> np.ndarray:
+    try:
+        a = np.ascontiguousarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be 3 numbers") from None
+    if a.shape != (3,):
+        raise ValueError(f"{what} must be 3 numbers, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite, got {a.tolist()}")
+    return a
+
+
+class IKSolver:
+    def __init__(self, model: Model, settings: Optional[IKSettings] = None, integration=None):
+        self.model = model
+        self.robot = model.robot
+        self.settings = settings or IKSettings()
+        self.integration = integration or _core.IntegrationSettings()
+        self._ik = _core.InverseKinematics(model.core, self.settings)
+        self._exact = _core.ExactRefinement(self.robot.core, self.settings, self.integration)
+
+    @property
+    def gamma(self) -> float:
+        return self._ik.gamma
+
+    def _seed(self, seed) -> np.ndarray:
+        if seed is None:
+            return self.robot.home()
+        try:
+            s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError("seed must be numbers") from None
+        if s.shape != (self.robot.num_joints,):
+            raise ValueError(f"seed must have {self.robot.num_joints} joint values "
+                             f"({', '.join(self.robot.joint_names)}), got {s.size}")
+        err = self.robot.core.check_joints(s, False)
+        if err:
+            raise ValueError(f"seed: {err}")
+        return s
+
+    def solve(self, position, tangent, seed=None, *, exact: bool = False) -> IKResult:
+        """Joints reaching the tip `position` (m) with `tangent` (any length > 0)."""
+        p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
+        if np.linalg.norm(t) < 1e-9:
+            raise ValueError("tangent must not be zero")
+        s = self._seed(seed)
+        out = self._ik.solve(self.model.core, p, t, s, seed is None)
+        if exact and out["status"] != "invalid":
+            approx_iters = out["iterations"]
+            out = self._exact.solve(self.robot.core, p, t, out["joints"])
+            out["iterations"] += approx_iters
+        return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
+                        out["position_error"], out["angle_error"], out["microseconds"])
+
+    def solve_batch(self, targets, seed=None, *, exact: bool = False) -> IKBatch:
+        """Targets (N x 6: position, tangent) in order, each warm-started from the last."""
+        try:
+            tg = np.ascontiguousarray(targets, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("targets must be numbers") from None
+        if tg.ndim != 2 or tg.shape[1] != 6:
+            raise ValueError(f"targets must have shape (N, 6), got {tg.shape}")
+        if not np.all(np.isfinite(tg)):
+            bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
+            raise ValueError(f"target row {bad} is not finite")
+        out = _core.ik_batch(self.model.core, self.settings, tg, self._seed(seed), seed is None, exact,
+                             self.integration)
+        status = np.array([STATUS[i] for i in out["status"]])
+        return IKBatch(out["joints"], status, out["iterations"], out["position_error"], out["angle_error"],
+                       out["microseconds"], out["exact_microseconds"])
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))

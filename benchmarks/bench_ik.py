@@ -64,7 +64,6 @@ def cold(solver, model, rng, n=10000):
     robot = model.robot
     q = robot.random_joints(n, rng)
     out = model.evaluate(q)
-    home = robot.home()
     ok = np.zeros(n, bool)
     iters = np.zeros(n, int)
     us = np.zeros(n)
@@ -74,15 +73,15 @@ def cold(solver, model, rng, n=10000):
         ok[k] = r.position_error <= 0.05e-3 and r.angle_error <= math.radians(0.05)
         iters[k], us[k] = r.iterations, r.microseconds
         status.append(r.status)
-    del home
     print(f"   solved to 0.05 mm and 0.05 deg within 50 iterations: {ok.sum()} / {n} = {ok.mean() * 100:.2f} %")
     hist = np.bincount(np.minimum(iters, 50), minlength=51)
     print("   iteration histogram (iterations: count): " +
           ", ".join(f"{i}: {c}" for i, c in enumerate(hist) if c))
     print(f"   time: median {np.median(us):.1f} us, p99 {pct(us, 99):.1f} us")
     bad = np.flatnonzero(~ok)
+    bad_status = [status[i] for i in bad]
     print(f"   failures: {len(bad)} (status: " +
-          ", ".join(f"{s}: {status.count(s)}" for s in sorted(set(status[i] for i in bad))) + ")")
+          ", ".join(f"{s}: {bad_status.count(s)}" for s in sorted(set(bad_status))) + ")")
     for i in bad[:5]:
         print(f"     target joints {np.round(q[i], 3).tolist()}")
 

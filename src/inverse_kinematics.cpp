@@ -186,7 +186,7 @@ void levenberg_marquardt(F&& f, int nj, int nrot, const double* lo, const double
         accepted = true;
         // A stalled error (tiny relative gains, step after step) means a local
         // minimum above the tolerance: the target is out of reach from here.
-        stalls = (cost - cn) < 1e-7 * cost ? stalls + 1 : 0;
+        stalls = (cost - cn) < 1e-3 * cost ? stalls + 1 : 0;
         for (int i = 0; i < nj; ++i) x[i] = xn[i];
         for (int k = 0; k < 6; ++k) pt[k] = ptn[k];
         for (int k = 0; k < 6 * nj; ++k) jpt[k] = jptn[k];
@@ -199,7 +199,7 @@ void levenberg_marquardt(F&& f, int nj, int nrot, const double* lo, const double
       }
     }
     ++res.iterations;
-    if (!accepted || stalls >= 4) {
+    if (!accepted || stalls >= 3) {
       if (!accepted) --res.iterations;
       res.status = IKStatus::kUnreachable;
       break;

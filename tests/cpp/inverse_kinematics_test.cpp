@@ -1,0 +1,133 @@
+#include "ctrkit/inverse_kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+// A smooth synthetic model of dupont2010's joint layout: low orders, decaying
+// random coefficients, tangent dominated by +z.
+FourierModel smooth_model(const Robot& r) {
+  TranslationBasis b;
+  b.pieces = {{-0.075, -0.06, -0.045, -0.036}, {-0.036, -0.027, -0.018}};
+  FourierModelSpec spec{{2, 2}, {b}};
+  const int size = 25, blocks = b.num_blocks();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::vector<double> c(static_cast<size_t>(blocks * size * kOutputStride), 0.0);
+  for (int k = 0; k < blocks; ++k)
+    for (int a = 0; a < size; ++a)
+      for (int o = 0; o < 6; ++o) {
+        const double scale = (o < 3 ? 0.02 : 0.3) / (1 + a);
+        c[static_cast<size_t>((k * size + a) * kOutputStride + o)] = scale * N(rng);
+      }
+  for (int k = 0; k < blocks; ++k) {
+    c[static_cast<size_t>((k * size) * kOutputStride + 5)] += 1.0;  // t_z
+    c[static_cast<size_t>((k * size) * kOutputStride + 2)] += 0.15;  // z
+  }
+  return FourierModel(r, spec, c);
+}
+
+}  // namespace
+
+TEST(InverseKinematics, SolvesModelTargetsFromNearbySeeds) {
+  Robot r = dupont2010();
+  FourierModel m = smooth_model(r);
+  FourierEvaluator ev(m);
+  InverseKinematics ik(m);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> U(0, 1);
+  int converged = 0;
+  for (int k = 0; k < 200; ++k) {
+    double q[5] = {U(rng) * 6 - 3, U(rng) * 6 - 3, U(rng) * 6 - 3, 0.05 * U(rng), -0.075 + 0.057 * U(rng)};
+    double out[6];
+    ev.joints(q, out, nullptr);
+    double seed[5] = {q[0] + 0.05, q[1] - 0.05, q[2] + 0.05, q[3], q[4]};
+    const IKResult& res = ik.solve(Vec3(out[0], out[1], out[2]), Vec3(out[3], out[4], out[5]), seed);
+    converged += res.status == IKStatus::kConverged;
+    EXPECT_GE(res.q[3], 0.0);
+    EXPECT_LE(res.q[3], 0.05);
+    EXPECT_GE(res.q[4], -0.075);
+    EXPECT_LE(res.q[4], -0.018);
+    if (res.status == IKStatus::kConverged) {
+      EXPECT_LE(res.position_error, 1e-6);
+      EXPECT_LE(res.angle_error, 1e-5);
+    }
+  }
+  EXPECT_GE(converged, 190);
+}
+
+TEST(InverseKinematics, InvalidTargetsAndSeedsAreReportedNotSolved) {
+  Robot r = dupont2010();
+  FourierModel m = smooth_model(r);
+  InverseKinematics ik(m);
+  const double seed[5] = {0, 0, 0, 0.02, -0.05};
+  EXPECT_EQ(ik.solve(Vec3(NAN, 0, 0), Vec3::UnitZ(), seed).status, IKStatus::kInvalid);
+  EXPECT_EQ(ik.solve(Vec3(0, 0, 0.1), Vec3::Zero(), seed).status, IKStatus::kInvalid);
+  const double bad_seed[5] = {0, INFINITY, 0, 0.02, -0.05};
+  const IKResult& res = ik.solve(Vec3(0, 0, 0.1), Vec3::UnitZ(), bad_seed);
+  EXPECT_EQ(res.status, IKStatus::kInvalid);
+  for (int j = 0; j < 5; ++j) EXPECT_TRUE(std::isfinite(res.q[j]));
+  IKSettings s;
+  s.position_tolerance = 0.0;
+  EXPECT_THROW(InverseKinematics(m, s), std::invalid_argument);
+}
+
+TEST(InverseKinematics, UnreachableTargetGivesFiniteJointsWithinLimits) {
+  Robot r = dupont2010();
+  FourierModel m = smooth_model(r);
+  InverseKinematics ik(m);
+  const double seed[5] = {0, 0, 0, 0.02, -0.05};
+  const IKResult& res = ik.solve(Vec3(1.0, 0.0, -1.0), Vec3(0, 0, -1), seed);
+  EXPECT_EQ(res.status, IKStatus::kUnreachable);
+  for (int j = 0; j < 5; ++j) EXPECT_TRUE(std::isfinite(res.q[j]));
+  EXPECT_GE(res.q[3], 0.0);
+  EXPECT_LE(res.q[3], 0.05);
+  EXPECT_GE(res.q[4], -0.075);
+  EXPECT_LE(res.q[4], -0.018);
+}
+
+TEST(InverseKinematics, ErrorNeverIncreasesWithMoreIterations) {
+  Robot r = dupont2010();
+  FourierModel m = smooth_model(r);
+  FourierEvaluator ev(m);
+  double q[5] = {1.0, -2.0, 2.5, 0.04, -0.06}, out[6];
+  ev.joints(q, out, nullptr);
+  const double seed[5] = {0, 0, 0, 0.025, -0.0465};
+  double prev = INFINITY;
+  for (int budget = 0; budget < 20; ++budget) {
+    IKSettings s;
+    s.max_iterations = budget;
+    InverseKinematics ik(m, s);
+    const IKResult& res = ik.solve(Vec3(out[0], out[1], out[2]), Vec3(out[3], out[4], out[5]), seed);
+    const double e = std::hypot(res.position_error, ik.gamma() * res.angle_error);
+    EXPECT_LE(e, prev + 1e-15) << budget;
+    prev = e;
+  }
+}
+
+TEST(ExactRefinement, ReachesExactTipsFromPerturbedJoints) {
+  Robot r = dupont2010();
+  ForwardKinematics fk(r);
+  ExactRefinement ex(r);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> U(0, 1);
+  for (int k = 0; k < 20; ++k) {
+    double q[5] = {U(rng) * 6 - 3, U(rng) * 6 - 3, U(rng) * 6 - 3, 0.05 * U(rng), -0.075 + 0.057 * U(rng)};
+    const FKResult target = fk.solve(q);
+    double seed[5] = {q[0] + 0.02, q[1] - 0.02, q[2] + 0.02, std::min(q[3] + 0.001, 0.05), q[4]};
+    const IKResult& res = ex.solve(target.position(), target.tangent(), seed);
+    ASSERT_EQ(res.status, IKStatus::kConverged);
+    const FKResult check = fk.solve(res.q);
+    EXPECT_LE((check.position() - target.position()).norm(), 1e-6);
+    EXPECT_LE(std::acos(std::min(1.0, check.tangent().dot(target.tangent()))), 1e-6);
+  }
+}

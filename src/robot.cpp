@@ -105,8 +105,9 @@ Robot::Robot(RobotDescription description) : desc_(std::move(description)) {
                         " is already moved by another translation joint");
       tube_translation_[static_cast<size_t>(tube)] = static_cast<int>(j);
     }
-    if (!(std::isfinite(t.lower) && std::isfinite(t.upper)))
-      fail(where, "limits must be finite numbers, got [" + num(t.lower) + ", " + num(t.upper) + "]");
+    if (!(std::fabs(t.lower) <= kMaxTranslation && std::fabs(t.upper) <= kMaxTranslation))
+      fail(where, "limits must be finite and within +-" + num(kMaxTranslation) + " m, got [" +
+                      num(t.lower) + ", " + num(t.upper) + "]");
     if (t.lower > t.upper)
       fail(where, "lower limit " + num(t.lower) + " is above upper limit " + num(t.upper));
     const bool moves_tube1 = tube_translation_[0] == static_cast<int>(j);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "arrays.hpp"
+#include "checks.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/shape.hpp"
 #include "ctrkit/tip_ivp.hpp"
@@ -100,19 +101,7 @@ nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, 
                        InMatrix free_translations) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
   const size_t nf = static_cast<size_t>(robot.num_free_translations());
-  require_columns(psi, n - 1, "distal angle array");
-  require_columns(free_translations, nf, "translation array");
-  const size_t rows = psi.shape(0);
-  if (free_translations.shape(0) != rows)
-    throw std::invalid_argument("distal angle and translation arrays must have the same rows");
-  for (size_t k = 0; k < rows * (n - 1); ++k)
-    if (!std::isfinite(psi.data()[k]))
-      throw std::invalid_argument("row " + std::to_string(k / (n - 1)) +
-                                  ": distal angles must be finite");
-  for (size_t k = 0; k < rows * nf; ++k)
-    if (!(std::fabs(free_translations.data()[k]) <= kMaxTranslation))
-      throw std::invalid_argument("row " + std::to_string(k / nf) +
-                                  ": translations must be finite and within 1000 m");
+  const size_t rows = check_tip_inputs(robot, psi, free_translations);
   OutArray alpha = new_array({rows, n - 1}), position = new_array({rows, 3}),
            rotation = new_array({rows, 3, 3});
   double seconds = 0.0;

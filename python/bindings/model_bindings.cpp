@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "arrays.hpp"
+#include "checks.hpp"
 #include "ctrkit/fourier_model.hpp"
 #include "ctrkit/model_file.hpp"
 #include "ctrkit/tip_grid.hpp"
@@ -18,17 +19,7 @@ using In3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu
 nb::dict tip_ivp_grid(const Robot& robot, const IntegrationSettings& settings, InMatrix psi,
                       InMatrix translations, int threads, bool with_det) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
-  const size_t nf = static_cast<size_t>(robot.num_free_translations());
-  require_columns(psi, n - 1, "distal angle array");
-  require_columns(translations, nf, "translation array");
-  const size_t rows = psi.shape(0);
-  if (translations.shape(0) != rows)
-    throw std::invalid_argument("distal angle and translation arrays must have the same rows");
-  for (size_t k = 0; k < rows * (n - 1); ++k)
-    if (!std::isfinite(psi.data()[k])) throw std::invalid_argument("distal angles must be finite");
-  for (size_t k = 0; k < rows * nf; ++k)
-    if (!(std::fabs(translations.data()[k]) <= kMaxTranslation))
-      throw std::invalid_argument("translations must be finite and within 1000 m");
+  const size_t rows = check_tip_inputs(robot, psi, translations);
   OutArray alpha = new_array({rows, n - 1}), tip = new_array({rows, 6}), det = new_array({rows});
   TipGridOutput out{alpha.data(), tip.data(), with_det ? det.data() : nullptr};
   {

@@ -23,7 +23,7 @@ import numpy as np
 from . import _core
 from ._version import __version__
 from .robot import Robot
-from .robot_file import RobotFileError, parse_robot
+from .robot_file import RobotFileError, json_safe, parse_robot
 
 __all__ = ["MODEL_FORMAT_VERSION", "Model", "ModelFileError", "ModelOutput", "cached_model", "load_model"]
 
@@ -110,7 +110,7 @@ def _build_header(robot: Robot, angle_orders, translations, coefficients: np.nda
         "version": MODEL_FORMAT_VERSION,
         "ctrkit_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "robot": _json_safe(robot.spec.canonical),
+        "robot": json_safe(robot.spec.canonical),
         "robot_hash": robot.hash,
         "outputs": ["x", "y", "z", "tx", "ty", "tz"],
         "angles": [{"joint": robot.joint_names[i + 1], "order": int(q)} for i, q in enumerate(angle_orders)],
@@ -120,20 +120,6 @@ def _build_header(robot: Robot, angle_orders, translations, coefficients: np.nda
     }
     header.update(extra)
     return header
-
-
-def _json_safe(v):
-    if isinstance(v, float) and not np.isfinite(v):
-        return "inf" if v > 0 else "-inf"
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, (np.floating,)):
-        return float(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    return v
 
 
 def _json_unsafe(v):
@@ -161,7 +147,7 @@ def write_model_file(path: Union[str, Path], header: dict, coefficients: np.ndar
     coefficients = np.ascontiguousarray(coefficients, dtype="<f8")
     header = dict(header)
     header["coefficients"] = dict(header["coefficients"], count=int(coefficients.size))
-    head = json.dumps(_json_safe(header), sort_keys=True, allow_nan=False).encode()
+    head = json.dumps(json_safe(header), sort_keys=True, allow_nan=False).encode()
     payload = coefficients.tobytes()
     body = _PREFIX.pack(_MAGIC, MODEL_FORMAT_VERSION, 0, len(head), len(payload)) + head + payload
     data = body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)

@@ -296,19 +296,23 @@ def parse_robot(data: Any, source: str = "", text: str = "") -> RobotSpec:
     return RobotSpec(desc, canonical, digest, source, text)
 
 
+def json_safe(v: Any) -> Any:
+    """A copy with infinities as the strings "inf" / "-inf" (JSON has none) and
+    numpy scalars as Python numbers."""
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):  # numpy scalar
+        v = v.item()
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return v
+
+
 def canonical_json(data: Any) -> str:
     """JSON text with sorted keys and round-trip floats (infinities as strings)."""
-
-    def fix(v: Any) -> Any:
-        if isinstance(v, float) and math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        if isinstance(v, dict):
-            return {k: fix(x) for k, x in v.items()}
-        if isinstance(v, list):
-            return [fix(x) for x in v]
-        return v
-
-    return json.dumps(fix(data), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return json.dumps(json_safe(data), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def read_robot_file(path: str | Path) -> RobotSpec:

@@ -93,6 +93,7 @@ def _error(data, source="robot.yaml"):
         (lambda d: d["tubes"][2].update(outer_diameter=2.0e-3), "tube 3: outer diameter 0.002 m does not fit inside tube 2"),
         (lambda d: d["joints"]["translations"][1].update(limits=[-0.01, -0.05]), "joints.translations[2] limits: lower limit -0.01 is above upper limit -0.05"),
         (lambda d: d["joints"]["translations"][1].update(limits=[-0.01]), "must be a list [lower, upper]"),
+        (lambda d: d["joints"]["translations"][1].update(limits=[-2000, -1]), "within +-1000 m"),
         (lambda d: d["joints"]["translations"][1].update(tubes=[4]), "tube numbers run from 1 to 3, got 4"),
         (lambda d: d["joints"]["translations"][1].update(tubes=[2]), "tube 2 is already moved by another translation joint"),
         (lambda d: d["tubes"][0]["sections"][0].update(radius=0.2, curvature=5.0), "give curvature or radius, not both"),

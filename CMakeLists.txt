@@ -39,6 +39,7 @@ add_library(ctrkit
   src/fourier_model.cpp
   src/model_file.cpp
   src/inverse_kinematics.cpp
+  src/control.cpp
 )
 find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)

@@ -10,6 +10,7 @@ nanobind_add_module(_core NB_STATIC
   kinematics_bindings.cpp
   model_bindings.cpp
   ik_bindings.cpp
+  control_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

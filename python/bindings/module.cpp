@@ -8,6 +8,7 @@ void bind_robot(nb::module_& m);
 void bind_kinematics(nb::module_& m);
 void bind_model(nb::module_& m);
 void bind_ik(nb::module_& m);
+void bind_control(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
@@ -16,4 +17,5 @@ NB_MODULE(_core, m) {
   ctrkit::py::bind_kinematics(m);
   ctrkit::py::bind_model(m);
   ctrkit::py::bind_ik(m);
+  ctrkit::py::bind_control(m);
 }

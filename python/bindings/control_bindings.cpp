@@ -1,0 +1,175 @@
+#include <nanobind/stl/string.h>
+
+#include <vector>
+
+#include "arrays.hpp"
+#include "ctrkit/control.hpp"
+
+namespace ctrkit::py {
+namespace {
+
+const double* joints_of(const Robot& robot, InVector q) {
+  if (static_cast<int>(q.shape(0)) != robot.num_joints())
+    throw std::invalid_argument("expected " + std::to_string(robot.num_joints()) + " joint values");
+  return q.data();
+}
+
+nb::dict drain(ControlLoop& loop, const Robot& robot) {
+  std::vector<Telemetry> recs;
+  {
+    nb::gil_scoped_release release;
+    Telemetry buf[256];
+    while (true) {
+      const size_t n = loop.telemetry().pop(buf, 256);
+      recs.insert(recs.end(), buf, buf + n);
+      if (n < 256) break;
+    }
+  }
+  const size_t m = recs.size(), nj = static_cast<size_t>(robot.num_joints());
+  auto cycle = new_array_of<std::int64_t>({m});
+  auto ik_iter = new_array_of<std::int32_t>({m});
+  auto ik_status = new_array_of<std::int32_t>({m});
+  auto safety = new_array_of<std::uint32_t>({m});
+  OutArray time = new_array({m}), late = new_array({m}), ik_us = new_array({m}), cyc_us = new_array({m});
+  OutArray mp = new_array({m, 3}), mt = new_array({m, 3}), tp = new_array({m, 3}), tt = new_array({m, 3});
+  OutArray sp = new_array({m, 3}), st = new_array({m, 3}), force = new_array({m, 3});
+  OutArray qd = new_array({m, nj}), qm = new_array({m, nj});
+  for (size_t r = 0; r < m; ++r) {
+    const Telemetry& t = recs[r];
+    cycle.data()[r] = static_cast<std::int64_t>(t.cycle);
+    ik_iter.data()[r] = t.ik_iterations;
+    ik_status.data()[r] = t.ik_status;
+    safety.data()[r] = t.safety;
+    time.data()[r] = t.time;
+    late.data()[r] = t.lateness_us;
+    ik_us.data()[r] = t.ik_us;
+    cyc_us.data()[r] = t.cycle_us;
+    for (int k = 0; k < 3; ++k) {
+      mp.data()[3 * r + k] = t.master_p[k];
+      mt.data()[3 * r + k] = t.master_t[k];
+      tp.data()[3 * r + k] = t.target_p[k];
+      tt.data()[3 * r + k] = t.target_t[k];
+      sp.data()[3 * r + k] = t.slave_p[k];
+      st.data()[3 * r + k] = t.slave_t[k];
+      force.data()[3 * r + k] = t.force[k];
+    }
+    for (size_t j = 0; j < nj; ++j) {
+      qd.data()[r * nj + j] = t.q_desired[j];
+      qm.data()[r * nj + j] = t.q_measured[j];
+    }
+  }
+  nb::dict d;
+  d["cycle"] = cycle;
+  d["time"] = time;
+  d["lateness_us"] = late;
+  d["ik_us"] = ik_us;
+  d["cycle_us"] = cyc_us;
+  d["ik_iterations"] = ik_iter;
+  d["ik_status"] = ik_status;
+  d["safety"] = safety;
+  d["master_position"] = mp;
+  d["master_tangent"] = mt;
+  d["target_position"] = tp;
+  d["target_tangent"] = tt;
+  d["q_desired"] = qd;
+  d["q_measured"] = qm;
+  d["slave_position"] = sp;
+  d["slave_tangent"] = st;
+  d["force"] = force;
+  return d;
+}
+
+}  // namespace
+
+void bind_control(nb::module_& m) {
+  nb::class_<ActuatorSettings>(m, "ActuatorSettings")
+      .def(nb::init<>())
+      .def_rw("max_velocity", &ActuatorSettings::max_velocity)
+      .def_rw("max_acceleration", &ActuatorSettings::max_acceleration)
+      .def_rw("viscous", &ActuatorSettings::viscous)
+      .def_rw("coulomb", &ActuatorSettings::coulomb)
+      .def_rw("encoder_resolution", &ActuatorSettings::encoder_resolution)
+      .def_rw("kp", &ActuatorSettings::kp)
+      .def_rw("ki", &ActuatorSettings::ki)
+      .def_rw("kd", &ActuatorSettings::kd);
+  nb::class_<PlantSettings>(m, "PlantSettings")
+      .def(nb::init<>())
+      .def_rw("rotation", &PlantSettings::rotation)
+      .def_rw("translation", &PlantSettings::translation);
+  nb::class_<LoopSettings>(m, "LoopSettings")
+      .def(nb::init<>())
+      .def_rw("rate_hz", &LoopSettings::rate_hz)
+      .def_rw("watchdog_s", &LoopSettings::watchdog_s)
+      .def_rw("max_tip_speed", &LoopSettings::max_tip_speed)
+      .def_rw("max_tangent_rate", &LoopSettings::max_tangent_rate)
+      .def_rw("workspace_tolerance", &LoopSettings::workspace_tolerance)
+      .def_rw("force_gain", &LoopSettings::force_gain)
+      .def_rw("force_limit", &LoopSettings::force_limit)
+      .def_rw("ik_budget_us", &LoopSettings::ik_budget_us)
+      .def_rw("ik_max_iterations", &LoopSettings::ik_max_iterations)
+      .def_rw("request_realtime", &LoopSettings::request_realtime);
+
+  m.attr("SAFETY_FLAGS") = nb::make_tuple("watchdog", "not_finite", "rate_limited", "workspace", "stopped");
+
+  nb::class_<ControlLoop>(m, "ControlLoop")
+      .def(
+          "__init__",
+          [](ControlLoop* self, const FourierModel& model, LoopSettings s, PlantSettings p) {
+            new (self) ControlLoop(model, model.robot(), s, p);
+          },
+          nb::arg("model"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
+          nb::keep_alive<1, 2>())
+      .def("start", [](ControlLoop& l, const FourierModel& m, InVector q) { l.start(joints_of(m.robot(), q)); })
+      .def("stop", [](ControlLoop& l) {
+        nb::gil_scoped_release release;
+        l.stop();
+      })
+      .def("command",
+           [](ControlLoop& l, InVector p, InVector t) {
+             if (p.shape(0) != 3 || t.shape(0) != 3) throw std::invalid_argument("position and tangent take 3 values");
+             l.command(p.data(), t.data());
+           })
+      .def("set_waypoints",
+           [](ControlLoop& l, InVector times, InMatrix positions, InMatrix tangents) {
+             const size_t n = times.shape(0);
+             require_columns(positions, 3, "positions");
+             require_columns(tangents, 3, "tangents");
+             if (positions.shape(0) != n || tangents.shape(0) != n || n == 0)
+               throw std::invalid_argument("need as many positions and tangents as times (at least one)");
+             MasterTrajectory t;
+             t.times.assign(times.data(), times.data() + n);
+             for (size_t k = 0; k < n; ++k) {
+               if (!std::isfinite(t.times[k]) || (k > 0 && !(t.times[k] > t.times[k - 1])))
+                 throw std::invalid_argument("waypoint times must be finite and increasing");
+             }
+             t.positions.assign(positions.data(), positions.data() + 3 * n);
+             t.tangents.assign(tangents.data(), tangents.data() + 3 * n);
+             l.set_trajectory(std::move(t));
+           })
+      .def("set_sinusoid",
+           [](ControlLoop& l, InVector center, InVector tangent, InVector direction, double amplitude,
+              double frequency, double duration) {
+             MasterTrajectory t;
+             for (int k = 0; k < 3; ++k) {
+               t.center[k] = center.data()[k];
+               t.tangent[k] = tangent.data()[k];
+               t.direction[k] = direction.data()[k];
+             }
+             t.amplitude = amplitude;
+             t.frequency = frequency;
+             t.duration = duration;
+             l.set_trajectory(std::move(t));
+           })
+      .def("drain", [](ControlLoop& l, const FourierModel& m) { return drain(l, m.robot()); })
+      .def_prop_ro("running", &ControlLoop::running)
+      .def_prop_ro("trajectory_done", &ControlLoop::trajectory_done)
+      .def_prop_ro("cycles", &ControlLoop::cycles)
+      .def_prop_ro("deadline_misses", &ControlLoop::deadline_misses)
+      .def_prop_ro("ik_budget_exceeded", &ControlLoop::ik_budget_exceeded)
+      .def_prop_ro("realtime_granted", &ControlLoop::realtime_granted)
+      .def_prop_ro("memory_locked", &ControlLoop::memory_locked)
+      .def_prop_ro("dropped", [](ControlLoop& l) { return l.telemetry().dropped(); })
+      .def_prop_ro("time", &ControlLoop::time);
+}
+
+}  // namespace ctrkit::py

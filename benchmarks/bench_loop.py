@@ -1,0 +1,84 @@
+"""The 1 kHz loop on the simulated dupont2010: frequency response of the
+closed loop (master sinusoid -> slave tip, exact model) and loop timing.
+
+    python benchmarks/bench_loop.py [MODEL_FILE] [--plot PNG]
+
+Prints, per frequency, the slave/master amplitude ratio and phase lag along the
+sinusoid's direction, the steady-state RMS error, and the loop's lateness.
+"""
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+import ctrkit
+from ctrkit import _core
+from ctrkit.model import cached_model, load_model
+
+Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])  # mid-workspace
+
+
+def run(model, freq, amplitude, seconds):
+    loop = _core.ControlLoop(model.core)
+    out = model.evaluate(Q0)
+    p0, t0 = out.position[0], out.tangent[0]
+    direction = np.array([1.0, 0.0, 0.0])
+    loop.set_sinusoid(p0, t0, direction, amplitude, freq, seconds)
+    loop.start(model.core, Q0)
+    time.sleep(seconds + 0.05)
+    loop.stop()
+    d = loop.drain(model.core)
+    sel = (d["time"] > 1.0) & (d["time"] < seconds - 0.01)
+    t = d["time"][sel]
+    basis = np.column_stack([np.sin(2 * math.pi * freq * t), np.cos(2 * math.pi * freq * t), np.ones_like(t)])
+    m = np.linalg.lstsq(basis, (d["master_position"][sel] - p0) @ direction, rcond=None)[0]
+    s = np.linalg.lstsq(basis, (d["slave_position"][sel] - p0) @ direction, rcond=None)[0]
+    gain = math.hypot(s[0], s[1]) / math.hypot(m[0], m[1])
+    phase = math.degrees(math.atan2(s[1], s[0]) - math.atan2(m[1], m[0]))
+    err = np.linalg.norm(d["slave_position"][sel] - d["master_position"][sel], axis=1)
+    return {"freq": freq, "gain": gain, "phase": phase, "rms_mm": float(np.sqrt((err ** 2).mean()) * 1e3),
+            "lat_med": float(np.median(d["lateness_us"])), "lat_p99": float(np.percentile(d["lateness_us"], 99)),
+            "lat_max": float(d["lateness_us"].max()), "misses": loop.deadline_misses,
+            "ik_p99": float(np.percentile(d["ik_us"], 99)), "ik_over": loop.ik_budget_exceeded,
+            "rt": loop.realtime_granted, "rate_limited": float(np.mean((d["safety"][sel] & 4) != 0))}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("model", nargs="?")
+    ap.add_argument("--plot", metavar="PNG")
+    ap.add_argument("--seconds", type=float, default=3.0)
+    args = ap.parse_args()
+    robot = ctrkit.load_robot("dupont2010")
+    model = load_model(args.model, robot) if args.model else cached_model(robot)
+    rows = [run(model, f, 0.002, args.seconds) for f in (1, 2, 3, 4, 5, 6, 7, 8, 9, 10)]
+    print(f"2 mm sinusoid along x from {Q0.tolist()}, {args.seconds:.0f} s each, SCHED_FIFO granted: {rows[0]['rt']}")
+    print(" f Hz   gain  phase deg  rms err mm  lateness med/p99/max us  misses  IK p99 us  over budget")
+    for r in rows:
+        print(f"{r['freq']:5.0f}  {r['gain']:5.3f}  {r['phase']:9.1f}  {r['rms_mm']:10.3f}  "
+              f"{r['lat_med']:7.1f} {r['lat_p99']:6.1f} {r['lat_max']:7.1f}  {r['misses']:6d}  {r['ik_p99']:9.1f}  {r['ik_over']:4d}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        f = [r["freq"] for r in rows]
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        ax[0].semilogx(f, [20 * math.log10(r["gain"]) for r in rows], "o-")
+        ax[0].axhline(-3, color="gray", ls="--")
+        ax[0].set_xlabel("frequency [Hz]")
+        ax[0].set_ylabel("slave / master amplitude [dB]")
+        ax[1].semilogx(f, [r["rms_mm"] for r in rows], "o-")
+        ax[1].set_xlabel("frequency [Hz]")
+        ax[1].set_ylabel("tracking error RMS [mm]")
+        fig.suptitle("dupont2010 closed loop (simulated plant), 2 mm master sinusoid")
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=110)
+        print(f"wrote {args.plot}")
+
+
+if __name__ == "__main__":
+    main()

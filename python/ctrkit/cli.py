@@ -129,8 +129,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print one JSON object: position, tangent, rotation, converged, iterations")
     p.set_defaults(func=cmd_fk)
 
-    p = sub.add_parser("demo", help="the main demonstration (writes demo-report/)")
+    p = sub.add_parser("demo", help="the paper's bead task on the simulated robot, in real time "
+                                    "(writes demo-report/)")
     p.add_argument("--robot", default="dupont2010", metavar="ROBOT")
+    p.add_argument("--model", metavar="FILE", help="model file (default: the robot's cached default model)")
+    p.add_argument("--scene", metavar="FILE", help="bead scene (default: the built-in one for the robot)")
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=cmd_demo)
 

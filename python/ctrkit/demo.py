@@ -1,91 +1,62 @@
-"""``ctrkit demo``: what the library does, in one run.
+"""``ctrkit demo``: the paper's bead task, on the simulated robot, in real time.
 
-Solves the forward kinematics of the paper's robot over a sweep of its joints,
-prints a table, and writes ``demo-report/`` with a plot of the backbones and a
-summary.json of the figures printed.
+Loads (or fits once and caches) the real-time model, lays the built-in bead
+scene, runs the 1 kHz loop while a scripted operator touches the nine beads,
+then prints a per-bead table and the loop's timing, and writes
+``demo-report/``: tip_path.png, telemetry.csv and summary.json.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import time
+import sys
 from pathlib import Path
-
-import numpy as np
 
 
 def run_demo(args: argparse.Namespace) -> int:
     from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
+    from .bead_task import run_bead_task
+    from .cli_common import UsageError
+    from .model import cached_model, load_model
     from .robot import load_robot
+    from .scene import builtin_scene_path, load_scene
 
     console = Console()
     robot = load_robot(args.robot)
+    if args.model:
+        model = load_model(args.model, robot)
+    else:
+        model = cached_model(robot, on_fit=lambda p: console.print(
+            f"fitting the real-time model of {robot.name} once (cached in {p}) ..."))
+    scene_path = Path(args.scene) if args.scene else builtin_scene_path(f"beads_{robot.name}")
+    if scene_path is None:
+        raise UsageError(f"no built-in bead scene for {robot.name}: give --scene")
+    scene = load_scene(scene_path)
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
+    with Progress(TextColumn("bead task, 1 kHz loop"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f} s"),
+                  TimeRemainingColumn(), console=console, transient=True) as progress:
+        task = progress.add_task("run", total=1.0)
 
-    # A sweep: tube 3 rotating relative to the pair, at two extensions.
-    home = robot.home()
-    configs = []
-    for frac in (0.0, 1.0):
-        for a in np.linspace(0.0, 2.0 * math.pi, 7)[:-1]:
-            q = home.copy()
-            q[robot.num_tubes - 1] = a
-            if robot.num_joints > robot.num_tubes:
-                lim = robot.joint_limits[-1]
-                q[-1] = lim[0] + frac * (lim[1] - lim[0])
-            configs.append(q)
-    configs = np.array(configs)
+        def report(t, total):
+            progress.update(task, completed=t, total=total)
 
-    t0 = time.perf_counter()
-    batch = robot.fk_batch(configs)
-    elapsed = time.perf_counter() - t0
+        summary = run_bead_task(model, scene, out, report)
 
-    table = Table(title=f"{robot.name}: forward kinematics (exact boundary-value model)")
-    for name in robot.joint_names:
-        table.add_column(name, justify="right")
-    for col in ("x mm", "y mm", "z mm", "bend deg", "iters"):
+    table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, errors on the exact model)")
+    for col in ("bead", "die", "position error mm", "tangent error deg", "time s"):
         table.add_column(col, justify="right")
-    rows = []
-    for q, p, t, it in zip(configs, batch.position, batch.tangent, batch.iterations):
-        bend = math.degrees(math.acos(max(-1.0, min(1.0, t[2]))))
-        table.add_row(*[f"{v:.3f}" for v in q], *[f"{v * 1e3:.3f}" for v in p], f"{bend:.2f}", str(it))
-        rows.append({"joints": q.tolist(), "position": p.tolist(), "tangent": t.tolist(),
-                     "iterations": int(it)})
+    for b in summary["beads"]:
+        table.add_row(str(b["bead"]), str(b["die"]), f"{b['position_error_mm']:.3f}",
+                      f"{b['angle_error_deg']:.3f}", f"{b['time_s']:.2f}")
     console.print(table)
-    console.print(f"{len(configs)} configurations solved in {elapsed * 1e3:.2f} ms "
-                  f"({elapsed / len(configs) * 1e6:.1f} us each, all converged: "
-                  f"{bool(batch.converged.all())})")
-
-    _plot_shapes(robot, configs, out / "shapes.png")
-    summary = {"robot": robot.name, "configurations": rows,
-               "all_converged": bool(batch.converged.all()),
-               "seconds": elapsed}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    console.print(f"wrote {out / 'shapes.png'} and {out / 'summary.json'}")
-    return 0 if batch.converged.all() else 1
-
-
-def _plot_shapes(robot, configs, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    for q in configs:
-        shape = robot.shape(q, num=120)
-        p = shape.position * 1e3
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.5)
-        ax.scatter(*p[-1], s=8)
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
-    ax.set_title(f"{robot.name}: backbones over a sweep of the last tube's rotation")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    lp = summary["loop"]
+    console.print(f"loop: {lp['cycles']} cycles at 1 kHz; lateness median {lp['lateness_median_us']:.1f} us, "
+                  f"p99 {lp['lateness_p99_us']:.1f} us, max {lp['lateness_max_us']:.1f} us; "
+                  f"deadline misses {lp['deadline_misses']}; SCHED_FIFO {'granted' if lp['sched_fifo'] else 'not granted'}; "
+                  f"IK over budget {lp['ik_budget_exceeded']} cycles (p99 {lp['ik_us_p99']:.1f} us)")
+    ok = all(b["position_error_mm"] <= 1.0 and b["angle_error_deg"] <= 5.0 for b in summary["beads"])
+    console.print(f"all beads within 1 mm and 5 deg: {ok}; wrote {out}/ (tip_path.png, telemetry.csv, summary.json)")
+    return 0 if ok else 1

@@ -76,8 +76,20 @@ def test_robot_file_path_works(tmp_path):
     assert main(["fk", str(path), "--joints", "0,0,0,0", "--json"]) == 0
 
 
-def test_demo_writes_its_report(tmp_path, capsys):
-    assert main(["demo", "--output", str(tmp_path / "report")]) == 0
-    assert (tmp_path / "report" / "shapes.png").stat().st_size > 1000
-    summary = json.loads((tmp_path / "report" / "summary.json").read_text())
-    assert summary["all_converged"] is True
+def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
+    """The README's main job: all nine beads within 1 mm and 5 degrees on the exact model."""
+    out = run("demo", "--model", str(model_file), "--output", str(tmp_path / "report"))
+    assert out.returncode == 0, out.stdout + out.stderr
+    report = tmp_path / "report"
+    assert (report / "tip_path.png").stat().st_size > 10000
+    summary = json.loads((report / "summary.json").read_text())
+    assert len(summary["beads"]) == 9
+    for b in summary["beads"]:
+        assert set(b) >= {"position_error_mm", "angle_error_deg", "time_s"}
+        assert b["position_error_mm"] <= 1.0 and b["angle_error_deg"] <= 5.0
+    loop = summary["loop"]
+    assert set(loop) >= {"cycles", "lateness_median_us", "lateness_p99_us", "lateness_max_us", "deadline_misses",
+                         "sched_fifo", "ik_budget_exceeded"}
+    assert loop["cycles"] > 20000 and loop["telemetry_dropped"] == 0
+    lines = (report / "telemetry.csv").read_text().splitlines()
+    assert lines[0].startswith("time_s,") and len(lines) == loop["cycles"] + 1

@@ -1,0 +1,179 @@
+"""The bead task (paper IV.C) on the simulated robot, in real time.
+
+A scripted operator visits every bead of the scene: it moves to a point 10 mm
+out along the bead's face normal (through poses of the real-time model along a
+joint-space path, so every waypoint is reachable), approaches along the normal
+until the tip touches the bead, dwells, and retracts. The 1 kHz loop follows
+these master commands; each bead's errors are measured at the end of its dwell
+on the exact model of the measured joints.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import _core
+from .ik import IKSolver
+from .model import Model
+from .scene import Scene
+
+APPROACH = 0.010  # m, out along the normal
+TOUCH_S, DWELL_S, RETRACT_S = 0.8, 0.5, 0.6
+
+
+@dataclass
+class Plan:
+    times: np.ndarray
+    positions: np.ndarray
+    tangents: np.ndarray
+    touches: list  # (bead index, dwell start, dwell end, touch position, touch tangent)
+
+
+def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
+    solver = IKSolver(model)
+    radius = scene.bead_diameter / 2
+    times, pos, tan, touches = [0.0], [], [], []
+    out = model.evaluate(q_start)
+    pos.append(out.position[0])
+    tan.append(out.tangent[0])
+    q = np.array(q_start, dtype=float)
+    t = 0.0
+    n = model.robot.num_tubes
+    for k, bead in enumerate(scene.beads):
+        p_touch, t_touch = bead.touch_pose(radius)
+        p_app = p_touch + APPROACH * bead.normal
+        res = solver.solve(p_app, t_touch, q)
+        if res.status != "converged":
+            res = solver.solve(p_app, t_touch, None)
+        if res.status != "converged":
+            raise ValueError(f"bead {k + 1} cannot be approached: {res.status}")
+        q_app = res.joints
+        # A joint-space path to the approach point, commanded as the model's tip poses.
+        dq = q_app - q
+        span = max(np.abs(dq[:n]).max() / 1.5, np.abs(dq[n:]).max() / 0.02 if dq.size > n else 0.0, 0.6)
+        steps = max(2, int(math.ceil(span / 0.25)))
+        for s in range(1, steps + 1):
+            o = model.evaluate(q + dq * (s / steps))
+            t += span / steps
+            times.append(t)
+            pos.append(o.position[0])
+            tan.append(o.tangent[0])
+        # Approach along the normal, dwell touching, retract.
+        for dt, p in ((TOUCH_S, p_touch), (DWELL_S, p_touch), (RETRACT_S, p_app)):
+            t += dt
+            times.append(t)
+            pos.append(p)
+            tan.append(t_touch)
+        dwell_end = t - RETRACT_S
+        touches.append((k, dwell_end - DWELL_S, dwell_end, p_touch, t_touch))
+        q = q_app
+    times.append(t + 0.3)
+    pos.append(pos[-1])
+    tan.append(tan[-1])
+    return Plan(np.array(times), np.array(pos), np.array(tan), touches)
+
+
+def run_bead_task(model: Model, scene: Scene, output: Path,
+                  progress: Optional[Callable[[float, float], None]] = None) -> dict:
+    robot = model.robot
+    q_start = robot.home()
+    plan = plan_visits(scene, model, q_start)
+    loop = _core.ControlLoop(model.core)
+    loop.set_waypoints(plan.times, plan.positions, plan.tangents)
+    chunks = []
+    loop.start(model.core, q_start)
+    try:
+        while not loop.trajectory_done:
+            time.sleep(1 / 30)
+            chunks.append(loop.drain(model.core))
+            if progress:
+                progress(min(loop.time, plan.times[-1]), plan.times[-1])
+    finally:
+        loop.stop()
+    chunks.append(loop.drain(model.core))
+    tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+
+    beads = []
+    for k, start, end, p_touch, t_touch in plan.touches:
+        sel = (tel["time"] > end - 0.05) & (tel["time"] <= end)
+        p = tel["slave_position"][sel].mean(axis=0)
+        tt = tel["slave_tangent"][sel].mean(axis=0)
+        tt /= np.linalg.norm(tt)
+        ang = math.degrees(math.atan2(np.linalg.norm(np.cross(tt, t_touch)), float(tt @ t_touch)))
+        beads.append({"bead": k + 1, "die": scene.beads[k].die + 1,
+                      "position_error_mm": float(np.linalg.norm(p - p_touch) * 1e3),
+                      "angle_error_deg": ang, "time_s": float(end)})
+    lat = tel["lateness_us"]
+    summary = {
+        "robot": robot.name,
+        "beads": beads,
+        "loop": {"cycles": int(loop.cycles), "lateness_median_us": float(np.median(lat)),
+                 "lateness_p99_us": float(np.percentile(lat, 99)), "lateness_max_us": float(lat.max()),
+                 "deadline_misses": int(loop.deadline_misses), "sched_fifo": bool(loop.realtime_granted),
+                 "memory_locked": bool(loop.memory_locked), "ik_budget_exceeded": int(loop.ik_budget_exceeded),
+                 "ik_iterations_max": int(tel["ik_iterations"].max()),
+                 "ik_us_median": float(np.median(tel["ik_us"])), "ik_us_p99": float(np.percentile(tel["ik_us"], 99)),
+                 "telemetry_dropped": int(loop.dropped)},
+        "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum((tel["slave_position"] - tel["master_position"]) ** 2,
+                                                             axis=1))) * 1e3),
+    }
+    output.mkdir(parents=True, exist_ok=True)
+    (output / "summary.json").write_text(json.dumps(summary, indent=2))
+    _write_csv(output / "telemetry.csv", tel, robot)
+    _plot(output / "tip_path.png", scene, tel, plan)
+    return summary
+
+
+def _write_csv(path: Path, tel: dict, robot) -> None:
+    names = robot.joint_names
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
+                    "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
+                    "force_x", "force_y", "force_z", *[f"q_{n}" for n in names]])
+        for i in range(len(tel["time"])):
+            w.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
+                        int(tel["ik_iterations"][i]), int(tel["safety"][i]),
+                        *[f"{v:.7f}" for v in tel["master_position"][i]],
+                        *[f"{v:.7f}" for v in tel["slave_position"][i]],
+                        *[f"{v:.4f}" for v in tel["force"][i]],
+                        *[f"{v:.7f}" for v in tel["q_measured"][i]]])
+
+
+def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection="3d")
+    sp = tel["slave_position"] * 1e3
+    ax.plot(sp[:, 0], sp[:, 1], sp[:, 2], lw=1.0, color="tab:blue", label="slave tip (exact model)")
+    mp = plan.positions * 1e3
+    ax.plot(mp[:, 0], mp[:, 1], mp[:, 2], ".", ms=3, color="gray", label="master waypoints")
+    for d in scene.dice:
+        c = d.center * 1e3
+        ax.scatter(*c, s=600, color="wheat", edgecolor="k", alpha=0.4)
+        ax.plot([c[0], c[0]], [c[1], c[1]], [c[2], d.post_top * 1e3], color="k", lw=2)
+    for b in scene.beads:
+        c = b.center * 1e3
+        ax.scatter(*c, s=40, color="silver", edgecolor="k")
+        e = c + 8 * b.normal
+        ax.plot([c[0], e[0]], [c[1], e[1]], [c[2], e[2]], color="tab:red", lw=1)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.set_title("bead task: tip path among the dice (red: face normals)")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

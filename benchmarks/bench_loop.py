@@ -50,9 +50,17 @@ def main():
     ap.add_argument("model", nargs="?")
     ap.add_argument("--plot", metavar="PNG")
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--soak", type=float, metavar="S", help="instead: one S-second run, loop timing only")
     args = ap.parse_args()
     robot = ctrkit.load_robot("dupont2010")
     model = load_model(args.model, robot) if args.model else cached_model(robot)
+    if args.soak:
+        r = run(model, 2.0, 0.002, args.soak)
+        print(f"{args.soak:.0f} s at 1 kHz, 2 mm 2 Hz sinusoid: SCHED_FIFO granted {r['rt']}; lateness median "
+              f"{r['lat_med']:.1f} us, p99 {r['lat_p99']:.1f} us, max {r['lat_max']:.1f} us; deadline misses "
+              f"{r['misses']}; IK p99 {r['ik_p99']:.1f} us, over its 300 us budget in {r['ik_over']} cycles; "
+              f"tracking RMS {r['rms_mm']:.3f} mm")
+        return
     rows = [run(model, f, 0.002, args.seconds) for f in (1, 2, 3, 4, 5, 6, 7, 8, 9, 10)]
     print(f"2 mm sinusoid along x from {Q0.tolist()}, {args.seconds:.0f} s each, SCHED_FIFO granted: {rows[0]['rt']}")
     print(" f Hz   gain  phase deg  rms err mm  lateness med/p99/max us  misses  IK p99 us  over budget")

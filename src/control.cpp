@@ -156,7 +156,8 @@ bool MasterTrajectory::sample(double t, double* p, double* tan) const {
     }
     return true;
   }
-  const double s = min_jerk((t - times[k]) / (times[k + 1] - times[k]));
+  const double u = (t - times[k]) / (times[k + 1] - times[k]);
+  const double s = linear ? std::min(std::max(u, 0.0), 1.0) : min_jerk(u);
   const Vec3 a = Eigen::Map<const Vec3>(&tangents[3 * k]), b = Eigen::Map<const Vec3>(&tangents[3 * k + 3]);
   // Tangent: slerp along the great circle, with the same blend.
   const double angle = std::atan2(a.cross(b).norm(), a.dot(b));

@@ -123,6 +123,9 @@ class TelemetryRing {
 /// A master trajectory evaluated inside the loop (the scripted operator):
 /// waypoints joined by minimum-jerk segments, or a sinusoid about a centre.
 struct MasterTrajectory {
+  /// Between waypoints: a minimum-jerk blend (stops at each waypoint: for
+  /// point-to-point moves), or linear (for densely recorded trajectories).
+  bool linear = false;
   std::vector<double> times;      ///< s, increasing; waypoint k reached at times[k]
   std::vector<double> positions;  ///< 3 per waypoint
   std::vector<double> tangents;   ///< 3 per waypoint

@@ -130,13 +130,14 @@ void bind_control(nb::module_& m) {
              l.command(p.data(), t.data());
            })
       .def("set_waypoints",
-           [](ControlLoop& l, InVector times, InMatrix positions, InMatrix tangents) {
+           [](ControlLoop& l, InVector times, InMatrix positions, InMatrix tangents, bool linear) {
              const size_t n = times.shape(0);
              require_columns(positions, 3, "positions");
              require_columns(tangents, 3, "tangents");
              if (positions.shape(0) != n || tangents.shape(0) != n || n == 0)
                throw std::invalid_argument("need as many positions and tangents as times (at least one)");
              MasterTrajectory t;
+             t.linear = linear;
              t.times.assign(times.data(), times.data() + n);
              for (size_t k = 0; k < n; ++k) {
                if (!std::isfinite(t.times[k]) || (k > 0 && !(t.times[k] > t.times[k - 1])))
@@ -144,8 +145,16 @@ void bind_control(nb::module_& m) {
              }
              t.positions.assign(positions.data(), positions.data() + 3 * n);
              t.tangents.assign(tangents.data(), tangents.data() + 3 * n);
+             for (double v : t.positions)
+               if (!std::isfinite(v)) throw std::invalid_argument("waypoint positions must be finite");
+             for (size_t k = 0; k < n; ++k) {
+               const double* tk = &t.tangents[3 * k];
+               if (!(std::sqrt(tk[0] * tk[0] + tk[1] * tk[1] + tk[2] * tk[2]) > 1e-9))
+                 throw std::invalid_argument("waypoint tangents must be finite and non-zero");
+             }
              l.set_trajectory(std::move(t));
-           })
+           },
+           nb::arg("times"), nb::arg("positions"), nb::arg("tangents"), nb::arg("linear") = false)
       .def("set_sinusoid",
            [](ControlLoop& l, InVector center, InVector tangent, InVector direction, double amplitude,
               double frequency, double duration) {

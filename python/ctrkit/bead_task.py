@@ -82,11 +82,13 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
 
 
 def run_bead_task(model: Model, scene: Scene, output: Path,
-                  progress: Optional[Callable[[float, float], None]] = None) -> dict:
+                  progress: Optional[Callable[[float, float], None]] = None, plant=None) -> dict:
+    from .plant import load_plant
+
     robot = model.robot
     q_start = robot.home()
     plan = plan_visits(scene, model, q_start)
-    loop = _core.ControlLoop(model.core)
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant or load_plant())
     loop.set_waypoints(plan.times, plan.positions, plan.tangents)
     chunks = []
     loop.start(model.core, q_start)

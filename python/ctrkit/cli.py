@@ -134,6 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default="dupont2010", metavar="ROBOT")
     p.add_argument("--model", metavar="FILE", help="model file (default: the robot's cached default model)")
     p.add_argument("--scene", metavar="FILE", help="bead scene (default: the built-in one for the robot)")
+    p.add_argument("--plant", metavar="FILE", help="simulated actuators (default: the built-in plant file)")
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=cmd_demo)
 

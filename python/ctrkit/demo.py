@@ -43,7 +43,9 @@ def run_demo(args: argparse.Namespace) -> int:
         def report(t, total):
             progress.update(task, completed=t, total=total)
 
-        summary = run_bead_task(model, scene, out, report)
+        from .plant import load_plant
+
+        summary = run_bead_task(model, scene, out, report, load_plant(args.plant))
 
     table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, errors on the exact model)")
     for col in ("bead", "die", "position error mm", "tangent error deg", "time s"):

@@ -5,6 +5,10 @@
 #include <cstdlib>
 #include <new>
 
+#include <chrono>
+#include <thread>
+
+#include "ctrkit/control.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/fourier_model.hpp"
 #include "test_robots.hpp"
@@ -65,4 +69,34 @@ TEST(Allocation, HotPathsAllocateNothing) {
   auto* probe = new int(3);
   EXPECT_EQ(g_allocations.load() - before_probe, 1);
   delete probe;
+}
+
+TEST(Allocation, ControlLoopCyclesAllocateNothing) {
+  Robot r = dupont2010();
+  TranslationBasis spline;
+  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
+  std::vector<double> coef(static_cast<size_t>(10 * 25 * kOutputStride), 0.0);
+  for (size_t b = 0; b < 10; ++b) {
+    coef[b * 25 * kOutputStride + 2] = 0.15;  // z
+    coef[b * 25 * kOutputStride + 5] = 1.0;   // t_z
+  }
+  FourierModel model(r, FourierModelSpec{{2, 2}, {spline}}, coef);
+  LoopSettings settings;
+  settings.request_realtime = false;
+  ControlLoop loop(model, r, settings);
+  const double q0[5] = {0.0, 1.5, 2.5, 0.02, -0.05};
+  loop.start(q0);
+  const double p[3] = {0.0, 0.0, 0.15}, t[3] = {0.0, 0.0, 1.0};
+  loop.command(p, t);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const long before = g_allocations.load();
+  const auto cycles = loop.cycles();
+  for (int k = 0; k < 30; ++k) {  // the master keeps commanding; the loop keeps cycling
+    loop.command(p, t);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const long during = g_allocations.load() - before;
+  loop.stop();
+  EXPECT_GT(loop.cycles() - cycles, 200u);
+  EXPECT_EQ(during, 0);
 }

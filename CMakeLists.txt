@@ -40,6 +40,7 @@ add_library(ctrkit
   src/model_file.cpp
   src/inverse_kinematics.cpp
   src/control.cpp
+  src/udp_master.cpp
 )
 find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)

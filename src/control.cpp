@@ -222,6 +222,20 @@ void ControlLoop::command(const double* p, const double* t) {
   cmd_seq_.store(s + 2, std::memory_order_release);
 }
 
+void ControlLoop::feedback(double* force, double* slave_position, std::uint32_t& safety) const {
+  std::uint64_t s1, s2;
+  do {
+    s1 = fb_seq_.load(std::memory_order_acquire);
+    for (int k = 0; k < 3; ++k) {
+      force[k] = fb_force_[k];
+      slave_position[k] = fb_slave_[k];
+    }
+    safety = fb_safety_;
+    std::atomic_thread_fence(std::memory_order_acquire);
+    s2 = fb_seq_.load(std::memory_order_acquire);
+  } while (s1 != s2 || (s1 & 1u));
+}
+
 void ControlLoop::start(const double* q0) {
   if (running_.load()) throw std::logic_error("the loop is already running");
   const std::string problem = robot_.check_joints(q0, robot_.num_joints(), true);
@@ -394,6 +408,18 @@ void ControlLoop::cycle(double t, double lateness_us) {
     rec.slave_p[k] = sp[k];
     rec.slave_t[k] = st[k];
     rec.force[k] = force[k];
+  }
+  {
+    const std::uint64_t sq = fb_seq_.load(std::memory_order_relaxed);
+    fb_seq_.store(sq + 1, std::memory_order_release);
+    std::atomic_thread_fence(std::memory_order_release);
+    for (int k = 0; k < 3; ++k) {
+      fb_force_[k] = force[k];
+      fb_slave_[k] = sp[k];
+    }
+    fb_safety_ = safety;
+    std::atomic_thread_fence(std::memory_order_release);
+    fb_seq_.store(sq + 2, std::memory_order_release);
   }
   rec.cycle_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   ring_.push(rec);

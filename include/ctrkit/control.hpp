@@ -156,6 +156,8 @@ class ControlLoop {
   bool trajectory_done() const { return trajectory_done_.load(); }
 
   TelemetryRing& telemetry() { return ring_; }
+  /// The last cycle's force feedback (N), slave tip (m) and safety flags (any thread).
+  void feedback(double* force, double* slave_position, std::uint32_t& safety) const;
   bool realtime_granted() const { return realtime_; }
   bool memory_locked() const { return locked_; }
   std::uint64_t cycles() const { return cycles_.load(); }
@@ -184,6 +186,10 @@ class ControlLoop {
   std::atomic<std::uint64_t> cmd_seq_{0};
   double cmd_p_[3] = {}, cmd_t_[3] = {0, 0, 1};
   double cmd_time_ = -1.0;
+  // Feedback mailbox (seqlock, written by the loop thread).
+  mutable std::atomic<std::uint64_t> fb_seq_{0};
+  double fb_force_[3] = {}, fb_slave_[3] = {};
+  std::uint32_t fb_safety_ = 0;
   // Loop state (loop thread only).
   double q_des_[kMaxJoints] = {}, target_p_[3] = {}, target_t_[3] = {0, 0, 1};
   bool have_target_ = false;

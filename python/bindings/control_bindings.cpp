@@ -4,6 +4,7 @@
 
 #include "arrays.hpp"
 #include "ctrkit/control.hpp"
+#include "ctrkit/udp_master.hpp"
 
 namespace ctrkit::py {
 namespace {
@@ -179,6 +180,29 @@ void bind_control(nb::module_& m) {
       .def_prop_ro("memory_locked", &ControlLoop::memory_locked)
       .def_prop_ro("dropped", [](ControlLoop& l) { return l.telemetry().dropped(); })
       .def_prop_ro("time", &ControlLoop::time);
+
+  nb::class_<UdpMaster>(m, "UdpMaster")
+      .def(nb::init<ControlLoop&, const std::string&, int, bool>(), nb::arg("loop"), nb::arg("address") = "127.0.0.1",
+           nb::arg("port") = 0, nb::arg("allow_remote") = false, nb::keep_alive<1, 2>())
+      .def_prop_ro("port", &UdpMaster::port)
+      .def("start", &UdpMaster::start)
+      .def("stop", [](UdpMaster& u) {
+        nb::gil_scoped_release release;
+        u.stop();
+      })
+      .def("stats", [](const UdpMaster& u) {
+        const UdpMasterStats s = u.stats();
+        nb::dict d;
+        d["received"] = s.received;
+        d["accepted"] = s.accepted;
+        d["malformed"] = s.malformed;
+        d["corrupted"] = s.corrupted;
+        d["stale"] = s.stale;
+        d["not_finite"] = s.not_finite;
+        d["clutched"] = s.clutched;
+        d["feedback_sent"] = s.feedback_sent;
+        return d;
+      });
 }
 
 }  // namespace ctrkit::py

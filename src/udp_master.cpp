@@ -1,0 +1,115 @@
+#include "ctrkit/udp_master.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+#include "ctrkit/teleop_protocol.hpp"
+
+namespace ctrkit {
+
+UdpMaster::UdpMaster(ControlLoop& loop, const std::string& address, int port, bool allow_remote)
+    : loop_(loop) {
+  in_addr addr{};
+  if (inet_pton(AF_INET, address.c_str(), &addr) != 1)
+    throw std::invalid_argument("not an IPv4 address: '" + address + "'");
+  const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
+  if (!loopback && !allow_remote)
+    throw std::invalid_argument("refusing to listen on " + address +
+                                ": only loopback unless remote listening is allowed explicitly");
+  if (port < 0 || port > 65535) throw std::invalid_argument("port must be in [0, 65535]");
+  fd_ = socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_addr = addr;
+  sa.sin_port = htons(static_cast<uint16_t>(port));
+  if (bind(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
+    const std::string err = std::strerror(errno);
+    close(fd_);
+    throw std::runtime_error("cannot bind " + address + ":" + std::to_string(port) + ": " + err);
+  }
+  socklen_t len = sizeof sa;
+  getsockname(fd_, reinterpret_cast<sockaddr*>(&sa), &len);
+  port_ = ntohs(sa.sin_port);
+}
+
+UdpMaster::~UdpMaster() {
+  stop();
+  if (fd_ >= 0) close(fd_);
+}
+
+void UdpMaster::start() {
+  if (thread_.joinable()) return;
+  stop_.store(false);
+  have_sequence_ = false;
+  thread_ = std::thread([this] { run(); });
+}
+
+void UdpMaster::stop() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+UdpMasterStats UdpMaster::stats() const {
+  UdpMasterStats s;
+  s.received = received_.load();
+  s.accepted = accepted_.load();
+  s.malformed = malformed_.load();
+  s.corrupted = corrupted_.load();
+  s.stale = stale_.load();
+  s.not_finite = not_finite_.load();
+  s.clutched = clutched_.load();
+  s.feedback_sent = sent_.load();
+  return s;
+}
+
+void UdpMaster::run() {
+  unsigned char buf[2048];  // larger than any valid packet: oversized ones are seen whole, then refused
+  while (!stop_.load()) {
+    pollfd p{fd_, POLLIN, 0};
+    if (poll(&p, 1, 20) <= 0) continue;
+    sockaddr_in from{};
+    socklen_t flen = sizeof from;
+    const ssize_t n = recvfrom(fd_, buf, sizeof buf, 0, reinterpret_cast<sockaddr*>(&from), &flen);
+    if (n < 0) continue;
+    received_.fetch_add(1);
+    teleop::PosePacket pose;
+    switch (teleop::decode(buf, static_cast<std::size_t>(n), pose)) {
+      case teleop::DecodeResult::kOk: break;
+      case teleop::DecodeResult::kBadChecksum: corrupted_.fetch_add(1); continue;
+      case teleop::DecodeResult::kNotFinite: not_finite_.fetch_add(1); continue;
+      default: malformed_.fetch_add(1); continue;
+    }
+    // Sequence numbers must increase (wrap-around aware): late and reordered packets are dropped.
+    if (have_sequence_ && static_cast<std::int32_t>(pose.sequence - last_sequence_) <= 0) {
+      stale_.fetch_add(1);
+      continue;
+    }
+    have_sequence_ = true;
+    last_sequence_ = pose.sequence;
+    if (pose.flags & 1u) {
+      clutched_.fetch_add(1);  // clutch: no command; the loop's watchdog holds the robot
+    } else {
+      loop_.command(pose.position, pose.tangent);
+      accepted_.fetch_add(1);
+    }
+    teleop::FeedbackPacket fb;
+    fb.sequence = pose.sequence;
+    fb.timestamp_ns = pose.timestamp_ns;
+    loop_.feedback(fb.force, fb.slave_position, fb.status);
+    fb.cycles = static_cast<std::uint32_t>(loop_.cycles());
+    unsigned char out[teleop::kFeedbackSize];
+    teleop::encode(fb, out);
+    if (sendto(fd_, out, sizeof out, 0, reinterpret_cast<sockaddr*>(&from), flen) == static_cast<ssize_t>(sizeof out))
+      sent_.fetch_add(1);
+  }
+}
+
+}  // namespace ctrkit

@@ -1,0 +1,108 @@
+"""The network master input on loopback: the example master streams a sinusoid;
+with 10 % of the packets dropped, reordered, corrupted or oversized the robot
+tracks as well and every bad packet that arrives is counted, none applied."""
+
+import importlib.util
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from ctrkit import _core
+from ctrkit.plant import load_plant
+from ctrkit.teleop import decode_feedback, encode_pose
+
+Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
+HERE = os.path.dirname(__file__)
+spec = importlib.util.spec_from_file_location(
+    "stream_sinusoid", os.path.join(HERE, "..", "..", "examples", "udp_master", "stream_sinusoid.py"))
+example = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(example)
+
+
+def _session(model, corrupt=None, seconds=2.5):
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+    master = _core.UdpMaster(loop)
+    out = model.evaluate(Q0)
+    p0, t0 = out.position[0], out.tangent[0]
+    loop.start(model.core, Q0)
+    master.start()
+    sent, answers, fmax = example.stream(master.port, p0, t0, amplitude=0.002, frequency=2.0, seconds=seconds,
+                                         corrupt=corrupt)
+    master.stop()
+    loop.stop()
+    d = loop.drain(model.core)
+    sel = (d["time"] > 1.0) & (d["time"] < seconds - 0.05)
+    err = np.linalg.norm(d["slave_position"][sel] - d["master_position"][sel], axis=1)
+    return master.stats(), float(np.sqrt(np.mean(err ** 2))), answers, d
+
+
+def test_clean_and_damaged_streams_track_alike(default_fit):
+    model = default_fit.model
+    clean, rms_clean, answers, d = _session(model)
+    assert clean["accepted"] == clean["received"] > 2000
+    assert answers > 0.9 * clean["accepted"]
+    assert ((d["safety"][d["time"] > 0.2] & 1) == 0).mean() > 0.99  # the watchdog stays quiet
+
+    counts = {"drop": 0, "corrupt": 0, "reorder": 0, "oversize": 0}
+    held = []
+
+    def damage(k, packet):
+        if held:
+            late = held.pop()
+            return [packet, late]  # the held packet arrives after a newer one: reordered
+        if k % 10 != 3:
+            return [packet]
+        kind = ("drop", "corrupt", "reorder", "oversize")[(k // 10) % 4]
+        counts[kind] += 1
+        if kind == "drop":
+            return []
+        if kind == "corrupt":
+            b = bytearray(packet)
+            b[30] ^= 0x5A
+            return [bytes(b)]
+        if kind == "reorder":
+            held.append(packet)
+            return []
+        return [packet + b"\0" * 16]
+
+    bad, rms_bad, _, _ = _session(model, damage)
+    assert bad["corrupted"] == counts["corrupt"]
+    assert bad["malformed"] == counts["oversize"]
+    assert bad["stale"] == counts["reorder"]
+    assert bad["accepted"] == bad["received"] - counts["corrupt"] - counts["oversize"] - counts["reorder"]
+    print(f"tracking RMS clean {rms_clean * 1e3:.3f} mm, with 10 % bad packets {rms_bad * 1e3:.3f} mm; {bad}")
+    assert rms_bad <= 1.1 * rms_clean
+
+
+def test_watchdog_holds_when_the_stream_stops(default_fit):
+    model = default_fit.model
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+    master = _core.UdpMaster(loop)
+    out = model.evaluate(Q0)
+    loop.start(model.core, Q0)
+    master.start()
+    example.stream(master.port, out.position[0], out.tangent[0], amplitude=0.001, frequency=1.0, seconds=0.3)
+    import time
+
+    time.sleep(0.2)
+    master.stop()
+    loop.stop()
+    d = loop.drain(model.core)
+    assert (d["safety"][-50:] & 1).all()  # watchdog: holding after the stream ended
+
+
+def test_binding_is_loopback_only_unless_asked(default_fit):
+    loop = _core.ControlLoop(default_fit.model.core)
+    with pytest.raises(ValueError, match="only loopback"):
+        _core.UdpMaster(loop, "0.0.0.0")
+    with pytest.raises(ValueError, match="not an IPv4 address"):
+        _core.UdpMaster(loop, "localhost:80")
+
+
+def test_python_protocol_round_trip():
+    packet = encode_pose(7, [0.01, 0.02, 0.2], [0, 0, 1])
+    assert len(packet) == 80
+    with pytest.raises(ValueError, match="88 bytes"):
+        decode_feedback(packet)

@@ -25,6 +25,14 @@ def add_commands(sub) -> None:
                    help="print {joints, position, tangent, position_error, angle_error, iterations, status}")
     p.set_defaults(func=cmd_ik)
 
+    p = sub.add_parser("teleop", help="live teleoperation in the browser (viser): virtual master, 1 kHz loop")
+    p.add_argument("model", metavar="ROBOT|MODEL", nargs="?", default="dupont2010",
+                   help="a model file, or a robot (its cached default model); default dupont2010")
+    p.add_argument("--port", type=int, default=8080, help="web page port on 127.0.0.1 (default 8080)")
+    p.add_argument("--udp-port", type=int, metavar="N",
+                   help="also take a network master on 127.0.0.1:N (docs/teleop-protocol.md; 0: any free port)")
+    p.set_defaults(func=cmd_teleop)
+
 
 def _model(arg: str):
     from .model import cached_model, load_model
@@ -75,3 +83,17 @@ def cmd_ik(args: argparse.Namespace) -> int:
               f"{res.position[2] * 1e3:.4f}")
         print(f"errors: position {res.position_error * 1e3:.6f} mm, tangent {math.degrees(res.angle_error):.6f} deg")
     return 0 if res.status == "converged" else 1
+
+
+def cmd_teleop(args: argparse.Namespace) -> int:
+    from .scene import builtin_scene_path, load_scene
+    from .viewer import run_teleop
+
+    if not 1 <= args.port <= 65535:
+        raise UsageError("--port must be in [1, 65535]")
+    if args.udp_port is not None and not 0 <= args.udp_port <= 65535:
+        raise UsageError("--udp-port must be in [0, 65535]")
+    model = _model(args.model)
+    path = builtin_scene_path(f"beads_{model.robot.name}")
+    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port)
+    return 0

@@ -114,6 +114,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
                       "position_error_mm": float(np.linalg.norm(p - p_touch) * 1e3),
                       "angle_error_deg": ang, "time_s": float(end)})
     lat = tel["lateness_us"]
+    live = (tel["safety"] & (1 | 2 | 16)) == 0  # cycles that had a master command
     summary = {
         "robot": robot.name,
         "beads": beads,
@@ -125,14 +126,32 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
                  "ik_iterations_max": int(tel["ik_iterations"].max()),
                  "ik_us_median": float(np.median(tel["ik_us"])), "ik_us_p99": float(np.percentile(tel["ik_us"], 99)),
                  "telemetry_dropped": int(loop.dropped)},
-        "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum((tel["slave_position"] - tel["master_position"]) ** 2,
-                                                             axis=1))) * 1e3),
+        "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum(
+            (tel["slave_position"][live] - tel["master_position"][live]) ** 2, axis=1))) * 1e3),
     }
     output.mkdir(parents=True, exist_ok=True)
     (output / "summary.json").write_text(json.dumps(summary, indent=2))
     _write_csv(output / "telemetry.csv", tel, robot)
+    write_master_csv(output / "master.csv", tel)
     _plot(output / "tip_path.png", scene, tel, plan)
     return summary
+
+
+def write_master_csv(path: Path, tel: dict) -> int:
+    """The master commands the loop received, one row per cycle that had one: a
+    recorded trajectory that `ctrkit replay` (or master.from_csv) plays back."""
+    ok = (tel["safety"] & (1 | 2 | 16)) == 0  # not watchdog, not refused, not before the first command
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s", "x", "y", "z", "tx", "ty", "tz"])
+        for i in np.flatnonzero(ok):
+            w.writerow([f"{tel['time'][i]:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
+                        *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
+    return int(ok.sum())
+
+
+def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
+    _write_csv(path, tel, robot)
 
 
 def _write_csv(path: Path, tel: dict, robot) -> None:

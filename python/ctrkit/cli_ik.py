@@ -31,7 +31,17 @@ def add_commands(sub) -> None:
     p.add_argument("--port", type=int, default=8080, help="web page port on 127.0.0.1 (default 8080)")
     p.add_argument("--udp-port", type=int, metavar="N",
                    help="also take a network master on 127.0.0.1:N (docs/teleop-protocol.md; 0: any free port)")
+    p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable) and "
+                                                    "DIR/telemetry.csv")
     p.set_defaults(func=cmd_teleop)
+
+    p = sub.add_parser("replay", help="replay a recorded master trajectory (CSV) through the 1 kHz loop")
+    p.add_argument("trajectory", metavar="CSV", help="time_s,x,y,z,tx,ty,tz (e.g. a recorded master.csv)")
+    p.add_argument("--model", default="dupont2010", metavar="ROBOT|MODEL")
+    p.add_argument("--seed", metavar="Q1,...", help="start joints (default: the robot's home)")
+    p.add_argument("--output", default="replay-report", metavar="DIR")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
 
 
 def _model(arg: str):
@@ -95,5 +105,59 @@ def cmd_teleop(args: argparse.Namespace) -> int:
         raise UsageError("--udp-port must be in [0, 65535]")
     model = _model(args.model)
     path = builtin_scene_path(f"beads_{model.robot.name}")
-    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port)
+    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record)
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+
+    from . import _core
+    from .bead_task import write_telemetry_csv
+    from .master import from_csv
+    from .plant import load_plant
+
+    model = _model(args.model)
+    robot = model.robot
+    traj = from_csv(args.trajectory)
+    q0 = robot.home()
+    if args.seed:
+        q0 = np.array(parse_numbers(args.seed, "--seed"))
+        if len(q0) != robot.num_joints:
+            raise UsageError(f"--seed: {robot.name} has {robot.num_joints} joints, got {len(q0)} values")
+        err = robot.core.check_joints(q0, True)
+        if err:
+            raise UsageError(f"--seed: {err}")
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+    traj.apply(loop)
+    chunks = []
+    loop.start(model.core, q0)
+    try:
+        while not loop.trajectory_done:
+            time.sleep(1 / 30)
+            chunks.append(loop.drain(model.core))
+    finally:
+        loop.stop()
+    chunks.append(loop.drain(model.core))
+    tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    write_telemetry_csv(out / "telemetry.csv", tel, robot)
+    live = (tel["safety"] & (1 | 2 | 16)) == 0  # cycles that had a master command
+    err = np.linalg.norm(tel["slave_position"][live] - tel["master_position"][live], axis=1)
+    summary = {"cycles": int(loop.cycles), "duration_s": traj.duration,
+               "tracking_error_rms_mm": float(np.sqrt(np.mean(err ** 2)) * 1e3),
+               "tracking_error_max_mm": float(err.max() * 1e3),
+               "lateness_median_us": float(np.median(tel["lateness_us"])),
+               "lateness_p99_us": float(np.percentile(tel["lateness_us"], 99)),
+               "deadline_misses": int(loop.deadline_misses), "sched_fifo": bool(loop.realtime_granted)}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"replayed {traj.duration:.2f} s ({summary['cycles']} cycles): tracking error RMS "
+              f"{summary['tracking_error_rms_mm']:.3f} mm, max {summary['tracking_error_max_mm']:.3f} mm; "
+              f"lateness median {summary['lateness_median_us']:.0f} us, p99 {summary['lateness_p99_us']:.0f} us; "
+              f"telemetry in {out / 'telemetry.csv'}")
     return 0

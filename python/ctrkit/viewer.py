@@ -47,7 +47,7 @@ class TeleopApp:
     """The loop, an optional UDP master input, and the browser view."""
 
     def __init__(self, model: Model, scene: Optional[Scene] = None, port: int = 8080, udp_port: Optional[int] = None,
-                 host: str = "127.0.0.1"):
+                 host: str = "127.0.0.1", record: Optional[str] = None):
         import viser
 
         self.model = model
@@ -62,6 +62,8 @@ class TeleopApp:
         self._lock = threading.Lock()
         self.display_rate = 30.0
         self.updates = 0
+        self.record = record
+        self._recorded: list = []
         self._build()
 
     # --- scene and widgets ----------------------------------------------------
@@ -178,6 +180,21 @@ class TeleopApp:
             self.udp.stop()
         self.loop.stop()
         self.server.stop()
+        if self.record:
+            self._save_recording()
+
+    def _save_recording(self) -> None:
+        from pathlib import Path
+
+        from .bead_task import write_master_csv, write_telemetry_csv
+
+        tail = self.loop.drain(self.model.core)
+        chunks = self._recorded + [tail]
+        tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+        out = Path(self.record)
+        out.mkdir(parents=True, exist_ok=True)
+        write_master_csv(out / "master.csv", tel)
+        write_telemetry_csv(out / "telemetry.csv", tel, self.robot)
 
     def _command(self) -> None:
         with self._lock:
@@ -199,6 +216,8 @@ class TeleopApp:
             if self.udp is None or self.mode != "gizmo":
                 self._command()
             d = self.loop.drain(self.model.core)
+            if self.record:
+                self._recorded.append(d)
             if len(d["time"]):
                 self._last = {k: v[-1] for k, v in d.items()}
                 self._draw(d)
@@ -234,8 +253,9 @@ class TeleopApp:
         self.updates += 1
 
 
-def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int]) -> None:
-    app = TeleopApp(model, scene, port, udp_port)
+def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
+               record: Optional[str] = None) -> None:
+    app = TeleopApp(model, scene, port, udp_port, record=record)
     app.start()
     print(f"ctrkit teleop: open http://127.0.0.1:{port} (Ctrl-C to stop)"
           + (f"; UDP master input on 127.0.0.1:{app.udp.port}" if app.udp is not None else ""))

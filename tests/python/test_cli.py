@@ -93,3 +93,29 @@ def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
     assert loop["cycles"] > 20000 and loop["telemetry_dropped"] == 0
     lines = (report / "telemetry.csv").read_text().splitlines()
     assert lines[0].startswith("time_s,") and len(lines) == loop["cycles"] + 1
+    master = (report / "master.csv").read_text().splitlines()
+    assert master[0] == "time_s,x,y,z,tx,ty,tz" and len(master) > 20000  # a replayable recording
+
+
+def test_replay_plays_a_recorded_trajectory_through_the_loop(tmp_path, model_file, default_fit):
+    import numpy as np
+
+    q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
+    out = default_fit.model.evaluate(q0)
+    p0, t0 = out.position[0], out.tangent[0]
+    rows = ["time_s,x,y,z,tx,ty,tz"]
+    for k in range(101):
+        t = k * 0.01
+        rows.append(",".join(f"{v:.9f}" for v in (t, p0[0] + 0.001 * math.sin(2 * math.pi * t), p0[1], p0[2], *t0)))
+    path = tmp_path / "master.csv"
+    path.write_text("\n".join(rows) + "\n")
+    res = run("replay", str(path), "--model", str(model_file), "--seed", "0,1.5,2.5,0.02,-0.05",
+              "--output", str(tmp_path / "r"), "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["cycles"] >= 990 and data["tracking_error_max_mm"] < 0.5
+    assert (tmp_path / "r" / "telemetry.csv").exists()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("nope\n")
+    res = run("replay", str(bad), "--model", str(model_file))
+    assert res.returncode == 2 and "first line must be" in res.stderr

@@ -31,6 +31,9 @@ def add_commands(sub) -> None:
     p.add_argument("--port", type=int, default=8080, help="web page port on 127.0.0.1 (default 8080)")
     p.add_argument("--udp-port", type=int, metavar="N",
                    help="also take a network master on 127.0.0.1:N (docs/teleop-protocol.md; 0: any free port)")
+    p.add_argument("--udp-address", default="127.0.0.1", metavar="ADDR",
+                   help="address of the network master input (default loopback; others need --allow-remote)")
+    p.add_argument("--allow-remote", action="store_true", help="allow --udp-address off the loopback")
     p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable) and "
                                                     "DIR/telemetry.csv")
     p.set_defaults(func=cmd_teleop)
@@ -105,7 +108,8 @@ def cmd_teleop(args: argparse.Namespace) -> int:
         raise UsageError("--udp-port must be in [0, 65535]")
     model = _model(args.model)
     path = builtin_scene_path(f"beads_{model.robot.name}")
-    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record)
+    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record,
+               args.udp_address, args.allow_remote)
     return 0
 
 

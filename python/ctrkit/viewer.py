@@ -47,14 +47,16 @@ class TeleopApp:
     """The loop, an optional UDP master input, and the browser view."""
 
     def __init__(self, model: Model, scene: Optional[Scene] = None, port: int = 8080, udp_port: Optional[int] = None,
-                 host: str = "127.0.0.1", record: Optional[str] = None):
+                 host: str = "127.0.0.1", record: Optional[str] = None, udp_address: str = "127.0.0.1",
+                 allow_remote: bool = False):
         import viser
 
         self.model = model
         self.robot = model.robot
         self.scene = scene
         self.loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-        self.udp = _core.UdpMaster(self.loop, "127.0.0.1", udp_port) if udp_port is not None else None
+        self.udp = (_core.UdpMaster(self.loop, udp_address, udp_port, allow_remote)
+                    if udp_port is not None else None)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.q_home = self.robot.home()
         self.mode = "gizmo"  # gizmo, sliders, hold, clutch
@@ -254,11 +256,12 @@ class TeleopApp:
 
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
-               record: Optional[str] = None) -> None:
-    app = TeleopApp(model, scene, port, udp_port, record=record)
+               record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False) -> None:
+    app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
+                    allow_remote=allow_remote)
     app.start()
     print(f"ctrkit teleop: open http://127.0.0.1:{port} (Ctrl-C to stop)"
-          + (f"; UDP master input on 127.0.0.1:{app.udp.port}" if app.udp is not None else ""))
+          + (f"; UDP master input on {udp_address}:{app.udp.port}" if app.udp is not None else ""))
     try:
         while True:
             time.sleep(0.5)

@@ -208,32 +208,23 @@ void ControlLoop::set_trajectory(MasterTrajectory t) {
 }
 
 void ControlLoop::command(const double* p, const double* t) {
-  // Seqlock write: odd while writing. One writer at a time is assumed (the
-  // master driver); the loop thread only reads.
-  const std::uint64_t s = cmd_seq_.load(std::memory_order_relaxed);
-  cmd_seq_.store(s + 1, std::memory_order_release);
-  std::atomic_thread_fence(std::memory_order_release);
+  // One master driver writes at a time; the loop thread only reads.
+  Command c;
   for (int k = 0; k < 3; ++k) {
-    cmd_p_[k] = p[k];
-    cmd_t_[k] = t[k];
+    c.p[k] = p[k];
+    c.t[k] = t[k];
   }
-  cmd_time_ = start_ns_ ? time() : 0.0;
-  std::atomic_thread_fence(std::memory_order_release);
-  cmd_seq_.store(s + 2, std::memory_order_release);
+  c.time = start_ns_ ? time() : 0.0;
+  command_.store(c);
 }
 
 void ControlLoop::feedback(double* force, double* slave_position, std::uint32_t& safety) const {
-  std::uint64_t s1, s2;
-  do {
-    s1 = fb_seq_.load(std::memory_order_acquire);
-    for (int k = 0; k < 3; ++k) {
-      force[k] = fb_force_[k];
-      slave_position[k] = fb_slave_[k];
-    }
-    safety = fb_safety_;
-    std::atomic_thread_fence(std::memory_order_acquire);
-    s2 = fb_seq_.load(std::memory_order_acquire);
-  } while (s1 != s2 || (s1 & 1u));
+  const Feedback f = feedback_.load();
+  for (int k = 0; k < 3; ++k) {
+    force[k] = f.force[k];
+    slave_position[k] = f.slave[k];
+  }
+  safety = f.safety;
 }
 
 void ControlLoop::start(const double* q0) {
@@ -253,7 +244,7 @@ void ControlLoop::start(const double* q0) {
   stop_.store(false);
   ready_.store(false);
   start_ns_ = now_ns();
-  cmd_time_ = -1.0;
+  command_.store(Command{{0, 0, 0}, {0, 0, 1}, -1e9});  // an old command: the watchdog holds until a new one
   trajectory_done_.store(trajectory_.times.empty() && !(trajectory_.amplitude > 0.0));
   running_.store(true);
   thread_ = std::thread([this] { run(); });
@@ -317,19 +308,13 @@ void ControlLoop::cycle(double t, double lateness_us) {
     }
   }
   if (cmd_age > 0.0) {
-    std::uint64_t s1, s2;
-    double tcmd;
-    do {
-      s1 = cmd_seq_.load(std::memory_order_acquire);
-      for (int k = 0; k < 3; ++k) {
-        mp[k] = cmd_p_[k];
-        mt[k] = cmd_t_[k];
-      }
-      tcmd = cmd_time_;
-      std::atomic_thread_fence(std::memory_order_acquire);
-      s2 = cmd_seq_.load(std::memory_order_acquire);
-    } while (s1 != s2 || (s1 & 1u));
-    cmd_age = s1 == 0 ? 1e9 : t - tcmd;
+    bool written = false;
+    const Command c = command_.load(&written);
+    for (int k = 0; k < 3; ++k) {
+      mp[k] = c.p[k];
+      mt[k] = c.t[k];
+    }
+    cmd_age = written && c.time > -1e8 ? t - c.time : 1e9;
   }
   for (int k = 0; k < 3; ++k) {
     rec.master_p[k] = mp[k];
@@ -409,18 +394,13 @@ void ControlLoop::cycle(double t, double lateness_us) {
     rec.slave_t[k] = st[k];
     rec.force[k] = force[k];
   }
-  {
-    const std::uint64_t sq = fb_seq_.load(std::memory_order_relaxed);
-    fb_seq_.store(sq + 1, std::memory_order_release);
-    std::atomic_thread_fence(std::memory_order_release);
-    for (int k = 0; k < 3; ++k) {
-      fb_force_[k] = force[k];
-      fb_slave_[k] = sp[k];
-    }
-    fb_safety_ = safety;
-    std::atomic_thread_fence(std::memory_order_release);
-    fb_seq_.store(sq + 2, std::memory_order_release);
+  Feedback fb;
+  for (int k = 0; k < 3; ++k) {
+    fb.force[k] = force[k];
+    fb.slave[k] = sp[k];
   }
+  fb.safety = safety;
+  feedback_.store(fb);
   rec.cycle_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   ring_.push(rec);
   cycles_.fetch_add(1, std::memory_order_relaxed);

@@ -36,6 +36,38 @@ struct PlantSettings {
   ActuatorSettings translation = {0.1, 4.0, 2.0, 0.001, 1e-6, 1421.0, 2000.0, 53.0};
 };
 
+/// A value shared between one writer thread and reader threads without locks
+/// (a seqlock): readers retry while a write is in progress.
+template <class T>
+class SeqLocked {
+ public:
+  void store(const T& v) {
+    const std::uint64_t s = seq_.load(std::memory_order_relaxed);
+    seq_.store(s + 1, std::memory_order_release);
+    std::atomic_thread_fence(std::memory_order_release);
+    value_ = v;
+    std::atomic_thread_fence(std::memory_order_release);
+    seq_.store(s + 2, std::memory_order_release);
+  }
+  /// The value, and whether it was ever written.
+  T load(bool* written = nullptr) const {
+    T v;
+    std::uint64_t s1, s2;
+    do {
+      s1 = seq_.load(std::memory_order_acquire);
+      v = value_;
+      std::atomic_thread_fence(std::memory_order_acquire);
+      s2 = seq_.load(std::memory_order_acquire);
+    } while (s1 != s2 || (s1 & 1u));
+    if (written != nullptr) *written = s1 != 0;
+    return v;
+  }
+
+ private:
+  std::atomic<std::uint64_t> seq_{0};
+  T value_{};
+};
+
 /// One joint's PID controller with output saturation and integral anti-windup.
 class JointPid {
  public:
@@ -182,14 +214,16 @@ class ControlLoop {
   std::atomic<bool> running_{false}, stop_{false}, trajectory_done_{false}, ready_{false};
   std::atomic<std::uint64_t> cycles_{0}, misses_{0}, ik_over_{0};
   bool realtime_ = false, locked_ = false;
-  // Master command mailbox (seqlock: the writer bumps seq around the write).
-  std::atomic<std::uint64_t> cmd_seq_{0};
-  double cmd_p_[3] = {}, cmd_t_[3] = {0, 0, 1};
-  double cmd_time_ = -1.0;
-  // Feedback mailbox (seqlock, written by the loop thread).
-  mutable std::atomic<std::uint64_t> fb_seq_{0};
-  double fb_force_[3] = {}, fb_slave_[3] = {};
-  std::uint32_t fb_safety_ = 0;
+  // Mailboxes: the newest master command (any thread writes), the last feedback (the loop writes).
+  struct Command {
+    double p[3], t[3], time;
+  };
+  struct Feedback {
+    double force[3], slave[3];
+    std::uint32_t safety;
+  };
+  SeqLocked<Command> command_;
+  SeqLocked<Feedback> feedback_;
   // Loop state (loop thread only).
   double q_des_[kMaxJoints] = {}, target_p_[3] = {}, target_t_[3] = {0, 0, 1};
   bool have_target_ = false;

@@ -13,15 +13,14 @@ from __future__ import annotations
 import csv
 import json
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 
-from . import _core
 from .ik import IKSolver
+from .master import MasterTrajectory, run_scripted
 from .model import Model
 from .scene import Scene
 
@@ -83,25 +82,11 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
 
 def run_bead_task(model: Model, scene: Scene, output: Path,
                   progress: Optional[Callable[[float, float], None]] = None, plant=None) -> dict:
-    from .plant import load_plant
-
     robot = model.robot
     q_start = robot.home()
     plan = plan_visits(scene, model, q_start)
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant or load_plant())
-    loop.set_waypoints(plan.times, plan.positions, plan.tangents)
-    chunks = []
-    loop.start(model.core, q_start)
-    try:
-        while not loop.trajectory_done:
-            time.sleep(1 / 30)
-            chunks.append(loop.drain(model.core))
-            if progress:
-                progress(min(loop.time, plan.times[-1]), plan.times[-1])
-    finally:
-        loop.stop()
-    chunks.append(loop.drain(model.core))
-    tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    loop, tel = run_scripted(model, MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, plant,
+                             progress)
 
     beads = []
     for k, start, end, p_touch, t_touch in plan.touches:
@@ -131,7 +116,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
     }
     output.mkdir(parents=True, exist_ok=True)
     (output / "summary.json").write_text(json.dumps(summary, indent=2))
-    _write_csv(output / "telemetry.csv", tel, robot)
+    write_telemetry_csv(output / "telemetry.csv", tel, robot)
     write_master_csv(output / "master.csv", tel)
     _plot(output / "tip_path.png", scene, tel, plan)
     return summary
@@ -151,10 +136,6 @@ def write_master_csv(path: Path, tel: dict) -> int:
 
 
 def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
-    _write_csv(path, tel, robot)
-
-
-def _write_csv(path: Path, tel: dict, robot) -> None:
     names = robot.joint_names
     with path.open("w", newline="") as f:
         w = csv.writer(f)

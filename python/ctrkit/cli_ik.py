@@ -114,14 +114,10 @@ def cmd_teleop(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    import time
-
     import numpy as np
 
-    from . import _core
     from .bead_task import write_telemetry_csv
-    from .master import from_csv
-    from .plant import load_plant
+    from .master import from_csv, run_scripted
 
     model = _model(args.model)
     robot = model.robot
@@ -134,18 +130,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         err = robot.core.check_joints(q0, True)
         if err:
             raise UsageError(f"--seed: {err}")
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    traj.apply(loop)
-    chunks = []
-    loop.start(model.core, q0)
-    try:
-        while not loop.trajectory_done:
-            time.sleep(1 / 30)
-            chunks.append(loop.drain(model.core))
-    finally:
-        loop.stop()
-    chunks.append(loop.drain(model.core))
-    tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    loop, tel = run_scripted(model, traj, q0)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     write_telemetry_csv(out / "telemetry.csv", tel, robot)

@@ -9,7 +9,6 @@ then prints a per-bead table and the loop's timing, and writes
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 

@@ -15,7 +15,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ["MasterTrajectory", "TrajectoryFileError", "from_csv", "point_to_point", "sinusoid"]
+__all__ = ["MasterTrajectory", "TrajectoryFileError", "concat_telemetry", "from_csv", "point_to_point", "run_scripted",
+           "sinusoid"]
 
 CSV_COLUMNS = ("time_s", "x", "y", "z", "tx", "ty", "tz")
 
@@ -93,3 +94,33 @@ def from_csv(path) -> MasterTrajectory:
         raise TrajectoryFileError(f"{path}: needs at least two samples")
     a = np.array(values)
     return MasterTrajectory(a[:, 0] - a[0, 0], a[:, 1:4].copy(), a[:, 4:7].copy(), linear=True)
+
+
+def concat_telemetry(chunks: list) -> dict:
+    """Telemetry drained in chunks (dicts of arrays), joined per field."""
+    return {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+
+
+def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=None):
+    """Runs `trajectory` through a new 1 kHz loop from joints q0, in real time,
+    draining the telemetry at 30 Hz (``progress(t, total)`` after each drain).
+    Returns the stopped loop and its whole telemetry."""
+    import time
+
+    from . import _core
+    from .plant import load_plant
+
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant or load_plant())
+    trajectory.apply(loop)
+    chunks = []
+    loop.start(model.core, np.asarray(q0, dtype=float))
+    try:
+        while not loop.trajectory_done:
+            time.sleep(1 / 30)
+            chunks.append(loop.drain(model.core))
+            if progress:
+                progress(min(loop.time, trajectory.duration), trajectory.duration)
+    finally:
+        loop.stop()
+    chunks.append(loop.drain(model.core))
+    return loop, concat_telemetry(chunks)

@@ -189,10 +189,9 @@ class TeleopApp:
         from pathlib import Path
 
         from .bead_task import write_master_csv, write_telemetry_csv
+        from .master import concat_telemetry
 
-        tail = self.loop.drain(self.model.core)
-        chunks = self._recorded + [tail]
-        tel = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+        tel = concat_telemetry(self._recorded + [self.loop.drain(self.model.core)])
         out = Path(self.record)
         out.mkdir(parents=True, exist_ok=True)
         write_master_csv(out / "master.csv", tel)

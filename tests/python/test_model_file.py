@@ -7,8 +7,7 @@ import zlib
 import numpy as np
 import pytest
 
-import ctrkit
-from ctrkit.model import ModelFileError, load_model, write_model_file
+from ctrkit.model import ModelFileError, load_model
 
 
 def test_round_trip_gives_identical_tips(default_fit, model_file, dupont):

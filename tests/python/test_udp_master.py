@@ -4,7 +4,6 @@ tracks as well and every bad packet that arrives is counted, none applied."""
 
 import importlib.util
 import os
-import threading
 
 import numpy as np
 import pytest

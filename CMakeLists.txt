@@ -36,7 +36,7 @@ add_library(ctrkit
   src/tip_grid.cpp
   src/json.cpp
   src/robot_json.cpp
-  src/fourier_model.cpp
+  src/tip_model.cpp
   src/model_file.cpp
   src/inverse_kinematics.cpp
   src/control.cpp

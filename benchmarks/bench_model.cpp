@@ -17,9 +17,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   const LoadedModel loaded = load_model_file(argv[1]);
-  const FourierModel& model = loaded.model;
+  const TipModel& model = loaded.model;
   const Robot& robot = model.robot();
-  FourierEvaluator ev(model);
+  TipModelEvaluator ev(model);
   const int nj = robot.num_joints(), n = robot.num_tubes();
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> U(0.0, 1.0);

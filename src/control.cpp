@@ -175,7 +175,7 @@ bool MasterTrajectory::sample(double t, double* p, double* tan) const {
 
 // --- the loop -------------------------------------------------------------------
 
-ControlLoop::ControlLoop(const FourierModel& model, const Robot& robot, LoopSettings settings,
+ControlLoop::ControlLoop(const TipModel& model, const Robot& robot, LoopSettings settings,
                          PlantSettings plant)
     : model_(model),
       robot_(robot),

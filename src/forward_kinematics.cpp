@@ -5,38 +5,14 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/LU>
+
+#include "ctrkit/small_matrix.hpp"
+
 namespace ctrkit {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
-
-// Solves A x = b in place for a small dense system (Gaussian elimination with
-// partial pivoting). Returns false when A is numerically singular.
-bool solve_small(int n, double (*a)[kMaxTubes], double* b) {
-  for (int col = 0; col < n; ++col) {
-    int piv = col;
-    for (int r = col + 1; r < n; ++r)
-      if (std::fabs(a[r][col]) > std::fabs(a[piv][col])) piv = r;
-    if (!(std::fabs(a[piv][col]) > 1e-300)) return false;
-    if (piv != col) {
-      for (int c = 0; c < n; ++c) std::swap(a[col][c], a[piv][c]);
-      std::swap(b[col], b[piv]);
-    }
-    for (int r = col + 1; r < n; ++r) {
-      const double f = a[r][col] / a[col][col];
-      for (int c = col; c < n; ++c) a[r][c] -= f * a[col][c];
-      b[r] -= f * b[col];
-    }
-  }
-  for (int r = n - 1; r >= 0; --r) {
-    double v = b[r];
-    for (int c = r + 1; c < n; ++c) v -= a[r][c] * b[c];
-    b[r] = v / a[r][r];
-  }
-  for (int r = 0; r < n; ++r)
-    if (!std::isfinite(b[r])) return false;
-  return true;
-}
 
 double max_abs(const double* v, int n) {
   double m = 0.0;
@@ -73,9 +49,9 @@ void ForwardKinematics::evaluate(const double* psi, double* residual, double* ja
   for (int k = 1; k < n; ++k) residual[k - 1] = sol_.alpha[k] - target_[k];
   if (jacobian == nullptr) return;
   if (variational) {
+    const TubeMatrix j = angle_map_jacobian(sol_, n);
     for (int r = 0; r < u; ++r)
-      for (int c = 0; c < u; ++c)
-        jacobian[r * u + c] = sol_.dproximal[r + 1][c + 1] - sol_.dproximal[0][c + 1];
+      for (int c = 0; c < u; ++c) jacobian[r * u + c] = j(r, c);
     return;
   }
   double shifted[kMaxTubes];
@@ -125,12 +101,18 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
         break;
       }
       if (last_.iterations >= settings_.max_iterations) break;
-      double a[kMaxTubes][kMaxTubes], step[kMaxTubes];
+      TubeMatrix a(u, u);
+      TubeVector rhs(u);
       for (int i = 0; i < u; ++i) {
-        for (int c = 0; c < u; ++c) a[i][c] = jac[i * u + c];
-        step[i] = -r[i];
+        for (int c = 0; c < u; ++c) a(i, c) = jac[i * u + c];
+        rhs[i] = -r[i];
       }
-      if (!solve_small(u, a, step)) break;
+      const Eigen::FullPivLU<TubeMatrix> lu(a);
+      if (!lu.isInvertible()) break;
+      const TubeVector solved = lu.solve(rhs);
+      if (!solved.allFinite()) break;
+      double step[kMaxTubes];
+      for (int i = 0; i < u; ++i) step[i] = solved[i];
       // Keep each iterate within a quarter turn of the last: far from the
       // solution the linear model is not trustworthy beyond that.
       const double big = max_abs(step, u);

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/Cholesky>
+
 #include "ctrkit/forward_kinematics.hpp"
 
 namespace ctrkit {
@@ -72,32 +74,6 @@ void task_jacobian(const double* pt, const double* jpt, int nj, const Vec3& td, 
   }
 }
 
-// Cholesky solve of the small symmetric positive definite system A x = b (n <= kMaxJoints).
-bool cholesky_solve(int n, double (*a)[kMaxJoints], double* b) {
-  for (int j = 0; j < n; ++j) {
-    double d = a[j][j];
-    for (int k = 0; k < j; ++k) d -= a[j][k] * a[j][k];
-    if (!(d > 0.0)) return false;
-    a[j][j] = std::sqrt(d);
-    for (int i = j + 1; i < n; ++i) {
-      double v = a[i][j];
-      for (int k = 0; k < j; ++k) v -= a[i][k] * a[j][k];
-      a[i][j] = v / a[j][j];
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    double v = b[i];
-    for (int k = 0; k < i; ++k) v -= a[i][k] * b[k];
-    b[i] = v / a[i][i];
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    double v = b[i];
-    for (int k = i + 1; k < n; ++k) v -= a[k][i] * b[k];
-    b[i] = v / a[i][i];
-  }
-  return true;
-}
-
 double cost_of(const double* r) {
   double c = 0.0;
   for (int k = 0; k < 6; ++k) c += r[k] * r[k];
@@ -153,19 +129,22 @@ void levenberg_marquardt(F&& f, int nj, int nrot, const double* lo, const double
       for (int i = 0; i < nj; ++i)
         if (free[i]) idx[m++] = i;
       if (m == 0) break;
-      double a[kMaxJoints][kMaxJoints], step[kMaxJoints];
+      JointMatrix a(m, m);
+      JointVector rhs(m);
       double trace = 0.0;
       for (int u = 0; u < m; ++u) trace += h[idx[u]][idx[u]];
       const double floor = 1e-12 * (trace / m + 1e-300);
       for (int u = 0; u < m; ++u) {
-        for (int v = 0; v < m; ++v) a[u][v] = h[idx[u]][idx[v]];
-        a[u][u] += lambda * (h[idx[u]][idx[u]] + floor) + floor;
-        step[u] = -g[idx[u]];
+        for (int v = 0; v < m; ++v) a(u, v) = h[idx[u]][idx[v]];
+        a(u, u) += lambda * (h[idx[u]][idx[u]] + floor) + floor;
+        rhs[u] = -g[idx[u]];
       }
-      if (!cholesky_solve(m, a, step)) {
+      const Eigen::LLT<JointMatrix> llt(a);
+      if (llt.info() != Eigen::Success) {
         lambda *= 10.0;
         continue;
       }
+      const JointVector step = llt.solve(rhs);
       // Trust region: scale the whole step so no joint moves more than its limit.
       double shrink = 1.0;
       for (int u = 0; u < m; ++u) {
@@ -270,7 +249,7 @@ const char* to_string(IKStatus s) {
   return "?";
 }
 
-InverseKinematics::InverseKinematics(const FourierModel& model, IKSettings settings)
+InverseKinematics::InverseKinematics(const TipModel& model, IKSettings settings)
     : eval_(model), settings_(settings), gamma_(choose_gamma(settings, model.robot())) {
   validate(settings_);
   if (model.robot().num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");

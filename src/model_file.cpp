@@ -22,8 +22,8 @@ T read_le(const std::string& b, std::size_t at) {
   return v;
 }
 
-FourierModelSpec spec_from_header(const json::Value& h) {
-  FourierModelSpec spec;
+TipModelSpec spec_from_header(const json::Value& h) {
+  TipModelSpec spec;
   for (const json::Value& a : h.at("angles", "header").array("angles"))
     spec.angle_orders.push_back(static_cast<int>(a.at("order", "angle").number("angle order")));
   for (const json::Value& t : h.at("translations", "header").array("translations")) {
@@ -91,19 +91,16 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
     if (header.at("version", "header").number("version") != kModelFormatVersion)
       throw fail("header version does not match the file version");
     Robot robot(robot_description_from_json(header.at("robot", "header")));
-    FourierModelSpec spec = spec_from_header(header);
-    // The file holds 6 outputs per entry; memory holds kOutputStride per entry.
+    TipModelSpec spec = spec_from_header(header);
     const std::size_t values = plen / 8;
     const double count = header.at("coefficients", "header").at("count", "coefficients").number("count");
     if (count != static_cast<double>(values))
       throw fail("header lists " + std::to_string(static_cast<long long>(count)) + " coefficients, payload holds " +
                  std::to_string(values));
     if (values % kModelOutputs != 0) throw fail("payload is not a whole number of 6-output entries");
-    std::vector<double> coef(values / kModelOutputs * kOutputStride, 0.0);
-    const char* src = b.data() + kPrefix + hlen;
-    for (std::size_t e = 0; e < values / kModelOutputs; ++e)
-      std::memcpy(&coef[e * kOutputStride], src + e * kModelOutputs * 8, kModelOutputs * 8);
-    return LoadedModel{FourierModel(std::move(robot), std::move(spec), std::move(coef)),
+    std::vector<double> coef(values);
+    std::memcpy(coef.data(), b.data() + kPrefix + hlen, values * sizeof(double));
+    return LoadedModel{TipModel(std::move(robot), std::move(spec), std::move(coef)),
                        std::move(header)};
   } catch (const json::JsonError& e) {
     throw fail(std::string("bad header: ") + e.what());

@@ -94,8 +94,9 @@ Robot::Robot(RobotDescription description) : desc_(std::move(description)) {
   for (size_t j = 0; j < desc_.translations.size(); ++j) {
     TranslationJoint& t = desc_.translations[j];
     const std::string where = "joints.translations[" + std::to_string(j + 1) + "]";
-    add_name(t.name, "l" + std::to_string(j + 1), where);
     if (t.tubes.empty()) fail(where, "moves no tube");
+    // Named after the first tube it moves, as the files do (dupont2010: l1, l3).
+    add_name(t.name, "l" + std::to_string(t.tubes[0] + 1), where);
     for (int tube : t.tubes) {
       if (tube < 0 || tube >= static_cast<int>(n))
         fail(where, "tube " + std::to_string(tube + 1) + " does not exist (the robot has " +

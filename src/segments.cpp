@@ -116,7 +116,7 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
     segments_.push_back(seg);
   }
 
-  // Births (distal ends) and proximal ends from presence in neighbouring segments.
+  // Distal and proximal ends from presence in neighbouring segments.
   auto mask = [](const Segment& s) {
     std::uint32_t bits = 0;
     for (int c = 0; c < s.count; ++c) bits |= 1u << s.tube[c];
@@ -127,8 +127,8 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
     const std::uint32_t here = mask(segments_[k]);
     const std::uint32_t above = k + 1 < ns ? mask(segments_[k + 1]) : 0u;
     const std::uint32_t below = k > 0 ? mask(segments_[k - 1]) : 0u;
-    segments_[k].born = here & ~above;
-    segments_[k].ends = here & ~below;
+    segments_[k].distal_ends = here & ~above;
+    segments_[k].proximal_ends = here & ~below;
   }
 }
 

@@ -7,31 +7,9 @@
 #include <thread>
 #include <vector>
 
+#include <Eigen/LU>
+
 namespace ctrkit {
-namespace {
-
-// Determinant of a small matrix by Gaussian elimination with partial pivoting.
-double determinant(int n, double (*a)[kMaxTubes]) {
-  double det = 1.0;
-  for (int c = 0; c < n; ++c) {
-    int p = c;
-    for (int r = c + 1; r < n; ++r)
-      if (std::fabs(a[r][c]) > std::fabs(a[p][c])) p = r;
-    if (a[p][c] == 0.0) return 0.0;
-    if (p != c) {
-      for (int k = 0; k < n; ++k) std::swap(a[c][k], a[p][k]);
-      det = -det;
-    }
-    det *= a[c][c];
-    for (int r = c + 1; r < n; ++r) {
-      const double f = a[r][c] / a[c][c];
-      for (int k = c; k < n; ++k) a[r][k] -= f * a[c][k];
-    }
-  }
-  return det;
-}
-
-}  // namespace
 
 void parallel_for(long count, int threads, const std::function<void(long, long)>& fn) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -77,10 +55,7 @@ void solve_tip_grid(const Robot& robot, const IntegrationSettings& settings, con
         out.tip[r * 6 + 3 + k] = t[k];
       }
       if (out.det != nullptr) {
-        double a[kMaxTubes][kMaxTubes];
-        for (int i = 0; i < u; ++i)
-          for (int k = 0; k < u; ++k) a[i][k] = sol.dproximal[i + 1][k + 1] - sol.dproximal[0][k + 1];
-        out.det[r] = u > 0 ? determinant(u, a) : 1.0;
+        out.det[r] = u > 0 ? angle_map_jacobian(sol, n).partialPivLu().determinant() : 1.0;
       }
     }
   });

@@ -63,7 +63,7 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
     // Tubes whose distal end is here start with theta = psi, zero moment.
     for (int c = 0; c < m; ++c) {
       const int i = seg.tube[c];
-      if (seg.born & (1u << i)) {
+      if (seg.distal_ends & (1u << i)) {
         st.theta[i] = psi[i];
         st.moment[i] = 0.0;
         if constexpr (kSens) {
@@ -183,7 +183,7 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
           st.dtheta[i][col] = sy.theta[c][col];
           st.dmoment[i][col] = sy.moment[c][col];
         }
-      if (seg.ends & (1u << i)) {
+      if (seg.proximal_ends & (1u << i)) {
         out.proximal[i] = y.theta[c];
         if constexpr (kSens)
           for (int col = 0; col < n; ++col) out.dproximal[i][col] = sy.theta[c][col];

@@ -57,7 +57,7 @@ int evaluate_model(const char* path, int argc, char** argv) {
       return 2;
     }
     for (int i = 0; i < argc; ++i) q[static_cast<size_t>(i)] = std::atof(argv[i]);
-    ctrkit::FourierEvaluator evaluator(loaded.model);
+    ctrkit::TipModelEvaluator evaluator(loaded.model);
     double out[6];
     evaluator.joints(q.data(), out, nullptr);
     std::printf("model %s: position %.17g %.17g %.17g tangent %.17g %.17g %.17g\n", robot.name().c_str(),

@@ -171,7 +171,7 @@ struct MasterTrajectory {
 class ControlLoop {
  public:
   /// The loop keeps references to `model` and `robot`: they must outlive it.
-  ControlLoop(const FourierModel& model, const Robot& robot, LoopSettings settings = {},
+  ControlLoop(const TipModel& model, const Robot& robot, LoopSettings settings = {},
               PlantSettings plant = {});
   ~ControlLoop();
 
@@ -201,7 +201,7 @@ class ControlLoop {
   void run();
   void cycle(double t, double lateness_us);
 
-  const FourierModel& model_;
+  const TipModel& model_;
   const Robot& robot_;
   LoopSettings settings_;
   InverseKinematics ik_;

@@ -3,11 +3,12 @@
 #pragma once
 
 #include "ctrkit/forward_kinematics.hpp"
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/json.hpp"
 #include "ctrkit/lie_group.hpp"
-#include "ctrkit/model.hpp"
+#include "ctrkit/small_matrix.hpp"
+#include "ctrkit/torsion_rhs.hpp"
 #include "ctrkit/model_file.hpp"
 #include "ctrkit/robot.hpp"
 #include "ctrkit/robot_json.hpp"

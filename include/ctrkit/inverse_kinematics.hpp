@@ -13,12 +13,11 @@
 // the joint rotations follow as theta_i = theta_1 + alpha_i(psi).
 #pragma once
 
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/small_matrix.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "ctrkit/tip_ivp.hpp"
 
 namespace ctrkit {
-
-inline constexpr int kMaxJoints = 2 * kMaxTubes;
 
 enum class IKStatus {
   kConverged,    ///< within both tolerances
@@ -62,7 +61,7 @@ struct IKResult {
 /// Damped Gauss-Newton on the real-time model. solve() allocates nothing.
 class InverseKinematics {
  public:
-  explicit InverseKinematics(const FourierModel& model, IKSettings settings = {});
+  explicit InverseKinematics(const TipModel& model, IKSettings settings = {});
   const IKSettings& settings() const { return settings_; }
   double gamma() const { return gamma_; }
   /// `seed`: num_joints values (the previous cycle's solution).
@@ -74,7 +73,7 @@ class InverseKinematics {
   const IKResult& last() const { return result_; }
 
  private:
-  FourierEvaluator eval_;
+  TipModelEvaluator eval_;
   IKSettings settings_;
   double gamma_;
   IKResult result_;

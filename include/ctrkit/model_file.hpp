@@ -1,4 +1,4 @@
-// Model files (docs/model-format.md): a fitted FourierModel with the robot it was
+// Model files (docs/model-format.md): a fitted TipModel with the robot it was
 // fitted for, written by the Python package and read here without Python.
 //
 // Layout (little-endian): magic "CTRKMODL", uint32 version, uint32 flags,
@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "ctrkit/json.hpp"
 
 namespace ctrkit {
@@ -27,7 +27,7 @@ class ModelFileError : public std::runtime_error {
 std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0);
 
 struct LoadedModel {
-  FourierModel model;
+  TipModel model;
   json::Value header;  ///< the whole JSON header (validation figures, fit settings)
 };
 

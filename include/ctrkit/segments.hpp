@@ -38,8 +38,8 @@ struct Segment {
   double inv_kz[kMaxTubes];  ///< 1 / k_z per present tube (indexed like tube[])
   double kk[kMaxTubes];      ///< k_xy * kappa per present tube
   double kk_over_K[kMaxTubes];  ///< k_xy * kappa / sum(k_xy)
-  std::uint32_t born = 0;   ///< bit i: tube i ends (distal end) at s1
-  std::uint32_t ends = 0;   ///< bit i: tube i begins (proximal end) at s0
+  std::uint32_t distal_ends = 0;    ///< bit i: tube i's distal end is at s1
+  std::uint32_t proximal_ends = 0;  ///< bit i: tube i's proximal end is at s0
 };
 
 /// The segments of one tube placement, from s_min (lowest proximal end) to

@@ -13,8 +13,9 @@
 #include <vector>
 
 #include "ctrkit/lie_group.hpp"
-#include "ctrkit/model.hpp"
+#include "ctrkit/torsion_rhs.hpp"
 #include "ctrkit/segments.hpp"
+#include "ctrkit/small_matrix.hpp"
 
 namespace ctrkit {
 
@@ -38,6 +39,17 @@ struct TipSolution {
   /// Bishop frame at the tip before removing the rigid rotation (with kTipShape).
   Transform bishop_tip;
 };
+
+/// d alpha_i(0) / d psi_k for i, k = 2..n (psi_1 fixed): the Jacobian of the map
+/// from tip angles to input angles, from a solve with kTipSensitivity. Newton
+/// shooting inverts it; where its determinant is <= 0 the map folds.
+inline TubeMatrix angle_map_jacobian(const TipSolution& s, int num_tubes) {
+  const int u = num_tubes - 1;
+  TubeMatrix j(u, u);
+  for (int r = 0; r < u; ++r)
+    for (int c = 0; c < u; ++c) j(r, c) = s.dproximal[r + 1][c + 1] - s.dproximal[0][c + 1];
+  return j;
+}
 
 /// Receives the backbone state at every segment boundary during a shaped pass
 /// (used to sample the shape). `G` is g(s)^-1 g(s_max); `theta` is indexed by tube

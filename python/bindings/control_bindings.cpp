@@ -115,12 +115,12 @@ void bind_control(nb::module_& m) {
   nb::class_<ControlLoop>(m, "ControlLoop")
       .def(
           "__init__",
-          [](ControlLoop* self, const FourierModel& model, LoopSettings s, PlantSettings p) {
+          [](ControlLoop* self, const TipModel& model, LoopSettings s, PlantSettings p) {
             new (self) ControlLoop(model, model.robot(), s, p);
           },
           nb::arg("model"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
           nb::keep_alive<1, 2>())
-      .def("start", [](ControlLoop& l, const FourierModel& m, InVector q) { l.start(joints_of(m.robot(), q)); })
+      .def("start", [](ControlLoop& l, const TipModel& m, InVector q) { l.start(joints_of(m.robot(), q)); })
       .def("stop", [](ControlLoop& l) {
         nb::gil_scoped_release release;
         l.stop();
@@ -170,7 +170,7 @@ void bind_control(nb::module_& m) {
              t.duration = duration;
              l.set_trajectory(std::move(t));
            })
-      .def("drain", [](ControlLoop& l, const FourierModel& m) { return drain(l, m.robot()); })
+      .def("drain", [](ControlLoop& l, const TipModel& m) { return drain(l, m.robot()); })
       .def_prop_ro("running", &ControlLoop::running)
       .def_prop_ro("trajectory_done", &ControlLoop::trajectory_done)
       .def_prop_ro("cycles", &ControlLoop::cycles)

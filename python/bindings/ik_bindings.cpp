@@ -42,7 +42,7 @@ const double* seed_of(const Robot& robot, InVector seed) {
 
 // Targets (N x 6: position, tangent) solved in order, each from the previous
 // solution (the first from `seed`, cold if asked), optionally refined exactly.
-nb::dict solve_batch(const FourierModel& model, const IKSettings& settings, InMatrix targets,
+nb::dict solve_batch(const TipModel& model, const IKSettings& settings, InMatrix targets,
                      InVector seed, bool cold_first, bool exact, const IntegrationSettings& integration) {
   const Robot& robot = model.robot();
   require_columns(targets, 6, "target array");
@@ -110,12 +110,12 @@ void bind_ik(nb::module_& m) {
   m.attr("IK_STATUS") = nb::make_tuple("converged", "budget", "unreachable", "invalid");
 
   nb::class_<InverseKinematics>(m, "InverseKinematics")
-      .def(nb::init<const FourierModel&, IKSettings>(), nb::arg("model"), nb::arg("settings") = IKSettings(),
+      .def(nb::init<const TipModel&, IKSettings>(), nb::arg("model"), nb::arg("settings") = IKSettings(),
            nb::keep_alive<1, 2>())
       .def_prop_ro("gamma", &InverseKinematics::gamma)
       .def(
           "solve",
-          [](InverseKinematics& ik, const FourierModel& model, InVector p, InVector t, InVector seed,
+          [](InverseKinematics& ik, const TipModel& model, InVector p, InVector t, InVector seed,
              bool cold) {
             const Robot& robot = model.robot();
             const double* s = seed_of(robot, seed);

@@ -7,7 +7,7 @@
 
 #include "arrays.hpp"
 #include "checks.hpp"
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "ctrkit/model_file.hpp"
 #include "ctrkit/tip_grid.hpp"
 
@@ -51,33 +51,26 @@ TranslationBasis basis_from_dict(const nb::dict& d) {
   return b;
 }
 
-FourierModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
+TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
                         In3 coefficients) {
-  FourierModelSpec spec;
+  TipModelSpec spec;
   spec.angle_orders = std::move(orders);
   for (const nb::dict& d : bases) spec.translations.push_back(basis_from_dict(d));
   if (coefficients.shape(2) != kModelOutputs)
     throw std::invalid_argument("coefficients must have 6 outputs in the last axis");
   const size_t blocks = coefficients.shape(0), size = coefficients.shape(1);
-  std::vector<double> padded(blocks * size * kOutputStride, 0.0);
-  for (size_t b = 0; b < blocks; ++b)
-    for (size_t a = 0; a < size; ++a)
-      for (int o = 0; o < kModelOutputs; ++o)
-        padded[(b * size + a) * kOutputStride + o] =
-            coefficients.data()[(b * size + a) * kModelOutputs + o];
-  return FourierModel(robot, std::move(spec), std::move(padded));
+  const double* data = coefficients.data();
+  return TipModel(robot, std::move(spec), std::vector<double>(data, data + blocks * size * kModelOutputs));
 }
 
-nb::ndarray<nb::numpy, double> coefficients_of(const FourierModel& m) {
+nb::ndarray<nb::numpy, double> coefficients_of(const TipModel& m) {
   const size_t blocks = static_cast<size_t>(m.num_blocks()), size = static_cast<size_t>(m.angle_basis_size());
   OutArray out = new_array({blocks, size, static_cast<size_t>(kModelOutputs)});
-  for (size_t k = 0; k < blocks * size; ++k)
-    for (int o = 0; o < kModelOutputs; ++o)
-      out.data()[k * kModelOutputs + o] = m.coefficients()[k * kOutputStride + o];
+  std::copy(m.coefficients().begin(), m.coefficients().end(), out.data());
   return out;
 }
 
-nb::dict evaluate(const FourierModel& m, InMatrix x, InMatrix y, bool joints, bool jacobian) {
+nb::dict evaluate(const TipModel& m, InMatrix x, InMatrix y, bool joints, bool jacobian) {
   const size_t rows = x.shape(0);
   const size_t ni = static_cast<size_t>(joints ? m.robot().num_joints() : m.num_inputs());
   if (joints) {
@@ -96,7 +89,7 @@ nb::dict evaluate(const FourierModel& m, InMatrix x, InMatrix y, bool joints, bo
   double seconds = 0.0;
   {
     nb::gil_scoped_release release;
-    FourierEvaluator ev(m);
+    TipModelEvaluator ev(m);
     const auto t0 = std::chrono::steady_clock::now();
     const size_t cx = x.shape(1), cy = y.shape(1);
     for (size_t r = 0; r < rows; ++r) {
@@ -122,20 +115,20 @@ void bind_model(nb::module_& m) {
         nb::arg("translations"), nb::arg("threads") = 0, nb::arg("with_det") = true,
         "Tip IVP for every row on all cores; alpha, tip (p, t) and det(d alpha/d psi).");
 
-  nb::class_<FourierModel>(m, "FourierModel")
+  nb::class_<TipModel>(m, "TipModel")
       .def("__init__",
-           [](FourierModel* self, const Robot& robot, std::vector<int> orders,
+           [](TipModel* self, const Robot& robot, std::vector<int> orders,
               std::vector<nb::dict> bases, In3 coefficients) {
-             new (self) FourierModel(make_model(robot, std::move(orders), std::move(bases), coefficients));
+             new (self) TipModel(make_model(robot, std::move(orders), std::move(bases), coefficients));
            },
            nb::arg("robot"), nb::arg("angle_orders"), nb::arg("translation_bases"),
            nb::arg("coefficients"))
-      .def_prop_ro("robot", &FourierModel::robot)
-      .def_prop_ro("num_angles", &FourierModel::num_angles)
-      .def_prop_ro("num_translations", &FourierModel::num_translations)
-      .def_prop_ro("angle_basis_size", &FourierModel::angle_basis_size)
-      .def_prop_ro("num_blocks", &FourierModel::num_blocks)
-      .def_prop_ro("coefficients_per_output", &FourierModel::coefficients_per_output)
+      .def_prop_ro("robot", &TipModel::robot)
+      .def_prop_ro("num_angles", &TipModel::num_angles)
+      .def_prop_ro("num_translations", &TipModel::num_translations)
+      .def_prop_ro("angle_basis_size", &TipModel::angle_basis_size)
+      .def_prop_ro("num_blocks", &TipModel::num_blocks)
+      .def_prop_ro("coefficients_per_output", &TipModel::coefficients_per_output)
       .def("get_coefficients", &coefficients_of, "(blocks, angle_basis_size, 6) array, a copy")
       .def("evaluate", &evaluate, nb::arg("x"), nb::arg("y"), nb::arg("joints"), nb::arg("jacobian"));
 

@@ -137,7 +137,7 @@ def _json_unsafe(v):
 def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict) -> Model:
     """A Model from fitted coefficients (blocks, angle_basis_size, 6)."""
     coefficients = np.ascontiguousarray(coefficients, dtype=float)
-    core = _core.FourierModel(robot.core, [int(q) for q in angle_orders], translations, coefficients)
+    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients)
     header = _build_header(robot, angle_orders, translations, coefficients, extra)
     return Model(robot, core, header)
 

@@ -263,7 +263,7 @@ def parse_robot(data: Any, source: str = "", text: str = "") -> RobotSpec:
         if not isinstance(relative, bool):
             raise ctx.fail(jw + " relative_to_tube1", f"must be true or false, got {_show(relative)}")
         joint = _core.TranslationJoint()
-        joint.name = _string(ctx, tr.get("name", f"l{ji + 1}"), jw + " name")
+        joint.name = _string(ctx, tr.get("name", f"l{indices[0] + 1}"), jw + " name")
         joint.tubes = indices
         joint.relative_to_tube1 = relative
         joint.lower, joint.upper = lower, upper

@@ -10,7 +10,7 @@
 
 #include "ctrkit/control.hpp"
 #include "ctrkit/forward_kinematics.hpp"
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "test_robots.hpp"
 
 namespace {
@@ -53,9 +53,9 @@ TEST(Allocation, HotPathsAllocateNothing) {
   // The model evaluator, with and without the Jacobian.
   TranslationBasis spline;
   spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
-  FourierModel model(r, FourierModelSpec{{3, 4}, {spline}},
-                     std::vector<double>(static_cast<size_t>(10 * 7 * 9 * kOutputStride), 0.01));
-  FourierEvaluator ev(model);
+  TipModel model(r, TipModelSpec{{3, 4}, {spline}},
+                     std::vector<double>(static_cast<size_t>(10 * 7 * 9 * kModelOutputs), 0.01));
+  TipModelEvaluator ev(model);
   double out[6], jac[30];
   const long before_model = g_allocations.load();
   for (int k = 0; k < 100; ++k) {
@@ -75,12 +75,12 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   Robot r = dupont2010();
   TranslationBasis spline;
   spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
-  std::vector<double> coef(static_cast<size_t>(10 * 25 * kOutputStride), 0.0);
+  std::vector<double> coef(static_cast<size_t>(10 * 25 * kModelOutputs), 0.0);
   for (size_t b = 0; b < 10; ++b) {
-    coef[b * 25 * kOutputStride + 2] = 0.15;  // z
-    coef[b * 25 * kOutputStride + 5] = 1.0;   // t_z
+    coef[b * 25 * kModelOutputs + 2] = 0.15;  // z
+    coef[b * 25 * kModelOutputs + 5] = 1.0;   // t_z
   }
-  FourierModel model(r, FourierModelSpec{{2, 2}, {spline}}, coef);
+  TipModel model(r, TipModelSpec{{2, 2}, {spline}}, coef);
   LoopSettings settings;
   settings.request_realtime = false;
   ControlLoop loop(model, r, settings);

@@ -15,33 +15,33 @@ namespace {
 
 // A smooth synthetic model of dupont2010's joint layout: low orders, decaying
 // random coefficients, tangent dominated by +z.
-FourierModel smooth_model(const Robot& r) {
+TipModel smooth_model(const Robot& r) {
   TranslationBasis b;
   b.pieces = {{-0.075, -0.06, -0.045, -0.036}, {-0.036, -0.027, -0.018}};
-  FourierModelSpec spec{{2, 2}, {b}};
+  TipModelSpec spec{{2, 2}, {b}};
   const int size = 25, blocks = b.num_blocks();
   std::mt19937 rng(5);
   std::normal_distribution<double> N(0.0, 1.0);
-  std::vector<double> c(static_cast<size_t>(blocks * size * kOutputStride), 0.0);
+  std::vector<double> c(static_cast<size_t>(blocks * size * kModelOutputs), 0.0);
   for (int k = 0; k < blocks; ++k)
     for (int a = 0; a < size; ++a)
       for (int o = 0; o < 6; ++o) {
         const double scale = (o < 3 ? 0.02 : 0.3) / (1 + a);
-        c[static_cast<size_t>((k * size + a) * kOutputStride + o)] = scale * N(rng);
+        c[static_cast<size_t>((k * size + a) * kModelOutputs + o)] = scale * N(rng);
       }
   for (int k = 0; k < blocks; ++k) {
-    c[static_cast<size_t>((k * size) * kOutputStride + 5)] += 1.0;  // t_z
-    c[static_cast<size_t>((k * size) * kOutputStride + 2)] += 0.15;  // z
+    c[static_cast<size_t>((k * size) * kModelOutputs + 5)] += 1.0;  // t_z
+    c[static_cast<size_t>((k * size) * kModelOutputs + 2)] += 0.15;  // z
   }
-  return FourierModel(r, spec, c);
+  return TipModel(r, spec, c);
 }
 
 }  // namespace
 
 TEST(InverseKinematics, SolvesModelTargetsFromNearbySeeds) {
   Robot r = dupont2010();
-  FourierModel m = smooth_model(r);
-  FourierEvaluator ev(m);
+  TipModel m = smooth_model(r);
+  TipModelEvaluator ev(m);
   InverseKinematics ik(m);
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> U(0, 1);
@@ -67,7 +67,7 @@ TEST(InverseKinematics, SolvesModelTargetsFromNearbySeeds) {
 
 TEST(InverseKinematics, InvalidTargetsAndSeedsAreReportedNotSolved) {
   Robot r = dupont2010();
-  FourierModel m = smooth_model(r);
+  TipModel m = smooth_model(r);
   InverseKinematics ik(m);
   const double seed[5] = {0, 0, 0, 0.02, -0.05};
   EXPECT_EQ(ik.solve(Vec3(NAN, 0, 0), Vec3::UnitZ(), seed).status, IKStatus::kInvalid);
@@ -83,7 +83,7 @@ TEST(InverseKinematics, InvalidTargetsAndSeedsAreReportedNotSolved) {
 
 TEST(InverseKinematics, UnreachableTargetGivesFiniteJointsWithinLimits) {
   Robot r = dupont2010();
-  FourierModel m = smooth_model(r);
+  TipModel m = smooth_model(r);
   InverseKinematics ik(m);
   const double seed[5] = {0, 0, 0, 0.02, -0.05};
   const IKResult& res = ik.solve(Vec3(1.0, 0.0, -1.0), Vec3(0, 0, -1), seed);
@@ -97,8 +97,8 @@ TEST(InverseKinematics, UnreachableTargetGivesFiniteJointsWithinLimits) {
 
 TEST(InverseKinematics, ErrorNeverIncreasesWithMoreIterations) {
   Robot r = dupont2010();
-  FourierModel m = smooth_model(r);
-  FourierEvaluator ev(m);
+  TipModel m = smooth_model(r);
+  TipModelEvaluator ev(m);
   double q[5] = {1.0, -2.0, 2.5, 0.04, -0.06}, out[6];
   ev.joints(q, out, nullptr);
   const double seed[5] = {0, 0, 0, 0.025, -0.0465};

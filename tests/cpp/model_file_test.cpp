@@ -66,7 +66,7 @@ TEST(ModelFile, LoadsAValidFile) {
   EXPECT_EQ(m.model.angle_basis_size(), 3);
   EXPECT_EQ(m.model.num_blocks(), 6);
   EXPECT_EQ(m.header.at("format", "h").string("f"), "ctrkit-model");
-  FourierEvaluator ev(m.model);
+  TipModelEvaluator ev(m.model);
   const double q[3] = {0.1, 0.2, -0.01};
   double out[6];
   ev.joints(q, out, nullptr);

@@ -31,7 +31,7 @@ TEST(Robot, Dupont2010JointLayout) {
   EXPECT_EQ(r.num_joints(), 5);
   EXPECT_EQ(r.joint_name(0), "theta1");
   EXPECT_EQ(r.joint_name(3), "l1");
-  EXPECT_EQ(r.joint_name(4), "l2");  // unnamed translation joints are l1, l2, ...
+  EXPECT_EQ(r.joint_name(4), "l3");  // an unnamed translation is named after its first tube
   EXPECT_EQ(r.base_translation(), 0);
   ASSERT_EQ(r.num_free_translations(), 1);
   EXPECT_NEAR(r.tube(2).length(), 0.243, 1e-15);
@@ -70,7 +70,7 @@ TEST(Robot, CheckJoints) {
   const double ok[5] = {100.0, -7.0, 3.0, 0.0, -0.018};
   EXPECT_EQ(r.check_joints(ok, 5), "");
   const double out[5] = {0, 0, 0, 0, -0.1};
-  EXPECT_NE(r.check_joints(out, 5).find("l2 = -0.1 is outside its limits"), std::string::npos);
+  EXPECT_NE(r.check_joints(out, 5).find("l3 = -0.1 is outside its limits"), std::string::npos);
   EXPECT_EQ(r.check_joints(out, 5, /*enforce_limits=*/false), "");
   const double nan[5] = {0, std::nan(""), 0, 0, -0.02};
   EXPECT_NE(r.check_joints(nan, 5).find("theta2 must be finite"), std::string::npos);

@@ -34,21 +34,21 @@ TEST(Segments, Dupont2010BreaksAtEverySectionBoundaryAndTubeEnd) {
   EXPECT_FALSE(s[0].bending);
   EXPECT_EQ(s[0].count, 1);
   EXPECT_EQ(s[0].steps, 0);
-  EXPECT_EQ(s[0].ends, bit(2));
+  EXPECT_EQ(s[0].proximal_ends, bit(2));
   // [0, 18 mm]: only tube 1 is curved -> closed form.
   EXPECT_TRUE(s[1].bending);
   EXPECT_EQ(s[1].count, 3);
   EXPECT_EQ(s[1].steps, 0);
   EXPECT_EQ(s[1].curved, 0);
-  EXPECT_EQ(s[1].ends, bit(0) | bit(1));
+  EXPECT_EQ(s[1].proximal_ends, bit(0) | bit(1));
   // Two or three curved tubes -> integrated, at least length / max_step steps.
   for (int k : {2, 3, 4}) {
     EXPECT_GE(s[k].steps, static_cast<int>(std::ceil((s[k].s1 - s[k].s0) / settings.max_step)));
     EXPECT_EQ(s[k].curved, -1);
   }
-  EXPECT_EQ(s[3].born, bit(0));  // tube 1 ends at 150 mm
-  EXPECT_EQ(s[4].born, bit(1));  // tube 2 at 168 mm
-  EXPECT_EQ(s[5].born, bit(2));  // tube 3 is the tip
+  EXPECT_EQ(s[3].distal_ends, bit(0));  // tube 1 ends at 150 mm
+  EXPECT_EQ(s[4].distal_ends, bit(1));  // tube 2 at 168 mm
+  EXPECT_EQ(s[5].distal_ends, bit(2));  // tube 3 is the tip
   EXPECT_EQ(s[5].count, 1);
   EXPECT_EQ(s[5].curved, 2);
   // Relative curvature weights: tube 3 alone -> kk / K = kappa.

@@ -1,4 +1,4 @@
-#include "ctrkit/model.hpp"
+#include "ctrkit/torsion_rhs.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 
 #include <gtest/gtest.h>
 
@@ -29,20 +29,19 @@ TranslationBasis fourier(int order, double wavelength, double origin) {
   return b;
 }
 
-FourierModel random_model(const Robot& robot, std::vector<int> orders,
+TipModel random_model(const Robot& robot, std::vector<int> orders,
                           std::vector<TranslationBasis> bases, unsigned seed) {
-  FourierModelSpec spec{std::move(orders), std::move(bases)};
+  TipModelSpec spec{std::move(orders), std::move(bases)};
   long size = 1, blocks = 1;
   for (int q : spec.angle_orders) size *= 2 * q + 1;
   for (const auto& b : spec.translations) blocks *= b.num_blocks();
   std::mt19937 rng(seed);
   std::normal_distribution<double> N(0.0, 0.01);
-  std::vector<double> c(static_cast<size_t>(blocks * size * kOutputStride), 0.0);
-  for (size_t k = 0; k < c.size(); ++k)
-    if (k % kOutputStride < 6) c[k] = N(rng);
+  std::vector<double> c(static_cast<size_t>(blocks * size * kModelOutputs), 0.0);
+  for (double& v : c) v = N(rng);
   // A dominant constant tangent component keeps |t~| away from zero.
-  for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kOutputStride + 5)] += 1.0;
-  return FourierModel(robot, std::move(spec), std::move(c));
+  for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kModelOutputs + 5)] += 1.0;
+  return TipModel(robot, std::move(spec), std::move(c));
 }
 
 // d out / d x by central differences, for a function of `count` inputs.
@@ -72,10 +71,10 @@ void expect_jacobians_match(const std::vector<double>& analytic, const std::vect
 
 }  // namespace
 
-TEST(FourierModel, ReducedJacobianMatchesCentralDifferences) {
+TEST(TipModel, ReducedJacobianMatchesCentralDifferences) {
   Robot r = dupont2010();
-  FourierModel m = random_model(r, {3, 4}, {spline({{-0.075, -0.06, -0.045, -0.036}, {-0.036, -0.027, -0.018}})}, 1);
-  FourierEvaluator ev(m);
+  TipModel m = random_model(r, {3, 4}, {spline({{-0.075, -0.06, -0.045, -0.036}, {-0.036, -0.027, -0.018}})}, 1);
+  TipModelEvaluator ev(m);
   std::vector<double> x = {0.7, -2.1, -0.05};
   double out[6];
   std::vector<double> jac(18);
@@ -85,14 +84,14 @@ TEST(FourierModel, ReducedJacobianMatchesCentralDifferences) {
   EXPECT_NEAR(std::sqrt(out[3] * out[3] + out[4] * out[4] + out[5] * out[5]), 1.0, 1e-15);
 }
 
-TEST(FourierModel, JointJacobianMatchesCentralDifferences) {
+TEST(TipModel, JointJacobianMatchesCentralDifferences) {
   for (const Robot& r : {dupont2010(), niti4()}) {
     const int nf = r.num_free_translations();
     std::vector<TranslationBasis> bases;
     for (int t = 0; t < nf; ++t) bases.push_back(t == 0 ? fourier(2, 0.1, -0.1) : spline({{-0.12, -0.1, -0.06, -0.03}}));
     std::vector<int> orders(static_cast<size_t>(r.num_tubes() - 1), 2);
-    FourierModel m = random_model(r, orders, bases, 7);
-    FourierEvaluator ev(m);
+    TipModel m = random_model(r, orders, bases, 7);
+    TipModelEvaluator ev(m);
     std::vector<double> q(static_cast<size_t>(r.num_joints()));
     for (size_t j = 0; j < q.size(); ++j) q[j] = j < static_cast<size_t>(r.num_tubes()) ? 0.3 + 0.7 * j : -0.04 + 0.005 * j;
     double out[6];
@@ -103,10 +102,10 @@ TEST(FourierModel, JointJacobianMatchesCentralDifferences) {
   }
 }
 
-TEST(FourierModel, MatchesADirectSumOfTheTensorProduct) {
+TEST(TipModel, MatchesADirectSumOfTheTensorProduct) {
   Robot r = dupont2010();
-  FourierModel m = random_model(r, {2, 3}, {fourier(2, 0.114, -0.075)}, 3);
-  FourierEvaluator ev(m);
+  TipModel m = random_model(r, {2, 3}, {fourier(2, 0.114, -0.075)}, 3);
+  TipModelEvaluator ev(m);
   const double a2 = 0.4, a3 = -1.3, d = -0.05;
   double out[6];
   ev.reduced(std::vector<double>{a2, a3}.data(), &d, out, nullptr);
@@ -125,7 +124,7 @@ TEST(FourierModel, MatchesADirectSumOfTheTensorProduct) {
     for (size_t i = 0; i < f2.size(); ++i)
       for (size_t j = 0; j < f3.size(); ++j)
         for (int o = 0; o < 6; ++o)
-          raw[o] += fl[b] * f2[i] * f3[j] * c[((b * f2.size() + i) * f3.size() + j) * kOutputStride + o];
+          raw[o] += fl[b] * f2[i] * f3[j] * c[((b * f2.size() + i) * f3.size() + j) * kModelOutputs + o];
   const double tn = std::sqrt(raw[3] * raw[3] + raw[4] * raw[4] + raw[5] * raw[5]);
   for (int o = 0; o < 3; ++o) {
     EXPECT_NEAR(out[o], raw[o], 1e-14);
@@ -133,7 +132,7 @@ TEST(FourierModel, MatchesADirectSumOfTheTensorProduct) {
   }
 }
 
-TEST(FourierModel, SplineBasisInterpolatesAndIsContinuousAtKnots) {
+TEST(TipModel, SplineBasisInterpolatesAndIsContinuousAtKnots) {
   const TranslationBasis b = spline({{0.0, 0.1, 0.2}, {0.2, 0.3}});
   int block[4];
   double w[4], dw[4];
@@ -155,16 +154,16 @@ TEST(FourierModel, SplineBasisInterpolatesAndIsContinuousAtKnots) {
   EXPECT_NEAR(w[0], 1.0, 1e-10);
 }
 
-TEST(FourierModel, RejectsInconsistentSpecs) {
+TEST(TipModel, RejectsInconsistentSpecs) {
   Robot r = dupont2010();
   EXPECT_THROW(random_model(r, {2}, {fourier(1, 0.1, 0)}, 1), std::invalid_argument);
   EXPECT_THROW(random_model(r, {2, 2}, {}, 1), std::invalid_argument);
   EXPECT_THROW(random_model(r, {2, 2}, {spline({{0.0}})}, 1), std::invalid_argument);
   EXPECT_THROW(random_model(r, {2, 2}, {spline({{0.0, 0.1}, {0.2, 0.3}})}, 1), std::invalid_argument);
   EXPECT_THROW(random_model(r, {2, 2}, {fourier(1, -0.1, 0)}, 1), std::invalid_argument);
-  FourierModelSpec spec{{1, 1}, {fourier(1, 0.1, 0)}};
-  EXPECT_THROW(FourierModel(r, spec, std::vector<double>(10, 0.0)), std::invalid_argument);
-  std::vector<double> c(3 * 9 * kOutputStride, 0.0);
+  TipModelSpec spec{{1, 1}, {fourier(1, 0.1, 0)}};
+  EXPECT_THROW(TipModel(r, spec, std::vector<double>(10, 0.0)), std::invalid_argument);
+  std::vector<double> c(3 * 9 * kModelOutputs, 0.0);
   c[4] = NAN;
-  EXPECT_THROW(FourierModel(r, spec, c), std::invalid_argument);
+  EXPECT_THROW(TipModel(r, spec, c), std::invalid_argument);
 }

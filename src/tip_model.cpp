@@ -1,4 +1,4 @@
-#include "ctrkit/fourier_model.hpp"
+#include "ctrkit/tip_model.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wpsabi"  // the 4-wide helpers are internal and inlined
@@ -49,8 +49,8 @@ inline void store2(double* p, v2 v) { std::memcpy(p, &v, sizeof v); }
 CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, int len,
                                        const double* __restrict f, const double* __restrict df,
                                        double* __restrict out0, double* __restrict out1) {
-  static_assert(kOutputStride == 6, "a 4-wide and a 2-wide vector per entry");
-  constexpr int S = kOutputStride;
+  static_assert(kModelOutputs == 6, "a 4-wide and a 2-wide vector per entry");
+  constexpr int S = kModelOutputs;
   for (int i = 0; i < outer; ++i) {
     const double* row = in + static_cast<long>(i) * len * S;
     v4 a0 = {0, 0, 0, 0}, b0 = a0, c0 = a0, d0 = a0;
@@ -214,7 +214,7 @@ int TranslationBasis::active(double x, int* block, double* w, double* dw) const 
   return 4;
 }
 
-FourierModel::FourierModel(Robot robot, FourierModelSpec spec, std::vector<double> coefficients)
+TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficients)
     : robot_(std::move(robot)), spec_(std::move(spec)), coef_(std::move(coefficients)) {
   const int n = robot_.num_tubes();
   if (static_cast<int>(spec_.angle_orders.size()) != n - 1)
@@ -235,7 +235,7 @@ FourierModel::FourierModel(Robot robot, FourierModelSpec spec, std::vector<doubl
     block_stride_[t] = num_blocks_;
     num_blocks_ *= spec_.translations[t].num_blocks();
   }
-  const size_t expected = static_cast<size_t>(num_blocks_) * angle_size_ * kOutputStride;
+  const size_t expected = static_cast<size_t>(num_blocks_) * angle_size_ * kModelOutputs;
   if (coef_.size() != expected)
     throw std::invalid_argument("model needs " + std::to_string(expected) + " coefficients, got " +
                                 std::to_string(coef_.size()));
@@ -243,11 +243,11 @@ FourierModel::FourierModel(Robot robot, FourierModelSpec spec, std::vector<doubl
     if (!std::isfinite(c)) throw std::invalid_argument("model coefficients must be finite");
 }
 
-FourierEvaluator::FourierEvaluator(const FourierModel& model) : model_(&model) {
+TipModelEvaluator::TipModelEvaluator(const TipModel& model) : model_(&model) {
   const int na = model.num_angles(), nt = model.num_translations();
   const auto& orders = model.spec().angle_orders;
   const int inner = na > 0 ? 2 * orders.back() + 1 : 1;
-  slot_len_ = model.angle_basis_size() / inner * kOutputStride;
+  slot_len_ = model.angle_basis_size() / inner * kModelOutputs;
   slots_.assign(static_cast<size_t>((1 + na + nt) * slot_len_), 0.0);
   spare_.assign(slots_.size(), 0.0);
   big_.assign(static_cast<size_t>(2 * slot_len_), 0.0);
@@ -273,9 +273,9 @@ FourierEvaluator::FourierEvaluator(const FourierModel& model) : model_(&model) {
 // for the Jacobian, its derivative); the translation weights then combine the
 // small results, and the remaining angles contract those. Slots hold the value
 // (0), d/d alpha_i (1 + i) and d/d translation t (1 + na + t).
-void FourierEvaluator::reduced(const double* alpha, const double* translation, double* out,
+void TipModelEvaluator::reduced(const double* alpha, const double* translation, double* out,
                                double* jac) {
-  const FourierModel& m = *model_;
+  const TipModel& m = *model_;
   const int na = m.num_angles(), nt = m.num_translations(), ni = na + nt;
   const int size = m.angle_basis_size();
   const auto& orders = m.spec().angle_orders;
@@ -303,7 +303,7 @@ void FourierEvaluator::reduced(const double* alpha, const double* translation, d
     pos += counts[t];
   }
   int idx[kMaxTubes] = {};
-  const long block_len = static_cast<long>(size) * kOutputStride;
+  const long block_len = static_cast<long>(size) * kModelOutputs;
   const double* coef = m.coefficients().data();
   while (true) {
     long block = 0;
@@ -374,8 +374,8 @@ void FourierEvaluator::reduced(const double* alpha, const double* translation, d
   }
 }
 
-void FourierEvaluator::joints(const double* q, double* out, double* jac) {
-  const FourierModel& m = *model_;
+void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
+  const TipModel& m = *model_;
   const Robot& r = m.robot();
   const int na = m.num_angles(), nt = m.num_translations(), ni = na + nt;
   const int nj = r.num_joints();

@@ -17,10 +17,9 @@
 
 namespace ctrkit {
 
-/// Number of outputs, and their stride in the coefficient array (unpadded: the
-/// evaluation is bound by memory traffic, so every byte read counts).
+/// Number of outputs (p, t), stored contiguously per coefficient entry: the
+/// evaluation is bound by memory traffic, so every byte read counts.
 inline constexpr int kModelOutputs = 6;
-inline constexpr int kOutputStride = 6;
 
 /// The basis of one free translation input.
 struct TranslationBasis {
@@ -44,20 +43,19 @@ struct TranslationBasis {
   void validate(const std::string& where) const;
 };
 
-struct FourierModelSpec {
+struct TipModelSpec {
   std::vector<int> angle_orders;               ///< one per alpha_2..alpha_n
   std::vector<TranslationBasis> translations;  ///< one per free translation joint
 };
 
-class FourierModel {
+class TipModel {
  public:
-  /// `coefficients`: num_blocks x angle_basis_size x kOutputStride values (the
-  /// padding entries are ignored). Throws std::invalid_argument when sizes or
-  /// the spec do not fit the robot.
-  FourierModel(Robot robot, FourierModelSpec spec, std::vector<double> coefficients);
+  /// `coefficients`: num_blocks x angle_basis_size x kModelOutputs values.
+  /// Throws std::invalid_argument when sizes or the spec do not fit the robot.
+  TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficients);
 
   const Robot& robot() const { return robot_; }
-  const FourierModelSpec& spec() const { return spec_; }
+  const TipModelSpec& spec() const { return spec_; }
   int num_angles() const { return static_cast<int>(spec_.angle_orders.size()); }
   int num_translations() const { return static_cast<int>(spec_.translations.size()); }
   int num_inputs() const { return num_angles() + num_translations(); }
@@ -72,7 +70,7 @@ class FourierModel {
 
  private:
   Robot robot_;
-  FourierModelSpec spec_;
+  TipModelSpec spec_;
   std::vector<double> coef_;
   int angle_size_ = 1, num_blocks_ = 1;
   std::vector<int> block_stride_;
@@ -80,10 +78,10 @@ class FourierModel {
 
 /// Scratch memory and the evaluation routines for one model. Not thread-safe:
 /// give each thread its own evaluator.
-class FourierEvaluator {
+class TipModelEvaluator {
  public:
-  explicit FourierEvaluator(const FourierModel& model);
-  const FourierModel& model() const { return *model_; }
+  explicit TipModelEvaluator(const TipModel& model);
+  const TipModel& model() const { return *model_; }
 
   /// Reduced model g1: inputs alpha_2..n and the free translations' offsets d.
   /// out = (p, t) with t normalised; jac (when non-null) = d out / d inputs,
@@ -95,7 +93,7 @@ class FourierEvaluator {
   void joints(const double* q, double* out, double* jac);
 
  private:
-  const FourierModel* model_;
+  const TipModel* model_;
   int slot_len_ = 0;             // angle_size / (2 q_last + 1) * stride
   std::vector<double> slots_;    // (1 + inputs) partial contractions: value, then derivatives
   std::vector<double> spare_;    // the same, for the next contraction step

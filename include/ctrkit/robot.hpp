@@ -55,12 +55,32 @@ struct TranslationJoint {
   double upper = 0.0;  ///< m
 };
 
+/// Limits that couple the translations of neighbouring tubes i (outer) and i+1
+/// (inner) whenever they are moved by different translation joints. l_i is the
+/// position of tube i's proximal end (its carriage), L_i its length. A NaN
+/// value means the limit is not enforced.
+struct CoupledLimits {
+  /// Carriage order and spacing: l_i - l_{i+1} >= carriage_spacing (m). The inner
+  /// tube is longer and held further back; its carriage must not hit the outer's.
+  double carriage_spacing = std::numeric_limits<double>::quiet_NaN();
+  /// Distal ends: (l_{i+1} + L_{i+1}) - (l_i + L_i) >= distal_extension (m), so
+  /// that a tube is never retracted fully into the one around it.
+  double distal_extension = std::numeric_limits<double>::quiet_NaN();
+};
+
 /// Everything a robot file says, in SI units, before validation.
 struct RobotDescription {
   std::string name;
   std::vector<Tube> tubes;                   ///< outermost first
   std::vector<RotationJoint> rotations;      ///< one per tube, same order
   std::vector<TranslationJoint> translations;
+  /// A fixed front plate (clamp) at s = 0 that every tube passes through. Then
+  /// translations give each tube's proximal-end position measured from the plate
+  /// (usually negative), every portion at s < 0 is held straight and only twists,
+  /// and no translation moves the robot rigidly. Without a plate s = 0 is tube 1's
+  /// proximal end and tube 1's translation is a rigid motion of the whole robot.
+  bool front_plate = false;
+  CoupledLimits coupled;
   /// Inverse-kinematics scaling of the tangent error (m/rad, paper eq. 10); 0 = unset.
   double ik_gamma = 0.0;
 };

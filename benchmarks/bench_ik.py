@@ -13,8 +13,9 @@ import sys
 import numpy as np
 
 import ctrkit
+from ctrkit.fitting import cached_model
 from ctrkit.ik import IKSettings, IKSolver
-from ctrkit.model import cached_model, load_model
+from ctrkit.model import load_model
 
 
 def pct(a, q):

@@ -15,7 +15,8 @@ import numpy as np
 
 import ctrkit
 from ctrkit import _core
-from ctrkit.model import cached_model, load_model
+from ctrkit.fitting import cached_model
+from ctrkit.model import load_model
 
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])  # mid-workspace
 

@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 import ctrkit
+from ctrkit.apps.teleop import TeleopApp
 from ctrkit.model import load_model
-from ctrkit.viewer import TeleopApp
 
 
 def free_port():
@@ -56,7 +56,7 @@ def run(model, seconds, browser):
             app.gizmo.position = tuple(p0 + [0.002 * math.sin(2 * math.pi * 2 * t), 0, 0])
             time.sleep(1 / 60)
 
-    app.gizmo.wxyz = ctrkit.viewer._wxyz_from_tangent(t0)
+    app.gizmo.wxyz = ctrkit.apps.teleop._wxyz_from_tangent(t0)
     th = threading.Thread(target=wiggle)
     th.start()
     if browser:

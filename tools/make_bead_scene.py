@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 import ctrkit
+from ctrkit.apps.bead_scene import make_scene
+from ctrkit.fitting import cached_model
 from ctrkit.ik import IKSolver
-from ctrkit.model import cached_model
-from ctrkit.scene import make_scene
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--seed", type=int, default=7)

@@ -4,7 +4,7 @@ network master input over UDP at 1 kHz and reads the force feedback.
     python examples/udp_master/stream_sinusoid.py --port PORT --center X,Y,Z --tangent TX,TY,TZ
         [--amplitude 0.01] [--frequency 10] [--seconds 30]
 
-The protocol is in docs/teleop-protocol.md (and ctrkit.teleop). A real driver
+The protocol is in docs/teleop-protocol.md (and ctrkit.protocol.teleop). A real driver
 would read its device instead of the sinusoid, and render the force.
 """
 
@@ -13,7 +13,7 @@ import math
 import socket
 import time
 
-from ctrkit.teleop import FEEDBACK_SIZE, decode_feedback, encode_pose
+from ctrkit.protocol.teleop import FEEDBACK_SIZE, decode_feedback, encode_pose
 
 
 def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, host="127.0.0.1",

@@ -9,6 +9,8 @@ Quick start::
 """
 
 from ._version import __version__
+from .errors import Error, InputError, RobotFileError
+from .io.robot_file import parse_robot, read_robot_file
 from .robot import (
     FKBatch,
     FKResult,
@@ -21,12 +23,13 @@ from .robot import (
     builtin_robots,
     load_robot,
 )
-from .robot_file import RobotFileError, parse_robot, read_robot_file
 
 __all__ = [
+    "Error",
     "FKBatch",
     "FKResult",
     "FKSettings",
+    "InputError",
     "IntegrationSettings",
     "JacobianMethod",
     "Robot",

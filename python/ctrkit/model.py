@@ -1,19 +1,11 @@
-"""Fitted real-time models: evaluation, and model files (docs/model-format.md).
+"""Fitted real-time models: a :class:`Model` loaded or just fitted, and its evaluation.
 
-A :class:`Model` is the product Fourier approximation of a robot's forward
-kinematics. Files are written atomically (a temporary file in the same folder,
-flushed, then renamed) so that a crash never leaves half a model, and read by
-the C++ loader, which checks signature, version, sizes and checksum.
+A model is the product Fourier (or Fourier x spline) approximation of a robot's
+forward kinematics (docs/design.md). Its file format is io/model_file.py's.
 """
 
 from __future__ import annotations
 
-import datetime
-import json
-import os
-import struct
-import tempfile
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Union
@@ -21,19 +13,11 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
-from ._version import __version__
+from .errors import ModelFileError
+from .io.model_file import MODEL_FORMAT_VERSION, build_header, read_model_file, write_model_file
 from .robot import Robot
-from .robot_file import RobotFileError, json_safe, parse_robot
 
-__all__ = ["MODEL_FORMAT_VERSION", "Model", "ModelFileError", "ModelOutput", "cached_model", "load_model"]
-
-MODEL_FORMAT_VERSION = 1
-_MAGIC = b"CTRKMODL"
-_PREFIX = struct.Struct("<8sIIQQ")  # magic, version, flags, header length, payload length
-
-
-class ModelFileError(ValueError):
-    """A model file that cannot be used, and why (the message names the file)."""
+__all__ = ["MODEL_FORMAT_VERSION", "Model", "ModelFileError", "ModelOutput", "load_model", "make_model"]
 
 
 @dataclass(frozen=True)
@@ -104,138 +88,21 @@ class Model:
         return write_model_file(path, self.header, self.core.get_coefficients())
 
 
-def _build_header(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict) -> dict:
-    header = {
-        "format": "ctrkit-model",
-        "version": MODEL_FORMAT_VERSION,
-        "ctrkit_version": __version__,
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "robot": json_safe(robot.spec.canonical),
-        "robot_hash": robot.hash,
-        "outputs": ["x", "y", "z", "tx", "ty", "tz"],
-        "angles": [{"joint": robot.joint_names[i + 1], "order": int(q)} for i, q in enumerate(angle_orders)],
-        "translations": translations,
-        "coefficients": {"blocks": int(coefficients.shape[0]), "angle_basis_size": int(coefficients.shape[1]),
-                         "outputs": 6, "count": int(coefficients.size), "dtype": "<f8"},
-    }
-    header.update(extra)
-    return header
-
-
-def _json_unsafe(v):
-    if v == "inf":
-        return float("inf")
-    if v == "-inf":
-        return float("-inf")
-    if isinstance(v, dict):
-        return {k: _json_unsafe(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_json_unsafe(x) for x in v]
-    return v
-
-
 def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict) -> Model:
     """A Model from fitted coefficients (blocks, angle_basis_size, 6)."""
     coefficients = np.ascontiguousarray(coefficients, dtype=float)
     core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients)
-    header = _build_header(robot, angle_orders, translations, coefficients, extra)
+    header = build_header(robot, angle_orders, translations, coefficients, extra)
     return Model(robot, core, header)
-
-
-def write_model_file(path: Union[str, Path], header: dict, coefficients: np.ndarray) -> Path:
-    path = Path(path)
-    coefficients = np.ascontiguousarray(coefficients, dtype="<f8")
-    header = dict(header)
-    header["coefficients"] = dict(header["coefficients"], count=int(coefficients.size))
-    head = json.dumps(json_safe(header), sort_keys=True, allow_nan=False).encode()
-    payload = coefficients.tobytes()
-    body = _PREFIX.pack(_MAGIC, MODEL_FORMAT_VERSION, 0, len(head), len(payload)) + head + payload
-    data = body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
-    folder = path.parent if str(path.parent) else Path(".")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
 
 
 def load_model(path: Union[str, Path], robot: Optional[Robot] = None) -> Model:
     """Reads a model file. With ``robot``, also checks that the model was fitted for it."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ModelFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        core = _core.load_model_bytes(data, str(path))  # all file checks are in C++
-    except ValueError as exc:
-        raise ModelFileError(str(exc)) from None
-    _, _, _, hlen, _ = _PREFIX.unpack_from(data, 0)
-    header = json.loads(data[_PREFIX.size:_PREFIX.size + hlen])
-    try:
-        spec = parse_robot(_json_unsafe(_canonical_to_file(header["robot"])), f"{path} (embedded robot)")
-    except (RobotFileError, KeyError, TypeError) as exc:
-        raise ModelFileError(f"{path}: embedded robot: {exc}") from None
+    core, header, spec = read_model_file(path)
     embedded = Robot(spec)
-    if spec.hash != header.get("robot_hash"):
-        raise ModelFileError(f"{path}: the embedded robot does not match its recorded hash")
     if robot is not None and robot.hash != spec.hash:
         raise ModelFileError(
             f"{path}: this model was fitted for robot '{embedded.name}' (hash {spec.hash[:12]}), "
             f"not for '{robot.name}' (hash {robot.hash[:12]})")
-    return Model(robot or embedded, core, _json_unsafe(header))
-
-
-def _canonical_to_file(c: dict) -> dict:
-    """The canonical description written back in robot-file form (EI and GJ explicit)."""
-    return {
-        "name": c["name"],
-        "description": c.get("description", ""),
-        "poisson_ratio": c["poisson_ratio"],
-        "ik_gamma": c["ik_gamma"],
-        "tubes": [
-            {"name": t["name"], "outer_diameter": t["outer_diameter"], "inner_diameter": t["inner_diameter"],
-             "sections": [{"length": s["length"], "curvature": s["curvature"], "EI": s["EI"], "GJ": s["GJ"]}
-                          for s in t["sections"]]}
-            for t in c["tubes"]
-        ],
-        "joints": c["joints"],
-    }
-
-
-def cache_dir() -> Path:
-    """Where default models are kept: $CTRKIT_CACHE, else $XDG_CACHE_HOME/ctrkit, else ~/.cache/ctrkit."""
-    if os.environ.get("CTRKIT_CACHE"):
-        return Path(os.environ["CTRKIT_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "ctrkit"
-
-
-def cached_model(robot: Robot, on_fit=None) -> Model:
-    """The robot's default model from the cache, fitted and saved there on first use.
-
-    The file name carries the robot's hash, so an edited robot file gets its own
-    model. ``on_fit(path)`` is called before a fit starts (it takes a while)."""
-    from .fitting import fit_model
-
-    path = cache_dir() / f"{robot.name}-{robot.hash[:16]}.ctrkmodel"
-    if path.exists():
-        try:
-            return load_model(path, robot)
-        except ModelFileError:
-            pass  # damaged or stale: fit again
-    if on_fit is not None:
-        on_fit(path)
-    model = fit_model(robot).model
-    model.save(path)
-    return load_model(path, robot)
+    return Model(robot or embedded, core, header)

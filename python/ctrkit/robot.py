@@ -15,7 +15,8 @@ from typing import Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from .robot_file import RobotFileError, RobotSpec, read_robot_file
+from .errors import RobotFileError
+from .io.robot_file import RobotSpec, read_robot_file
 
 __all__ = [
     "FKBatch",

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import ctrkit
 from ctrkit import RobotFileError, parse_robot
-from ctrkit.cli import main
+from ctrkit.cli.main import main
 
 from importlib import resources
 

@@ -10,7 +10,6 @@ on the exact model of the measured joints.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from dataclasses import dataclass
@@ -19,10 +18,13 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .ik import IKSolver
-from .master import MasterTrajectory, run_scripted
-from .model import Model
-from .scene import Scene
+from ..control.scripted import run_scripted
+from ..control.trajectory import MasterTrajectory
+from ..ik import IKSolver
+from ..io.scene_file import Scene
+from ..io.telemetry_file import write_telemetry_csv
+from ..io.trajectory_file import write_master_csv
+from ..model import Model
 
 APPROACH = 0.010  # m, out along the normal
 TOUCH_S, DWELL_S, RETRACT_S = 0.8, 0.5, 0.6
@@ -120,35 +122,6 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
     write_master_csv(output / "master.csv", tel)
     _plot(output / "tip_path.png", scene, tel, plan)
     return summary
-
-
-def write_master_csv(path: Path, tel: dict) -> int:
-    """The master commands the loop received, one row per cycle that had one: a
-    recorded trajectory that `ctrkit replay` (or master.from_csv) plays back."""
-    ok = (tel["safety"] & (1 | 2 | 16)) == 0  # not watchdog, not refused, not before the first command
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time_s", "x", "y", "z", "tx", "ty", "tz"])
-        for i in np.flatnonzero(ok):
-            w.writerow([f"{tel['time'][i]:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
-                        *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
-    return int(ok.sum())
-
-
-def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
-    names = robot.joint_names
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
-                    "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
-                    "force_x", "force_y", "force_z", *[f"q_{n}" for n in names]])
-        for i in range(len(tel["time"])):
-            w.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
-                        int(tel["ik_iterations"][i]), int(tel["safety"][i]),
-                        *[f"{v:.7f}" for v in tel["master_position"][i]],
-                        *[f"{v:.7f}" for v in tel["slave_position"][i]],
-                        *[f"{v:.4f}" for v in tel["force"][i]],
-                        *[f"{v:.7f}" for v in tel["q_measured"][i]]])
 
 
 def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:

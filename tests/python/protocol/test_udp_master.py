@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from ctrkit import _core
-from ctrkit.plant import load_plant
-from ctrkit.teleop import decode_feedback, encode_pose
+from ctrkit.io.plant_file import load_plant
+from ctrkit.protocol.teleop import decode_feedback, encode_pose
 
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 HERE = os.path.dirname(__file__)
 spec = importlib.util.spec_from_file_location(
-    "stream_sinusoid", os.path.join(HERE, "..", "..", "examples", "udp_master", "stream_sinusoid.py"))
+    "stream_sinusoid", os.path.join(HERE, "..", "..", "..", "examples", "udp_master", "stream_sinusoid.py"))
 example = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(example)
 

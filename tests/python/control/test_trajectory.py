@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ctrkit import _core
-from ctrkit.master import TrajectoryFileError, from_csv, point_to_point, sinusoid
-from ctrkit.plant import PlantFileError, load_plant
+from ctrkit.control import TrajectoryFileError, from_csv, point_to_point, sinusoid
+from ctrkit.io.plant_file import PlantFileError, load_plant
 
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 

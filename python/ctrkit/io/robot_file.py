@@ -15,7 +15,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from . import _core
+from .. import _core
+from ..errors import RobotFileError
 
 __all__ = ["RobotFileError", "RobotSpec", "parse_robot", "read_robot_file"]
 
@@ -27,10 +28,6 @@ _SECTION_KEYS = {"length", "curvature", "radius", "EI", "relative_EI", "E", "GJ"
 _JOINT_KEYS = {"rotations", "translations"}
 _ROTATION_KEYS = {"name", "limits"}
 _TRANSLATION_KEYS = {"name", "tubes", "relative_to_tube1", "limits"}
-
-
-class RobotFileError(ValueError):
-    """A robot file (or robot dictionary) that cannot be used, and why."""
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The browser view in a real headless browser (Debian's chromium through
 Playwright): the page loads, shows the robot, and moving the virtual master
-moves the tip. The screenshot is kept in tests/output/ for a person to look at."""
+moves the tip. The screenshot is kept in tests/python/output/ for a person to look at."""
 
 import os
 import shutil
@@ -26,13 +26,13 @@ def _free_port():
 def test_page_shows_the_robot_and_the_virtual_master_moves_the_tip(default_fit):
     from playwright.sync_api import sync_playwright
 
-    from ctrkit.scene import builtin_scene_path, load_scene
-    from ctrkit.viewer import TeleopApp
+    from ctrkit.io.scene_file import builtin_scene_path, load_scene
+    from ctrkit.apps.teleop import TeleopApp
 
     port = _free_port()
     app = TeleopApp(default_fit.model, load_scene(builtin_scene_path("beads_dupont2010")), port=port)
     app.start()
-    out_dir = Path(os.environ.get("CTRKIT_TEST_OUTPUT", Path(__file__).parent / "output"))
+    out_dir = Path(os.environ.get("CTRKIT_TEST_OUTPUT", Path(__file__).parents[1] / "output"))
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
         with sync_playwright() as pw:

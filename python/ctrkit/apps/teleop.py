@@ -16,10 +16,10 @@ from typing import Optional
 
 import numpy as np
 
-from . import _core
-from .model import Model
-from .plant import load_plant
-from .scene import Scene
+from .. import _core
+from ..io.plant_file import load_plant
+from ..io.scene_file import Scene
+from ..model import Model
 
 TUBE_COLORS = [(70, 110, 200), (220, 140, 40), (60, 170, 90), (190, 60, 160), (120, 120, 120)]
 SAFETY = ("watchdog", "not finite", "rate limited", "out of workspace", "no command")
@@ -188,8 +188,9 @@ class TeleopApp:
     def _save_recording(self) -> None:
         from pathlib import Path
 
-        from .bead_task import write_master_csv, write_telemetry_csv
-        from .master import concat_telemetry
+        from ..control.scripted import concat_telemetry
+        from ..io.telemetry_file import write_telemetry_csv
+        from ..io.trajectory_file import write_master_csv
 
         tel = concat_telemetry(self._recorded + [self.loop.drain(self.model.core)])
         out = Path(self.record)

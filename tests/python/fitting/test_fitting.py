@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import ctrkit
-from ctrkit.fitting import (FitError, FitOptions, Targets, _spline_blocks, _spline_operator, fit_model,
-                            translation_knots, translation_nodes)
-from ctrkit.robot_file import parse_robot
+from ctrkit.fitting import FitError, FitOptions, Targets, fit_model, translation_knots, translation_nodes
+from ctrkit.fitting.basis import spline_blocks, spline_operator
+from ctrkit.io.robot_file import parse_robot
 
 PAPER = Targets()
 
@@ -24,8 +24,8 @@ def test_dupont2010_kink_is_where_tube3_curvature_passes_tube1_end(dupont):
 def test_not_a_knot_spline_is_exact_for_cubics():
     x = np.array([0.0, 0.1, 0.25, 0.3, 0.45, 0.6])
     y = 2 * x**3 - x**2 + 0.5 * x + 1
-    assert np.allclose(_spline_operator(x) @ y, 12 * x - 2, atol=1e-9)
-    e = _spline_blocks([[0.0, 0.1, 0.2], [0.2, 0.3]])
+    assert np.allclose(spline_operator(x) @ y, 12 * x - 2, atol=1e-9)
+    e = spline_blocks([[0.0, 0.1, 0.2], [0.2, 0.3]])
     assert e.shape == (10, 4)  # 3 + 3 + 2 + 2 blocks from 4 unique nodes
 
 

@@ -9,15 +9,12 @@ from typing import Optional, Union
 
 import yaml
 
-from . import _core
+from .. import _core
+from ..errors import PlantFileError
 
 __all__ = ["PlantFileError", "load_plant"]
 
 _KEYS = ("max_velocity", "max_acceleration", "viscous", "coulomb", "encoder_resolution", "kp", "ki", "kd")
-
-
-class PlantFileError(ValueError):
-    pass
 
 
 def load_plant(path: Optional[Union[str, Path]] = None):

@@ -17,11 +17,13 @@ def run_demo(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
+    from ..errors import UsageError
+    from ..fitting import cached_model
+    from ..io.plant_file import load_plant
+    from ..io.scene_file import builtin_scene_path, load_scene
+    from ..model import load_model
+    from ..robot import load_robot
     from .bead_task import run_bead_task
-    from .cli_common import UsageError
-    from .model import cached_model, load_model
-    from .robot import load_robot
-    from .scene import builtin_scene_path, load_scene
 
     console = Console()
     robot = load_robot(args.robot)
@@ -41,8 +43,6 @@ def run_demo(args: argparse.Namespace) -> int:
 
         def report(t, total):
             progress.update(task, completed=t, total=total)
-
-        from .plant import load_plant
 
         summary = run_bead_task(model, scene, out, report, load_plant(args.plant))
 

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from ctrkit.cli import main
+from ctrkit.cli.main import main
 
 
 def run(*args):

@@ -1,0 +1,63 @@
+"""``ctrkit ik``: joints for a desired tip position and tangent."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from .common import UsageError, model_from_arg, parse_numbers
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("ik", help="inverse kinematics: joints for a tip position and tangent")
+    p.add_argument("model", metavar="MODEL",
+                   help="a model file, or a robot (built-in name or YAML): its cached default model, "
+                        "fitted on first use")
+    p.add_argument("--position", required=True, metavar="X,Y,Z", help="desired tip position, m")
+    p.add_argument("--tangent", required=True, metavar="TX,TY,TZ", help="desired tip tangent")
+    p.add_argument("--seed", metavar="Q1,...", help="start joints (default: the robot's home, with restarts)")
+    p.add_argument("--exact", action="store_true", help="finish on the exact model (no approximation error)")
+    p.add_argument("--max-iterations", type=int, default=50, metavar="N")
+    p.add_argument("--json", action="store_true",
+                   help="print {joints, position, tangent, position_error, angle_error, iterations, status}")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..ik import IKSettings, IKSolver
+
+    if not 1 <= args.max_iterations <= 10000:
+        raise UsageError("--max-iterations must be in [1, 10000]")
+    position = parse_numbers(args.position, "--position")
+    tangent = parse_numbers(args.tangent, "--tangent")
+    if len(position) != 3 or len(tangent) != 3:
+        raise UsageError("--position and --tangent take 3 values each")
+    if math.hypot(*tangent) < 1e-9:
+        raise UsageError("--tangent must not be zero")
+    model = model_from_arg(args.model)
+    robot = model.robot
+    seed = None
+    if args.seed:
+        seed = parse_numbers(args.seed, "--seed")
+        if len(seed) != robot.num_joints:
+            raise UsageError(f"--seed: {robot.name} has {robot.num_joints} joints "
+                             f"({', '.join(robot.joint_names)}), got {len(seed)} values")
+    settings = IKSettings()
+    settings.max_iterations = args.max_iterations
+    solver = IKSolver(model, settings)
+    res = solver.solve(np.array(position), np.array(tangent), seed, exact=args.exact)
+    if args.json:
+        print(json.dumps(res.to_json()))
+    else:
+        on = "exact model" if args.exact else "real-time model"
+        print(f"{robot.name}: {res.status} in {res.iterations} iterations ({res.microseconds:.0f} us)")
+        for name, v in zip(robot.joint_names, res.joints):
+            unit = "rad" if name in robot.joint_names[:robot.num_tubes] else "m"
+            print(f"  {name:8s} = {v: .6f} {unit}")
+        print(f"tip on the {on} (mm): {res.position[0] * 1e3:.4f} {res.position[1] * 1e3:.4f} "
+              f"{res.position[2] * 1e3:.4f}")
+        print(f"errors: position {res.position_error * 1e3:.6f} mm, tangent {math.degrees(res.angle_error):.6f} deg")
+    return 0 if res.status == "converged" else 1

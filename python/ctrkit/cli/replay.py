@@ -1,0 +1,48 @@
+"""``ctrkit replay``: a recorded master trajectory (CSV) through the 1 kHz loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .common import UsageError, model_from_arg, parse_numbers
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("replay", help="replay a recorded master trajectory (CSV) through the 1 kHz loop")
+    p.add_argument("trajectory", metavar="CSV", help="time_s,x,y,z,tx,ty,tz (e.g. a recorded master.csv)")
+    p.add_argument("--model", default="dupont2010", metavar="ROBOT|MODEL")
+    p.add_argument("--seed", metavar="Q1,...", help="start joints (default: the robot's home)")
+    p.add_argument("--output", default="replay-report", metavar="DIR")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..apps.replay import replay
+    from ..control.trajectory import from_csv
+
+    model = model_from_arg(args.model)
+    robot = model.robot
+    traj = from_csv(args.trajectory)
+    q0 = robot.home()
+    if args.seed:
+        q0 = np.array(parse_numbers(args.seed, "--seed"))
+        if len(q0) != robot.num_joints:
+            raise UsageError(f"--seed: {robot.name} has {robot.num_joints} joints, got {len(q0)} values")
+        err = robot.core.check_joints(q0, True)
+        if err:
+            raise UsageError(f"--seed: {err}")
+    out = Path(args.output)
+    summary = replay(model, traj, q0, out)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"replayed {traj.duration:.2f} s ({summary['cycles']} cycles): tracking error RMS "
+              f"{summary['tracking_error_rms_mm']:.3f} mm, max {summary['tracking_error_max_mm']:.3f} mm; "
+              f"lateness median {summary['lateness_median_us']:.0f} us, p99 {summary['lateness_p99_us']:.0f} us; "
+              f"telemetry in {out / 'telemetry.csv'}")
+    return 0

@@ -1,0 +1,37 @@
+"""``ctrkit teleop``: live teleoperation in the browser (apps/teleop.py)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import UsageError, model_from_arg
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("teleop", help="live teleoperation in the browser (viser): virtual master, 1 kHz loop")
+    p.add_argument("model", metavar="ROBOT|MODEL", nargs="?", default="dupont2010",
+                   help="a model file, or a robot (its cached default model); default dupont2010")
+    p.add_argument("--port", type=int, default=8080, help="web page port on 127.0.0.1 (default 8080)")
+    p.add_argument("--udp-port", type=int, metavar="N",
+                   help="also take a network master on 127.0.0.1:N (docs/teleop-protocol.md; 0: any free port)")
+    p.add_argument("--udp-address", default="127.0.0.1", metavar="ADDR",
+                   help="address of the network master input (default loopback; others need --allow-remote)")
+    p.add_argument("--allow-remote", action="store_true", help="allow --udp-address off the loopback")
+    p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable) and "
+                                                    "DIR/telemetry.csv")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..io.scene_file import builtin_scene_path, load_scene
+    from ..apps.teleop import run_teleop
+
+    if not 1 <= args.port <= 65535:
+        raise UsageError("--port must be in [1, 65535]")
+    if args.udp_port is not None and not 0 <= args.udp_port <= 65535:
+        raise UsageError("--udp-port must be in [0, 65535]")
+    model = model_from_arg(args.model)
+    path = builtin_scene_path(f"beads_{model.robot.name}")
+    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record,
+               args.udp_address, args.allow_remote)
+    return 0

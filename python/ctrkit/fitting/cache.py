@@ -1,0 +1,28 @@
+"""The default model of a robot: fitted once, then read from the cache."""
+
+from __future__ import annotations
+
+from ..errors import ModelFileError
+from ..io.model_file import cached_model_path
+from ..model import Model, load_model
+from ..robot import Robot
+from .fit import fit_model
+
+__all__ = ["cached_model"]
+
+
+def cached_model(robot: Robot, on_fit=None) -> Model:
+    """The robot's default model from the cache (io.model_file.cache_dir), fitted and
+    saved there on first use. ``on_fit(path)`` is called before a fit starts (it
+    takes a while)."""
+    path = cached_model_path(robot)
+    if path.exists():
+        try:
+            return load_model(path, robot)
+        except ModelFileError:
+            pass  # damaged or stale: fit again
+    if on_fit is not None:
+        on_fit(path)
+    model = fit_model(robot).model
+    model.save(path)
+    return load_model(path, robot)

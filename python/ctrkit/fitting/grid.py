@@ -1,0 +1,121 @@
+"""The fit's data: translation knots and nodes, the angle grid, and the tip
+initial-value solves over it, one translation slice at a time."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from .. import _core
+from ..robot import Robot
+from .options import FitOptions
+
+__all__ = ["TipData", "angle_grid", "translation_knots", "translation_nodes", "unique_nodes"]
+
+
+def translation_knots(robot: Robot, k: int) -> list[float]:
+    """Interior kinks of free translation k: where a break of a tube it moves meets
+    a break of a tube it does not move (the other free translations at zero offset
+    from the group that holds tube 1: their crossings run diagonally and get no knot)."""
+    c = robot.spec.canonical
+    n = robot.num_tubes
+    joint = robot.core.free_translations[k]
+    moved = {t - 1 for t in c["joints"]["translations"][joint]["tubes"]}
+    others_free = set()
+    for j in robot.core.free_translations:
+        if j != joint:
+            others_free |= {t - 1 for t in c["joints"]["translations"][j]["tubes"]}
+    lo, hi = robot.joint_limits[n + joint]
+
+    def breaks(i):
+        s, out = 0.0, [0.0]
+        for sec in c["tubes"][i]["sections"]:
+            s += sec["length"]
+            out.append(s)
+        return out
+
+    fixed = [0.0]  # s = 0: where bending starts
+    for i in range(n):
+        if i not in moved and i not in others_free:
+            fixed += breaks(i)  # these tubes sit at d = 0 in the reduced model
+    knots = set()
+    for i in moved:
+        for b in breaks(i):
+            for f in fixed:
+                d = f - b
+                if lo + 1e-9 < d < hi - 1e-9:
+                    knots.add(round(d, 12))
+    return sorted(knots)
+
+
+def translation_nodes(lo: float, hi: float, knots: Sequence[float], count: int) -> list[list[float]]:
+    """``count`` nodes over [lo, hi], uniform within each piece between knots, with the
+    knots as nodes; returned as pieces (lists sharing their boundary node)."""
+    edges = [lo, *knots, hi]
+    intervals = max(count - 1, len(edges) - 1)
+    span = hi - lo
+    counts = [max(1, round(intervals * (b - a) / span)) for a, b in zip(edges[:-1], edges[1:])]
+    while sum(counts) > intervals:
+        counts[int(np.argmax(counts))] -= 1
+    while sum(counts) < intervals:
+        counts[int(np.argmin(counts))] += 1
+    return [list(np.linspace(a, b, c + 1)) for (a, b), c in zip(zip(edges[:-1], edges[1:]), counts)]
+
+
+def unique_nodes(pieces: list[list[float]]) -> np.ndarray:
+    nodes = [pieces[0][0]]
+    for p in pieces:
+        nodes += p[1:]
+    return np.array(nodes)
+
+
+def angle_grid(n_angles: int, points: int, midpoints: bool) -> np.ndarray:
+    step = 2 * math.pi / points
+    axis = -math.pi + step * np.arange(points) + (0.5 * step if midpoints else 0.0)
+    if n_angles == 0:
+        return np.zeros((1, 0))
+    mesh = np.meshgrid(*([axis] * n_angles), indexing="ij")
+    return np.column_stack([m.ravel() for m in mesh])
+
+
+class TipData:
+    """Tip IVP data, one slice (a combination of translation values) at a time."""
+
+    def __init__(self, robot: Robot, grid: int, translation_values: list[np.ndarray], midpoints: bool,
+                 options: FitOptions, keep: bool):
+        self.robot = robot
+        self.psi = angle_grid(robot.num_tubes - 1, grid, midpoints)
+        self.values = translation_values
+        self.options = options
+        self.combos = list(itertools.product(*[range(len(v)) for v in translation_values]))
+        self.keep = keep
+        self._cache: dict = {}
+        self.min_det = math.inf
+        self.min_det_at = None
+        self.solve_seconds = 0.0
+
+    def __len__(self):
+        return len(self.combos)
+
+    def get(self, index: int):
+        if index in self._cache:
+            return self._cache[index]
+        combo = self.combos[index]
+        d = np.array([self.values[t][i] for t, i in enumerate(combo)], dtype=float)
+        tr = np.tile(d, (len(self.psi), 1))
+        t0 = time.perf_counter()
+        out = _core.tip_ivp_grid(self.robot.core, self.options.integration or _core.IntegrationSettings(),
+                                 self.psi, tr.reshape(len(self.psi), -1), self.options.threads, True)
+        self.solve_seconds += time.perf_counter() - t0
+        k = int(np.argmin(out["det"]))
+        if out["det"][k] < self.min_det:
+            self.min_det = float(out["det"][k])
+            self.min_det_at = (self.psi[k].tolist(), d.tolist())
+        item = (d, out["alpha"], out["tip"])
+        if self.keep:
+            self._cache[index] = item
+        return item

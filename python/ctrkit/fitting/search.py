@@ -1,0 +1,66 @@
+"""The search for the angle orders (see fitting/__init__.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FitError
+from .basis import angle_design
+from .solve import format_errors, solve_qr, tip_errors
+
+__all__ = ["search_orders"]
+
+
+def search_orders(fitter, search: list):
+    """Chooses the angle orders on a subset of slices (each slice's own angle fit,
+    checked at the angle midpoints of the same slice), then fits all slices."""
+    targets = fitter.options.targets
+    margin = fitter.options.search_margin
+    budget = fitter.options.coefficient_budget
+    grid = fitter.options.grid
+    stride = max(1, len(fitter.data) // 16)
+    subset = range(0, len(fitter.data), stride)
+
+    def trial(orders):
+        ps, ts, pr, tr = [], [], [], []
+        for s in subset:
+            _, alpha, tip = fitter.data.get(s)
+            coef = solve_qr(angle_design(alpha, orders), tip, orders)
+            _, alpha_m, tip_m = fitter.same_nodes.get(s)
+            out = angle_design(alpha_m, orders) @ coef
+            ps.append(out[:, :3])
+            ts.append(out[:, 3:] / np.linalg.norm(out[:, 3:], axis=1, keepdims=True))
+            pr.append(tip_m[:, :3])
+            tr.append(tip_m[:, 3:])
+        err = tip_errors(np.vstack(ps), np.vstack(ts), np.vstack(pr), np.vstack(tr))
+        search.append((list(orders), fitter.degrees_of_freedom(orders), err))
+        fitter.progress("search", min(1.0, len(search) / 10))
+        return err
+
+    passing = None
+    q = 4
+    while (2 * q + 1) <= grid and fitter.degrees_of_freedom([q] * fitter.na) <= budget:
+        if targets.met(trial([q] * fitter.na), margin):
+            passing = [q] * fitter.na
+            break
+        q += 2
+    if passing is None:
+        if not search:
+            raise FitError(f"even angle order 4 needs {fitter.degrees_of_freedom([4] * fitter.na)} coefficients "
+                           f"per output, over the budget of {budget} (or 9 points exceed the grid of {grid}): "
+                           "give the orders (--order) or a coarser translation grid")
+        best = min(search, key=lambda r: r[2]["angle_max_deg"])
+        if fitter.options.enforce_targets:
+            raise FitError("no angle order up to the grid and the coefficient budget "
+                           f"({budget} per output) meets the targets; best: orders {best[0]}, {format_errors(best[2])}")
+        passing = best[0]
+    # Lower each order (by at most 2) while the targets still hold.
+    for i in range(fitter.na):
+        for _ in range(2):
+            lower = list(passing)
+            lower[i] -= 1
+            if lower[i] < 0 or not targets.met(trial(lower), margin):
+                break
+            passing = lower
+    model = fitter.fit(passing)
+    return model, fitter.validate_midpoints(model), passing

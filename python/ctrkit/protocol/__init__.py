@@ -1,0 +1,1 @@
+"""Wire protocols: the network master's packets (teleop.py, docs/teleop-protocol.md)."""

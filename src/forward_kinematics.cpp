@@ -156,6 +156,9 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
     last_.twist[i] = sol_.proximal[i] - psi_[i];
     last_.distal_angle[i] = q[i] - last_.twist[i];
   }
+  // A non-finite tip is never a solution, whatever the residual says.
+  if (!(last_.tip.p.allFinite() && last_.tip.R.allFinite() && std::isfinite(last_.residual)))
+    last_.converged = false;
   return last_;
 }
 

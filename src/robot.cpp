@@ -26,16 +26,27 @@ void require_positive(const std::string& where, const char* field, double v) {
 
 std::string tube_label(size_t i) { return "tube " + std::to_string(i + 1); }
 
+void require_range(const std::string& where, const char* field, double v, double lo, double hi,
+                   const char* unit) {
+  require_positive(where, field, v);
+  if (v < lo || v > hi)
+    fail(where, std::string(field) + " " + num(v) + unit + " is outside the range the solvers handle [" +
+                    num(lo) + ", " + num(hi) + "]" + unit);
+}
+
 void validate_tube(const Tube& tube, size_t i) {
   const std::string where = tube_label(i);
   if (tube.sections.empty()) fail(where, "has no sections");
   for (size_t k = 0; k < tube.sections.size(); ++k) {
     const Section& s = tube.sections[k];
     const std::string w = where + ", section " + std::to_string(k + 1);
-    require_positive(w, "length", s.length);
+    require_range(w, "length", s.length, kMinSectionLength, kMaxSectionLength, " m");
     if (!std::isfinite(s.curvature)) fail(w, "curvature must be finite, got " + num(s.curvature));
-    require_positive(w, "bending stiffness", s.bending_stiffness);
-    require_positive(w, "torsional stiffness", s.torsional_stiffness);
+    if (std::fabs(s.curvature) > kMaxCurvature)
+      fail(w, "curvature " + num(s.curvature) + " 1/m is beyond any tube (|curvature| <= " +
+                  num(kMaxCurvature) + " 1/m, a radius of " + num(1e3 / kMaxCurvature) + " mm)");
+    require_range(w, "bending stiffness", s.bending_stiffness, kMinStiffness, kMaxStiffness, "");
+    require_range(w, "torsional stiffness", s.torsional_stiffness, kMinStiffness, kMaxStiffness, "");
   }
   const double od = tube.outer_diameter, id = tube.inner_diameter;
   if (!(std::isfinite(od) && od >= 0.0))
@@ -46,6 +57,23 @@ void validate_tube(const Tube& tube, size_t i) {
   if (od > 0.0 && id >= od)
     fail(where, "inner diameter " + num(id) + " m must be smaller than outer diameter " + num(od) +
                     " m");
+}
+
+// Stiffnesses many orders of magnitude apart make the torsion equations stiff
+// beyond any step size, and no robot has them.
+void validate_stiffness_ratio(const std::vector<Tube>& tubes) {
+  double lo = INFINITY, hi = 0.0;
+  std::string lo_at, hi_at;
+  for (size_t i = 0; i < tubes.size(); ++i)
+    for (size_t k = 0; k < tubes[i].sections.size(); ++k)
+      for (double v : {tubes[i].sections[k].bending_stiffness, tubes[i].sections[k].torsional_stiffness}) {
+        const std::string at = tube_label(i) + ", section " + std::to_string(k + 1);
+        if (v < lo) lo = v, lo_at = at;
+        if (v > hi) hi = v, hi_at = at;
+      }
+  if (hi > kMaxStiffnessRatio * lo)
+    fail("tubes", "stiffnesses span more than a factor " + num(kMaxStiffnessRatio) + ": " + num(hi) +
+                      " (" + hi_at + ") and " + num(lo) + " (" + lo_at + ")");
 }
 
 }  // namespace
@@ -63,6 +91,7 @@ Robot::Robot(RobotDescription description) : desc_(std::move(description)) {
     fail("tubes", "at most " + std::to_string(kMaxTubes) + " tubes are supported, got " +
                       std::to_string(n));
   for (size_t i = 0; i < n; ++i) validate_tube(desc_.tubes[i], i);
+  validate_stiffness_ratio(desc_.tubes);
   for (size_t i = 0; i + 1 < n; ++i) {
     const Tube& outer = desc_.tubes[i];
     const Tube& inner = desc_.tubes[i + 1];
@@ -175,8 +204,11 @@ std::string Robot::check_joints(const double* q, int count, bool enforce_limits)
       lo = desc_.translations[static_cast<size_t>(j - num_tubes())].lower;
       hi = desc_.translations[static_cast<size_t>(j - num_tubes())].upper;
     }
-    // A relative tolerance keeps values read back from decimal text inside.
-    const double tol = 1e-12 * (1.0 + std::fabs(lo) + std::fabs(hi));
+    // A relative tolerance keeps values read back from decimal text inside. Only
+    // finite limits set its scale: an infinite one would make it infinite and
+    // switch the other limit off.
+    const double tol = 1e-12 * (1.0 + (std::isfinite(lo) ? std::fabs(lo) : 0.0) +
+                                (std::isfinite(hi) ? std::fabs(hi) : 0.0));
     if (v < lo - tol || v > hi + tol)
       return "joint " + joint_name(j) + " = " + num(v) + " is outside its limits [" + num(lo) +
              ", " + num(hi) + "]";

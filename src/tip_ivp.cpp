@@ -54,6 +54,11 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
   for (int i = 0; i < n; ++i) {
     st.theta[i] = psi[i];
     st.moment[i] = 0.0;
+    // Every output is defined even for a tube no segment holds (validation
+    // keeps sections longer than the break tolerance, so this is a safety net).
+    out.proximal[i] = psi[i];
+    if constexpr (kSens)
+      for (int col = 0; col < n; ++col) out.dproximal[i][col] = col == i ? 1.0 : 0.0;
   }
   if (kShape && recorder != nullptr) recorder->record(table.s_max(), G, st.theta);
 

@@ -18,6 +18,18 @@ inline constexpr int kMaxTubes = 8;
 /// it no robot exists and the arithmetic would overflow.
 inline constexpr double kMaxTranslation = 1e3;
 
+/// Ranges a section must lie in. Below kMinSectionLength a section is shorter
+/// than the solvers' resolution (breaks closer than 1e-12 m merge); the other
+/// bounds keep every product and sum the solvers form finite. No real tube comes
+/// near them.
+inline constexpr double kMinSectionLength = 1e-9;   ///< m
+inline constexpr double kMaxSectionLength = 100.0;  ///< m
+inline constexpr double kMaxCurvature = 1e4;        ///< 1/m (radius 0.1 mm)
+inline constexpr double kMinStiffness = 1e-20;      ///< N m^2 (or relative units)
+inline constexpr double kMaxStiffness = 1e20;
+/// Largest ratio between any two stiffnesses of one robot (bending or torsional).
+inline constexpr double kMaxStiffnessRatio = 1e12;
+
 /// A length of tube with constant precurvature and stiffness.
 struct Section {
   double length = 0.0;               ///< m, > 0

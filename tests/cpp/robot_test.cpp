@@ -140,3 +140,58 @@ TEST(Robot, ValidationNamesTheField) {
   d.ik_gamma = -1.0;
   EXPECT_NE(error_of(d).find("ik_gamma"), std::string::npos);
 }
+
+// Issue 9, defect 6: a section shorter than the break tolerance left a tube out
+// of every segment (FK read uninitialised memory); 1e308 lengths or curvatures
+// gave NaN tips reported as converged. Validation now refuses them by name.
+TEST(Robot, RefusesSectionsTheSolversCannotResolve) {
+  RobotDescription d = dupont2010_description();
+  d.tubes[2].sections = {section(1e-30, 0.0, 0.21)};
+  EXPECT_NE(error_of(d).find("tube 3, section 1: length 1e-30 m is outside the range"),
+            std::string::npos)
+      << error_of(d);
+  d = dupont2010_description();
+  d.tubes[2].sections[1].length = 1e308;
+  EXPECT_NE(error_of(d).find("tube 3, section 2: length 1e+308 m is outside"), std::string::npos)
+      << error_of(d);
+  d = dupont2010_description();
+  d.tubes[2].sections[1].curvature = 1e308;
+  EXPECT_NE(error_of(d).find("tube 3, section 2: curvature 1e+308 1/m is beyond any tube"),
+            std::string::npos)
+      << error_of(d);
+  d = dupont2010_description();
+  d.tubes[1].sections[0].bending_stiffness = 1e308;
+  EXPECT_NE(error_of(d).find("tube 2, section 1: bending stiffness 1e+308 is outside"),
+            std::string::npos)
+      << error_of(d);
+  d = dupont2010_description();
+  d.tubes[2].sections[1].torsional_stiffness = 1e-13;
+  EXPECT_NE(error_of(d).find("stiffnesses span more than a factor 1e+12"), std::string::npos)
+      << error_of(d);
+  // The smallest section the solvers resolve is accepted.
+  d = dupont2010_description();
+  d.tubes[2].sections.insert(d.tubes[2].sections.begin(), section(1e-9, 0.0, 0.21));
+  EXPECT_EQ(error_of(d), "");
+}
+
+// Issue 9, defect 6: with one infinite limit the tolerance became infinite and
+// the finite limit was not enforced.
+TEST(Robot, HalfInfiniteRotationLimitsAreEnforced) {
+  RobotDescription d = dupont2010_description();
+  d.rotations.resize(3);
+  d.rotations[1].lower = -0.5;
+  d.rotations[1].upper = std::numeric_limits<double>::infinity();
+  d.rotations[2].lower = -std::numeric_limits<double>::infinity();
+  d.rotations[2].upper = 0.25;
+  Robot r(d);
+  const double below[5] = {0.0, -3.0, 0.0, 0.01, -0.05};
+  EXPECT_NE(r.check_joints(below, 5).find("theta2 = -3 is outside its limits [-0.5, inf]"),
+            std::string::npos)
+      << r.check_joints(below, 5);
+  const double above[5] = {0.0, 0.0, 0.3, 0.01, -0.05};
+  EXPECT_NE(r.check_joints(above, 5).find("theta3 = 0.3 is outside its limits [-inf, 0.25]"),
+            std::string::npos)
+      << r.check_joints(above, 5);
+  const double inside[5] = {0.0, 100.0, -100.0, 0.01, -0.05};
+  EXPECT_EQ(r.check_joints(inside, 5), "");
+}

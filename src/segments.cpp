@@ -85,6 +85,7 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
       if (found == nullptr) continue;
       const int c = seg.count++;
       seg.tube[c] = i;
+      seg.section[c] = found;
       seg.inv_kz[c] = 1.0 / found->torsional_stiffness;
       seg.kk[c] = seg.bending ? found->bending_stiffness * found->curvature : 0.0;
       ksum += found->bending_stiffness;

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "ctrkit/backbone_step.hpp"
+
 namespace ctrkit {
 namespace {
 
@@ -14,28 +16,6 @@ struct PassState {
   double dtheta[kMaxTubes][kMaxTubes];
   double dmoment[kMaxTubes][kMaxTubes];
 };
-
-// Backbone step for the body twist xi(s) = (omega = (ub, 0), v = e_z) over a step
-// of length h, with omega given at the step's start (a), middle (m) and end (b):
-// fourth-order Magnus, Omega = h/6 (xi_a + 4 xi_m + xi_b) + h^2/12 [xi_a, xi_b].
-inline Transform magnus_step(const double ua[2], const double um[2], const double ub[2],
-                             double h) {
-  const double w6 = h / 6.0, c12 = h * h / 12.0;
-  const Vec3 w(w6 * (ua[0] + 4.0 * um[0] + ub[0]), w6 * (ua[1] + 4.0 * um[1] + ub[1]),
-               c12 * (ua[0] * ub[1] - ua[1] * ub[0]));
-  const Vec3 v(c12 * (ua[1] - ub[1]), -c12 * (ua[0] - ub[0]), h);
-  return exp_se3(w, v);
-}
-
-// Closed-form backbone of a segment with one curved tube, whose angle rotates at
-// the constant rate tau = m / k_z: in that tube's material frame the twist is
-// constant, (omega = (0, kappa_b, tau), v = e_z). Angles at the segment's ends.
-inline Transform helix_segment(double kappa_b, double tau, double theta_a, double theta_b,
-                               double len) {
-  return rot_z_transform(theta_a) * exp_se3(Vec3(0.0, kappa_b * len, tau * len),
-                                            Vec3(0.0, 0.0, len)) *
-         rot_z_transform(-theta_b);
-}
 
 template <bool kShape, bool kSens>
 void integrate(const SegmentTable& table, int n, const double* psi, TipSolution& out,

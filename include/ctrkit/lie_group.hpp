@@ -79,4 +79,63 @@ inline Transform exp_se3(const Vec3& w, const Vec3& v) {
   return g;
 }
 
+/// Rotation vector of R (the inverse of the SO(3) exponential), angle in [0, pi].
+inline Vec3 log_so3(const Mat3& R) {
+  const Eigen::AngleAxisd aa(R);  // via the quaternion: accurate near 0 and pi
+  return aa.angle() * aa.axis();
+}
+
+/// Inverse of the left Jacobian of SO(3) at phi: d log(exp(d^) exp(phi^)) / d d
+/// at d = 0, so that log(exp(d^) R) = log(R) + J_l^-1(log R) d + O(d^2).
+inline Mat3 so3_left_jacobian_inverse(const Vec3& phi) {
+  const double t2 = phi.squaredNorm();
+  double c;  // 1/t^2 - (1 + cos t) / (2 t sin t)
+  if (t2 < 1e-4) {
+    c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0;
+  } else {
+    const double t = std::sqrt(t2);
+    c = 1.0 / t2 - (1.0 + std::cos(t)) / (2.0 * t * std::sin(t));
+  }
+  const Mat3 P = hat(phi);
+  return Mat3::Identity() - 0.5 * P + c * P * P;
+}
+
+/// Left Jacobian of SE(3) at the twist (w, v), rotation first: for a small change
+/// d of the twist, exp((w, v) + d) = exp((J d)^) exp((w, v)) + O(|d|^2), with
+/// J = [[Jw, 0], [Q, Jw]] (Barfoot, State Estimation for Robotics, sec. 7.1.5).
+inline void se3_left_jacobian(const Vec3& w, const Vec3& v, Mat3& Jw, Mat3& Q) {
+  const double t2 = w.squaredNorm();
+  double c1, c2, c3, c4;
+  // c1 = (1 - cos t)/t^2, c2 = (t - sin t)/t^3, c3 = (t^2 + 2 cos t - 2)/(2 t^4),
+  // c4 = (2 t - 3 sin t + t cos t)/(2 t^5); their series below t = 0.5 (the
+  // closed forms cancel there).
+  if (t2 < 0.25) {
+    c1 = c2 = c3 = c4 = 0.0;
+    double p = 1.0, f1 = 2.0, f2 = 6.0, f3 = 24.0, f4 = 120.0;  // (2k+2)!, (2k+3)!, ...
+    for (int k = 0; k < 9; ++k) {
+      const double sgn = (k & 1) ? -1.0 : 1.0;
+      c1 += sgn * p / f1;
+      c2 += sgn * p / f2;
+      c3 += sgn * p / f3;
+      c4 += sgn * (k + 1) * p / f4;
+      p *= t2;
+      f1 *= (2 * k + 3) * (2 * k + 4);
+      f2 *= (2 * k + 4) * (2 * k + 5);
+      f3 *= (2 * k + 5) * (2 * k + 6);
+      f4 *= (2 * k + 6) * (2 * k + 7);
+    }
+  } else {
+    const double t = std::sqrt(t2), s = std::sin(t), c = std::cos(t);
+    c1 = (1.0 - c) / t2;
+    c2 = (t - s) / (t2 * t);
+    c3 = (t2 + 2.0 * c - 2.0) / (2.0 * t2 * t2);
+    c4 = (2.0 * t - 3.0 * s + t * c) / (2.0 * t2 * t2 * t);
+  }
+  const Mat3 P = hat(w), V = hat(v);
+  const Mat3 PP = P * P, PV = P * V, VP = V * P, PVP = PV * P;
+  Jw = Mat3::Identity() + c1 * P + c2 * PP;
+  Q = 0.5 * V + c2 * (PV + VP + PVP) + c3 * (PP * V + VP * P - 3.0 * PVP) +
+      c4 * (PVP * P + P * PVP);
+}
+
 }  // namespace ctrkit

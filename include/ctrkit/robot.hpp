@@ -93,6 +93,10 @@ struct RobotDescription {
   /// proximal end and tube 1's translation is a rigid motion of the whole robot.
   bool front_plate = false;
   CoupledLimits coupled;
+  /// The stiffnesses are ratios to tube 1's first section (robot files with
+  /// relative_EI), not N m^2. The unloaded model needs only ratios; an external
+  /// load needs absolute stiffness, so the loaded solvers refuse such a robot.
+  bool relative_stiffness = false;
   /// Inverse-kinematics scaling of the tangent error (m/rad, paper eq. 10); 0 = unset.
   double ik_gamma = 0.0;
 };

@@ -38,6 +38,9 @@ struct Segment {
   double inv_kz[kMaxTubes];  ///< 1 / k_z per present tube (indexed like tube[])
   double kk[kMaxTubes];      ///< k_xy * kappa per present tube
   double kk_over_K[kMaxTubes];  ///< k_xy * kappa / sum(k_xy)
+  /// The section of each present tube here (indexed like tube[]): its stiffness
+  /// and precurvature, for solvers that need more than the sums above (loads).
+  const Section* section[kMaxTubes];
   std::uint32_t distal_ends = 0;    ///< bit i: tube i's distal end is at s1
   std::uint32_t proximal_ends = 0;  ///< bit i: tube i's proximal end is at s0
 };

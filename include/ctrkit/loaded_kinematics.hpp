@@ -1,0 +1,163 @@
+// Forward kinematics under a tip wrench (docs/loads.md).
+//
+// A force F and a moment M, both in the base frame, act at the tip (M about the
+// tip point). The internal force is F everywhere and the internal moment is
+// M + (p_tip - p(s)) x F; loaded_rhs.hpp has the equations. We keep the tip
+// initial-value pass of the unloaded solver (integrate from the tip back to the
+// proximal ends, accumulating G(s) = g(s)^-1 g(tip)): it needs no storage, it
+// reproduces the unloaded solution at zero load, and the tip conditions (each
+// tube's distal angle, zero torsional moment, the wrench) are all set there
+// except one: the load is given in the base frame, and the tip's orientation is
+// known only when the pass reaches the base. So the tip's Bishop frame R_tip joins
+// the distal angles as unknowns of Newton shooting:
+//
+//   unknowns  psi_1..psi_n (distal angles), R_tip (3, a rotation-vector update)
+//   residual  theta_i(d_i) - theta_i,joint (n),  log R(0) (3): the pass must
+//             arrive at the base frame.
+//
+// Under load theta_1 is no rigid motion (the load does not turn with the robot),
+// so psi_1 is free; l_1 still translates the robot along z. Jacobians come from
+// the variational equations integrated by the same RK4 steps; joint Jacobians,
+// compliance and the stability measure follow by the implicit-function theorem
+// through the converged shooting.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "ctrkit/loaded_rhs.hpp"
+#include "ctrkit/shape.hpp"
+#include "ctrkit/small_matrix.hpp"
+
+namespace ctrkit {
+
+/// A wrench at the tip: force (N) and moment about the tip point (N m), base frame.
+struct TipWrench {
+  Vec3 force = Vec3::Zero();
+  Vec3 moment = Vec3::Zero();
+  bool is_zero() const { return force.isZero(0.0) && moment.isZero(0.0); }
+};
+
+struct LoadedFKSettings {
+  IntegrationSettings integration;
+  /// Converged when every residual (rad: the joint angles, the base orientation)
+  /// is below this.
+  double tolerance = 1e-12;
+  /// Newton steps per load level.
+  int max_iterations = 30;
+  /// Load levels of the continuation (0 -> full load) used when Newton from the
+  /// start does not converge; the level step halves on failure, doubles on success.
+  int max_load_levels = 64;
+};
+
+struct LoadedFKResult {
+  /// Tip frame in the base frame: the tip tube's material frame; z = tangent.
+  Transform tip;
+  bool converged = false;
+  int iterations = 0;   ///< Newton steps, all load levels
+  int passes = 0;       ///< integration passes (cost measure)
+  int load_levels = 0;  ///< load levels solved (1: the load directly)
+  double residual = 0;  ///< max residual at the end, rad
+  /// Twist of each tube, theta_i(d_i) - theta_i(distal end), rad (warm-start state).
+  double twist[kMaxTubes] = {};
+  /// Angle of each tube at its distal end from the tip's Bishop frame, rad.
+  double distal_angle[kMaxTubes] = {};
+  /// The tip's Bishop frame in the base frame (the orientation unknown).
+  Mat3 tip_bishop = Mat3::Identity();
+  /// Internal moment at s = 0 (base frame): what the base must hold.
+  Vec3 base_moment = Vec3::Zero();
+  /// The load this solves, and tube 1's joint rotation (warm starts turn the
+  /// guess with it).
+  TipWrench load;
+  double theta1 = 0.0;
+  Vec3 position() const { return tip.p; }
+  Vec3 tangent() const { return tip.R.col(2); }
+};
+
+/// What LoadedForwardKinematics::derivatives computes.
+enum LoadedDerivative : unsigned {
+  kJointJacobian = 1u << 0,  ///< d(tip) / d(joints)
+  kCompliance = 1u << 1,     ///< d(tip) / d(wrench)
+  kStability = 1u << 2,      ///< the elastic stability measure
+};
+
+/// Derivatives at a solution. A tip change is (displacement x, y, z in m;
+/// rotation vector in rad), both in the base frame.
+struct LoadedDerivatives {
+  /// 6 x num_joints, row-major: d(tip) / d(q_j). Where a moving section boundary
+  /// or tube end meets another break, a translation column is the derivative for
+  /// increasing q_j (the tip is only piecewise smooth in a translation).
+  double joint_jacobian[6 * kMaxJoints] = {};
+  /// 6 x 6, row-major: rows the tip change, columns F x, y, z, M x, y, z.
+  double compliance[36] = {};
+  /// min over s of det X(s), where X(s) is the Jacobi matrix of the configuration
+  /// at s (tube angles, backbone orientation) with respect to the tip unknowns
+  /// (distal angles, tip orientation); X = I at the tip. > 0: no conjugate point
+  /// (stable). With no load, det X(s) = det(d alpha / d psi) along s.
+  double stability = 0.0;
+  /// Arc length of that minimum, m.
+  double stability_s = 0.0;
+};
+
+/// Newton shooting under load; reuse one object for a sequence of solves.
+class LoadedForwardKinematics {
+ public:
+  /// Throws std::invalid_argument for a robot with relative stiffness.
+  explicit LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings = {});
+  ~LoadedForwardKinematics();
+  LoadedForwardKinematics(const LoadedForwardKinematics&) = delete;
+  LoadedForwardKinematics& operator=(const LoadedForwardKinematics&) = delete;
+
+  const Robot& robot() const { return *robot_; }
+  const LoadedFKSettings& settings() const { return settings_; }
+
+  /// Solves for joints q (num_joints values) under `load`. `start` (a previous
+  /// result, e.g. last()) warm-starts Newton from its twists and tip orientation;
+  /// nullptr starts from the unloaded solution. When Newton from the start fails,
+  /// the load is applied in levels (continuation). Throws std::invalid_argument
+  /// for non-finite joints or load. Allocates nothing.
+  const LoadedFKResult& solve(const double* q, const TipWrench& load,
+                              const LoadedFKResult* start = nullptr);
+  const LoadedFKResult& solve_warm(const double* q, const TipWrench& load) {
+    return solve(q, load, &last_);
+  }
+  const LoadedFKResult& last() const { return last_; }
+
+  /// Derivatives at the last solution: one pass with the variational equations,
+  /// then the implicit-function theorem. Allocates nothing.
+  void derivatives(unsigned what, LoadedDerivatives& out);
+
+  /// Backbone frames at arc lengths s (each in [0, s_max]) of the last solution,
+  /// rerun with breaks there (exact samples of the model, not interpolations).
+  std::vector<BackboneFrame> shape(const std::vector<double>& s);
+
+  /// Segments of the last solve.
+  const SegmentTable& segments() const { return table_; }
+
+  struct Work;  // integration memory, defined in the source
+
+ private:
+  struct Columns;
+  struct PassOutput;
+  void set_offsets(const double* offset);
+  void boundary_motion(const SegmentTable& table, const Columns& columns);
+  void pass(const SegmentTable& table, const double* psi, const Mat3& tip_bishop,
+            const TipWrench& load, bool closed_form, const Columns* columns, PassOutput& out,
+            ShapeRecorder* recorder = nullptr, bool stability = false);
+  void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
+                double* residual, double* jacobian);
+  bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop);
+
+  const Robot* robot_;
+  LoadedFKSettings settings_;
+  SegmentTable table_;
+  double offset_[kMaxTubes] = {};
+  bool built_ = false;
+  double target_[kMaxTubes] = {};
+  double psi_[kMaxTubes] = {};
+  double l1_ = 0.0;
+  LoadedFKResult last_;
+  std::unique_ptr<Work> work_;
+};
+
+}  // namespace ctrkit

@@ -1,0 +1,965 @@
+#include "ctrkit/loaded_kinematics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/LU>
+
+#include "ctrkit/backbone_step.hpp"
+
+namespace ctrkit {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+constexpr int L = kMaxLoadColumns;
+constexpr int kMaxUnknowns = kMaxTubes + 3;
+// A tube's own break lies within this of the merged break of the segment table
+// (which merges breaks closer than 1e-12 m).
+constexpr double kBreakMatch = 4e-12;
+// Samples of the Jacobi determinant inside a twisting-only segment (where the
+// variations are linear in s, so the determinant is a polynomial of low degree).
+constexpr int kTwistSamples = 8;
+
+using UnknownMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxUnknowns, kMaxUnknowns>;
+using UnknownVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxUnknowns, 1>;
+using ParamMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxUnknowns, L>;
+
+double max_abs(const double* v, int n) {
+  double m = 0.0;
+  for (int i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
+  return m;
+}
+
+double norm2(const double* v, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += v[i] * v[i];
+  return s;
+}
+
+// A magnitude rounded up to a power of two (0 stays 0). The step counts depend on
+// the load only through these, so the discrete map is smooth in the load except
+// where a magnitude crosses a power of two (finite differences and Newton see a
+// smooth function).
+double round_up_pow2(double x) {
+  if (!(x > 0.0)) return 0.0;
+  int e;
+  std::frexp(x, &e);
+  return std::ldexp(1.0, e);
+}
+
+// Integration steps of a bending segment under a load of magnitudes |F|, |M|:
+// the unloaded bounds (segments.hpp) with the load's share of the backbone
+// curvature, |w| / K <= (|M| + (s_max - s0) |F|) / K, and the elastica's
+// wavenumber sqrt(|F| / K) added. With no load this is the segment's own count.
+int loaded_steps(const Segment& seg, const LoadedParams& p, double fmag, double mmag,
+                 double s_max, const IntegrationSettings& settings) {
+  fmag = round_up_pow2(fmag);
+  mmag = round_up_pow2(mmag);
+  const double len = seg.s1 - seg.s0;
+  double coupling = 0.0;
+  for (int c = 0; c < p.count; ++c) coupling += std::fabs(p.kk_over_K[c]);
+  const double ub = coupling + (mmag + (s_max - seg.s0) * fmag) * p.inv_K;
+  double rate = std::max(ub, std::sqrt(fmag * p.inv_K));
+  for (int c = 0; c < p.count; ++c)
+    rate = std::max(rate, std::sqrt(std::fabs(p.kk[c]) * ub * p.inv_kz[c]));
+  const double steps =
+      std::max(std::ceil(len / settings.max_step), std::ceil(len * rate / settings.max_turn));
+  const int count = static_cast<int>(std::min(std::max(1.0, steps), 1e6));
+  return std::max(count, seg.steps);
+}
+
+// Parameters of a stretch from the sections of the tubes present there.
+void params_from_sections(int count, const Section* const* sections, bool bending,
+                          LoadedParams& p) {
+  p.count = count;
+  p.bending = bending;
+  double K = 0.0;
+  for (int c = 0; c < count; ++c) {
+    const Section& sec = *sections[c];
+    p.inv_kz[c] = 1.0 / sec.torsional_stiffness;
+    p.kk[c] = bending ? sec.bending_stiffness * sec.curvature : 0.0;
+    K += sec.bending_stiffness;
+  }
+  p.inv_K = K > 0.0 ? 1.0 / K : 0.0;
+  for (int c = 0; c < count; ++c) p.kk_over_K[c] = p.kk[c] * p.inv_K;
+}
+
+}  // namespace
+
+// Seeds of the variation columns: each column is the derivative with respect to
+// one quantity, set by its seeds at the tip (distal angles, tip orientation,
+// force, moment) or injected where the breaks of a translated tube move.
+struct LoadedForwardKinematics::Columns {
+  int count = 0;
+  double dpsi[L][kMaxTubes];
+  double drot[L][3];     // R_tip -> R_tip exp(drot^)
+  double dforce[L][3];   // base frame
+  double dmoment[L][3];  // base frame
+  double doffset[L][kMaxTubes];
+  bool offsets = false;  // some doffset is nonzero
+
+  void clear(int columns) {
+    count = columns;
+    offsets = false;
+    for (int k = 0; k < columns; ++k) {
+      for (int i = 0; i < kMaxTubes; ++i) dpsi[k][i] = doffset[k][i] = 0.0;
+      for (int j = 0; j < 3; ++j) drot[k][j] = dforce[k][j] = dmoment[k][j] = 0.0;
+    }
+  }
+};
+
+struct LoadedForwardKinematics::PassOutput {
+  double proximal[kMaxTubes];          // theta_i(d_i)
+  double dproximal[kMaxTubes][L];
+  Transform G0;                        // g(0)^-1 g(tip)
+  double eta0[6][L];                   // left variation of G0: dG0 = eta^ G0
+  Vec3 force0, moment0;                // internal force and moment at s = 0, Bishop frame
+  double stability = 1.0, stability_s = 0.0;
+};
+
+struct LoadedForwardKinematics::Work {
+  // Per-tube state of a pass (indexed by tube), the load state (f, w) and the
+  // backbone variation eta (dG = eta^ G, left-trivialised).
+  double theta[kMaxTubes], moment[kMaxTubes], load[6];
+  double Stheta[kMaxTubes][L], Smoment[kMaxTubes][L], Sload[6][L], Seta[6][L];
+  // Compact state of the segment being integrated, RK4 stages, variations.
+  double y[kMaxLoadState], k1[kMaxLoadState], k2[kMaxLoadState], k3[kMaxLoadState],
+      k4[kMaxLoadState], tmp[kMaxLoadState];
+  double S[kMaxLoadState * L], K1[kMaxLoadState * L], K2[kMaxLoadState * L],
+      K3[kMaxLoadState * L], K4[kMaxLoadState * L], T[kMaxLoadState * L];
+  double Stop[kMaxLoadState * L], K1top[kMaxLoadState * L], Smid[(kMaxTubes + 3) * L];
+  PassOutput out;
+  Columns newton_columns, derivative_columns;
+  std::vector<std::vector<double>> breaks;  // per tube: its breaks at the current offsets
+  // Per boundary K (segs[K].s0; K = ns: the tip) and column: how far segs[K].s0
+  // and segs[K-1].s1 move per unit of the column's translation, and the weight of
+  // a stretch the boundary opens when it splits (see boundary_motion).
+  std::vector<double> above_s0, below_s1, split;
+};
+
+namespace {
+
+using Work = LoadedForwardKinematics::Work;
+
+// Copies the per-tube state of the tubes `tube[0..m)` into the compact arrays.
+void gather(Work& W, const int* tube, int m, int columns) {
+  for (int c = 0; c < m; ++c) {
+    W.y[c] = W.theta[tube[c]];
+    W.y[m + c] = W.moment[tube[c]];
+  }
+  for (int k = 0; k < 6; ++k) W.y[2 * m + k] = W.load[k];
+  for (int col = 0; col < columns; ++col) {
+    for (int c = 0; c < m; ++c) {
+      W.S[c * L + col] = W.Stheta[tube[c]][col];
+      W.S[(m + c) * L + col] = W.Smoment[tube[c]][col];
+    }
+    for (int k = 0; k < 6; ++k) W.S[(2 * m + k) * L + col] = W.Sload[k][col];
+  }
+}
+
+void scatter(Work& W, const int* tube, int m, int columns) {
+  for (int c = 0; c < m; ++c) {
+    W.theta[tube[c]] = W.y[c];
+    W.moment[tube[c]] = W.y[m + c];
+  }
+  for (int k = 0; k < 6; ++k) W.load[k] = W.y[2 * m + k];
+  for (int col = 0; col < columns; ++col) {
+    for (int c = 0; c < m; ++c) {
+      W.Stheta[tube[c]][col] = W.S[c * L + col];
+      W.Smoment[tube[c]][col] = W.S[(m + c) * L + col];
+    }
+    for (int k = 0; k < 6; ++k) W.Sload[k][col] = W.S[(2 * m + k) * L + col];
+  }
+}
+
+// det X at the current point: rows the tube angles (compact rows for the tubes
+// of the segment being integrated, else the per-tube state) and the orientation
+// drot - A^T eta_omega, A = G.R; columns the first n + 3 (psi, tip rotation).
+double jacobi_det(const Work& W, const double (*drot)[3], int n, const int* tube, int m,
+                  bool compact, const Mat3& A) {
+  const int u = n + 3;
+  UnknownMatrix X(u, u);
+  for (int col = 0; col < u; ++col) {
+    for (int i = 0; i < n; ++i) X(i, col) = W.Stheta[i][col];
+    Vec3 eta;
+    for (int k = 0; k < 3; ++k) eta[k] = W.Seta[k][col];
+    if (compact)
+      for (int c = 0; c < m; ++c) X(tube[c], col) = W.S[c * L + col];
+    const Vec3 rot = Vec3(drot[col][0], drot[col][1], drot[col][2]) - A.transpose() * eta;
+    for (int k = 0; k < 3; ++k) X(n + k, col) = rot[k];
+  }
+  return Eigen::PartialPivLU<UnknownMatrix>(X).determinant();
+}
+
+// Derivatives of the whole per-tube state for the stretch parameters p of the
+// tubes tube[0..m): dtheta, dmoment per tube (0 for absent tubes), dload, and
+// the twist xi = (u_b, 0, 0, 0, 1) of the backbone (0 where it does not bend).
+struct FullRate {
+  double theta[kMaxTubes], moment[kMaxTubes], load[6], xi[6];
+};
+
+void full_rate(const Work& W, const LoadedParams& p, const int* tube, int n, FullRate& r) {
+  for (int i = 0; i < n; ++i) r.theta[i] = r.moment[i] = 0.0;
+  for (int k = 0; k < 6; ++k) r.load[k] = r.xi[k] = 0.0;
+  if (p.count <= 0 || p.count > kMaxTubes) return;
+  const int m = p.count;
+  double y[kMaxLoadState], dy[kMaxLoadState], ub[2];
+  for (int c = 0; c < m; ++c) {
+    y[c] = W.theta[tube[c]];
+    y[m + c] = W.moment[tube[c]];
+  }
+  for (int k = 0; k < 6; ++k) y[2 * m + k] = W.load[k];
+  loaded_rhs<false>(p, y, dy, ub);
+  for (int c = 0; c < m; ++c) {
+    r.theta[tube[c]] = dy[c];
+    r.moment[tube[c]] = dy[m + c];
+  }
+  for (int k = 0; k < 6; ++k) r.load[k] = dy[2 * m + k];
+  if (p.bending) {
+    r.xi[0] = ub[0];
+    r.xi[1] = ub[1];
+    r.xi[5] = 1.0;
+  }
+}
+
+}  // namespace
+
+LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
+    : robot_(&robot), settings_(settings), table_(robot), work_(new Work) {
+  if (robot.description().relative_stiffness)
+    throw std::invalid_argument(
+        "robot '" + robot.name() +
+        "' gives relative stiffnesses (relative_EI): a load needs the bending stiffness in "
+        "N m^2 (EI, or E with the tube diameters)");
+  if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
+    throw std::invalid_argument("loaded FK tolerance must be in (0, 1) rad");
+  if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
+    throw std::invalid_argument("loaded FK max_iterations must be in [1, 10000]");
+  if (settings_.max_load_levels < 1 || settings_.max_load_levels > 10000)
+    throw std::invalid_argument("loaded FK max_load_levels must be in [1, 10000]");
+  const int n = robot.num_tubes();
+  Work& W = *work_;
+  W.breaks.resize(static_cast<size_t>(n));
+  size_t nbreaks = 2;
+  for (int i = 0; i < n; ++i) nbreaks += robot.tube(i).sections.size() + 1;
+  W.above_s0.assign(nbreaks * L, 0.0);
+  W.below_s1.assign(nbreaks * L, 0.0);
+  W.split.assign(nbreaks * L, 0.0);
+  for (int i = 0; i < n; ++i) W.breaks[static_cast<size_t>(i)].reserve(robot.tube(i).sections.size() + 1);
+  // Newton's columns: the distal angles, then the tip orientation.
+  W.newton_columns.clear(n + 3);
+  for (int i = 0; i < n; ++i) W.newton_columns.dpsi[i][i] = 1.0;
+  for (int j = 0; j < 3; ++j) W.newton_columns.drot[n + j][j] = 1.0;
+}
+
+LoadedForwardKinematics::~LoadedForwardKinematics() = default;
+
+void LoadedForwardKinematics::set_offsets(const double* offset) {
+  const int n = robot_->num_tubes();
+  bool same = built_;
+  for (int i = 0; i < n && same; ++i) same = offset_[i] == offset[i];
+  if (same) return;
+  for (int i = 0; i < n; ++i) offset_[i] = offset[i];
+  table_.build(offset_, settings_.integration);
+  built_ = true;
+  for (int i = 0; i < n; ++i) {
+    std::vector<double>& b = work_->breaks[static_cast<size_t>(i)];
+    b.clear();
+    double s = offset_[i];
+    b.push_back(s);
+    for (const Section& sec : robot_->tube(i).sections) b.push_back(s += sec.length);
+  }
+}
+
+void LoadedForwardKinematics::boundary_motion(const SegmentTable& table, const Columns& columns) {
+  Work& W = *work_;
+  const int n = robot_->num_tubes();
+  const std::vector<Segment>& segs = table.segments();
+  const int ns = static_cast<int>(segs.size());
+  for (int K = 0; K <= ns; ++K) {
+    const double b = K < ns ? segs[static_cast<size_t>(K)].s0 : table.s_max();
+    // Members of the break: the tubes with a break here, and s = 0 (fixed).
+    bool member[kMaxTubes];
+    for (int j = 0; j < n; ++j) {
+      member[j] = false;
+      for (double x : W.breaks[static_cast<size_t>(j)]) member[j] |= std::fabs(x - b) <= kBreakMatch;
+    }
+    const bool at_zero = std::fabs(b) <= kBreakMatch;
+    for (int col = 0; col < columns.count; ++col) {
+      double w = 0.0;
+      bool fixed = at_zero;
+      for (int j = 0; j < n; ++j) {
+        if (!member[j]) continue;
+        if (columns.doffset[col][j] != 0.0)
+          w = columns.doffset[col][j];  // one joint moves all its tubes alike
+        else
+          fixed = true;
+      }
+      const size_t x = static_cast<size_t>(K * L + col);
+      W.above_s0[x] = W.below_s1[x] = W.split[x] = 0.0;
+      if (w == 0.0) continue;
+      if (!fixed) {
+        // The whole break moves: the segments on both sides change length.
+        W.above_s0[x] = W.below_s1[x] = w;
+      } else {
+        // The moving tubes' break leaves the others' behind: a stretch of length
+        // |w| per unit opens on the side it moves to, and that side's segment
+        // shrinks by as much.
+        W.split[x] = w;
+        (w > 0.0 ? W.above_s0[x] : W.below_s1[x]) = w;
+      }
+    }
+  }
+}
+
+void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
+                                   const Mat3& tip_bishop, const TipWrench& load,
+                                   bool closed_form, const Columns* columns, PassOutput& out,
+                                   ShapeRecorder* recorder, bool stability) {
+  Work& W = *work_;
+  const int n = robot_->num_tubes();
+  const std::vector<Segment>& segs = table.segments();
+  const int ns = static_cast<int>(segs.size());
+  const int tip_tube = table.tip_tube();
+  const double s_max = table.s_max();
+  const int ncol = columns != nullptr ? columns->count : 0;
+  const bool moving = ncol > 0 && columns->offsets;
+  const IntegrationSettings& integration = settings_.integration;
+  const double fmag = load.force.norm(), mmag = load.moment.norm();
+  if (moving) boundary_motion(table, *columns);
+
+  // Tip conditions: the wrench in the tip's Bishop frame.
+  const Mat3 Rt = tip_bishop.transpose();
+  const Vec3 f_tip = Rt * load.force, w_tip = Rt * load.moment;
+  for (int i = 0; i < n; ++i) {
+    W.theta[i] = psi[i];
+    W.moment[i] = 0.0;
+  }
+  for (int k = 0; k < 3; ++k) {
+    W.load[k] = f_tip[k];
+    W.load[3 + k] = w_tip[k];
+  }
+  for (int col = 0; col < ncol; ++col) {
+    const Vec3 rot(columns->drot[col][0], columns->drot[col][1], columns->drot[col][2]);
+    const Vec3 df = Rt * Vec3(columns->dforce[col][0], columns->dforce[col][1],
+                              columns->dforce[col][2]) + f_tip.cross(rot);
+    const Vec3 dw = Rt * Vec3(columns->dmoment[col][0], columns->dmoment[col][1],
+                              columns->dmoment[col][2]) + w_tip.cross(rot);
+    for (int i = 0; i < n; ++i) {
+      W.Stheta[i][col] = columns->dpsi[col][i];
+      W.Smoment[i][col] = 0.0;
+    }
+    for (int k = 0; k < 3; ++k) {
+      W.Sload[k][col] = df[k];
+      W.Sload[3 + k][col] = dw[k];
+    }
+    for (int k = 0; k < 6; ++k) W.Seta[k][col] = 0.0;
+  }
+  Transform G;  // g(s)^-1 g(tip)
+  out.stability = 1.0;
+  out.stability_s = s_max;
+  auto note_det = [&](double det, double s) {
+    if (det < out.stability) {
+      out.stability = det;
+      out.stability_s = s;
+    }
+  };
+  if (recorder != nullptr) recorder->record(s_max, G, W.theta);
+
+  // A boundary that splits (a moving tube's break leaving another break behind)
+  // opens a stretch of length |w| dq on the side it moves to, in which the moving
+  // tubes have their sections from the other side of the break. Integrated
+  // backward over that stretch, the state changes by -|w| f_stretch dq and the
+  // backbone by eta += |w| xi_stretch dq.
+  auto open_stretch = [&](int K) {
+    const Segment* above = K < ns ? &segs[static_cast<size_t>(K)] : nullptr;
+    const Segment* below = K > 0 ? &segs[static_cast<size_t>(K - 1)] : nullptr;
+    const double b = above != nullptr ? above->s0 : s_max;
+    for (int col = 0; col < ncol; ++col) {
+      const double w = W.split[static_cast<size_t>(K * L + col)];
+      if (w == 0.0) continue;
+      auto moved = [&](int j) {
+        if (columns->doffset[col][j] == 0.0) return false;
+        for (double x : W.breaks[static_cast<size_t>(j)])
+          if (std::fabs(x - b) <= kBreakMatch) return true;
+        return false;
+      };
+      // The stretch lies on the side the break moves to; the others keep that
+      // side's sections, the moving tubes bring theirs from the other side.
+      const Segment* side = w > 0.0 ? above : below;
+      const Segment* other = w > 0.0 ? below : above;
+      const bool bending = side != nullptr ? side->bending : w > 0.0;
+      int tubes[kMaxTubes];
+      const Section* sections[kMaxTubes];
+      int count = 0;
+      if (side != nullptr)
+        for (int c = 0; c < side->count; ++c)
+          if (!moved(side->tube[c])) {
+            tubes[count] = side->tube[c];
+            sections[count++] = side->section[c];
+          }
+      if (other != nullptr)
+        for (int c = 0; c < other->count; ++c)
+          if (moved(other->tube[c])) {
+            tubes[count] = other->tube[c];
+            sections[count++] = other->section[c];
+          }
+      LoadedParams p;
+      params_from_sections(count, sections, bending, p);
+      FullRate r;
+      full_rate(W, p, tubes, n, r);
+      const double a = std::fabs(w);
+      for (int i = 0; i < n; ++i) {
+        W.Stheta[i][col] -= a * r.theta[i];
+        W.Smoment[i][col] -= a * r.moment[i];
+      }
+      for (int k = 0; k < 6; ++k) {
+        W.Sload[k][col] -= a * r.load[k];
+        W.Seta[k][col] += a * r.xi[k];
+      }
+    }
+  };
+
+  double u_top[2], u_bot[2], u_mid[2], scratch[2];
+  double du_top[2][L], du_bot[2][L], du_mid[2][L], dh[L], dhs[L];
+  for (int k = ns; k-- > 0;) {
+    const Segment& seg = segs[static_cast<size_t>(k)];
+    const int m = seg.count;
+    // Tubes whose distal end is here start with their distal angle and no
+    // torsional moment, except the tip tube, which carries the wrench's twist.
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      if (!(seg.distal_ends & (1u << i))) continue;
+      W.theta[i] = psi[i];
+      W.moment[i] = i == tip_tube ? W.load[5] : 0.0;
+      for (int col = 0; col < ncol; ++col) {
+        W.Stheta[i][col] = columns->dpsi[col][i];
+        W.Smoment[i][col] = i == tip_tube ? W.Sload[5][col] : 0.0;
+      }
+    }
+    if (moving) open_stretch(k + 1);
+
+    LoadedParams P;
+    loaded_params(seg, P);
+    gather(W, seg.tube, m, ncol);
+    const double len = seg.s1 - seg.s0;
+    const int iW = 2 * m + 3, D = 2 * m + 6;
+    // Change of the segment's length per unit of each column (translations).
+    double dlen[L];
+    bool stretched = false;
+    for (int col = 0; col < ncol; ++col) {
+      dlen[col] = moving ? W.below_s1[static_cast<size_t>((k + 1) * L + col)] -
+                               W.above_s0[static_cast<size_t>(k * L + col)]
+                         : 0.0;
+      stretched |= dlen[col] != 0.0;
+    }
+
+    if (!seg.bending) {
+      // Twisting only: moments constant, angles linear in s.
+      const int pieces = stability ? kTwistSamples : 1;
+      const double piece = len / pieces;
+      for (int q = 0; q < pieces; ++q) {
+        for (int c = 0; c < m; ++c) {
+          const double rate = W.y[m + c] * P.inv_kz[c];
+          W.y[c] -= rate * piece;
+          for (int col = 0; col < ncol; ++col)
+            W.S[c * L + col] -= W.S[(m + c) * L + col] * P.inv_kz[c] * piece +
+                                rate * dlen[col] / pieces;
+        }
+        if (stability)
+          note_det(jacobi_det(W, columns->drot, n, seg.tube, m, true, G.R),
+                   seg.s1 - (q + 1) * piece);
+      }
+    } else if (closed_form && seg.steps == 0) {
+      // No load, no torsional coupling: the unloaded closed form (a helix).
+      if (seg.curved >= 0) {
+        int cc = 0;
+        while (seg.tube[cc] != seg.curved) ++cc;
+        const double tau = W.y[m + cc] * P.inv_kz[cc];
+        const double theta_b = W.y[cc];
+        G = helix_segment(P.kk_over_K[cc], tau, theta_b - tau * len, theta_b, len) * G;
+      } else {
+        Transform t;
+        t.p = Vec3(0.0, 0.0, len);
+        G = t * G;
+      }
+      for (int c = 0; c < m; ++c) W.y[c] -= W.y[m + c] * P.inv_kz[c] * len;
+    } else {
+      const int steps = loaded_steps(seg, P, fmag, mmag, s_max, integration);
+      const double h = len / steps, hs = -h, w6 = hs / 6.0;
+      for (int col = 0; col < ncol; ++col) {
+        dh[col] = dlen[col] / steps;
+        dhs[col] = -dh[col];
+      }
+      auto rhs = [&](const double* y, double* dy, double* ub, const double* S, double* dS) {
+        if (ncol > 0)
+          loaded_rhs<true>(P, y, dy, ub, ncol, S, dS);
+        else
+          loaded_rhs<false>(P, y, dy, ub);
+      };
+      // tmp = y + a dy, and its variation (with the variation of a when the
+      // step length changes: a = frac * hs).
+      auto stage = [&](const double* dy, const double* dS, double frac) {
+        const double a = frac * hs;
+        for (int r = 0; r < D; ++r) W.tmp[r] = W.y[r] + a * dy[r];
+        for (int r = 0; r < D; ++r)
+          for (int col = 0; col < ncol; ++col)
+            W.T[r * L + col] = W.S[r * L + col] + a * dS[r * L + col];
+        if (stretched)
+          for (int r = 0; r < D; ++r)
+            for (int col = 0; col < ncol; ++col) W.T[r * L + col] += frac * dhs[col] * dy[r];
+      };
+      rhs(W.y, W.k1, u_top, W.S, W.K1);
+      if (ncol > 0)
+        loaded_curvature_variation(P, W.y, W.S, W.S + iW * L, ncol, du_top[0], du_top[1]);
+      for (int step = 0; step < steps; ++step) {
+        stage(W.k1, W.K1, 0.5);
+        rhs(W.tmp, W.k2, scratch, W.T, W.K2);
+        stage(W.k2, W.K2, 0.5);
+        rhs(W.tmp, W.k3, scratch, W.T, W.K3);
+        stage(W.k3, W.K3, 1.0);
+        rhs(W.tmp, W.k4, scratch, W.T, W.K4);
+        double theta_top[kMaxTubes], dtheta_top[kMaxTubes], w_top[3], dw_top[3];
+        for (int c = 0; c < m; ++c) {
+          theta_top[c] = W.y[c];
+          dtheta_top[c] = W.k1[c];
+        }
+        for (int j = 0; j < 3; ++j) {
+          w_top[j] = W.y[iW + j];
+          dw_top[j] = W.k1[iW + j];
+        }
+        if (ncol > 0)
+          for (int x = 0; x < D * L; ++x) {
+            W.Stop[x] = W.S[x];
+            W.K1top[x] = W.K1[x];
+          }
+        for (int r = 0; r < D; ++r) {
+          const double sum = W.k1[r] + 2.0 * (W.k2[r] + W.k3[r]) + W.k4[r];
+          W.y[r] += w6 * sum;
+          if (stretched)
+            for (int col = 0; col < ncol; ++col) W.S[r * L + col] += dhs[col] / 6.0 * sum;
+        }
+        for (int r = 0; r < D; ++r)
+          for (int col = 0; col < ncol; ++col) {
+            const int x = r * L + col;
+            W.S[x] += w6 * (W.K1[x] + 2.0 * (W.K2[x] + W.K3[x]) + W.K4[x]);
+          }
+        // Derivative at the new point: next step's first stage, and the lower node.
+        rhs(W.y, W.k1, u_bot, W.S, W.K1);
+        // Middle node from the cubic Hermite interpolants of the step.
+        double theta_mid[kMaxTubes], w_mid[3];
+        for (int c = 0; c < m; ++c)
+          theta_mid[c] = 0.5 * (W.y[c] + theta_top[c]) + 0.125 * h * (W.k1[c] - dtheta_top[c]);
+        for (int j = 0; j < 3; ++j)
+          w_mid[j] = 0.5 * (W.y[iW + j] + w_top[j]) + 0.125 * h * (W.k1[iW + j] - dw_top[j]);
+        loaded_curvature(P, theta_mid, w_mid, u_mid);
+        Vec3 om, ov;
+        magnus_twist(u_bot, u_mid, u_top, h, om, ov);
+        const Transform g = exp_se3(om, ov);
+        G = g * G;
+        if (ncol > 0) {
+          // The backbone's variation through this Magnus step, exactly:
+          // eta <- Ad_g eta + J(Omega) dOmega.
+          loaded_curvature_variation(P, W.y, W.S, W.S + iW * L, ncol, du_bot[0], du_bot[1]);
+          // Rows of the middle node's variation: angles, then w.
+          for (int c = 0; c < m; ++c)
+            for (int col = 0; col < ncol; ++col) {
+              const int x = c * L + col;
+              W.Smid[x] = 0.5 * (W.S[x] + W.Stop[x]) + 0.125 * h * (W.K1[x] - W.K1top[x]) +
+                          0.125 * dh[col] * (W.k1[c] - dtheta_top[c]);
+            }
+          for (int j = 0; j < 3; ++j)
+            for (int col = 0; col < ncol; ++col) {
+              const int x = (iW + j) * L + col;
+              W.Smid[(m + j) * L + col] =
+                  0.5 * (W.S[x] + W.Stop[x]) + 0.125 * h * (W.K1[x] - W.K1top[x]) +
+                  0.125 * dh[col] * (W.k1[iW + j] - dw_top[j]);
+            }
+          loaded_curvature_variation(P, theta_mid, W.Smid, W.Smid + m * L, ncol, du_mid[0],
+                                     du_mid[1]);
+          Mat3 Jw, Q;
+          se3_left_jacobian(om, ov, Jw, Q);
+          for (int col = 0; col < ncol; ++col) {
+            const double a[2] = {du_bot[0][col], du_bot[1][col]};
+            const double mm[2] = {du_mid[0][col], du_mid[1][col]};
+            const double b[2] = {du_top[0][col], du_top[1][col]};
+            Vec3 dw, dv;
+            magnus_twist_variation(u_bot, u_mid, u_top, h, a, mm, b, dh[col], dw, dv);
+            const Vec3 ew(W.Seta[0][col], W.Seta[1][col], W.Seta[2][col]);
+            const Vec3 ev(W.Seta[3][col], W.Seta[4][col], W.Seta[5][col]);
+            const Vec3 Rew = g.R * ew;
+            const Vec3 nw = Rew + Jw * dw;
+            const Vec3 nv = g.R * ev + g.p.cross(Rew) + Q * dw + Jw * dv;
+            for (int j = 0; j < 3; ++j) {
+              W.Seta[j][col] = nw[j];
+              W.Seta[3 + j][col] = nv[j];
+            }
+            du_top[0][col] = du_bot[0][col];
+            du_top[1][col] = du_bot[1][col];
+          }
+        }
+        u_top[0] = u_bot[0];
+        u_top[1] = u_bot[1];
+        if (stability)
+          note_det(jacobi_det(W, columns->drot, n, seg.tube, m, true, G.R),
+                   seg.s1 - (step + 1) * h);
+      }
+    }
+    scatter(W, seg.tube, m, ncol);
+    if (recorder != nullptr && seg.bending) recorder->record(seg.s0, G, W.theta);
+  }
+  if (moving) open_stretch(0);
+
+  for (int i = 0; i < n; ++i) {
+    out.proximal[i] = W.theta[i];
+    for (int col = 0; col < ncol; ++col) out.dproximal[i][col] = W.Stheta[i][col];
+  }
+  out.G0 = G;
+  for (int k = 0; k < 6; ++k)
+    for (int col = 0; col < ncol; ++col) out.eta0[k][col] = W.Seta[k][col];
+  out.force0 = Vec3(W.load[0], W.load[1], W.load[2]);
+  out.moment0 = Vec3(W.load[3], W.load[4], W.load[5]);
+}
+
+// residual (n + 3) and, when non-null, its Jacobian (column-major) with respect
+// to (psi, tip rotation update).
+void LoadedForwardKinematics::evaluate(const double* psi, const Mat3& tip_bishop,
+                                       const TipWrench& load, double* residual,
+                                       double* jacobian) {
+  Work& W = *work_;
+  const int n = robot_->num_tubes(), u = n + 3;
+  pass(table_, psi, tip_bishop, load, false, jacobian != nullptr ? &W.newton_columns : nullptr,
+       W.out);
+  ++last_.passes;
+  const PassOutput& o = W.out;
+  for (int i = 0; i < n; ++i) residual[i] = o.proximal[i] - target_[i];
+  const Mat3 A = o.G0.R;
+  const Vec3 phi = log_so3(tip_bishop * A.transpose());
+  for (int k = 0; k < 3; ++k) residual[n + k] = phi[k];
+  if (jacobian == nullptr) return;
+  const Mat3 JR = so3_left_jacobian_inverse(phi) * tip_bishop;
+  for (int col = 0; col < u; ++col) {
+    for (int i = 0; i < n; ++i) jacobian[col * u + i] = o.dproximal[i][col];
+    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 rot(W.newton_columns.drot[col][0], W.newton_columns.drot[col][1],
+                   W.newton_columns.drot[col][2]);
+    const Vec3 d = JR * (rot - A.transpose() * eta);
+    for (int k = 0; k < 3; ++k) jacobian[col * u + n + k] = d[k];
+  }
+}
+
+bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& tip_bishop) {
+  const int n = robot_->num_tubes(), u = n + 3;
+  double r[kMaxUnknowns], jac[kMaxUnknowns * kMaxUnknowns];
+  double rt[kMaxUnknowns], jt[kMaxUnknowns * kMaxUnknowns], trial[kMaxTubes];
+  evaluate(psi, tip_bishop, load, r, jac);
+  double rnorm = norm2(r, u);
+  bool converged = false;
+  for (int it = 0;; ++it) {
+    if (max_abs(r, u) < settings_.tolerance) {
+      converged = true;
+      break;
+    }
+    if (it >= settings_.max_iterations) break;
+    UnknownMatrix a(u, u);
+    for (int c = 0; c < u; ++c)
+      for (int i = 0; i < u; ++i) a(i, c) = jac[c * u + i];
+    UnknownVector rhs(u);
+    for (int i = 0; i < u; ++i) rhs[i] = -r[i];
+    const Eigen::FullPivLU<UnknownMatrix> lu(a);
+    if (!lu.isInvertible()) break;
+    UnknownVector step = lu.solve(rhs);
+    if (!step.allFinite()) break;
+    // At most 1.5 rad per unknown per step: beyond that the linear model is not
+    // to be trusted; backtracking then keeps |r| decreasing.
+    const double big = step.cwiseAbs().maxCoeff();
+    if (big > 1.5) step *= 1.5 / big;
+    bool accepted = false;
+    double t = 1.0;
+    Mat3 trial_bishop;
+    for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
+      for (int i = 0; i < n; ++i) trial[i] = psi[i] + t * step[i];
+      trial_bishop = tip_bishop * exp_se3(t * Vec3(step[n], step[n + 1], step[n + 2]),
+                                          Vec3::Zero()).R;
+      evaluate(trial, trial_bishop, load, rt, jt);
+      const double tn = norm2(rt, u);
+      if (std::isfinite(tn) && tn < rnorm) {
+        accepted = true;
+        rnorm = tn;
+        for (int i = 0; i < n; ++i) psi[i] = trial[i];
+        tip_bishop = trial_bishop;
+        for (int i = 0; i < u; ++i) r[i] = rt[i];
+        for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
+      }
+    }
+    ++last_.iterations;
+    if (!accepted) break;
+  }
+  last_.residual = max_abs(r, u);
+  return converged;
+}
+
+const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipWrench& load,
+                                                     const LoadedFKResult* start) {
+  const Robot& rb = *robot_;
+  const int n = rb.num_tubes();
+  const std::string problem = rb.check_joints(q, rb.num_joints(), /*enforce_limits=*/false);
+  if (!problem.empty()) throw std::invalid_argument(problem);
+  if (!load.force.allFinite() || !load.moment.allFinite())
+    throw std::invalid_argument("the tip force and moment must be finite");
+  // The start may be last_ itself: take what it says before overwriting.
+  bool warm = start != nullptr && start->converged;
+  double twist[kMaxTubes] = {};
+  Mat3 bishop = Mat3::Identity();
+  double start_theta1 = 0.0;
+  if (warm) {
+    for (int i = 0; i < n; ++i) twist[i] = start->twist[i];
+    bishop = start->tip_bishop;
+    start_theta1 = start->theta1;
+    warm = bishop.allFinite();
+    for (int i = 0; i < n; ++i) warm = warm && std::isfinite(twist[i]);
+  }
+
+  TubePlacement place;
+  rb.place(q, place);
+  set_offsets(place.offset);
+  l1_ = place.l1;
+  for (int i = 0; i < n; ++i) target_[i] = std::remainder(place.theta[i], kTwoPi);
+
+  last_.passes = 0;
+  last_.iterations = 0;
+  last_.load_levels = 0;
+  last_.converged = false;
+  const TipWrench none;
+  bool ok = false;
+  if (warm) {
+    // Turning tube 1 turns the guess with it (exact for the unloaded robot): the
+    // Bishop frame turns by conjugation, every angle shifts by the same amount.
+    const double c = std::remainder(target_[0] - std::remainder(start_theta1, kTwoPi), kTwoPi);
+    const Mat3 turn = rot_z(c);
+    bishop = turn * bishop * turn.transpose();
+    for (int i = 0; i < n; ++i) psi_[i] = target_[i] - twist[i];
+    ok = newton(load, psi_, bishop);
+    last_.load_levels = 1;
+  }
+  if (!ok) {
+    // Cold: untwisted tubes, the tip orientation of that unloaded pass, Newton
+    // without load, then the load in levels.
+    for (int i = 0; i < n; ++i) psi_[i] = target_[i];
+    pass(table_, psi_, Mat3::Identity(), none, false, nullptr, work_->out);
+    ++last_.passes;
+    bishop = work_->out.G0.R;
+    ok = newton(none, psi_, bishop);
+    last_.load_levels = 0;
+    if (ok && !load.is_zero()) {
+      double done = 0.0, step = 1.0;
+      double psi_ok[kMaxTubes];
+      ok = false;
+      while (last_.load_levels < settings_.max_load_levels) {
+        const double level = std::min(1.0, done + step);
+        TipWrench partial;
+        partial.force = level * load.force;
+        partial.moment = level * load.moment;
+        for (int i = 0; i < n; ++i) psi_ok[i] = psi_[i];
+        const Mat3 bishop_ok = bishop;
+        ++last_.load_levels;
+        if (newton(partial, psi_, bishop)) {
+          done = level;
+          if (done >= 1.0) {
+            ok = true;
+            break;
+          }
+          step = std::min(2.0 * step, 1.0);
+        } else {
+          for (int i = 0; i < n; ++i) psi_[i] = psi_ok[i];
+          bishop = bishop_ok;
+          step *= 0.5;
+          if (step < 1e-6) break;
+        }
+      }
+    } else if (ok) {
+      last_.load_levels = 1;
+    }
+  }
+
+  // The tip from a final pass at the solution: with no load the unloaded closed
+  // forms, so that the unloaded solution is reproduced to rounding.
+  pass(table_, psi_, bishop, load, load.is_zero(), nullptr, work_->out);
+  ++last_.passes;
+  const PassOutput& o = work_->out;
+  last_.converged = ok;
+  last_.tip.R = o.G0.R * rot_z(psi_[table_.tip_tube()]);
+  last_.tip.p = o.G0.p + Vec3(0.0, 0.0, l1_);
+  last_.tip_bishop = bishop;
+  last_.base_moment = o.moment0;
+  last_.theta1 = q[0];
+  last_.load = load;
+  for (int i = 0; i < n; ++i) {
+    last_.twist[i] = o.proximal[i] - psi_[i];
+    last_.distal_angle[i] = q[i] - last_.twist[i];
+  }
+  return last_;
+}
+
+void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
+  if (!built_) throw std::logic_error("LoadedForwardKinematics::derivatives before solve");
+  const Robot& rb = *robot_;
+  const int n = rb.num_tubes(), u = n + 3, nj = rb.num_joints();
+  const int nt = nj - n;
+  Work& W = *work_;
+  Columns& cols = W.derivative_columns;
+  const bool want_joints = what & kJointJacobian, want_compliance = what & kCompliance;
+  const int c_load = u, c_trans = u + (want_compliance ? 6 : 0);
+  cols.clear(c_trans + (want_joints ? nt : 0));
+  for (int i = 0; i < n; ++i) cols.dpsi[i][i] = 1.0;
+  for (int j = 0; j < 3; ++j) cols.drot[n + j][j] = 1.0;
+  if (want_compliance)
+    for (int j = 0; j < 3; ++j) {
+      cols.dforce[c_load + j][j] = 1.0;
+      cols.dmoment[c_load + 3 + j][j] = 1.0;
+    }
+  // d(offset)/d(q) and d(l1)/d(q) of the translations: place() is affine.
+  double dl1[kMaxJoints] = {};
+  if (want_joints) {
+    double q0[kMaxJoints] = {}, q1[kMaxJoints] = {};
+    TubePlacement p0, p1;
+    rb.place(q0, p0);
+    for (int t = 0; t < nt; ++t) {
+      for (int j = 0; j < nj; ++j) q1[j] = 0.0;
+      q1[n + t] = 1.0;
+      rb.place(q1, p1);
+      dl1[n + t] = p1.l1 - p0.l1;
+      for (int i = 0; i < n; ++i) {
+        cols.doffset[c_trans + t][i] = p1.offset[i] - p0.offset[i];
+        cols.offsets |= cols.doffset[c_trans + t][i] != 0.0;
+      }
+    }
+  }
+  const Mat3 bishop = last_.tip_bishop;
+  pass(table_, psi_, bishop, last_.load, false, &cols, W.out, nullptr, what & kStability);
+  const PassOutput& o = W.out;
+  d.stability = o.stability;
+  d.stability_s = o.stability_s;
+  if (!(want_joints || want_compliance)) return;
+
+  // Residual derivatives for every column (as in evaluate).
+  const Mat3 A = o.G0.R;
+  const Vec3 phi = log_so3(bishop * A.transpose());
+  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
+  ParamMatrix dres(u, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    for (int i = 0; i < n; ++i) dres(i, col) = o.dproximal[i][col];
+    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
+    const Vec3 r = JR * (rot - A.transpose() * eta);
+    for (int k = 0; k < 3; ++k) dres(n + k, col) = r[k];
+  }
+  // Tip change for every column: position eta_w x p + eta_v, rotation
+  // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
+  const int tip = table_.tip_tube();
+  const Vec3 p = o.G0.p, t = A.col(2);
+  Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, L> dtip(6, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    const Vec3 ew(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 ev(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]);
+    dtip.block<3, 1>(0, col) = ew.cross(p) + ev;
+    dtip.block<3, 1>(3, col) = ew + t * cols.dpsi[col][tip];
+  }
+  const Eigen::PartialPivLU<UnknownMatrix> lu(dres.leftCols(u));
+  // Total derivative of the tip for a parameter with residual derivative b and
+  // direct tip derivative e: e - dtip_x J^-1 b.
+  auto total = [&](const UnknownVector& b, const Eigen::Matrix<double, 6, 1>& direct) {
+    const UnknownVector x = lu.solve(b);
+    return Eigen::Matrix<double, 6, 1>(direct - dtip.leftCols(u) * x);
+  };
+  if (want_compliance)
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Matrix<double, 6, 1> c =
+          total(dres.col(c_load + k), dtip.col(c_load + k));
+      for (int r = 0; r < 6; ++r) d.compliance[r * 6 + k] = c[r];
+    }
+  if (want_joints) {
+    for (int j = 0; j < nj; ++j) {
+      UnknownVector b = UnknownVector::Zero(u);
+      Eigen::Matrix<double, 6, 1> direct = Eigen::Matrix<double, 6, 1>::Zero();
+      if (j < n) {
+        b[j] = -1.0;  // the residual is theta_i(d_i) - q_i
+      } else {
+        b = dres.col(c_trans + j - n);
+        direct = dtip.col(c_trans + j - n);
+        direct[2] += dl1[j];
+      }
+      const Eigen::Matrix<double, 6, 1> c = total(b, direct);
+      for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + j] = c[r];
+    }
+  }
+}
+
+namespace {
+
+struct Record {
+  double s;
+  Transform G;
+  double theta[kMaxTubes];
+};
+
+class Collector : public ShapeRecorder {
+ public:
+  explicit Collector(int n) : n_(n) {}
+  void record(double s, const Transform& G, const double* theta) override {
+    Record r;
+    r.s = s;
+    r.G = G;
+    for (int i = 0; i < n_; ++i) r.theta[i] = theta[i];
+    records.push_back(r);
+  }
+  std::vector<Record> records;
+
+ private:
+  int n_;
+};
+
+}  // namespace
+
+std::vector<BackboneFrame> LoadedForwardKinematics::shape(const std::vector<double>& s) {
+  if (!built_) throw std::logic_error("LoadedForwardKinematics::shape before solve");
+  const Robot& robot = *robot_;
+  const int n = robot.num_tubes();
+  const double s_max = table_.s_max();
+  for (double v : s)
+    if (!(v >= 0.0 && v <= s_max))
+      throw std::invalid_argument("shape arc length " + std::to_string(v) + " m is outside [0, " +
+                                  std::to_string(s_max) + "] m");
+  SegmentTable table(robot);
+  table.build(offset_, settings_.integration, s.data(), static_cast<int>(s.size()));
+  Collector collector(n);
+  PassOutput out;
+  pass(table, psi_, last_.tip_bishop, last_.load, last_.load.is_zero(), nullptr, out, &collector);
+  Transform base;
+  base.p = Vec3(0.0, 0.0, l1_);
+  std::vector<BackboneFrame> frames;
+  frames.reserve(s.size());
+  for (double v : s) {
+    const Record* best = &collector.records.front();
+    for (const Record& r : collector.records)
+      if (std::fabs(r.s - v) < std::fabs(best->s - v)) best = &r;
+    BackboneFrame f;
+    f.s = v;
+    f.frame = base * (out.G0 * best->G.inverse());
+    for (int i = 0; i < n; ++i) {
+      const double d = offset_[i], e = d + robot.tube(i).length();
+      if (v >= d - 1e-12 && v <= e + 1e-12) {
+        f.present |= 1u << i;
+        f.theta[i] = best->theta[i];
+      }
+    }
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+}  // namespace ctrkit

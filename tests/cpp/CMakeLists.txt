@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One executable per source file under test, mirroring src/.
-foreach(name robot segments torsion_rhs lie_group tip_ivp forward_kinematics shape allocation
+foreach(name robot segments torsion_rhs lie_group tip_ivp forward_kinematics loaded_kinematics shape allocation
              json tip_model model_file inverse_kinematics teleop_protocol)
   add_executable(${name}_test ${name}_test.cpp)
   target_link_libraries(${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)

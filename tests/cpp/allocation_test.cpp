@@ -10,6 +10,7 @@
 
 #include "ctrkit/control.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
 #include "ctrkit/tip_model.hpp"
 #include "test_robots.hpp"
 
@@ -69,6 +70,25 @@ TEST(Allocation, HotPathsAllocateNothing) {
   auto* probe = new int(3);
   EXPECT_EQ(g_allocations.load() - before_probe, 1);
   delete probe;
+}
+
+TEST(Allocation, LoadedSolvesAndDerivativesAllocateNothing) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r);
+  TipWrench w;
+  w.force = Vec3(0.05, -0.02, 0.01);
+  w.moment = Vec3(1e-4, 0.0, -2e-4);
+  const double warmup[8] = {0.1, 0.2, 0.3, 0.4, 0.01, -0.02, -0.05, -0.07};
+  fk.solve(warmup, w);
+  LoadedDerivatives d;
+  const long before = g_allocations.load();
+  for (int k = 0; k < 30; ++k) {
+    const double q[8] = {0.1 + 0.01 * k, 0.2, 0.3, 0.4, 0.01, -0.02 - 0.0002 * k, -0.05, -0.07};
+    fk.solve(q, w);             // cold: unloaded start and load levels
+    fk.solve_warm(q, w);
+    fk.derivatives(kJointJacobian | kCompliance | kStability, d);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
 TEST(Allocation, ControlLoopCyclesAllocateNothing) {

@@ -1,0 +1,383 @@
+#include "ctrkit/loaded_kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+double tube_ei(double od, double id, double E = 60e9) {
+  return E * M_PI * (std::pow(od, 4) - std::pow(id, 4)) / 64.0;
+}
+
+/// The built-in twotube: two NiTi tubes curved along their whole length.
+Robot twotube() {
+  RobotDescription d;
+  d.name = "twotube";
+  d.tubes = {tube({section(0.100, 0.150, tube_ei(2.0e-3, 1.6e-3))}),
+             tube({section(0.150, 0.100, tube_ei(1.4e-3, 1.0e-3))})};
+  d.translations = {translation({0}, false, 0.0, 0.05), translation({1}, true, -0.04, 0.0)};
+  return Robot(d);
+}
+
+/// One tube of a single section (curvature kappa), fixed: q = (theta1).
+Robot single_tube(double length, double kappa, double ei, double gj) {
+  RobotDescription d;
+  Section s;
+  s.length = length;
+  s.curvature = kappa;
+  s.bending_stiffness = ei;
+  s.torsional_stiffness = gj;
+  d.tubes = {tube({s})};
+  return Robot(d);
+}
+
+std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<double> q(static_cast<size_t>(r.num_joints()));
+  for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
+  for (size_t j = 0; j < r.description().translations.size(); ++j) {
+    const TranslationJoint& t = r.description().translations[j];
+    q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
+  }
+  return q;
+}
+
+TipWrench random_wrench(std::mt19937& rng, double fmax, double mmax) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  TipWrench w;
+  w.force = fmax * Vec3(U(rng), U(rng), U(rng));
+  w.moment = mmax * Vec3(U(rng), U(rng), U(rng));
+  return w;
+}
+
+// Independent planar elastica (no ctrkit code): a straight rod along z clamped at
+// s = 0, tip force (fx, 0, fz) and moment my about y. phi is the tangent's angle
+// from z toward x; EI phi' = M_y(s), so EI phi'' = -fx cos phi + fz sin phi with
+// EI phi'(L) = my. Shooting on phi'(0) (secant), RK4 with 20000 steps.
+Vec3 planar_elastica(double L, double ei, double fx, double fz, double my, double* tip_angle) {
+  auto run = [&](double c, double& phi_l, double& x, double& z) {
+    const int N = 20000;
+    const double h = L / N;
+    double y[4] = {0.0, c, 0.0, 0.0};  // phi, phi', x, z
+    auto f = [&](const double* s, double* d) {
+      d[0] = s[1];
+      d[1] = (-fx * std::cos(s[0]) + fz * std::sin(s[0])) / ei;
+      d[2] = std::sin(s[0]);
+      d[3] = std::cos(s[0]);
+    };
+    for (int k = 0; k < N; ++k) {
+      double k1[4], k2[4], k3[4], k4[4], t[4];
+      f(y, k1);
+      for (int i = 0; i < 4; ++i) t[i] = y[i] + 0.5 * h * k1[i];
+      f(t, k2);
+      for (int i = 0; i < 4; ++i) t[i] = y[i] + 0.5 * h * k2[i];
+      f(t, k3);
+      for (int i = 0; i < 4; ++i) t[i] = y[i] + h * k3[i];
+      f(t, k4);
+      for (int i = 0; i < 4; ++i) y[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    phi_l = y[0];
+    x = y[2];
+    z = y[3];
+    return ei * y[1] - my;
+  };
+  double c0 = (my + fx * L) / ei * 0.5, c1 = c0 * 1.1 + 1e-3;
+  double phi, x, z;
+  double r0 = run(c0, phi, x, z), r1 = run(c1, phi, x, z);
+  for (int it = 0; it < 60 && std::fabs(r1) > 1e-14 * (std::fabs(my) + std::fabs(fx) * L + 1e-30);
+       ++it) {
+    const double c2 = c1 - r1 * (c1 - c0) / (r1 - r0);
+    c0 = c1;
+    r0 = r1;
+    c1 = c2;
+    r1 = run(c1, phi, x, z);
+  }
+  run(c1, phi, x, z);
+  if (tip_angle != nullptr) *tip_angle = phi;
+  return Vec3(x, 0.0, z);
+}
+
+// Central differences of the tip (position, rotation vector) of a solver.
+template <class Solve>
+Eigen::Matrix<double, 6, 1> central(Solve solve, double h) {
+  const LoadedFKResult plus = solve(h), minus = solve(-h);
+  Eigen::Matrix<double, 6, 1> d;
+  d.head<3>() = (plus.tip.p - minus.tip.p) / (2 * h);
+  d.tail<3>() = log_so3(plus.tip.R * minus.tip.R.transpose()) / (2 * h);
+  return d;
+}
+
+// Relative disagreement of an analytic column with its finite difference, per
+// block (position, rotation), each relative to its own size or, when that is
+// (nearly) zero, to the other block's at the robot's length scale ell: a base
+// translation moves the tip without turning it.
+double disagreement(const Eigen::Matrix<double, 6, 1>& a, const Eigen::Matrix<double, 6, 1>& fd) {
+  const double ell = 0.1;  // m
+  const double np = fd.head<3>().norm(), nr = fd.tail<3>().norm();
+  const double ep = (a.head<3>() - fd.head<3>()).norm() / std::max(np, ell * nr);
+  const double er = (a.tail<3>() - fd.tail<3>()).norm() / std::max(nr, np / ell);
+  return std::max(ep, er);
+}
+
+}  // namespace
+
+TEST(LoadedKinematics, RefusesRelativeStiffness) {
+  RobotDescription d = dupont2010_description();
+  d.relative_stiffness = true;
+  Robot r(d);
+  try {
+    LoadedForwardKinematics fk(r);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("relative"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("dupont2010"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LoadedKinematics, RefusesNonFiniteInput) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r);
+  std::vector<double> q = {0, 0, 0, 0, 0.01, -0.02, -0.05, -0.07};
+  TipWrench w;
+  w.force.x() = std::nan("");
+  EXPECT_THROW(fk.solve(q.data(), w), std::invalid_argument);
+  w.force.x() = 0.0;
+  w.moment.z() = INFINITY;
+  EXPECT_THROW(fk.solve(q.data(), w), std::invalid_argument);
+  q[0] = std::nan("");
+  EXPECT_THROW(fk.solve(q.data(), TipWrench{}), std::invalid_argument);
+}
+
+// With no load the loaded solver is the unloaded model: the same tip to 1e-12 m.
+TEST(LoadedKinematics, ZeroLoadReproducesTheUnloadedSolution) {
+  std::mt19937 rng(5);
+  for (const Robot& r : {niti4(), twotube(), dupont2010()}) {
+    FKSettings tight;
+    tight.tolerance = 1e-13;
+    ForwardKinematics unloaded(r, tight);
+    LoadedForwardKinematics loaded(r);
+    double worst_p = 0.0, worst_r = 0.0;
+    for (int k = 0; k < 100; ++k) {
+      const std::vector<double> q = random_joints(r, rng);
+      const FKResult& a = unloaded.solve(q.data());
+      const LoadedFKResult& b = loaded.solve(q.data(), TipWrench{});
+      ASSERT_TRUE(a.converged && b.converged) << r.name();
+      worst_p = std::max(worst_p, (a.tip.p - b.tip.p).norm());
+      worst_r = std::max(worst_r, (a.tip.R - b.tip.R).norm());
+      EXPECT_LT(b.base_moment.norm(), 1e-12);
+    }
+    EXPECT_LT(worst_p, 1e-12) << r.name();
+    EXPECT_LT(worst_r, 1e-11) << r.name();
+  }
+}
+
+// A straight cantilever with a small tip force: Euler-Bernoulli, deflection
+// F L^3 / (3 EI) and slope F L^2 / (2 EI) (relative corrections O((F L^2/EI)^2)).
+TEST(LoadedKinematics, SmallForceOnAStraightTubeIsTheCantilever) {
+  const double L = 0.2, ei = 0.01;
+  Robot r = single_tube(L, 0.0, ei, ei / 1.3);
+  LoadedForwardKinematics fk(r);
+  const double F = 1e-5 * ei / (L * L);
+  for (double theta : {0.0, 0.7}) {
+    for (int axis = 0; axis < 2; ++axis) {
+      TipWrench w;
+      w.force[axis] = F;
+      const double q[1] = {theta};
+      const LoadedFKResult& res = fk.solve(q, w);
+      ASSERT_TRUE(res.converged);
+      const double deflection = F * L * L * L / (3 * ei), slope = F * L * L / (2 * ei);
+      EXPECT_NEAR(res.position()[axis], deflection, 1e-9 * deflection);
+      EXPECT_NEAR(res.position()[1 - axis], 0.0, 1e-15);
+      EXPECT_NEAR(std::asin(res.tangent()[axis]), slope, 1e-9 * slope);
+      // The base holds the moment p_tip x F.
+      EXPECT_LT((res.base_moment - res.position().cross(w.force)).norm(), 1e-15 * F * L);
+    }
+  }
+}
+
+// Large loads: the elastica, from an independent planar shooting solver.
+TEST(LoadedKinematics, LargeForceIsTheElastica) {
+  const double L = 0.2, ei = 0.01;
+  Robot r = single_tube(L, 0.0, ei, ei / 1.3);
+  LoadedForwardKinematics fk(r);
+  struct Case {
+    double fx, fz, my;
+  };
+  // F L^2 / EI up to 8: tip angles beyond 90 degrees; with axial compression too.
+  for (const Case& c : {Case{0.5, 0.0, 0.0}, Case{2.0, 0.0, 0.0}, Case{1.0, -0.5, 0.0},
+                        Case{0.5, 0.3, -0.02}}) {
+    TipWrench w;
+    w.force = Vec3(c.fx, 0.0, c.fz);
+    w.moment = Vec3(0.0, c.my, 0.0);
+    const double q[1] = {0.0};
+    const LoadedFKResult& res = fk.solve(q, w);
+    ASSERT_TRUE(res.converged) << c.fx;
+    double phi;
+    const Vec3 expected = planar_elastica(L, ei, c.fx, c.fz, c.my, &phi);
+    EXPECT_LT((res.position() - expected).norm(), 2e-9) << c.fx << " tip " << expected.transpose();
+    EXPECT_NEAR(std::atan2(res.tangent().x(), res.tangent().z()), phi, 1e-8);
+  }
+}
+
+// A curved tube with a moment about its bending axis stays an arc, of curvature
+// kappa + M / EI; a moment about the tangent twists it by M L / GJ.
+TEST(LoadedKinematics, TipMomentOnACurvedTubeChangesItsCurvature) {
+  const double L = 0.1, kappa = 5.0, ei = 0.02, gj = ei / 1.3;
+  Robot r = single_tube(L, kappa, ei, gj);
+  LoadedForwardKinematics fk(r);
+  for (double M : {0.3 * ei * kappa, -0.5 * ei * kappa, 2.0 * ei * kappa}) {
+    TipWrench w;
+    w.moment = Vec3(0.0, M, 0.0);
+    const double q[1] = {0.0};
+    const LoadedFKResult& res = fk.solve(q, w);
+    ASSERT_TRUE(res.converged);
+    const double k = kappa + M / ei;
+    const Vec3 arc((1 - std::cos(k * L)) / k, 0.0, std::sin(k * L) / k);
+    EXPECT_LT((res.position() - arc).norm(), 1e-10) << M;
+    EXPECT_NEAR(std::atan2(res.tangent().x(), res.tangent().z()), k * L, 1e-10);
+  }
+  // Straight tube, moment about the tangent: a pure twist of the tip frame.
+  Robot straight = single_tube(L, 0.0, ei, gj);
+  LoadedForwardKinematics fs(straight);
+  TipWrench twist;
+  twist.moment = Vec3(0.0, 0.0, 1e-3);
+  const double q[1] = {0.2};
+  const LoadedFKResult& res = fs.solve(q, twist);
+  EXPECT_LT((res.position() - Vec3(0, 0, L)).norm(), 1e-14);
+  EXPECT_NEAR(std::atan2(res.tip.R(1, 0), res.tip.R(0, 0)), 0.2 + 1e-3 * L / gj, 1e-12);
+}
+
+// Translating the whole robot (l1 without a front plate) moves the tip along z.
+TEST(LoadedKinematics, BaseTranslationIsRigid) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r);
+  std::mt19937 rng(2);
+  const std::vector<double> q = random_joints(r, rng);
+  const TipWrench w = random_wrench(rng, 0.1, 1e-3);
+  const LoadedFKResult a = fk.solve(q.data(), w);
+  std::vector<double> q2 = q;
+  q2[4] += 0.01;
+  const LoadedFKResult b = fk.solve(q2.data(), w);
+  EXPECT_LT((b.position() - a.position() - Vec3(0, 0, 0.01)).norm(), 1e-12);
+  EXPECT_LT((b.tip.R - a.tip.R).norm(), 1e-11);
+}
+
+TEST(LoadedKinematics, WarmStartsConvergeFast) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r);
+  std::mt19937 rng(3);
+  std::vector<double> q = random_joints(r, rng);
+  const TipWrench w = random_wrench(rng, 0.1, 1e-3);
+  ASSERT_TRUE(fk.solve(q.data(), w).converged);
+  for (int k = 0; k < 50; ++k) {
+    q[0] += 1e-3;  // a turn of tube 1 is no rigid motion under load
+    q[2] -= 2e-3;
+    q[6] += 1e-5;
+    const LoadedFKResult& res = fk.solve_warm(q.data(), w);
+    ASSERT_TRUE(res.converged);
+    EXPECT_LE(res.iterations, 3);
+    EXPECT_EQ(res.load_levels, 1);
+  }
+}
+
+// Compliance and joint Jacobians are derivatives of the solver's own map: they
+// match central differences to 1e-6 (relative, per block).
+TEST(LoadedKinematics, DerivativesMatchCentralDifferences) {
+  std::mt19937 rng(11);
+  for (const Robot& r : {niti4(), twotube()}) {
+    LoadedForwardKinematics fk(r), probe(r);
+    const int nj = r.num_joints();
+    double worst = 0.0;
+    for (int trial = 0; trial < 6; ++trial) {
+      const std::vector<double> q = random_joints(r, rng);
+      const TipWrench w = random_wrench(rng, 0.2, 2e-3);
+      const LoadedFKResult base = fk.solve(q.data(), w);
+      ASSERT_TRUE(base.converged);
+      LoadedDerivatives d;
+      fk.derivatives(kJointJacobian | kCompliance, d);
+      for (int k = 0; k < 6; ++k) {
+        const double h = k < 3 ? 1e-4 : 1e-6;
+        auto solve = [&](double e) {
+          TipWrench we = w;
+          if (k < 3)
+            we.force[k] += e;
+          else
+            we.moment[k - 3] += e;
+          return probe.solve(q.data(), we, &base);
+        };
+        Eigen::Matrix<double, 6, 1> a;
+        for (int row = 0; row < 6; ++row) a[row] = d.compliance[row * 6 + k];
+        const double e = disagreement(a, central(solve, h));
+        worst = std::max(worst, e);
+        EXPECT_LT(e, 1e-6) << r.name() << " compliance column " << k;
+      }
+      for (int j = 0; j < nj; ++j) {
+        const double h = j < r.num_tubes() ? 1e-6 : 1e-7;
+        auto solve = [&](double e) {
+          std::vector<double> qe = q;
+          qe[static_cast<size_t>(j)] += e;
+          return probe.solve(qe.data(), w, &base);
+        };
+        Eigen::Matrix<double, 6, 1> a;
+        for (int row = 0; row < 6; ++row) a[row] = d.joint_jacobian[row * nj + j];
+        const double e = disagreement(a, central(solve, h));
+        worst = std::max(worst, e);
+        EXPECT_LT(e, 1e-6) << r.name() << " joint " << j;
+      }
+    }
+    std::printf("%s: worst relative disagreement with central differences %.2e\n",
+                r.name().c_str(), worst);
+  }
+}
+
+// With no load the Jacobi determinant at the base is det(d alpha / d psi) of the
+// unloaded tip map; it stays positive for robots that cannot snap.
+TEST(LoadedKinematics, StabilityMeasureWithoutLoadIsTheAngleMapDeterminant) {
+  std::mt19937 rng(8);
+  Robot r = niti4();
+  ForwardKinematics unloaded(r);
+  LoadedForwardKinematics loaded(r);
+  TipSolver tips(r);
+  for (int k = 0; k < 20; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    unloaded.solve(q.data());
+    TubePlacement place;
+    r.place(q.data(), place);
+    tips.set_offsets(place.offset);
+    TipSolution sol;
+    tips.solve(unloaded.psi(), kTipSensitivity, sol);
+    const double det = angle_map_jacobian(sol, r.num_tubes()).determinant();
+    loaded.solve(q.data(), TipWrench{});
+    LoadedDerivatives d;
+    loaded.derivatives(kStability, d);
+    EXPECT_NEAR(d.base_determinant, det, 1e-9 * std::fabs(det));
+    EXPECT_GT(d.stability, 0.0);
+    EXPECT_LE(d.stability, 1.0);
+  }
+}
+
+// The backbone under load: frames start at the base and end at the tip.
+TEST(LoadedKinematics, ShapeEndsAtTheTip) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r);
+  std::mt19937 rng(4);
+  const std::vector<double> q = random_joints(r, rng);
+  const LoadedFKResult res = fk.solve(q.data(), random_wrench(rng, 0.2, 1e-3));
+  const double s_max = fk.segments().s_max();
+  const std::vector<BackboneFrame> f = fk.shape({0.0, 0.5 * s_max, s_max});
+  ASSERT_EQ(f.size(), 3u);
+  EXPECT_LT((f[0].frame.p - Vec3(0, 0, q[4])).norm(), 1e-15);
+  EXPECT_LT((f[0].frame.R - Mat3::Identity()).norm(), 1e-14);
+  EXPECT_LT((f[2].frame.p - res.position()).norm(), 1e-9);
+  EXPECT_LT((f[2].frame.R.col(2) - res.tangent()).norm(), 1e-9);
+  EXPECT_THROW(fk.shape({s_max + 0.01}), std::invalid_argument);
+}

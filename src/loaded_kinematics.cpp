@@ -118,7 +118,7 @@ struct LoadedForwardKinematics::PassOutput {
   Transform G0;                        // g(0)^-1 g(tip)
   double eta0[6][L];                   // left variation of G0: dG0 = eta^ G0
   Vec3 force0, moment0;                // internal force and moment at s = 0, Bishop frame
-  double stability = 1.0, stability_s = 0.0;
+  double stability = 1.0, stability_s = 0.0, base_det = 1.0;
 };
 
 struct LoadedForwardKinematics::Work {
@@ -613,6 +613,10 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
     if (recorder != nullptr && seg.bending) recorder->record(seg.s0, G, W.theta);
   }
   if (moving) open_stretch(0);
+  if (stability) {
+    out.base_det = jacobi_det(W, columns->drot, n, nullptr, 0, false, G.R);
+    note_det(out.base_det, table.s_min());
+  }
 
   for (int i = 0; i < n; ++i) {
     out.proximal[i] = W.theta[i];
@@ -844,6 +848,7 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
   const PassOutput& o = W.out;
   d.stability = o.stability;
   d.stability_s = o.stability_s;
+  d.base_determinant = o.base_det;
   if (!(want_joints || want_compliance)) return;
 
   // Residual derivatives for every column (as in evaluate).

@@ -97,6 +97,8 @@ struct LoadedDerivatives {
   double stability = 0.0;
   /// Arc length of that minimum, m.
   double stability_s = 0.0;
+  /// det X at the lowest proximal end: the determinant of the shooting map.
+  double base_determinant = 0.0;
 };
 
 /// Newton shooting under load; reuse one object for a sequence of solves.

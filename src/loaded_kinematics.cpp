@@ -802,6 +802,9 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   last_.base_moment = o.moment0;
   last_.theta1 = q[0];
   last_.load = load;
+  // A non-finite tip is never a solution, whatever the residual says.
+  if (!(last_.tip.p.allFinite() && last_.tip.R.allFinite() && std::isfinite(last_.residual)))
+    last_.converged = false;
   for (int i = 0; i < n; ++i) {
     last_.twist[i] = o.proximal[i] - psi_[i];
     last_.distal_angle[i] = q[i] - last_.twist[i];

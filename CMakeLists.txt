@@ -40,7 +40,16 @@ add_library(ctrkit
   src/tip_model.cpp
   src/model_file.cpp
   src/inverse_kinematics.cpp
-  src/control.cpp
+  src/control/pid.cpp
+  src/control/telemetry.cpp
+  src/control/trajectory.cpp
+  src/control/safety.cpp
+  src/control/cycle_ik.cpp
+  src/control/simulated_plant.cpp
+  src/control/external_plant.cpp
+  src/control/cycle.cpp
+  src/control/realtime_thread.cpp
+  src/control/control_loop.cpp
   src/udp_master.cpp
 )
 find_package(Threads REQUIRED)

@@ -64,6 +64,12 @@ class InverseKinematics {
   explicit InverseKinematics(const TipModel& model, IKSettings settings = {});
   const IKSettings& settings() const { return settings_; }
   double gamma() const { return gamma_; }
+  /// Changes the iteration and time budgets of later calls (the control loop's
+  /// per-cycle budget, control/cycle_ik.hpp). Values as in IKSettings.
+  void set_budget(int max_iterations, double max_microseconds) {
+    settings_.max_iterations = max_iterations;
+    settings_.max_microseconds = max_microseconds;
+  }
   /// `seed`: num_joints values (the previous cycle's solution).
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
   /// Without a previous solution: rotates and translates `home` rigidly (eq. 6)

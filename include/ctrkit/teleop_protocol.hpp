@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "ctrkit/packet_crc32.hpp"
+
 namespace ctrkit::teleop {
 
 inline constexpr std::uint32_t kMagic = 0x50525443u;  // "CTRP" in little-endian bytes
@@ -20,15 +22,7 @@ inline constexpr std::uint8_t kTypeFeedback = 2;
 inline constexpr std::size_t kPoseSize = 80;
 inline constexpr std::size_t kFeedbackSize = 88;
 
-/// CRC-32 (IEEE 802.3, as zlib), bitwise: small enough to copy into a driver.
-inline std::uint32_t packet_crc32(const unsigned char* data, std::size_t n) {
-  std::uint32_t crc = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) {
-    crc ^= data[i];
-    for (int k = 0; k < 8; ++k) crc = (crc & 1u) ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
-  }
-  return ~crc;
-}
+using ctrkit::packet_crc32;  // CRC-32 (IEEE 802.3, as zlib), packet_crc32.hpp
 
 struct PosePacket {
   std::uint32_t sequence = 0;     ///< increases by at least 1 per packet

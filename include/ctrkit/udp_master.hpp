@@ -8,7 +8,7 @@
 #include <string>
 #include <thread>
 
-#include "ctrkit/control.hpp"
+#include "ctrkit/control/control_loop.hpp"
 
 namespace ctrkit {
 

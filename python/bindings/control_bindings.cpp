@@ -4,6 +4,7 @@
 
 #include "arrays.hpp"
 #include "ctrkit/control.hpp"
+#include "ctrkit/tip_model.hpp"
 #include "ctrkit/udp_master.hpp"
 
 namespace ctrkit::py {
@@ -21,7 +22,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
     nb::gil_scoped_release release;
     Telemetry buf[256];
     while (true) {
-      const size_t n = loop.telemetry().pop(buf, 256);
+      const size_t n = loop.drain(buf, 256);
       recs.insert(recs.end(), buf, buf + n);
       if (n < 256) break;
     }
@@ -31,7 +32,8 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
   auto ik_iter = new_array_of<std::int32_t>({m});
   auto ik_status = new_array_of<std::int32_t>({m});
   auto safety = new_array_of<std::uint32_t>({m});
-  OutArray time = new_array({m}), late = new_array({m}), ik_us = new_array({m}), cyc_us = new_array({m});
+  OutArray time = new_array({m}), late = new_array({m}), ik_us = new_array({m}), cyc_us = new_array({m}),
+           plant_age = new_array({m});
   OutArray mp = new_array({m, 3}), mt = new_array({m, 3}), tp = new_array({m, 3}), tt = new_array({m, 3});
   OutArray sp = new_array({m, 3}), st = new_array({m, 3}), force = new_array({m, 3});
   OutArray qd = new_array({m, nj}), qm = new_array({m, nj});
@@ -45,6 +47,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
     late.data()[r] = t.lateness_us;
     ik_us.data()[r] = t.ik_us;
     cyc_us.data()[r] = t.cycle_us;
+    plant_age.data()[r] = t.plant_age_s;
     for (int k = 0; k < 3; ++k) {
       mp.data()[3 * r + k] = t.master_p[k];
       mt.data()[3 * r + k] = t.master_t[k];
@@ -65,6 +68,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
   d["lateness_us"] = late;
   d["ik_us"] = ik_us;
   d["cycle_us"] = cyc_us;
+  d["plant_age_s"] = plant_age;
   d["ik_iterations"] = ik_iter;
   d["ik_status"] = ik_status;
   d["safety"] = safety;
@@ -108,9 +112,44 @@ void bind_control(nb::module_& m) {
       .def_rw("force_limit", &LoopSettings::force_limit)
       .def_rw("ik_budget_us", &LoopSettings::ik_budget_us)
       .def_rw("ik_max_iterations", &LoopSettings::ik_max_iterations)
+      .def_rw("max_command_distance", &LoopSettings::max_command_distance)
+      .def_rw("fk_max_iterations", &LoopSettings::fk_max_iterations)
+      .def_rw("plant_timeout_s", &LoopSettings::plant_timeout_s)
       .def_rw("request_realtime", &LoopSettings::request_realtime);
 
-  m.attr("SAFETY_FLAGS") = nb::make_tuple("watchdog", "not_finite", "rate_limited", "workspace", "stopped");
+  // The one definition of the safety bits (control/safety_flags.hpp).
+  nb::dict flags, meanings;
+  for (const SafetyFlagInfo& f : kSafetyFlags) {
+    flags[f.name] = f.bit;
+    meanings[f.name] = f.meaning;
+  }
+  m.attr("SAFETY_FLAGS") = flags;
+  m.attr("SAFETY_MEANINGS") = meanings;
+  m.attr("SAFETY_NO_COMMAND") = kSafetyNoCommand;
+  m.attr("SAFETY_FAULTS") = kSafetyFaults;
+
+  nb::class_<SimulatedJoints>(m, "SimulatedJoints")
+      .def(nb::init<const Robot&, PlantSettings>(), nb::arg("robot"), nb::arg("plant") = PlantSettings(),
+           nb::keep_alive<1, 2>())
+      .def("reset", [](SimulatedJoints& s, InVector q) {
+        if (static_cast<int>(q.shape(0)) != s.num_joints()) throw std::invalid_argument("wrong number of joints");
+        s.reset(q.data());
+      })
+      .def("step", [](SimulatedJoints& s, InVector a, double dt) {
+        if (static_cast<int>(a.shape(0)) != s.num_joints()) throw std::invalid_argument("wrong number of joints");
+        if (!(dt > 0 && dt < 1)) throw std::invalid_argument("dt must be in (0, 1) s");
+        s.step(a.data(), dt);
+      })
+      .def("measured", [](const SimulatedJoints& s) {
+        OutArray q = new_array({static_cast<size_t>(s.num_joints())});
+        s.measured(q.data());
+        return q;
+      })
+      .def("velocity", [](const SimulatedJoints& s) {
+        OutArray v = new_array({static_cast<size_t>(s.num_joints())});
+        for (int j = 0; j < s.num_joints(); ++j) v.data()[j] = s.velocity()[j];
+        return v;
+      });
 
   nb::class_<ControlLoop>(m, "ControlLoop")
       .def(
@@ -119,8 +158,32 @@ void bind_control(nb::module_& m) {
             new (self) ControlLoop(model, model.robot(), s, p);
           },
           nb::arg("model"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
-          nb::keep_alive<1, 2>())
-      .def("start", [](ControlLoop& l, const TipModel& m, InVector q) { l.start(joints_of(m.robot(), q)); })
+          nb::keep_alive<1, 2>(),
+          "The real-time model's IK driving the simulated robot.")
+      .def_static(
+          "with_external_plant",
+          [](const TipModel& model, LoopSettings s, PlantSettings p, const std::string& address, int port,
+             bool allow_remote) {
+            ExternalPlantSettings e;
+            e.address = address;
+            e.port = port;
+            e.allow_remote = allow_remote;
+            e.timeout_s = s.plant_timeout_s;
+            return new ControlLoop(model.robot(), std::make_unique<ModelCycleIK>(model),
+                                   std::make_unique<ExternalPlant>(model.robot(), e), s, p);
+          },
+          nb::arg("model"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
+          nb::arg("address") = "127.0.0.1", nb::arg("port") = 0, nb::arg("allow_remote") = false,
+          nb::keep_alive<0, 1>(), nb::rv_policy::take_ownership,
+          "The real-time model's IK driving an actuator driver process (docs/actuator-protocol.md).")
+      .def(
+          "start",
+          [](ControlLoop& l, const TipModel& m, InVector q, double plant_timeout_s) {
+            const double* q0 = joints_of(m.robot(), q);
+            nb::gil_scoped_release release;  // an external plant may wait for its driver
+            l.start(q0, plant_timeout_s);
+          },
+          nb::arg("model"), nb::arg("q0"), nb::arg("plant_timeout_s") = 5.0)
       .def("stop", [](ControlLoop& l) {
         nb::gil_scoped_release release;
         l.stop();
@@ -135,50 +198,62 @@ void bind_control(nb::module_& m) {
              const size_t n = times.shape(0);
              require_columns(positions, 3, "positions");
              require_columns(tangents, 3, "tangents");
-             if (positions.shape(0) != n || tangents.shape(0) != n || n == 0)
-               throw std::invalid_argument("need as many positions and tangents as times (at least one)");
-             MasterTrajectory t;
-             t.linear = linear;
-             t.times.assign(times.data(), times.data() + n);
-             for (size_t k = 0; k < n; ++k) {
-               if (!std::isfinite(t.times[k]) || (k > 0 && !(t.times[k] > t.times[k - 1])))
-                 throw std::invalid_argument("waypoint times must be finite and increasing");
-             }
-             t.positions.assign(positions.data(), positions.data() + 3 * n);
-             t.tangents.assign(tangents.data(), tangents.data() + 3 * n);
-             for (double v : t.positions)
-               if (!std::isfinite(v)) throw std::invalid_argument("waypoint positions must be finite");
-             for (size_t k = 0; k < n; ++k) {
-               const double* tk = &t.tangents[3 * k];
-               if (!(std::sqrt(tk[0] * tk[0] + tk[1] * tk[1] + tk[2] * tk[2]) > 1e-9))
-                 throw std::invalid_argument("waypoint tangents must be finite and non-zero");
-             }
-             l.set_trajectory(std::move(t));
+             if (positions.shape(0) != n || tangents.shape(0) != n)
+               throw std::invalid_argument("need as many positions and tangents as times");
+             l.set_trajectory(MasterTrajectory::waypoints(
+                 std::vector<double>(times.data(), times.data() + n),
+                 std::vector<double>(positions.data(), positions.data() + 3 * n),
+                 std::vector<double>(tangents.data(), tangents.data() + 3 * n), linear));
            },
            nb::arg("times"), nb::arg("positions"), nb::arg("tangents"), nb::arg("linear") = false)
       .def("set_sinusoid",
            [](ControlLoop& l, InVector center, InVector tangent, InVector direction, double amplitude,
               double frequency, double duration) {
-             MasterTrajectory t;
-             for (int k = 0; k < 3; ++k) {
-               t.center[k] = center.data()[k];
-               t.tangent[k] = tangent.data()[k];
-               t.direction[k] = direction.data()[k];
-             }
-             t.amplitude = amplitude;
-             t.frequency = frequency;
-             t.duration = duration;
-             l.set_trajectory(std::move(t));
+             if (center.shape(0) != 3 || tangent.shape(0) != 3 || direction.shape(0) != 3)
+               throw std::invalid_argument("center, tangent and direction take 3 values");
+             l.set_trajectory(MasterTrajectory::sinusoid(center.data(), tangent.data(), direction.data(), amplitude,
+                                                         frequency, duration));
            })
       .def("drain", [](ControlLoop& l, const TipModel& m) { return drain(l, m.robot()); })
+      .def("feedback", [](const ControlLoop& l) {
+        double f[3], sp[3];
+        std::uint32_t safety = 0;
+        l.feedback(f, sp, safety);
+        return nb::make_tuple(nb::make_tuple(f[0], f[1], f[2]), nb::make_tuple(sp[0], sp[1], sp[2]), safety);
+      })
+      .def("external_stats", [](ControlLoop& l) {
+        auto* e = dynamic_cast<ExternalPlant*>(&l.plant());
+        if (e == nullptr) throw std::invalid_argument("the loop drives a simulated plant");
+        const ExternalPlantStats s = e->stats();
+        nb::dict d;
+        d["received"] = s.received;
+        d["accepted"] = s.accepted;
+        d["malformed"] = s.malformed;
+        d["corrupted"] = s.corrupted;
+        d["not_finite"] = s.not_finite;
+        d["stale"] = s.stale;
+        d["foreign_session"] = s.foreign_session;
+        d["faults"] = s.faults;
+        d["commands_sent"] = s.commands_sent;
+        d["lost"] = s.lost;
+        return d;
+      })
+      .def_prop_ro("plant_port", [](ControlLoop& l) {
+        auto* e = dynamic_cast<ExternalPlant*>(&l.plant());
+        return e == nullptr ? -1 : e->port();
+      })
       .def_prop_ro("running", &ControlLoop::running)
+      .def_prop_ro("fault", &ControlLoop::fault)
+      .def_prop_ro("fault_message", &ControlLoop::fault_message)
       .def_prop_ro("trajectory_done", &ControlLoop::trajectory_done)
       .def_prop_ro("cycles", &ControlLoop::cycles)
       .def_prop_ro("deadline_misses", &ControlLoop::deadline_misses)
       .def_prop_ro("ik_budget_exceeded", &ControlLoop::ik_budget_exceeded)
+      .def_prop_ro("mailbox_busy", &ControlLoop::mailbox_busy)
       .def_prop_ro("realtime_granted", &ControlLoop::realtime_granted)
       .def_prop_ro("memory_locked", &ControlLoop::memory_locked)
-      .def_prop_ro("dropped", [](ControlLoop& l) { return l.telemetry().dropped(); })
+      .def_prop_ro("ik", &ControlLoop::ik_name)
+      .def_prop_ro("dropped", &ControlLoop::telemetry_dropped)
       .def_prop_ro("time", &ControlLoop::time);
 
   nb::class_<UdpMaster>(m, "UdpMaster")

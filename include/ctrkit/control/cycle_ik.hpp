@@ -1,0 +1,45 @@
+// The loop's inverse kinematics, as a strategy: each cycle the loop asks for
+// joints that put the tip at (position, tangent), starting from the previous
+// cycle's desired joints, within a budget. Implementations must not allocate or
+// block; they report failure through IKResult::status (an exception is caught
+// by the cycle, flagged and holds the robot, but is not the way to fail).
+//
+//   ModelCycleIK  damped Gauss-Newton on a fitted TipModel (inverse_kinematics.hpp)
+//
+// Further implementations (an exact-model IK) plug in the same way; the loop
+// needs no TipModel of its own.
+#pragma once
+
+#include "ctrkit/inverse_kinematics.hpp"
+
+namespace ctrkit {
+
+/// Per-cycle limits of an IK call.
+struct IKBudget {
+  int max_iterations = 8;
+  double max_microseconds = 300.0;  ///< 0: none
+};
+
+class CycleIK {
+ public:
+  virtual ~CycleIK() = default;
+  /// `seed`: num_joints values. The result stays valid until the next call.
+  virtual const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
+                                const IKBudget& budget) = 0;
+  /// A short name for telemetry and reports ("model", "exact", ...).
+  virtual const char* name() const = 0;
+};
+
+/// The real-time model's IK. Keeps a reference to `model`: it must outlive this.
+class ModelCycleIK final : public CycleIK {
+ public:
+  explicit ModelCycleIK(const TipModel& model, IKSettings settings = {}) : ik_(model, settings) {}
+  const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
+                        const IKBudget& budget) override;
+  const char* name() const override { return "model"; }
+
+ private:
+  InverseKinematics ik_;
+};
+
+}  // namespace ctrkit

@@ -1,0 +1,58 @@
+// The loop's safety flags: the one definition. Telemetry records, feedback
+// packets (docs/teleop-protocol.md), the actuator protocol's hold bit, the
+// Python package and the viewer all take the bits and names from here (the
+// binding exports kSafetyFlags as ctrkit._core.SAFETY_FLAGS).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace ctrkit {
+
+/// Why a cycle did not follow the master command as given. Every flag except
+/// kSafetyRateLimited means the robot is held (the desired joints do not move).
+enum SafetyFlag : std::uint32_t {
+  kSafetyOk = 0,
+  kSafetyWatchdog = 1u << 0,         ///< no fresh command within the watchdog time
+  kSafetyBadCommand = 1u << 1,       ///< NaN, infinite, zero-tangent or implausibly far command refused
+  kSafetyRateLimited = 1u << 2,      ///< the command jumped: approached at bounded speed (not a hold)
+  kSafetyWorkspace = 1u << 3,        ///< out of the workspace: the last reachable target is held
+  kSafetyStopped = 1u << 4,          ///< no command yet
+  kSafetyIkFailed = 1u << 5,         ///< the IK gave no usable joints (invalid, non-finite or threw)
+  kSafetyFkNotConverged = 1u << 6,   ///< the exact tip of the measured joints did not converge
+  kSafetyPlantLost = 1u << 7,        ///< no valid measurement from the plant in time, or a driver fault
+  kSafetyNotFinite = 1u << 8,        ///< a non-finite value inside the loop (measurement, tip, force)
+  kSafetyException = 1u << 9,        ///< an exception in the loop thread: the loop stopped
+  kSafetyMailboxBusy = 1u << 10,     ///< the command mailbox stayed busy for the bounded retries
+};
+
+struct SafetyFlagInfo {
+  std::uint32_t bit;
+  const char* name;     ///< identifier (Python, CSV, JSON)
+  const char* meaning;  ///< for people (viewer, docs)
+};
+
+inline constexpr SafetyFlagInfo kSafetyFlags[] = {
+    {kSafetyWatchdog, "watchdog", "no fresh command: holding"},
+    {kSafetyBadCommand, "bad_command", "command refused (not finite or implausible): holding"},
+    {kSafetyRateLimited, "rate_limited", "command jumped: approached at bounded speed"},
+    {kSafetyWorkspace, "workspace", "out of the workspace: holding the last reachable target"},
+    {kSafetyStopped, "stopped", "no command yet: holding"},
+    {kSafetyIkFailed, "ik_failed", "inverse kinematics failed: holding"},
+    {kSafetyFkNotConverged, "fk_not_converged", "tip of the measured joints not converged: holding"},
+    {kSafetyPlantLost, "plant_lost", "plant lost or faulted: holding"},
+    {kSafetyNotFinite, "not_finite", "non-finite value in the loop: holding"},
+    {kSafetyException, "exception", "exception in the loop: stopped"},
+    {kSafetyMailboxBusy, "mailbox_busy", "command mailbox busy: no fresh command this cycle"},
+};
+inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSafetyFlags[0]);
+
+/// Cycles without a live master command (not recorded as master input, not
+/// counted in tracking errors).
+inline constexpr std::uint32_t kSafetyNoCommand =
+    kSafetyWatchdog | kSafetyBadCommand | kSafetyStopped | kSafetyMailboxBusy;
+/// Faults: something inside the loop or the plant failed (not the master's doing).
+inline constexpr std::uint32_t kSafetyFaults =
+    kSafetyIkFailed | kSafetyFkNotConverged | kSafetyPlantLost | kSafetyNotFinite | kSafetyException;
+
+}  // namespace ctrkit

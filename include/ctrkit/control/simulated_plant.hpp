@@ -1,0 +1,69 @@
+// The simulated robot: per joint a mass driven by an acceleration command
+// through acceleration and velocity limits, with viscous and Coulomb friction,
+// hard stops at the joint limits and a quantized encoder. Also the settings of
+// each joint's PID (plant files, docs/plant-format.md).
+#pragma once
+
+#include "ctrkit/control/plant.hpp"
+#include "ctrkit/robot.hpp"
+
+namespace ctrkit {
+
+struct ActuatorSettings {
+  double max_velocity = 10.0;       ///< rad/s or m/s
+  double max_acceleration = 200.0;  ///< rad/s^2 or m/s^2 (also the PID's output limit)
+  double viscous = 2.0;             ///< 1/s (acceleration per unit velocity)
+  double coulomb = 0.05;            ///< rad/s^2 or m/s^2
+  double encoder_resolution = 1e-4; ///< rad or m per count
+  // PID on the position error, output an acceleration command.
+  double kp = 1421.0;  ///< 1/s^2: natural frequency 2 pi 6 Hz
+  double ki = 2000.0;  ///< 1/s^3
+  double kd = 53.0;    ///< 1/s: damping ratio 0.7
+};
+
+struct PlantSettings {
+  ActuatorSettings rotation;
+  ActuatorSettings translation = {0.1, 4.0, 2.0, 0.001, 1e-6, 1421.0, 2000.0, 53.0};
+  const ActuatorSettings& joint(const Robot& robot, int j) const {
+    return j < robot.num_tubes() ? rotation : translation;
+  }
+};
+
+/// Throws std::invalid_argument naming the field when a value is negative or
+/// not finite, or a limit is zero.
+void validate(const PlantSettings& settings);
+
+/// The dynamics alone (used by SimulatedPlant and by the example driver).
+class SimulatedJoints {
+ public:
+  SimulatedJoints(const Robot& robot, PlantSettings settings);
+  int num_joints() const { return n_; }
+  void reset(const double* q);
+  /// Applies an acceleration command per joint for dt seconds (non-finite
+  /// commands count as zero: the joint coasts under friction).
+  void step(const double* accel_command, double dt) noexcept;
+  const double* position() const { return x_; }
+  const double* velocity() const { return v_; }
+  /// Encoder readings (quantized positions).
+  void measured(double* q) const noexcept;
+
+ private:
+  int n_, num_tubes_;
+  PlantSettings settings_;
+  double x_[kMaxJoints] = {}, v_[kMaxJoints] = {}, lo_[kMaxJoints] = {}, hi_[kMaxJoints] = {};
+};
+
+class SimulatedPlant final : public Plant {
+ public:
+  SimulatedPlant(const Robot& robot, PlantSettings settings) : joints_(robot, settings) {}
+  int num_joints() const override { return joints_.num_joints(); }
+  void prepare(const double* q0, double timeout_s, double* q_now) override;
+  void read(double time, PlantState& out) override;
+  void write(double time, double dt, const ActuatorCommand& command) override;
+  const SimulatedJoints& joints() const { return joints_; }
+
+ private:
+  SimulatedJoints joints_;
+};
+
+}  // namespace ctrkit

@@ -1,0 +1,235 @@
+#include "ctrkit/control/cycle.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "ctrkit/control/safety.hpp"
+
+namespace ctrkit {
+namespace {
+
+FKSettings fk_settings(const LoopSettings& s) {
+  FKSettings f;
+  f.max_iterations = s.fk_max_iterations;
+  return f;
+}
+
+bool all_finite(const double* v, int n) {
+  for (int k = 0; k < n; ++k)
+    if (!std::isfinite(v[k])) return false;
+  return true;
+}
+
+void copy3(const double* from, double* to) {
+  for (int k = 0; k < 3; ++k) to[k] = from[k];
+}
+
+// Flags that stop the desired joints from following the master.
+constexpr std::uint32_t kHoldsBeforeIk = kSafetyNoCommand | kSafetyPlantLost | kSafetyNotFinite |
+                                         kSafetyFkNotConverged | kSafetyException;
+
+}  // namespace
+
+void validate(const LoopSettings& s) {
+  auto positive = [](const char* name, double v) {
+    if (!std::isfinite(v) || !(v > 0))
+      throw std::invalid_argument(std::string("loop settings: ") + name + " must be finite and > 0, got " +
+                                  std::to_string(v));
+  };
+  if (!(s.rate_hz >= 10.0 && s.rate_hz <= 20000.0))
+    throw std::invalid_argument("loop settings: loop rate must be in [10, 20000] Hz, got " + std::to_string(s.rate_hz));
+  if (!(s.watchdog_s > 0.0) || !std::isfinite(s.watchdog_s))
+    throw std::invalid_argument("loop settings: watchdog must be > 0 s, got " + std::to_string(s.watchdog_s));
+  positive("max_tip_speed", s.max_tip_speed);
+  positive("max_tangent_rate", s.max_tangent_rate);
+  positive("workspace_tolerance", s.workspace_tolerance);
+  positive("max_command_distance", s.max_command_distance);
+  positive("force_limit", s.force_limit);
+  positive("plant_timeout_s", s.plant_timeout_s);
+  if (!std::isfinite(s.force_gain) || s.force_gain < 0)
+    throw std::invalid_argument("loop settings: force_gain must be finite and >= 0, got " + std::to_string(s.force_gain));
+  if (!std::isfinite(s.ik_budget_us) || s.ik_budget_us < 0)
+    throw std::invalid_argument("loop settings: ik_budget_us must be finite and >= 0");
+  if (s.ik_max_iterations < 1 || s.ik_max_iterations > 1000)
+    throw std::invalid_argument("loop settings: ik_max_iterations must be in [1, 1000], got " +
+                                std::to_string(s.ik_max_iterations));
+  if (s.fk_max_iterations < 1 || s.fk_max_iterations > 1000)
+    throw std::invalid_argument("loop settings: fk_max_iterations must be in [1, 1000], got " +
+                                std::to_string(s.fk_max_iterations));
+}
+
+ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings settings, PlantSettings gains)
+    : robot_(robot), ik_(ik), settings_(settings), gains_(gains), fk_(robot, fk_settings(settings)) {
+  validate(settings_);
+  validate(gains_);
+  for (int j = 0; j < robot.num_joints(); ++j) {
+    const ActuatorSettings& a = gains_.joint(robot, j);
+    pid_[j].configure(a.kp, a.ki, a.kd, a.max_acceleration);
+  }
+}
+
+void ControlCycle::set_trajectory(MasterTrajectory trajectory) {
+  trajectory_ = std::move(trajectory);
+  cursor_ = 0;
+  trajectory_done_ = trajectory_.empty();
+}
+
+void ControlCycle::reset(const double* q) {
+  const std::string problem = robot_.check_joints(q, robot_.num_joints(), true);
+  if (!problem.empty()) throw std::invalid_argument(problem);
+  for (int j = 0; j < robot_.num_joints(); ++j) {
+    q_des_[j] = q[j];
+    pid_[j].reset();
+  }
+  have_target_ = false;
+  fk_warm_ = false;
+  cursor_ = 0;
+  trajectory_done_ = trajectory_.empty();
+  out_ = CycleOutputs();
+}
+
+const CycleOutputs& ControlCycle::step(const CycleInputs& in) noexcept {
+  try {
+    step_unguarded(in);
+  } catch (...) {
+    // Nothing in a step should throw; if something does, hold: no motion, no
+    // force, and the exception flag (the thread stops on it).
+    const int nj = robot_.num_joints();
+    for (int j = 0; j < nj; ++j) {
+      out_.actuator.q_desired[j] = q_des_[j];
+      out_.actuator.acceleration[j] = 0.0;
+    }
+    out_.actuator.hold = true;
+    for (int k = 0; k < 3; ++k) out_.force[k] = out_.record.force[k] = 0.0;
+    out_.safety |= kSafetyException;
+    out_.actuator.safety = out_.safety;
+    out_.record.safety = out_.safety;
+  }
+  return out_;
+}
+
+void ControlCycle::step_unguarded(const CycleInputs& in) {
+  const int nj = robot_.num_joints();
+  const double dt = 1.0 / settings_.rate_hz, t = in.time;
+  Telemetry& rec = out_.record;
+  rec = Telemetry();
+  rec.time = t;
+  out_.safety = kSafetyOk;
+  std::uint32_t& safety = out_.safety;
+
+  // 1. The master command: the scripted trajectory, else the mailbox's.
+  double mp[3] = {0, 0, 0}, mt[3] = {0, 0, 1};
+  bool have = false;
+  double age = 0.0;
+  if (!trajectory_done_) {
+    if (trajectory_.sample(t, cursor_, mp, mt)) {
+      have = true;
+    } else {
+      trajectory_done_ = true;
+    }
+  }
+  if (!have && in.command.present) {
+    copy3(in.command.p, mp);
+    copy3(in.command.t, mt);
+    have = true;
+    age = t - in.command.time;
+  }
+  if (in.mailbox_busy && trajectory_done_) safety |= kSafetyMailboxBusy;
+  copy3(mp, rec.master_p);
+  copy3(mt, rec.master_t);
+
+  // 2. Safety on the command.
+  if (!have) {
+    safety |= kSafetyStopped;
+  } else if (!(age <= settings_.watchdog_s)) {  // also a NaN age
+    safety |= kSafetyWatchdog;
+  } else if (!plausible_command(mp, mt, settings_.max_command_distance)) {
+    safety |= kSafetyBadCommand;
+  }
+
+  // 3. The plant, and the exact tip of its measured joints.
+  const PlantState& ps = in.plant;
+  rec.plant_age_s = ps.age_s;
+  Vec3 sp = Vec3::Zero(), st = Vec3::UnitZ();
+  bool tip_ok = false;
+  if (!ps.valid) {
+    safety |= kSafetyPlantLost;
+  } else if (!all_finite(ps.q, nj) || !all_finite(ps.v, nj)) {
+    safety |= kSafetyNotFinite;
+  } else {
+    for (int j = 0; j < nj; ++j) rec.q_measured[j] = ps.q[j];
+    const FKResult& tip = fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q);
+    if (!tip.converged) {
+      safety |= kSafetyFkNotConverged;
+      fk_warm_ = false;  // the next solve starts cold, not from a failed iterate
+    } else if (!tip.tip.p.allFinite() || !tip.tip.R.allFinite()) {
+      safety |= kSafetyNotFinite;
+      fk_warm_ = false;
+    } else {
+      sp = tip.position();
+      st = tip.tangent();
+      tip_ok = true;
+      fk_warm_ = true;
+    }
+  }
+
+  // 4. Follow: rate limits, then the IK; a failed or unreachable IK holds.
+  if ((safety & kHoldsBeforeIk) == 0) {
+    Vec3 want(mp[0], mp[1], mp[2]), want_t = Vec3(mt[0], mt[1], mt[2]).normalized();
+    if (have_target_) {
+      const Vec3 cur(target_p_[0], target_p_[1], target_p_[2]), cur_t(target_t_[0], target_t_[1], target_t_[2]);
+      safety |= rate_limit(cur, cur_t, settings_.max_tip_speed * dt, settings_.max_tangent_rate * dt, want, want_t);
+    }
+    const IKBudget budget{settings_.ik_max_iterations, settings_.ik_budget_us};
+    const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
+    rec.ik_us = res.microseconds;
+    rec.ik_iterations = res.iterations;
+    rec.ik_status = static_cast<int>(res.status);
+    if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
+      safety |= kSafetyIkFailed;
+    } else if (res.position_error > settings_.workspace_tolerance) {
+      safety |= kSafetyWorkspace;  // hold the last reachable target
+    } else {
+      for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
+      for (int k = 0; k < 3; ++k) {
+        target_p_[k] = want[k];
+        target_t_[k] = want_t[k];
+      }
+      have_target_ = true;
+    }
+  }
+  copy3(target_p_, rec.target_p);
+  copy3(target_t_, rec.target_t);
+
+  // 5. Joint PIDs toward the desired joints (on the measured ones).
+  ActuatorCommand& act = out_.actuator;
+  const bool measured = ps.valid && all_finite(ps.q, nj) && all_finite(ps.v, nj);
+  for (int j = 0; j < nj; ++j) {
+    act.q_desired[j] = q_des_[j];
+    act.acceleration[j] = measured ? pid_[j].update(q_des_[j] - ps.q[j], ps.v[j], dt) : 0.0;
+    rec.q_desired[j] = q_des_[j];
+  }
+
+  // 6. Force feedback, only while following (any hold: zero).
+  Vec3 force = Vec3::Zero();
+  if (tip_ok && (safety & ~kSafetyRateLimited) == 0) {
+    if (!feedback_force(sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, settings_.force_limit, force))
+      safety |= kSafetyNotFinite;
+  }
+  if (!all_finite(act.acceleration, nj)) {  // belt and braces: nothing non-finite leaves the loop
+    for (int j = 0; j < nj; ++j) act.acceleration[j] = 0.0;
+    safety |= kSafetyNotFinite;
+  }
+  for (int k = 0; k < 3; ++k) {
+    out_.force[k] = rec.force[k] = force[k];
+    out_.slave_p[k] = rec.slave_p[k] = sp[k];
+    out_.slave_t[k] = rec.slave_t[k] = st[k];
+  }
+  act.hold = (safety & ~kSafetyRateLimited) != 0;
+  act.safety = safety;
+  rec.safety = safety;
+  out_.trajectory_done = trajectory_done_;
+}
+
+}  // namespace ctrkit

@@ -1,0 +1,13 @@
+#include "ctrkit/control/cycle_ik.hpp"
+
+#include <algorithm>
+
+namespace ctrkit {
+
+const IKResult& ModelCycleIK::solve(const Vec3& position, const Vec3& tangent, const double* seed,
+                                    const IKBudget& budget) {
+  ik_.set_budget(std::min(std::max(budget.max_iterations, 0), 100000), std::max(budget.max_microseconds, 0.0));
+  return ik_.solve(position, tangent, seed);
+}
+
+}  // namespace ctrkit

@@ -1,0 +1,90 @@
+#include "ctrkit/control/simulated_plant.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace ctrkit {
+
+void validate(const PlantSettings& s) {
+  for (int group = 0; group < 2; ++group) {
+    const ActuatorSettings& a = group == 0 ? s.rotation : s.translation;
+    const char* g = group == 0 ? "rotation" : "translation";
+    const std::pair<const char*, double> fields[] = {
+        {"max_velocity", a.max_velocity}, {"max_acceleration", a.max_acceleration}, {"viscous", a.viscous},
+        {"coulomb", a.coulomb}, {"encoder_resolution", a.encoder_resolution}, {"kp", a.kp}, {"ki", a.ki},
+        {"kd", a.kd}};
+    for (const auto& [name, v] : fields) {
+      const bool limit = std::string(name) == "max_velocity" || std::string(name) == "max_acceleration";
+      if (!std::isfinite(v) || v < 0 || (limit && v == 0))
+        throw std::invalid_argument(std::string("plant: ") + g + "." + name + " must be a finite number >= 0" +
+                                    (limit ? " (> 0 for limits)" : "") + ", got " + std::to_string(v));
+    }
+    // Below this a position / resolution ratio overflows for any joint value.
+    if (a.encoder_resolution > 0 && a.encoder_resolution < 1e-12)
+      throw std::invalid_argument(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +
+                                  std::to_string(a.encoder_resolution));
+  }
+}
+
+SimulatedJoints::SimulatedJoints(const Robot& robot, PlantSettings settings)
+    : n_(robot.num_joints()), num_tubes_(robot.num_tubes()), settings_(settings) {
+  validate(settings_);
+  for (int j = 0; j < n_; ++j) {
+    if (j < num_tubes_) {
+      lo_[j] = robot.description().rotations[static_cast<size_t>(j)].lower;
+      hi_[j] = robot.description().rotations[static_cast<size_t>(j)].upper;
+    } else {
+      lo_[j] = robot.description().translations[static_cast<size_t>(j - num_tubes_)].lower;
+      hi_[j] = robot.description().translations[static_cast<size_t>(j - num_tubes_)].upper;
+    }
+  }
+}
+
+void SimulatedJoints::reset(const double* q) {
+  for (int j = 0; j < n_; ++j) {
+    x_[j] = std::min(std::max(q[j], lo_[j]), hi_[j]);
+    v_[j] = 0.0;
+  }
+}
+
+void SimulatedJoints::step(const double* accel, double dt) noexcept {
+  for (int j = 0; j < n_; ++j) {
+    const ActuatorSettings& a = j < num_tubes_ ? settings_.rotation : settings_.translation;
+    double acc = std::isfinite(accel[j]) ? std::min(std::max(accel[j], -a.max_acceleration), a.max_acceleration) : 0.0;
+    acc -= a.viscous * v_[j];
+    if (std::fabs(v_[j]) > 1e-9) acc -= a.coulomb * (v_[j] > 0 ? 1.0 : -1.0);
+    v_[j] = std::min(std::max(v_[j] + acc * dt, -a.max_velocity), a.max_velocity);
+    x_[j] += v_[j] * dt;
+    if (x_[j] < lo_[j] || x_[j] > hi_[j]) {  // hard stop
+      x_[j] = std::min(std::max(x_[j], lo_[j]), hi_[j]);
+      v_[j] = 0.0;
+    }
+  }
+}
+
+void SimulatedJoints::measured(double* q) const noexcept {
+  for (int j = 0; j < n_; ++j) {
+    const double r = (j < num_tubes_ ? settings_.rotation : settings_.translation).encoder_resolution;
+    q[j] = r > 0 ? std::round(x_[j] / r) * r : x_[j];
+  }
+}
+
+void SimulatedPlant::prepare(const double* q0, double, double* q_now) {
+  joints_.reset(q0);
+  joints_.measured(q_now);
+}
+
+void SimulatedPlant::read(double, PlantState& out) {
+  joints_.measured(out.q);
+  for (int j = 0; j < joints_.num_joints(); ++j) out.v[j] = joints_.velocity()[j];
+  out.valid = true;
+  out.age_s = 0.0;
+}
+
+void SimulatedPlant::write(double, double dt, const ActuatorCommand& command) {
+  joints_.step(command.acceleration, dt);
+}
+
+}  // namespace ctrkit

@@ -8,3 +8,10 @@ foreach(name robot segments torsion_rhs lie_group tip_ivp forward_kinematics loa
   target_link_libraries(${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# The control core, mirroring src/control/ (fakes.hpp: an IK and a plant set by the test).
+foreach(name mailbox telemetry trajectory safety cycle control_loop external_plant actuator_protocol)
+  add_executable(control_${name}_test control/${name}_test.cpp)
+  target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(control_${name}_test DISCOVERY_TIMEOUT 60)
+endforeach()

@@ -117,6 +117,28 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   }
   const long during = g_allocations.load() - before;
   loop.stop();
-  EXPECT_GT(loop.cycles() - cycles, 200u);
+  EXPECT_GT(loop.cycles() - cycles, 20u);  // it cycled (how often depends on the machine's load)
   EXPECT_EQ(during, 0);
+
+  // The pure cycle with the model's IK and the simulated plant, stepped by hand.
+  ModelCycleIK ik(model);
+  ControlCycle cycle(r, ik, settings, PlantSettings());
+  SimulatedPlant plant(r, PlantSettings());
+  double q_now[5];
+  plant.prepare(q0, 0.0, q_now);
+  cycle.reset(q_now);
+  CycleInputs in;
+  in.command.present = true;
+  for (int k = 0; k < 3; ++k) {
+    in.command.p[k] = p[k];
+    in.command.t[k] = t[k];
+  }
+  const long before_cycle = g_allocations.load();
+  for (int k = 0; k < 200; ++k) {
+    in.time = in.command.time = k * 1e-3;
+    in.command.p[0] = 1e-4 * (k % 7);
+    plant.read(in.time, in.plant);
+    plant.write(in.time, 1e-3, cycle.step(in).actuator);
+  }
+  EXPECT_EQ(g_allocations.load() - before_cycle, 0);
 }

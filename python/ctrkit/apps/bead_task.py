@@ -18,6 +18,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .. import _core
+
 from ..control.scripted import run_scripted
 from ..control.trajectory import MasterTrajectory
 from ..ik import IKSolver
@@ -101,7 +103,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
                       "position_error_mm": float(np.linalg.norm(p - p_touch) * 1e3),
                       "angle_error_deg": ang, "time_s": float(end)})
     lat = tel["lateness_us"]
-    live = (tel["safety"] & (1 | 2 | 16)) == 0  # cycles that had a master command
+    live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command
     summary = {
         "robot": robot.name,
         "beads": beads,

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _core
+
 from ..control.scripted import run_scripted
 from ..control.trajectory import MasterTrajectory
 from ..io.telemetry_file import write_telemetry_csv
@@ -20,7 +22,7 @@ def replay(model, trajectory: MasterTrajectory, q0, output: Path) -> dict:
     loop, tel = run_scripted(model, trajectory, q0)
     output.mkdir(parents=True, exist_ok=True)
     write_telemetry_csv(output / "telemetry.csv", tel, robot)
-    live = (tel["safety"] & (1 | 2 | 16)) == 0  # cycles that had a master command
+    live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command
     err = np.linalg.norm(tel["slave_position"][live] - tel["master_position"][live], axis=1)
     return {"cycles": int(loop.cycles), "duration_s": trajectory.duration,
             "tracking_error_rms_mm": float(np.sqrt(np.mean(err ** 2)) * 1e3),

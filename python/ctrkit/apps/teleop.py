@@ -22,7 +22,6 @@ from ..io.scene_file import Scene
 from ..model import Model
 
 TUBE_COLORS = [(70, 110, 200), (220, 140, 40), (60, 170, 90), (190, 60, 160), (120, 120, 120)]
-SAFETY = ("watchdog", "not finite", "rate limited", "out of workspace", "no command")
 
 
 def _wxyz_from_tangent(t: np.ndarray) -> tuple:
@@ -244,7 +243,7 @@ class TeleopApp:
         self.tip_frame.wxyz = _wxyz_from_tangent(np.asarray(last["slave_tangent"]))
         f = np.asarray(last["force"])
         err = np.linalg.norm(np.asarray(last["slave_position"]) - np.asarray(last["master_position"])) * 1e3
-        flags = [name for bit, name in enumerate(SAFETY) if int(last["safety"]) & (1 << bit)]
+        flags = [_core.SAFETY_MEANINGS[name] for name, bit in _core.SAFETY_FLAGS.items() if int(last["safety"]) & bit]
         lat = d["lateness_us"]
         self.status.content = (
             f"**tip error** {err:.2f} mm  \n**force** ({f[0]:.2f}, {f[1]:.2f}, {f[2]:.2f}) N  \n"

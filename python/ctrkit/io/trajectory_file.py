@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _core
+
 from ..errors import TrajectoryFileError
 
 __all__ = ["CSV_COLUMNS", "TrajectoryFileError", "read_trajectory_csv", "write_master_csv"]
@@ -51,7 +53,7 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def write_master_csv(path: Path, tel: dict) -> int:
     """The master commands the loop received, one row per cycle that had one: a
     recorded trajectory that `ctrkit replay` (or control.from_csv) plays back."""
-    ok = (tel["safety"] & (1 | 2 | 16)) == 0  # not watchdog, not refused, not before the first command
+    ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # not watchdog, not refused, not before the first command
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(list(CSV_COLUMNS))

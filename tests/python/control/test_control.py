@@ -8,7 +8,9 @@ import pytest
 
 from ctrkit import _core
 
-WATCHDOG, NOT_FINITE, RATE_LIMITED, WORKSPACE, STOPPED = 1, 2, 4, 8, 16
+F = _core.SAFETY_FLAGS  # the one definition (control/safety_flags.hpp)
+WATCHDOG, NOT_FINITE, RATE_LIMITED, WORKSPACE, STOPPED = (F[n] for n in ("watchdog", "bad_command", "rate_limited",
+                                                                         "workspace", "stopped"))
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])  # mid-workspace: +-5 mm moves reachable
 
 

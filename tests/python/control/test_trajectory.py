@@ -38,7 +38,9 @@ def test_recorded_csv_trajectory_is_followed(tmp_path, default_fit):
     d = _run(model, traj)
     sel = (d["time"] > 0.5) & (d["time"] < 1.45)
     err = np.linalg.norm(d["slave_position"][sel] - d["master_position"][sel], axis=1)
-    assert err.max() < 0.5e-3  # 1 Hz is well inside the loop's bandwidth
+    # 1 Hz is well inside the loop's bandwidth: the error is the plant's lag (0.49 mm),
+    # plus one period since the joints are measured at the start of the cycle.
+    assert err.max() < 0.6e-3
 
 
 def test_point_to_point_moves_end_at_rest_on_target(default_fit):

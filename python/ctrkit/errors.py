@@ -18,6 +18,7 @@ __all__ = [
     "FitError",
     "InputError",
     "ModelFileError",
+    "PacketError",
     "PlantFileError",
     "RobotFileError",
     "SceneError",
@@ -56,6 +57,10 @@ class SceneError(InputError):
 
 class TrajectoryFileError(InputError):
     """A master trajectory (CSV) that cannot be used, and why."""
+
+
+class PacketError(InputError):
+    """A network packet that is not a valid ctrkit packet, and why."""
 
 
 class FitError(InputError):

@@ -16,6 +16,7 @@ from typing import Optional
 import numpy as np
 
 from . import _core
+from .errors import InputError
 from .model import Model
 
 __all__ = ["IKBatch", "IKResult", "IKSettings", "IKSolver"]
@@ -57,11 +58,11 @@ def _vec3(v, what) -> np.ndarray:
     try:
         a = np.ascontiguousarray(v, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ValueError(f"{what} must be 3 numbers") from None
+        raise InputError(f"{what} must be 3 numbers") from None
     if a.shape != (3,):
-        raise ValueError(f"{what} must be 3 numbers, got {a.size}")
+        raise InputError(f"{what} must be 3 numbers, got {a.size}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be finite, got {a.tolist()}")
+        raise InputError(f"{what} must be finite, got {a.tolist()}")
     return a
 
 
@@ -84,20 +85,20 @@ class IKSolver:
         try:
             s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ValueError("seed must be numbers") from None
+            raise InputError("seed must be numbers") from None
         if s.shape != (self.robot.num_joints,):
-            raise ValueError(f"seed must have {self.robot.num_joints} joint values "
+            raise InputError(f"seed must have {self.robot.num_joints} joint values "
                              f"({', '.join(self.robot.joint_names)}), got {s.size}")
         err = self.robot.core.check_joints(s, False)
         if err:
-            raise ValueError(f"seed: {err}")
+            raise InputError(f"seed: {err}")
         return s
 
     def solve(self, position, tangent, seed=None, *, exact: bool = False) -> IKResult:
         """Joints reaching the tip `position` (m) with `tangent` (any length > 0)."""
         p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
         if np.linalg.norm(t) < 1e-9:
-            raise ValueError("tangent must not be zero")
+            raise InputError("tangent must not be zero")
         s = self._seed(seed)
         out = self._ik.solve(self.model.core, p, t, s, seed is None)
         if exact and out["status"] != "invalid":
@@ -112,12 +113,12 @@ class IKSolver:
         try:
             tg = np.ascontiguousarray(targets, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError("targets must be numbers") from None
+            raise InputError("targets must be numbers") from None
         if tg.ndim != 2 or tg.shape[1] != 6:
-            raise ValueError(f"targets must have shape (N, 6), got {tg.shape}")
+            raise InputError(f"targets must have shape (N, 6), got {tg.shape}")
         if not np.all(np.isfinite(tg)):
             bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
-            raise ValueError(f"target row {bad} is not finite")
+            raise InputError(f"target row {bad} is not finite")
         out = _core.ik_batch(self.model.core, self.settings, tg, self._seed(seed), seed is None, exact,
                              self.integration)
         status = np.array([STATUS[i] for i in out["status"]])

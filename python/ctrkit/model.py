@@ -13,7 +13,7 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
-from .errors import ModelFileError
+from .errors import InputError, ModelFileError
 from .io.model_file import MODEL_FORMAT_VERSION, build_header, read_model_file, write_model_file
 from .robot import Robot
 
@@ -67,7 +67,7 @@ class Model:
         """Approximate tip (base frame, eq. 6) for joints q: one row or (N, num_joints)."""
         arr = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         if arr.ndim != 2 or arr.shape[1] != self.robot.num_joints:
-            raise ValueError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
+            raise InputError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
         out = self.core.evaluate(arr, np.zeros((arr.shape[0], 0)), True, jacobian)
         return ModelOutput(out["out"][:, :3], out["out"][:, 3:], out.get("jacobian"), out["seconds"])
 

@@ -15,7 +15,7 @@ from typing import Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from .errors import RobotFileError
+from .errors import InputError, RobotFileError
 from .io.robot_file import RobotSpec, read_robot_file
 
 __all__ = [
@@ -204,26 +204,26 @@ class Robot:
         try:
             arr = np.ascontiguousarray(q, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"joints must be {self.num_joints} numbers, got {q!r}") from None
+            raise InputError(f"joints must be {self.num_joints} numbers, got {q!r}") from None
         if arr.shape != (self.num_joints,):
-            raise ValueError(
+            raise InputError(
                 f"expected {self.num_joints} joint values ({', '.join(self.joint_names)}), "
                 f"got shape {arr.shape}"
             )
         err = self.core.check_joints(arr, check_limits)
         if err:
-            raise ValueError(err)
+            raise InputError(err)
         return arr
 
     def _matrix(self, a: ArrayLike, cols: int, what: str) -> np.ndarray:
         try:
             arr = np.ascontiguousarray(a, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"{what} must be numbers") from None
+            raise InputError(f"{what} must be numbers") from None
         if arr.ndim == 1 and cols == 0 and arr.size == 0:
             arr = arr.reshape(0, 0)
         if arr.ndim != 2 or arr.shape[1] != cols:
-            raise ValueError(f"{what} must have shape (N, {cols}), got {arr.shape}")
+            raise InputError(f"{what} must have shape (N, {cols}), got {arr.shape}")
         return arr
 
     def tip_arc_length(self, q: ArrayLike) -> float:
@@ -312,12 +312,12 @@ class Robot:
         arr = self._joints(q, check_limits)
         if s is None:
             if num < 2:
-                raise ValueError(f"num must be >= 2, got {num}")
+                raise InputError(f"num must be >= 2, got {num}")
             s = np.linspace(0.0, self.tip_arc_length(arr), num)
         try:
             s_arr = np.ascontiguousarray(s, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ValueError("arc lengths s must be numbers") from None
+            raise InputError("arc lengths s must be numbers") from None
         out = _core.shape(self.core, settings or FKSettings(), arr, s_arr)
         return Shape(
             s=s_arr,

@@ -10,7 +10,6 @@ on the exact model of the measured joints.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,9 @@ from .. import _core
 
 from ..control.scripted import run_scripted
 from ..control.trajectory import MasterTrajectory
+from ..errors import SceneError
 from ..ik import IKSolver
+from ..io import json_text
 from ..io.scene_file import Scene
 from ..io.telemetry_file import write_telemetry_csv
 from ..io.trajectory_file import write_master_csv
@@ -57,7 +58,7 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
         if res.status != "converged":
             res = solver.solve(p_app, t_touch, None)
         if res.status != "converged":
-            raise ValueError(f"bead {k + 1} cannot be approached: {res.status}")
+            raise SceneError(f"bead {k + 1} cannot be approached: {res.status}")
         q_app = res.joints
         # A joint-space path to the approach point, commanded as the model's tip poses.
         dq = q_app - q
@@ -119,7 +120,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
             (tel["slave_position"][live] - tel["master_position"][live]) ** 2, axis=1))) * 1e3),
     }
     output.mkdir(parents=True, exist_ok=True)
-    (output / "summary.json").write_text(json.dumps(summary, indent=2))
+    (output / "summary.json").write_text(json_text.dumps(summary, indent=2))
     write_telemetry_csv(output / "telemetry.csv", tel, robot)
     write_master_csv(output / "master.csv", tel)
     _plot(output / "tip_path.png", scene, tel, plan)

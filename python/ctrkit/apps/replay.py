@@ -24,9 +24,13 @@ def replay(model, trajectory: MasterTrajectory, q0, output: Path) -> dict:
     write_telemetry_csv(output / "telemetry.csv", tel, robot)
     live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command
     err = np.linalg.norm(tel["slave_position"][live] - tel["master_position"][live], axis=1)
+    # No commanded cycle (the loop refused every command): no tracking figure (null in JSON).
+    rms = float(np.sqrt(np.mean(err ** 2)) * 1e3) if err.size else None
+    worst = float(err.max() * 1e3) if err.size else None
     return {"cycles": int(loop.cycles), "duration_s": trajectory.duration,
-            "tracking_error_rms_mm": float(np.sqrt(np.mean(err ** 2)) * 1e3),
-            "tracking_error_max_mm": float(err.max() * 1e3),
+            "commanded_cycles": int(live.sum()),
+            "tracking_error_rms_mm": rms,
+            "tracking_error_max_mm": worst,
             "lateness_median_us": float(np.median(tel["lateness_us"])),
             "lateness_p99_us": float(np.percentile(tel["lateness_us"], 99)),
             "deadline_misses": int(loop.deadline_misses), "sched_fifo": bool(loop.realtime_granted)}

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 import numpy as np
 
+from ..io import json_text
 from .common import UsageError, parse_numbers
 
 
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     out = model.evaluate(q)
     p, t = out.position[0], out.tangent[0]
     if args.json:
-        print(json.dumps({"position": [float(v) for v in p], "tangent": [float(v) for v in t]}))
+        print(json_text.dumps({"position": [float(v) for v in p], "tangent": [float(v) for v in t]}))
         return 0
     exact = model.robot.fk(q)
     ep = np.linalg.norm(p - exact.position) * 1e3

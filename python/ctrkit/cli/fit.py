@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from ..io import json_text
 from .common import UsageError, parse_numbers
 
 ERROR_KEYS = ("position_mean_mm", "position_max_mm", "angle_mean_deg", "angle_max_deg")
@@ -51,6 +51,8 @@ def _options_from_args(args, robot):
 
     if args.grid < 4 or args.grid > 400:
         raise UsageError(f"--grid must be in [4, 400], got {args.grid}")
+    if not 0 <= args.threads <= 1024:
+        raise UsageError(f"--threads must be in [0, 1024] (0: all cores), got {args.threads}")
     basis = "fourier" if args.paper else args.basis
     opts = FitOptions(grid=args.grid, translation_basis=basis, threads=args.threads,
                       enforce_targets=not (args.no_enforce or args.paper))
@@ -112,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
                "midpoint": {k: result.midpoint[k] for k in ERROR_KEYS},
                "random": {k: result.random[k] for k in ERROR_KEYS}}
     if args.json:
-        print(json.dumps(summary))
+        print(json_text.dumps(summary))
         return 0
     _print_table(Console(), robot.name, model, result, opts, output)
     return 0

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
+from ..errors import InputError
+from ..io import json_text
 from .common import UsageError, parse_numbers
 
 
@@ -31,10 +32,10 @@ def run(args: argparse.Namespace) -> int:
         )
     try:
         res = robot.fk(q)
-    except ValueError as exc:
+    except InputError as exc:
         raise UsageError(f"--joints: {exc}") from None
     if args.json:
-        print(json.dumps(res.to_json()))
+        print(json_text.dumps(res.to_json()))
         return 0 if res.converged else 1
     from rich.console import Console
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
+from ..io import json_text
 from .common import UsageError, model_from_arg, parse_numbers
 
 
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     solver = IKSolver(model, settings)
     res = solver.solve(np.array(position), np.array(tangent), seed, exact=args.exact)
     if args.json:
-        print(json.dumps(res.to_json()))
+        print(json_text.dumps(res.to_json()))
     else:
         on = "exact model" if args.exact else "real-time model"
         print(f"{robot.name}: {res.status} in {res.iterations} iterations ({res.microseconds:.0f} us)")

@@ -4,8 +4,12 @@ Each command is one module of this package with ``add_parser(sub)`` and
 ``run(args) -> exit status``; heavy imports happen inside ``run`` so that
 ``ctrkit --help`` stays fast.
 
-Every command exits 0 on success and 2 on bad input (robot files, joint
-vectors, options), with one line ``ctrkit: error: ...`` on stderr.
+Exit statuses: 0 success; 2 bad input only (a ``ctrkit.InputError``: robot,
+model, plant, scene or trajectory files, joint vectors, options; or an argparse
+usage error), with one line ``ctrkit: error: ...`` on stderr; 1 anything else:
+the command ran but its answer is a failure (not converged, unreachable), or
+ctrkit or the machine failed (one line on stderr; ``--debug`` prints the
+traceback). An internal bug never exits 2.
 """
 
 from __future__ import annotations
@@ -13,9 +17,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 from typing import Callable, Optional, Sequence
 
 from .._version import __version__
+from ..errors import Error, InputError
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
 COMMANDS = ("robots", "fk", "demo", "fit", "eval", "plot_fit", "ik", "teleop", "replay")
@@ -47,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
         "joint values are SI (rad, m) in the robot's joint order.",
     )
     parser.add_argument("--version", action="version", version=f"ctrkit {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an error, print the Python traceback (also accepted after the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
@@ -54,21 +62,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    args = parser.parse_args(_glue_negative_values(argv))
-    func: Callable[[argparse.Namespace], int] = args.func
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Runs one command; returns its exit status (see the module docstring)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    parser = build_parser()
+    args = parser.parse_args(_glue_negative_values(argv))  # usage errors: SystemExit(2)
+    func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (ValueError, OSError) as exc:  # ctrkit.InputError is a ValueError
-        print(f"ctrkit: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("ctrkit: interrupted", file=sys.stderr)
         return 130
-
+    except InputError as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"ctrkit: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Error as exc:
+        if debug:
+            traceback.print_exc()
+        print(f"ctrkit: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the machine: a file that cannot be written, a port in use
+        if debug:
+            traceback.print_exc()
+        print(f"ctrkit: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug in ctrkit: say so, never as bad input
+        if debug:
+            traceback.print_exc()
+        print(f"ctrkit: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(run again with --debug for the traceback, and please report it)", file=sys.stderr)
+        return 1
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -10,6 +10,8 @@ import numpy as np
 
 from .common import UsageError
 
+MAX_SAMPLES = 100_000  # exact FK of each: about a second per 10 000 on one core
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("plot-fit", help="plot a model: the paper's Fig. 6 and error histograms")
@@ -22,6 +24,8 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not 10 <= args.samples <= MAX_SAMPLES:
+        raise UsageError(f"--samples must be in [10, {MAX_SAMPLES}], got {args.samples}")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -33,8 +37,6 @@ def run(args: argparse.Namespace) -> int:
     robot = model.robot
     if robot.num_tubes < 3:
         raise UsageError("plot-fit draws x over (alpha_2, alpha_3): the robot needs at least 3 tubes")
-    if args.samples < 10:
-        raise UsageError("--samples must be at least 10")
     n = robot.num_tubes
     nt = robot.core.num_free_translations
     lim = robot.joint_limits

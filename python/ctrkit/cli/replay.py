@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from ..io import json_text
 from .common import UsageError, model_from_arg, parse_numbers
 
 
@@ -39,10 +39,14 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     summary = replay(model, traj, q0, out)
     if args.json:
-        print(json.dumps(summary))
+        print(json_text.dumps(summary))
     else:
-        print(f"replayed {traj.duration:.2f} s ({summary['cycles']} cycles): tracking error RMS "
-              f"{summary['tracking_error_rms_mm']:.3f} mm, max {summary['tracking_error_max_mm']:.3f} mm; "
+        if summary["tracking_error_rms_mm"] is None:
+            tracking = "no cycle had a master command (all refused)"
+        else:
+            tracking = (f"tracking error RMS {summary['tracking_error_rms_mm']:.3f} mm, "
+                        f"max {summary['tracking_error_max_mm']:.3f} mm")
+        print(f"replayed {traj.duration:.2f} s ({summary['cycles']} cycles): {tracking}; "
               f"lateness median {summary['lateness_median_us']:.0f} us, p99 {summary['lateness_p99_us']:.0f} us; "
               f"telemetry in {out / 'telemetry.csv'}")
     return 0

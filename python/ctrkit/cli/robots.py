@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
+
+from ..io import json_text
 
 
 def add_parser(sub) -> None:
@@ -20,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
 
     robots = [load_robot(name) for name in builtin_robots()]
     if args.json:
-        print(json.dumps([
+        print(json_text.dumps([
             {"name": r.name, "description": r.description, "tubes": r.num_tubes,
              "joints": r.joint_names} for r in robots
         ]))

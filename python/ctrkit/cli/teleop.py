@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
 
+from ..errors import Error
 from .common import UsageError, model_from_arg
 
 
@@ -22,16 +24,32 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _check_udp_address(text: str, allow_remote: bool) -> None:
+    try:
+        address = ipaddress.IPv4Address(text)
+    except ValueError:
+        raise UsageError(f"--udp-address: not an IPv4 address: {text!r}") from None
+    if not address.is_loopback and not allow_remote:
+        raise UsageError(f"--udp-address {text} is off the loopback: add --allow-remote to listen there")
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..io.scene_file import builtin_scene_path, load_scene
     from ..apps.teleop import run_teleop
+    from ..io.scene_file import builtin_scene_path, load_scene
 
     if not 1 <= args.port <= 65535:
         raise UsageError("--port must be in [1, 65535]")
-    if args.udp_port is not None and not 0 <= args.udp_port <= 65535:
-        raise UsageError("--udp-port must be in [0, 65535]")
+    if args.udp_port is not None:
+        if not 0 <= args.udp_port <= 65535:
+            raise UsageError("--udp-port must be in [0, 65535]")
+        _check_udp_address(args.udp_address, args.allow_remote)
     model = model_from_arg(args.model)
     path = builtin_scene_path(f"beads_{model.robot.name}")
-    run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record,
-               args.udp_address, args.allow_remote)
+    try:
+        run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record,
+                   args.udp_address, args.allow_remote)
+    except RuntimeError as exc:
+        if str(exc).startswith("cannot bind"):  # the machine (a port in use), not a bug
+            raise Error(f"--udp-port: {exc}") from None
+        raise
     return 0

@@ -12,6 +12,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from ..io.trajectory_file import TrajectoryFileError, read_trajectory_csv
 
 __all__ = ["MasterTrajectory", "TrajectoryFileError", "from_csv", "point_to_point", "sinusoid"]
@@ -41,7 +42,7 @@ def sinusoid(center, tangent, direction, amplitude: float, frequency: float, dur
     """center + amplitude sin(2 pi f t) direction, tangent fixed (the paper's example: 10 mm, 10 Hz)."""
     d = np.asarray(direction, dtype=float)
     if not np.linalg.norm(d) > 0 or not amplitude > 0 or not frequency > 0 or not duration > 0:
-        raise ValueError("sinusoid needs a direction, and amplitude, frequency and duration > 0")
+        raise InputError("sinusoid needs a direction, and amplitude, frequency and duration > 0")
     return MasterTrajectory(sinusoid={"center": np.asarray(center, float), "tangent": np.asarray(tangent, float),
                                       "direction": d / np.linalg.norm(d), "amplitude": float(amplitude),
                                       "frequency": float(frequency), "duration": float(duration)})
@@ -53,7 +54,7 @@ def point_to_point(positions: Sequence, tangents: Sequence, durations: Sequence[
     t = np.asarray(tangents, dtype=float)
     d = np.asarray(durations, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or t.shape != p.shape or d.shape != (len(p) - 1,) or np.any(d <= 0):
-        raise ValueError("point_to_point needs N positions, N tangents and N-1 positive durations")
+        raise InputError("point_to_point needs N positions, N tangents and N-1 positive durations")
     return MasterTrajectory(np.concatenate([[0.0], np.cumsum(d)]), p, t, linear=False)
 
 

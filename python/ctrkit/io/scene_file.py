@@ -101,7 +101,14 @@ def _vec(v, where, n=3):
     return a
 
 
+def _number(v, where) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise SceneError(f"{where}: must be a finite number, got {v!r}")
+    return float(v)
+
+
 def load_scene(path) -> Scene:
+    """Reads and checks a scene file; SceneError naming the file and field otherwise."""
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
@@ -114,18 +121,23 @@ def load_scene(path) -> Scene:
         w = f"{path}: dice[{k + 1}]"
         if not isinstance(d, dict):
             raise SceneError(f"{w}: must be a mapping")
-        rot = np.array(d.get("rotation", np.eye(3)), dtype=float)
+        try:
+            rot = np.array(d.get("rotation", np.eye(3)), dtype=float)
+        except (TypeError, ValueError):
+            raise SceneError(f"{w} rotation: must be a 3x3 rotation matrix") from None
         if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-9):
             raise SceneError(f"{w} rotation: must be a 3x3 rotation matrix")
         faces = d.get("beads", [])
         if not isinstance(faces, list) or not all(isinstance(f, int) and 0 <= f < 12 for f in faces):
             raise SceneError(f"{w} beads: face numbers 0..11")
-        inr = float(d.get("inradius", 0.005))
+        inr = _number(d.get("inradius", 0.005), w + " inradius")
         if not inr > 0:
             raise SceneError(f"{w} inradius: must be > 0")
-        dice.append(Die(_vec(d.get("center"), w + " center"), inr, rot, float(d.get("post_top", 0.0)),
+        dice.append(Die(_vec(d.get("center"), w + " center"), inr, rot, _number(d.get("post_top", 0.0), w + " post_top"),
                         tuple(faces)))
-    bd = float(data.get("bead_diameter", 0.002))
+    bd = _number(data.get("bead_diameter", 0.002), f"{path}: bead_diameter")
+    if not bd > 0:
+        raise SceneError(f"{path}: bead_diameter: must be > 0, got {bd}")
     return Scene(str(data.get("name", path.stem)), str(data.get("robot", "")), bd, tuple(dice))
 
 

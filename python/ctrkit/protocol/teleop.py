@@ -6,6 +6,8 @@ from __future__ import annotations
 import struct
 import zlib
 
+from ..errors import PacketError
+
 __all__ = ["FEEDBACK_SIZE", "POSE_SIZE", "decode_feedback", "encode_pose"]
 
 MAGIC = 0x50525443
@@ -23,13 +25,13 @@ def encode_pose(sequence: int, position, tangent, timestamp_ns: int = 0, clutch:
 
 
 def decode_feedback(data: bytes) -> dict:
-    """A feedback packet as a dict; ValueError naming the problem otherwise."""
+    """A feedback packet as a dict; PacketError (a ValueError) naming the problem otherwise."""
     if len(data) != FEEDBACK_SIZE:
-        raise ValueError(f"feedback packet must be {FEEDBACK_SIZE} bytes, got {len(data)}")
+        raise PacketError(f"feedback packet must be {FEEDBACK_SIZE} bytes, got {len(data)}")
     if struct.unpack_from("<I", data, FEEDBACK_SIZE - 4)[0] != zlib.crc32(data[:-4]) & 0xFFFFFFFF:
-        raise ValueError("feedback packet checksum mismatch")
+        raise PacketError("feedback packet checksum mismatch")
     magic, version, kind, _, seq, status, ts, f0, f1, f2, s0, s1, s2, cycles = _FEEDBACK.unpack_from(data)
     if magic != MAGIC or version != VERSION or kind != FEEDBACK:
-        raise ValueError("not a ctrkit feedback packet")
+        raise PacketError("not a ctrkit feedback packet")
     return {"sequence": seq, "status": status, "timestamp_ns": ts, "force": (f0, f1, f2),
             "slave_position": (s0, s1, s2), "cycles": cycles}

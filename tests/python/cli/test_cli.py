@@ -10,6 +10,13 @@ import pytest
 from ctrkit.cli.main import main
 
 
+def strict_json(text):
+    """json.loads that refuses NaN and Infinity (Python's accepts them; JSON has none)."""
+    def refuse(name):
+        raise ValueError(f"invalid JSON constant {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
 def run(*args):
     return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True)
 
@@ -17,7 +24,7 @@ def run(*args):
 def test_fk_json_prints_the_tip():
     out = run("fk", "dupont2010", "--joints", "0,0,0,0,-0.018", "--json")
     assert out.returncode == 0, out.stderr
-    data = json.loads(out.stdout)
+    data = strict_json(out.stdout)
     assert set(data) == {"position", "tangent", "rotation", "converged", "iterations"}
     assert data["converged"] is True and isinstance(data["iterations"], int)
     assert len(data["rotation"]) == 3 and all(len(r) == 3 for r in data["rotation"])
@@ -112,10 +119,55 @@ def test_replay_plays_a_recorded_trajectory_through_the_loop(tmp_path, model_fil
     res = run("replay", str(path), "--model", str(model_file), "--seed", "0,1.5,2.5,0.02,-0.05",
               "--output", str(tmp_path / "r"), "--json")
     assert res.returncode == 0, res.stderr
-    data = json.loads(res.stdout)
+    data = strict_json(res.stdout)
     assert data["cycles"] >= 990 and data["tracking_error_max_mm"] < 0.5
     assert (tmp_path / "r" / "telemetry.csv").exists()
     bad = tmp_path / "bad.csv"
     bad.write_text("nope\n")
     res = run("replay", str(bad), "--model", str(model_file))
     assert res.returncode == 2 and "first line must be" in res.stderr
+
+
+def test_an_internal_bug_exits_1_not_2_and_debug_shows_the_traceback(monkeypatch, capsys):
+    from ctrkit.cli import robots
+
+    def broken(args):
+        raise ValueError("a bug, not the user's input")
+
+    monkeypatch.setattr(robots, "run", broken)
+    assert main(["robots"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("ctrkit: internal error: ValueError: a bug") and len(err.strip().split("\n")) == 1
+    assert main(["robots", "--debug"]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err and err.strip().split("\n")[-1].startswith("ctrkit: internal")
+
+
+def test_usage_errors_exit_2():
+    out = run("fk")
+    assert out.returncode == 2 and out.stderr.strip().split("\n")[-1].startswith("ctrkit fk: error: ")
+    out = run("nocommand")
+    assert out.returncode == 2 and "invalid choice" in out.stderr
+
+
+@pytest.mark.parametrize("samples", ["99999999999", "5", "-1"])
+def test_plot_fit_refuses_absurd_sample_counts_before_any_work(samples, tmp_path):
+    out = run("plot-fit", str(tmp_path / "missing.ctrkmodel"), "-o", str(tmp_path / "x.png"), "--samples", samples)
+    assert out.returncode == 2
+    assert out.stderr.strip() == f"ctrkit: error: --samples must be in [10, 100000], got {int(samples)}"
+
+
+@pytest.mark.parametrize("address, message", [
+    ("nonsense", "--udp-address: not an IPv4 address: 'nonsense'"),
+    ("10.1.2.3", "--udp-address 10.1.2.3 is off the loopback: add --allow-remote to listen there"),
+])
+def test_teleop_refuses_bad_udp_addresses(address, message):
+    out = run("teleop", "dupont2010", "--udp-port", "0", "--udp-address", address)
+    assert out.returncode == 2 and out.stderr.strip() == f"ctrkit: error: {message}"
+
+
+def test_json_output_is_always_valid_json():
+    from ctrkit.io.json_text import dumps
+
+    text = dumps({"a": float("inf"), "b": [float("nan"), 1.5], "c": __import__("numpy").float64("-inf")})
+    assert strict_json(text) == {"a": None, "b": [None, 1.5], "c": None}

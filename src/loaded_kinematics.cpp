@@ -18,6 +18,8 @@ constexpr int kMaxUnknowns = kMaxTubes + 3;
 // A tube's own break lies within this of the merged break of the segment table
 // (which merges breaks closer than 1e-12 m).
 constexpr double kBreakMatch = 4e-12;
+// Step refinement for the load's share of the rate (see loaded_steps).
+constexpr double kLoadRefinement = 2.0;
 // Samples of the Jacobi determinant inside a twisting-only segment (where the
 // variations are linear in s, so the determinant is a polynomial of low degree).
 constexpr int kTwistSamples = 8;
@@ -62,8 +64,12 @@ int loaded_steps(const Segment& seg, const LoadedParams& p, double fmag, double 
   const double len = seg.s1 - seg.s0;
   double coupling = 0.0;
   for (int c = 0; c < p.count; ++c) coupling += std::fabs(p.kk_over_K[c]);
-  const double ub = coupling + (mmag + (s_max - seg.s0) * fmag) * p.inv_K;
-  double rate = std::max(ub, std::sqrt(fmag * p.inv_K));
+  const double load_curvature = (mmag + (s_max - seg.s0) * fmag) * p.inv_K;
+  const double ub = coupling + load_curvature;
+  // The load's share of the curvature varies along s (precurvature does not):
+  // its steps are twice as fine, which keeps the loaded tip within a few 1e-9 m
+  // at the default settings (the elastica test), as the unloaded solver is.
+  double rate = std::max(ub, kLoadRefinement * std::max(load_curvature, std::sqrt(fmag * p.inv_K)));
   for (int c = 0; c < p.count; ++c)
     rate = std::max(rate, std::sqrt(std::fabs(p.kk[c]) * ub * p.inv_kz[c]));
   const double steps =
@@ -938,20 +944,26 @@ std::vector<BackboneFrame> LoadedForwardKinematics::shape(const std::vector<doub
   const Robot& robot = *robot_;
   const int n = robot.num_tubes();
   const double s_max = table_.s_max();
-  for (double v : s)
-    if (!(v >= 0.0 && v <= s_max))
+  // Arc lengths within rounding of the ends (a tip length summed in another
+  // order) are the ends.
+  const double tol = 1e-12 * (1.0 + s_max);
+  std::vector<double> at(s);
+  for (double& v : at) {
+    if (!(v >= -tol && v <= s_max + tol))
       throw std::invalid_argument("shape arc length " + std::to_string(v) + " m is outside [0, " +
                                   std::to_string(s_max) + "] m");
+    v = std::min(std::max(v, 0.0), s_max);
+  }
   SegmentTable table(robot);
-  table.build(offset_, settings_.integration, s.data(), static_cast<int>(s.size()));
+  table.build(offset_, settings_.integration, at.data(), static_cast<int>(at.size()));
   Collector collector(n);
   PassOutput out;
   pass(table, psi_, last_.tip_bishop, last_.load, last_.load.is_zero(), nullptr, out, &collector);
   Transform base;
   base.p = Vec3(0.0, 0.0, l1_);
   std::vector<BackboneFrame> frames;
-  frames.reserve(s.size());
-  for (double v : s) {
+  frames.reserve(at.size());
+  for (double v : at) {
     const Record* best = &collector.records.front();
     for (const Record& r : collector.records)
       if (std::fabs(r.s - v) < std::fabs(best->s - v)) best = &r;

@@ -38,13 +38,19 @@ std::vector<BackboneFrame> backbone_shape(const ForwardKinematics& fk, const dou
   const int n = robot.num_tubes();
   const TipSolver& last = fk.tip_solver();
   const double s_max = last.segments().s_max();
-  for (double v : s)
-    if (!(v >= 0.0 && v <= s_max))
+  // Arc lengths within rounding of the ends (a tip length summed in another
+  // order, as Python's tip_arc_length does) are the ends.
+  const double tol = 1e-12 * (1.0 + s_max);
+  std::vector<double> at(s);
+  for (double& v : at) {
+    if (!(v >= -tol && v <= s_max + tol))
       throw std::invalid_argument("shape arc length " + std::to_string(v) +
                                   " m is outside [0, " + std::to_string(s_max) + "] m");
+    v = std::min(std::max(v, 0.0), s_max);
+  }
 
   TipSolver solver(robot, fk.settings().integration);
-  solver.set_offsets_with_breaks(last.offsets(), s.data(), static_cast<int>(s.size()));
+  solver.set_offsets_with_breaks(last.offsets(), at.data(), static_cast<int>(at.size()));
   Collector collector(n);
   TipSolution sol;
   solver.solve(fk.psi(), kTipShape, sol, &collector);
@@ -62,8 +68,8 @@ std::vector<BackboneFrame> backbone_shape(const ForwardKinematics& fk, const dou
   const Transform g_tip = sol.bishop_tip;
 
   std::vector<BackboneFrame> out;
-  out.reserve(s.size());
-  for (double v : s) {
+  out.reserve(at.size());
+  for (double v : at) {
     // The breaks were merged within 1e-12 m: take the nearest boundary record.
     const Record* best = &collector.records.front();
     for (const Record& r : collector.records)

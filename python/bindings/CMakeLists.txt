@@ -8,6 +8,7 @@ nanobind_add_module(_core NB_STATIC
   module.cpp
   robot_bindings.cpp
   kinematics_bindings.cpp
+  loaded_bindings.cpp
   model_bindings.cpp
   ik_bindings.cpp
   control_bindings.cpp

@@ -6,6 +6,7 @@ namespace nb = nanobind;
 namespace ctrkit::py {
 void bind_robot(nb::module_& m);
 void bind_kinematics(nb::module_& m);
+void bind_loaded(nb::module_& m);
 void bind_model(nb::module_& m);
 void bind_ik(nb::module_& m);
 void bind_control(nb::module_& m);
@@ -15,6 +16,7 @@ NB_MODULE(_core, m) {
   m.doc() = "ctrkit C++ core (private; use the ctrkit package)";
   ctrkit::py::bind_robot(m);
   ctrkit::py::bind_kinematics(m);
+  ctrkit::py::bind_loaded(m);
   ctrkit::py::bind_model(m);
   ctrkit::py::bind_ik(m);
   ctrkit::py::bind_control(m);

@@ -45,7 +45,9 @@ void bind_robot(nb::module_& m) {
       .def_rw("tubes", &RobotDescription::tubes)
       .def_rw("rotations", &RobotDescription::rotations)
       .def_rw("translations", &RobotDescription::translations)
-      .def_rw("ik_gamma", &RobotDescription::ik_gamma);
+      .def_rw("ik_gamma", &RobotDescription::ik_gamma)
+      .def_rw("relative_stiffness", &RobotDescription::relative_stiffness,
+              "stiffnesses are ratios to tube 1's (relative_EI): no loads");
 
   nb::class_<Robot>(m, "Robot")
       .def(nb::init<RobotDescription>(), nb::arg("description"))

@@ -24,6 +24,9 @@ __all__ = [
     "FKSettings",
     "IntegrationSettings",
     "JacobianMethod",
+    "LoadedFKBatch",
+    "LoadedFKResult",
+    "LoadedFKSettings",
     "Robot",
     "Shape",
     "TipBatch",
@@ -32,6 +35,7 @@ __all__ = [
 ]
 
 FKSettings = _core.FKSettings
+LoadedFKSettings = _core.LoadedFKSettings
 IntegrationSettings = _core.IntegrationSettings
 JacobianMethod = _core.JacobianMethod
 
@@ -61,6 +65,66 @@ class FKResult:
             "converged": bool(self.converged),
             "iterations": int(self.iterations),
         }
+
+
+@dataclass(frozen=True)
+class LoadedFKResult(FKResult):
+    """Forward kinematics under a tip wrench (docs/loads.md), in the base frame."""
+
+    force: np.ndarray  #: tip force (3,), N
+    moment: np.ndarray  #: tip moment about the tip (3,), N m
+    load_levels: int  #: continuation levels solved (1: the load directly)
+    base_moment: np.ndarray  #: internal moment at s = 0 (3,), N m: what the base holds
+    tip_bishop: np.ndarray  #: the tip's Bishop frame (3, 3): with twist, the warm-start state
+    theta1: float  #: tube 1's joint rotation of this solution (warm starts turn with it)
+    #: d(tip)/d(F, M) (6, 6): rows displacement x, y, z (m) and rotation vector (rad),
+    #: columns F x, y, z (N) and M x, y, z (N m); None unless asked for
+    compliance: Optional[np.ndarray] = None
+    #: d(tip)/d(q) (6, num_joints), same rows; None unless asked for
+    joint_jacobian: Optional[np.ndarray] = None
+    #: min over s of the Jacobi determinant (> 0: stable); None unless asked for
+    stability: Optional[float] = None
+
+    @property
+    def stable(self) -> Optional[bool]:
+        return None if self.stability is None else bool(self.stability > 0.0)
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        out["force"] = [float(v) for v in self.force]
+        out["moment"] = [float(v) for v in self.moment]
+        out["load_levels"] = int(self.load_levels)
+        out["base_moment"] = [float(v) for v in self.base_moment]
+        if self.stability is not None:
+            out["stable"] = self.stable
+            out["stability"] = float(self.stability)
+        if self.compliance is not None:
+            out["compliance"] = [[float(v) for v in row] for row in self.compliance]
+        if self.joint_jacobian is not None:
+            out["joint_jacobian"] = [[float(v) for v in row] for row in self.joint_jacobian]
+        return out
+
+
+@dataclass(frozen=True)
+class LoadedFKBatch:
+    """Forward kinematics of N configurations under tip wrenches."""
+
+    position: np.ndarray  #: (N, 3), m
+    rotation: np.ndarray  #: (N, 3, 3)
+    converged: np.ndarray  #: (N,) bool
+    iterations: np.ndarray  #: (N,) int
+    load_levels: np.ndarray  #: (N,) int
+    residual: np.ndarray  #: (N,), rad
+    twist: np.ndarray  #: (N, n_tubes), rad
+    base_moment: np.ndarray  #: (N, 3), N m
+    compliance: Optional[np.ndarray] = None  #: (N, 6, 6) when asked for
+    joint_jacobian: Optional[np.ndarray] = None  #: (N, 6, num_joints) when asked for
+    stability: Optional[np.ndarray] = None  #: (N,) when asked for
+    seconds: float = 0.0  #: time spent in the C++ loop
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.rotation[:, :, 2].copy()
 
 
 @dataclass(frozen=True)
@@ -240,18 +304,74 @@ class Robot:
         twist_guess: Optional[ArrayLike] = None,
         settings: Optional[FKSettings] = None,
         check_limits: bool = True,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        start: Optional[LoadedFKResult] = None,
+        compliance: bool = False,
+        joint_jacobian: bool = False,
+        stability: bool = False,
+        loaded_settings: Optional[LoadedFKSettings] = None,
     ) -> FKResult:
         """Forward kinematics (boundary-value problem) for joints q.
 
         ``twist_guess`` (one value per tube, e.g. ``previous.twist``) warm-starts
         Newton; the default starts from untwisted tubes.
+
+        With ``force`` (N) and/or ``moment`` (N m), both in the base frame, at the
+        tip (the moment about the tip point), the loaded model is solved and a
+        :class:`LoadedFKResult` returned (docs/loads.md); the robot needs absolute
+        stiffness. ``start`` (a previous LoadedFKResult) warm-starts it;
+        ``compliance``, ``joint_jacobian`` and ``stability`` add those derivatives.
         """
         arr = self._joints(q, check_limits)
+        if force is not None or moment is not None or start is not None:
+            return self._loaded_fk(arr, force, moment, start, compliance, joint_jacobian,
+                                   stability, loaded_settings)
         guess = None
         if twist_guess is not None:
             guess = np.ascontiguousarray(twist_guess, dtype=float)
         solver = _core.ForwardKinematics(self.core, settings or FKSettings())
         return _fk_result(solver.solve(arr, guess))
+
+    def _loaded_solver(self, settings: Optional[LoadedFKSettings]):
+        if self.core.description.relative_stiffness:
+            raise InputError(
+                f"robot {self.name!r} gives relative stiffnesses (relative_EI): a load needs the "
+                "bending stiffness in N m^2 (EI, or E with the tube diameters)"
+            )
+        return _core.LoadedForwardKinematics(self.core, settings or LoadedFKSettings())
+
+    def _loaded_fk(self, q, force, moment, start, compliance, joint_jacobian, stability,
+                   settings) -> LoadedFKResult:
+        f = _vector3(force, "force")
+        m = _vector3(moment, "moment")
+        solver = self._loaded_solver(settings)
+        if start is not None:
+            out = solver.solve(q, f, m, False, np.ascontiguousarray(start.twist, dtype=float),
+                               np.ascontiguousarray(start.tip_bishop, dtype=float),
+                               float(start.theta1))
+        else:
+            out = solver.solve(q, f, m)
+        der = {}
+        if compliance or joint_jacobian or stability:
+            der = solver.derivatives(joint_jacobian, compliance, stability)
+        return LoadedFKResult(
+            position=out["position"],
+            rotation=out["rotation"],
+            converged=bool(out["converged"]),
+            iterations=int(out["iterations"]),
+            residual=float(out["residual"]),
+            twist=out["twist"],
+            force=f,
+            moment=m,
+            load_levels=int(out["load_levels"]),
+            base_moment=out["base_moment"],
+            tip_bishop=out["tip_bishop"],
+            theta1=float(q[0]),
+            compliance=der.get("compliance"),
+            joint_jacobian=der.get("joint_jacobian"),
+            stability=der.get("stability"),
+        )
 
     def fk_batch(
         self,
@@ -260,15 +380,32 @@ class Robot:
         warm_start: bool = False,
         settings: Optional[FKSettings] = None,
         check_limits: bool = True,
-    ) -> FKBatch:
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        compliance: bool = False,
+        joint_jacobian: bool = False,
+        stability: bool = False,
+        loaded_settings: Optional[LoadedFKSettings] = None,
+    ):
         """Forward kinematics for every row of q (N x num_joints).
 
         With ``warm_start`` each row starts from the previous row's solution
-        (for trajectories); otherwise every row starts cold.
+        (for trajectories); otherwise every row starts cold. With ``force`` and/or
+        ``moment`` (shape (3,) for all rows, or (N, 3)) the loaded model is solved
+        and a :class:`LoadedFKBatch` returned.
         """
         arr = self._matrix(q, self.num_joints, "joint array")
-        out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits)
-        return FKBatch(**out)
+        if force is None and moment is None:
+            out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits)
+            return FKBatch(**out)
+        rows = arr.shape[0]
+        f = _rows3(force, rows, "force")
+        m = _rows3(moment, rows, "moment")
+        solver_settings = loaded_settings or LoadedFKSettings()
+        self._loaded_solver(solver_settings)  # the relative-stiffness check
+        out = _core.loaded_fk_batch(self.core, solver_settings, arr, f, m, warm_start, check_limits,
+                                    joint_jacobian, compliance, stability)
+        return LoadedFKBatch(**out)
 
     def tip_ivp(
         self,
@@ -307,8 +444,11 @@ class Robot:
         num: int = 200,
         settings: Optional[FKSettings] = None,
         check_limits: bool = True,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
     ) -> Shape:
-        """Backbone frames at arc lengths ``s`` (default: ``num`` points from 0 to the tip)."""
+        """Backbone frames at arc lengths ``s`` (default: ``num`` points from 0 to the tip),
+        under a tip ``force`` and ``moment`` when given (then ``fk`` is a LoadedFKResult)."""
         arr = self._joints(q, check_limits)
         if s is None:
             if num < 2:
@@ -318,6 +458,8 @@ class Robot:
             s_arr = np.ascontiguousarray(s, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise InputError("arc lengths s must be numbers") from None
+        if force is not None or moment is not None:
+            return self._loaded_shape(arr, s_arr, force, moment)
         out = _core.shape(self.core, settings or FKSettings(), arr, s_arr)
         return Shape(
             s=s_arr,
@@ -328,6 +470,54 @@ class Robot:
             offsets=out["offsets"],
             fk=_fk_result(out["fk"]),
         )
+
+    def _loaded_shape(self, q, s, force, moment) -> Shape:
+        f = _vector3(force, "force")
+        m = _vector3(moment, "moment")
+        solver = self._loaded_solver(None)
+        res = solver.solve(q, f, m)
+        out = solver.shape(s)
+        _, offsets, _ = self.core.place(q)
+        fk = LoadedFKResult(
+            position=res["position"], rotation=res["rotation"], converged=bool(res["converged"]),
+            iterations=int(res["iterations"]), residual=float(res["residual"]), twist=res["twist"],
+            force=f, moment=m, load_levels=int(res["load_levels"]), base_moment=res["base_moment"],
+            tip_bishop=res["tip_bishop"], theta1=float(q[0]),
+        )
+        return Shape(s=s, position=out["position"], rotation=out["rotation"], theta=out["theta"],
+                     present=out["present"], offsets=offsets, fk=fk)
+
+
+def _vector3(v: Optional[ArrayLike], what: str) -> np.ndarray:
+    """A 3-vector of finite numbers (zero when None)."""
+    if v is None:
+        return np.zeros(3)
+    try:
+        arr = np.ascontiguousarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be 3 numbers (x, y, z), got {v!r}") from None
+    if arr.shape != (3,):
+        raise InputError(f"{what} must be 3 numbers (x, y, z), got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _rows3(v: Optional[ArrayLike], rows: int, what: str) -> np.ndarray:
+    """(rows, 3): one 3-vector for every row, or one per row."""
+    if v is None:
+        return np.zeros((rows, 3))
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be numbers") from None
+    if arr.shape == (3,):
+        arr = np.broadcast_to(arr, (rows, 3))
+    if arr.shape != (rows, 3):
+        raise InputError(f"{what} must have shape (3,) or ({rows}, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what} must be finite")
+    return np.ascontiguousarray(arr)
 
 
 def _fk_result(d: dict) -> FKResult:

@@ -140,3 +140,107 @@ class Reference:
 
 def tangent_angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b)))
+
+
+class LoadedReference(Reference):
+    """The model under a tip wrench, solved independently of ctrkit's solver: shooting
+    *forward* from the base with unknown proximal torsional moments and base moment
+    m(0) (ctrkit shoots backward from the tip with the tip orientation unknown).
+
+    With only a tip load the internal force is F everywhere, so the total internal
+    moment m (base frame) obeys m' = -p' x F; the common curvature is
+    u_b = ((R^T m)_xy + sum k_xy kappa (-sin theta, cos theta)) / K; the torsion
+    equations are the unloaded ones with that u_b. Tip conditions: m(tip) = M, each
+    tube's torsional moment zero at its distal end except the tip tube's, which is
+    (R_tip^T M)_z. DOP853 at rtol 1e-11 on each smooth segment; scipy root.
+    """
+
+    @staticmethod
+    def _loaded_rhs(present, bending, force):
+        ei = np.array([p[1] for p in present])
+        gj = np.array([p[2] for p in present])
+        kk = np.array([p[1] * p[3] for p in present]) if bending else np.zeros(len(present))
+        K = ei.sum()
+        m = len(present)
+
+        def f(s, y):
+            th, mo = y[:m], y[m:2 * m]
+            dth = mo / gj
+            if not bending:
+                return np.concatenate([dth, np.zeros(m), np.zeros(15)])
+            R = y[2 * m:2 * m + 9].reshape(3, 3)
+            mvec = y[2 * m + 12:2 * m + 15]
+            w = R.T @ mvec
+            ubx = (w[0] - np.sum(kk * np.sin(th))) / K
+            uby = (w[1] + np.sum(kk * np.cos(th))) / K
+            dmo = kk * (np.cos(th) * ubx + np.sin(th) * uby)
+            u = np.array([[0.0, 0.0, uby], [0.0, 0.0, -ubx], [-uby, ubx, 0.0]])
+            dR = R @ u
+            dp = R[:, 2]
+            dm = -np.cross(dp, force)
+            return np.concatenate([dth, dmo, dR.ravel(), dp, dm])
+
+        return f
+
+    def _loaded_integrate(self, theta0, moments0, base_moment, d, force):
+        segs, s_max = self._segments(d)
+        theta = {i: theta0[i] for i in range(self.n)}
+        moment = {i: moments0[i] for i in range(self.n)}
+        R, p, mvec = np.eye(3), np.zeros(3), np.array(base_moment, dtype=float)
+        distal_moment = np.zeros(self.n)
+        ends = [d[i] + sum(s["length"] for s in self.tubes[i]["sections"]) for i in range(self.n)]
+        for a, b, present in segs:
+            bending = a >= -1e-12
+            idx = [pr[0] for pr in present]
+            f = self._loaded_rhs(present, bending, force)
+            m = len(idx)
+            y0 = np.concatenate([[theta[i] for i in idx], [moment[i] for i in idx],
+                                 R.ravel(), p, mvec])
+            sol = solve_ivp(f, (a, b), y0, method="DOP853", rtol=RTOL, atol=ATOL)
+            y = sol.y[:, -1]
+            for k, i in enumerate(idx):
+                theta[i], moment[i] = y[k], y[m + k]
+            if bending:
+                R, p, mvec = y[2 * m:2 * m + 9].reshape(3, 3), y[2 * m + 9:2 * m + 12], y[2 * m + 12:]
+        for i in range(self.n):
+            distal_moment[i] = moment[i]
+        tip = max(range(self.n), key=lambda i: (ends[i], i))
+        return distal_moment, R, p, mvec, theta[tip], tip
+
+    def loaded_forward_kinematics(self, q, force, moment, levels=(1.0,)):
+        """Tip (position, material frame) under a tip force and moment (base frame).
+        ``levels``: load fractions solved in turn (continuation), each from the last."""
+        theta, d, l1 = placement(self.canonical, np.asarray(q, dtype=float))
+        force = np.asarray(force, dtype=float)
+        moment = np.asarray(moment, dtype=float)
+        gj = np.array([t["sections"][0]["GJ"] for t in self.tubes])
+        ei_total = sum(t["sections"][0]["EI"] for t in self.tubes)
+        mscale = ei_total / 0.1  # N m: a moment that bends the robot by ~1 rad over 0.1 m
+
+        # Start: the unloaded solution (its proximal moments; no internal moment).
+        def unloaded(mu):
+            return self._integrate(theta, mu * gj, d, False)[0] / gj
+
+        sol0 = root(unloaded, np.zeros(self.n), method="hybr", tol=1e-14)
+        x = np.concatenate([sol0.x, np.zeros(3)])
+        for level in levels:
+            F, M = level * force, level * moment
+
+            def residual(x):
+                dm, R, p, mvec, _, tip = self._loaded_integrate(theta, x[:self.n] * gj,
+                                                                x[self.n:] * mscale, d, F)
+                target = np.zeros(self.n)
+                target[tip] = (R.T @ M)[2]
+                return np.concatenate([(dm - target) / gj, (mvec - M) / mscale])
+
+            sol = root(residual, x, method="hybr", tol=1e-14)
+            if not sol.success or np.max(np.abs(sol.fun)) > 1e-10:
+                sol = root(residual, sol.x, method="lm", tol=1e-15)
+            if np.max(np.abs(sol.fun)) > 1e-10:
+                raise RuntimeError(f"loaded reference shooting failed: {sol.message}")
+            x = sol.x
+        _, R, p, _, theta_tip, _ = self._loaded_integrate(theta, x[:self.n] * gj, x[self.n:] * mscale,
+                                                          d, force)
+        c, s = math.cos(theta_tip), math.sin(theta_tip)
+        material = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return p + np.array([0.0, 0.0, l1]), material

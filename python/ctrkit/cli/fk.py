@@ -15,9 +15,23 @@ def add_parser(sub) -> None:
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--joints", required=True, metavar="V1,V2,...",
                    help="joint values, comma separated, SI units")
+    p.add_argument("--force", metavar="FX,FY,FZ",
+                   help="tip force, N, base frame (needs a robot with absolute stiffness)")
+    p.add_argument("--moment", metavar="MX,MY,MZ",
+                   help="tip moment about the tip, N m, base frame")
     p.add_argument("--json", action="store_true",
-                   help="print one JSON object: position, tangent, rotation, converged, iterations")
+                   help="print one JSON object: position, tangent, rotation, converged, iterations "
+                        "(under load also compliance, stable, stability, force, moment)")
     p.set_defaults(func=run)
+
+
+def _load(text, what: str):
+    if text is None:
+        return None
+    v = parse_numbers(text, what)
+    if len(v) != 3:
+        raise UsageError(f"{what}: give 3 components x,y,z, got {len(v)}")
+    return v
 
 
 def run(args: argparse.Namespace) -> int:
@@ -30,8 +44,18 @@ def run(args: argparse.Namespace) -> int:
             f"--joints: {robot.name} has {robot.num_joints} joints "
             f"({', '.join(robot.joint_names)}), got {len(q)} values"
         )
+    force, moment = _load(args.force, "--force"), _load(args.moment, "--moment")
+    loaded = force is not None or moment is not None
+    if loaded and robot.core.description.relative_stiffness:
+        raise UsageError(
+            f"--force/--moment: robot {robot.name!r} gives relative stiffnesses (relative_EI); "
+            "a load needs the bending stiffness in N m^2 (EI, or E with the tube diameters)"
+        )
     try:
-        res = robot.fk(q)
+        if loaded:
+            res = robot.fk(q, force=force, moment=moment, compliance=True, stability=True)
+        else:
+            res = robot.fk(q)
     except InputError as exc:
         raise UsageError(f"--joints: {exc}") from None
     if args.json:
@@ -46,6 +70,17 @@ def run(args: argparse.Namespace) -> int:
     con.print(f"tip tangent       : {t[0]:10.6f} {t[1]:10.6f} {t[2]:10.6f}")
     bend = math.degrees(math.acos(max(-1.0, min(1.0, t[2]))))
     con.print(f"angle from base z : {bend:.3f} deg")
+    if loaded:
+        f, m = res.force, res.moment
+        con.print(f"tip force (N)     : {f[0]:10.4g} {f[1]:10.4g} {f[2]:10.4g}")
+        con.print(f"tip moment (N m)  : {m[0]:10.4g} {m[1]:10.4g} {m[2]:10.4g}")
+        c = res.compliance
+        con.print("compliance (rows dx dy dz in mm, rx ry rz in mrad; columns Fx Fy Fz per N, "
+                  "Mx My Mz per N m):")
+        for r in range(6):
+            con.print("  " + " ".join(f"{1e3 * c[r, k]:11.4g}" for k in range(6)))
+        state = "stable" if res.stable else "[red]UNSTABLE[/red]"
+        con.print(f"stability         : {state} (Jacobi determinant min {res.stability:.4g})")
     status = "converged" if res.converged else "[red]NOT converged[/red]"
     con.print(f"Newton            : {status} in {res.iterations} iterations "
               f"(residual {res.residual:.1e} rad)")

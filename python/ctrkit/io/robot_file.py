@@ -276,6 +276,7 @@ def parse_robot(data: Any, source: str = "", text: str = "") -> RobotSpec:
     desc.rotations = core_rotations
     desc.translations = core_translations
     desc.ik_gamma = gamma
+    desc.relative_stiffness = bool(relative_style)
     try:
         _core.Robot(desc)  # the C++ checks: geometry, joints
     except ValueError as exc:

@@ -1,0 +1,268 @@
+// The exact model under a tip wrench (docs/loads.md): one solve, batches, the
+// derivatives (joint Jacobian, compliance, stability) and the backbone.
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "arrays.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
+
+namespace ctrkit::py {
+namespace {
+
+void copy_transform(const Transform& t, double* position, double* rotation) {
+  for (int r = 0; r < 3; ++r) {
+    position[r] = t.p[r];
+    for (int c = 0; c < 3; ++c) rotation[3 * r + c] = t.R(r, c);
+  }
+}
+
+TipWrench wrench(const double* force, const double* moment) {
+  TipWrench w;
+  w.force = Vec3(force[0], force[1], force[2]);
+  w.moment = Vec3(moment[0], moment[1], moment[2]);
+  if (!w.force.allFinite()) throw std::invalid_argument("the tip force must be finite");
+  if (!w.moment.allFinite()) throw std::invalid_argument("the tip moment must be finite");
+  return w;
+}
+
+void require_three(const InVector& v, const char* what) {
+  if (v.shape(0) != 3)
+    throw std::invalid_argument(std::string(what) + " must have 3 components (x, y, z), got " +
+                                std::to_string(v.shape(0)));
+}
+
+void check_q(const Robot& robot, const double* q, size_t count, bool enforce_limits,
+             const std::string& where = "") {
+  const std::string err = robot.check_joints(q, static_cast<int>(count), enforce_limits);
+  if (!err.empty()) throw std::invalid_argument(where + err);
+}
+
+nb::dict result_to_dict(const Robot& robot, const LoadedFKResult& res) {
+  const size_t n = static_cast<size_t>(robot.num_tubes());
+  OutArray position = new_array({3}), rotation = new_array({3, 3});
+  OutArray twist = new_array({n}), distal = new_array({n});
+  OutArray bishop = new_array({3, 3}), base_moment = new_array({3});
+  copy_transform(res.tip, position.data(), rotation.data());
+  for (size_t i = 0; i < n; ++i) {
+    twist.data()[i] = res.twist[i];
+    distal.data()[i] = res.distal_angle[i];
+  }
+  for (int r = 0; r < 3; ++r) {
+    base_moment.data()[r] = res.base_moment[r];
+    for (int c = 0; c < 3; ++c) bishop.data()[3 * r + c] = res.tip_bishop(r, c);
+  }
+  nb::dict d;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  d["converged"] = res.converged;
+  d["iterations"] = res.iterations;
+  d["passes"] = res.passes;
+  d["load_levels"] = res.load_levels;
+  d["residual"] = res.residual;
+  d["twist"] = twist;
+  d["distal_angle"] = distal;
+  d["tip_bishop"] = bishop;
+  d["base_moment"] = base_moment;
+  return d;
+}
+
+nb::dict derivatives_to_dict(const Robot& robot, const LoadedDerivatives& der, unsigned what) {
+  nb::dict d;
+  if (what & kJointJacobian) {
+    const size_t nj = static_cast<size_t>(robot.num_joints());
+    OutArray jac = new_array({6, nj});
+    for (size_t k = 0; k < 6 * nj; ++k) jac.data()[k] = der.joint_jacobian[k];
+    d["joint_jacobian"] = jac;
+  }
+  if (what & kCompliance) {
+    OutArray c = new_array({6, 6});
+    for (size_t k = 0; k < 36; ++k) c.data()[k] = der.compliance[k];
+    d["compliance"] = c;
+  }
+  if (what & kStability) {
+    d["stability"] = der.stability;
+    d["stability_s"] = der.stability_s;
+    d["base_determinant"] = der.base_determinant;
+  }
+  return d;
+}
+
+unsigned flags(bool joint_jacobian, bool compliance, bool stability) {
+  return (joint_jacobian ? kJointJacobian : 0u) | (compliance ? kCompliance : 0u) |
+         (stability ? kStability : 0u);
+}
+
+nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, InMatrix q,
+                         InMatrix force, InMatrix moment, bool warm_start, bool enforce_limits,
+                         bool joint_jacobian, bool compliance, bool stability) {
+  require_columns(q, static_cast<size_t>(robot.num_joints()), "joint array");
+  require_columns(force, 3, "force array");
+  require_columns(moment, 3, "moment array");
+  const size_t rows = q.shape(0), n = static_cast<size_t>(robot.num_tubes());
+  const size_t nj = static_cast<size_t>(robot.num_joints());
+  if (force.shape(0) != rows || moment.shape(0) != rows)
+    throw std::invalid_argument("joint, force and moment arrays must have the same rows, got " +
+                                std::to_string(rows) + ", " + std::to_string(force.shape(0)) +
+                                ", " + std::to_string(moment.shape(0)));
+  std::vector<TipWrench> loads(rows);
+  for (size_t r = 0; r < rows; ++r) {
+    const std::string where = "row " + std::to_string(r) + ": ";
+    check_q(robot, q.data() + r * nj, nj, enforce_limits, where);
+    try {
+      loads[r] = wrench(force.data() + 3 * r, moment.data() + 3 * r);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(where + e.what());
+    }
+  }
+  OutArray position = new_array({rows, 3}), rotation = new_array({rows, 3, 3});
+  OutArray residual = new_array({rows}), twist = new_array({rows, n});
+  OutArray base_moment = new_array({rows, 3});
+  auto converged = new_array_of<bool>({rows});
+  auto iterations = new_array_of<int>({rows});
+  auto levels = new_array_of<int>({rows});
+  OutArray jac = new_array({joint_jacobian ? rows : 0, 6, nj});
+  OutArray comp = new_array({compliance ? rows : 0, 6, 6});
+  OutArray stab = new_array({stability ? rows : 0});
+  const unsigned what = flags(joint_jacobian, compliance, stability);
+  double seconds = 0.0;
+  {
+    nb::gil_scoped_release release;
+    const auto t0 = std::chrono::steady_clock::now();
+    LoadedForwardKinematics fk(robot, settings);
+    LoadedDerivatives der;
+    for (size_t r = 0; r < rows; ++r) {
+      const LoadedFKResult& res = fk.solve(q.data() + r * nj, loads[r],
+                                           warm_start && r > 0 ? &fk.last() : nullptr);
+      copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
+      residual.data()[r] = res.residual;
+      converged.data()[r] = res.converged;
+      iterations.data()[r] = res.iterations;
+      levels.data()[r] = res.load_levels;
+      for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
+      for (int k = 0; k < 3; ++k) base_moment.data()[3 * r + k] = res.base_moment[k];
+      if (what == 0) continue;
+      fk.derivatives(what, der);
+      if (joint_jacobian)
+        for (size_t k = 0; k < 6 * nj; ++k) jac.data()[r * 6 * nj + k] = der.joint_jacobian[k];
+      if (compliance)
+        for (size_t k = 0; k < 36; ++k) comp.data()[r * 36 + k] = der.compliance[k];
+      if (stability) stab.data()[r] = der.stability;
+    }
+    seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  nb::dict d;
+  d["position"] = position;
+  d["rotation"] = rotation;
+  d["converged"] = converged;
+  d["iterations"] = iterations;
+  d["load_levels"] = levels;
+  d["residual"] = residual;
+  d["twist"] = twist;
+  d["base_moment"] = base_moment;
+  if (joint_jacobian) d["joint_jacobian"] = jac;
+  if (compliance) d["compliance"] = comp;
+  if (stability) d["stability"] = stab;
+  d["seconds"] = seconds;  // the C++ loop alone
+  return d;
+}
+
+}  // namespace
+
+void bind_loaded(nb::module_& m) {
+  nb::class_<LoadedFKSettings>(m, "LoadedFKSettings")
+      .def(nb::init<>())
+      .def_rw("integration", &LoadedFKSettings::integration)
+      .def_rw("tolerance", &LoadedFKSettings::tolerance, "residual tolerance, rad")
+      .def_rw("max_iterations", &LoadedFKSettings::max_iterations, "Newton steps per load level")
+      .def_rw("max_load_levels", &LoadedFKSettings::max_load_levels,
+              "load levels of the continuation");
+
+  nb::class_<LoadedForwardKinematics>(m, "LoadedForwardKinematics")
+      .def(nb::init<const Robot&, LoadedFKSettings>(), nb::arg("robot"),
+           nb::arg("settings") = LoadedFKSettings(), nb::keep_alive<1, 2>())
+      .def(
+          "solve",
+          [](LoadedForwardKinematics& fk, InVector q, InVector force, InVector moment,
+             bool warm, std::optional<InVector> start_twist,
+             std::optional<InMatrix> start_tip_bishop, double start_theta1) {
+            const Robot& r = fk.robot();
+            check_q(r, q.data(), q.shape(0), false);
+            require_three(force, "force");
+            require_three(moment, "moment");
+            const TipWrench w = wrench(force.data(), moment.data());
+            if (start_twist.has_value() != start_tip_bishop.has_value())
+              throw std::invalid_argument("a start needs both the twist and the tip orientation");
+            if (start_twist) {
+              // A start from a previous result's twists and tip orientation.
+              LoadedFKResult start;
+              const int n = r.num_tubes();
+              if (static_cast<int>(start_twist->shape(0)) != n)
+                throw std::invalid_argument("start twist must have " + std::to_string(n) +
+                                            " values (one per tube)");
+              if (start_tip_bishop->shape(0) != 3 || start_tip_bishop->shape(1) != 3)
+                throw std::invalid_argument("start tip orientation must be 3 x 3");
+              for (int i = 0; i < n; ++i) start.twist[i] = start_twist->data()[i];
+              for (int a = 0; a < 3; ++a)
+                for (int b = 0; b < 3; ++b) start.tip_bishop(a, b) = start_tip_bishop->data()[3 * a + b];
+              start.theta1 = start_theta1;
+              start.converged = true;
+              return result_to_dict(r, fk.solve(q.data(), w, &start));
+            }
+            return result_to_dict(r, fk.solve(q.data(), w, warm ? &fk.last() : nullptr));
+          },
+          nb::arg("q"), nb::arg("force"), nb::arg("moment"), nb::arg("warm") = false,
+          nb::arg("start_twist") = nb::none(), nb::arg("start_tip_bishop") = nb::none(),
+          nb::arg("start_theta1") = 0.0,
+          "Solves joints q under a tip force (N) and moment (N m), base frame; `warm` "
+          "starts from the last solution, a start (twist, tip orientation, theta1) from a "
+          "previous result.")
+      .def(
+          "derivatives",
+          [](LoadedForwardKinematics& fk, bool joint_jacobian, bool compliance, bool stability) {
+            LoadedDerivatives der;
+            const unsigned what = flags(joint_jacobian, compliance, stability);
+            fk.derivatives(what, der);
+            return derivatives_to_dict(fk.robot(), der, what);
+          },
+          nb::arg("joint_jacobian") = true, nb::arg("compliance") = true,
+          nb::arg("stability") = true, "Derivatives at the last solution.")
+      .def(
+          "shape",
+          [](LoadedForwardKinematics& fk, InVector s) {
+            std::vector<double> samples(s.data(), s.data() + s.shape(0));
+            const std::vector<BackboneFrame> frames = fk.shape(samples);
+            const size_t count = frames.size(), n = static_cast<size_t>(fk.robot().num_tubes());
+            OutArray position = new_array({count, 3}), rotation = new_array({count, 3, 3}),
+                     theta = new_array({count, n});
+            auto present = new_array_of<bool>({count, n});
+            for (size_t k = 0; k < count; ++k) {
+              copy_transform(frames[k].frame, position.data() + 3 * k, rotation.data() + 9 * k);
+              for (size_t i = 0; i < n; ++i) {
+                theta.data()[k * n + i] = frames[k].theta[i];
+                present.data()[k * n + i] = (frames[k].present >> i) & 1u;
+              }
+            }
+            nb::dict d;
+            d["position"] = position;
+            d["rotation"] = rotation;
+            d["theta"] = theta;
+            d["present"] = present;
+            return d;
+          },
+          nb::arg("s"), "Backbone frames at arc lengths s for the last solution.");
+
+  m.def("loaded_fk_batch", &loaded_fk_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("q"),
+        nb::arg("force"), nb::arg("moment"), nb::arg("warm_start"), nb::arg("enforce_limits"),
+        nb::arg("joint_jacobian") = false, nb::arg("compliance") = false,
+        nb::arg("stability") = false,
+        "Loaded forward kinematics for every row (joints, force, moment), in C++ without the GIL.");
+}
+
+}  // namespace ctrkit::py

@@ -1,0 +1,55 @@
+"""``ctrkit fk ... --force ... --moment ...``: the tip under a wrench, with its compliance."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import ctrkit
+
+JOINTS = "0.3,1.0,-2.0,0.5,0.02,-0.02,-0.06,-0.08"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True)
+
+
+def test_fk_under_load_json_adds_compliance():
+    out = run("fk", "niti4", "--joints", JOINTS, "--force", "0.05,-0.02,0.01",
+              "--moment", "0,0,1e-3", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert {"position", "tangent", "rotation", "converged", "iterations", "stable",
+            "compliance"} <= set(data)
+    assert data["converged"] is True and data["stable"] is True
+    c = np.array(data["compliance"])
+    assert c.shape == (6, 6)
+    robot = ctrkit.load_robot("niti4")
+    q = [float(v) for v in JOINTS.split(",")]
+    api = robot.fk(q, force=[0.05, -0.02, 0.01], moment=[0, 0, 1e-3], compliance=True)
+    assert np.allclose(data["position"], api.position, atol=1e-15)
+    assert np.allclose(c, api.compliance, rtol=1e-10, atol=1e-12 * np.abs(c).max())
+
+
+def test_fk_under_load_human_readable():
+    out = run("fk", "niti4", "--joints", JOINTS, "--force", "0.05,0,0")
+    assert out.returncode == 0, out.stderr
+    assert "compliance" in out.stdout and "stable" in out.stdout and "tip force (N)" in out.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["fk", "dupont2010", "--joints", "0,0,0,0,-0.02", "--force", "0.01,0,0"], "relative stiffnesses"),
+        (["fk", "niti4", "--joints", JOINTS, "--force", "0.01,0"], "give 3 components"),
+        (["fk", "niti4", "--joints", JOINTS, "--moment", "0,nan,0"], "not a finite number"),
+        (["fk", "niti4", "--joints", JOINTS, "--force", "a,0,0"], "'a' is not a number"),
+    ],
+)
+def test_bad_loads_exit_2_with_one_line(args, message):
+    out = run(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ctrkit: error: ") and message in lines[0], out.stderr

@@ -56,8 +56,7 @@ find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)
 add_library(ctrkit::ctrkit ALIAS ctrkit)
 target_include_directories(ctrkit PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(ctrkit PUBLIC Eigen3::Eigen)
 target_compile_features(ctrkit PUBLIC cxx_std_17)
 set_target_properties(ctrkit PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -66,23 +65,32 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(ctrkit PRIVATE -Wall -Wextra -fno-math-errno)
 endif()
 
-if(NOT SKBUILD)
-  include(CMakePackageConfigHelpers)
-  install(TARGETS ctrkit EXPORT ctrkitTargets
-          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY include/ctrkit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(EXPORT ctrkitTargets NAMESPACE ctrkit::
-          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ctrkit)
-  configure_package_config_file(cmake/ctrkitConfig.cmake.in
-    ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfig.cmake
-    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ctrkit)
-  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfigVersion.cmake
-    COMPATIBILITY SameMajorVersion)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfig.cmake
-                ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfigVersion.cmake
-          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ctrkit)
+# The C++ package: library, headers and ctrkitConfig.cmake. A plain CMake install
+# puts them under the prefix; a pip build (scikit-build-core) puts them in the
+# wheel under site-packages/ctrkit/, where `ctrkit --cmake-dir` finds them.
+include(CMakePackageConfigHelpers)
+if(SKBUILD)
+  set(CTRKIT_INSTALL_LIBDIR ctrkit/lib)
+  set(CTRKIT_INSTALL_INCLUDEDIR ctrkit/include)
+else()
+  set(CTRKIT_INSTALL_LIBDIR ${CMAKE_INSTALL_LIBDIR})
+  set(CTRKIT_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR})
 endif()
+set(CTRKIT_INSTALL_CMAKEDIR ${CTRKIT_INSTALL_LIBDIR}/cmake/ctrkit)
+install(TARGETS ctrkit EXPORT ctrkitTargets
+        ARCHIVE DESTINATION ${CTRKIT_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CTRKIT_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CTRKIT_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/ctrkit DESTINATION ${CTRKIT_INSTALL_INCLUDEDIR})
+install(EXPORT ctrkitTargets NAMESPACE ctrkit:: DESTINATION ${CTRKIT_INSTALL_CMAKEDIR})
+configure_package_config_file(cmake/ctrkitConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfig.cmake
+  INSTALL_DESTINATION ${CTRKIT_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/ctrkitConfigVersion.cmake
+        DESTINATION ${CTRKIT_INSTALL_CMAKEDIR})
 
 if(CTRKIT_BUILD_PYTHON)
   add_subdirectory(python/bindings)

@@ -69,25 +69,34 @@ def main():
         print(f"{r['freq']:5.0f}  {r['gain']:5.3f}  {r['phase']:9.1f}  {r['rms_mm']:10.3f}  "
               f"{r['lat_med']:7.1f} {r['lat_p99']:6.1f} {r['lat_max']:7.1f}  {r['misses']:6d}  {r['ik_p99']:9.1f}  {r['ik_over']:4d}")
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        f = [r["freq"] for r in rows]
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-        ax[0].semilogx(f, [20 * math.log10(r["gain"]) for r in rows], "o-")
-        ax[0].axhline(-3, color="gray", ls="--")
-        ax[0].set_xlabel("frequency [Hz]")
-        ax[0].set_ylabel("slave / master amplitude [dB]")
-        ax[1].semilogx(f, [r["rms_mm"] for r in rows], "o-")
-        ax[1].set_xlabel("frequency [Hz]")
-        ax[1].set_ylabel("tracking error RMS [mm]")
-        fig.suptitle("dupont2010 closed loop (simulated plant), 2 mm master sinusoid")
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=110)
+        plot_bandwidth(rows, args.plot, f"{args.seconds:.0f} s per frequency")
         print(f"wrote {args.plot}")
 
+
+def plot_bandwidth(rows, path, how: str) -> None:
+    """Gain, phase and tracking error over frequency; rows: dicts with freq, gain, phase, rms_mm."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = [r["freq"] for r in rows]
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    ax[0].semilogx(f, [20 * math.log10(r["gain"]) for r in rows], "o-", label=f"measured ({how})")
+    ax[0].axhline(-3, color="gray", ls="--", label="-3 dB (0.707 of the amplitude)")
+    ax[0].set_ylabel("slave / master amplitude [dB]")
+    ax[1].semilogx(f, [r["phase"] for r in rows], "o-", color="tab:green", label=f"measured ({how})")
+    ax[1].set_ylabel("phase of slave relative to master [deg]")
+    ax[2].semilogx(f, [r["rms_mm"] for r in rows], "o-", color="tab:purple", label=f"measured ({how})")
+    ax[2].set_ylabel("tracking error RMS [mm]")
+    for a in ax:
+        a.set_xlabel("master frequency [Hz]")
+        a.grid(True, which="both", lw=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle("dupont2010 closed loop (IK + PID + simulated plant), 2 mm master sinusoid along x")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 if __name__ == "__main__":
     main()

@@ -19,14 +19,45 @@ from . import _core
 from .errors import InputError
 from .model import Model
 
-__all__ = ["IKBatch", "IKResult", "IKSettings", "IKSolver"]
+__all__ = ["IKBatch", "IKResult", "IKSettings", "IKSolver", "ik_settings"]
 
 IKSettings = _core.IKSettings
+IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``); make one, then set fields:
+``s = IKSettings(); s.max_iterations = 100``, or ``ik_settings(max_iterations=100)``.
+
+==========================  ========  ===========================================
+field                       default   meaning
+==========================  ========  ===========================================
+gamma                       0.0       tangent-error scale, m/rad (0: the robot's ``ik_gamma``)
+position_tolerance          1e-6      converged when the position error is below it, m
+angle_tolerance             1e-5      and the tangent error below this, rad
+max_iterations              50        damped Gauss-Newton iterations per solve
+max_microseconds            0.0       time budget per solve, us (0: none)
+initial_damping             1e-4      Levenberg-Marquardt damping to start with
+max_rotation_step           0.5       largest rotation change per iteration, rad
+max_translation_step        0.01      largest translation change per iteration, m
+exact_position_tolerance    1e-7      exact refinement (``exact=True``): position, m
+exact_angle_tolerance       1e-7      exact refinement: tangent, rad
+==========================  ========  ===========================================
+"""
 STATUS = _core.IK_STATUS
+
+
+def ik_settings(**fields) -> IKSettings:
+    """An :class:`IKSettings` with the given fields set, e.g.
+    ``ik_settings(max_iterations=100, position_tolerance=1e-7)``; unknown names are a TypeError."""
+    s = IKSettings()
+    for name, value in fields.items():
+        if name.startswith("_") or not hasattr(s, name):
+            raise TypeError(f"IKSettings has no field {name!r}")
+        setattr(s, name, value)
+    return s
 
 
 @dataclass(frozen=True)
 class IKResult:
+    """One IK solve: the joints and how well they reach the target."""
+
     joints: np.ndarray  #: (num_joints,)
     position: np.ndarray  #: achieved tip position (m), on the model solved
     tangent: np.ndarray  #: achieved tangent
@@ -37,6 +68,7 @@ class IKResult:
     microseconds: float
 
     def to_json(self) -> dict:
+        """JSON-ready dict (what ``ctrkit ik --json`` prints)."""
         return {"joints": [float(v) for v in self.joints], "position": [float(v) for v in self.position],
                 "tangent": [float(v) for v in self.tangent], "position_error": float(self.position_error),
                 "angle_error": float(self.angle_error), "iterations": int(self.iterations),
@@ -45,6 +77,8 @@ class IKResult:
 
 @dataclass(frozen=True)
 class IKBatch:
+    """N IK solves (:meth:`IKSolver.solve_batch`), one row per target."""
+
     joints: np.ndarray  #: (N, num_joints)
     status: np.ndarray  #: (N,) strings
     iterations: np.ndarray
@@ -67,6 +101,18 @@ def _vec3(v, what) -> np.ndarray:
 
 
 class IKSolver:
+    """Inverse kinematics on a fitted :class:`~ctrkit.model.Model`, with exact refinement.
+
+    Args:
+        model: the real-time model solved on (``load_model``, ``fit_model(...).model``).
+        settings: an :class:`IKSettings` (default: its defaults, table above).
+        integration: ``ctrkit.IntegrationSettings`` of the exact refinement
+            (default: its defaults, as the forward kinematics).
+
+    ``solve`` is one control cycle: warm-started from a seed (the previous
+    joints); ``solve_batch`` tracks a sequence of targets.
+    """
+
     def __init__(self, model: Model, settings: Optional[IKSettings] = None, integration=None):
         self.model = model
         self.robot = model.robot
@@ -77,6 +123,7 @@ class IKSolver:
 
     @property
     def gamma(self) -> float:
+        """The tangent-error scale in use, m/rad (the settings' or the robot's)."""
         return self._ik.gamma
 
     def _seed(self, seed) -> np.ndarray:
@@ -95,7 +142,17 @@ class IKSolver:
         return s
 
     def solve(self, position, tangent, seed=None, *, exact: bool = False) -> IKResult:
-        """Joints reaching the tip `position` (m) with `tangent` (any length > 0)."""
+        """Joints reaching the tip `position` (m) with `tangent` (any length > 0).
+
+        Args:
+            position: target tip position, 3 values, m, base frame.
+            tangent: target tip tangent, 3 values (normalised here).
+            seed: start joints (the previous cycle's); None: the robot's home,
+                with restarts.
+            exact: finish on the exact model (no approximation error).
+
+        Returns an :class:`IKResult`; bad input is an InputError (a ValueError).
+        """
         p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
         if np.linalg.norm(t) < 1e-9:
             raise InputError("tangent must not be zero")
@@ -127,4 +184,5 @@ class IKSolver:
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle between two vectors, rad (atan2: accurate near 0 and pi)."""
     return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))

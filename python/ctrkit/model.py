@@ -42,10 +42,12 @@ class Model:
     # --- description -----------------------------------------------------
     @property
     def angle_orders(self) -> list[int]:
+        """Fourier orders of the angle basis, alpha_2..alpha_n."""
         return [a["order"] for a in self.header["angles"]]
 
     @property
     def translations(self) -> list[dict]:
+        """The translation bases, one per free translation (as in the file header)."""
         return self.header["translations"]
 
     @property
@@ -56,6 +58,7 @@ class Model:
 
     @property
     def validation(self) -> dict:
+        """The fit's validation figures (midpoint and random sets), from the header."""
         return self.header.get("validation", {})
 
     def __repr__(self) -> str:

@@ -55,9 +55,11 @@ class FKResult:
 
     @property
     def tangent(self) -> np.ndarray:
+        """The unit tip tangent (the rotation's third column)."""
         return self.rotation[:, 2].copy()
 
     def to_json(self) -> dict:
+        """JSON-ready dict: position, tangent, rotation, converged, iterations."""
         return {
             "position": [float(v) for v in self.position],
             "tangent": [float(v) for v in self.tangent],
@@ -141,6 +143,7 @@ class FKBatch:
 
     @property
     def tangent(self) -> np.ndarray:
+        """(N, 3) unit tip tangents (the rotations' third columns)."""
         return self.rotation[:, :, 2].copy()
 
 
@@ -155,6 +158,7 @@ class TipBatch:
 
     @property
     def tangent(self) -> np.ndarray:
+        """(N, 3) unit tip tangents (the rotations' third columns)."""
         return self.rotation[:, :, 2].copy()
 
 
@@ -207,26 +211,32 @@ class Robot:
     # --- description -----------------------------------------------------
     @property
     def name(self) -> str:
+        """The robot's name."""
         return self.core.name
 
     @property
     def description(self) -> str:
+        """The robot file's description text."""
         return self.spec.canonical.get("description", "")
 
     @property
     def num_tubes(self) -> int:
+        """The number of tubes (tube 1 is the outermost)."""
         return self.core.num_tubes
 
     @property
     def num_joints(self) -> int:
+        """The number of joints (rotations of tubes 1..n, then translations)."""
         return self.core.num_joints
 
     @property
     def joint_names(self) -> list[str]:
+        """Joint names in joint order."""
         return [self.core.joint_name(j) for j in range(self.num_joints)]
 
     @property
     def tube_names(self) -> list[str]:
+        """Tube names, outermost first."""
         return [t.name for t in self.core.description.tubes]
 
     @property
@@ -238,10 +248,12 @@ class Robot:
 
     @property
     def ik_gamma(self) -> float:
+        """The IK's tangent-error scale gamma, m/rad."""
         return self.core.description.ik_gamma
 
     @property
     def hash(self) -> str:
+        """SHA-256 of the canonical description: equal for files describing the same robot."""
         return self.spec.hash
 
     def __repr__(self) -> str:

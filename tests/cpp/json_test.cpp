@@ -61,10 +61,13 @@ TEST(Json, TypedAccessNamesWhatWasWrong) {
   EXPECT_THROW(v.at("b", "doc"), JsonError);
 }
 
-// Random bytes never crash the parser: they parse or throw JsonError.
+// Random bytes never crash the parser: they parse or throw JsonError naming a
+// byte offset inside the text; a document that parses also parses with
+// surrounding whitespace (a complete document), and both outcomes occur.
 TEST(Json, FuzzRandomBytes) {
   unsigned state = 12345;
   const std::string alphabet = "{}[]\",:0123456789.eE+-truefalsnl\\u \n";
+  int accepted = 0, rejected = 0;
   for (int trial = 0; trial < 20000; ++trial) {
     std::string s;
     const int len = trial % 40;
@@ -74,8 +77,16 @@ TEST(Json, FuzzRandomBytes) {
     }
     try {
       parse(s);
-    } catch (const JsonError&) {
+      ++accepted;
+      EXPECT_NO_THROW(parse(" \n" + s + "\t ")) << s;
+    } catch (const JsonError& e) {
+      ++rejected;
+      const std::string msg = e.what();
+      const std::string prefix = "invalid JSON at byte ";
+      ASSERT_EQ(msg.rfind(prefix, 0), 0u) << msg;
+      EXPECT_LE(std::stoul(msg.substr(prefix.size())), s.size()) << msg;
     }
   }
-  SUCCEED();
+  EXPECT_GT(accepted, 100);
+  EXPECT_GT(rejected, 10000);
 }

@@ -114,10 +114,13 @@ TEST(ModelFile, EachDamageHasItsOwnError) {
   }
 }
 
-// Random damage to a valid file never crashes the loader.
+// Random damage to a valid file never crashes the loader, and is always caught:
+// a file is accepted exactly when it is byte for byte the good one (every
+// byte is under the CRC-32 or the sizes), with an error naming the source.
 TEST(ModelFile, FuzzDamagedFiles) {
   const std::string good = model_bytes(kHeader);
   unsigned state = 99;
+  int refused = 0;
   for (int trial = 0; trial < 3000; ++trial) {
     std::string b = good;
     state = state * 1103515245u + 12345u;
@@ -129,8 +132,12 @@ TEST(ModelFile, FuzzDamagedFiles) {
     if (trial % 3 == 0) b.resize((state >> 4) % b.size());
     try {
       load_model_bytes(b, "fuzz");
-    } catch (const ModelFileError&) {
+      EXPECT_EQ(b, good) << "trial " << trial << ": a damaged file was accepted";
+    } catch (const ModelFileError& e) {
+      ++refused;
+      EXPECT_NE(b, good) << "trial " << trial << ": the good file was refused: " << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("fuzz: ", 0), 0u) << e.what();
     }
   }
-  SUCCEED();
+  EXPECT_GT(refused, 2900);
 }

@@ -19,8 +19,9 @@ def test_forward_kinematics_matches_dop853_reference(name, request):
         worst_p = max(worst_p, float(np.linalg.norm(p - batch.position[k])))
         worst_t = max(worst_t, tangent_angle(R[:, 2], batch.tangent[k]))
     print(f"{name}: worst tip position error {worst_p:.2e} m, tangent {worst_t:.2e} rad")
-    assert worst_p < 1e-6
-    assert worst_t < 1e-6
+    # docs/design.md and docs/performance.md: below 1e-8 m and 1e-7 rad.
+    assert worst_p < 1e-8
+    assert worst_t < 1e-7
 
 
 def test_closed_form_two_tube_robot_matches_reference(twotube):
@@ -28,8 +29,10 @@ def test_closed_form_two_tube_robot_matches_reference(twotube):
     for q in twotube.random_joints(5, np.random.default_rng(1)):
         p, R = ref.forward_kinematics(q)
         fk = twotube.fk(q)
-        assert np.linalg.norm(p - fk.position) < 1e-6
-        assert tangent_angle(R[:, 2], fk.tangent) < 1e-6
+        # docs/performance.md: below 2e-8 m and 5e-7 rad on twotube (its strongly
+        # coupled 100 mm overlap is the hardest case for the default steps).
+        assert np.linalg.norm(p - fk.position) < 2e-8
+        assert tangent_angle(R[:, 2], fk.tangent) < 5e-7
 
 
 def test_tip_ivp_is_consistent_with_the_boundary_value_solution(dupont):

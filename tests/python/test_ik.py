@@ -104,11 +104,18 @@ def test_error_never_increases_between_iterations(solver, default_fit, dupont):
     assert all(b <= a + 1e-15 for a, b in zip(errors, errors[1:]))
 
 
-def test_time_budget_is_respected_and_reported(default_fit, dupont):
+def test_time_budget_stops_the_solve_and_says_so(default_fit, dupont):
+    """A budget every solve exceeds (1 ps) stops before the first step: status
+    'budget', no iteration, the seed returned. (How long a solve takes is a
+    benchmark figure, benchmarks/bench_ik.py, not asserted here.)"""
+    target = np.array([0.05, 0.05, 0.15]), np.array([1.0, 0.0, 0.0])
     s = IKSettings()
-    s.max_microseconds = 5.0
-    r = IKSolver(default_fit.model, s).solve(np.array([0.05, 0.05, 0.15]), np.array([1, 0, 0]), dupont.home())
-    assert r.status in ("budget", "converged", "unreachable") and r.microseconds < 200
+    s.max_microseconds = 1e-6
+    r = IKSolver(default_fit.model, s).solve(*target, dupont.home())
+    assert r.status == "budget" and r.iterations == 0
+    assert np.array_equal(r.joints, np.clip(dupont.home(), *dupont.joint_limits.T))
+    free = IKSolver(default_fit.model).solve(*target, dupont.home())
+    assert free.iterations > 0 and free.position_error < r.position_error
 
 
 def test_bad_input(solver):

@@ -35,6 +35,7 @@ TOUCH_S, DWELL_S, RETRACT_S = 0.8, 0.5, 0.6
 
 @dataclass
 class Plan:
+    """The scripted operator's master waypoints, and when each bead is touched."""
     times: np.ndarray
     positions: np.ndarray
     tangents: np.ndarray
@@ -42,6 +43,7 @@ class Plan:
 
 
 def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
+    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring); SceneError if a bead cannot be approached."""
     solver = IKSolver(model)
     radius = scene.bead_diameter / 2
     times, pos, tan, touches = [0.0], [], [], []
@@ -87,6 +89,8 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
 
 def run_bead_task(model: Model, scene: Scene, output: Path,
                   progress: Optional[Callable[[float, float], None]] = None, plant=None) -> dict:
+    """Runs the bead task in real time, writes `output` (summary.json, telemetry.csv, master.csv,
+    tip_path.png) and returns the summary. ``progress(t, total)`` is called at 30 Hz."""
     robot = model.robot
     q_start = robot.home()
     plan = plan_visits(scene, model, q_start)
@@ -133,26 +137,30 @@ def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(8, 7))
+    fig = plt.figure(figsize=(9, 8))
     ax = fig.add_subplot(projection="3d")
     sp = tel["slave_position"] * 1e3
-    ax.plot(sp[:, 0], sp[:, 1], sp[:, 2], lw=1.0, color="tab:blue", label="slave tip (exact model)")
+    ax.plot(sp[:, 0], sp[:, 1], sp[:, 2], lw=1.0, color="tab:blue", label="slave tip (exact model of measured joints)")
     mp = plan.positions * 1e3
     ax.plot(mp[:, 0], mp[:, 1], mp[:, 2], ".", ms=3, color="gray", label="master waypoints")
-    for d in scene.dice:
+    for k, d in enumerate(scene.dice):
         c = d.center * 1e3
-        ax.scatter(*c, s=600, color="wheat", edgecolor="k", alpha=0.4)
-        ax.plot([c[0], c[0]], [c[1], c[1]], [c[2], d.post_top * 1e3], color="k", lw=2)
-    for b in scene.beads:
+        ax.scatter(*c, s=600, color="wheat", edgecolor="k", alpha=0.4, label="die (centre)" if k == 0 else None)
+        ax.plot([c[0], c[0]], [c[1], c[1]], [c[2], d.post_top * 1e3], color="k", lw=2,
+                label="post holding the die" if k == 0 else None)
+    for k, b in enumerate(scene.beads):
         c = b.center * 1e3
-        ax.scatter(*c, s=40, color="silver", edgecolor="k")
+        ax.scatter(*c, s=40, color="silver", edgecolor="k", label="bead" if k == 0 else None)
         e = c + 8 * b.normal
-        ax.plot([c[0], e[0]], [c[1], e[1]], [c[2], e[2]], color="tab:red", lw=1)
+        ax.plot([c[0], e[0]], [c[1], e[1]], [c[2], e[2]], color="tab:red", lw=1,
+                label="face normal (8 mm): approach direction" if k == 0 else None)
+    pts = np.vstack([sp, mp, [d.center * 1e3 for d in scene.dice]])
+    ax.set_box_aspect(np.maximum(np.ptp(pts, axis=0), 1.0))  # equal scale on the three axes
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_zlabel("z [mm]")
-    ax.set_title("bead task: tip path among the dice (red: face normals)")
-    ax.legend(loc="upper left")
+    ax.set_title(f"{scene.robot or 'robot'}: bead task, tip path among the dice (equal axes)")
+    ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 
 def run_demo(args: argparse.Namespace) -> int:
+    """``ctrkit demo`` with its parsed options: runs the bead task, prints the table; 0 when all beads pass."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table

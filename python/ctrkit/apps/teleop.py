@@ -119,6 +119,7 @@ class TeleopApp:
 
     # --- actions ----------------------------------------------------------------
     def home(self) -> None:
+        """Joint sliders back to the home configuration (slider mode)."""
         for s, v in zip(self.sliders, self.q_home):
             s.value = float(v)
         self._set_mode("sliders")
@@ -163,9 +164,11 @@ class TeleopApp:
         return tel["slave_position"], tel["slave_tangent"]
 
     def latest_joints(self) -> np.ndarray:
+        """The measured joints of the last telemetry record (home before the first)."""
         return self._last["q_measured"] if self._last is not None else self.q_home
 
     def start(self) -> None:
+        """Starts the loop, the UDP master input (if any) and the display thread."""
         self._last = None
         self.loop.start(self.model.core, self.q_home)
         if self.udp is not None:
@@ -174,6 +177,7 @@ class TeleopApp:
         self._thread.start()
 
     def stop(self) -> None:
+        """Stops everything started, and writes the recording (``record``)."""
         self._stop.set()
         if hasattr(self, "_thread"):
             self._thread.join(timeout=2)
@@ -256,6 +260,7 @@ class TeleopApp:
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
                record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False) -> None:
+    """``ctrkit teleop``: runs the app until Ctrl-C."""
     app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
                     allow_remote=allow_remote)
     app.start()

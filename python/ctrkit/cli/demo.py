@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit demo`` to the command parsers ``sub``."""
     p = sub.add_parser("demo", help="the paper's bead task on the simulated robot, in real time "
                                     "(writes demo-report/)")
     p.add_argument("--robot", default="dupont2010", metavar="ROBOT")
@@ -17,6 +18,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit demo``; returns its exit status (docs/cli.md)."""
     from ..apps.demo import run_demo
 
     return run_demo(args)

@@ -12,6 +12,7 @@ from .common import UsageError, parse_numbers
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit eval`` to the command parsers ``sub``."""
     p = sub.add_parser("eval", help="evaluate a saved model at one joint vector")
     p.add_argument("model", metavar="FILE")
     p.add_argument("--joints", required=True, metavar="V1,V2,...")
@@ -35,6 +36,7 @@ def _model_and_joints(args):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit eval``; returns its exit status (docs/cli.md)."""
     model, q = _model_and_joints(args)
     out = model.evaluate(q)
     p, t = out.position[0], out.tangent[0]

@@ -13,9 +13,11 @@ PAPER = {"position_mean_mm": 0.025, "position_max_mm": 0.1, "angle_mean_deg": 0.
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit fit`` to the command parsers ``sub``."""
     p = sub.add_parser("fit", help="fit, validate and save the real-time model of a robot")
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("-o", "--output", metavar="FILE", help="model file (default: ROBOT_NAME.ctrkmodel)")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="model file (default: ROBOT_NAME.ctrkmodel; with --paper ROBOT_NAME-paper.ctrkmodel)")
     p.add_argument("--grid", type=int, default=40, metavar="N", help="points per dimension (default 40)")
     p.add_argument("--order", metavar="A,B,...",
                    help="orders: the angles alpha_2..n (spline basis), then the translations "
@@ -31,6 +33,11 @@ def add_parser(sub) -> None:
     p.add_argument("--threads", type=int, default=0, metavar="N", help="threads for the data (0: all cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
+
+
+def default_output(robot_name: str, paper: bool) -> Path:
+    """The file name when -o is not given: the paper's model never takes the default model's name."""
+    return Path(f"{robot_name}-paper.ctrkmodel" if paper else f"{robot_name}.ctrkmodel")
 
 
 def _orders(text: str) -> list[int]:
@@ -82,6 +89,7 @@ def _options_from_args(args, robot):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit fit``; returns its exit status (docs/cli.md)."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -90,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
     robot = load_robot(args.robot)
     opts = _options_from_args(args, robot)
-    output = Path(args.output) if args.output else Path(f"{robot.name}.ctrkmodel")
+    output = Path(args.output) if args.output else default_output(robot.name, args.paper)
     err_console = Console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                   TimeElapsedColumn(), console=err_console, transient=True,

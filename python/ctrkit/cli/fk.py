@@ -11,6 +11,7 @@ from .common import UsageError, parse_numbers
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit fk`` to the command parsers ``sub``."""
     p = sub.add_parser("fk", help="forward kinematics of one configuration")
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--joints", required=True, metavar="V1,V2,...",
@@ -35,6 +36,7 @@ def _load(text, what: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit fk``; returns its exit status (docs/cli.md)."""
     from ..robot import load_robot
 
     robot = load_robot(args.robot)

@@ -10,6 +10,7 @@ from .common import UsageError, model_from_arg, parse_numbers
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit ik`` to the command parsers ``sub``."""
     p = sub.add_parser("ik", help="inverse kinematics: joints for a tip position and tangent")
     p.add_argument("model", metavar="MODEL",
                    help="a model file, or a robot (built-in name or YAML): its cached default model, "
@@ -25,6 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit ik``; returns its exit status (docs/cli.md)."""
     import numpy as np
 
     from ..ik import IKSettings, IKSolver

@@ -18,13 +18,14 @@ import argparse
 import importlib
 import sys
 import traceback
+from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 from .._version import __version__
 from ..errors import Error, InputError
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
-COMMANDS = ("robots", "fk", "demo", "fit", "eval", "plot_fit", "ik", "teleop", "replay")
+COMMANDS = ("robots", "fk", "shape", "workspace", "demo", "fit", "eval", "plot_fit", "ik", "teleop", "replay")
 
 # Options whose values may start with '-' (negative numbers): argparse would take
 # "-0.5,0,0" for an option, so such values are glued to their option first.
@@ -45,7 +46,25 @@ def _glue_negative_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
+def cmake_dir() -> Path:
+    """The folder of the installed C++ package's ctrkitConfig.cmake (in the wheel)."""
+    return Path(__file__).resolve().parents[1] / "lib" / "cmake" / "ctrkit"
+
+
+class _PrintCMakeDir(argparse.Action):
+    """``--cmake-dir``: like ``pybind11 --cmakedir``, for -DCMAKE_PREFIX_PATH."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        path = cmake_dir()
+        if not (path / "ctrkitConfig.cmake").is_file():
+            parser.exit(1, f"ctrkit: error: no C++ package in this installation ({path} has no "
+                           "ctrkitConfig.cmake): install ctrkit with pip install .\n")
+        print(path)  # stdout, for $(ctrkit --cmake-dir)
+        parser.exit(0)
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The ``ctrkit`` argument parser with every command of :data:`COMMANDS`."""
     parser = argparse.ArgumentParser(
         prog="ctrkit",
         description="Kinematics and real-time control of concentric tube robots. "
@@ -53,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
         "joint values are SI (rad, m) in the robot's joint order.",
     )
     parser.add_argument("--version", action="version", version=f"ctrkit {__version__}")
+    parser.add_argument("--cmake-dir", action=_PrintCMakeDir, nargs=0,
+                        help="print the folder of the C++ package (ctrkitConfig.cmake) and exit: "
+                             "cmake -DCMAKE_PREFIX_PATH=\"$(ctrkit --cmake-dir)\" finds ctrkit::ctrkit")
     parser.add_argument("--debug", action="store_true",
                         help="on an error, print the Python traceback (also accepted after the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

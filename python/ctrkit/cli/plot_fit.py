@@ -10,10 +10,12 @@ import numpy as np
 
 from .common import UsageError
 
+PAPER_TARGETS = (0.1, 0.06)  # the paper's maximum errors: mm, deg
 MAX_SAMPLES = 100_000  # exact FK of each: about a second per 10 000 on one core
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit plot-fit`` to the command parsers ``sub``."""
     p = sub.add_parser("plot-fit", help="plot a model: the paper's Fig. 6 and error histograms")
     p.add_argument("model", metavar="FILE")
     p.add_argument("-o", "--output", required=True, metavar="PNG")
@@ -24,6 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit plot-fit``; returns its exit status (docs/cli.md)."""
     if not 10 <= args.samples <= MAX_SAMPLES:
         raise UsageError(f"--samples must be in [10, {MAX_SAMPLES}], got {args.samples}")
     import matplotlib
@@ -64,23 +67,27 @@ def run(args: argparse.Namespace) -> int:
     ea = np.degrees(np.arctan2(np.linalg.norm(np.cross(approx.tangent, exact.tangent), axis=1),
                                np.sum(approx.tangent * exact.tangent, axis=1)))
 
-    fig = plt.figure(figsize=(13, 4.4))
+    fig = plt.figure(figsize=(15, 4.8))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
-    ax.plot_surface(A2, A3, surf, cmap="viridis", linewidth=0)
+    surface = ax.plot_surface(A2, A3, surf, cmap="viridis", linewidth=0)
     ax.set_xlabel("alpha_2 [rad]")
     ax.set_ylabel("alpha_3 [rad]")
     ax.set_zlabel("x_1 [mm]")
+    fig.colorbar(surface, ax=ax, shrink=0.6, pad=0.12, label="model tip x_1 [mm]")
     names = ", ".join(f"{robot.joint_names[n + j]} = {v * 1e3:.1f} mm" for j, v in zip(robot.core.free_translations, d))
-    ax.set_title(f"tip x_1 over alpha_2, alpha_3 ({names})", fontsize=9)
-    ax2 = fig.add_subplot(1, 3, 2)
-    ax2.hist(ep, bins=40, color="tab:blue")
-    ax2.set_xlabel("tip position error [mm]")
-    ax2.set_ylabel("configurations")
-    ax2.set_title(f"{args.samples} random joints: mean {ep.mean():.4f}, max {ep.max():.4f} mm", fontsize=9)
-    ax3 = fig.add_subplot(1, 3, 3)
-    ax3.hist(ea, bins=40, color="tab:orange")
-    ax3.set_xlabel("tip tangent error [deg]")
-    ax3.set_title(f"mean {ea.mean():.4f}, max {ea.max():.4f} deg", fontsize=9)
+    ax.set_title(f"model tip x_1 over alpha_2, alpha_3 ({names})", fontsize=9)
+    for k, (err, unit, color, what) in enumerate(((ep, "mm", "tab:blue", "tip position error"),
+                                                   (ea, "deg", "tab:orange", "tip tangent error"))):
+        axh = fig.add_subplot(1, 3, 2 + k)
+        axh.hist(err, bins=40, color=color, label=f"{args.samples} random joint vectors")
+        axh.set_yscale("log")
+        axh.axvline(err.mean(), color="k", ls="--", lw=1, label=f"mean {err.mean():.4f} {unit}")
+        axh.axvline(err.max(), color="k", ls=":", lw=1, label=f"max {err.max():.4f} {unit}")
+        target = PAPER_TARGETS[k]
+        axh.axvline(target, color="tab:red", lw=1, label=f"paper's max {target} {unit}")
+        axh.set_xlabel(f"{what}, model vs exact [{unit}]")
+        axh.set_ylabel("configurations (log scale)")
+        axh.legend(fontsize=8)
     fig.suptitle(f"{robot.name}: model with angle orders {model.angle_orders}, "
                  f"{model.num_coefficients} coefficients per output, vs the exact model")
     fig.tight_layout()

@@ -10,6 +10,7 @@ from .common import UsageError, model_from_arg, parse_numbers
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit replay`` to the command parsers ``sub``."""
     p = sub.add_parser("replay", help="replay a recorded master trajectory (CSV) through the 1 kHz loop")
     p.add_argument("trajectory", metavar="CSV", help="time_s,x,y,z,tx,ty,tz (e.g. a recorded master.csv)")
     p.add_argument("--model", default="dupont2010", metavar="ROBOT|MODEL")
@@ -20,6 +21,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit replay``; returns its exit status (docs/cli.md)."""
     import numpy as np
 
     from ..apps.replay import replay

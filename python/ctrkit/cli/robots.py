@@ -8,12 +8,14 @@ from ..io import json_text
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit robots`` to the command parsers ``sub``."""
     p = sub.add_parser("robots", help="list the built-in robots")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit robots``; returns its exit status (docs/cli.md)."""
     from rich.console import Console
     from rich.table import Table
 

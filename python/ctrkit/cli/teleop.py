@@ -10,6 +10,7 @@ from .common import UsageError, model_from_arg
 
 
 def add_parser(sub) -> None:
+    """Adds ``ctrkit teleop`` to the command parsers ``sub``."""
     p = sub.add_parser("teleop", help="live teleoperation in the browser (viser): virtual master, 1 kHz loop")
     p.add_argument("model", metavar="ROBOT|MODEL", nargs="?", default="dupont2010",
                    help="a model file, or a robot (its cached default model); default dupont2010")
@@ -34,6 +35,7 @@ def _check_udp_address(text: str, allow_remote: bool) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``ctrkit teleop``; returns its exit status (docs/cli.md)."""
     from ..apps.teleop import run_teleop
     from ..io.scene_file import builtin_scene_path, load_scene
 

@@ -20,6 +20,9 @@ __all__ = ["MasterTrajectory", "TrajectoryFileError", "from_csv", "point_to_poin
 
 @dataclass(frozen=True)
 class MasterTrajectory:
+    """A scripted master input: waypoints (times s, positions m, tangents; minimum-jerk
+    between them, or ``linear``) or a sinusoid. Make one with :func:`sinusoid`,
+    :func:`point_to_point` or :func:`from_csv`."""
     times: Optional[np.ndarray] = None
     positions: Optional[np.ndarray] = None
     tangents: Optional[np.ndarray] = None
@@ -28,9 +31,11 @@ class MasterTrajectory:
 
     @property
     def duration(self) -> float:
+        """Seconds from the start to the last sample."""
         return float(self.sinusoid["duration"]) if self.sinusoid else float(self.times[-1])
 
     def apply(self, loop) -> None:
+        """Hands the trajectory to a ``_core.ControlLoop`` before it starts."""
         if self.sinusoid:
             s = self.sinusoid
             loop.set_sinusoid(s["center"], s["tangent"], s["direction"], s["amplitude"], s["frequency"], s["duration"])

@@ -13,6 +13,7 @@ __all__ = ["angle_design", "fourier_1d", "spline_blocks", "spline_operator"]
 
 
 def fourier_1d(x: np.ndarray, q: int) -> np.ndarray:
+    """Columns 1, cos(k x), sin(k x) for k = 1..q: the real Fourier basis of order q."""
     cols = [np.ones_like(x)]
     for k in range(1, q + 1):
         cols += [np.cos(k * x), np.sin(k * x)]

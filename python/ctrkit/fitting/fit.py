@@ -21,6 +21,7 @@ __all__ = ["fit_model"]
 
 
 class Fitter:
+    """The data of one fit (grid, translation bases) and the fits and validations on it."""
     def __init__(self, robot: Robot, options: FitOptions, progress: Optional[Callable[[str, float], None]]):
         self.robot = robot
         self.options = options
@@ -115,11 +116,13 @@ class Fitter:
         return size
 
     def fit(self, orders) -> Model:
+        """The model with these angle orders, fitted on the data."""
         coef = self._fit_spline(orders) if self.options.translation_basis == "spline" else self._fit_fourier(orders)
         return make_model(self.robot, orders, self.bases, coef,
                           {"fitted_coefficients_per_output": self.degrees_of_freedom(orders)})
 
     def validate_midpoints(self, model: Model) -> dict:
+        """Error figures on the grid midpoints (the paper's validation set)."""
         ps, ts, pr, tr = [], [], [], []
         for s in range(len(self.mid)):
             d, alpha, tip = self.mid.get(s)
@@ -132,6 +135,7 @@ class Fitter:
         return tip_errors(np.vstack(ps), np.vstack(ts), np.vstack(pr), np.vstack(tr))
 
     def validate_random(self, model: Model) -> dict:
+        """Error figures on random joints against the exact forward kinematics."""
         q = self.robot.random_joints(self.options.random_samples, np.random.default_rng(self.options.seed))
         exact = self.robot.fk_batch(q)
         if not exact.converged.all():
@@ -142,6 +146,7 @@ class Fitter:
 
 
 def check_fold(fitter: Fitter) -> None:
+    """FitError when det(d alpha / d psi) <= 0 anywhere on the grid (the robot can snap)."""
     for s in range(len(fitter.data)):
         fitter.data.get(s)
     if fitter.data.min_det <= 0.0:

@@ -67,6 +67,7 @@ def translation_nodes(lo: float, hi: float, knots: Sequence[float], count: int) 
 
 
 def unique_nodes(pieces: list[list[float]]) -> np.ndarray:
+    """The nodes of spline pieces, each shared boundary node once."""
     nodes = [pieces[0][0]]
     for p in pieces:
         nodes += p[1:]
@@ -74,6 +75,7 @@ def unique_nodes(pieces: list[list[float]]) -> np.ndarray:
 
 
 def angle_grid(n_angles: int, points: int, midpoints: bool) -> np.ndarray:
+    """A uniform grid over a full turn in each of n_angles angles (or its midpoints)."""
     step = 2 * math.pi / points
     axis = -math.pi + step * np.arange(points) + (0.5 * step if midpoints else 0.0)
     if n_angles == 0:
@@ -102,6 +104,7 @@ class TipData:
         return len(self.combos)
 
     def get(self, index: int):
+        """(translation values, alpha, tip) of slice `index` (solved on first use)."""
         if index in self._cache:
             return self._cache[index]
         combo = self.combos[index]

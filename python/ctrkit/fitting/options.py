@@ -29,6 +29,21 @@ class Targets:
 
 @dataclass
 class FitOptions:
+    """How to fit (all keyword arguments, defaults as shown):
+    ``FitOptions(grid=40, translation_basis="spline", angle_orders=None, ...)``.
+
+    grid: points per angle and nodes per translation (40); translation_basis:
+    "spline" (default) or "fourier" (the paper's); angle_orders: the Fourier
+    orders of alpha_2..alpha_n (None: searched); translation_orders and
+    wavelengths: the fourier basis's orders (2) and wavelengths (twice the range,
+    m); targets: :class:`Targets` (the paper's figures); enforce_targets: refuse a
+    model that misses them (True); coefficient_budget: per output, for the search
+    (60000); search_margin: the search aims at this fraction of the targets (0.8);
+    random_samples: random joints of the validation (1000); seed: their seed
+    (2010); threads: for the data (0: all cores); integration:
+    ``ctrkit.IntegrationSettings`` of the tip solves (None: defaults).
+    """
+
     grid: int = 40  #: points per angle and nodes per translation
     translation_basis: str = "spline"  #: "spline" or "fourier"
     angle_orders: Optional[Sequence[int]] = None  #: None: searched
@@ -46,6 +61,8 @@ class FitOptions:
 
 @dataclass
 class FitResult:
+    """What :func:`~ctrkit.fitting.fit_model` returns: the model and its validation."""
+
     model: Model
     midpoint: dict
     random: dict

@@ -63,6 +63,15 @@ def _json_unsafe(v):
     return v
 
 
+_FILE_MODE = 0o666  # as open() would create it: 0644 under the usual umask 022
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_model_file(path: Union[str, Path], header: dict, coefficients: np.ndarray) -> Path:
     """Writes header and coefficients atomically; returns the path."""
     path = Path(path)
@@ -77,6 +86,7 @@ def write_model_file(path: Union[str, Path], header: dict, coefficients: np.ndar
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:
+        os.fchmod(fd, _FILE_MODE & ~_umask())  # mkstemp makes 0600: models are for the lab to read
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

@@ -2,7 +2,7 @@
 dodecahedral dice on posts with 2 mm beads set in their faces, touched with the
 tip along each face's normal.
 
-Scene files (YAML, SI units; see docs/scene-format.md):
+Scene files (YAML, SI units; see docs/scene-format.md)::
 
     name: beads
     robot: dupont2010          # the robot the scene was laid out for
@@ -44,6 +44,7 @@ def dodecahedron_normals() -> np.ndarray:
 
 @dataclass(frozen=True)
 class Bead:
+    """A bead on a die's face: centre (m) and outward face normal."""
     die: int
     face: int
     center: np.ndarray  #: bead centre, m (on the face)
@@ -56,6 +57,7 @@ class Bead:
 
 @dataclass(frozen=True)
 class Die:
+    """A dodecahedral die: centre (m), inradius (m), rotation, post top (m), faces with beads."""
     center: np.ndarray
     inradius: float
     rotation: np.ndarray
@@ -63,11 +65,13 @@ class Die:
     faces: tuple
 
     def normals(self) -> np.ndarray:
+        """The 12 outward face normals in the base frame."""
         return dodecahedron_normals() @ self.rotation.T
 
 
 @dataclass(frozen=True)
 class Scene:
+    """A bead scene (docs/scene-format.md): the dice and their beads."""
     name: str
     robot: str
     bead_diameter: float
@@ -75,6 +79,7 @@ class Scene:
 
     @property
     def beads(self) -> list[Bead]:
+        """Every bead, die by die, in face order."""
         out = []
         for k, d in enumerate(self.dice):
             n = d.normals()
@@ -83,6 +88,7 @@ class Scene:
         return out
 
     def to_yaml(self) -> str:
+        """The scene as scene-file YAML text."""
         data = {"name": self.name, "robot": self.robot, "bead_diameter": self.bead_diameter,
                 "dice": [{"center": [float(v) for v in d.center], "inradius": float(d.inradius),
                           "rotation": [[float(v) for v in row] for row in d.rotation],

@@ -19,6 +19,7 @@ _FEEDBACK = struct.Struct("<IBBHIIQ3d3dI8x")  # ... then the CRC
 
 
 def encode_pose(sequence: int, position, tangent, timestamp_ns: int = 0, clutch: bool = False) -> bytes:
+    """A pose packet (docs/teleop-protocol.md): position m, tangent, with its CRC-32."""
     body = _POSE.pack(MAGIC, VERSION, POSE, 0, sequence & 0xFFFFFFFF, 1 if clutch else 0, timestamp_ns,
                       *map(float, position), *map(float, tangent))
     return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)

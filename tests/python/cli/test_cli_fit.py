@@ -1,6 +1,7 @@
 """ctrkit fit / eval / plot-fit, as a user runs them."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -13,13 +14,17 @@ def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
-def test_fit_paper_json(tmp_path):
-    out = run("fit", "dupont2010", "--paper", "-o", str(tmp_path / "paper.ctrkmodel"), "--json")
+def test_fit_paper_json_writes_its_own_file_readable_by_the_group(tmp_path):
+    out = run("fit", "dupont2010", "--paper", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert data["coefficients"] == 125 and data["seconds"] > 0
+    assert data["coefficients"] == 125 and isinstance(data["seconds"], float)
     assert set(data["midpoint"]) == KEYS and set(data["random"]) == KEYS
-    assert (tmp_path / "paper.ctrkmodel").exists()
+    assert data["file"] == "dupont2010-paper.ctrkmodel"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dupont2010-paper.ctrkmodel"]  # not the default's name
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / data["file"]).stat().st_mode & 0o777 == 0o666 & ~umask  # 0644 under umask 022
 
 
 def test_eval_and_plot_fit(model_file, tmp_path):

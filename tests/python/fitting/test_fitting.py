@@ -34,8 +34,17 @@ def test_paper_model_has_125_coefficients_and_reports_its_errors(dupont):
                                        translation_orders=[2], enforce_targets=False))
     assert res.model.num_coefficients == 125
     print("paper model:", res.midpoint, res.random)
-    # As the issue expects: tenths of a millimetre, far from the paper's figures.
-    assert 0.1 < res.midpoint["position_mean_mm"] < 1.0
+    # The figures docs/performance.md states (to its printed digits): tenths of a
+    # millimetre, far from the paper's 0.025 mm.
+    mid, rnd = res.midpoint, res.random
+    assert (mid["position_mean_mm"], mid["position_max_mm"]) == (pytest.approx(0.331, abs=5e-4),
+                                                                 pytest.approx(0.776, abs=5e-4))
+    assert (mid["angle_mean_deg"], mid["angle_max_deg"]) == (pytest.approx(0.860, abs=5e-4),
+                                                             pytest.approx(2.925, abs=5e-4))
+    assert (rnd["position_mean_mm"], rnd["position_max_mm"]) == (pytest.approx(0.341, abs=5e-4),
+                                                                 pytest.approx(0.754, abs=5e-4))
+    assert (rnd["angle_mean_deg"], rnd["angle_max_deg"]) == (pytest.approx(0.888, abs=5e-4),
+                                                             pytest.approx(2.901, abs=5e-4))
     assert not PAPER.met(res.midpoint)
     assert res.midpoint["samples"] == 40 * 40 * 39
 

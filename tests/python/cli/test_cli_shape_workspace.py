@@ -1,0 +1,72 @@
+"""ctrkit shape and ctrkit workspace, as a user runs them."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+Q = "0,1,2,0.01,-0.05"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True)
+
+
+def test_shape_json_matches_the_api_and_ends_at_the_fk_tip(dupont):
+    out = run("shape", "dupont2010", "--joints", Q, "--num", "50", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == {"robot", "joints", "converged", "s", "position", "rotation", "tubes"}
+    assert data["joints"] == {"theta1": 0.0, "theta2": 1.0, "theta3": 2.0, "l1": 0.01, "l3": -0.05}
+    assert len(data["s"]) == 50 and data["s"][0] == 0.0
+    shape = dupont.shape([0, 1, 2, 0.01, -0.05], num=50)
+    assert np.array_equal(np.array(data["position"]), shape.position)
+    assert np.linalg.norm(shape.position[-1] - dupont.fk([0, 1, 2, 0.01, -0.05]).position) < 1e-9
+    assert [t["name"] for t in data["tubes"]] == dupont.tube_names
+    inner = data["tubes"][2]
+    assert inner["present"][-1] is True  # the innermost tube reaches the tip
+    assert all((th is None) == (not p) for th, p in zip(inner["theta"], inner["present"]))
+
+
+def test_shape_csv_has_units_in_its_columns(tmp_path, dupont):
+    path = tmp_path / "shape.csv"
+    out = run("shape", "dupont2010", "--joints", Q, "--num", "20", "-o", str(path))
+    assert out.returncode == 0, out.stderr
+    assert f"wrote {path}" in out.stdout
+    rows = list(csv.reader(path.open()))
+    assert rows[0][:4] == ["s_m", "x_m", "y_m", "z_m"] and rows[0][4:13] == [f"r{i}{j}" for i in "123" for j in "123"]
+    assert rows[0][13:] == [c for n in dupont.tube_names for c in (f"{n}_present", f"{n}_theta_rad")]
+    assert len(rows) == 21
+    r = np.array([float(v) for v in rows[-1][4:13]]).reshape(3, 3)
+    assert np.allclose(r @ r.T, np.eye(3), atol=1e-9)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--num", "1"], "--num must be in [2, 100000], got 1"),
+    (["--num", "99999999999"], "--num must be in [2, 100000], got 99999999999"),
+    (["-o", "shape.txt"], "-o shape.txt: the file name must end in .csv or .json"),
+])
+def test_shape_refuses_bad_options(args, message):
+    out = run("shape", "dupont2010", "--joints", Q, *args)
+    assert out.returncode == 2 and out.stderr.strip() == f"ctrkit: error: {message}"
+
+
+def test_workspace_png_and_json(tmp_path):
+    png = tmp_path / "ws.png"
+    out = run("workspace", "dupont2010", "--samples", "300", "-o", str(png), "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["samples"] == 300 and data["converged"] == 300
+    assert data["colour"] in ("stability", "det_dalpha_dpsi")
+    assert data["unstable"] == 0 and data["stable_fraction"] == 1.0  # dupont2010 cannot snap
+    assert all(lo < hi for lo, hi in zip(data["min_mm"], data["max_mm"]))
+    assert png.stat().st_size > 20000
+
+
+def test_workspace_needs_an_output():
+    out = run("workspace", "dupont2010")
+    assert out.returncode == 2 and out.stderr.strip() == "ctrkit: error: give -o FILE.png, --json, or both"
+

@@ -89,9 +89,11 @@ class LoadedFKResult(FKResult):
 
     @property
     def stable(self) -> Optional[bool]:
+        """True when the stability measure is > 0 (None when it was not asked for)."""
         return None if self.stability is None else bool(self.stability > 0.0)
 
     def to_json(self) -> dict:
+        """JSON-ready dict: the unloaded keys plus force, moment, load_levels, base_moment (and stability)."""
         out = super().to_json()
         out["force"] = [float(v) for v in self.force]
         out["moment"] = [float(v) for v in self.moment]
@@ -126,6 +128,7 @@ class LoadedFKBatch:
 
     @property
     def tangent(self) -> np.ndarray:
+        """(N, 3) unit tip tangents (the rotations' third columns)."""
         return self.rotation[:, :, 2].copy()
 
 

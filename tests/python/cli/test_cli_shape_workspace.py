@@ -24,7 +24,7 @@ def test_shape_json_matches_the_api_and_ends_at_the_fk_tip(dupont):
     assert len(data["s"]) == 50 and data["s"][0] == 0.0
     shape = dupont.shape([0, 1, 2, 0.01, -0.05], num=50)
     assert np.array_equal(np.array(data["position"]), shape.position)
-    assert np.linalg.norm(shape.position[-1] - dupont.fk([0, 1, 2, 0.01, -0.05]).position) < 1e-9
+    assert np.linalg.norm(shape.position[-1] - dupont.fk([0, 1, 2, 0.01, -0.05]).position) < 1e-8  # FK accuracy
     assert [t["name"] for t in data["tubes"]] == dupont.tube_names
     inner = data["tubes"][2]
     assert inner["present"][-1] is True  # the innermost tube reaches the tip

@@ -47,23 +47,31 @@ TEST(Mailbox, EmptyThenTheNewestValue) {
 // this test hung in the reader.
 TEST(Mailbox, TwoWritersNeverTearNorHangTheReader) {
   Mailbox<Payload> m;
-  constexpr long long kWrites = 200000;
+  // Each writer stores at least kWrites values, and keeps storing until the
+  // reader has read kReads times: on a loaded machine the reader may get no
+  // time slice while the writers' first kWrites stores run, and a test that
+  // then checks nothing would prove nothing. kMaxWrites bounds the test if the
+  // reader were starved (then the reads check fails instead of hanging).
+  constexpr long long kWrites = 200000, kReads = 20000, kMaxWrites = 100 * kWrites;
   std::atomic<bool> go{false};
   std::atomic<int> done{0};
+  std::atomic<long long> reads{0}, written{0};
   auto writer = [&](long long base) {
     while (!go.load()) {
     }
-    for (long long k = 1; k <= kWrites; ++k) m.store(make(base + k));
+    long long k = 1;
+    for (; k <= kWrites || (reads.load(std::memory_order_relaxed) < kReads && k <= kMaxWrites); ++k) m.store(make(base + k));
+    written.fetch_add(k - 1);
     done.fetch_add(1);
   };
   std::thread w1(writer, 0), w2(writer, 1000000000LL);
-  long long reads = 0, busy = 0, torn = 0;
+  long long busy = 0, torn = 0;
   go.store(true);
   while (done.load() < 2) {
     Payload p;
     const auto r = m.try_load(p, 4);
     if (r == Mailbox<Payload>::Read::kOk) {
-      ++reads;
+      reads.fetch_add(1, std::memory_order_relaxed);
       if (!whole(p)) ++torn;
     } else if (r == Mailbox<Payload>::Read::kBusy) {
       ++busy;
@@ -74,9 +82,9 @@ TEST(Mailbox, TwoWritersNeverTearNorHangTheReader) {
   Payload last;
   ASSERT_EQ(m.try_load(last, 1), Mailbox<Payload>::Read::kOk);  // even sequence: nobody left it odd
   EXPECT_TRUE(whole(last));
-  EXPECT_TRUE(last.stamp == kWrites || last.stamp == 1000000000LL + kWrites);
-  EXPECT_EQ(m.stores(), static_cast<std::uint64_t>(2 * kWrites));
+  EXPECT_TRUE((last.stamp >= kWrites && last.stamp < 1000000000LL) || last.stamp >= 1000000000LL + kWrites);
+  EXPECT_EQ(m.stores(), static_cast<std::uint64_t>(written.load()));
   EXPECT_EQ(torn, 0);
-  EXPECT_GT(reads, 0);
-  std::printf("reads %lld, busy %lld (bounded retries gave up), torn %lld\n", reads, busy, torn);
+  EXPECT_GE(reads.load(), kReads);
+  std::printf("reads %lld, busy %lld (bounded retries gave up), torn %lld\n", reads.load(), busy, torn);
 }

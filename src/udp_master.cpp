@@ -6,7 +6,10 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <time.h>
+
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -14,8 +17,27 @@
 
 namespace ctrkit {
 
-UdpMaster::UdpMaster(ControlLoop& loop, const std::string& address, int port, bool allow_remote)
-    : loop_(loop) {
+SessionFilter::Verdict SessionFilter::check(std::uint32_t session, std::uint32_t sequence, double now) {
+  const bool silent = now - last_time_ > timeout_s_;
+  if (session_ == 0 || (session != session_ && silent)) {
+    session_ = session;
+    last_sequence_ = sequence;
+    last_time_ = now;
+    return Verdict::kAdopt;
+  }
+  if (session != session_) return Verdict::kForeign;
+  const std::uint32_t step = sequence - last_sequence_;  // modulo 2^32
+  if (!silent && (step == 0 || step >= kWindow)) return Verdict::kStale;
+  last_sequence_ = sequence;
+  last_time_ = now;
+  return Verdict::kAccept;
+}
+
+UdpMaster::UdpMaster(ControlLoop& loop, const std::string& address, int port, bool allow_remote,
+                     double session_timeout_s)
+    : loop_(loop), sessions_filter_(session_timeout_s) {
+  if (!(session_timeout_s > 0) || !std::isfinite(session_timeout_s))
+    throw std::invalid_argument("session timeout must be finite and > 0 s");
   in_addr addr{};
   if (inet_pton(AF_INET, address.c_str(), &addr) != 1)
     throw std::invalid_argument("not an IPv4 address: '" + address + "'");
@@ -48,7 +70,7 @@ UdpMaster::~UdpMaster() {
 void UdpMaster::start() {
   if (thread_.joinable()) return;
   stop_.store(false);
-  have_sequence_ = false;
+  sessions_filter_.reset();
   thread_ = std::thread([this] { run(); });
 }
 
@@ -66,6 +88,8 @@ UdpMasterStats UdpMaster::stats() const {
   s.stale = stale_.load();
   s.not_finite = not_finite_.load();
   s.clutched = clutched_.load();
+  s.foreign_session = foreign_.load();
+  s.sessions = sessions_.load();
   s.feedback_sent = sent_.load();
   return s;
 }
@@ -87,13 +111,15 @@ void UdpMaster::run() {
       case teleop::DecodeResult::kNotFinite: not_finite_.fetch_add(1); continue;
       default: malformed_.fetch_add(1); continue;
     }
-    // Sequence numbers must increase (wrap-around aware): late and reordered packets are dropped.
-    if (have_sequence_ && static_cast<std::int32_t>(pose.sequence - last_sequence_) <= 0) {
-      stale_.fetch_add(1);
-      continue;
+    // One session at a time; within it, increasing sequence numbers (wrap-around aware).
+    timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    switch (sessions_filter_.check(pose.session, pose.sequence, ts.tv_sec + 1e-9 * ts.tv_nsec)) {
+      case SessionFilter::Verdict::kAccept: break;
+      case SessionFilter::Verdict::kAdopt: sessions_.fetch_add(1); break;
+      case SessionFilter::Verdict::kStale: stale_.fetch_add(1); continue;
+      case SessionFilter::Verdict::kForeign: foreign_.fetch_add(1); continue;
     }
-    have_sequence_ = true;
-    last_sequence_ = pose.sequence;
     if (pose.flags & 1u) {
       clutched_.fetch_add(1);  // clutch: no command; the loop's watchdog holds the robot
     } else {
@@ -101,6 +127,7 @@ void UdpMaster::run() {
       accepted_.fetch_add(1);
     }
     teleop::FeedbackPacket fb;
+    fb.session = pose.session;
     fb.sequence = pose.sequence;
     fb.timestamp_ns = pose.timestamp_ns;
     loop_.feedback(fb.force, fb.slave_position, fb.status);

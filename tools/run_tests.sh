@@ -63,6 +63,7 @@ cmake -S . -B build/tests -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Re
   -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
 cmake --build build/tests --parallel "$jobs"
 ctest --test-dir build/tests --output-on-failure --parallel "$jobs"
+tools/run_sanitizers.sh
 
 # (The sanitizer builds, tools/run_sanitizers.sh, are called from here.)
 

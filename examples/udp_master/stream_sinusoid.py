@@ -13,13 +13,16 @@ import math
 import socket
 import time
 
-from ctrkit.protocol.teleop import FEEDBACK_SIZE, decode_feedback, encode_pose
+from ctrkit.protocol.teleop import FEEDBACK_SIZE, decode_feedback, encode_pose, new_session
 
 
 def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, host="127.0.0.1",
-           direction=(1.0, 0.0, 0.0), corrupt=None):
+           direction=(1.0, 0.0, 0.0), corrupt=None, session=None):
     """Sends one pose packet per millisecond; returns (sent, feedback packets read, max force).
-    `corrupt(k, packet)` may return a list of datagrams to send instead (for tests)."""
+    `corrupt(k, packet)` may return a list of datagrams to send instead (for tests).
+    A new random session per call (a master restarting), unless `session` is given.
+    Feedback of another session (not ours) is ignored."""
+    session = session or new_session()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setblocking(False)
     start = time.perf_counter()
@@ -32,7 +35,7 @@ def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, 
             break
         s = amplitude * math.sin(2 * math.pi * frequency * now)
         p = [c + s * d for c, d in zip(center, direction)]
-        packet = encode_pose(k + 1, p, tangent, int(now * 1e9))
+        packet = encode_pose(k + 1, p, tangent, int(now * 1e9), session=session)
         for datagram in (corrupt(k, packet) if corrupt else [packet]):
             sock.sendto(datagram, (host, port))
             sent += 1
@@ -44,6 +47,8 @@ def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, 
                 break
             if len(data) == FEEDBACK_SIZE:
                 fb = decode_feedback(data)
+                if fb["session"] != session:
+                    continue
                 answers += 1
                 max_force = max(max_force, math.sqrt(sum(f * f for f in fb["force"])))
         next_time = start + k * 1e-3  # 1 kHz, on absolute deadlines

@@ -5,6 +5,11 @@
 //
 //   PosePacket     master -> slave, 80 bytes: the master tip pose
 //   FeedbackPacket slave -> master, 88 bytes: force feedback and the slave tip
+//
+// Sessions: a master picks a random non-zero session id at each start. The
+// slave follows one session at a time; another session is taken only once the
+// followed one has been silent for the session timeout (a restarted master
+// reconnects that way, a stranger cannot cut in while the master streams).
 #pragma once
 
 #include <cmath>
@@ -16,7 +21,7 @@
 namespace ctrkit::teleop {
 
 inline constexpr std::uint32_t kMagic = 0x50525443u;  // "CTRP" in little-endian bytes
-inline constexpr std::uint8_t kVersion = 1;
+inline constexpr std::uint8_t kVersion = 2;  // 2: sessions
 inline constexpr std::uint8_t kTypePose = 1;
 inline constexpr std::uint8_t kTypeFeedback = 2;
 inline constexpr std::size_t kPoseSize = 80;
@@ -25,7 +30,8 @@ inline constexpr std::size_t kFeedbackSize = 88;
 using ctrkit::packet_crc32;  // CRC-32 (IEEE 802.3, as zlib), packet_crc32.hpp
 
 struct PosePacket {
-  std::uint32_t sequence = 0;     ///< increases by at least 1 per packet
+  std::uint32_t session = 0;      ///< the master's random non-zero id, new at each master start
+  std::uint32_t sequence = 0;     ///< increases by at least 1 per packet of the session
   std::uint32_t flags = 0;        ///< bit 0: clutch pressed (the slave holds)
   std::uint64_t timestamp_ns = 0; ///< the sender's monotonic clock
   double position[3] = {};        ///< m, slave base frame
@@ -33,6 +39,7 @@ struct PosePacket {
 };
 
 struct FeedbackPacket {
+  std::uint32_t session = 0;       ///< of the pose packet this answers
   std::uint32_t sequence = 0;      ///< of the pose packet this answers
   std::uint32_t status = 0;        ///< the loop's safety flags of the last cycle
   std::uint64_t timestamp_ns = 0;  ///< echoed from that pose packet
@@ -41,7 +48,7 @@ struct FeedbackPacket {
   std::uint32_t cycles = 0;        ///< loop cycles so far (low 32 bits)
 };
 
-enum class DecodeResult { kOk, kWrongSize, kBadMagic, kBadVersion, kBadType, kBadChecksum, kNotFinite };
+enum class DecodeResult { kOk, kWrongSize, kBadMagic, kBadVersion, kBadType, kBadChecksum, kNotFinite, kNoSession };
 
 namespace detail {
 inline void put32(unsigned char* p, std::uint32_t v) { std::memcpy(p, &v, 4); }
@@ -79,7 +86,8 @@ inline DecodeResult check(const unsigned char* p, std::size_t n, std::size_t siz
 }  // namespace detail
 
 // Layout: [0] magic, [4] version, [5] type, [6] reserved (2), [8] sequence,
-// [12] flags/status, [16] timestamp, [24..] doubles, [size-4] CRC-32.
+// [12] flags/status, [16] timestamp, [24..] doubles; pose: [72] session;
+// feedback: [72] cycles, [76] session; [size-4] CRC-32.
 inline void encode(const PosePacket& m, unsigned char out[kPoseSize]) {
   std::memset(out, 0, kPoseSize);
   detail::header(out, kTypePose);
@@ -90,12 +98,15 @@ inline void encode(const PosePacket& m, unsigned char out[kPoseSize]) {
     detail::putf(out + 24 + 8 * k, m.position[k]);
     detail::putf(out + 48 + 8 * k, m.tangent[k]);
   }
+  detail::put32(out + 72, m.session);
   detail::put32(out + kPoseSize - 4, packet_crc32(out, kPoseSize - 4));
 }
 
 inline DecodeResult decode(const unsigned char* p, std::size_t n, PosePacket& m) {
   const DecodeResult r = detail::check(p, n, kPoseSize, kTypePose);
   if (r != DecodeResult::kOk) return r;
+  m.session = detail::get32(p + 72);
+  if (m.session == 0) return DecodeResult::kNoSession;
   m.sequence = detail::get32(p + 8);
   m.flags = detail::get32(p + 12);
   m.timestamp_ns = detail::get64(p + 16);
@@ -118,6 +129,7 @@ inline void encode(const FeedbackPacket& f, unsigned char out[kFeedbackSize]) {
     detail::putf(out + 48 + 8 * k, f.slave_position[k]);
   }
   detail::put32(out + 72, f.cycles);
+  detail::put32(out + 76, f.session);
   detail::put32(out + kFeedbackSize - 4, packet_crc32(out, kFeedbackSize - 4));
 }
 
@@ -132,6 +144,7 @@ inline DecodeResult decode(const unsigned char* p, std::size_t n, FeedbackPacket
     f.slave_position[k] = detail::getf(p + 48 + 8 * k);
   }
   f.cycles = detail::get32(p + 72);
+  f.session = detail::get32(p + 76);
   return DecodeResult::kOk;
 }
 

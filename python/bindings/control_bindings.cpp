@@ -257,8 +257,9 @@ void bind_control(nb::module_& m) {
       .def_prop_ro("time", &ControlLoop::time);
 
   nb::class_<UdpMaster>(m, "UdpMaster")
-      .def(nb::init<ControlLoop&, const std::string&, int, bool>(), nb::arg("loop"), nb::arg("address") = "127.0.0.1",
-           nb::arg("port") = 0, nb::arg("allow_remote") = false, nb::keep_alive<1, 2>())
+      .def(nb::init<ControlLoop&, const std::string&, int, bool, double>(), nb::arg("loop"),
+           nb::arg("address") = "127.0.0.1", nb::arg("port") = 0, nb::arg("allow_remote") = false,
+           nb::arg("session_timeout_s") = 0.2, nb::keep_alive<1, 2>())
       .def_prop_ro("port", &UdpMaster::port)
       .def("start", &UdpMaster::start)
       .def("stop", [](UdpMaster& u) {
@@ -275,6 +276,8 @@ void bind_control(nb::module_& m) {
         d["stale"] = s.stale;
         d["not_finite"] = s.not_finite;
         d["clutched"] = s.clutched;
+        d["foreign_session"] = s.foreign_session;
+        d["sessions"] = s.sessions;
         d["feedback_sent"] = s.feedback_sent;
         return d;
       });

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -12,6 +13,7 @@ using namespace ctrkit::teleop;
 
 TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   PosePacket p;
+  p.session = 0xC0FFEEu;
   p.sequence = 42;
   p.flags = 1;
   p.timestamp_ns = 123456789012345ull;
@@ -21,6 +23,7 @@ TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   encode(p, buf);
   PosePacket q;
   ASSERT_EQ(decode(buf, kPoseSize, q), DecodeResult::kOk);
+  EXPECT_EQ(q.session, 0xC0FFEEu);
   EXPECT_EQ(q.sequence, 42u);
   EXPECT_EQ(q.flags, 1u);
   EXPECT_EQ(q.timestamp_ns, p.timestamp_ns);
@@ -28,6 +31,7 @@ TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   EXPECT_EQ(q.tangent[2], -1.0);
   EXPECT_EQ(packet_crc32(buf, kPoseSize - 4), ctrkit::crc32(buf, kPoseSize - 4));
   FeedbackPacket f;
+  f.session = 9;
   f.force[1] = 2.5;
   f.cycles = 7;
   unsigned char fb[kFeedbackSize];
@@ -36,10 +40,16 @@ TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   ASSERT_EQ(decode(fb, kFeedbackSize, g), DecodeResult::kOk);
   EXPECT_EQ(g.force[1], 2.5);
   EXPECT_EQ(g.cycles, 7u);
+  EXPECT_EQ(g.session, 9u);
 }
 
 TEST(TeleopProtocol, EachBadPacketHasItsReason) {
   PosePacket p;
+  unsigned char none[kPoseSize];
+  encode(p, none);
+  PosePacket r;
+  EXPECT_EQ(decode(none, kPoseSize, r), DecodeResult::kNoSession);  // session 0 is not a session
+  p.session = 1;
   unsigned char buf[kPoseSize];
   encode(p, buf);
   PosePacket q;
@@ -68,6 +78,7 @@ TEST(TeleopProtocol, EachBadPacketHasItsReason) {
 TEST(TeleopProtocol, FuzzDecoder) {
   std::mt19937_64 rng(1);
   PosePacket p;
+  p.session = 1;
   p.position[0] = 0.02;
   unsigned char good[kPoseSize];
   encode(p, good);

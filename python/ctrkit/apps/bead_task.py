@@ -88,14 +88,16 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
 
 
 def run_bead_task(model: Model, scene: Scene, output: Path,
-                  progress: Optional[Callable[[float, float], None]] = None, plant=None) -> dict:
+                  progress: Optional[Callable[[float, float], None]] = None, plant=None, actuator_port=None,
+                  on_waiting=None) -> dict:
     """Runs the bead task in real time, writes `output` (summary.json, telemetry.csv, master.csv,
-    tip_path.png) and returns the summary. ``progress(t, total)`` is called at 30 Hz."""
+    tip_path.png) and returns the summary. ``progress(t, total)`` is called at 30 Hz. With
+    `actuator_port` the loop drives an external actuator driver (see control.run_scripted)."""
     robot = model.robot
     q_start = robot.home()
     plan = plan_visits(scene, model, q_start)
     loop, tel = run_scripted(model, MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, plant,
-                             progress)
+                             progress, actuator_port=actuator_port, on_waiting=on_waiting)
 
     beads = []
     for k, start, end, p_touch, t_touch in plan.touches:

@@ -1,4 +1,5 @@
-"""``ctrkit demo``: the paper's bead task, on the simulated robot, in real time.
+"""``ctrkit demo``: the paper's bead task in real time, on the simulated robot or on an
+external actuator driver (``--plant external``).
 
 Loads (or fits once and caches) the real-time model, lays the built-in bead
 scene, runs the 1 kHz loop while a scripted operator touches the nine beads,
@@ -45,7 +46,14 @@ def run_demo(args: argparse.Namespace) -> int:
         def report(t, total):
             progress.update(task, completed=t, total=total)
 
-        summary = run_bead_task(model, scene, out, report, load_plant(args.plant))
+        external = args.plant == "external"
+
+        def waiting(port):
+            console.print(f"waiting for the actuator driver on 127.0.0.1:{port} (docs/actuator-protocol.md; e.g. "
+                          f"python examples/actuator_driver/emulate_motors.py --port {port})")
+
+        summary = run_bead_task(model, scene, out, report, load_plant(None if external else args.plant),
+                                actuator_port=args.actuator_port if external else None, on_waiting=waiting)
 
     table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, errors on the exact model)")
     for col in ("bead", "die", "position error mm", "tangent error deg", "time s"):

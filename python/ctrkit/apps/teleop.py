@@ -3,15 +3,23 @@
 The 1 kHz loop runs in C++; this module only reads its telemetry and feedback
 at display rate (30 Hz) and sends master commands: the pose of a draggable
 transform gizmo (the virtual master), or the model tip of the joint sliders.
-The page shows the tubes at their real diameters, the tip frame, the bead
-scene, the master target and live readouts.
+The page shows the tubes (their diameters exaggerated DIAMETER_SCALE times, one
+saturated colour each), the base, a 1 cm grid, the tip frame, the bead scene,
+the master target, live readouts and every safety flag the loop raises.
+
+Only a page of the viewer's own origin that knows the run's secret token may
+connect (web_guard.py); slider values are clamped to the joint limits and
+non-finite ones refused. ``--record`` streams the session to disk as it runs
+(flushed each display period, complete after SIGTERM).
 """
 
 from __future__ import annotations
 
+import csv
 import math
 import threading
 import time
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -20,26 +28,12 @@ from .. import _core
 from ..io.plant_file import load_plant
 from ..io.scene_file import Scene
 from ..model import Model
+from .web_guard import WebGuard, guarded
 
-TUBE_COLORS = [(70, 110, 200), (220, 140, 40), (60, 170, 90), (190, 60, 160), (120, 120, 120)]
-
-
-def _wxyz_from_tangent(t: np.ndarray) -> tuple:
-    """A quaternion (w, x, y, z) turning +z onto t."""
-    t = t / np.linalg.norm(t)
-    z = np.array([0.0, 0.0, 1.0])
-    axis = np.cross(z, t)
-    s = np.linalg.norm(axis)
-    angle = math.atan2(s, float(z @ t))
-    if s < 1e-12:
-        return (1.0, 0.0, 0.0, 0.0) if t[2] > 0 else (0.0, 1.0, 0.0, 0.0)
-    axis /= s
-    return (math.cos(angle / 2), *(axis * math.sin(angle / 2)))
-
-
-def _tangent_from_wxyz(wxyz) -> np.ndarray:
-    w, x, y, z = wxyz
-    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+# Saturated, distinguishable colours, tube 1 (outermost) first.
+TUBE_COLORS = [(0, 114, 230), (230, 60, 30), (20, 170, 60), (200, 30, 200), (240, 170, 0), (0, 190, 200)]
+DIAMETER_SCALE = 3.0  # the tubes are drawn at 3x their outer diameter so that a 1 mm tube is visible
+GRID_CELL_M = 0.01    # 1 cm grid cells
 
 
 class TeleopApp:
@@ -47,34 +41,75 @@ class TeleopApp:
 
     def __init__(self, model: Model, scene: Optional[Scene] = None, port: int = 8080, udp_port: Optional[int] = None,
                  host: str = "127.0.0.1", record: Optional[str] = None, udp_address: str = "127.0.0.1",
-                 allow_remote: bool = False):
+                 allow_remote: bool = False, token: Optional[str] = None):
         import viser
 
         self.model = model
         self.robot = model.robot
         self.scene = scene
         self.loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+        # An address or port it cannot listen on: RuntimeError "cannot bind ..." (cli/teleop.py: one line).
         self.udp = (_core.UdpMaster(self.loop, udp_address, udp_port, allow_remote)
                     if udp_port is not None else None)
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.guard = WebGuard(token)
+        with guarded(self.guard):
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.port = self.server.get_port()
+        self.url = self.guard.url(self.port)
         self.q_home = self.robot.home()
         self.mode = "gizmo"  # gizmo, sliders, hold, clutch
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self.display_rate = 30.0
         self.updates = 0
+        self.display_errors = 0
+        self.refused_values = 0
         self.record = record
-        self._recorded: list = []
+        self._recorder = None
+        self._last = None
         self._build()
 
     # --- scene and widgets ----------------------------------------------------
+    def _joint_units(self, j: int):
+        """(label unit, display scale): rotations in degrees, translations in millimetres."""
+        return ("deg", 180.0 / math.pi) if j < self.robot.num_tubes else ("mm", 1000.0)
+
     def _build(self) -> None:
+        # The panel first, so that it is drawn at once; the scene follows.
+        gui = self.server.gui
+        with gui.add_folder("Teleoperation"):
+            self.status = gui.add_markdown(
+                f"**{self.robot.name}**: loop starting; drag the gizmo (the virtual master) or move the sliders.  \n"
+                f"Tubes drawn at {DIAMETER_SCALE:g}x their diameter; grid cells {GRID_CELL_M * 100:g} cm.")
+            b_home = gui.add_button("Home")
+            b_hold = gui.add_button("Hold")
+            b_clutch = gui.add_button("Clutch (re-register)")
+            b_beads = gui.add_button("Start bead task") if self.scene is not None else None
+        with gui.add_folder("Joints"):
+            self.sliders = []
+            self._slider_limits = []
+            lim = self.robot.joint_limits
+            for j, name in enumerate(self.robot.joint_names):
+                lo, hi = (-math.pi, math.pi) if not np.isfinite(lim[j]).all() else (lim[j, 0], lim[j, 1])
+                unit, k = self._joint_units(j)
+                step = 0.1 if unit == "deg" else 0.1
+                s = gui.add_slider(f"{name} [{unit}]", min=float(lo * k), max=float(hi * k), step=step,
+                                   initial_value=float(self.q_home[j] * k))
+                s.on_update(lambda _e, j=j: self._slider_moved(j))
+                self.sliders.append(s)
+                self._slider_limits.append((float(lo), float(hi)))
+        self._slider_q = np.array(self.q_home, dtype=float)  # the last accepted slider joints (SI units)
+
         sc = self.server.scene
         # Frame the robot: it is a few centimetres across, in metres.
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         self.server.initial_camera.position = (0.22, -0.22, 0.26)
         self.server.initial_camera.look_at = (0.0, 0.01, 0.13)
-        sc.add_grid("/ground", width=0.3, height=0.3, cell_size=0.01, position=(0.0, 0.0, 0.0))
+        sc.add_grid("/ground", width=0.3, height=0.3, cell_size=GRID_CELL_M, section_size=0.1,
+                    position=(0.0, 0.0, 0.0))
+        # The base: the plate the tubes leave, with its frame.
+        sc.add_box("/base/plate", color=(90, 90, 100), dimensions=(0.04, 0.04, 0.006), position=(0.0, 0.0, -0.003))
+        sc.add_frame("/base/frame", axes_length=0.02, axes_radius=0.0008)
         if self.scene is not None:
             for k, d in enumerate(self.scene.dice):
                 sc.add_icosphere(f"/scene/die{k}", radius=d.inradius * 1.15, color=(235, 220, 180),
@@ -89,29 +124,33 @@ class TeleopApp:
         p0, t0 = out.position[0], out.tangent[0]
         self.gizmo = sc.add_transform_controls("/master", scale=0.02, position=tuple(p0), wxyz=_wxyz_from_tangent(t0))
         self.tip_frame = sc.add_frame("/tip", axes_length=0.008, axes_radius=0.0004)
-        self.force_arrow = None
-        self.tubes = []
-        gui = self.server.gui
-        with gui.add_folder("Teleoperation"):
-            self.status = gui.add_markdown("starting ...")
-            b_home = gui.add_button("Home")
-            b_hold = gui.add_button("Hold")
-            b_clutch = gui.add_button("Clutch (re-register)")
-            b_beads = gui.add_button("Start bead task")
-        with gui.add_folder("Joints"):
-            self.sliders = []
-            lim = self.robot.joint_limits
-            for j, name in enumerate(self.robot.joint_names):
-                lo, hi = (-math.pi, math.pi) if not np.isfinite(lim[j]).all() else (lim[j, 0], lim[j, 1])
-                step = 0.001 if j < self.robot.num_tubes else 0.0001
-                s = gui.add_slider(name, min=float(lo), max=float(hi), step=step, initial_value=float(self.q_home[j]))
-                s.on_update(lambda _e: self._set_mode("sliders"))
-                self.sliders.append(s)
+        self._draw_tubes(self.q_home)
         self.gizmo.on_update(lambda _e: self._set_mode("gizmo"))
         b_home.on_click(lambda _e: self.home())
         b_hold.on_click(lambda _e: self._set_mode("hold"))
         b_clutch.on_click(lambda _e: self.clutch())
-        b_beads.on_click(lambda _e: threading.Thread(target=self.bead_task, daemon=True).start())
+        if b_beads is not None:
+            b_beads.on_click(lambda _e: threading.Thread(target=self.bead_task, daemon=True).start())
+
+    def _slider_moved(self, j: int) -> None:
+        """A slider changed (from the page or from code): refuse non-finite values, clamp to the limits."""
+        s = self.sliders[j]
+        _, k = self._joint_units(j)
+        lo, hi = self._slider_limits[j]
+        try:
+            v = float(s.value) / k
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not math.isfinite(v):
+            self.refused_values += 1
+            s.value = float(self._slider_q[j] * k)  # back to the last good value
+            return
+        c = min(max(v, lo), hi)
+        if c != v:
+            self.refused_values += 1
+            s.value = float(c * k)
+        self._slider_q[j] = c
+        self._set_mode("sliders")
 
     def _set_mode(self, mode: str) -> None:
         with self._lock:
@@ -120,8 +159,9 @@ class TeleopApp:
     # --- actions ----------------------------------------------------------------
     def home(self) -> None:
         """Joint sliders back to the home configuration (slider mode)."""
-        for s, v in zip(self.sliders, self.q_home):
-            s.value = float(v)
+        for j, (s, v) in enumerate(zip(self.sliders, self.q_home)):
+            s.value = float(v * self._joint_units(j)[1])
+            self._slider_q[j] = v
         self._set_mode("sliders")
 
     def clutch(self) -> None:
@@ -170,6 +210,8 @@ class TeleopApp:
     def start(self) -> None:
         """Starts the loop, the UDP master input (if any) and the display thread."""
         self._last = None
+        if self.record:
+            self._recorder = Recorder(Path(self.record), self.robot)
         self.loop.start(self.model.core, self.q_home)
         if self.udp is not None:
             self.udp.start()
@@ -185,32 +227,22 @@ class TeleopApp:
             self.udp.stop()
         self.loop.stop()
         self.server.stop()
-        if self.record:
-            self._save_recording()
-
-    def _save_recording(self) -> None:
-        from pathlib import Path
-
-        from ..control.scripted import concat_telemetry
-        from ..io.telemetry_file import write_telemetry_csv
-        from ..io.trajectory_file import write_master_csv
-
-        tel = concat_telemetry(self._recorded + [self.loop.drain(self.model.core)])
-        out = Path(self.record)
-        out.mkdir(parents=True, exist_ok=True)
-        write_master_csv(out / "master.csv", tel)
-        write_telemetry_csv(out / "telemetry.csv", tel, self.robot)
+        if self._recorder is not None:
+            self._recorder.write(self.loop.drain(self.model.core))  # the last cycles
+            self._recorder.close()
 
     def _command(self) -> None:
         with self._lock:
             mode = self.mode
         if mode == "gizmo":
             p = np.array(self.gizmo.position, dtype=float)
-            t = _tangent_from_wxyz(self.gizmo.wxyz)
-            self.loop.command(p, t)
+            t = _tangent_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float))
+            if np.all(np.isfinite(p)) and np.all(np.isfinite(t)):
+                self.loop.command(p, t)  # the loop refuses implausible poses itself
+            else:
+                self.refused_values += 1
         elif mode == "sliders":
-            q = np.array([s.value for s in self.sliders], dtype=float)
-            out = self.model.evaluate(q)
+            out = self.model.evaluate(self._slider_q)  # clamped, finite joints only
             self.loop.command(out.position[0], out.tangent[0])
         # hold: no command; the loop's watchdog holds the robot
 
@@ -218,19 +250,22 @@ class TeleopApp:
         period = 1.0 / self.display_rate
         while not self._stop.is_set():
             t0 = time.time()
-            if self.udp is None or self.mode != "gizmo":
-                self._command()
-            d = self.loop.drain(self.model.core)
-            if self.record:
-                self._recorded.append(d)
-            if len(d["time"]):
-                self._last = {k: v[-1] for k, v in d.items()}
-                self._draw(d)
+            try:
+                if self.udp is None or self.mode != "gizmo":
+                    self._command()
+                d = self.loop.drain(self.model.core)
+                if self._recorder is not None:
+                    self._recorder.write(d)
+                if len(d["time"]):
+                    self._last = {k: v[-1] for k, v in d.items()}
+                    self._draw(d)
+            except Exception as exc:  # noqa: BLE001 - the display must outlive any bad value
+                self.display_errors += 1
+                if self.display_errors <= 3:
+                    print(f"ctrkit teleop: display error (the loop is unaffected): {exc}")
             time.sleep(max(0.0, period - (time.time() - t0)))
 
-    def _draw(self, d) -> None:
-        last = self._last
-        q = last["q_measured"]
+    def _draw_tubes(self, q) -> None:
         try:
             shape = self.robot.shape(q, num=60, check_limits=False)
         except ValueError:
@@ -241,31 +276,94 @@ class TeleopApp:
             if len(pts) < 2:
                 continue
             od = self.robot.spec.canonical["tubes"][i]["outer_diameter"] or 0.001
-            sc.add_spline_catmull_rom(f"/robot/tube{i}", points=pts, thickness=od, thickness_units="world",
-                                      color=TUBE_COLORS[i % len(TUBE_COLORS)])
+            sc.add_spline_catmull_rom(f"/robot/tube{i}", points=pts, thickness=od * DIAMETER_SCALE,
+                                      thickness_units="world", color=TUBE_COLORS[i % len(TUBE_COLORS)])
+
+    def _draw(self, d) -> None:
+        last = self._last
+        self._draw_tubes(last["q_measured"])
         self.tip_frame.position = tuple(last["slave_position"])
         self.tip_frame.wxyz = _wxyz_from_tangent(np.asarray(last["slave_tangent"]))
         f = np.asarray(last["force"])
         err = np.linalg.norm(np.asarray(last["slave_position"]) - np.asarray(last["master_position"])) * 1e3
-        flags = [_core.SAFETY_MEANINGS[name] for name, bit in _core.SAFETY_FLAGS.items() if int(last["safety"]) & bit]
+        bits = int(last["safety"])
+        flags = [_core.SAFETY_MEANINGS[name] for name, bit in _core.SAFETY_FLAGS.items() if bits & bit]
+        if not self.loop.running and self.loop.fault:
+            flags.append(f"LOOP STOPPED: {self.loop.fault_message}")
         lat = d["lateness_us"]
         self.status.content = (
             f"**tip error** {err:.2f} mm  \n**force** ({f[0]:.2f}, {f[1]:.2f}, {f[2]:.2f}) N  \n"
             f"**loop** {int(self.loop.cycles)} cycles, lateness median {np.median(lat):.0f} us, "
             f"max {lat.max():.0f} us, SCHED_FIFO {'yes' if self.loop.realtime_granted else 'no'}  \n"
             f"**IK** {_core.IK_STATUS[int(last['ik_status'])]}, {int(last['ik_iterations'])} iterations, "
-            f"{float(last['ik_us']):.0f} us  \n**mode** {self.mode}" + (f"  \n**safety** {', '.join(flags)}" if flags else ""))
+            f"{float(last['ik_us']):.0f} us  \n**mode** {self.mode}  \n"
+            f"**safety** {'; '.join(flags) if flags else 'ok'}  \n"
+            f"tubes drawn at {DIAMETER_SCALE:g}x their diameter; grid cells {GRID_CELL_M * 100:g} cm")
         self.updates += 1
+
+
+class Recorder:
+    """``--record DIR``: DIR/telemetry.csv (every cycle) and DIR/master.csv (the
+    commands the loop followed, replayable) written as the session runs, one
+    drained chunk at a time and flushed each time: memory stays flat and a
+    killed session leaves complete rows up to its last display period."""
+
+    def __init__(self, out: Path, robot):
+        out.mkdir(parents=True, exist_ok=True)
+        from ..io.trajectory_file import CSV_COLUMNS
+
+        self._tel_f = (out / "telemetry.csv").open("w", newline="")
+        self._master_f = (out / "master.csv").open("w", newline="")
+        self._tel = csv.writer(self._tel_f)
+        self._master = csv.writer(self._master_f)
+        self._tel.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
+                            "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
+                            "force_x", "force_y", "force_z", *[f"q_{n}" for n in robot.joint_names]])
+        self._master.writerow(list(CSV_COLUMNS))
+        self.rows = 0
+        self._last_master_time = -math.inf
+
+    def write(self, tel: dict) -> None:
+        if self._tel_f.closed:
+            return
+        ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0
+        for i in range(len(tel["time"])):
+            self._tel.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
+                                int(tel["ik_iterations"][i]), int(tel["safety"][i]),
+                                *[f"{v:.7f}" for v in tel["master_position"][i]],
+                                *[f"{v:.7f}" for v in tel["slave_position"][i]],
+                                *[f"{v:.4f}" for v in tel["force"][i]],
+                                *[f"{v:.7f}" for v in tel["q_measured"][i]]])
+            t = round(float(tel["time"][i]), 4)
+            if ok[i] and t > self._last_master_time:  # strictly increasing times: replayable
+                self._master.writerow([f"{t:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
+                                       *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
+                self._last_master_time = t
+        self.rows += len(tel["time"])
+        self._tel_f.flush()
+        self._master_f.flush()
+
+    def close(self) -> None:
+        for f in (self._tel_f, self._master_f):
+            if not f.closed:
+                f.close()
 
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
                record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False) -> None:
-    """``ctrkit teleop``: runs the app until Ctrl-C."""
+    """``ctrkit teleop``: runs the app until Ctrl-C or SIGTERM."""
+    import signal
+
     app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
                     allow_remote=allow_remote)
+
+    def terminate(_signum, _frame):  # SIGTERM stops as Ctrl-C does: the recording is closed whole
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
     app.start()
-    print(f"ctrkit teleop: open http://127.0.0.1:{port} (Ctrl-C to stop)"
-          + (f"; UDP master input on {udp_address}:{app.udp.port}" if app.udp is not None else ""))
+    print(f"ctrkit teleop: open {app.url} (Ctrl-C to stop)"
+          + (f"; UDP master input on {udp_address}:{app.udp.port}" if app.udp is not None else ""), flush=True)
     try:
         while True:
             time.sleep(0.5)

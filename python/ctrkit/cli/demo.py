@@ -12,7 +12,11 @@ def add_parser(sub) -> None:
     p.add_argument("--robot", default="dupont2010", metavar="ROBOT")
     p.add_argument("--model", metavar="FILE", help="model file (default: the robot's cached default model)")
     p.add_argument("--scene", metavar="FILE", help="bead scene (default: the built-in one for the robot)")
-    p.add_argument("--plant", metavar="FILE", help="simulated actuators (default: the built-in plant file)")
+    p.add_argument("--plant", metavar="FILE|external",
+                   help="simulated actuators (default: the built-in plant file), or 'external': drive an actuator "
+                        "driver process over UDP (docs/actuator-protocol.md)")
+    p.add_argument("--actuator-port", type=int, default=0, metavar="N",
+                   help="with --plant external: the loop's UDP port on 127.0.0.1 (default 0: any free port, printed)")
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=run)
 
@@ -20,5 +24,9 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit demo``; returns its exit status (docs/cli.md)."""
     from ..apps.demo import run_demo
+    from ..errors import UsageError
+
+    if not 0 <= args.actuator_port <= 65535:
+        raise UsageError("--actuator-port must be in [0, 65535]")
 
     return run_demo(args)

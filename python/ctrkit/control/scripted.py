@@ -19,14 +19,33 @@ def concat_telemetry(chunks: list) -> dict:
     return {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
 
 
-def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=None):
+def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=None, actuator_port=None,
+                 on_waiting=None, driver_timeout_s: float = 60.0):
     """Runs `trajectory` through a new 1 kHz loop from joints q0, in real time,
     draining the telemetry at 30 Hz (``progress(t, total)`` after each drain).
-    Returns the stopped loop and its whole telemetry."""
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant or load_plant())
+    Returns the stopped loop and its whole telemetry.
+
+    `plant`: the PID gains and, for the simulated plant, its dynamics (a plant
+    file's settings). With `actuator_port` (0: any free port) the loop drives an
+    external actuator driver instead (docs/actuator-protocol.md): it listens on
+    127.0.0.1:port, calls ``on_waiting(port)``, and starts where the driver is
+    once it announces itself (within `driver_timeout_s`)."""
+    gains = plant or load_plant()
+    if actuator_port is None:
+        loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains)
+    else:
+        loop = _core.ControlLoop.with_external_plant(model.core, _core.LoopSettings(), gains, "127.0.0.1",
+                                                     int(actuator_port))
+        if on_waiting:
+            on_waiting(loop.plant_port)
     trajectory.apply(loop)
     chunks = []
-    loop.start(model.core, np.asarray(q0, dtype=float))
+    try:
+        loop.start(model.core, np.asarray(q0, dtype=float), driver_timeout_s)
+    except RuntimeError as exc:
+        from ..errors import Error
+
+        raise Error(str(exc)) from None
     try:
         while not loop.trajectory_done:
             time.sleep(1 / 30)

@@ -10,7 +10,7 @@ import pytest
 
 from ctrkit import _core
 from ctrkit.io.plant_file import load_plant
-from ctrkit.protocol.teleop import decode_feedback, encode_pose
+from ctrkit.protocol.teleop import decode_feedback, encode_pose, new_session
 
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 HERE = os.path.dirname(__file__)
@@ -100,8 +100,45 @@ def test_binding_is_loopback_only_unless_asked(default_fit):
         _core.UdpMaster(loop, "localhost:80")
 
 
+def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_fit):
+    """Issue 9 defect 5: a master restarting from sequence 1 was dropped as stale
+    forever; one spoofed packet with a huge sequence locked the real master out."""
+    import socket
+    import time
+
+    model = default_fit.model
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+    master = _core.UdpMaster(loop)
+    out = model.evaluate(Q0)
+    p0, t0 = out.position[0], out.tangent[0]
+    loop.start(model.core, Q0)
+    master.start()
+    try:
+        first = new_session()
+        example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3, session=first)
+        spoof = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        spoof.sendto(encode_pose(0xFFFFFFF0, [0.0, 0.0, 0.9], t0, session=new_session()), ("127.0.0.1", master.port))
+        spoof.sendto(encode_pose(0x7FFFFFF0, [0.0, 0.0, 0.9], t0, session=first), ("127.0.0.1", master.port))
+        spoof.close()
+        time.sleep(0.05)
+        before = master.stats()
+        _, answers, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3,
+                                       session=first)  # the same master goes on
+        mid = master.stats()
+        time.sleep(0.25)  # the master restarts: silent, then a new session from sequence 1
+        _, answers2, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.5)
+        after = master.stats()
+    finally:
+        master.stop()
+        loop.stop()
+    assert before["foreign_session"] >= 1 and before["stale"] >= 1  # both spoofed packets refused
+    assert mid["accepted"] - before["accepted"] > 200 and answers > 200  # not locked out
+    assert after["sessions"] == 2  # the first master, then its restart
+    assert after["accepted"] - mid["accepted"] > 400 and answers2 > 400  # the restarted master is followed
+
+
 def test_python_protocol_round_trip():
-    packet = encode_pose(7, [0.01, 0.02, 0.2], [0, 0, 1])
+    packet = encode_pose(7, [0.01, 0.02, 0.2], [0, 0, 1], session=5)
     assert len(packet) == 80
     with pytest.raises(ValueError, match="88 bytes"):
         decode_feedback(packet)

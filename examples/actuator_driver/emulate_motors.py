@@ -1,0 +1,96 @@
+"""An example actuator driver: a separate process that emulates a motor
+controller and plugs into ctrkit's loop as its plant, over the actuator
+protocol (docs/actuator-protocol.md).
+
+    python examples/actuator_driver/emulate_motors.py --port PORT [--robot dupont2010]
+        [--plant FILE] [--joints Q1,...] [--seconds N]
+
+Run `ctrkit demo --plant external --actuator-port PORT` (or any loop built
+with ControlLoop.with_external_plant) first; this driver then announces itself
+with state packets every 10 ms until commands arrive, and from then on answers
+each command packet with the new state. The "motors" are ctrkit's own simulated
+joints (the same dynamics as the simulated plant), stepped by each command's
+acceleration for its dt. A real driver would send its encoders and velocities
+instead and servo its amplifiers on q_desired or the acceleration; like this one
+it should brake when the loop holds or falls silent.
+"""
+
+import argparse
+import socket
+import sys
+import time
+
+import numpy as np
+
+from ctrkit import _core, load_robot
+from ctrkit.io.plant_file import load_plant
+from ctrkit.protocol.actuator import PACKET_SIZE, decode_command, encode_state
+from ctrkit.protocol.teleop import new_session
+
+SILENCE_S = 0.05  # no command for this long: brake
+
+
+def run(port, robot_name="dupont2010", plant_file=None, joints=None, seconds=None, host="127.0.0.1", log=None):
+    robot = load_robot(robot_name)
+    motors = _core.SimulatedJoints(robot.core, load_plant(plant_file))
+    q0 = np.asarray(joints if joints is not None else robot.home(), dtype=float)
+    motors.reset(q0)
+    n = robot.num_joints
+    session, sequence, last_command = new_session(), 0, 0
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(0.01)
+    loop_addr = (host, port)
+    start = time.monotonic()
+    last_rx = None
+    commands = bad = 0
+
+    def send_state():
+        nonlocal sequence
+        sequence += 1
+        sock.sendto(encode_state(session, sequence, motors.measured(), motors.velocity(),
+                                 time.monotonic_ns(), command_sequence=last_command), loop_addr)
+
+    send_state()
+    while seconds is None or time.monotonic() - start < seconds:
+        try:
+            data, _ = sock.recvfrom(PACKET_SIZE + 64)
+        except socket.timeout:
+            if last_rx is None or time.monotonic() - last_rx > SILENCE_S:
+                motors.step(np.zeros(n), 0.01)  # not commanded: brake (coast under friction)
+                send_state()  # and keep announcing ourselves
+            continue
+        try:
+            cmd = decode_command(data, n)
+        except ValueError:
+            bad += 1
+            continue
+        if cmd["session"] != session or cmd["sequence"] <= last_command:
+            bad += 1
+            continue
+        last_command, last_rx = cmd["sequence"], time.monotonic()
+        motors.step(np.array(cmd["acceleration"]), cmd["dt"])  # the loop's PID output (0 when it lost us)
+        commands += 1
+        send_state()
+    sock.close()
+    if log:
+        print(f"emulate_motors: {commands} commands applied, {bad} refused", file=log)
+    return commands, bad
+
+
+def _numbers(text):
+    return [float(v) for v in text.split(",")]
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--host", default="127.0.0.1")
+    ap.add_argument("--port", type=int, required=True, help="the loop's actuator port")
+    ap.add_argument("--robot", default="dupont2010")
+    ap.add_argument("--plant", help="plant file of the emulated motors (default: the built-in one)")
+    ap.add_argument("--joints", type=_numbers, help="start joints (default: the robot's home)")
+    ap.add_argument("--seconds", type=float, help="stop after this long (default: run until killed)")
+    a = ap.parse_args()
+    try:
+        run(a.port, a.robot, a.plant, a.joints, a.seconds, a.host, log=sys.stderr)
+    except KeyboardInterrupt:
+        pass

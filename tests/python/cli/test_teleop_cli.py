@@ -1,0 +1,55 @@
+"""``ctrkit teleop`` as a user runs it: a clear error for an address it cannot
+listen on (issue 9 defect 10: a traceback before), and ``--record`` streamed to disk and complete
+after SIGTERM (defect 8: it grew in memory and SIGTERM lost everything)."""
+
+import csv
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+from ctrkit.control import from_csv
+
+
+def _free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_an_unroutable_udp_address_is_a_clear_error(model_file):
+    res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port", str(_free_port()),
+                          "--udp-port", "0", "--udp-address", "10.255.255.1", "--allow-remote"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 1, res.stderr  # the machine cannot listen there (not a malformed option): status 1
+    assert "Traceback" not in res.stderr
+    assert "10.255.255.1" in res.stderr and "cannot bind" in res.stderr
+
+
+def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_path):
+    out = tmp_path / "rec"
+    proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port",
+                             str(_free_port()), "--record", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()  # printed once the loop and the viewer run
+        assert "open http://127.0.0.1:" in line and "token=" in line, line + proc.stderr.read()
+        time.sleep(3.0)
+        rows_running = sum(1 for _ in (out / "telemetry.csv").open()) - 1
+        assert rows_running > 100  # on disk while it runs, not held in memory
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    with (out / "telemetry.csv").open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert len(rows) - 1 > rows_running
+    assert all(len(r) == len(rows[0]) for r in rows)  # every row whole, the last too
+    cycles = [float(r[0]) for r in rows[1:]]
+    assert all(b > a for a, b in zip(cycles, cycles[1:]))  # nothing lost in between, in order
+    traj = from_csv(out / "master.csv")  # the commands are replayable
+    assert traj.duration > 1.0

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# The C++ tests under the sanitizers (called by tools/run_tests.sh; run it alone
+# from an activated virtual environment too):
+#   AddressSanitizer + UndefinedBehaviorSanitizer: every C++ test, the fuzz tests
+#     of the model file, the robot checks and the packet decoders among them;
+#   ThreadSanitizer: the mailbox, telemetry-ring and loop stress tests.
+# Built at -O1 in their own build trees (build/asan, build/tsan), with ccache when
+# present; any report fails the run. CTRKIT_SANITIZERS=0 skips it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [[ "${CTRKIT_SANITIZERS:-1}" == 0 ]]; then
+  echo "== sanitizers: skipped (CTRKIT_SANITIZERS=0)"
+  exit 0
+fi
+jobs=${CTRKIT_JOBS:-2}
+eigen_prefix=$(python -m cmeel cmake 2>/dev/null)
+launcher=()
+if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+
+configure() {  # build dir, sanitizer flags
+  cmake -S . -B "$1" -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=None \
+    -DCMAKE_CXX_FLAGS="-O1 -g -fno-omit-frame-pointer $2" \
+    -DCMAKE_EXE_LINKER_FLAGS="$2" -DCMAKE_SHARED_LINKER_FLAGS="$2" \
+    -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
+}
+
+echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+configure build/asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
+cmake --build build/asan --parallel "$jobs"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
+UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900
+
+echo "== mailbox, ring and loop stress tests under ThreadSanitizer"
+tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test udp_master_test)
+configure build/tsan "-fsanitize=thread"
+cmake --build build/tsan --parallel "$jobs" --target "${tsan_tests[@]}"
+for t in "${tsan_tests[@]}"; do
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 "build/tsan/tests/cpp/$t" --gtest_brief=1
+done
+echo "sanitizers: clean"

@@ -14,7 +14,9 @@
 
 // The two inner kernels are compiled twice, for AVX2/FMA (x86-64-v3) and for the
 // baseline, and the loader picks one for the running CPU. The build stays portable.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// (Not under ThreadSanitizer: its runtime is not up yet when the loader runs the
+// ifunc resolvers, and the instrumented resolver crashes.)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define CTRKIT_MULTIVERSION __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define CTRKIT_MULTIVERSION

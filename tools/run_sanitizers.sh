@@ -5,13 +5,15 @@
 #     of the model file, the robot checks and the packet decoders among them;
 #   ThreadSanitizer: the mailbox, telemetry-ring and loop stress tests.
 # Built at -O1 in their own build trees (build/asan, build/tsan), with ccache when
-# present; any report fails the run. CTRKIT_SANITIZERS=0 skips it.
+# present; any report fails the run. CTRKIT_SANITIZERS=0 skips it; =asan or =tsan
+# runs one half.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${CTRKIT_SANITIZERS:-1}" == 0 ]]; then
   echo "== sanitizers: skipped (CTRKIT_SANITIZERS=0)"
   exit 0
 fi
+which=${CTRKIT_SANITIZERS:-all}  # all, asan or tsan
 jobs=${CTRKIT_JOBS:-2}
 eigen_prefix=$(python -m cmeel cmake 2>/dev/null)
 launcher=()
@@ -24,12 +26,15 @@ configure() {  # build dir, sanitizer flags
     -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
 }
 
-echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
-configure build/asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
-cmake --build build/asan --parallel "$jobs"
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
-UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900
+if [[ "$which" != tsan ]]; then
+  echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+  configure build/asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
+  cmake --build build/asan --parallel "$jobs"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900
+fi
+[[ "$which" == asan ]] && { echo "sanitizers: clean"; exit 0; }
 
 echo "== mailbox, ring and loop stress tests under ThreadSanitizer"
 tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test udp_master_test)

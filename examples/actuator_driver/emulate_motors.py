@@ -16,6 +16,7 @@ it should brake when the loop holds or falls silent.
 """
 
 import argparse
+import os
 import socket
 import sys
 import time
@@ -30,7 +31,17 @@ from ctrkit.protocol.teleop import new_session
 SILENCE_S = 0.05  # no command for this long: brake
 
 
+def _realtime_if_permitted():
+    """A motor driver runs at real-time priority when it may (below the loop's)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+        return True
+    except (AttributeError, PermissionError, OSError):
+        return False
+
+
 def run(port, robot_name="dupont2010", plant_file=None, joints=None, seconds=None, host="127.0.0.1", log=None):
+    realtime = _realtime_if_permitted()
     robot = load_robot(robot_name)
     motors = _core.SimulatedJoints(robot.core, load_plant(plant_file))
     q0 = np.asarray(joints if joints is not None else robot.home(), dtype=float)
@@ -73,7 +84,7 @@ def run(port, robot_name="dupont2010", plant_file=None, joints=None, seconds=Non
         send_state()
     sock.close()
     if log:
-        print(f"emulate_motors: {commands} commands applied, {bad} refused", file=log)
+        print(f"emulate_motors: {commands} commands applied, {bad} refused; SCHED_FIFO {realtime}", file=log)
     return commands, bad
 
 

@@ -17,10 +17,11 @@ from ctrkit.protocol.teleop import FEEDBACK_SIZE, decode_feedback, encode_pose, 
 
 
 def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, host="127.0.0.1",
-           direction=(1.0, 0.0, 0.0), corrupt=None, session=None):
+           direction=(1.0, 0.0, 0.0), corrupt=None, session=None, first_sequence=1):
     """Sends one pose packet per millisecond; returns (sent, feedback packets read, max force).
     `corrupt(k, packet)` may return a list of datagrams to send instead (for tests).
-    A new random session per call (a master restarting), unless `session` is given.
+    A new random session per call (a master restarting), unless `session` is given
+    (then `first_sequence` continues that session's numbering).
     Feedback of another session (not ours) is ignored."""
     session = session or new_session()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -35,7 +36,7 @@ def stream(port, center, tangent, amplitude=0.01, frequency=10.0, seconds=30.0, 
             break
         s = amplitude * math.sin(2 * math.pi * frequency * now)
         p = [c + s * d for c, d in zip(center, direction)]
-        packet = encode_pose(k + 1, p, tangent, int(now * 1e9), session=session)
+        packet = encode_pose(first_sequence + k, p, tangent, int(now * 1e9), session=session)
         for datagram in (corrupt(k, packet) if corrupt else [packet]):
             sock.sendto(datagram, (host, port))
             sent += 1

@@ -36,6 +36,24 @@ DIAMETER_SCALE = 3.0  # the tubes are drawn at 3x their outer diameter so that a
 GRID_CELL_M = 0.01    # 1 cm grid cells
 
 
+def _wxyz_from_tangent(t: np.ndarray) -> tuple:
+    """A quaternion (w, x, y, z) turning +z onto t."""
+    t = t / np.linalg.norm(t)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, t)
+    s = np.linalg.norm(axis)
+    angle = math.atan2(s, float(z @ t))
+    if s < 1e-12:
+        return (1.0, 0.0, 0.0, 0.0) if t[2] > 0 else (0.0, 1.0, 0.0, 0.0)
+    axis /= s
+    return (math.cos(angle / 2), *(axis * math.sin(angle / 2)))
+
+
+def _tangent_from_wxyz(wxyz) -> np.ndarray:
+    w, x, y, z = wxyz
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
 class TeleopApp:
     """The loop, an optional UDP master input, and the browser view."""
 
@@ -217,12 +235,15 @@ class TeleopApp:
             self.udp.start()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
+        self._commander = threading.Thread(target=self._command_loop, daemon=True)
+        self._commander.start()
 
     def stop(self) -> None:
         """Stops everything started, and writes the recording (``record``)."""
         self._stop.set()
         if hasattr(self, "_thread"):
             self._thread.join(timeout=2)
+            self._commander.join(timeout=2)
         if self.udp is not None:
             self.udp.stop()
         self.loop.stop()
@@ -251,8 +272,6 @@ class TeleopApp:
         while not self._stop.is_set():
             t0 = time.time()
             try:
-                if self.udp is None or self.mode != "gizmo":
-                    self._command()
                 d = self.loop.drain(self.model.core)
                 if self._recorder is not None:
                     self._recorder.write(d)
@@ -265,15 +284,37 @@ class TeleopApp:
                     print(f"ctrkit teleop: display error (the loop is unaffected): {exc}")
             time.sleep(max(0.0, period - (time.time() - t0)))
 
+    def _command_loop(self) -> None:
+        """The virtual master at 100 Hz, apart from the drawing (which may take longer
+        than the loop's 50 ms watchdog on a busy machine)."""
+        while not self._stop.is_set():
+            try:
+                if self.udp is None or self.mode != "gizmo":
+                    self._command()
+            except Exception as exc:  # noqa: BLE001 - a bad value must not stop the master
+                self.display_errors += 1
+                if self.display_errors <= 3:
+                    print(f"ctrkit teleop: master command error (the loop holds): {exc}")
+            time.sleep(0.01)
+
     def _draw_tubes(self, q) -> None:
         try:
             shape = self.robot.shape(q, num=60, check_limits=False)
         except ValueError:
             return
         sc = self.server.scene
+        present = np.asarray(shape.present, dtype=bool)
         for i in range(self.robot.num_tubes):
-            pts = shape.position[shape.present[:, i]]
+            # Where a tube runs inside the one around it, only the outer one shows: draw each
+            # tube where it is the outermost (one sample earlier, so that the tubes join).
+            shown = present[:, i] & (~present[:, i - 1] if i > 0 else True)
+            first = np.flatnonzero(shown)
+            if len(first) and first[0] > 0 and present[first[0] - 1, i]:
+                shown[first[0] - 1] = True
+            pts = shape.position[shown]
             if len(pts) < 2:
+                sc.add_spline_catmull_rom(f"/robot/tube{i}", points=np.zeros((2, 3)), thickness=0.0,
+                                          thickness_units="world", visible=False)
                 continue
             od = self.robot.spec.canonical["tubes"][i]["outer_diameter"] or 0.001
             sc.add_spline_catmull_rom(f"/robot/tube{i}", points=pts, thickness=od * DIAMETER_SCALE,

@@ -11,7 +11,12 @@ from .. import _core
 from ..io.plant_file import load_plant
 from .trajectory import MasterTrajectory
 
-__all__ = ["concat_telemetry", "run_scripted"]
+__all__ = ["EXTERNAL_PLANT_TIMEOUT_S", "concat_telemetry", "run_scripted"]
+
+# A driver process silent this long is lost (the loop holds and flags it). Longer
+# than the C++ default (20 ms) because the example driver is a Python process on
+# a machine that may be busy; still within the 50 ms the loop must hold in.
+EXTERNAL_PLANT_TIMEOUT_S = 0.04
 
 
 def concat_telemetry(chunks: list) -> dict:
@@ -34,8 +39,9 @@ def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=N
     if actuator_port is None:
         loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains)
     else:
-        loop = _core.ControlLoop.with_external_plant(model.core, _core.LoopSettings(), gains, "127.0.0.1",
-                                                     int(actuator_port))
+        settings = _core.LoopSettings()
+        settings.plant_timeout_s = EXTERNAL_PLANT_TIMEOUT_S
+        loop = _core.ControlLoop.with_external_plant(model.core, settings, gains, "127.0.0.1", int(actuator_port))
         if on_waiting:
             on_waiting(loop.plant_port)
     trajectory.apply(loop)

@@ -2,6 +2,7 @@
 // sets, so that cycles run deterministically on a fake clock.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <stdexcept>
 
@@ -60,7 +61,7 @@ class FakePlant final : public Plant {
   PlantState state;
   ActuatorCommand last;
   int writes = 0;
-  bool throw_on_read = false;
+  std::atomic<bool> throw_on_read{false};  // set by the test thread while the loop reads it
 
  private:
   int n_;

@@ -115,7 +115,8 @@ def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_
     master.start()
     try:
         first = new_session()
-        example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3, session=first)
+        sent, _, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3,
+                                    session=first)
         spoof = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         spoof.sendto(encode_pose(0xFFFFFFF0, [0.0, 0.0, 0.9], t0, session=new_session()), ("127.0.0.1", master.port))
         spoof.sendto(encode_pose(0x7FFFFFF0, [0.0, 0.0, 0.9], t0, session=first), ("127.0.0.1", master.port))
@@ -123,7 +124,7 @@ def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_
         time.sleep(0.05)
         before = master.stats()
         _, answers, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3,
-                                       session=first)  # the same master goes on
+                                       session=first, first_sequence=sent + 1)  # the same master goes on
         mid = master.stats()
         time.sleep(0.25)  # the master restarts: silent, then a new session from sequence 1
         _, answers2, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.5)

@@ -8,7 +8,9 @@
 #   - ctrkit with its test extras (pip install ".[test]").
 # Then: the C++ tests (GoogleTest, ctest), the C++ package both ways (a CMake
 # install, and the wheel's through `ctrkit --cmake-dir`, the README's C++ steps)
-# with examples/cpp_fk built against it, and the Python tests (pytest).
+# with examples/cpp_fk built against it, and the Python tests (pytest). The
+# control stress tests also run under ThreadSanitizer (tools/run_sanitizers.sh;
+# CTRKIT_SANITIZERS=all adds ASan+UBSan over every C++ test, 0 skips).
 # CTRKIT_JOBS (default 2) sets the build parallelism.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -63,9 +65,9 @@ cmake -S . -B build/tests -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Re
   -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
 cmake --build build/tests --parallel "$jobs"
 ctest --test-dir build/tests --output-on-failure --parallel "$jobs"
-tools/run_sanitizers.sh
 
-# (The sanitizer builds, tools/run_sanitizers.sh, are called from here.)
+say "C++ stress tests under ThreadSanitizer (tools/run_sanitizers.sh)"
+CTRKIT_SANITIZERS=${CTRKIT_SANITIZERS:-tsan} tools/run_sanitizers.sh
 
 say "C++ package from a CMake install: examples/cpp_fk against it"
 rm -rf build/install build/example build/example-wheel

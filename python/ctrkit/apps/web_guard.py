@@ -61,7 +61,8 @@ class WebGuard:
     def check(self, connection, request, inner):
         """process_request for websockets: a refusal Response, or what `inner` (viser's) says."""
         port = connection.local_address[1]
-        host = request.headers.get("Host", "")
+        hosts = request.headers.get_all("Host")
+        host = hosts[0] if len(hosts) == 1 else ""  # exactly one Host header
         if host not in {f"{h}:{port}" for h in _LOOPBACK}:
             return self._refuse("foreign Host")
         cookies = SimpleCookie()
@@ -69,8 +70,8 @@ class WebGuard:
             cookies.load(request.headers.get("Cookie", ""))
         morsel = cookies.get(self.cookie_name(port))
         has_cookie = self._has_token(morsel.value if morsel else None)
-        if request.headers.get("Upgrade", "").lower() == "websocket":
-            if request.headers.get("Origin") != f"http://{host}":
+        if any(v.lower() == "websocket" for v in request.headers.get_all("Upgrade")):
+            if request.headers.get_all("Origin") != [f"http://{host}"]:
                 return self._refuse("foreign Origin")
             if not has_cookie:
                 return self._refuse("no token")

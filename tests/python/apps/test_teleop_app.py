@@ -47,18 +47,17 @@ def _browser(pw):
 
 
 def _ws(app, origin, cookie=None, host=None):
-    """A real WebSocket handshake with the viewer: 'open' or the refusal status."""
+    """A real WebSocket handshake with the viewer: 'open' or the refusal status.
+    `host`: the name in the URL (and so the Host header), the socket still goes
+    to the viewer (as after a DNS rebinding)."""
     import viser
     from websockets.exceptions import InvalidStatus
     from websockets.sync.client import connect
 
-    headers = {}
-    if cookie:
-        headers["Cookie"] = cookie
-    if host:
-        headers["Host"] = host
+    sock = socket.create_connection(("127.0.0.1", app.port))
     try:
-        with connect(f"ws://127.0.0.1:{app.port}/", origin=origin, additional_headers=headers,
+        with connect(f"ws://{host or f'127.0.0.1:{app.port}'}/", sock=sock, origin=origin,
+                     additional_headers={"Cookie": cookie} if cookie else {},
                      subprotocols=[f"viser-v{viser.__version__}"], open_timeout=10):
             return "open"
     except InvalidStatus as exc:

@@ -34,7 +34,8 @@ def main():
     out = Path(tempfile.mkdtemp()) / "rec"
     proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", a.model, "--port", str(port),
                              "--record", str(out)], stdout=subprocess.PIPE, text=True)
-    proc.stdout.readline()
+    while "ctrkit teleop: open" not in proc.stdout.readline():  # after viser's banner
+        pass
     start = time.time()
     samples = []
     while time.time() - start < a.seconds:

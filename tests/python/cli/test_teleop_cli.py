@@ -35,7 +35,10 @@ def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_pa
                              str(_free_port()), "--record", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        line = proc.stdout.readline()  # printed once the loop and the viewer run
+        for _ in range(50):  # viser prints its own banner first; ours comes once the loop and the viewer run
+            line = proc.stdout.readline()
+            if "ctrkit teleop: open" in line or not line:
+                break
         assert "open http://127.0.0.1:" in line and "token=" in line, line + proc.stderr.read()
         time.sleep(3.0)
         rows_running = sum(1 for _ in (out / "telemetry.csv").open()) - 1

@@ -2,18 +2,23 @@
 
 #include <array>
 #include <cstring>
-#include <fstream>
-#include <iterator>
-#include <sstream>
 #include <vector>
 
-#include "ctrkit/robot_json.hpp"
+#include "file_input.hpp"
+#include "json_input.hpp"
+#include "robot_json_detail.hpp"
 
 namespace ctrkit {
 namespace {
 
+using detail::InputError;
+using detail::Json;
+using detail::JsonReader;
+
 constexpr char kMagic[8] = {'C', 'T', 'R', 'K', 'M', 'O', 'D', 'L'};
 constexpr std::size_t kPrefix = 32;  // magic, version, flags, two lengths
+constexpr std::uint64_t kMaxPayloadBytes = static_cast<std::uint64_t>(kMaxModelCoefficients) * 8;
+constexpr int kMaxOrder = 64;
 
 template <class T>
 T read_le(const std::string& b, std::size_t at) {
@@ -22,27 +27,54 @@ T read_le(const std::string& b, std::size_t at) {
   return v;
 }
 
-TipModelSpec spec_from_header(const json::Value& h) {
+std::string item(const char* list, size_t i) { return std::string(list) + "[" + std::to_string(i + 1) + "]"; }
+
+// The basis as the header gives it; every integer is checked as an integer in
+// range (a double cast to int is undefined beyond int's range, and 2.7 is no order).
+TipModelSpec spec_from_header(const Json& h, const Robot& robot) {
   TipModelSpec spec;
-  for (const json::Value& a : h.at("angles", "header").array("angles"))
-    spec.angle_orders.push_back(static_cast<int>(a.at("order", "angle").number("angle order")));
-  for (const json::Value& t : h.at("translations", "header").array("translations")) {
+  const Json& angles = JsonReader::array(JsonReader::member(h, "angles", "header"), "angles");
+  if (angles.size() != static_cast<size_t>(robot.num_tubes() - 1))
+    JsonReader::fail("angles", "lists " + std::to_string(angles.size()) + " angles, the robot has " +
+                                   std::to_string(robot.num_tubes() - 1));
+  for (size_t i = 0; i < angles.size(); ++i) {
+    const std::string w = item("angles", i);
+    const std::string joint = JsonReader::string(JsonReader::member(angles[i], "joint", w), w + ".joint");
+    if (joint != robot.joint_name(static_cast<int>(i) + 1))
+      JsonReader::fail(w, "is for joint '" + joint + "', the robot's is '" + robot.joint_name(static_cast<int>(i) + 1) + "'");
+    spec.angle_orders.push_back(
+        static_cast<int>(JsonReader::integer(JsonReader::member(angles[i], "order", w), w + ".order", 0, kMaxOrder)));
+  }
+  const Json& translations = JsonReader::array(JsonReader::member(h, "translations", "header"), "translations");
+  const auto& free = robot.free_translations();
+  if (translations.size() != free.size())
+    JsonReader::fail("translations", "lists " + std::to_string(translations.size()) +
+                                         " translation bases, the robot has " + std::to_string(free.size()) +
+                                         " free translations");
+  for (size_t k = 0; k < translations.size(); ++k) {
+    const std::string w = item("translations", k);
+    const Json& t = translations[k];
+    const std::string joint = JsonReader::string(JsonReader::member(t, "joint", w), w + ".joint");
+    const std::string expected = robot.joint_name(robot.num_tubes() + free[k]);
+    if (joint != expected) JsonReader::fail(w, "is for joint '" + joint + "', the robot's is '" + expected + "'");
     TranslationBasis b;
-    const std::string& kind = t.at("basis", "translation").string("translation basis");
+    const std::string kind = JsonReader::string(JsonReader::member(t, "basis", w), w + ".basis");
     if (kind == "fourier") {
       b.kind = TranslationBasis::Kind::kFourier;
-      b.order = static_cast<int>(t.at("order", "translation").number("translation order"));
-      b.wavelength = t.at("wavelength", "translation").number("wavelength");
-      b.origin = t.at("origin", "translation").number("origin");
+      b.order = static_cast<int>(JsonReader::integer(JsonReader::member(t, "order", w), w + ".order", 0, kMaxOrder));
+      b.wavelength = JsonReader::number(JsonReader::member(t, "wavelength", w), w + ".wavelength");
+      b.origin = JsonReader::number(JsonReader::member(t, "origin", w), w + ".origin");
     } else if (kind == "spline") {
       b.kind = TranslationBasis::Kind::kSpline;
-      for (const json::Value& piece : t.at("pieces", "translation").array("spline pieces")) {
+      const Json& pieces = JsonReader::array(JsonReader::member(t, "pieces", w), w + ".pieces");
+      for (size_t p = 0; p < pieces.size(); ++p) {
+        const std::string wp = w + ".pieces[" + std::to_string(p + 1) + "]";
         std::vector<double> nodes;
-        for (const json::Value& x : piece.array("spline piece")) nodes.push_back(x.number("node"));
+        for (const Json& x : JsonReader::array(pieces[p], wp)) nodes.push_back(JsonReader::number(x, wp));
         b.pieces.push_back(std::move(nodes));
       }
     } else {
-      throw json::JsonError("unknown translation basis '" + kind + "'");
+      JsonReader::fail(w + ".basis", "unknown translation basis '" + kind + "' (fourier or spline)");
     }
     spec.translations.push_back(std::move(b));
   }
@@ -67,42 +99,74 @@ std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t c
 }
 
 LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
-  auto fail = [&](const std::string& what) -> ModelFileError {
-    return ModelFileError(name + ": " + what);
-  };
+  auto fail = [&](const std::string& what) -> ModelFileError { return ModelFileError(name + ": " + what); };
   if (b.size() < kPrefix + 4 || std::memcmp(b.data(), kMagic, sizeof kMagic) != 0)
     throw fail("not a ctrkit model file (no CTRKMODL signature)");
   const auto version = read_le<std::uint32_t>(b, 8);
   if (version != kModelFormatVersion)
     throw fail("model format version " + std::to_string(version) + " is not supported (this ctrkit reads version " +
                std::to_string(kModelFormatVersion) + ")");
+  // Both lengths are at most the file size (< 2^63), so the sum cannot wrap.
   const auto hlen = read_le<std::uint64_t>(b, 16), plen = read_le<std::uint64_t>(b, 24);
   if (hlen > b.size() || plen > b.size() || kPrefix + hlen + plen + 4 != b.size())
-    throw fail("truncated or damaged: the header says " + std::to_string(kPrefix + hlen + plen + 4) +
+    throw fail("truncated or damaged: the header says " +
+               (hlen > b.size() || plen > b.size() ? std::string("more") : std::to_string(kPrefix + hlen + plen + 4)) +
                " bytes, the file has " + std::to_string(b.size()));
   const auto stored = read_le<std::uint32_t>(b, b.size() - 4);
   const auto* bytes = reinterpret_cast<const unsigned char*>(b.data());
   if (crc32(bytes, b.size() - 4) != stored) throw fail("checksum mismatch: the file is corrupted");
+  if (hlen > kMaxModelHeaderBytes)
+    throw fail("the header is " + std::to_string(hlen) + " bytes, more than the " +
+               detail::byte_size_text(kMaxModelHeaderBytes) + " allowed");
+  if (plen > kMaxPayloadBytes)
+    throw fail("the payload is " + std::to_string(plen) + " bytes, more than the " +
+               detail::byte_size_text(kMaxPayloadBytes) + " allowed");
   if (plen % 8 != 0) throw fail("payload is not a whole number of float64 values");
+  std::string header_text = b.substr(kPrefix, hlen);
+  Json header;
+  RobotFile robot;
   try {
-    json::Value header = json::parse(b.substr(kPrefix, hlen));
-    if (header.at("format", "header").string("format") != "ctrkit-model")
+    header = detail::parse_json(header_text);
+    if (!header.is_object()) JsonReader::fail("", "must be a JSON object");
+    if (JsonReader::string(JsonReader::member(header, "format", "header"), "format") != "ctrkit-model")
       throw fail("header format is not 'ctrkit-model'");
-    if (header.at("version", "header").number("version") != kModelFormatVersion)
+    if (JsonReader::integer(JsonReader::member(header, "version", "header"), "version", 0, 1 << 30) !=
+        kModelFormatVersion)
       throw fail("header version does not match the file version");
-    Robot robot(robot_description_from_json(header.at("robot", "header")));
-    TipModelSpec spec = spec_from_header(header);
-    const std::size_t values = plen / 8;
-    const double count = header.at("coefficients", "header").at("count", "coefficients").number("count");
-    if (count != static_cast<double>(values))
-      throw fail("header lists " + std::to_string(static_cast<long long>(count)) + " coefficients, payload holds " +
-                 std::to_string(values));
+    robot = detail::robot_from_canonical(JsonReader::member(header, "robot", "header"), "robot");
+    const std::string recorded = JsonReader::string(JsonReader::member(header, "robot_hash", "header"), "robot_hash");
+    if (recorded != robot.hash) throw fail("the embedded robot does not match its recorded hash");
+  } catch (const InputError& e) {
+    throw fail(std::string("bad header: ") + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw fail(std::string("inconsistent model: ") + e.what());
+  }
+  try {
+    Robot model_robot(robot.description);
+    TipModelSpec spec = spec_from_header(header, model_robot);
+    const std::uint64_t values = plen / 8;
+    const Json& coefficients = JsonReader::member(header, "coefficients", "header");
+    const std::int64_t count =
+        JsonReader::integer(JsonReader::member(coefficients, "count", "coefficients"), "coefficients.count", 0,
+                            kMaxModelCoefficients);
+    if (static_cast<std::uint64_t>(count) != values)
+      throw fail("header lists " + std::to_string(count) + " coefficients, payload holds " + std::to_string(values));
     if (values % kModelOutputs != 0) throw fail("payload is not a whole number of 6-output entries");
     std::vector<double> coef(values);
     std::memcpy(coef.data(), b.data() + kPrefix + hlen, values * sizeof(double));
-    return LoadedModel{TipModel(std::move(robot), std::move(spec), std::move(coef)),
-                       std::move(header)};
-  } catch (const json::JsonError& e) {
+    TipModel model(std::move(model_robot), std::move(spec), std::move(coef));
+    // The optional shape entries, when written, must agree with the model.
+    if (const Json* blocks = JsonReader::find(coefficients, "blocks"))
+      if (JsonReader::integer(*blocks, "coefficients.blocks", 0, kMaxModelCoefficients) != model.num_blocks())
+        throw fail("header lists " + JsonReader::show(*blocks) + " blocks, the basis has " +
+                   std::to_string(model.num_blocks()));
+    if (const Json* size = JsonReader::find(coefficients, "angle_basis_size"))
+      if (JsonReader::integer(*size, "coefficients.angle_basis_size", 0, kMaxModelCoefficients) !=
+          model.angle_basis_size())
+        throw fail("header lists an angle basis of " + JsonReader::show(*size) + " functions, the basis has " +
+                   std::to_string(model.angle_basis_size()));
+    return LoadedModel{std::move(model), std::move(robot), std::move(header_text)};
+  } catch (const InputError& e) {
     throw fail(std::string("bad header: ") + e.what());
   } catch (const std::invalid_argument& e) {
     throw fail(std::string("inconsistent model: ") + e.what());
@@ -110,10 +174,12 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
 }
 
 LoadedModel load_model_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ModelFileError(path + ": cannot open");
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw ModelFileError(path + ": read error");
+  std::string bytes;
+  try {
+    bytes = detail::read_regular_file(path, kPrefix + kMaxModelHeaderBytes + kMaxPayloadBytes + 4, "model file");
+  } catch (const detail::FileInputError& e) {
+    throw ModelFileError(path + ": " + e.what());
+  }
   return load_model_bytes(bytes, path);
 }
 

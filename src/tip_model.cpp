@@ -151,6 +151,11 @@ void TranslationBasis::validate(const std::string& where) const {
     return;
   }
   if (pieces.empty()) throw std::invalid_argument(where + ": a spline needs at least one piece");
+  std::int64_t nodes_total = 0;
+  for (const auto& nodes : pieces) nodes_total += static_cast<std::int64_t>(nodes.size());
+  if (nodes_total > kMaxModelCoefficients / 2)
+    throw std::invalid_argument(where + ": a spline with more than " + std::to_string(kMaxModelCoefficients / 2) +
+                                " nodes");
   for (size_t p = 0; p < pieces.size(); ++p) {
     const auto& nodes = pieces[p];
     if (nodes.size() < 2)
@@ -226,18 +231,29 @@ TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficie
     throw std::invalid_argument("model has " + std::to_string(spec_.translations.size()) +
                                 " translation bases, the robot needs " +
                                 std::to_string(robot_.num_free_translations()));
+  // Sizes in 64 bits against the caps: a crafted file must not wrap a product
+  // (65536 x 65536 blocks would be 0 in int) and pass the size check.
+  std::int64_t angle_size = 1, blocks = 1;
   for (size_t i = 0; i < spec_.angle_orders.size(); ++i) {
     const int q = spec_.angle_orders[i];
     if (q < 0 || q > 64) throw std::invalid_argument("angle order must be in [0, 64]");
-    angle_size_ *= 2 * q + 1;
+    angle_size *= 2 * q + 1;
+    if (angle_size > kMaxAngleBasisSize)
+      throw std::invalid_argument("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
+                                  " functions (lower the angle orders)");
   }
   block_stride_.assign(spec_.translations.size(), 1);
   for (size_t t = spec_.translations.size(); t-- > 0;) {
     spec_.translations[t].validate("translation basis " + std::to_string(t + 1));
-    block_stride_[t] = num_blocks_;
-    num_blocks_ *= spec_.translations[t].num_blocks();
+    block_stride_[t] = static_cast<int>(blocks);
+    blocks *= spec_.translations[t].num_blocks();  // <= 2^28 * 2^28 here: no overflow
+    if (blocks > kMaxModelCoefficients / (angle_size * kModelOutputs))
+      throw std::invalid_argument("the model would have more than " + std::to_string(kMaxModelCoefficients) +
+                                  " coefficients (lower the orders or the translation nodes)");
   }
-  const size_t expected = static_cast<size_t>(num_blocks_) * angle_size_ * kModelOutputs;
+  angle_size_ = static_cast<int>(angle_size);
+  num_blocks_ = static_cast<int>(blocks);
+  const size_t expected = static_cast<size_t>(blocks * angle_size * kModelOutputs);
   if (coef_.size() != expected)
     throw std::invalid_argument("model needs " + std::to_string(expected) + " coefficients, got " +
                                 std::to_string(coef_.size()));

@@ -10,12 +10,15 @@
 #include <stdexcept>
 #include <string>
 
+#include "ctrkit/robot_file.hpp"
 #include "ctrkit/tip_model.hpp"
-#include "ctrkit/json.hpp"
 
 namespace ctrkit {
 
 inline constexpr std::uint32_t kModelFormatVersion = 1;
+
+/// Largest JSON header a model file may have (real ones are a few KB).
+inline constexpr std::uint64_t kMaxModelHeaderBytes = std::uint64_t{16} << 20;
 
 /// A model file that cannot be used; the message starts with the file name.
 class ModelFileError : public std::runtime_error {
@@ -28,11 +31,15 @@ std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t c
 
 struct LoadedModel {
   TipModel model;
-  json::Value header;  ///< the whole JSON header (validation figures, fit settings)
+  /// The embedded robot, checked like a robot file; its hash equals the header's robot_hash.
+  RobotFile robot;
+  /// The whole JSON header as stored (fit settings, validation figures).
+  std::string header_json;
 };
 
-/// Reads and checks a model file: magic, version, sizes, checksum, header, robot,
-/// basis, coefficients. Throws ModelFileError naming the problem.
+/// Reads and checks a model file: magic, version, sizes, checksum, header, robot
+/// and its hash, basis, coefficients. Throws ModelFileError naming the problem.
+/// Refuses non-regular files (FIFOs, devices) and files over the size caps.
 LoadedModel load_model_file(const std::string& path);
 
 /// Same, from bytes already in memory (`name` is used in messages).

@@ -1,15 +1,26 @@
-// Robots in their canonical JSON form (what saved models embed; see
-// docs/model-format.md): every number resolved to SI, stiffness as EI and GJ.
+// Robots in their canonical JSON form (docs/robot-format.md, "Identity"; what
+// saved models embed): every number resolved to SI, stiffness as EI and GJ, keys
+// sorted, numbers in their shortest round-trip form (as Python's repr writes
+// them), infinities as the strings "inf" / "-inf". Two files that describe the
+// same robot have the same canonical text, and so the same hash.
 #pragma once
 
-#include "ctrkit/json.hpp"
+#include <string>
+
 #include "ctrkit/robot.hpp"
+#include "ctrkit/robot_file.hpp"
 
 namespace ctrkit {
 
-/// Reads the canonical description. Throws json::JsonError for a malformed one;
-/// constructing a Robot from the result validates the numbers.
-RobotDescription robot_description_from_json(const json::Value& canonical);
+/// The canonical text. `front_plate` and `joints.coupled` appear only when set,
+/// so robots without them keep the identity they had before those fields existed.
+std::string canonical_robot_json(const RobotDescription& robot, const std::string& description_text,
+                                 double poisson_ratio);
+
+/// Reads a canonical description (e.g. a model header's "robot" member), checks
+/// it (every key known, every type right, Robot validation) and regenerates its
+/// canonical text and hash. Throws RobotFileError starting with `source`.
+RobotFile robot_from_canonical_json(const std::string& json_text, const std::string& source);
 
 /// True when the two describe the same tubes and joints (names aside), number for number.
 bool same_robot(const RobotDescription& a, const RobotDescription& b);

@@ -9,6 +9,7 @@
 // inputs and for the joints through eq. 6, is allocation-free.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,12 @@ namespace ctrkit {
 /// Number of outputs (p, t), stored contiguously per coefficient entry: the
 /// evaluation is bound by memory traffic, so every byte read counts.
 inline constexpr int kModelOutputs = 6;
+
+/// Largest model: coefficient values in all (2 GiB of float64), and functions in
+/// the angle basis (which sizes the evaluator's scratch memory). Products of basis
+/// sizes are checked against these in 64-bit arithmetic, so no count can wrap.
+inline constexpr std::int64_t kMaxModelCoefficients = std::int64_t{1} << 28;
+inline constexpr std::int64_t kMaxAngleBasisSize = std::int64_t{1} << 20;
 
 /// The basis of one free translation input.
 struct TranslationBasis {

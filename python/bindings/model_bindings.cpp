@@ -132,13 +132,26 @@ void bind_model(nb::module_& m) {
       .def("get_coefficients", &coefficients_of, "(blocks, angle_basis_size, 6) array, a copy")
       .def("evaluate", &evaluate, nb::arg("x"), nb::arg("y"), nb::arg("joints"), nb::arg("jacobian"));
 
+  // (model, embedded robot, header JSON text): every check is in C++ (src/model_file.cpp).
+  auto parts = [](LoadedModel lm) {
+    return nb::make_tuple(std::move(lm.model), std::move(lm.robot), std::move(lm.header_json));
+  };
   m.def(
       "load_model_bytes",
-      [](nb::bytes data, const std::string& name) {
-        LoadedModel lm = load_model_bytes(std::string(data.c_str(), data.size()), name);
-        return std::move(lm.model);
+      [parts](nb::bytes data, const std::string& name) {
+        return parts(load_model_bytes(std::string(data.c_str(), data.size()), name));
       },
       nb::arg("data"), nb::arg("name"), "Checks and loads a model file's bytes (C++ loader).");
+  m.def(
+      "load_model_file",
+      [parts](const std::string& path) {
+        LoadedModel lm = [&] {
+          nb::gil_scoped_release release;
+          return load_model_file(path);
+        }();
+        return parts(std::move(lm));
+      },
+      nb::arg("path"), "Reads, checks and loads a model file (regular files only, sizes capped).");
   m.def("crc32", [](nb::bytes data) {
     return crc32(reinterpret_cast<const unsigned char*>(data.c_str()), data.size());
   });

@@ -4,6 +4,8 @@
 
 #include "arrays.hpp"
 #include "ctrkit/robot.hpp"
+#include "ctrkit/robot_file.hpp"
+#include "ctrkit/robot_json.hpp"
 
 namespace ctrkit::py {
 
@@ -39,15 +41,39 @@ void bind_robot(nb::module_& m) {
       .def_rw("lower", &TranslationJoint::lower)
       .def_rw("upper", &TranslationJoint::upper);
 
+  nb::class_<CoupledLimits>(m, "CoupledLimits")
+      .def(nb::init<>())
+      .def_rw("carriage_spacing", &CoupledLimits::carriage_spacing)
+      .def_rw("distal_extension", &CoupledLimits::distal_extension);
+
   nb::class_<RobotDescription>(m, "RobotDescription")
       .def(nb::init<>())
       .def_rw("name", &RobotDescription::name)
       .def_rw("tubes", &RobotDescription::tubes)
       .def_rw("rotations", &RobotDescription::rotations)
       .def_rw("translations", &RobotDescription::translations)
+      .def_rw("front_plate", &RobotDescription::front_plate)
+      .def_rw("coupled", &RobotDescription::coupled)
       .def_rw("ik_gamma", &RobotDescription::ik_gamma)
       .def_rw("relative_stiffness", &RobotDescription::relative_stiffness,
               "stiffnesses are ratios to tube 1's (relative_EI): no loads");
+
+  // Robot files: the one reader (src/robot_file.cpp); Python wraps the error in ctrkit.RobotFileError.
+  nb::exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
+  nb::class_<RobotFile>(m, "RobotFile")
+      .def_ro("description", &RobotFile::description)
+      .def_ro("description_text", &RobotFile::description_text)
+      .def_ro("poisson_ratio", &RobotFile::poisson_ratio)
+      .def_ro("canonical_json", &RobotFile::canonical_json)
+      .def_ro("hash", &RobotFile::hash)
+      .def_ro("source", &RobotFile::source);
+  m.attr("MAX_ROBOT_FILE_BYTES") = kMaxRobotFileBytes;
+  m.def("load_robot_file", &load_robot_file, nb::arg("path"), nb::call_guard<nb::gil_scoped_release>(),
+        "Reads and checks a robot YAML file (raises RobotFileError naming file, field and value).");
+  m.def("parse_robot_yaml", &parse_robot_yaml, nb::arg("text"), nb::arg("source_name"),
+        nb::call_guard<nb::gil_scoped_release>(), "Same, from YAML text.");
+  m.def("robot_from_canonical_json", &robot_from_canonical_json, nb::arg("text"), nb::arg("source"),
+        "Reads a canonical robot (a model header's 'robot').");
 
   nb::class_<Robot>(m, "Robot")
       .def(nb::init<RobotDescription>(), nb::arg("description"))

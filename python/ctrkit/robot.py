@@ -41,6 +41,21 @@ JacobianMethod = _core.JacobianMethod
 
 ArrayLike = Union[Sequence[float], np.ndarray]
 
+#: Largest number of backbone points one Robot.shape call returns (each is a
+#: frame and per-tube angles: ~100 bytes), so that a typo cannot exhaust memory.
+MAX_SHAPE_POINTS = 100_000
+#: Largest number of joint vectors one Robot.random_joints call returns.
+MAX_RANDOM_JOINTS = 10_000_000
+
+
+def _count(value, name: str, lowest: int, highest: int) -> int:
+    """An integer size argument in [lowest, highest], or an InputError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name} must be an integer, got {value!r}")
+    if not lowest <= value <= highest:
+        raise InputError(f"{name} must be in [{lowest}, {highest}], got {value}")
+    return int(value)
+
 
 @dataclass(frozen=True)
 class FKResult:
@@ -272,6 +287,7 @@ class Robot:
 
     def random_joints(self, count: int, rng: Optional[np.random.Generator] = None) -> np.ndarray:
         """Uniform random joints: rotations in [-pi, pi] (or their limits), translations in limits."""
+        count = _count(count, "count", 0, MAX_RANDOM_JOINTS)
         rng = rng or np.random.default_rng()
         lim = self.joint_limits
         lo = np.where(np.isinf(lim[:, 0]), -math.pi, lim[:, 0])
@@ -466,13 +482,14 @@ class Robot:
         under a tip ``force`` and ``moment`` when given (then ``fk`` is a LoadedFKResult)."""
         arr = self._joints(q, check_limits)
         if s is None:
-            if num < 2:
-                raise InputError(f"num must be >= 2, got {num}")
+            num = _count(num, "num", 2, MAX_SHAPE_POINTS)
             s = np.linspace(0.0, self.tip_arc_length(arr), num)
         try:
             s_arr = np.ascontiguousarray(s, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise InputError("arc lengths s must be numbers") from None
+        if s_arr.size > MAX_SHAPE_POINTS:
+            raise InputError(f"at most {MAX_SHAPE_POINTS} arc lengths per shape call, got {s_arr.size}")
         if force is not None or moment is not None:
             return self._loaded_shape(arr, s_arr, force, moment)
         out = _core.shape(self.core, settings or FKSettings(), arr, s_arr)

@@ -3,15 +3,25 @@ include(GoogleTest)
 
 # One executable per source file under test, mirroring src/.
 foreach(name robot segments torsion_rhs lie_group tip_ivp forward_kinematics loaded_kinematics shape allocation
-             json robot_json tip_grid tip_model model_file inverse_kinematics teleop_protocol udp_master)
+             tip_grid tip_model model_file inverse_kinematics teleop_protocol udp_master
+             number_text file_input sha256 json_input yaml_input robot_json robot_file
+             plant_file scene_file)
   add_executable(${name}_test ${name}_test.cpp)
   target_link_libraries(${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
+  # The library's internal headers (src/) are tested too; the shipped robot files are read.
+  target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_compile_definitions(${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
+endforeach()
+# The internal readers include yaml-cpp and nlohmann/json headers.
+foreach(name yaml_input json_input)
+  target_link_libraries(${name}_test PRIVATE ${CTRKIT_YAML_CPP} ctrkit_nlohmann_json)
 endforeach()
 
 # The control core, mirroring src/control/ (fakes.hpp: an IK and a plant set by the test).
 foreach(name mailbox telemetry trajectory safety cycle control_loop external_plant actuator_protocol)
   add_executable(control_${name}_test control/${name}_test.cpp)
   target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
+  target_compile_definitions(control_${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")
   gtest_discover_tests(control_${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()

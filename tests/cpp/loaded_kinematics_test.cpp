@@ -14,20 +14,6 @@ using namespace ctrkit::testing;
 
 namespace {
 
-double tube_ei(double od, double id, double E = 60e9) {
-  return E * M_PI * (std::pow(od, 4) - std::pow(id, 4)) / 64.0;
-}
-
-/// The built-in twotube: two NiTi tubes curved along their whole length.
-Robot twotube() {
-  RobotDescription d;
-  d.name = "twotube";
-  d.tubes = {tube({section(0.100, 0.150, tube_ei(2.0e-3, 1.6e-3))}),
-             tube({section(0.150, 0.100, tube_ei(1.4e-3, 1.0e-3))})};
-  d.translations = {translation({0}, false, 0.0, 0.05), translation({1}, true, -0.04, 0.0)};
-  return Robot(d);
-}
-
 /// One tube of a single section (curvature kappa), fixed: q = (theta1).
 Robot single_tube(double length, double kappa, double ei, double gj) {
   RobotDescription d;
@@ -160,7 +146,11 @@ TEST(LoadedKinematics, RefusesNonFiniteInput) {
 // With no load the loaded solver is the unloaded model: the same tip to 1e-12 m.
 TEST(LoadedKinematics, ZeroLoadReproducesTheUnloadedSolution) {
   std::mt19937 rng(5);
-  for (const Robot& r : {niti4(), twotube(), dupont2010()}) {
+  // dupont2010's file gives relative stiffnesses, which a load refuses; at zero
+  // load its ratios may be read as N m^2 (the shapes depend on ratios only).
+  RobotDescription dupont_as_absolute = dupont2010_description();
+  dupont_as_absolute.relative_stiffness = false;
+  for (const Robot& r : {niti4(), twotube(), Robot(dupont_as_absolute)}) {
     FKSettings tight;
     tight.tolerance = 1e-13;
     ForwardKinematics unloaded(r, tight);

@@ -5,95 +5,68 @@
 #include <cmath>
 #include <string>
 
-#include "test_robots.hpp"
-
 using namespace ctrkit;
-using namespace ctrkit::testing;
 
 namespace {
 
-// dupont2010's tubes and joints in the canonical form a model file embeds
-// (docs/model-format.md); GJ is set to 0.5 everywhere, rotations unlimited.
-std::string canonical(const std::string& l3_upper = "-0.018", const std::string& rot_lower = "\"-inf\"") {
-  return R"({"name": "dupont2010", "description": "", "poisson_ratio": 0.3, "ik_gamma": )" +
-         std::to_string(0.18 / M_PI) + R"(,
-  "tubes": [
-   {"name": "tube1", "outer_diameter": 0.00277, "inner_diameter": 0.00255,
-    "sections": [{"length": 0.15, "curvature": )" + std::to_string(1 / 0.242) + R"(, "EI": 1.0, "GJ": 0.5}]},
-   {"name": "tube2", "outer_diameter": 0.00241, "inner_diameter": 0.00197,
-    "sections": [{"length": 0.018, "curvature": 0.0, "EI": 1.53, "GJ": 0.5},
-                 {"length": 0.15, "curvature": )" + std::to_string(1 / 0.26) + R"(, "EI": 1.53, "GJ": 0.5}]},
-   {"name": "tube3", "outer_diameter": 0.00185, "inner_diameter": 0.00165,
-    "sections": [{"length": 0.186, "curvature": 0.0, "EI": 0.21, "GJ": 0.5},
-                 {"length": 0.057, "curvature": )" + std::to_string(1 / 0.035) + R"(, "EI": 0.07, "GJ": 0.5}]}],
-  "joints": {
-   "rotations": [{"name": "theta1", "limits": [)" + rot_lower + R"(, "inf"]},
-                 {"name": "theta2", "limits": ["-inf", "inf"]}, {"name": "theta3", "limits": ["-inf", "inf"]}],
-   "translations": [{"name": "l1", "tubes": [1, 2], "relative_to_tube1": false, "limits": [0.0, 0.05]},
-                    {"name": "l3", "tubes": [3], "relative_to_tube1": true, "limits": [-0.075, )" +
-         l3_upper + R"(]}]}})";
-}
+const char* kCanonical =
+    R"({"description":"","ik_gamma":0.0,"joints":{"rotations":[{"limits":["-inf","inf"],"name":"theta1"},)"
+    R"({"limits":[-0.5,"inf"],"name":"theta2"}],"translations":[{"limits":[-0.04,0.0],"name":"l2",)"
+    R"("relative_to_tube1":true,"tubes":[2]}]},"name":"t","poisson_ratio":0.3,"tubes":[{"inner_diameter":0.0,)"
+    R"("name":"a","outer_diameter":0.0,"sections":[{"EI":1.0,"GJ":0.7692307692307692,"curvature":5.0,)"
+    R"("length":0.1}]},{"inner_diameter":0.0,"name":"b","outer_diameter":0.0,"sections":[{"EI":0.5,"GJ":0.38,)"
+    R"("curvature":8.0,"length":0.15}]}]})";
 
 std::string error_of(const std::string& text) {
   try {
-    robot_description_from_json(json::parse(text));
-  } catch (const json::JsonError& e) {
+    robot_from_canonical_json(text, "m.ctrkmodel");
+  } catch (const RobotFileError& e) {
     return e.what();
   }
-  return "";
+  return "(no error)";
 }
 
 }  // namespace
 
-TEST(RobotJson, ReadsEveryFieldOfTheCanonicalForm) {
-  const RobotDescription d = robot_description_from_json(json::parse(canonical()));
-  EXPECT_EQ(d.name, "dupont2010");
-  ASSERT_EQ(d.tubes.size(), 3u);
-  EXPECT_EQ(d.tubes[1].name, "tube2");
-  EXPECT_EQ(d.tubes[2].outer_diameter, 0.00185);
-  ASSERT_EQ(d.tubes[2].sections.size(), 2u);
-  EXPECT_EQ(d.tubes[2].sections[1].length, 0.057);
-  EXPECT_EQ(d.tubes[2].sections[1].bending_stiffness, 0.07);
-  EXPECT_EQ(d.tubes[0].sections[0].torsional_stiffness, 0.5);
-  ASSERT_EQ(d.rotations.size(), 3u);
-  EXPECT_TRUE(std::isinf(d.rotations[0].lower) && d.rotations[0].lower < 0);
-  EXPECT_TRUE(std::isinf(d.rotations[2].upper) && d.rotations[2].upper > 0);
-  ASSERT_EQ(d.translations.size(), 2u);
-  EXPECT_EQ(d.translations[0].tubes, (std::vector<int>{0, 1}));  // files count tubes from 1
-  EXPECT_EQ(d.translations[1].tubes, (std::vector<int>{2}));
-  EXPECT_TRUE(d.translations[1].relative_to_tube1);
-  EXPECT_EQ(d.translations[1].lower, -0.075);
-  EXPECT_NO_THROW(Robot{d});  // a valid robot
+TEST(RobotJson, CanonicalTextReadsBackToItself) {
+  const RobotFile r = robot_from_canonical_json(kCanonical, "c");
+  EXPECT_EQ(r.canonical_json, kCanonical);
+  EXPECT_EQ(r.description.rotations[1].lower, -0.5);
+  EXPECT_TRUE(std::isinf(r.description.rotations[1].upper));
+  EXPECT_EQ(r.description.translations[0].tubes, std::vector<int>{1});
+  EXPECT_EQ(r.hash.size(), 64u);
+  EXPECT_EQ(canonical_robot_json(r.description, r.description_text, r.poisson_ratio), kCanonical);
 }
 
-TEST(RobotJson, SameRobotComparesEveryNumberButNotNames) {
-  const RobotDescription a = robot_description_from_json(json::parse(canonical()));
-  RobotDescription b = a;
-  b.name = "renamed";
-  b.tubes[0].name = "outer";
+TEST(RobotJson, MalformedCanonicalRobots) {
+  const std::string c = kCanonical;
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string s = c;
+    return s.replace(s.find(from), from.size(), to);
+  };
+  EXPECT_EQ(error_of(with("\"tubes\":[2]", "\"tubes\":[2.0]")),
+            "m.ctrkmodel: robot.joints.translations[1].tubes[1]: must be an integer in [1, 8], got 2.0");
+  EXPECT_EQ(error_of(with("\"length\":0.1", "\"length\":\"0.1\"")),
+            "m.ctrkmodel: robot.tubes[1].sections[1].length: must be a number, got \"0.1\"");
+  EXPECT_EQ(error_of(with("\"name\":\"t\"", "\"name\":\"t\",\"x\":1")), "m.ctrkmodel: robot: unknown key \"x\"");
+  EXPECT_EQ(error_of(with("\"length\":0.1", "\"length\":-0.1")),
+            "m.ctrkmodel: tube 1, section 1: length must be a finite number > 0, got -0.1");
+  EXPECT_EQ(error_of(with("[-0.04,0.0]", "[-0.04]")),
+            "m.ctrkmodel: robot.joints.translations[1].limits: must be [lower, upper], got [-0.04]");
+  EXPECT_NE(error_of("{").find("m.ctrkmodel: "), std::string::npos);
+}
+
+TEST(RobotJson, SameRobotComparesNumbersNotNames) {
+  RobotDescription a = robot_from_canonical_json(kCanonical, "").description, b = a;
+  b.name = "other";
+  b.tubes[0].name = "x";
   EXPECT_TRUE(same_robot(a, b));
-  b = a;
-  b.tubes[2].sections[1].curvature = std::nextafter(b.tubes[2].sections[1].curvature, 1e9);
-  EXPECT_FALSE(same_robot(a, b));
-  EXPECT_FALSE(same_robot(a, robot_description_from_json(json::parse(canonical("-0.019")))));
-  EXPECT_FALSE(same_robot(a, robot_description_from_json(json::parse(canonical("-0.018", "-3.0")))));
-  b = a;
-  b.translations[0].relative_to_tube1 = true;
+  b.tubes[1].sections[0].curvature = std::nextafter(8.0, 9.0);  // one ulp
   EXPECT_FALSE(same_robot(a, b));
   b = a;
-  b.tubes.pop_back();
+  b.coupled.carriage_spacing = 0.01;
   EXPECT_FALSE(same_robot(a, b));
-}
-
-TEST(RobotJson, MalformedDescriptionsNameTheField) {
-  std::string text = canonical();
-  EXPECT_EQ(error_of(std::string(text).replace(text.find("\"sections\""), 10, "\"sectionz\"")),
-            "robot tube 1 has no key 'sections'");
-  EXPECT_EQ(error_of(std::string(text).replace(text.find("0.00185"), 7, "\"wide\"")),
-            "robot tube 3 outer_diameter must be a number, got a string");
-  EXPECT_EQ(error_of(canonical("-0.018", "\"minus\"")),
-            "rotation lower limit must be a number, got the string 'minus'");
-  EXPECT_EQ(error_of(std::string(text).replace(text.find("[-0.075, -0.018]"), 16, "[-0.075]")),
-            "translation limits must have 2 values");
-  EXPECT_EQ(error_of("[]"), "robot must be an object, got an array");
+  b = a;
+  b.front_plate = true;
+  EXPECT_FALSE(same_robot(a, b));
 }

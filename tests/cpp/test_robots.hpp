@@ -1,10 +1,13 @@
-// Robots built in code for the C++ tests (the Python tests use the YAML files).
+// Robots for the C++ tests: the shipped robot files, and small ones built in code
+// for closed-form checks.
 #pragma once
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "ctrkit/robot.hpp"
+#include "ctrkit/robot_file.hpp"
 
 namespace ctrkit::testing {
 
@@ -34,35 +37,21 @@ inline TranslationJoint translation(std::vector<int> tubes, bool relative, doubl
   return j;
 }
 
-/// Paper Table 1 as MODEL.md reads it: q = (theta1, theta2, theta3, l1, l3).
-inline RobotDescription dupont2010_description() {
-  RobotDescription d;
-  d.name = "dupont2010";
-  d.tubes = {tube({section(0.150, 0.242, 1.0)}, 2.77e-3, 2.55e-3),
-             tube({section(0.018, 0.0, 1.53), section(0.150, 0.260, 1.53)}, 2.41e-3, 1.97e-3),
-             tube({section(0.186, 0.0, 0.21), section(0.057, 0.035, 0.07)}, 1.85e-3, 1.65e-3)};
-  d.translations = {translation({0, 1}, false, 0.0, 0.050),
-                    translation({2}, true, -0.075, -0.018)};
-  d.ik_gamma = 0.18 / M_PI;
-  return d;
+/// A shipped robot file (python/ctrkit/robots/NAME.yaml), read by the library's
+/// own reader: the tests use the same robots as the Python package and the users.
+inline RobotDescription shipped_robot(const std::string& name) {
+  return load_robot_file(std::string(CTRKIT_ROBOTS_DIR) + "/" + name + ".yaml").description;
 }
+
+/// Paper Table 1 as MODEL.md reads it: q = (theta1, theta2, theta3, l1, l3).
+inline RobotDescription dupont2010_description() { return shipped_robot("dupont2010"); }
 inline Robot dupont2010() { return Robot(dupont2010_description()); }
 
 /// Four NiTi tubes, the built-in niti4: q = (theta1..4, l1, l2, l3, l4).
-inline Robot niti4() {
-  auto ei = [](double od, double id) { return 60e9 * M_PI * (std::pow(od, 4) - std::pow(id, 4)) / 64; };
-  const double e1 = ei(2.8e-3, 2.4e-3), e2 = ei(2.2e-3, 1.9e-3), e3 = ei(1.6e-3, 1.3e-3),
-               e4 = ei(1.0e-3, 0.75e-3);
-  RobotDescription d;
-  d.name = "niti4";
-  d.tubes = {tube({section(0.100, 0.0, e1), section(0.050, 0.250, e1)}),
-             tube({section(0.150, 0.0, e2), section(0.040, 0.200, e2)}),
-             tube({section(0.200, 0.0, e3), section(0.040, 0.150, e3)}),
-             tube({section(0.240, 0.0, e4), section(0.035, 0.100, e4)})};
-  d.translations = {translation({0}, false, 0.0, 0.050), translation({1}, true, -0.040, -0.010),
-                    translation({2}, true, -0.075, -0.045), translation({3}, true, -0.100, -0.060)};
-  return Robot(d);
-}
+inline Robot niti4() { return Robot(shipped_robot("niti4")); }
+
+/// Two NiTi tubes curved along their whole length, the built-in twotube: q = (theta1, theta2, l1, l2).
+inline Robot twotube() { return Robot(shipped_robot("twotube")); }
 
 /// One curved tube of radius r and length L; q = (theta1, l1).
 inline Robot single_arc(double length = 0.1, double radius = 0.2) {

@@ -2,7 +2,7 @@
 dodecahedral dice on posts with 2 mm beads set in their faces, touched with the
 tip along each face's normal.
 
-Scene files (YAML, SI units; see docs/scene-format.md)::
+Scene files (YAML, SI units; see docs/scene-format.md; read and checked in C++)::
 
     name: beads
     robot: dupont2010          # the robot the scene was laid out for
@@ -25,6 +25,7 @@ from typing import Optional
 import numpy as np
 import yaml
 
+from .. import _core
 from ..errors import SceneError
 
 __all__ = ["Bead", "Die", "Scene", "SceneError", "builtin_scene_path", "dodecahedron_normals", "load_scene"]
@@ -97,54 +98,16 @@ class Scene:
         return yaml.safe_dump(data, sort_keys=False)
 
 
-def _vec(v, where, n=3):
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError):
-        raise SceneError(f"{where}: must be {n} numbers") from None
-    if a.shape != (n,) or not np.all(np.isfinite(a)):
-        raise SceneError(f"{where}: must be {n} finite numbers, got {v!r}")
-    return a
-
-
-def _number(v, where) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise SceneError(f"{where}: must be a finite number, got {v!r}")
-    return float(v)
-
-
 def load_scene(path) -> Scene:
-    """Reads and checks a scene file; SceneError naming the file and field otherwise."""
-    path = Path(path)
+    """Reads a bead scene file; reading and checks are in C++ (``ctrkit::load_scene_file``)."""
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SceneError(f"{path}: cannot read: {exc}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("dice"), list) or not data["dice"]:
-        raise SceneError(f"{path}: needs a list of dice")
-    dice = []
-    for k, d in enumerate(data["dice"]):
-        w = f"{path}: dice[{k + 1}]"
-        if not isinstance(d, dict):
-            raise SceneError(f"{w}: must be a mapping")
-        try:
-            rot = np.array(d.get("rotation", np.eye(3)), dtype=float)
-        except (TypeError, ValueError):
-            raise SceneError(f"{w} rotation: must be a 3x3 rotation matrix") from None
-        if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-9):
-            raise SceneError(f"{w} rotation: must be a 3x3 rotation matrix")
-        faces = d.get("beads", [])
-        if not isinstance(faces, list) or not all(isinstance(f, int) and 0 <= f < 12 for f in faces):
-            raise SceneError(f"{w} beads: face numbers 0..11")
-        inr = _number(d.get("inradius", 0.005), w + " inradius")
-        if not inr > 0:
-            raise SceneError(f"{w} inradius: must be > 0")
-        dice.append(Die(_vec(d.get("center"), w + " center"), inr, rot, _number(d.get("post_top", 0.0), w + " post_top"),
-                        tuple(faces)))
-    bd = _number(data.get("bead_diameter", 0.002), f"{path}: bead_diameter")
-    if not bd > 0:
-        raise SceneError(f"{path}: bead_diameter: must be > 0, got {bd}")
-    return Scene(str(data.get("name", path.stem)), str(data.get("robot", "")), bd, tuple(dice))
+        core = _core.load_scene_file(str(path))
+    except _core.SceneFileError as exc:
+        raise SceneError(str(exc)) from None
+    dice = tuple(Die(np.array(d.center, dtype=float), float(d.inradius),
+                     np.array(d.rotation, dtype=float).reshape(3, 3), float(d.post_top), tuple(d.beads))
+                 for d in core.dice)
+    return Scene(core.name, core.robot, float(core.bead_diameter), dice)
 
 
 def builtin_scene_path(name: str = "beads_dupont2010") -> Optional[Path]:

@@ -86,3 +86,49 @@ def test_cpp_example_gives_the_same_tip(model_file, dupont):
         py = model.evaluate(q)
         assert np.max(np.abs(values[:3] - py.position[0])) <= 1e-12
         assert np.max(np.abs(values[3:] - py.tangent[0])) <= 1e-12
+
+
+def test_devices_and_fifos_are_refused_not_read(tmp_path):
+    # Before: /dev/zero was read until memory ran out, a FIFO waited forever.
+    with pytest.raises(ModelFileError, match="/dev/zero: cannot read: a character device, not a regular file"):
+        load_model("/dev/zero")
+    fifo = tmp_path / "m.ctrkmodel"
+    os.mkfifo(fifo)
+    with pytest.raises(ModelFileError, match="a FIFO, not a regular file"):
+        load_model(fifo)
+
+
+def test_saved_models_are_group_readable(tmp_path, default_fit):
+    old = os.umask(0o022)
+    try:
+        path = default_fit.model.save(tmp_path / "m.ctrkmodel")
+    finally:
+        os.umask(old)
+    assert oct(path.stat().st_mode & 0o777) == oct(0o644)  # was 0o600
+
+
+def test_numbers_do_not_depend_on_the_locale(model_file, dupont):
+    """Defect 11: under a comma locale the old C++ JSON reader read 0.1234 as 0."""
+    import subprocess
+    import sys
+
+    if subprocess.run(["localedef", "-i", "de_DE", "-f", "UTF-8", "de_DE.UTF-8"], capture_output=True).returncode:
+        if "de_DE.utf8" not in subprocess.run(["locale", "-a"], capture_output=True, text=True).stdout:
+            pytest.skip("locale de_DE.UTF-8 is missing and localedef could not make it")
+    script = (
+        "import locale, sys\n"
+        "from ctrkit.model import load_model\n"
+        "if sys.argv[2] != 'C.UTF-8':\n"
+        "    locale.setlocale(locale.LC_ALL, '')\n"
+        "    assert locale.localeconv()['decimal_point'] == ','\n"
+        "m = load_model(sys.argv[1])\n"
+        "print(m.robot.hash, repr(m.evaluate([0.1, 0.2, 0.3, 0.01, -0.03]).position.tolist()))\n")
+    out = {}
+    for lang in ("C.UTF-8", "de_DE.UTF-8"):
+        import os as _os
+        run = subprocess.run([sys.executable, "-c", script, str(model_file), lang], capture_output=True, text=True,
+                             env=dict(_os.environ, LC_ALL=lang))
+        assert run.returncode == 0, run.stderr
+        out[lang] = run.stdout
+    assert out["de_DE.UTF-8"] == out["C.UTF-8"]
+    assert out["C.UTF-8"].startswith(dupont.hash)

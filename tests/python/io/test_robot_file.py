@@ -2,6 +2,11 @@
 
 import copy
 import math
+import os
+import subprocess
+import sys
+import textwrap
+from importlib import resources
 
 import pytest
 import yaml
@@ -155,3 +160,91 @@ def test_file_level_errors(tmp_path):
 def test_unknown_robot_name():
     with pytest.raises(RobotFileError, match="unknown robot 'nope'.*dupont2010"):
         ctrkit.load_robot("nope")
+
+
+# --- hostile files (issue 9, defects 8, 10 and 11): one reader, in C++ ---------
+
+def _dupont_text():
+    with open(_builtin("dupont2010")) as f:
+        return f.read()
+
+
+def _alias_bomb():
+    """9^9 leaves through nine levels of aliases, in 400 bytes."""
+    levels = ["&a [" + ",".join(['"lol"'] * 9) + "]"]
+    for prev, name in zip("abcdefgh", "bcdefghi"):
+        levels.append(f"&{name} [" + ",".join([f"*{prev}"] * 9) + "]")
+    return "[" + ", ".join(levels) + "]"
+
+
+def test_an_alias_bomb_is_refused_at_once(tmp_path):
+    # Before: 77 s and 3.4 GB, then a MemoryError traceback.
+    path = tmp_path / "bomb.yaml"
+    path.write_text(_dupont_text().replace("name: dupont2010", "name: " + _alias_bomb()))
+    with pytest.raises(RobotFileError, match=r"bomb.yaml: name: must be a string, got \[\['lol', 'lol'"):
+        read_robot_file(path)
+    many = "[&s {length: 0.001, relative_EI: 1.0}" + ", *s" * 150000 + "]"
+    path.write_text(_dupont_text().replace(
+        "sections:\n      - {length: 0.150, radius: 0.242, relative_EI: 1.0}", "sections: " + many, 1))
+    with pytest.raises(RobotFileError, match="more than 100000 YAML values"):
+        read_robot_file(path)
+
+
+def test_devices_and_fifos_are_refused_not_read(tmp_path):
+    # Before: /dev/zero read until memory ran out; a FIFO waited for a writer forever.
+    with pytest.raises(RobotFileError, match="/dev/zero: cannot read: a character device, not a regular file"):
+        read_robot_file("/dev/zero")
+    fifo = tmp_path / "robot.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(RobotFileError, match="a FIFO, not a regular file"):
+        ctrkit.load_robot(fifo)
+    big = tmp_path / "big.yaml"
+    big.write_text(_dupont_text() + "#" + "x" * (1 << 20) + "\n")
+    with pytest.raises(RobotFileError, match="big.yaml: is 10\\d+ bytes; a robot file is at most 1 MiB"):
+        read_robot_file(big)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("length: 0.150", "length: 1" + "0" * 400, "tube 1, section 1 length: must be a finite number, got 10000"),
+    ("length: 0.150", "length: 1e400", "tube 1, section 1 length: must be a finite number, got 1e400"),
+    ("outer_diameter: 2.77e-3", "outer_diameter: 1e308", "tube 1: diameters must be at most 1000 m"),
+])
+def test_huge_numbers_give_one_line_errors(tmp_path, old, new, message):
+    # Before: OverflowError tracebacks (int too large to convert to float; od**4 out of range).
+    path = tmp_path / "huge.yaml"
+    path.write_text(_dupont_text().replace(old, new, 1))
+    with pytest.raises(RobotFileError, match=message):
+        read_robot_file(path)
+    niti = (resources.files("ctrkit") / "robots" / "niti4.yaml").read_text()
+    path.write_text(niti.replace("outer_diameter: 2.8e-3", "outer_diameter: 1e308"))
+    result = subprocess.run([sys.executable, "-m", "ctrkit.cli", "fk", str(path), "--joints", "0,0,0,0,0,0,0,0"],
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and "Traceback" not in result.stderr
+    assert "huge.yaml: tube 1: diameters must be at most 1000 m" in result.stderr
+
+
+def test_numbers_do_not_depend_on_the_locale(tmp_path):
+    """A comma locale (as Qt-based controllers set) must not change what a robot
+    file or a model file reads (defect 11: "0.1234" read as 0)."""
+    if subprocess.run(["locale", "-a"], capture_output=True, text=True).stdout.lower().find("de_de.utf8") < 0:
+        made = subprocess.run(["localedef", "-i", "de_DE", "-f", "UTF-8", "de_DE.UTF-8"], capture_output=True)
+        if made.returncode != 0:
+            pytest.skip("locale de_DE.UTF-8 is missing and localedef could not make it: "
+                        + made.stderr.decode(errors="replace").strip())
+    script = textwrap.dedent("""
+        import locale, sys, ctrkit
+        locale.setlocale(locale.LC_ALL, "")
+        assert locale.localeconv()["decimal_point"] == ",", locale.localeconv()["decimal_point"]
+        r = ctrkit.load_robot("dupont2010")
+        print(r.hash, repr(r.spec.canonical["tubes"][2]["sections"][1]["curvature"]))
+    """)
+    runs = {}
+    for lang in ("C.UTF-8", "de_DE.UTF-8"):
+        env = dict(os.environ, LC_ALL=lang)
+        code = script if lang != "C.UTF-8" else script.replace('assert locale', '# assert locale')
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert out.returncode == 0, out.stderr
+        runs[lang] = out.stdout
+    assert runs["de_DE.UTF-8"] == runs["C.UTF-8"]
+    assert "28.57142857142857" in runs["C.UTF-8"]

@@ -1,0 +1,34 @@
+// Plant and bead scene files: read and checked in C++ (src/plant_file.cpp,
+// src/scene_file.cpp); the Python package wraps the errors in its own classes.
+#include <nanobind/stl/array.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include "arrays.hpp"
+#include "ctrkit/plant_file.hpp"
+#include "ctrkit/scene_file.hpp"
+
+namespace ctrkit::py {
+
+void bind_files(nb::module_& m) {
+  nb::exception<PlantFileError>(m, "PlantFileError", PyExc_ValueError);
+  m.def("load_plant_file", &load_plant_file, nb::arg("path"), "Reads and checks a plant YAML file.");
+  m.def("parse_plant_yaml", &parse_plant_yaml, nb::arg("text"), nb::arg("source_name"));
+
+  nb::exception<SceneFileError>(m, "SceneFileError", PyExc_ValueError);
+  nb::class_<SceneDie>(m, "SceneDie")
+      .def_ro("center", &SceneDie::center)
+      .def_ro("inradius", &SceneDie::inradius)
+      .def_ro("rotation", &SceneDie::rotation, "row-major 3x3")
+      .def_ro("post_top", &SceneDie::post_top)
+      .def_ro("beads", &SceneDie::beads);
+  nb::class_<BeadScene>(m, "BeadScene")
+      .def_ro("name", &BeadScene::name)
+      .def_ro("robot", &BeadScene::robot)
+      .def_ro("bead_diameter", &BeadScene::bead_diameter)
+      .def_ro("dice", &BeadScene::dice);
+  m.def("load_scene_file", &load_scene_file, nb::arg("path"), "Reads and checks a bead scene YAML file.");
+  m.def("parse_scene_yaml", &parse_scene_yaml, nb::arg("text"), nb::arg("source_name"));
+}
+
+}  // namespace ctrkit::py

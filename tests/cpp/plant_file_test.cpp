@@ -1,0 +1,58 @@
+#include "ctrkit/plant_file.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+using namespace ctrkit;
+
+namespace {
+
+const std::string kDefault = std::string(CTRKIT_ROBOTS_DIR) + "/../plants/default.yaml";
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_plant_yaml(text, "plant.yaml");
+  } catch (const PlantFileError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST(PlantFile, TheShippedFileGivesTheDefaults) {
+  const PlantSettings p = load_plant_file(kDefault), d;
+  EXPECT_EQ(p.rotation.kp, d.rotation.kp);
+  EXPECT_EQ(p.rotation.encoder_resolution, d.rotation.encoder_resolution);
+  EXPECT_EQ(p.translation.max_velocity, d.translation.max_velocity);
+  EXPECT_EQ(p.translation.coulomb, d.translation.coulomb);
+}
+
+TEST(PlantFile, MissingKeysKeepTheDefaults) {
+  const PlantSettings p = parse_plant_yaml("rotation: {kp: 100}\n", "p");
+  EXPECT_EQ(p.rotation.kp, 100.0);
+  EXPECT_EQ(p.rotation.kd, PlantSettings().rotation.kd);
+  EXPECT_EQ(p.translation.kp, PlantSettings().translation.kp);
+}
+
+TEST(PlantFile, ErrorsNameFileKeyAndValue) {
+  EXPECT_EQ(error_of("rotation: {kp: -1}\n"), "plant.yaml: rotation.kp: must be a finite number >= 0 (> 0 for limits), got -1");
+  EXPECT_EQ(error_of("translation: {max_velocity: 0}\n"),
+            "plant.yaml: translation.max_velocity: must be a finite number >= 0 (> 0 for limits), got 0");
+  EXPECT_EQ(error_of("rotation: {kp: .inf}\n"), "plant.yaml: rotation.kp: must be a finite number, got .inf");
+  EXPECT_EQ(error_of("rotation: {kp: 1" + std::string(400, '0') + "}\n").substr(0, 50),
+            "plant.yaml: rotation.kp: must be a finite number, ");
+  EXPECT_EQ(error_of("rotation: {gain: 1}\n").substr(0, 43), "plant.yaml: rotation: unknown key 'gain' (a");
+  EXPECT_EQ(error_of("stages: {}\n"),
+            "plant.yaml: needs the mappings 'rotation' and 'translation' only, got {'stages': {}}");
+  EXPECT_EQ(error_of("rotation: 5\n"), "plant.yaml: rotation: must be a mapping of keys to values, got 5");
+  EXPECT_EQ(error_of(""), "plant.yaml: the file is empty");
+  EXPECT_EQ(error_of("rotation: &a {kp: 1}\ntranslation: *a\nrotation: {}\n"), "plant.yaml: key 'rotation' is given twice");
+  try {
+    load_plant_file("/dev/zero");
+    FAIL();
+  } catch (const PlantFileError& e) {
+    EXPECT_EQ(std::string(e.what()), "/dev/zero: cannot read: a character device, not a regular file");
+  }
+}

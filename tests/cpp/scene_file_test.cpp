@@ -1,0 +1,67 @@
+#include "ctrkit/scene_file.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+using namespace ctrkit;
+
+namespace {
+
+const std::string kShipped = std::string(CTRKIT_ROBOTS_DIR) + "/../scenes/beads_dupont2010.yaml";
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_scene_yaml(text, "scene.yaml");
+  } catch (const SceneFileError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+const char* kDie = "dice:\n  - {center: [0.01, 0.0, 0.2], inradius: 0.005, post_top: 0.25, beads: [0, 1, 2]}\n";
+
+}  // namespace
+
+TEST(SceneFile, ReadsTheShippedScene) {
+  const BeadScene s = load_scene_file(kShipped);
+  EXPECT_EQ(s.name, "beads");
+  EXPECT_EQ(s.robot, "dupont2010");
+  EXPECT_EQ(s.bead_diameter, 0.002);
+  ASSERT_EQ(s.dice.size(), 3u);
+  EXPECT_EQ(s.dice[0].beads, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(s.dice[0].center[0], -0.03959536997750547);
+  EXPECT_EQ(s.dice[0].rotation[0], 0.4513328886252962);
+}
+
+TEST(SceneFile, Defaults) {
+  const BeadScene s = parse_scene_yaml(kDie, "/x/my_scene.yaml");
+  EXPECT_EQ(s.name, "my_scene");
+  EXPECT_EQ(s.robot, "");
+  EXPECT_EQ(s.dice[0].rotation[4], 1.0);
+}
+
+TEST(SceneFile, ErrorsNameFileFieldAndValue) {
+  EXPECT_EQ(error_of("name: x\n"), "scene.yaml: missing key 'dice' (a list of dice)");
+  EXPECT_EQ(error_of("dice: []\n"), "scene.yaml: dice: must be a non-empty list of dice, got []");
+  EXPECT_EQ(error_of("dice: [5]\n"), "scene.yaml: dice[1]: must be a mapping of keys to values, got 5");
+  EXPECT_EQ(error_of("dice: [{center: [1, 2]}]\n"), "scene.yaml: dice[1] center: must be 3 numbers [x, y, z], got [1, 2]");
+  EXPECT_EQ(error_of("dice: [{center: [1, 2, .nan]}]\n"), "scene.yaml: dice[1] center: must be a finite number, got .nan");
+  EXPECT_EQ(error_of("dice: [{center: [1, 2, 1e308]}]\n"), "scene.yaml: dice[1] center: must be within +-1000 m, got 1e308");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], beads: [12]}]\n"),
+            "scene.yaml: dice[1] beads: face numbers run from 0 to 11, got 12");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], beads: [1, 1]}]\n"), "scene.yaml: dice[1] beads: face 1 is listed twice");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], inradius: 0}]\n"), "scene.yaml: dice[1] inradius: must be > 0, got 0");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], rotation: [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}]\n"),
+            "scene.yaml: dice[1] rotation: must be a 3x3 rotation matrix (orthonormal, det +1), got [[1, 0, 0], [0, 1, 0], [0, 0, -1]]");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], rotation: [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}]\n").substr(0, 45),
+            "scene.yaml: dice[1] rotation: must be a 3x3 r");
+  EXPECT_EQ(error_of("dice: [{center: [0, 0, 0], colour: red}]\n").substr(0, 41), "scene.yaml: dice[1]: unknown key 'colour'");
+  EXPECT_EQ(error_of(std::string(kDie) + "bead_diameter: -1\n"), "scene.yaml: bead_diameter: must be > 0, got -1");
+  try {
+    load_scene_file("/dev/zero");
+    FAIL();
+  } catch (const SceneFileError& e) {
+    EXPECT_EQ(std::string(e.what()), "/dev/zero: cannot read: a character device, not a regular file");
+  }
+}

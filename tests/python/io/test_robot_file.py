@@ -10,6 +10,8 @@ from importlib import resources
 
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import ctrkit
 from ctrkit import RobotFileError, parse_robot, read_robot_file
@@ -248,3 +250,28 @@ def test_numbers_do_not_depend_on_the_locale(tmp_path):
         runs[lang] = out.stdout
     assert runs["de_DE.UTF-8"] == runs["C.UTF-8"]
     assert "28.57142857142857" in runs["C.UTF-8"]
+
+
+_HOSTILE = [b"[", b"]", b"{", b"}", b": ", b", ", b"- ", b"&a ", b"*a", b"!!str ", b"!!python/object ", b"'",
+            b'"', b"\n", b"\t", b"~", b"yes", b"1e400", b"-1e308", b"9" * 400, b".nan", b".inf", b"\x00", b"\xff",
+            b"\xc3\xa9", b"? ", b"|\n", b"---\n", b"<<: *a", b"[" * 300, b","]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(0, 2000), st.sampled_from(_HOSTILE)), max_size=5), st.binary(max_size=8))
+def test_hostile_edits_are_read_or_refused_with_the_file_named(tmp_path_factory, edits, junk):
+    """Insertions of YAML syntax, aliases, huge numbers, NUL and non-UTF-8 bytes into
+    a real robot file: the C++ reader gives a robot or a RobotFileError naming the file."""
+    data = _dupont_text().encode()
+    for at, token in edits:
+        at = min(at, len(data))
+        data = data[:at] + token + data[at:]
+    data += junk
+    path = tmp_path_factory.mktemp("h") / "h.yaml"
+    path.write_bytes(data)
+    try:
+        spec = read_robot_file(path)
+    except RobotFileError as exc:
+        assert str(exc).startswith(f"{path}: ") and "\n" not in str(exc).strip()
+        return
+    assert len(spec.hash) == 64 and ctrkit.Robot(spec).num_joints >= 1

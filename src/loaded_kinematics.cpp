@@ -107,10 +107,14 @@ struct LoadedForwardKinematics::Columns {
   double dmoment[L][3];  // base frame
   double doffset[L][kMaxTubes];
   bool offsets = false;  // some doffset is nonzero
+  const SectionChange* dsection[L];  // per column: a change of every section, or null
+  bool sections = false;             // some dsection is set
 
   void clear(int columns) {
     count = columns;
     offsets = false;
+    sections = false;
+    for (int k = 0; k < L; ++k) dsection[k] = nullptr;
     for (int k = 0; k < columns; ++k) {
       for (int i = 0; i < kMaxTubes; ++i) dpsi[k][i] = doffset[k][i] = 0.0;
       for (int j = 0; j < 3; ++j) drot[k][j] = dforce[k][j] = dmoment[k][j] = 0.0;
@@ -145,6 +149,10 @@ struct LoadedForwardKinematics::Work {
   // and segs[K-1].s1 move per unit of the column's translation, and the weight of
   // a stretch the boundary opens when it splits (see boundary_motion).
   std::vector<double> above_s0, below_s1, split;
+  // The explicit change of the current segment's parameters per column (section
+  // directions), and the index of each tube's first section among all sections.
+  LoadedParams dP[L];
+  int section_base[kMaxTubes + 1];
 };
 
 namespace {
@@ -232,15 +240,73 @@ void full_rate(const Work& W, const LoadedParams& p, const int* tube, int n, Ful
   }
 }
 
+
+// The change of a segment's parameters along a direction of the section
+// parameters: d(1/k_z), d(k_xy kappa), d(k_xy kappa / K), d(1/K).
+void params_change(const Segment& seg, const LoadedParams& p, const SectionChange* dir,
+                   const Robot& robot, const int* section_base, LoadedParams& dp) {
+  dp.count = p.count;
+  dp.bending = p.bending;
+  double dK = 0.0;
+  for (int c = 0; c < seg.count; ++c) {
+    const int i = seg.tube[c];
+    const Section& sec = *seg.section[c];
+    const SectionChange& d =
+        dir[section_base[i] + static_cast<int>(seg.section[c] - robot.tube(i).sections.data())];
+    dp.inv_kz[c] = -d.torsional_stiffness * p.inv_kz[c] * p.inv_kz[c];
+    dp.kk[c] = p.bending ? d.bending_stiffness * sec.curvature + sec.bending_stiffness * d.curvature
+                         : 0.0;
+    dK += d.bending_stiffness;
+  }
+  dp.inv_K = -dK * p.inv_K * p.inv_K;
+  for (int c = 0; c < seg.count; ++c)
+    dp.kk_over_K[c] = (dp.kk[c] - p.kk_over_K[c] * dK) * p.inv_K;
+}
+
+// The explicit part of u_b's change for a parameter change dp, at angles theta
+// and moment w.
+void explicit_curvature_change(const LoadedParams& dp, const double* theta, const double* w,
+                               double du[2]) {
+  du[0] = w[0] * dp.inv_K;
+  du[1] = w[1] * dp.inv_K;
+  for (int c = 0; c < dp.count; ++c) {
+    double sn, cs;
+    fast_sincos(theta[c], sn, cs);
+    du[0] -= dp.kk_over_K[c] * sn;
+    du[1] += dp.kk_over_K[c] * cs;
+  }
+}
+
+// Adds the explicit derivative of the right-hand side with respect to a
+// parameter change dp to column `col` of dS (the variational equation of a
+// parameter is dS' = A S + df/dp).
+void add_explicit_rate(const LoadedParams& p, const LoadedParams& dp, const double* y,
+                       const double ub[2], int col, double* dS) {
+  const int m = p.count, iF = 2 * m, iW = 2 * m + 3;
+  for (int c = 0; c < m; ++c) dS[c * L + col] += y[m + c] * dp.inv_kz[c];
+  if (!p.bending) return;
+  double du[2];
+  explicit_curvature_change(dp, y, y + iW, du);
+  for (int c = 0; c < m; ++c) {
+    double sn, cs;
+    fast_sincos(y[c], sn, cs);
+    dS[(m + c) * L + col] +=
+        dp.kk[c] * (cs * ub[0] + sn * ub[1]) + p.kk[c] * (cs * du[0] + sn * du[1]);
+  }
+  const double fx = y[iF], fy = y[iF + 1], fz = y[iF + 2];
+  const double wx = y[iW], wy = y[iW + 1], wz = y[iW + 2];
+  dS[iF * L + col] += -du[1] * fz;
+  dS[(iF + 1) * L + col] += du[0] * fz;
+  dS[(iF + 2) * L + col] += -(du[0] * fy - du[1] * fx);
+  dS[iW * L + col] += -du[1] * wz;
+  dS[(iW + 1) * L + col] += du[0] * wz;
+  dS[(iW + 2) * L + col] += -(du[0] * wy - du[1] * wx);
+}
+
 }  // namespace
 
 LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
     : robot_(&robot), settings_(settings), table_(robot), work_(new Work) {
-  if (robot.description().relative_stiffness)
-    throw std::invalid_argument(
-        "robot '" + robot.name() +
-        "' gives relative stiffnesses (relative_EI): a load needs the bending stiffness in "
-        "N m^2 (EI, or E with the tube diameters)");
   if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
     throw std::invalid_argument("loaded FK tolerance must be in (0, 1) rad");
   if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
@@ -249,6 +315,9 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     throw std::invalid_argument("loaded FK max_load_levels must be in [1, 10000]");
   const int n = robot.num_tubes();
   Work& W = *work_;
+  W.section_base[0] = 0;
+  for (int i = 0; i < n; ++i)
+    W.section_base[i + 1] = W.section_base[i] + static_cast<int>(robot.tube(i).sections.size());
   W.breaks.resize(static_cast<size_t>(n));
   size_t nbreaks = 2;
   for (int i = 0; i < n; ++i) nbreaks += robot.tube(i).sections.size() + 1;
@@ -452,6 +521,11 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
     LoadedParams P;
     loaded_params(seg, P);
     gather(W, seg.tube, m, ncol);
+    const bool sections = ncol > 0 && columns->sections;
+    if (sections)
+      for (int col = 0; col < ncol; ++col)
+        if (columns->dsection[col] != nullptr)
+          params_change(seg, P, columns->dsection[col], *robot_, W.section_base, W.dP[col]);
     const double len = seg.s1 - seg.s0;
     const int iW = 2 * m + 3, D = 2 * m + 6;
     // Change of the segment's length per unit of each column (translations).
@@ -475,6 +549,10 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
           for (int col = 0; col < ncol; ++col)
             W.S[c * L + col] -= W.S[(m + c) * L + col] * P.inv_kz[c] * piece +
                                 rate * dlen[col] / pieces;
+          if (sections)
+            for (int col = 0; col < ncol; ++col)
+              if (columns->dsection[col] != nullptr)
+                W.S[c * L + col] -= W.y[m + c] * W.dP[col].inv_kz[c] * piece;
         }
         if (stability)
           note_det(jacobi_det(W, columns->drot, n, seg.tube, m, true, G.R),
@@ -506,6 +584,20 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
           loaded_rhs<true>(P, y, dy, ub, ncol, S, dS);
         else
           loaded_rhs<false>(P, y, dy, ub);
+        if (sections)
+          for (int col = 0; col < ncol; ++col)
+            if (columns->dsection[col] != nullptr) add_explicit_rate(P, W.dP[col], y, ub, col, dS);
+      };
+      // The explicit part of the curvature nodes' change (section directions).
+      auto add_explicit_du = [&](const double* theta, const double* w, double du[2][L]) {
+        if (!sections) return;
+        for (int col = 0; col < ncol; ++col)
+          if (columns->dsection[col] != nullptr) {
+            double e[2];
+            explicit_curvature_change(W.dP[col], theta, w, e);
+            du[0][col] += e[0];
+            du[1][col] += e[1];
+          }
       };
       // tmp = y + a dy, and its variation (with the variation of a when the
       // step length changes: a = frac * hs).
@@ -520,8 +612,10 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
             for (int col = 0; col < ncol; ++col) W.T[r * L + col] += frac * dhs[col] * dy[r];
       };
       rhs(W.y, W.k1, u_top, W.S, W.K1);
-      if (ncol > 0)
+      if (ncol > 0) {
         loaded_curvature_variation(P, W.y, W.S, W.S + iW * L, ncol, du_top[0], du_top[1]);
+        add_explicit_du(W.y, W.y + iW, du_top);
+      }
       for (int step = 0; step < steps; ++step) {
         stage(W.k1, W.K1, 0.5);
         rhs(W.tmp, W.k2, scratch, W.T, W.K2);
@@ -571,6 +665,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
           // The backbone's variation through this Magnus step, exactly:
           // eta <- Ad_g eta + J(Omega) dOmega.
           loaded_curvature_variation(P, W.y, W.S, W.S + iW * L, ncol, du_bot[0], du_bot[1]);
+          add_explicit_du(W.y, W.y + iW, du_bot);
           // Rows of the middle node's variation: angles, then w.
           for (int c = 0; c < m; ++c)
             for (int col = 0; col < ncol; ++col) {
@@ -587,6 +682,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
             }
           loaded_curvature_variation(P, theta_mid, W.Smid, W.Smid + m * L, ncol, du_mid[0],
                                      du_mid[1]);
+          add_explicit_du(theta_mid, w_mid, du_mid);
           Mat3 Jw, Q;
           se3_left_jacobian(om, ov, Jw, Q);
           for (int col = 0; col < ncol; ++col) {
@@ -634,6 +730,15 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
   out.force0 = Vec3(W.load[0], W.load[1], W.load[2]);
   out.moment0 = Vec3(W.load[3], W.load[4], W.load[5]);
 }
+
+namespace {
+[[noreturn]] void throw_relative(const Robot& robot) {
+  throw std::invalid_argument(
+      "robot '" + robot.name() +
+      "' gives relative stiffnesses (relative_EI): a load needs the bending stiffness in "
+      "N m^2 (EI, or E with the tube diameters)");
+}
+}  // namespace
 
 // residual (n + 3) and, when non-null, its Jacobian (column-major) with respect
 // to (psi, tip rotation update).
@@ -721,6 +826,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   if (!problem.empty()) throw std::invalid_argument(problem);
   if (!load.force.allFinite() || !load.moment.allFinite())
     throw std::invalid_argument("the tip force and moment must be finite");
+  if (!load.is_zero() && rb.description().relative_stiffness) throw_relative(rb);
   // The start may be last_ itself: take what it says before overwriting.
   bool warm = start != nullptr && start->converged;
   double twist[kMaxTubes] = {};
@@ -818,9 +924,54 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   return last_;
 }
 
+// Total derivatives of the tip for the parameter columns [first, first + count) of
+// the last pass (whose first n + 3 columns are psi and the tip rotation), by the
+// implicit-function theorem: dtip/dp = e - dtip_x J_x^-1 b, with b = dr/dp and e
+// the direct tip derivative: emit(k, dtip/dp_k, total) for each, after one call
+// emit(-1, 0, total) through which the caller can solve for its own b and e.
+template <class Emit>
+void LoadedForwardKinematics::implicit(const Columns& cols, int first, int count, Emit emit) {
+  const int n = robot_->num_tubes(), u = n + 3;
+  const PassOutput& o = work_->out;
+  const Mat3 bishop = last_.tip_bishop;
+  const Mat3 A = o.G0.R;
+  const Vec3 phi = log_so3(bishop * A.transpose());
+  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
+  ParamMatrix dres(u, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    for (int i = 0; i < n; ++i) dres(i, col) = o.dproximal[i][col];
+    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
+    const Vec3 r = JR * (rot - A.transpose() * eta);
+    for (int k = 0; k < 3; ++k) dres(n + k, col) = r[k];
+  }
+  // Tip change for every column: position eta_w x p + eta_v, rotation
+  // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
+  const int tip = table_.tip_tube();
+  const Vec3 p = o.G0.p, t = A.col(2);
+  Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, L> dtip(6, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    const Vec3 ew(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 ev(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]);
+    dtip.block<3, 1>(0, col) = ew.cross(p) + ev;
+    dtip.block<3, 1>(3, col) = ew + t * cols.dpsi[col][tip];
+  }
+  const Eigen::PartialPivLU<UnknownMatrix> lu(dres.leftCols(u));
+  auto total = [&](const UnknownVector& b, const Eigen::Matrix<double, 6, 1>& direct) {
+    const UnknownVector x = lu.solve(b);
+    return Eigen::Matrix<double, 6, 1>(direct - dtip.leftCols(u) * x);
+  };
+  emit(-1, Eigen::Matrix<double, 6, 1>::Zero(), total);  // for derivatives of the caller's own
+  for (int k = 0; k < count; ++k) {
+    const int col = first + k;
+    emit(k, total(dres.col(col), dtip.col(col)), total);
+  }
+}
+
 void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
   if (!built_) throw std::logic_error("LoadedForwardKinematics::derivatives before solve");
   const Robot& rb = *robot_;
+  if ((what & kCompliance) && rb.description().relative_stiffness) throw_relative(rb);
   const int n = rb.num_tubes(), u = n + 3, nj = rb.num_joints();
   const int nt = nj - n;
   Work& W = *work_;
@@ -852,64 +1003,53 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
       }
     }
   }
-  const Mat3 bishop = last_.tip_bishop;
-  pass(table_, psi_, bishop, last_.load, false, &cols, W.out, nullptr, what & kStability);
-  const PassOutput& o = W.out;
-  d.stability = o.stability;
-  d.stability_s = o.stability_s;
-  d.base_determinant = o.base_det;
-  if (!(want_joints || want_compliance)) return;
-
-  // Residual derivatives for every column (as in evaluate).
-  const Mat3 A = o.G0.R;
-  const Vec3 phi = log_so3(bishop * A.transpose());
-  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
-  ParamMatrix dres(u, cols.count);
-  for (int col = 0; col < cols.count; ++col) {
-    for (int i = 0; i < n; ++i) dres(i, col) = o.dproximal[i][col];
-    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
-    const Vec3 r = JR * (rot - A.transpose() * eta);
-    for (int k = 0; k < 3; ++k) dres(n + k, col) = r[k];
-  }
-  // Tip change for every column: position eta_w x p + eta_v, rotation
-  // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
-  const int tip = table_.tip_tube();
-  const Vec3 p = o.G0.p, t = A.col(2);
-  Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, L> dtip(6, cols.count);
-  for (int col = 0; col < cols.count; ++col) {
-    const Vec3 ew(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 ev(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]);
-    dtip.block<3, 1>(0, col) = ew.cross(p) + ev;
-    dtip.block<3, 1>(3, col) = ew + t * cols.dpsi[col][tip];
-  }
-  const Eigen::PartialPivLU<UnknownMatrix> lu(dres.leftCols(u));
-  // Total derivative of the tip for a parameter with residual derivative b and
-  // direct tip derivative e: e - dtip_x J^-1 b.
-  auto total = [&](const UnknownVector& b, const Eigen::Matrix<double, 6, 1>& direct) {
-    const UnknownVector x = lu.solve(b);
-    return Eigen::Matrix<double, 6, 1>(direct - dtip.leftCols(u) * x);
-  };
+  pass(table_, psi_, last_.tip_bishop, last_.load, false, &cols, W.out, nullptr,
+       what & kStability);
+  d.stability = W.out.stability;
+  d.stability_s = W.out.stability_s;
+  d.base_determinant = W.out.base_det;
   if (want_compliance)
-    for (int k = 0; k < 6; ++k) {
-      const Eigen::Matrix<double, 6, 1> c =
-          total(dres.col(c_load + k), dtip.col(c_load + k));
-      for (int r = 0; r < 6; ++r) d.compliance[r * 6 + k] = c[r];
-    }
-  if (want_joints) {
-    for (int j = 0; j < nj; ++j) {
-      UnknownVector b = UnknownVector::Zero(u);
-      Eigen::Matrix<double, 6, 1> direct = Eigen::Matrix<double, 6, 1>::Zero();
-      if (j < n) {
-        b[j] = -1.0;  // the residual is theta_i(d_i) - q_i
-      } else {
-        b = dres.col(c_trans + j - n);
-        direct = dtip.col(c_trans + j - n);
-        direct[2] += dl1[j];
+    implicit(cols, c_load, 6, [&](int k, const Eigen::Matrix<double, 6, 1>& c, auto&) {
+      if (k >= 0)
+        for (int r = 0; r < 6; ++r) d.compliance[r * 6 + k] = c[r];
+    });
+  if (want_joints)
+    implicit(cols, c_trans, nt, [&](int k, Eigen::Matrix<double, 6, 1> c, auto& total) {
+      if (k < 0) {
+        // Joint rotations enter only the residual: theta_i(d_i) - q_i.
+        for (int j = 0; j < n; ++j) {
+          UnknownVector b = UnknownVector::Zero(u);
+          b[j] = -1.0;
+          const Eigen::Matrix<double, 6, 1> cr = total(b, Eigen::Matrix<double, 6, 1>::Zero());
+          for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + j] = cr[r];
+        }
+        return;
       }
-      const Eigen::Matrix<double, 6, 1> c = total(b, direct);
-      for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + j] = c[r];
-    }
+      c[2] += dl1[n + k];  // l_1 without a front plate translates the tip along z
+      for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + n + k] = c[r];
+    });
+}
+
+void LoadedForwardKinematics::parameter_derivatives(const SectionChange* directions, int count,
+                                                    double* dtip) {
+  if (!built_) throw std::logic_error("LoadedForwardKinematics::parameter_derivatives before solve");
+  if (count < 0) throw std::invalid_argument("parameter_derivatives: negative count");
+  const int n = robot_->num_tubes(), u = n + 3;
+  const int sections = work_->section_base[n];
+  Columns& cols = work_->derivative_columns;
+  const int per_pass = L - u;
+  for (int first = 0; first < count; first += per_pass) {
+    const int chunk = std::min(per_pass, count - first);
+    cols.clear(u + chunk);
+    for (int i = 0; i < n; ++i) cols.dpsi[i][i] = 1.0;
+    for (int j = 0; j < 3; ++j) cols.drot[n + j][j] = 1.0;
+    for (int k = 0; k < chunk; ++k) cols.dsection[u + k] = directions + (first + k) * sections;
+    cols.sections = true;
+    pass(table_, psi_, last_.tip_bishop, last_.load, false, &cols, work_->out);
+    implicit(cols, u, chunk, [&](int k, const Eigen::Matrix<double, 6, 1>& c, auto&) {
+      if (k >= 0)
+        for (int r = 0; r < 6; ++r) dtip[r * count + first + k] = c[r];
+    });
   }
 }
 

@@ -101,10 +101,21 @@ struct LoadedDerivatives {
   double base_determinant = 0.0;
 };
 
+/// A change of one section's parameters: bending stiffness EI and torsional
+/// stiffness GJ (N m^2), precurvature (1/m). Directions of the robot's section
+/// parameters are arrays of these, one per section: tubes outermost first, each
+/// tube's sections from its proximal end.
+struct SectionChange {
+  double bending_stiffness = 0.0;
+  double torsional_stiffness = 0.0;
+  double curvature = 0.0;
+};
+
 /// Newton shooting under load; reuse one object for a sequence of solves.
 class LoadedForwardKinematics {
  public:
-  /// Throws std::invalid_argument for a robot with relative stiffness.
+  /// A robot with relative stiffness can be solved without load only (no
+  /// compliance either): solve() and derivatives() say so.
   explicit LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings = {});
   ~LoadedForwardKinematics();
   LoadedForwardKinematics(const LoadedForwardKinematics&) = delete;
@@ -129,6 +140,15 @@ class LoadedForwardKinematics {
   /// then the implicit-function theorem. Allocates nothing.
   void derivatives(unsigned what, LoadedDerivatives& out);
 
+  /// d(tip)/d(t) at the last solution for `count` directions of the section
+  /// parameters (direction k: the `count` arrays of SectionChange, one entry per
+  /// section, are consecutive in `directions`). `dtip`: 6 x count, row-major, rows
+  /// as in LoadedDerivatives. The same variational pass and implicit-function
+  /// theorem (the exact derivative of the discrete map), in passes of up to
+  /// kMaxLoadColumns - n - 3 directions. For calibration: allocates nothing, but
+  /// is not meant for a control loop.
+  void parameter_derivatives(const SectionChange* directions, int count, double* dtip);
+
   /// Backbone frames at arc lengths s (each in [0, s_max]) of the last solution,
   /// rerun with breaks there (exact samples of the model, not interpolations).
   std::vector<BackboneFrame> shape(const std::vector<double>& s);
@@ -149,6 +169,8 @@ class LoadedForwardKinematics {
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
                 double* residual, double* jacobian);
   bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop);
+  template <class Emit>
+  void implicit(const Columns& cols, int first, int count, Emit emit);
 
   const Robot* robot_;
   LoadedFKSettings settings_;

@@ -234,6 +234,31 @@ void bind_loaded(nb::module_& m) {
           nb::arg("joint_jacobian") = true, nb::arg("compliance") = true,
           nb::arg("stability") = true, "Derivatives at the last solution.")
       .def(
+          "parameter_derivatives",
+          [](LoadedForwardKinematics& fk, nb::ndarray<const double, nb::ndim<3>, nb::c_contig,
+                                                      nb::device::cpu> directions) {
+            int sections = 0;
+            for (const Tube& t : fk.robot().description().tubes)
+              sections += static_cast<int>(t.sections.size());
+            if (directions.shape(1) != static_cast<size_t>(sections) || directions.shape(2) != 3)
+              throw std::invalid_argument("directions must have shape (count, " +
+                                          std::to_string(sections) + ", 3): (EI, GJ, curvature) "
+                                          "per section");
+            const size_t count = directions.shape(0);
+            std::vector<SectionChange> dirs(count * static_cast<size_t>(sections));
+            for (size_t k = 0; k < dirs.size(); ++k) {
+              dirs[k].bending_stiffness = directions.data()[3 * k];
+              dirs[k].torsional_stiffness = directions.data()[3 * k + 1];
+              dirs[k].curvature = directions.data()[3 * k + 2];
+            }
+            OutArray out = new_array({6, count});
+            fk.parameter_derivatives(dirs.data(), static_cast<int>(count), out.data());
+            return out;
+          },
+          nb::arg("directions"),
+          "d(tip)/d(t) at the last solution for directions of the section parameters: "
+          "(count, sections, 3) changes of (EI, GJ, curvature); returns (6, count).")
+      .def(
           "shape",
           [](LoadedForwardKinematics& fk, InVector s) {
             std::vector<double> samples(s.data(), s.data() + s.shape(0));

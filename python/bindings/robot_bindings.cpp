@@ -48,6 +48,7 @@ void bind_robot(nb::module_& m) {
 
   nb::class_<RobotDescription>(m, "RobotDescription")
       .def(nb::init<>())
+      .def(nb::init<const RobotDescription&>(), nb::arg("other"), "a copy")
       .def_rw("name", &RobotDescription::name)
       .def_rw("tubes", &RobotDescription::tubes)
       .def_rw("rotations", &RobotDescription::rotations)

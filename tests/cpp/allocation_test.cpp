@@ -81,12 +81,16 @@ TEST(Allocation, LoadedSolvesAndDerivativesAllocateNothing) {
   const double warmup[8] = {0.1, 0.2, 0.3, 0.4, 0.01, -0.02, -0.05, -0.07};
   fk.solve(warmup, w);
   LoadedDerivatives d;
+  std::vector<SectionChange> dirs(8 * 8);  // 8 directions of niti4's 8 sections
+  for (int k = 0; k < 8; ++k) dirs[static_cast<size_t>(k * 8 + k)].curvature = 1.0;
+  double dtip[6 * 8];
   const long before = g_allocations.load();
   for (int k = 0; k < 30; ++k) {
     const double q[8] = {0.1 + 0.01 * k, 0.2, 0.3, 0.4, 0.01, -0.02 - 0.0002 * k, -0.05, -0.07};
     fk.solve(q, w);             // cold: unloaded start and load levels
     fk.solve_warm(q, w);
     fk.derivatives(kJointJacobian | kCompliance | kStability, d);
+    fk.parameter_derivatives(dirs.data(), 8, dtip);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
 }

@@ -116,16 +116,89 @@ double disagreement(const Eigen::Matrix<double, 6, 1>& a, const Eigen::Matrix<do
 
 }  // namespace
 
-TEST(LoadedKinematics, RefusesRelativeStiffness) {
+// A robot with relative stiffness has no load scale: it solves without load
+// (calibration needs that) but refuses a load and the compliance, saying why.
+TEST(LoadedKinematics, RelativeStiffnessSolvesOnlyWithoutLoad) {
   RobotDescription d = dupont2010_description();
   d.relative_stiffness = true;
   Robot r(d);
-  try {
-    LoadedForwardKinematics fk(r);
-    FAIL() << "no error";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("relative"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("dupont2010"), std::string::npos) << e.what();
+  LoadedForwardKinematics fk(r);
+  ForwardKinematics unloaded(r);
+  const double q[5] = {0.3, 1.0, 2.5, 0.01, -0.05};
+  EXPECT_LT((fk.solve(q, TipWrench{}).tip.p - unloaded.solve(q).tip.p).norm(), 1e-12);
+  LoadedDerivatives der;
+  EXPECT_NO_THROW(fk.derivatives(kJointJacobian | kStability, der));
+  for (int k = 0; k < 2; ++k) {
+    try {
+      if (k == 0) {
+        TipWrench w;
+        w.force.x() = 0.01;
+        fk.solve(q, w);
+      } else {
+        fk.derivatives(kCompliance, der);
+      }
+      FAIL() << "no error";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("relative"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("dupont2010"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// Derivatives with respect to the section parameters (EI, GJ, curvature) match
+// central differences of solves of the changed robot.
+TEST(LoadedKinematics, SectionParameterDerivativesMatchCentralDifferences) {
+  std::mt19937 rng(21);
+  for (const RobotDescription& desc : {niti4().description(), dupont2010_description()}) {
+    Robot r(desc);
+    const bool loaded = desc.name == "niti4";
+    int sections = 0;
+    for (const Tube& t : desc.tubes) sections += static_cast<int>(t.sections.size());
+    // One direction per parameter kind and section.
+    std::vector<SectionChange> dirs(static_cast<size_t>(3 * sections * sections));
+    for (int s = 0; s < sections; ++s) {
+      dirs[static_cast<size_t>((3 * s + 0) * sections + s)].bending_stiffness = 1.0;
+      dirs[static_cast<size_t>((3 * s + 1) * sections + s)].torsional_stiffness = 1.0;
+      dirs[static_cast<size_t>((3 * s + 2) * sections + s)].curvature = 1.0;
+    }
+    const int count = 3 * sections;
+    for (int trial = 0; trial < 3; ++trial) {
+      const std::vector<double> q = random_joints(r, rng);
+      const TipWrench w = loaded ? random_wrench(rng, 0.2, 2e-3) : TipWrench{};
+      LoadedForwardKinematics fk(r);
+      const LoadedFKResult base = fk.solve(q.data(), w);
+      ASSERT_TRUE(base.converged);
+      std::vector<double> dtip(static_cast<size_t>(6 * count));
+      fk.parameter_derivatives(dirs.data(), count, dtip.data());
+      for (int k = 0; k < count; ++k) {
+        const int s = k / 3, kind = k % 3;
+        int tube = 0, sec = s;
+        while (sec >= static_cast<int>(desc.tubes[static_cast<size_t>(tube)].sections.size()))
+          sec -= static_cast<int>(desc.tubes[static_cast<size_t>(tube++)].sections.size());
+        const Section& orig = desc.tubes[static_cast<size_t>(tube)].sections[static_cast<size_t>(sec)];
+        const double value = kind == 0 ? orig.bending_stiffness
+                             : kind == 1 ? orig.torsional_stiffness
+                                         : orig.curvature;
+        const double h = kind == 2 ? 1e-5 * (1.0 + std::fabs(value)) : 1e-5 * value;
+        auto solve = [&](double e) {
+          RobotDescription changed = desc;
+          Section& x = changed.tubes[static_cast<size_t>(tube)].sections[static_cast<size_t>(sec)];
+          (kind == 0 ? x.bending_stiffness : kind == 1 ? x.torsional_stiffness : x.curvature) += e;
+          Robot rc(changed);
+          LoadedForwardKinematics probe(rc);
+          return LoadedFKResult(probe.solve(q.data(), w, &base));
+        };
+        Eigen::Matrix<double, 6, 1> a;
+        for (int row = 0; row < 6; ++row) a[row] = dtip[static_cast<size_t>(row * count + k)];
+        const Eigen::Matrix<double, 6, 1> fd = central(solve, h);
+        if (fd.norm() * std::fabs(h) < 1e-13) {  // no effect (a straight section's curvature...)
+          EXPECT_LT(a.norm() * std::fabs(h), 1e-12) << desc.name << " parameter " << k;
+          continue;
+        }
+        EXPECT_LT(disagreement(a, fd), 1e-6) << desc.name << " parameter " << k << "\n"
+                           << a.transpose() << "\n" << fd.transpose();
+      }
+    }
   }
 }
 

@@ -25,11 +25,12 @@ from .._version import __version__
 from ..errors import Error, InputError
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
-COMMANDS = ("robots", "fk", "shape", "workspace", "demo", "fit", "eval", "plot_fit", "ik", "teleop", "replay")
+COMMANDS = ("robots", "fk", "shape", "workspace", "demo", "fit", "eval", "plot_fit", "ik", "calibrate", "teleop",
+            "replay")
 
 # Options whose values may start with '-' (negative numbers): argparse would take
 # "-0.5,0,0" for an option, so such values are glued to their option first.
-_VALUE_OPTIONS = ("--joints", "--position", "--tangent", "--seed", "--wavelength")
+_VALUE_OPTIONS = ("--joints", "--position", "--tangent", "--seed", "--wavelength", "--force", "--moment")
 
 
 def _glue_negative_values(argv: Sequence[str]) -> list[str]:

@@ -33,6 +33,12 @@ def test_fk_under_load_json_adds_compliance():
     assert np.allclose(c, api.compliance, rtol=1e-10, atol=1e-12 * np.abs(c).max())
 
 
+def test_negative_first_components_work_as_written():
+    out = run("fk", "niti4", "--joints", JOINTS, "--force", "-0.05,0,0", "--moment", "-1e-3,0,0", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["force"] == [-0.05, 0.0, 0.0]
+
+
 def test_fk_under_load_human_readable():
     out = run("fk", "niti4", "--joints", JOINTS, "--force", "0.05,0,0")
     assert out.returncode == 0, out.stderr

@@ -1,0 +1,96 @@
+// Speed of the exact model under a tip wrench (docs/loads.md), one core:
+//   taskset -c 0 ./build/bench/benchmarks/bench_loads
+// niti4 (absolute stiffness) with random joints and random tip wrenches (force
+// components in [-0.2, 0.2] N, moment components in [-2, 2] mN m). Prints
+// per-call medians: the unloaded FK for comparison, the loaded FK cold (from the
+// unloaded solution, then the load) and warm (previous solution of a nearby
+// configuration and load: a 1 kHz step), and the derivatives after a solve
+// (compliance; compliance + joint Jacobian + stability).
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+
+int main() {
+  Robot robot = ctrkit::testing::niti4();
+  const int nj = robot.num_joints();
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const int N = 5000;
+  std::vector<std::vector<double>> q(N, std::vector<double>(static_cast<size_t>(nj)));
+  std::vector<TipWrench> load(N);
+  for (int k = 0; k < N; ++k) {
+    for (int i = 0; i < robot.num_tubes(); ++i) q[k][i] = (2 * U(rng) - 1) * M_PI;
+    for (size_t j = 0; j < robot.description().translations.size(); ++j) {
+      const TranslationJoint& t = robot.description().translations[j];
+      q[k][robot.num_tubes() + j] = t.lower + (t.upper - t.lower) * U(rng);
+    }
+    load[k].force = 0.2 * Vec3(2 * U(rng) - 1, 2 * U(rng) - 1, 2 * U(rng) - 1);
+    load[k].moment = 2e-3 * Vec3(2 * U(rng) - 1, 2 * U(rng) - 1, 2 * U(rng) - 1);
+  }
+  std::printf("niti4, default settings, %d random configurations and tip wrenches\n", N);
+  double sink = 0;
+  ForwardKinematics unloaded(robot);
+  bench::print("unloaded FK cold", bench::time_calls(N, 1, [&](int k) {
+                 sink += unloaded.solve(q[k].data()).tip.p.x();
+               }));
+  LoadedForwardKinematics fk(robot);
+  bench::print("loaded FK, zero load, cold", bench::time_calls(N, 1, [&](int k) {
+                 sink += fk.solve(q[k].data(), TipWrench{}).tip.p.x();
+               }));
+  double iters = 0, levels = 0;
+  int failed = 0;
+  bench::print("loaded FK cold", bench::time_calls(N, 1, [&](int k) {
+                 const LoadedFKResult& r = fk.solve(q[k].data(), load[k]);
+                 iters += r.iterations;
+                 levels += r.load_levels;
+                 failed += r.converged ? 0 : 1;
+                 sink += r.tip.p.x();
+               }));
+  std::printf("    mean Newton iterations %.2f (unloaded start included), load levels %.2f, "
+              "not converged %d\n", iters / N, levels / N, failed);
+  // Warm: a 1 kHz step of a brisk motion (1 mrad per rotation, 10 um per
+  // translation) and of the load (0.1 %), from the solution before it.
+  iters = 0;
+  std::vector<double> samples;
+  samples.reserve(N);
+  for (int k = 0; k < N; ++k) {
+    fk.solve(q[k].data(), load[k]);
+    std::vector<double> p = q[k];
+    for (int j = 0; j < nj; ++j) p[static_cast<size_t>(j)] += j < robot.num_tubes() ? 1e-3 : 1e-5;
+    TipWrench w = load[k];
+    w.force *= 1.001;
+    w.moment *= 1.001;
+    const auto t0 = std::chrono::steady_clock::now();
+    const LoadedFKResult& r = fk.solve_warm(p.data(), w);
+    const auto t1 = std::chrono::steady_clock::now();
+    iters += r.iterations;
+    sink += r.tip.p.x();
+    samples.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  bench::print("loaded FK warm", bench::summarize(samples));
+  std::printf("    mean Newton iterations warm %.2f\n", iters / N);
+  LoadedDerivatives d;
+  for (unsigned what : {unsigned(kCompliance), unsigned(kCompliance | kJointJacobian | kStability)}) {
+    samples.clear();
+    for (int k = 0; k < N; ++k) {
+      fk.solve(q[k].data(), load[k]);
+      const auto t0 = std::chrono::steady_clock::now();
+      fk.derivatives(what, d);
+      const auto t1 = std::chrono::steady_clock::now();
+      sink += d.compliance[0];
+      samples.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    bench::print(what == kCompliance ? "compliance (after a solve)"
+                                     : "compliance + joint Jacobian + stability",
+                 bench::summarize(samples));
+  }
+  std::printf("(checksum %.3g)\n", sink);
+}

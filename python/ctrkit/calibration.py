@@ -85,22 +85,26 @@ class CalibrationResult:
     correlation: Optional[np.ndarray] = None  #: of the fitted parameters
 
     def rms_position(self, after: bool = True) -> float:
+        """RMS tip position residual (m), after calibration or (``after=False``) before."""
         r = self.residual_after if after else self.residual_before
         return float(np.sqrt(np.mean(np.sum(r[:, :3] ** 2, axis=1))))
 
     def rms_angle(self, after: bool = True) -> Optional[float]:
+        """RMS tangent residual (rad), or None when the data has no tangents."""
         if not self.has_tangents:
             return None
         r = self.residual_after if after else self.residual_before
         return float(np.sqrt(np.mean(np.sum(r[:, 3:] ** 2, axis=1))))  # rad (small angles)
 
     def value(self, name: str) -> float:
+        """The calibrated value of the parameter called ``name``; KeyError if it was not asked for."""
         for p, v in zip(self.parameters, self.after):
             if p.name == name:
                 return float(v)
         raise KeyError(name)
 
     def to_json(self) -> dict:
+        """What ``ctrkit calibrate --json`` prints: parameters (name, unit, before, after, std, identifiable), RMS residuals before and after, unidentifiable groups."""
         def num(v):
             return None if v is None or not math.isfinite(v) else float(v)
 

@@ -365,6 +365,7 @@ class Recorder:
         self._last_master_time = -math.inf
 
     def write(self, tel: dict) -> None:
+        """Append a drained telemetry batch to telemetry.csv and its commanded master poses to master.csv; flushed, so a killed run keeps every row written."""
         if self._tel_f.closed:
             return
         ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0
@@ -385,6 +386,7 @@ class Recorder:
         self._master_f.flush()
 
     def close(self) -> None:
+        """Close both CSV files (idempotent)."""
         for f in (self._tel_f, self._master_f):
             if not f.closed:
                 f.close()

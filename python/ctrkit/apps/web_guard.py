@@ -34,15 +34,18 @@ _LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
 
 
 class WebGuard:
+    """Admits a viewer connection only from its own origin (loopback Host and Origin) carrying the per-run secret token; counts what it refused, by reason."""
     def __init__(self, token: str | None = None):
         self.token = token or secrets.token_urlsafe(24)
         self.refused: dict = {}
         self._lock = threading.Lock()
 
     def cookie_name(self, port: int) -> str:
+        """Name of the cookie that carries the token after the first page load, one per port."""
         return f"ctrkit_teleop_{port}"
 
     def url(self, port: int, host: str = "127.0.0.1") -> str:
+        """The URL to open, token included (printed when the viewer starts)."""
         return f"http://{host}:{port}/?token={self.token}"
 
     def _refuse(self, reason: str):

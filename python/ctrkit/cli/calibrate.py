@@ -13,6 +13,7 @@ from .common import UsageError
 
 
 def add_parser(sub) -> None:
+    """Register ``ctrkit calibrate`` and its options."""
     p = sub.add_parser("calibrate", help="fit stiffness ratios and precurvatures to measured tips")
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("data", metavar="DATA.csv",
@@ -32,6 +33,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``ctrkit calibrate``: read robot and measurements, fit, write the calibrated robot file, print the report."""
     from ..calibration import calibrate
     from ..io.measurement_file import read_measurements
     from ..io.robot_file import read_robot_file

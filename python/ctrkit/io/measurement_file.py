@@ -40,6 +40,7 @@ class Measurements:
         return len(self.joints)
 
     def subset(self, rows) -> "Measurements":
+        """The measurements at ``rows`` (an index array or mask), e.g. a held-out split."""
         t = None if self.tangent is None else self.tangent[rows]
         return Measurements(self.joints[rows], self.position[rows], t, self.source)
 

@@ -22,6 +22,7 @@ _BODY = struct.Struct("<16d16ddI")      # positions/q_desired, velocities/accele
 
 def encode_state(session: int, sequence: int, position, velocity, timestamp_ns: int = 0, fault: bool = False,
                  command_sequence: int = 0) -> bytes:
+    """A state packet (what a motor driver sends): joint positions (rad, m) and velocities, CRC-32 appended; ValueError for a wrong joint count."""
     n = len(position)
     if not 0 < n <= MAX_JOINTS or len(velocity) != n:
         raise ValueError(f"need 1 to {MAX_JOINTS} positions and as many velocities")

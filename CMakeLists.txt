@@ -70,6 +70,7 @@ add_library(ctrkit
   src/segments.cpp
   src/tip_ivp.cpp
   src/forward_kinematics.cpp
+  src/stability.cpp
   src/loaded_kinematics.cpp
   src/shape.cpp
   src/tip_grid.cpp

@@ -66,6 +66,73 @@ void ForwardKinematics::evaluate(const double* psi, double* residual, double* ja
   }
 }
 
+const char* to_string(FKStatus status) {
+  switch (status) {
+    case FKStatus::kStable: return "stable";
+    case FKStatus::kBistable: return "bistable";
+    case FKStatus::kUnstable: return "unstable";
+    case FKStatus::kNotConverged: return "not_converged";
+  }
+  return "not_converged";
+}
+
+bool ForwardKinematics::newton(double* psi, double* residual_max) {
+  const int u = robot().num_tubes() - 1;
+  if (u == 0) {
+    *residual_max = 0.0;
+    return true;
+  }
+  double r[kMaxTubes], jac[kMaxTubes * kMaxTubes];
+  evaluate(psi, r, jac);
+  double rnorm = norm2(r, u);
+  bool converged = false;
+  for (int it = 0;; ++it) {
+    if (max_abs(r, u) < settings_.tolerance) {
+      converged = true;
+      break;
+    }
+    if (it >= settings_.max_iterations) break;
+    TubeMatrix a(u, u);
+    TubeVector rhs(u);
+    for (int i = 0; i < u; ++i) {
+      for (int c = 0; c < u; ++c) a(i, c) = jac[i * u + c];
+      rhs[i] = -r[i];
+    }
+    const Eigen::FullPivLU<TubeMatrix> lu(a);
+    if (!lu.isInvertible()) break;
+    const TubeVector solved = lu.solve(rhs);
+    if (!solved.allFinite()) break;
+    double step[kMaxTubes];
+    for (int i = 0; i < u; ++i) step[i] = solved[i];
+    // Keep each iterate within a quarter turn of the last: far from the
+    // solution the linear model is not trustworthy beyond that.
+    const double big = max_abs(step, u);
+    if (big > 1.5) for (int i = 0; i < u; ++i) step[i] *= 1.5 / big;
+    // Backtracking: accept the first step length that lowers |r|.
+    double t = 1.0, trial[kMaxTubes], rt[kMaxTubes], jt[kMaxTubes * kMaxTubes];
+    bool accepted = false;
+    for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
+      trial[0] = 0.0;
+      for (int i = 0; i < u; ++i) trial[i + 1] = psi[i + 1] + t * step[i];
+      evaluate(trial, rt, jt);
+      const double tn = norm2(rt, u);
+      if (std::isfinite(tn) && tn < rnorm) {
+        accepted = true;
+        rnorm = tn;
+        for (int i = 0; i < u; ++i) {
+          psi[i + 1] = trial[i + 1];
+          r[i] = rt[i];
+        }
+        for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
+      }
+    }
+    ++last_.iterations;
+    if (!accepted) break;
+  }
+  *residual_max = max_abs(r, u);
+  return converged;
+}
+
 const FKResult& ForwardKinematics::solve(const double* q, const double* twist_guess) {
   const Robot& rb = robot();
   const int n = rb.num_tubes();
@@ -81,71 +148,25 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
   for (int i = 1; i < n; ++i)
     target_[i] = std::remainder(std::remainder(place.theta[i], kTwoPi) - theta1, kTwoPi);
 
-  double twist[kMaxTubes] = {};
-  if (twist_guess != nullptr)
-    for (int i = 0; i < n; ++i) twist[i] = std::isfinite(twist_guess[i]) ? twist_guess[i] : 0.0;
-  psi_[0] = 0.0;
-  for (int i = 1; i < n; ++i) psi_[i] = target_[i] - (twist[i] - twist[0]);
-
   last_.passes = 0;
   last_.iterations = 0;
   last_.converged = false;
-  const int u = n - 1;
-  double r[kMaxTubes], jac[kMaxTubes * kMaxTubes];
-  if (u > 0) {
-    evaluate(psi_, r, jac);
-    double rnorm = norm2(r, u);
-    while (true) {
-      if (max_abs(r, u) < settings_.tolerance) {
-        last_.converged = true;
-        break;
-      }
-      if (last_.iterations >= settings_.max_iterations) break;
-      TubeMatrix a(u, u);
-      TubeVector rhs(u);
-      for (int i = 0; i < u; ++i) {
-        for (int c = 0; c < u; ++c) a(i, c) = jac[i * u + c];
-        rhs[i] = -r[i];
-      }
-      const Eigen::FullPivLU<TubeMatrix> lu(a);
-      if (!lu.isInvertible()) break;
-      const TubeVector solved = lu.solve(rhs);
-      if (!solved.allFinite()) break;
-      double step[kMaxTubes];
-      for (int i = 0; i < u; ++i) step[i] = solved[i];
-      // Keep each iterate within a quarter turn of the last: far from the
-      // solution the linear model is not trustworthy beyond that.
-      const double big = max_abs(step, u);
-      if (big > 1.5) for (int i = 0; i < u; ++i) step[i] *= 1.5 / big;
-      // Backtracking: accept the first step length that lowers |r|.
-      double t = 1.0, trial[kMaxTubes], rt[kMaxTubes], jt[kMaxTubes * kMaxTubes];
-      bool accepted = false;
-      for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
-        trial[0] = 0.0;
-        for (int i = 0; i < u; ++i) trial[i + 1] = psi_[i + 1] + t * step[i];
-        evaluate(trial, rt, jt);
-        const double tn = norm2(rt, u);
-        if (std::isfinite(tn) && tn < rnorm) {
-          accepted = true;
-          rnorm = tn;
-          for (int i = 0; i < u; ++i) {
-            psi_[i + 1] = trial[i + 1];
-            r[i] = rt[i];
-          }
-          for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
-        }
-      }
-      ++last_.iterations;
-      if (!accepted) break;
-    }
-    last_.residual = max_abs(r, u);
+  last_.stable_branches = -1;
+  if (twist_guess != nullptr || !settings_.cold_search) {
+    double twist[kMaxTubes] = {};
+    if (twist_guess != nullptr)
+      for (int i = 0; i < n; ++i) twist[i] = std::isfinite(twist_guess[i]) ? twist_guess[i] : 0.0;
+    psi_[0] = 0.0;
+    for (int i = 1; i < n; ++i) psi_[i] = target_[i] - (twist[i] - twist[0]);
+    last_.converged = newton(psi_, &last_.residual);
+    // A warm start that fails (its branch ended: a snap) falls back to the search.
+    if (!last_.converged && twist_guess != nullptr && settings_.cold_search) cold_start();
   } else {
-    last_.converged = true;
-    last_.residual = 0.0;
+    cold_start();
   }
 
-  // Final pass with the backbone, at the converged distal angles.
-  tips_.solve(psi_, kTipShape, sol_);
+  // Final pass with the backbone and the Jacobi fields, at the distal angles found.
+  tips_.solve(psi_, kTipShape | kTipStability, sol_);
   ++last_.passes;
   last_.rotation = q[0] - sol_.proximal[0];
   Transform base;
@@ -159,6 +180,15 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
   // A non-finite tip is never a solution, whatever the residual says.
   if (!(last_.tip.p.allFinite() && last_.tip.R.allFinite() && std::isfinite(last_.residual)))
     last_.converged = false;
+  last_.stability = sol_.stability;
+  last_.stability_s = sol_.stability_s;
+  last_.stable = last_.converged && last_.stability > 0.0;
+  if (!last_.converged)
+    last_.status = FKStatus::kNotConverged;
+  else if (!last_.stable)
+    last_.status = FKStatus::kUnstable;
+  else
+    last_.status = last_.stable_branches >= 2 ? FKStatus::kBistable : FKStatus::kStable;
   return last_;
 }
 

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <Eigen/LU>
+
 #include "ctrkit/backbone_step.hpp"
 
 namespace ctrkit {
@@ -17,9 +19,29 @@ struct PassState {
   double dmoment[kMaxTubes][kMaxTubes];
 };
 
+// Samples of the Jacobi determinant inside a segment whose angles are linear in
+// s (twisting only, or at most one curved tube): there the determinant is a
+// polynomial of degree <= n in s.
+constexpr int kStabilitySamples = 8;
+
+// det X(s): rows out.dproximal (identity for a tube not yet reached, its
+// proximal value for a tube already passed), the present tubes' rows from the
+// compact variations `rows` (tube seg.tube[c] -> rows[c]) moved by `t` along
+// their rate -dmoment / k_z (t = 0 inside a coupled segment).
+double jacobi_det(const TipSolution& out, const Segment& seg, const TorsionSensitivity& sy,
+                  int n, double t) {
+  TubeMatrix X(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int col = 0; col < n; ++col) X(i, col) = out.dproximal[i][col];
+  for (int c = 0; c < seg.count; ++c)
+    for (int col = 0; col < n; ++col)
+      X(seg.tube[c], col) = sy.theta[c][col] - t * sy.moment[c][col] * seg.inv_kz[c];
+  return Eigen::PartialPivLU<TubeMatrix>(X).determinant();
+}
+
 template <bool kShape, bool kSens>
 void integrate(const SegmentTable& table, int n, const double* psi, TipSolution& out,
-               ShapeRecorder* recorder) {
+               ShapeRecorder* recorder, bool stability) {
   PassState st;
   Transform G;  // g(s)^-1 g(s_max)
   const std::vector<Segment>& segs = table.segments();
@@ -41,6 +63,14 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
       for (int col = 0; col < n; ++col) out.dproximal[i][col] = col == i ? 1.0 : 0.0;
   }
   if (kShape && recorder != nullptr) recorder->record(table.s_max(), G, st.theta);
+  out.stability = 1.0;
+  out.stability_s = table.s_max();
+  auto note = [&](double det, double s) {
+    if (det < out.stability || !std::isfinite(det)) {
+      out.stability = std::isfinite(det) ? det : -1.0;
+      out.stability_s = s;
+    }
+  };
 
   for (size_t k = segs.size(); k-- > 0;) {
     const Segment& seg = segs[k];
@@ -71,6 +101,12 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
 
     if (seg.steps == 0) {
       // No torsional coupling: moments are constant, angles linear in s.
+      if constexpr (kSens)
+        if (stability)
+          for (int q = 1; q <= kStabilitySamples; ++q) {
+            const double t = len * q / kStabilitySamples;
+            note(jacobi_det(out, seg, sy, n, t), seg.s1 - t);
+          }
       if (kShape && seg.bending) {
         if (seg.curved >= 0) {
           int cc = 0;
@@ -144,6 +180,8 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
                                         sk4.moment[c][col]);
             }
         }
+        if constexpr (kSens)
+          if (stability) note(jacobi_det(out, seg, sy, n, 0.0), seg.s1 - (step + 1) * h);
         // Derivative at the new point: next step's first stage, and the lower node.
         torsion_rhs<kSens>(seg, y, k1, u_bot, columns, &sy, &sk1);
         if constexpr (kShape) {
@@ -224,15 +262,16 @@ void TipSolver::solve(const double* psi, unsigned outputs, TipSolution& out,
   // Only differences of psi matter; subtracting psi_1 keeps the angles small.
   double rel[kMaxTubes];
   for (int i = 0; i < n; ++i) rel[i] = psi[i] - psi[0];
-  const bool shape = outputs & kTipShape, sens = outputs & kTipSensitivity;
+  const bool stability = outputs & kTipStability;
+  const bool shape = outputs & kTipShape, sens = stability || (outputs & kTipSensitivity);
   if (shape && sens)
-    integrate<true, true>(table_, n, rel, out, recorder);
+    integrate<true, true>(table_, n, rel, out, recorder, stability);
   else if (shape)
-    integrate<true, false>(table_, n, rel, out, recorder);
+    integrate<true, false>(table_, n, rel, out, recorder, false);
   else if (sens)
-    integrate<false, true>(table_, n, rel, out, recorder);
+    integrate<false, true>(table_, n, rel, out, recorder, stability);
   else
-    integrate<false, false>(table_, n, rel, out, recorder);
+    integrate<false, false>(table_, n, rel, out, recorder, false);
   for (int i = 0; i < n; ++i) out.proximal[i] += psi[0];
 }
 

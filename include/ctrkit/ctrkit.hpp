@@ -14,5 +14,6 @@
 #include "ctrkit/robot_json.hpp"
 #include "ctrkit/segments.hpp"
 #include "ctrkit/shape.hpp"
+#include "ctrkit/stability.hpp"
 #include "ctrkit/tip_grid.hpp"
 #include "ctrkit/tip_ivp.hpp"

@@ -22,14 +22,31 @@ struct FKSettings {
   JacobianMethod jacobian = JacobianMethod::kVariational;
   /// Finite-difference step on psi (rad) for JacobianMethod::kFiniteDifference.
   double fd_step = 1e-7;
+  /// A cold start (no twist guess) searches for the stable solution: a
+  /// continuation from the aligned, untwisted robot, then Newton from the best
+  /// points of a grid over the distal angles (stability.hpp, docs/stability.md).
+  /// false: one Newton solve from untwisted tubes (cheaper; the result is still
+  /// classified stable or unstable).
+  bool cold_search = true;
 };
+
+/// What a forward-kinematics solve found (docs/stability.md).
+enum class FKStatus {
+  kStable,        ///< converged; no conjugate point (stability > 0)
+  kBistable,      ///< converged and stable; a cold start found other stable solutions too
+  kUnstable,      ///< converged, but on an unstable branch (stability <= 0): the robot snaps
+  kNotConverged,  ///< Newton did not meet the tolerance
+};
+
+/// "stable", "bistable", "unstable", "not_converged".
+const char* to_string(FKStatus status);
 
 struct FKResult {
   /// Tip frame in the base frame (g0): the tip tube's material frame; z = tangent.
   Transform tip;
   bool converged = false;
-  int iterations = 0;   ///< Newton steps taken
-  int passes = 0;       ///< tip initial-value passes (cost measure)
+  int iterations = 0;   ///< Newton steps that led to this solution (a cold search's other seeds: passes)
+  int passes = 0;       ///< tip initial-value passes, all seeds (cost measure)
   double residual = 0;  ///< max |alpha_i(0) - alpha_i,joint| at the end, rad
   /// Twist of each tube, theta_i(d_i) - theta_i(distal end), rad: the warm-start state.
   double twist[kMaxTubes] = {};
@@ -37,6 +54,18 @@ struct FKResult {
   double distal_angle[kMaxTubes] = {};
   /// Rigid rotation c = theta_1,joint - theta_1(0) of the reduced solution.
   double rotation = 0.0;
+  /// Elastic stability measure (stability.hpp): min over s of det X(s) of the
+  /// Jacobi fields, 1 for torsionally uncoupled tubes, > 0 stable, <= 0 past a
+  /// conjugate point (the solution snaps away under any disturbance).
+  double stability = 0.0;
+  /// Arc length of that minimum, m.
+  double stability_s = 0.0;
+  /// converged && stability > 0.
+  bool stable = false;
+  FKStatus status = FKStatus::kNotConverged;
+  /// Distinct stable solutions a cold search found (0: none, 2 or more: bistable);
+  /// -1 when no search ran (warm start, or cold_search off).
+  int stable_branches = -1;
   Vec3 position() const { return tip.p; }
   Vec3 tangent() const { return tip.R.col(2); }
 };
@@ -51,8 +80,12 @@ class ForwardKinematics {
   const FKSettings& settings() const { return settings_; }
 
   /// Solves for joint vector q (num_joints values). `twist_guess` (num_tubes
-  /// values) starts Newton from a previous solution; nullptr starts from zero
-  /// twist. Throws std::invalid_argument for non-finite joints.
+  /// values) starts Newton from a previous solution (warm: follows the branch of
+  /// the guess; when Newton fails there, e.g. past the end of the branch, the
+  /// cold search runs); nullptr is a cold start, which searches for the stable
+  /// solution (FKSettings::cold_search). Allocates nothing. Either way the result
+  /// carries the stability measure and a status. Throws std::invalid_argument for
+  /// non-finite joints.
   const FKResult& solve(const double* q, const double* twist_guess = nullptr);
   /// Solves starting from the last solution's twists.
   const FKResult& solve_warm(const double* q) { return solve(q, last_.twist); }
@@ -64,6 +97,10 @@ class ForwardKinematics {
 
  private:
   void evaluate(const double* psi, double* residual, double* jacobian);
+  /// Newton from psi (in place) on the current targets; true when converged.
+  bool newton(double* psi, double* residual_max);
+  /// Cold start: sets psi_ and last_.converged / stable_branches (src/stability.cpp).
+  void cold_start();
   FKSettings settings_;
   TipSolver tips_;
   FKResult last_;

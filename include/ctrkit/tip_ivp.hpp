@@ -24,6 +24,9 @@ enum TipOutput : unsigned {
   kTipTorsionOnly = 0,
   kTipShape = 1u << 0,        ///< the tip frame
   kTipSensitivity = 1u << 1,  ///< d(theta_i(d_i)) / d(psi_k)
+  /// The Jacobi (conjugate-point) stability measure along s (implies
+  /// kTipSensitivity): TipSolution::stability, stability_s (stability.hpp).
+  kTipStability = 1u << 2,
 };
 
 struct TipSolution {
@@ -38,6 +41,12 @@ struct TipSolution {
   Transform tip;
   /// Bishop frame at the tip before removing the rigid rotation (with kTipShape).
   Transform bishop_tip;
+  /// With kTipStability: min over s of det X(s), X(s) the Jacobi matrix
+  /// d(theta_1..n at max(s, d_i)) / d(psi_1..n) (X = I at the tip); > 0 means no
+  /// conjugate point on the whole robot (stable). See stability.hpp.
+  double stability = 1.0;
+  /// Arc length of that minimum, m (with kTipStability).
+  double stability_s = 0.0;
 };
 
 /// d alpha_i(0) / d psi_k for i, k = 2..n (psi_1 fixed): the Jacobian of the map

@@ -10,6 +10,7 @@
 
 #include "ctrkit/control.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/stability.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 #include "ctrkit/tip_model.hpp"
 #include "test_robots.hpp"
@@ -45,6 +46,7 @@ TEST(Allocation, HotPathsAllocateNothing) {
     tips.set_offsets(d);
     const double psi[3] = {0.0, 0.01 * k, -0.02 * k};
     tips.solve(psi, kTipShape | kTipSensitivity, sol);
+    stability_measure(tips, psi, sol);  // the Jacobi fields (an IK constraint)
     const double q[5] = {0.01 * k, 1.0 - 0.01 * k, 2.0, 0.0001 * k, -0.02 - 0.0005 * k};
     fk.solve(q);
     fk.solve_warm(q);

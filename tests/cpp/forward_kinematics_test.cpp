@@ -36,8 +36,11 @@ double angle_between(const Vec3& a, const Vec3& b) {
 }  // namespace
 
 TEST(ForwardKinematics, ConvergesOnRandomConfigurations) {
+  // One Newton solve from untwisted tubes (no branch search: its iterations).
+  FKSettings single;
+  single.cold_search = false;
   for (const Robot& r : {dupont2010(), niti4()}) {
-    ForwardKinematics fk(r);
+    ForwardKinematics fk(r, single);
     for (const auto& q : random_joints(r, 200, 17)) {
       const FKResult& res = fk.solve(q.data());
       ASSERT_TRUE(res.converged) << r.name();
@@ -193,6 +196,7 @@ TEST(ForwardKinematics, BudgetExhaustionIsReportedNotHidden) {
   FKSettings s;
   s.max_iterations = 1;
   s.tolerance = 1e-15;
+  s.cold_search = false;  // one Newton solve: its budget
   ForwardKinematics fk(r, s);
   const double q[5] = {0.3, 2.0, -2.5, 0.01, -0.07};
   const FKResult& res = fk.solve(q);

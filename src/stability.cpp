@@ -1,0 +1,195 @@
+// The stability measure (stability.hpp) and the cold start of ForwardKinematics,
+// which searches for the stable solution (docs/stability.md).
+#include "ctrkit/stability.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ctrkit {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846264338327950288;
+constexpr double kTwoPi = 2.0 * kPi;
+// Continuation from the aligned robot: steps of at most this much input angle.
+constexpr double kContinuationStep = kPi / 8.0;
+// Grid over the distal angles: at most this many points (per dimension at least 2,
+// at most 24).
+constexpr int kGridBudget = 81;
+constexpr int kMaxGrid = 128;
+// Newton solves from the best local minima of the grid.
+constexpr int kGridSeeds = 6;
+// Distinct solutions differ by more than this in some distal angle, rad.
+constexpr double kSameRoot = 1e-6;
+constexpr int kMaxRoots = 1 + kGridSeeds;
+
+}  // namespace
+
+StabilityMeasure stability_measure(const TipSolver& tips, const double* psi, TipSolution& work) {
+  tips.solve(psi, kTipStability, work);
+  return stability_measure(work);
+}
+
+void ForwardKinematics::cold_start() {
+  const int n = robot().num_tubes(), u = n - 1;
+  psi_[0] = 0.0;
+  if (u == 0) {
+    last_.converged = true;
+    last_.residual = 0.0;
+    last_.stable_branches = 1;
+    return;
+  }
+  struct Root {
+    double psi[kMaxTubes];
+    double residual;
+    double stability;
+    int iterations;  // Newton steps that led to it
+  };
+  Root roots[kMaxRoots];
+  int count = 0;
+  TipSolution probe;
+  // Records a converged solution unless it is one already found; returns its index.
+  auto add_root = [&](const double* p, double residual, int iterations) {
+    for (int k = 0; k < count; ++k) {
+      double d = 0.0;
+      for (int i = 1; i < n; ++i) d = std::max(d, std::fabs(p[i] - roots[k].psi[i]));
+      if (d < kSameRoot) return k;
+    }
+    if (count == kMaxRoots) return -1;
+    Root& r = roots[count];
+    for (int i = 0; i < n; ++i) r.psi[i] = p[i];
+    r.residual = residual;
+    r.iterations = iterations;
+    tips_.solve(p, kTipStability, probe);
+    ++last_.passes;
+    r.stability = probe.stability;
+    return count++;
+  };
+
+  double target[kMaxTubes];
+  for (int i = 0; i < n; ++i) target[i] = target_[i];
+
+  // 1. Continuation from the aligned, untwisted robot (psi = 0 solves alpha = 0
+  // exactly, and it is stable: every bending interaction is at its minimum), the
+  // input angles turned linearly to the target (each by at most half a turn): the
+  // solution a quasi-static rotation from alignment reaches.
+  double p[kMaxTubes] = {};
+  double biggest = 0.0;
+  for (int i = 1; i < n; ++i) biggest = std::max(biggest, std::fabs(target[i]));
+  double done = 0.0, step = biggest > 0.0 ? std::min(1.0, kContinuationStep / biggest) : 1.0;
+  const double max_step = step;
+  int continued = -1;
+  bool ok = true;
+  const int before = last_.iterations;
+  while (done < 1.0) {
+    const double level = std::min(1.0, done + step);
+    double trial[kMaxTubes];
+    trial[0] = 0.0;
+    for (int i = 1; i < n; ++i) {
+      target_[i] = level * target[i];
+      trial[i] = p[i] + (level - done) * target[i];  // same twists, next angles
+    }
+    double res;
+    if (newton(trial, &res)) {
+      for (int i = 1; i < n; ++i) p[i] = trial[i];
+      done = level;
+      step = std::min(2.0 * step, max_step);
+      if (done >= 1.0) continued = add_root(p, res, last_.iterations - before);
+    } else {
+      step *= 0.5;
+      if (step < 1e-4 * max_step) {
+        ok = false;
+        break;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) target_[i] = target[i];
+  (void)ok;
+
+  // 2. A grid over the distal angles (one torsion pass a point): Newton from the
+  // local minima of the wrapped residual, so that every branch is found.
+  int per = 2;
+  while (per < 24 && std::pow(per + 1, u) <= kGridBudget) ++per;
+  int total = 1;
+  for (int k = 0; k < u; ++k) total *= per;
+  double score[kMaxGrid];
+  auto grid_psi = [&](int g, double* out) {
+    out[0] = 0.0;
+    for (int k = 1; k < n; ++k) {
+      out[k] = target[k] + kTwoPi * (g % per) / per;
+      g /= per;
+    }
+  };
+  for (int g = 0; g < total; ++g) {
+    double q[kMaxTubes];
+    grid_psi(g, q);
+    tips_.solve(q, kTipTorsionOnly, probe);
+    ++last_.passes;
+    double worst = 0.0;
+    for (int k = 1; k < n; ++k) worst = std::max(worst, std::fabs(std::remainder(probe.alpha[k] - target[k], kTwoPi)));
+    score[g] = std::isfinite(worst) ? worst : 1e300;
+  }
+  int seeds[kGridSeeds];
+  int nseeds = 0;
+  for (int g = 0; g < total; ++g) {
+    bool minimum = true;
+    int stride = 1;
+    for (int k = 0; k < u && minimum; ++k, stride *= per) {
+      const int j = (g / stride) % per;
+      const int up = g + ((j + 1) % per - j) * stride, down = g + ((j + per - 1) % per - j) * stride;
+      minimum = score[g] <= score[up] && score[g] <= score[down];
+    }
+    if (!minimum || score[g] >= 1e300) continue;
+    // Keep the kGridSeeds best, sorted.
+    int at = nseeds < kGridSeeds ? nseeds++ : kGridSeeds;
+    if (at == kGridSeeds) {
+      if (score[g] >= score[seeds[kGridSeeds - 1]]) continue;
+      at = kGridSeeds - 1;
+    }
+    while (at > 0 && score[seeds[at - 1]] > score[g]) {
+      seeds[at] = seeds[at - 1];
+      --at;
+    }
+    seeds[at] = g;
+  }
+  for (int k = 0; k < nseeds; ++k) {
+    double q[kMaxTubes];
+    grid_psi(seeds[k], q);
+    tips_.solve(q, kTipTorsionOnly, probe);
+    ++last_.passes;
+    // The grid point shifted by whole turns so that its residual is the wrapped one.
+    for (int i = 1; i < n; ++i) {
+      const double r = probe.alpha[i] - target[i];
+      q[i] -= r - std::remainder(r, kTwoPi);
+    }
+    double res;
+    const int start = last_.iterations;
+    if (newton(q, &res)) add_root(q, res, last_.iterations - start);
+  }
+
+  // 3. The continuation's solution when it is stable, else the most stable one.
+  int stable = 0, best = -1;
+  for (int k = 0; k < count; ++k) {
+    if (roots[k].stability > 0.0) ++stable;
+    if (best < 0 || roots[k].stability > roots[best].stability) best = k;
+  }
+  const int chosen = continued >= 0 && roots[continued].stability > 0.0 ? continued : best;
+  last_.stable_branches = stable;
+  if (chosen >= 0) {
+    for (int i = 0; i < n; ++i) psi_[i] = roots[chosen].psi[i];
+    last_.converged = true;
+    last_.residual = roots[chosen].residual;
+    last_.iterations = roots[chosen].iterations;
+  } else {
+    // Nothing converged: report where the continuation stopped.
+    for (int i = 0; i < n; ++i) psi_[i] = p[i];
+    double r[kMaxTubes];
+    evaluate(psi_, r, nullptr);
+    last_.converged = false;
+    last_.iterations -= before;
+    double worst = 0.0;
+    for (int i = 0; i < u; ++i) worst = std::max(worst, std::fabs(r[i]));
+    last_.residual = worst;
+  }
+}
+
+}  // namespace ctrkit

@@ -21,6 +21,8 @@ constexpr int kGridSeeds = 6;
 // Distinct solutions differ by more than this in some distal angle, rad.
 constexpr double kSameRoot = 1e-6;
 constexpr int kMaxRoots = 1 + kGridSeeds;
+// Newton steps of the whole search, in units of FKSettings::max_iterations.
+constexpr int kSearchBudget = 8;
 
 }  // namespace
 
@@ -80,6 +82,10 @@ void ForwardKinematics::cold_start() {
   int continued = -1;
   bool ok = true;
   const int before = last_.iterations;
+  // The whole search takes at most this many Newton steps (each solve at most
+  // max_iterations): a small iteration budget keeps a cold start small too.
+  const int budget = kSearchBudget * settings_.max_iterations;
+  auto exhausted = [&] { return last_.iterations - before >= budget; };
   while (done < 1.0) {
     const double level = std::min(1.0, done + step);
     double trial[kMaxTubes];
@@ -96,7 +102,7 @@ void ForwardKinematics::cold_start() {
       if (done >= 1.0) continued = add_root(p, res, last_.iterations - before);
     } else {
       step *= 0.5;
-      if (step < 1e-4 * max_step) {
+      if (step < 1e-4 * max_step || exhausted()) {
         ok = false;
         break;
       }
@@ -151,7 +157,7 @@ void ForwardKinematics::cold_start() {
     }
     seeds[at] = g;
   }
-  for (int k = 0; k < nseeds; ++k) {
+  for (int k = 0; k < nseeds && !exhausted(); ++k) {
     double q[kMaxTubes];
     grid_psi(seeds[k], q);
     tips_.solve(q, kTipTorsionOnly, probe);

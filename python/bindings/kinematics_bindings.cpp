@@ -10,6 +10,7 @@
 #include "checks.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/shape.hpp"
+#include "ctrkit/stability.hpp"
 #include "ctrkit/tip_ivp.hpp"
 
 namespace ctrkit::py {
@@ -40,6 +41,11 @@ nb::dict fk_to_dict(const Robot& robot, const FKResult& res) {
   d["residual"] = res.residual;
   d["twist"] = twist;
   d["distal_angle"] = distal;
+  d["stability"] = res.stability;
+  d["stability_s"] = res.stability_s;
+  d["stable"] = res.stable;
+  d["status"] = to_string(res.status);
+  d["stable_branches"] = res.stable_branches;
   return d;
 }
 
@@ -70,6 +76,10 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   OutArray residual = new_array({rows}), twist = new_array({rows, n});
   auto converged = new_array_of<bool>({rows});
   auto iterations = new_array_of<int>({rows});
+  OutArray stability = new_array({rows});
+  auto stable = new_array_of<bool>({rows});
+  auto status = new_array_of<int>({rows});
+  auto branches = new_array_of<int>({rows});
   double seconds = 0.0;
   {
     nb::gil_scoped_release release;
@@ -82,6 +92,10 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
       residual.data()[r] = res.residual;
       converged.data()[r] = res.converged;
       iterations.data()[r] = res.iterations;
+      stability.data()[r] = res.stability;
+      stable.data()[r] = res.stable;
+      status.data()[r] = static_cast<int>(res.status);
+      branches.data()[r] = res.stable_branches;
       for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
     }
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -93,7 +107,51 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   d["iterations"] = iterations;
   d["residual"] = residual;
   d["twist"] = twist;
+  d["stability"] = stability;
+  d["stable"] = stable;
+  d["status"] = status;  // FKStatus values: index into FK_STATUS
+  d["stable_branches"] = branches;
   d["seconds"] = seconds;  // the C++ loop alone, for overhead measurements
+  return d;
+}
+
+// The stability measure of the equilibria with distal angles psi (rows, n - 1
+// values relative to tube 1) at the translations of joint rows q (their rotations
+// are ignored): for stability maps, one tip pass a row, no root finding.
+nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& settings, InMatrix q,
+                             InMatrix psi) {
+  const size_t n = static_cast<size_t>(robot.num_tubes());
+  check_rows(robot, q, false);
+  require_columns(psi, n - 1, "distal angle array");
+  const size_t rows = q.shape(0);
+  if (psi.shape(0) != rows)
+    throw std::invalid_argument("joint and distal angle arrays must have the same rows");
+  for (size_t k = 0; k < rows * (n - 1); ++k)
+    if (!std::isfinite(psi.data()[k]))
+      throw std::invalid_argument("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
+  const int nj = robot.num_joints();
+  OutArray alpha = new_array({rows, n - 1}), stability = new_array({rows}), where = new_array({rows});
+  {
+    nb::gil_scoped_release release;
+    TipSolver solver(robot, settings);
+    TipSolution sol;
+    TubePlacement place;
+    double full[kMaxTubes];
+    full[0] = 0.0;
+    for (size_t r = 0; r < rows; ++r) {
+      robot.place(q.data() + r * nj, place);
+      solver.set_offsets(place.offset);
+      for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
+      const StabilityMeasure m = stability_measure(solver, full, sol);
+      for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
+      stability.data()[r] = m.value;
+      where.data()[r] = m.arc_length;
+    }
+  }
+  nb::dict d;
+  d["alpha"] = alpha;
+  d["stability"] = stability;
+  d["stability_s"] = where;
   return d;
 }
 
@@ -182,7 +240,15 @@ void bind_kinematics(nb::module_& m) {
       .def_rw("tolerance", &FKSettings::tolerance, "input-angle tolerance, rad")
       .def_rw("max_iterations", &FKSettings::max_iterations)
       .def_rw("jacobian", &FKSettings::jacobian)
-      .def_rw("fd_step", &FKSettings::fd_step, "finite-difference step, rad");
+      .def_rw("fd_step", &FKSettings::fd_step, "finite-difference step, rad")
+      .def_rw("cold_search", &FKSettings::cold_search,
+              "a cold start searches for the stable solution (docs/stability.md)");
+  // FKStatus names by value (fk_batch returns the values).
+  nb::list statuses;
+  for (FKStatus st : {FKStatus::kStable, FKStatus::kBistable, FKStatus::kUnstable,
+                      FKStatus::kNotConverged})
+    statuses.append(to_string(st));
+  m.attr("FK_STATUS") = nb::tuple(statuses);
 
   nb::class_<ForwardKinematics>(m, "ForwardKinematics")
       .def(nb::init<const Robot&, FKSettings>(), nb::arg("robot"), nb::arg("settings") = FKSettings(),
@@ -209,6 +275,10 @@ void bind_kinematics(nb::module_& m) {
   m.def("fk_batch", &fk_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("q"),
         nb::arg("warm_start"), nb::arg("enforce_limits"),
         "Forward kinematics for every row of q (N x num_joints), in C++ without the GIL.");
+  m.def("tip_stability_batch", &tip_stability_batch, nb::arg("robot"), nb::arg("settings"),
+        nb::arg("q"), nb::arg("psi"),
+        "Input angles and stability measure of the equilibria with distal angles psi (rows) at the "
+        "translations of joint rows q.");
   m.def("tip_ivp_batch", &tip_ivp_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("psi"),
         nb::arg("free_translations"),
         "Tip initial-value solves: rows of distal angles psi_2..n and free translations.");

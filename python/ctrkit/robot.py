@@ -7,7 +7,7 @@ array with the GIL released.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Optional, Sequence, Union
@@ -67,21 +67,46 @@ class FKResult:
     iterations: int  #: Newton steps
     residual: float  #: largest input-angle mismatch, rad
     twist: np.ndarray  #: per-tube twist theta(d_i) - theta(distal end), rad (warm start)
+    #: elastic stability measure (docs/stability.md): min over s of the Jacobi
+    #: determinant, 1 for uncoupled tubes, > 0 stable, <= 0 on an unstable branch
+    #: (None for a loaded solve that did not ask for it)
+    stability: Optional[float] = field(default=None, kw_only=True)
+    #: "stable", "bistable" (a cold start found several stable solutions),
+    #: "unstable" (converged on an unstable branch: it snaps) or "not_converged"
+    status: Optional[str] = field(default=None, kw_only=True)
+    #: distinct stable solutions a cold start found (None: no search, a warm start)
+    stable_branches: Optional[int] = field(default=None, kw_only=True)
 
     @property
     def tangent(self) -> np.ndarray:
         """The unit tip tangent (the rotation's third column)."""
         return self.rotation[:, 2].copy()
 
+    @property
+    def stable(self) -> Optional[bool]:
+        """Converged with a stability measure > 0 (None when it was not computed)."""
+        if self.stability is None:
+            return None
+        return bool(self.converged and self.stability > 0.0)
+
     def to_json(self) -> dict:
-        """JSON-ready dict: position, tangent, rotation, converged, iterations."""
-        return {
+        """JSON-ready dict: position, tangent, rotation, converged, iterations, and
+        stable, stability, status (stable_branches after a cold search) when known."""
+        out = {
             "position": [float(v) for v in self.position],
             "tangent": [float(v) for v in self.tangent],
             "rotation": [[float(v) for v in row] for row in self.rotation],
             "converged": bool(self.converged),
             "iterations": int(self.iterations),
         }
+        if self.stability is not None:
+            out["stable"] = self.stable
+            out["stability"] = float(self.stability) if math.isfinite(self.stability) else None
+        if self.status is not None:
+            out["status"] = self.status
+        if self.stable_branches is not None:
+            out["stable_branches"] = int(self.stable_branches)
+        return out
 
 
 @dataclass(frozen=True)
@@ -99,13 +124,8 @@ class LoadedFKResult(FKResult):
     compliance: Optional[np.ndarray] = None
     #: d(tip)/d(q) (6, num_joints), same rows; None unless asked for
     joint_jacobian: Optional[np.ndarray] = None
-    #: min over s of the Jacobi determinant (> 0: stable); None unless asked for
-    stability: Optional[float] = None
-
-    @property
-    def stable(self) -> Optional[bool]:
-        """True when the stability measure is > 0 (None when it was not asked for)."""
-        return None if self.stability is None else bool(self.stability > 0.0)
+    # stability (min over s of the Jacobi determinant, > 0 stable) is inherited;
+    # here None unless asked for.
 
     def to_json(self) -> dict:
         """JSON-ready dict: the unloaded keys plus force, moment, load_levels, base_moment (and stability)."""
@@ -114,9 +134,6 @@ class LoadedFKResult(FKResult):
         out["moment"] = [float(v) for v in self.moment]
         out["load_levels"] = int(self.load_levels)
         out["base_moment"] = [float(v) for v in self.base_moment]
-        if self.stability is not None:
-            out["stable"] = self.stable
-            out["stability"] = float(self.stability)
         if self.compliance is not None:
             out["compliance"] = [[float(v) for v in row] for row in self.compliance]
         if self.joint_jacobian is not None:
@@ -157,6 +174,10 @@ class FKBatch:
     iterations: np.ndarray  #: (N,) int
     residual: np.ndarray  #: (N,), rad
     twist: np.ndarray  #: (N, n_tubes), rad
+    stability: np.ndarray  #: (N,) stability measure (docs/stability.md), > 0 stable
+    stable: np.ndarray  #: (N,) bool: converged and stability > 0
+    status: np.ndarray  #: (N,) str: stable, bistable, unstable, not_converged
+    stable_branches: np.ndarray  #: (N,) int: stable solutions a cold start found (-1: warm)
     seconds: float = 0.0  #: time spent in the C++ loop
 
     @property
@@ -346,7 +367,10 @@ class Robot:
         """Forward kinematics (boundary-value problem) for joints q.
 
         ``twist_guess`` (one value per tube, e.g. ``previous.twist``) warm-starts
-        Newton; the default starts from untwisted tubes.
+        Newton (it follows that branch); without it a cold start searches for the
+        stable solution and says in ``status`` / ``stable_branches`` when several
+        exist (bistable) or none (docs/stability.md). Every result carries
+        ``stability`` (> 0 stable) and ``stable``.
 
         With ``force`` (N) and/or ``moment`` (N m), both in the base frame, at the
         tip (the moment about the tip point), the loaded model is solved and a
@@ -402,6 +426,7 @@ class Robot:
             compliance=der.get("compliance"),
             joint_jacobian=der.get("joint_jacobian"),
             stability=der.get("stability"),
+            status=_loaded_status(bool(out["converged"]), der.get("stability")),
         )
 
     def fk_batch(
@@ -428,6 +453,7 @@ class Robot:
         arr = self._matrix(q, self.num_joints, "joint array")
         if force is None and moment is None:
             out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits)
+            out["status"] = np.array(_core.FK_STATUS)[out["status"]]
             return FKBatch(**out)
         rows = arr.shape[0]
         f = _rows3(force, rows, "force")
@@ -520,6 +546,15 @@ class Robot:
                      present=out["present"], offsets=offsets, fk=fk)
 
 
+def _loaded_status(converged: bool, stability: Optional[float]) -> Optional[str]:
+    """A loaded solve's status: not_converged, or stable / unstable when the measure is known."""
+    if not converged:
+        return "not_converged"
+    if stability is None:
+        return None
+    return "stable" if stability > 0.0 else "unstable"
+
+
 def _vector3(v: Optional[ArrayLike], what: str) -> np.ndarray:
     """A 3-vector of finite numbers (zero when None)."""
     if v is None:
@@ -560,4 +595,7 @@ def _fk_result(d: dict) -> FKResult:
         iterations=int(d["iterations"]),
         residual=float(d["residual"]),
         twist=d["twist"],
+        stability=float(d["stability"]),
+        status=str(d["status"]),
+        stable_branches=None if d["stable_branches"] < 0 else int(d["stable_branches"]),
     )

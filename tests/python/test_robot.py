@@ -19,7 +19,8 @@ def test_fk_check_configuration_is_planar_and_bends_126_degrees(dupont):
     assert 125.5 < bend < 126.5
     assert np.allclose(res.rotation.T @ res.rotation, np.eye(3), atol=1e-14)
     j = res.to_json()
-    assert set(j) == {"position", "tangent", "rotation", "converged", "iterations"}
+    assert set(j) == {"position", "tangent", "rotation", "converged", "iterations", "stable", "stability",
+                      "status", "stable_branches"}
 
 
 def test_batch_equals_single_calls(niti4):

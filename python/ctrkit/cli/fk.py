@@ -21,8 +21,9 @@ def add_parser(sub) -> None:
     p.add_argument("--moment", metavar="MX,MY,MZ",
                    help="tip moment about the tip, N m, base frame")
     p.add_argument("--json", action="store_true",
-                   help="print one JSON object: position, tangent, rotation, converged, iterations "
-                        "(under load also compliance, stable, stability, force, moment)")
+                   help="print one JSON object: position, tangent, rotation, converged, iterations, "
+                        "stable, stability, status (stable_branches after the cold search; under "
+                        "load also compliance, force, moment)")
     p.set_defaults(func=run)
 
 
@@ -60,9 +61,12 @@ def run(args: argparse.Namespace) -> int:
             res = robot.fk(q)
     except InputError as exc:
         raise UsageError(f"--joints: {exc}") from None
+    # Success is a converged, stable solution: one on an unstable branch (no stable
+    # one found) exits 1 with its status.
+    ok = bool(res.converged and res.stable)
     if args.json:
         print(json_text.dumps(res.to_json()))
-        return 0 if res.converged else 1
+        return 0 if ok else 1
     from rich.console import Console
 
     con = Console()
@@ -81,9 +85,14 @@ def run(args: argparse.Namespace) -> int:
                   "Mx My Mz per N m):")
         for r in range(6):
             con.print("  " + " ".join(f"{1e3 * c[r, k]:11.4g}" for k in range(6)))
-        state = "stable" if res.stable else "[red]UNSTABLE[/red]"
-        con.print(f"stability         : {state} (Jacobi determinant min {res.stability:.4g})")
+    state = "stable" if res.stable else "[red]UNSTABLE (the robot snaps away from it)[/red]"
+    if res.status == "bistable":
+        state = f"stable, bistable ({res.stable_branches} stable solutions; this is the one " \
+                "reached by turning from aligned tubes)"
+    elif res.stable_branches == 0:
+        state += ": no stable solution found"
+    con.print(f"stability         : {state} (measure {res.stability:.4g}, docs/stability.md)")
     status = "converged" if res.converged else "[red]NOT converged[/red]"
     con.print(f"Newton            : {status} in {res.iterations} iterations "
               f"(residual {res.residual:.1e} rad)")
-    return 0 if res.converged else 1
+    return 0 if ok else 1

@@ -25,8 +25,12 @@ def test_fk_json_prints_the_tip():
     out = run("fk", "dupont2010", "--joints", "0,0,0,0,-0.018", "--json")
     assert out.returncode == 0, out.stderr
     data = strict_json(out.stdout)
-    assert set(data) == {"position", "tangent", "rotation", "converged", "iterations"}
+    assert set(data) == {"position", "tangent", "rotation", "converged", "iterations", "stable", "stability",
+                         "status", "stable_branches"}
     assert data["converged"] is True and isinstance(data["iterations"], int)
+    # Aligned tubes: no torsional coupling, the measure is exactly 1 (docs/stability.md).
+    assert data["stable"] is True and data["status"] == "stable" and data["stable_branches"] == 1
+    assert data["stability"] == pytest.approx(1.0, abs=1e-12)
     assert len(data["rotation"]) == 3 and all(len(r) == 3 for r in data["rotation"])
     assert abs(data["position"][1]) < 1e-15
     assert math.degrees(math.acos(data["tangent"][2])) == pytest.approx(126, abs=0.5)

@@ -1,7 +1,7 @@
 // Speed of the exact model on dupont2010 with the default settings, one core.
 //   taskset -c 0 ./build/bench/benchmarks/bench_kinematics
 // Prints per-call medians: tip IVP (one pass with the tip frame), forward
-// kinematics from the joints cold (zero twist) and warm (previous solution of a
+// kinematics from the joints cold (zero twist, one Newton solve: cold_search off) and warm (previous solution of a
 // nearby configuration), with both Jacobian methods.
 #include <array>
 #include <chrono>
@@ -49,6 +49,9 @@ int main() {
   for (JacobianMethod method : {JacobianMethod::kVariational, JacobianMethod::kFiniteDifference}) {
     FKSettings settings;
     settings.jacobian = method;
+    // One Newton solve from untwisted tubes: the solver itself. The default cold
+    // start adds the branch search (bench_stability, docs/stability.md).
+    settings.cold_search = false;
     ForwardKinematics fk(robot, settings);
     const char* m = method == JacobianMethod::kVariational ? "variational" : "finite-diff";
     double iters = 0;

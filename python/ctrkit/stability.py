@@ -258,7 +258,10 @@ def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
     nt = len(smap.translation_names)
     rows, cols = max(n - 1, 1), max(nt, 1)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols + 1.2, 3.6 * rows), squeeze=False)
-    bins = 72
+    # Angle bins: a third of the distal-angle points per tube, so that few bins
+    # are empty where the tip map stretches.
+    per_tube = round(smap.measure.shape[1] ** (1.0 / max(n - 1, 1))) if smap.measure.size else 36
+    bins = int(min(72, max(12, per_tube // 3)))
     edges = np.linspace(-math.pi, math.pi, bins + 1)
     node_list = list(itertools.product(*[range(len(v)) for v in smap.nodes])) if nt else [()]
     image = None
@@ -291,8 +294,8 @@ def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
             ax.set_ylabel(f"relative angle {robot.joint_names[k + 1]} - {robot.joint_names[0]} (deg)")
             if k == 0 and d == 0 and box is not None:
                 ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{robot.name}: worst stability measure of the equilibria (< 0, red: snaps); "
-                 f"stable fraction {smap.stable_fraction:.3f}")
+    fig.suptitle(f"{robot.name}: worst stability measure of the equilibria\n"
+                 f"(< 0, red: snaps; stable fraction {smap.stable_fraction:.3f})", fontsize=10)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), label="stability measure (min over s of det X)")
     fig.savefig(path, dpi=110)

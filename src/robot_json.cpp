@@ -71,6 +71,9 @@ std::string canonical_robot_json(const RobotDescription& d, const std::string& d
             {"tubes", tubes},
             {"joints", joints}};
   if (d.front_plate) c["front_plate"] = true;
+  // Stiffnesses that are ratios to tube 1 (relative_EI), not N m^2: the same
+  // numbers as an absolute robot's would be another robot under a load.
+  if (d.relative_stiffness) c["relative_stiffness"] = true;
   return detail::python_json_text(c);
 }
 
@@ -78,7 +81,7 @@ namespace detail {
 
 RobotFile robot_from_canonical(const Json& c, const std::string& where) {
   JsonReader::require_keys(c, {"name", "description", "poisson_ratio", "ik_gamma", "tubes", "joints"},
-                           {"front_plate"}, where);
+                           {"front_plate", "relative_stiffness"}, where);
   RobotFile out;
   RobotDescription& d = out.description;
   d.name = JsonReader::string(c["name"], where + ".name");
@@ -87,6 +90,8 @@ RobotFile robot_from_canonical(const Json& c, const std::string& where) {
   d.ik_gamma = JsonReader::number(c["ik_gamma"], where + ".ik_gamma");
   if (const Json* plate = JsonReader::find(c, "front_plate"))
     d.front_plate = JsonReader::boolean(*plate, where + ".front_plate");
+  if (const Json* relative = JsonReader::find(c, "relative_stiffness"))
+    d.relative_stiffness = JsonReader::boolean(*relative, where + ".relative_stiffness");
   const std::string tw = where + ".tubes";
   const Json& tubes = JsonReader::array(c["tubes"], tw);
   if (tubes.size() > static_cast<size_t>(kMaxTubes))
@@ -170,7 +175,8 @@ RobotFile robot_from_canonical_json(const std::string& json_text, const std::str
 
 bool same_robot(const RobotDescription& a, const RobotDescription& b) {
   if (a.tubes.size() != b.tubes.size() || a.translations.size() != b.translations.size() ||
-      a.rotations.size() != b.rotations.size() || a.front_plate != b.front_plate)
+      a.rotations.size() != b.rotations.size() || a.front_plate != b.front_plate ||
+      a.relative_stiffness != b.relative_stiffness)
     return false;
   // NaN (not enforced) equals NaN here.
   auto same = [](double x, double y) { return x == y || (std::isnan(x) && std::isnan(y)); };

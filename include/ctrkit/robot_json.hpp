@@ -12,8 +12,9 @@
 
 namespace ctrkit {
 
-/// The canonical text. `front_plate` and `joints.coupled` appear only when set,
-/// so robots without them keep the identity they had before those fields existed.
+/// The canonical text. `front_plate`, `relative_stiffness` and `joints.coupled`
+/// appear only when set, so robots without them keep the identity they had
+/// before those fields existed.
 std::string canonical_robot_json(const RobotDescription& robot, const std::string& description_text,
                                  double poisson_ratio);
 
@@ -22,7 +23,8 @@ std::string canonical_robot_json(const RobotDescription& robot, const std::strin
 /// canonical text and hash. Throws RobotFileError starting with `source`.
 RobotFile robot_from_canonical_json(const std::string& json_text, const std::string& source);
 
-/// True when the two describe the same tubes and joints (names aside), number for number.
+/// True when the two describe the same tubes and joints (names aside), number for
+/// number, with stiffnesses of the same kind (relative or absolute).
 bool same_robot(const RobotDescription& a, const RobotDescription& b);
 
 }  // namespace ctrkit

@@ -70,9 +70,11 @@ std::string temp_file(const std::string& name, const std::string& bytes) {
 
 TEST(RobotFile, ShippedRobotsKeepTheirIdentity) {
   // The hashes the robot files had when Python computed them: saved models record
-  // them, so the C++ reader must give the same canonical text.
+  // them, so the C++ reader must give the same canonical text. dupont2010's
+  // changed (from 747466f2...) when "relative_stiffness":true entered the
+  // canonical text of robots with relative stiffnesses (docs/robot-format.md).
   const std::map<std::string, std::string> hashes = {
-      {"dupont2010", "747466f21c1f06c0777365938810653c5effacdf1b61a83f7ed10dd831b38f31"},
+      {"dupont2010", "8af6fb407fe8f62c388d244844cc202478155c1c34efaf38741c57770b76af2b"},
       {"niti4", "0e1b82b7d429aca24ed89e4fb49a5fc33dff7cdd7e4443a69d079cceaf83be65"},
       {"twotube", "9a8db9bba578657500c8919a0481b71eb0b850450c1355e1abc58d15e6236945"}};
   for (const auto& [name, hash] : hashes) {

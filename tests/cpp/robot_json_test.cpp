@@ -70,3 +70,25 @@ TEST(RobotJson, SameRobotComparesNumbersNotNames) {
   b.front_plate = true;
   EXPECT_FALSE(same_robot(a, b));
 }
+
+// A robot with relative stiffnesses (relative_EI: ratios to tube 1) embedded in
+// a model file read back as absolute (N m^2): its loads would have been solved
+// with ratios taken for stiffnesses. The flag is in the canonical text, only
+// when set (absolute robots keep their hashes).
+TEST(RobotJson, RelativeStiffnessReadsBackAsRelative) {
+  const std::string c = kCanonical;
+  std::string relative = c;
+  relative.replace(relative.find("\"tubes\":[{"), 0, "\"relative_stiffness\":true,");  // sorted keys
+  const RobotFile r = robot_from_canonical_json(relative, "m.ctrkmodel");
+  EXPECT_TRUE(r.description.relative_stiffness);
+  EXPECT_EQ(r.canonical_json, relative);
+  EXPECT_EQ(canonical_robot_json(r.description, r.description_text, r.poisson_ratio), relative);
+  const RobotFile a = robot_from_canonical_json(kCanonical, "");
+  EXPECT_FALSE(a.description.relative_stiffness);
+  EXPECT_EQ(a.canonical_json, kCanonical);  // absent when absolute
+  EXPECT_NE(a.hash, r.hash);
+  EXPECT_FALSE(same_robot(a.description, r.description));  // the same numbers, another robot under a load
+  std::string bad = relative;
+  bad.replace(bad.find("\"relative_stiffness\":true"), 25, "\"relative_stiffness\":1");
+  EXPECT_EQ(error_of(bad), "m.ctrkmodel: robot.relative_stiffness: must be true or false, got 1");
+}

@@ -132,3 +132,19 @@ def test_numbers_do_not_depend_on_the_locale(model_file, dupont):
         out[lang] = run.stdout
     assert out["de_DE.UTF-8"] == out["C.UTF-8"]
     assert out["C.UTF-8"].startswith(dupont.hash)
+
+
+def test_a_relative_stiffness_robot_reads_back_as_relative(model_file, dupont):
+    """dupont2010 gives relative_EI (ratios to tube 1). The robot embedded in its
+    model read back as absolute, so `fk --force` on the model's robot took the
+    ratios for N m^2; now it reads back relative, and loads are refused alike."""
+    from ctrkit.errors import InputError
+
+    assert dupont.core.description.relative_stiffness
+    embedded = load_model(model_file).robot
+    assert embedded.core.description.relative_stiffness
+    assert embedded.hash == dupont.hash
+    q = [0.0, 0.0, 0.0, 0.0, -0.018]
+    for robot in (dupont, embedded):
+        with pytest.raises(InputError, match="relative stiffnesses"):
+            robot.fk(q, force=[0.05, 0.0, 0.0])

@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 
 #include "ctrkit/backbone_step.hpp"
+#include "number_text.hpp"
 
 namespace ctrkit {
 namespace {
@@ -1090,8 +1091,8 @@ std::vector<BackboneFrame> LoadedForwardKinematics::shape(const std::vector<doub
   std::vector<double> at(s);
   for (double& v : at) {
     if (!(v >= -tol && v <= s_max + tol))
-      throw std::invalid_argument("shape arc length " + std::to_string(v) + " m is outside [0, " +
-                                  std::to_string(s_max) + "] m");
+      throw std::invalid_argument("shape arc length " + detail::format_g(v, 10) + " m is outside [0, " +
+                                  detail::format_g(s_max, 10) + "] m");
     v = std::min(std::max(v, 0.0), s_max);
   }
   SegmentTable table(robot);

@@ -135,9 +135,9 @@ std::string python_repr(double value) {
   return sign + out;
 }
 
-std::string format_g(double value) {
+std::string format_g(double value, int precision) {
   char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::general, 6);
+  const auto res = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::general, precision);
   return std::string(buf, res.ptr);
 }
 

@@ -27,7 +27,8 @@ bool is_integer_literal(std::string_view text);
 /// does ("0.15", "1.0", "1e-05", "1e+16", "inf", "nan"): canonical JSON uses it.
 std::string python_repr(double value);
 
-/// printf("%g") in the C locale, whatever the process locale.
-std::string format_g(double value);
+/// printf("%.<precision>g") in the C locale, whatever the process locale (error
+/// messages use it: never std::to_string(double) or printf, which follow LC_NUMERIC).
+std::string format_g(double value, int precision = 6);
 
 }  // namespace ctrkit::detail

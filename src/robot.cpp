@@ -1,19 +1,16 @@
 #include "ctrkit/robot.hpp"
 
 #include <cmath>
-#include <cstdio>
 #include <set>
 #include <stdexcept>
 #include <utility>
 
+#include "number_text.hpp"
+
 namespace ctrkit {
 namespace {
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string num(double v) { return detail::format_g(v, 10); }  // %.10g, in any locale
 
 [[noreturn]] void fail(const std::string& where, const std::string& what) {
   throw std::invalid_argument(where + ": " + what);

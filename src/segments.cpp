@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include "number_text.hpp"
 
 namespace ctrkit {
 namespace {
@@ -29,10 +30,10 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
                          const double* extra, int num_extra) {
   if (!(settings.max_step >= 1e-6 && settings.max_step <= 1.0))
     throw std::invalid_argument("max_step must be in [1e-6, 1] m, got " +
-                                std::to_string(settings.max_step));
+                                detail::format_g(settings.max_step, 10));
   if (!(settings.max_turn >= 1e-4 && settings.max_turn <= 2.0))
     throw std::invalid_argument("max_turn must be in [1e-4, 2] rad, got " +
-                                std::to_string(settings.max_turn));
+                                detail::format_g(settings.max_turn, 10));
   const Robot& robot = *robot_;
   const int n = robot.num_tubes();
   breaks_.clear();

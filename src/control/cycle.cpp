@@ -5,6 +5,7 @@
 #include <string>
 
 #include "ctrkit/control/safety.hpp"
+#include "../number_text.hpp"
 
 namespace ctrkit {
 namespace {
@@ -35,12 +36,12 @@ void validate(const LoopSettings& s) {
   auto positive = [](const char* name, double v) {
     if (!std::isfinite(v) || !(v > 0))
       throw std::invalid_argument(std::string("loop settings: ") + name + " must be finite and > 0, got " +
-                                  std::to_string(v));
+                                  detail::format_g(v, 10));
   };
   if (!(s.rate_hz >= 10.0 && s.rate_hz <= 20000.0))
-    throw std::invalid_argument("loop settings: loop rate must be in [10, 20000] Hz, got " + std::to_string(s.rate_hz));
+    throw std::invalid_argument("loop settings: loop rate must be in [10, 20000] Hz, got " + detail::format_g(s.rate_hz, 10));
   if (!(s.watchdog_s > 0.0) || !std::isfinite(s.watchdog_s))
-    throw std::invalid_argument("loop settings: watchdog must be > 0 s, got " + std::to_string(s.watchdog_s));
+    throw std::invalid_argument("loop settings: watchdog must be > 0 s, got " + detail::format_g(s.watchdog_s, 10));
   positive("max_tip_speed", s.max_tip_speed);
   positive("max_tangent_rate", s.max_tangent_rate);
   positive("workspace_tolerance", s.workspace_tolerance);
@@ -48,7 +49,7 @@ void validate(const LoopSettings& s) {
   positive("force_limit", s.force_limit);
   positive("plant_timeout_s", s.plant_timeout_s);
   if (!std::isfinite(s.force_gain) || s.force_gain < 0)
-    throw std::invalid_argument("loop settings: force_gain must be finite and >= 0, got " + std::to_string(s.force_gain));
+    throw std::invalid_argument("loop settings: force_gain must be finite and >= 0, got " + detail::format_g(s.force_gain, 10));
   if (!std::isfinite(s.ik_budget_us) || s.ik_budget_us < 0)
     throw std::invalid_argument("loop settings: ik_budget_us must be finite and >= 0");
   if (s.ik_max_iterations < 1 || s.ik_max_iterations > 1000)

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "ctrkit/control/realtime_thread.hpp"
+#include "../number_text.hpp"
 
 namespace ctrkit {
 
@@ -117,7 +118,7 @@ void ExternalPlant::prepare(const double*, double timeout_s, double* q_now) {
     if (left_ms <= 0)
       throw std::runtime_error("external plant: no actuator driver sent a valid state packet to " +
                                settings_.address + ":" + std::to_string(port_) + " within " +
-                               std::to_string(timeout_s) + " s (docs/actuator-protocol.md)");
+                               detail::format_g(timeout_s, 10) + " s (docs/actuator-protocol.md)");
     pollfd p{fd_, POLLIN, 0};
     if (poll(&p, 1, static_cast<int>(std::min<long long>(left_ms, 50))) > 0) {
       while (receive_one(true) != Received::kNothing) {

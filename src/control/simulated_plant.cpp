@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include "../number_text.hpp"
 
 namespace ctrkit {
 
@@ -19,12 +20,12 @@ void validate(const PlantSettings& s) {
       const bool limit = std::string(name) == "max_velocity" || std::string(name) == "max_acceleration";
       if (!std::isfinite(v) || v < 0 || (limit && v == 0))
         throw std::invalid_argument(std::string("plant: ") + g + "." + name + " must be a finite number >= 0" +
-                                    (limit ? " (> 0 for limits)" : "") + ", got " + std::to_string(v));
+                                    (limit ? " (> 0 for limits)" : "") + ", got " + detail::format_g(v, 10));
     }
     // Below this a position / resolution ratio overflows for any joint value.
     if (a.encoder_resolution > 0 && a.encoder_resolution < 1e-12)
       throw std::invalid_argument(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +
-                                  std::to_string(a.encoder_resolution));
+                                  detail::format_g(a.encoder_resolution, 10));
   }
 }
 

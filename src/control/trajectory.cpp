@@ -6,6 +6,7 @@
 #include <string>
 
 #include "ctrkit/lie_group.hpp"
+#include "../number_text.hpp"
 
 namespace ctrkit {
 namespace {
@@ -32,10 +33,10 @@ MasterTrajectory MasterTrajectory::waypoints(std::vector<double> times, std::vec
   for (std::size_t k = 0; k < n; ++k) {
     const std::string at = "trajectory: waypoint " + std::to_string(k) + ": ";
     if (!std::isfinite(times[k]) || times[k] < 0.0)
-      throw std::invalid_argument(at + "time must be finite and >= 0, got " + std::to_string(times[k]));
+      throw std::invalid_argument(at + "time must be finite and >= 0, got " + detail::format_g(times[k], 10));
     if (k > 0 && !(times[k] > times[k - 1]))
-      throw std::invalid_argument(at + "times must be increasing (" + std::to_string(times[k - 1]) + " then " +
-                                  std::to_string(times[k]) + ")");
+      throw std::invalid_argument(at + "times must be increasing (" + detail::format_g(times[k - 1], 10) + " then " +
+                                  detail::format_g(times[k], 10) + ")");
     if (!finite3(&positions[3 * k])) throw std::invalid_argument(at + "position must be finite");
     double* t = &tangents[3 * k];
     const double len = norm3(t);
@@ -59,11 +60,11 @@ MasterTrajectory MasterTrajectory::sinusoid(const double* center, const double* 
   if (!finite3(direction) || !(norm3(direction) > 1e-9))
     throw std::invalid_argument("sinusoid: direction must be finite and non-zero");
   if (!std::isfinite(amplitude) || !(amplitude > 0))
-    throw std::invalid_argument("sinusoid: amplitude must be finite and > 0, got " + std::to_string(amplitude));
+    throw std::invalid_argument("sinusoid: amplitude must be finite and > 0, got " + detail::format_g(amplitude, 10));
   if (!std::isfinite(frequency) || !(frequency > 0))
-    throw std::invalid_argument("sinusoid: frequency must be finite and > 0, got " + std::to_string(frequency));
+    throw std::invalid_argument("sinusoid: frequency must be finite and > 0, got " + detail::format_g(frequency, 10));
   if (!std::isfinite(duration) || !(duration > 0))
-    throw std::invalid_argument("sinusoid: duration must be finite and > 0, got " + std::to_string(duration));
+    throw std::invalid_argument("sinusoid: duration must be finite and > 0, got " + detail::format_g(duration, 10));
   MasterTrajectory m;
   m.kind_ = Kind::kSinusoid;
   const double lt = norm3(tangent), ld = norm3(direction);

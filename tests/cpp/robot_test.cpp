@@ -6,6 +6,7 @@
 #include <limits>
 #include <string>
 
+#include "comma_locale.hpp"
 #include "test_robots.hpp"
 
 using namespace ctrkit;
@@ -194,4 +195,21 @@ TEST(Robot, HalfInfiniteRotationLimitsAreEnforced) {
       << r.check_joints(above, 5);
   const double inside[5] = {0.0, 100.0, -100.0, 0.01, -0.05};
   EXPECT_EQ(r.check_joints(inside, 5), "");
+}
+
+// Messages print numbers the same in every locale (they used snprintf("%.10g"),
+// which writes "-0,01" under LC_ALL=de_DE.UTF-8, as Qt-based controllers set it).
+TEST(RobotLocale, MessagesDoNotDependOnTheLocale) {
+  RobotDescription d = dupont2010_description();
+  d.tubes[1].sections[0].length = -0.01;
+  const Robot r = dupont2010();
+  const double q[5] = {0.0, 0.0, 0.0, 0.0625, -0.05};  // l1 above its limit 0.05
+  const std::string in_c = error_of(d), joints_in_c = r.check_joints(q, 5);
+  ASSERT_NE(in_c.find("got -0.01"), std::string::npos) << in_c;
+  ASSERT_NE(joints_in_c.find("0.0625"), std::string::npos) << joints_in_c;
+  CommaLocale comma;
+  if (!comma.active()) GTEST_SKIP() << comma.reason();
+  ASSERT_TRUE(CommaLocale::decimal_comma());
+  EXPECT_EQ(error_of(d), in_c);
+  EXPECT_EQ(r.check_joints(q, 5), joints_in_c);
 }

@@ -88,6 +88,17 @@ void ControlCycle::reset(const double* q) {
   cursor_ = 0;
   trajectory_done_ = trajectory_.empty();
   out_ = CycleOutputs();
+  // The slave tip reported until a measurement gives one: the start joints'.
+  for (int j = 0; j < robot_.num_joints(); ++j) last_q_[j] = q[j];
+  const FKResult& tip = fk_.solve(q);
+  const Vec3 p = tip.position(), t = tip.tangent();
+  const bool ok = tip.converged && p.allFinite() && t.allFinite();
+  for (int k = 0; k < 3; ++k) {
+    last_p_[k] = ok ? p[k] : 0.0;
+    last_t_[k] = ok ? t[k] : (k == 2 ? 1.0 : 0.0);
+    out_.slave_p[k] = last_p_[k];
+    out_.slave_t[k] = last_t_[k];
+  }
 }
 
 const CycleOutputs& ControlCycle::step(const CycleInputs& in) noexcept {
@@ -152,14 +163,17 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   // 3. The plant, and the exact tip of its measured joints.
   const PlantState& ps = in.plant;
   rec.plant_age_s = ps.age_s;
-  Vec3 sp = Vec3::Zero(), st = Vec3::UnitZ();
+  // Without a valid measurement (or its tip) the slave tip reported is the
+  // last one known, flagged by the cause (plant_lost, not_finite, fk_not_converged).
+  Vec3 sp(last_p_[0], last_p_[1], last_p_[2]), st(last_t_[0], last_t_[1], last_t_[2]);
+  for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j];
   bool tip_ok = false;
   if (!ps.valid) {
     safety |= kSafetyPlantLost;
   } else if (!all_finite(ps.q, nj) || !all_finite(ps.v, nj)) {
     safety |= kSafetyNotFinite;
   } else {
-    for (int j = 0; j < nj; ++j) rec.q_measured[j] = ps.q[j];
+    for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j] = ps.q[j];
     const FKResult& tip = fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q);
     if (!tip.converged) {
       safety |= kSafetyFkNotConverged;
@@ -170,6 +184,10 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     } else {
       sp = tip.position();
       st = tip.tangent();
+      for (int k = 0; k < 3; ++k) {
+        last_p_[k] = sp[k];
+        last_t_[k] = st[k];
+      }
       tip_ok = true;
       fk_warm_ = true;
     }

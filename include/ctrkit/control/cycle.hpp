@@ -8,7 +8,9 @@
 //  1. the master command: the scripted trajectory at `time`, else the mailbox's;
 //  2. safety on the command: none yet, older than the watchdog, not plausible;
 //  3. the plant: lost, non-finite; the exact tip of the measured joints (FK),
-//     checked for convergence;
+//     checked for convergence (while the plant is lost, or its tip fails, the
+//     slave tip and measured joints reported are the last known ones, those of
+//     the start joints before any measurement, and the flag says why);
 //  4. if nothing holds: rate limits, then the IK (a CycleIK strategy) from the
 //     last desired joints; a failed or out-of-workspace IK holds;
 //  5. joint PIDs on the measured joints toward the desired joints;
@@ -101,6 +103,8 @@ class ControlCycle {
   // State carried from cycle to cycle.
   double q_des_[kMaxJoints] = {}, target_p_[3] = {}, target_t_[3] = {0, 0, 1};
   bool have_target_ = false, trajectory_done_ = true, fk_warm_ = false;
+  // The last slave tip and measured joints known (reported while the plant is lost).
+  double last_p_[3] = {}, last_t_[3] = {0, 0, 1}, last_q_[kMaxJoints] = {};
 };
 
 }  // namespace ctrkit

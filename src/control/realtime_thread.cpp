@@ -46,9 +46,18 @@ RealtimeThread::RealtimeThread(RealtimeSettings settings) : settings_(settings) 
 
 RealtimeThread::~RealtimeThread() { stop(); }
 
+long long RealtimeThread::time_ns() const { return settings_.clock ? settings_.clock->now_ns() : clock_ns(); }
+
+void RealtimeThread::sleep_until(long long t) const {
+  if (settings_.clock)
+    settings_.clock->sleep_until_ns(t);
+  else
+    sleep_until_ns(t);
+}
+
 double RealtimeThread::now() const {
   const long long s = start_ns_.load(std::memory_order_acquire);
-  return s == 0 ? 0.0 : (clock_ns() - s) * 1e-9;
+  return s == 0 ? 0.0 : (time_ns() - s) * 1e-9;
 }
 
 void RealtimeThread::start(Body body, void* context) {
@@ -84,7 +93,7 @@ void RealtimeThread::run(Body body, void* context) {
     locked_.store(false, std::memory_order_release);
   }
   prefault_stack(settings_.prefault_stack);
-  const long long start = clock_ns();  // time 0 after the set-up, so the first cycles are not late
+  const long long start = time_ns();  // time 0 after the set-up, so the first cycles are not late
   start_ns_.store(start, std::memory_order_release);
   ready_.store(true, std::memory_order_release);
   const long long period = static_cast<long long>(1e9 / settings_.rate_hz);
@@ -92,13 +101,13 @@ void RealtimeThread::run(Body body, void* context) {
   Tick tick;
   try {
     while (!stop_.load(std::memory_order_acquire)) {
-      sleep_until_ns(deadline);
+      sleep_until(deadline);
       tick.time = (deadline - start) * 1e-9;
-      tick.lateness_us = (clock_ns() - deadline) * 1e-3;
+      tick.lateness_us = (time_ns() - deadline) * 1e-3;
       if (!body(context, tick)) break;
       ++tick.index;
       deadline += period;
-      const long long after = clock_ns();
+      const long long after = time_ns();
       if (after > deadline) {  // missed the next deadline: count it, skip to the next slot
         misses_.fetch_add(1, std::memory_order_relaxed);
         deadline += ((after - deadline) / period + 1) * period;

@@ -20,7 +20,7 @@ endforeach()
 
 # The control core, mirroring src/control/ (fakes.hpp: an IK and a plant set by the test).
 foreach(name mailbox telemetry trajectory safety cycle control_loop external_plant actuator_protocol
-             cycle_lost_plant)
+             pid simulated_plant cycle_ik realtime_thread cycle_lost_plant)
   add_executable(control_${name}_test control/${name}_test.cpp)
   target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
   target_compile_definitions(control_${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")

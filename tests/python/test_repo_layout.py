@@ -5,29 +5,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# Sources without a test file of their own yet, and the tests that exercise them
-# meanwhile (the control core is new in issue 9; its owner adds the files).
-COVERED_ELSEWHERE = {
-    "control/cycle_ik": "tests/cpp/control/cycle_test.cpp",
-    "control/pid": "tests/cpp/control/cycle_test.cpp",
-    "control/realtime_thread": "tests/cpp/control/control_loop_test.cpp",
-    "control/simulated_plant": "tests/cpp/control/cycle_test.cpp",
-    "udp_master": "tests/python/protocol/test_udp_master.py",
-}
-
 
 def test_every_cpp_source_has_its_test_file():
-    tests = {p.name for p in (ROOT / "tests" / "cpp").rglob("*_test.cpp")}
+    """src/X.cpp is tested by tests/cpp/X_test.cpp, src/control/X.cpp by tests/cpp/control/X_test.cpp."""
     missing = []
     for src in sorted((ROOT / "src").rglob("*.cpp")):
-        rel = src.relative_to(ROOT / "src").with_suffix("")
-        if f"{src.stem}_test.cpp" in tests:
-            continue
-        if str(rel) in COVERED_ELSEWHERE:
-            assert (ROOT / COVERED_ELSEWHERE[str(rel)]).is_file()
-            continue
-        missing.append(f"src/{rel}.cpp")
-    assert missing == [], f"no tests/cpp/..._test.cpp for {missing}"
+        rel = src.relative_to(ROOT / "src")
+        if not (ROOT / "tests" / "cpp" / rel.parent / f"{src.stem}_test.cpp").is_file():
+            missing.append(f"src/{rel}")
+    assert missing == [], f"no tests/cpp/..._test.cpp at the mirrored path for {missing}"
 
 
 def test_every_test_file_is_built():

@@ -10,10 +10,20 @@
 
 namespace ctrkit {
 
+/// The thread's time source. The default is CLOCK_MONOTONIC and clock_nanosleep;
+/// tests pass a fake one so that deadlines, lateness and misses are deterministic.
+class LoopClock {
+ public:
+  virtual ~LoopClock() = default;
+  virtual long long now_ns() = 0;                ///< monotonic time, ns
+  virtual void sleep_until_ns(long long t) = 0;  ///< returns at (or after) time t
+};
+
 struct RealtimeSettings {
   double rate_hz = 1000.0;
   bool request_realtime = true;     ///< ask for SCHED_FIFO (priority max - 10) and mlockall
   std::size_t prefault_stack = 256 * 1024;  ///< bytes of stack touched before the first cycle
+  LoopClock* clock = nullptr;       ///< nullptr: CLOCK_MONOTONIC; else it must outlive the thread
 };
 
 /// What the body gets each cycle.
@@ -47,13 +57,16 @@ class RealtimeThread {
   std::uint64_t deadline_misses() const { return misses_.load(std::memory_order_relaxed); }
   /// Seconds since time 0 of the current (or last) run; 0 before the first.
   double now() const;
-  /// CLOCK_MONOTONIC at time 0 of the current (or last) run, ns; 0 before the first.
+  /// The settings' clock at time 0 of the current (or last) run, ns (CLOCK_MONOTONIC
+  /// by default); 0 before the first.
   long long start_ns() const { return start_ns_.load(std::memory_order_acquire); }
   /// CLOCK_MONOTONIC in ns.
   static long long clock_ns();
 
  private:
   void run(Body body, void* context);
+  long long time_ns() const;
+  void sleep_until(long long t) const;
   RealtimeSettings settings_;
   std::thread thread_;
   // Written by the thread, read by any: atomics.

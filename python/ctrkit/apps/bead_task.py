@@ -25,6 +25,7 @@ from ..errors import SceneError
 from ..ik import IKSolver
 from ..io import json_text
 from ..io.scene_file import Scene
+from ..io.atomic import atomic_directory, atomic_savefig
 from ..io.telemetry_file import write_telemetry_csv
 from ..io.trajectory_file import write_master_csv
 from ..model import Model
@@ -125,11 +126,13 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
         "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum(
             (tel["slave_position"][live] - tel["master_position"][live]) ** 2, axis=1))) * 1e3),
     }
-    output.mkdir(parents=True, exist_ok=True)
-    (output / "summary.json").write_text(json_text.dumps(summary, indent=2))
-    write_telemetry_csv(output / "telemetry.csv", tel, robot)
-    write_master_csv(output / "master.csv", tel)
-    _plot(output / "tip_path.png", scene, tel, plan)
+    # The report is swapped in whole: a run killed while writing it (even by
+    # SIGKILL) leaves the previous report as it was (issue 9, defect 9).
+    with atomic_directory(output) as folder:
+        (folder / "summary.json").write_text(json_text.dumps(summary, indent=2))
+        write_telemetry_csv(folder / "telemetry.csv", tel, robot)
+        write_master_csv(folder / "master.csv", tel)
+        _plot(folder / "tip_path.png", scene, tel, plan)
     return summary
 
 
@@ -164,5 +167,5 @@ def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:
     ax.set_title(f"{scene.robot or 'robot'}: bead task, tip path among the dice (equal axes)")
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
     plt.close(fig)

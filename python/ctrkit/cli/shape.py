@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit shape``; returns its exit status (docs/cli.md)."""
-    from ..io.shape_file import shape_to_json, write_shape_csv
+    from ..io.shape_file import shape_to_json, write_shape_csv, write_shape_json
     from ..robot import load_robot
 
     if not 2 <= args.num <= MAX_POINTS:
@@ -45,11 +45,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--joints: {exc}") from None
     data = shape_to_json(robot, q, shape)
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
         if out.suffix.lower() == ".csv":
             write_shape_csv(out, robot, shape)
         else:
-            out.write_text(json_text.dumps(data) + "\n")
+            write_shape_json(out, data)
     if args.json:
         print(json_text.dumps(data))
     else:

@@ -7,12 +7,15 @@ mix, and an interrupted write leaves nothing behind.
   umask 022, so the group can read saved models); a file that exists keeps its
   mode. A target that is a symbolic link is followed: the link's target is
   replaced and the link stays.
+* :func:`atomic_savefig`: a matplotlib figure saved the same way.
 * :func:`atomic_directory`: a folder (a report) written under a temporary name
   and swapped in whole; the old folder stays whole until the swap.
 
 On an exception, Ctrl-C (SIGINT) or SIGTERM during the write the temporary file
-or folder is removed. (SIGKILL cannot be caught; what it leaves is named
-``.NAME.*.tmp`` beside the target.)
+or folder is removed. SIGKILL cannot be caught: what it leaves is named
+``.NAME.PID.*.tmp`` beside the target (PID the writer's process id), and the
+next write of the same target removes it once that process is gone and the
+leftover is older than ten minutes (a guard for writers in another PID namespace).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import threading
 from pathlib import Path
 from typing import Iterator, Union
 
-__all__ = ["atomic_directory", "atomic_write", "atomic_write_bytes", "new_file_mode"]
+__all__ = ["atomic_directory", "atomic_savefig", "atomic_write", "atomic_write_bytes", "new_file_mode"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -79,6 +82,48 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+_STALE_AGE_S = 600.0
+
+
+def _tmp_prefix(target: Path) -> str:
+    return f".{target.name}.{os.getpid()}."
+
+
+def _remove_stale(folder: Path, target: Path) -> None:
+    """Removes what killed writers of `target` left (``.NAME.PID.*.tmp`` of a PID
+    that no longer runs, older than ten minutes). Never fails the write."""
+    import time
+
+    head = f".{target.name}."
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    now = time.time()
+    for e in entries:
+        if not (e.name.startswith(head) and e.name.endswith((".tmp", ".old"))):
+            continue
+        pid = e.name[len(head):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue  # that writer still runs
+        except ProcessLookupError:
+            pass
+        except OSError:  # PermissionError: it runs, as another user
+            continue
+        try:
+            if now - e.stat(follow_symlinks=False).st_mtime < _STALE_AGE_S:
+                continue
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path, ignore_errors=True)
+            else:
+                os.unlink(e.path)
+        except OSError:
+            pass
+
+
 def _fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
@@ -111,8 +156,9 @@ def atomic_write(path: PathLike, mode: str = "wb", **open_args) -> Iterator:
         file_mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         file_mode = new_file_mode()
+    _remove_stale(folder, target)
     with _sigterm_raises():
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(target), suffix=".tmp", dir=folder)
         try:
             os.fchmod(fd, file_mode)
             with os.fdopen(fd, mode, **open_args) as f:
@@ -131,6 +177,15 @@ def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
     """Writes `data` to `path` atomically; returns the path."""
     with atomic_write(path, "wb") as f:
         f.write(data)
+    return Path(path)
+
+
+def atomic_savefig(fig, path: PathLike, **savefig_args) -> Path:
+    """``fig.savefig(path, ...)`` through :func:`atomic_write` (the format from the
+    file name's suffix, PNG without one); returns the path."""
+    fmt = savefig_args.pop("format", None) or (Path(path).suffix[1:].lower() or "png")
+    with atomic_write(path, "wb") as f:
+        fig.savefig(f, format=fmt, **savefig_args)
     return Path(path)
 
 
@@ -161,8 +216,9 @@ def atomic_directory(path: PathLike) -> Iterator[Path]:
     target = _target(path)
     parent = target.parent if str(target.parent) else Path(".")
     parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale(parent, target)
     with _sigterm_raises():
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+        tmp = Path(tempfile.mkdtemp(prefix=_tmp_prefix(target), suffix=".tmp", dir=parent))
         try:
             os.chmod(tmp, 0o777 & ~_umask())  # as mkdir would (mkdtemp makes 0700)
             yield tmp
@@ -170,7 +226,7 @@ def atomic_directory(path: PathLike) -> Iterator[Path]:
                 shutil.rmtree(tmp)  # now the old folder
             else:
                 if target.exists():  # no atomic exchange here: two renames, the old one kept until the end
-                    old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=parent))
+                    old = Path(tempfile.mkdtemp(prefix=_tmp_prefix(target), suffix=".old", dir=parent))
                     os.replace(target, old / target.name)
                     os.replace(tmp, target)
                     shutil.rmtree(old)

@@ -18,6 +18,7 @@ from typing import Optional
 import numpy as np
 
 from ..errors import InputError
+from .atomic import atomic_write_bytes
 
 __all__ = ["Measurements", "read_measurements"]
 
@@ -126,4 +127,4 @@ def write_measurements(path, joint_names: list[str], m: Measurements) -> None:
         cols.append(m.tangent)
     table = np.hstack(cols)
     lines = [",".join(header)] + [",".join(repr(float(v)) for v in row) for row in table]
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode("utf-8"))

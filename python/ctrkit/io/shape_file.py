@@ -4,7 +4,8 @@ chosen arc lengths, and per tube whether it is present there and its angle.
 CSV: one row per arc length; columns ``s_m, x_m, y_m, z_m``, the rotation's
 rows ``r11 .. r33`` (Bishop frame, column 3 the tangent), then per tube
 ``<tube>_present`` (0/1) and ``<tube>_theta_rad`` (empty where absent).
-JSON: the same as arrays (see :func:`shape_to_json`).
+JSON: the same as arrays (see :func:`shape_to_json`). Both written atomically
+(io/atomic.py): a reader sees the old file or the new one.
 """
 
 from __future__ import annotations
@@ -12,7 +13,10 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-__all__ = ["shape_to_json", "write_shape_csv"]
+from . import json_text
+from .atomic import atomic_write, atomic_write_bytes
+
+__all__ = ["shape_to_json", "write_shape_csv", "write_shape_json"]
 
 
 def shape_to_json(robot, q, shape) -> dict:
@@ -35,7 +39,7 @@ def shape_to_json(robot, q, shape) -> dict:
 def write_shape_csv(path: Path, robot, shape) -> None:
     """Writes the shape as CSV (columns in the module docstring)."""
     names = robot.tube_names
-    with Path(path).open("w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["s_m", "x_m", "y_m", "z_m", *[f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)],
                     *[c for n in names for c in (f"{n}_present", f"{n}_theta_rad")]])
@@ -46,3 +50,8 @@ def write_shape_csv(path: Path, robot, shape) -> None:
                 tubes += [int(present), f"{shape.theta[k, i]:.12g}" if present else ""]
             w.writerow([f"{shape.s[k]:.12g}", *[f"{v:.12g}" for v in shape.position[k]],
                         *[f"{v:.12g}" for v in shape.rotation[k].reshape(-1)], *tubes])
+
+
+def write_shape_json(path: Path, data: dict) -> None:
+    """Writes :func:`shape_to_json`'s dict as a JSON file (strict JSON: no NaN or Infinity)."""
+    atomic_write_bytes(path, (json_text.dumps(data) + "\n").encode("utf-8"))

@@ -1,9 +1,12 @@
-"""Telemetry files (CSV): one row per loop cycle, as drained from the loop."""
+"""Telemetry files (CSV): one row per loop cycle, as drained from the loop.
+Written atomically (io/atomic.py): a reader sees the old file or the new one."""
 
 from __future__ import annotations
 
 import csv
 from pathlib import Path
+
+from .atomic import atomic_write
 
 __all__ = ["write_telemetry_csv"]
 
@@ -11,7 +14,7 @@ __all__ = ["write_telemetry_csv"]
 def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
     """Writes drained telemetry (dict of arrays) with the robot's joint names as column names."""
     names = robot.joint_names
-    with path.open("w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
                     "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",

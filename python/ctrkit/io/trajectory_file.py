@@ -1,6 +1,7 @@
 """Master trajectory files (CSV): ``time_s,x,y,z,tx,ty,tz``, one row per sample,
 SI units, time increasing. ``ctrkit replay`` reads them; recordings (``ctrkit
-teleop --record``, the demo's report) write them."""
+teleop --record``, the demo's report) write them; :func:`write_master_csv`
+writes a whole file atomically (io/atomic.py)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 from .. import _core
 
 from ..errors import TrajectoryFileError
+from .atomic import atomic_write
 
 __all__ = ["CSV_COLUMNS", "TrajectoryFileError", "read_trajectory_csv", "write_master_csv"]
 
@@ -54,7 +56,7 @@ def write_master_csv(path: Path, tel: dict) -> int:
     """The master commands the loop received, one row per cycle that had one: a
     recorded trajectory that `ctrkit replay` (or control.from_csv) plays back."""
     ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # not watchdog, not refused, not before the first command
-    with path.open("w", newline="") as f:
+    with atomic_write(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(list(CSV_COLUMNS))
         for i in np.flatnonzero(ok):

@@ -110,3 +110,24 @@ def test_a_directory_is_swapped_in_whole(tmp_path):
     assert sorted(p.name for p in target.iterdir()) == ["other.csv"]  # the old run's files are gone
     assert stat.S_IMODE(target.stat().st_mode) == 0o755
     assert [p.name for p in tmp_path.iterdir()] == ["report"]
+
+
+def test_what_a_killed_writer_left_is_removed_only_when_its_process_is_gone_and_old(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid = int(dead.stdout)  # that process has exited
+    stale = tmp_path / f".m.bin.{dead_pid}.abc.tmp"
+    young = tmp_path / f".report.{dead_pid}.def.tmp"
+    alive = tmp_path / f".m.bin.{os.getppid()}.ghi.tmp"
+    other = tmp_path / ".m.bin.notapid.tmp"
+    for p in (stale, alive, other):
+        p.write_text("half")
+    young.mkdir()
+    hour_ago = time.time() - 3600
+    for p in (stale, alive, other):
+        os.utime(p, (hour_ago, hour_ago))
+    atomic_write_bytes(tmp_path / "m.bin", b"data")
+    with atomic_directory(tmp_path / "report") as d:
+        (d / "a").write_text("x")
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert stale.name not in names  # its writer is gone and it is old: removed
+    assert {young.name, alive.name, other.name, "m.bin", "report"} == set(names)

@@ -15,7 +15,9 @@ non-finite ones refused. ``--record`` streams the session to disk as it runs
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import math
 import threading
 import time
@@ -70,8 +72,12 @@ class TeleopApp:
         self.udp = (_core.UdpMaster(self.loop, udp_address, udp_port, allow_remote)
                     if udp_port is not None else None)
         self.guard = WebGuard(token)
-        with guarded(self.guard):
+        # viser prints a banner with its own URL, which lacks the token (a page
+        # opened from it is refused): keep it off the terminal; run_teleop prints
+        # the URL to open, with the token.
+        with guarded(self.guard), contextlib.redirect_stdout(io.StringIO()) as banner:
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.viser_banner = banner.getvalue()
         self.port = self.server.get_port()
         self.url = self.guard.url(self.port)
         self.q_home = self.robot.home()

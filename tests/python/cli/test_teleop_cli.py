@@ -35,11 +35,16 @@ def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_pa
                              str(_free_port()), "--record", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        for _ in range(50):  # viser prints its own banner first; ours comes once the loop and the viewer run
+        before = []
+        for _ in range(50):  # our line comes once the loop and the viewer run
             line = proc.stdout.readline()
             if "ctrkit teleop: open" in line or not line:
                 break
+            before.append(line)
         assert "open http://127.0.0.1:" in line and "token=" in line, line + proc.stderr.read()
+        # No other URL: viser's own banner (http://127.0.0.1:PORT, without the token,
+        # a page the viewer refuses) was printed before ours.
+        assert not any("http" in b for b in before), before
         time.sleep(3.0)
         rows_running = sum(1 for _ in (out / "telemetry.csv").open()) - 1
         assert rows_running > 100  # on disk while it runs, not held in memory

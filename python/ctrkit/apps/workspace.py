@@ -95,6 +95,8 @@ def plot_workspace(path, robot, ws: Workspace) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.colors import Normalize
 
+    from ..io.atomic import atomic_savefig
+
     label = ("stability measure (> 0: stable)" if ws.measure_name == "stability"
              else "det(d alpha / d psi) at the solution\n(<= 0: unstable branch, drawn red)")
     ok = ws.converged & (ws.measure > 0)
@@ -139,7 +141,9 @@ def plot_workspace(path, robot, ws: Workspace) -> None:
         ax.set_title(title, fontsize=10)
         ax.grid(True, lw=0.3)
         ax.legend(loc="best", fontsize=7)
+    # Room between the panels: the 3D panel's z label overlapped the top view's y label.
+    fig.subplots_adjust(left=0.02, right=0.9, wspace=0.32)
     cbar = fig.colorbar(sc, ax=[v[0] for v in views], shrink=0.85, pad=0.02)
     cbar.set_label(label)
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)
     plt.close(fig)

@@ -32,6 +32,8 @@ def robot_file_data(spec: RobotSpec, sections: list[list[dict]], relative: bool,
     the units of the robot: ratios to tube 1's first section when ``relative``).
     """
     data = copy.deepcopy(spec.canonical)
+    # The canonical form's flag; a robot file says it by relative_EI (below).
+    data.pop("relative_stiffness", None)
     tubes = data["tubes"]
     if len(tubes) != len(sections):
         raise ValueError(f"{len(sections)} tubes of section values for a robot of {len(tubes)}")

@@ -153,7 +153,9 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
       throw fail("header lists " + std::to_string(count) + " coefficients, payload holds " + std::to_string(values));
     if (values % kModelOutputs != 0) throw fail("payload is not a whole number of 6-output entries");
     std::vector<double> coef(values);
-    std::memcpy(coef.data(), b.data() + kPrefix + hlen, values * sizeof(double));
+    // (memcpy from or to a null pointer is undefined even for 0 bytes: an empty
+    // payload, refused below by the basis, must not get there; UBSan found it.)
+    if (values > 0) std::memcpy(coef.data(), b.data() + kPrefix + hlen, values * sizeof(double));
     TipModel model(std::move(model_robot), std::move(spec), std::move(coef));
     // The optional shape entries, when written, must agree with the model.
     if (const Json* blocks = JsonReader::find(coefficients, "blocks"))

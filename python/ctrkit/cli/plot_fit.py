@@ -34,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..io.atomic import atomic_savefig
     from ..model import load_model
 
     model = load_model(args.model)
@@ -79,21 +80,27 @@ def run(args: argparse.Namespace) -> int:
     for k, (err, unit, color, what) in enumerate(((ep, "mm", "tab:blue", "tip position error"),
                                                    (ea, "deg", "tab:orange", "tip tangent error"))):
         axh = fig.add_subplot(1, 3, 2 + k)
-        axh.hist(err, bins=40, color=color, label=f"{args.samples} random joint vectors")
+        # Log-spaced bins on a log axis: the errors sit far below the paper's
+        # maximum, and on a linear axis up to it the histogram was one sliver at 0.
+        target = PAPER_TARGETS[k]
+        positive = err[err > 0]
+        lo = max(float(positive.min()) if positive.size else 1e-9, 1e-9)
+        hi = max(float(err.max()), target) * 1.2
+        axh.hist(np.maximum(err, lo), bins=np.geomspace(lo, hi, 50), color=color,
+                 label=f"{args.samples} random joint vectors")
+        axh.set_xscale("log")
         axh.set_yscale("log")
         axh.axvline(err.mean(), color="k", ls="--", lw=1, label=f"mean {err.mean():.4f} {unit}")
         axh.axvline(err.max(), color="k", ls=":", lw=1, label=f"max {err.max():.4f} {unit}")
-        target = PAPER_TARGETS[k]
         axh.axvline(target, color="tab:red", lw=1, label=f"paper's max {target} {unit}")
-        axh.set_xlabel(f"{what}, model vs exact [{unit}]")
+        axh.set_xlabel(f"{what}, model vs exact [{unit}] (log scale)")
         axh.set_ylabel("configurations (log scale)")
         axh.legend(fontsize=8)
     fig.suptitle(f"{robot.name}: model with angle orders {model.angle_orders}, "
                  f"{model.num_coefficients} coefficients per output, vs the exact model")
     fig.tight_layout()
     out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    atomic_savefig(fig, out, dpi=110)
     plt.close(fig)
     print(f"wrote {out}")
     return 0

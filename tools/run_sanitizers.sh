@@ -4,9 +4,11 @@
 #   AddressSanitizer + UndefinedBehaviorSanitizer: every C++ test, the fuzz tests
 #     of the model file, the robot checks and the packet decoders among them;
 #   ThreadSanitizer: the mailbox, telemetry-ring and loop stress tests.
-# Built at -O1 in their own build trees (build/asan, build/tsan), with ccache when
-# present; any report fails the run. CTRKIT_SANITIZERS=0 skips it; =asan or =tsan
-# runs one half.
+# Built at -O1 with line tables only (-g1: stack traces with file:line, a faster
+# build) in their own build trees (build/asan, build/tsan), with ccache when
+# present; any report fails the run, and so does a test that did not run (0 skips).
+# CTRKIT_SANITIZERS=0 skips it; =asan or =tsan runs one half. Prints how long each
+# half took (docs/performance.md, "CI").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${CTRKIT_SANITIZERS:-1}" == 0 ]]; then
@@ -21,26 +23,40 @@ if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=cc
 
 configure() {  # build dir, sanitizer flags
   cmake -S . -B "$1" -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=None \
-    -DCMAKE_CXX_FLAGS="-O1 -g -fno-omit-frame-pointer $2" \
+    -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer $2" \
     -DCMAKE_EXE_LINKER_FLAGS="$2" -DCMAKE_SHARED_LINKER_FLAGS="$2" \
     -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
 }
 
+case "$which" in all|asan|tsan) ;; *) echo "CTRKIT_SANITIZERS must be 0, all, asan or tsan, got '$which'" >&2; exit 2;; esac
+elapsed() { echo "$(( $(date +%s) - $1 )) s"; }
+
 if [[ "$which" != tsan ]]; then
-  echo "== C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
+  echo "== every C++ test under AddressSanitizer + UndefinedBehaviorSanitizer (-O1)"
+  t0=$(date +%s)
   configure build/asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
   cmake --build build/asan --parallel "$jobs"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
+  t1=$(date +%s)
+  log=build/asan/ctest.log
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900
+    ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900 | tee "$log"
+  # Every test ran: a skipped one (a missing locale, say) is reported as a failure here.
+  if grep -q "Skipped\|\*\*\*Not Run" "$log"; then
+    echo "sanitizers: some C++ tests did not run under ASan+UBSan (see above)" >&2
+    exit 1
+  fi
+  echo "ASan+UBSan: build $((t1 - t0)) s, tests $(elapsed "$t1")"
 fi
-[[ "$which" == asan ]] && { echo "sanitizers: clean"; exit 0; }
+if [[ "$which" == asan ]]; then echo "sanitizers: clean"; exit 0; fi
 
-echo "== mailbox, ring and loop stress tests under ThreadSanitizer"
+echo "== mailbox, ring and loop stress tests under ThreadSanitizer (-O1)"
+t0=$(date +%s)
 tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test udp_master_test)
 configure build/tsan "-fsanitize=thread"
 cmake --build build/tsan --parallel "$jobs" --target "${tsan_tests[@]}"
 for t in "${tsan_tests[@]}"; do
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 "build/tsan/tests/cpp/$t" --gtest_brief=1
 done
+echo "TSan: $(elapsed "$t0") (build and tests)"
 echo "sanitizers: clean"

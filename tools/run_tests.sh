@@ -10,7 +10,8 @@
 # install, and the wheel's through `ctrkit --cmake-dir`, the README's C++ steps)
 # with examples/cpp_fk built against it, and the Python tests (pytest). The
 # control stress tests also run under ThreadSanitizer (tools/run_sanitizers.sh;
-# CTRKIT_SANITIZERS=all adds ASan+UBSan over every C++ test, 0 skips).
+# CTRKIT_SANITIZERS=all adds ASan+UBSan over every C++ test, 0 skips: clean on
+# 2026-12-18, 181 tests, see docs/performance.md "Sanitizers").
 # CTRKIT_JOBS (default 2) sets the build parallelism.
 set -euo pipefail
 cd "$(dirname "$0")/.."

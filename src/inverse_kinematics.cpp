@@ -203,6 +203,20 @@ void joint_bounds(const Robot& r, double* lo, double* hi) {
   }
 }
 
+// The joint box of the model's IK: the limits, narrowed to the box of translation
+// offsets the model was fitted on wherever an offset is a joint itself (relative
+// to tube 1, or no rigid base translation), so the model is never used outside it.
+void model_bounds(const TipModel& m, double* lo, double* hi) {
+  joint_bounds(m.robot(), lo, hi);
+  for (size_t t = 0; t < m.free_joints().size(); ++t) {
+    if (!(m.free_relative()[t] || m.base_joint() < 0)) continue;
+    const int j = m.free_joints()[t];
+    lo[j] = std::max(lo[j], m.domain_lower()[t]);
+    hi[j] = std::min(hi[j], m.domain_upper()[t]);
+    if (lo[j] > hi[j]) lo[j] = hi[j] = 0.5 * (m.domain_lower()[t] + m.domain_upper()[t]);
+  }
+}
+
 bool prepare(const Robot& robot, const Vec3& pd, const Vec3& td_in, const double* seed, Vec3& td,
              IKResult& res) {
   res = IKResult();
@@ -261,7 +275,7 @@ const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tange
   Vec3 td;
   if (prepare(robot, position, tangent, seed, td, result_)) {
     double lo[kMaxJoints], hi[kMaxJoints];
-    joint_bounds(robot, lo, hi);
+    model_bounds(eval_.model(), lo, hi);
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
     levenberg_marquardt(f, robot.num_joints(), robot.num_tubes(), lo, hi, position, td, gamma_, settings_,
                         result_, start);
@@ -278,7 +292,7 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
   Vec3 td;
   if (!prepare(robot, position, tangent, home, td, result_)) return result_;
   double lo[kMaxJoints], hi[kMaxJoints];
-  joint_bounds(robot, lo, hi);
+  model_bounds(eval_.model(), lo, hi);
   const int budget = settings_.max_iterations;
   IKResult best;
   best.status = IKStatus::kInvalid;

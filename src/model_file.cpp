@@ -31,7 +31,7 @@ std::string item(const char* list, size_t i) { return std::string(list) + "[" + 
 
 // The basis as the header gives it; every integer is checked as an integer in
 // range (a double cast to int is undefined beyond int's range, and 2.7 is no order).
-TipModelSpec spec_from_header(const Json& h, const Robot& robot) {
+TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t version) {
   TipModelSpec spec;
   const Json& angles = JsonReader::array(JsonReader::member(h, "angles", "header"), "angles");
   if (angles.size() != static_cast<size_t>(robot.num_tubes() - 1))
@@ -64,8 +64,11 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot) {
       b.order = static_cast<int>(JsonReader::integer(JsonReader::member(t, "order", w), w + ".order", 0, kMaxOrder));
       b.wavelength = JsonReader::number(JsonReader::member(t, "wavelength", w), w + ".wavelength");
       b.origin = JsonReader::number(JsonReader::member(t, "origin", w), w + ".origin");
-    } else if (kind == "spline") {
-      b.kind = TranslationBasis::Kind::kSpline;
+    } else if (kind == "spline" || kind == "linear") {
+      if (kind == "linear" && version < 2)
+        JsonReader::fail(w + ".basis", "the linear basis needs model format version 2, the file says " +
+                                           std::to_string(version));
+      b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
       const Json& pieces = JsonReader::array(JsonReader::member(t, "pieces", w), w + ".pieces");
       for (size_t p = 0; p < pieces.size(); ++p) {
         const std::string wp = w + ".pieces[" + std::to_string(p + 1) + "]";
@@ -74,9 +77,28 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot) {
         b.pieces.push_back(std::move(nodes));
       }
     } else {
-      JsonReader::fail(w + ".basis", "unknown translation basis '" + kind + "' (fourier or spline)");
+      JsonReader::fail(w + ".basis", "unknown translation basis '" + kind + "' (fourier, spline or linear)");
     }
     spec.translations.push_back(std::move(b));
+  }
+  // Version 2: the box of translation offsets the model was fitted on (version 1:
+  // the nodes' range, implied).
+  if (version >= 2) {
+    const Json& domain = JsonReader::array(JsonReader::member(h, "domain", "header"), "domain");
+    if (domain.size() != free.size())
+      JsonReader::fail("domain", "lists " + std::to_string(domain.size()) + " translations, the robot has " +
+                                     std::to_string(free.size()) + " free translations");
+    for (size_t k = 0; k < domain.size(); ++k) {
+      const std::string w = item("domain", k);
+      const std::string joint = JsonReader::string(JsonReader::member(domain[k], "joint", w), w + ".joint");
+      const std::string expected = robot.joint_name(robot.num_tubes() + free[k]);
+      if (joint != expected) JsonReader::fail(w, "is for joint '" + joint + "', the robot's is '" + expected + "'");
+      const double lo = JsonReader::number(JsonReader::member(domain[k], "lower", w), w + ".lower");
+      const double hi = JsonReader::number(JsonReader::member(domain[k], "upper", w), w + ".upper");
+      if (!(lo <= hi)) JsonReader::fail(w, "lower bound above the upper bound");
+      spec.domain_lower.push_back(lo);
+      spec.domain_upper.push_back(hi);
+    }
   }
   return spec;
 }
@@ -103,9 +125,10 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
   if (b.size() < kPrefix + 4 || std::memcmp(b.data(), kMagic, sizeof kMagic) != 0)
     throw fail("not a ctrkit model file (no CTRKMODL signature)");
   const auto version = read_le<std::uint32_t>(b, 8);
-  if (version != kModelFormatVersion)
-    throw fail("model format version " + std::to_string(version) + " is not supported (this ctrkit reads version " +
-               std::to_string(kModelFormatVersion) + ")");
+  if (version < kOldestModelFormatVersion || version > kModelFormatVersion)
+    throw fail("model format version " + std::to_string(version) + " is not supported (this ctrkit reads versions " +
+               std::to_string(kOldestModelFormatVersion) + " to " + std::to_string(kModelFormatVersion) +
+               (version > kModelFormatVersion ? "; a newer ctrkit wrote it: upgrade ctrkit)" : ")"));
   // Both lengths are at most the file size (< 2^63), so the sum cannot wrap.
   const auto hlen = read_le<std::uint64_t>(b, 16), plen = read_le<std::uint64_t>(b, 24);
   if (hlen > b.size() || plen > b.size() || kPrefix + hlen + plen + 4 != b.size())
@@ -130,8 +153,7 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
     if (!header.is_object()) JsonReader::fail("", "must be a JSON object");
     if (JsonReader::string(JsonReader::member(header, "format", "header"), "format") != "ctrkit-model")
       throw fail("header format is not 'ctrkit-model'");
-    if (JsonReader::integer(JsonReader::member(header, "version", "header"), "version", 0, 1 << 30) !=
-        kModelFormatVersion)
+    if (JsonReader::integer(JsonReader::member(header, "version", "header"), "version", 0, 1 << 30) != version)
       throw fail("header version does not match the file version");
     robot = detail::robot_from_canonical(JsonReader::member(header, "robot", "header"), "robot");
     const std::string recorded = JsonReader::string(JsonReader::member(header, "robot_hash", "header"), "robot_hash");
@@ -143,7 +165,7 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
   }
   try {
     Robot model_robot(robot.description);
-    TipModelSpec spec = spec_from_header(header, model_robot);
+    TipModelSpec spec = spec_from_header(header, model_robot, version);
     const std::uint64_t values = plen / 8;
     const Json& coefficients = JsonReader::member(header, "coefficients", "header");
     const std::int64_t count =

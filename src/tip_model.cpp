@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include <Eigen/Dense>
+
 #include "ctrkit/fast_math.hpp"
 
 // The two inner kernels are compiled twice, for AVX2/FMA (x86-64-v3) and for the
@@ -131,16 +133,108 @@ void fourier_basis(double x, int q, double* f, double* df) {
   }
 }
 
+// The angle basis row prod_i f_i(alpha_i), first angle slowest; `fb` holds 2 (2q+1)
+// values per angle (scratch).
+void angle_product(const std::vector<int>& orders, const double* alpha, double* fb, double* row) {
+  row[0] = 1.0;
+  long len = 1;
+  for (size_t i = 0; i < orders.size(); ++i) {
+    const int q = orders[i], n = 2 * q + 1;
+    fourier_basis(alpha[i], q, fb, fb + n);
+    // Expand in place from the back: new[r * n + c] = old[r] * f[c].
+    for (long r = len; r-- > 0;) {
+      const double v = row[r];
+      for (int c = n; c-- > 0;) row[r * n + c] = v * fb[c];
+    }
+    len *= n;
+  }
+}
+
+// Second derivatives at the nodes of the not-a-knot cubic spline through values at
+// `x`, as a matrix S (m x m, row-major): M = S y.
+std::vector<double> not_a_knot_operator(const std::vector<double>& x) {
+  const int m = static_cast<int>(x.size());
+  std::vector<double> out(static_cast<size_t>(m * m), 0.0);
+  if (m == 2) return out;
+  std::vector<double> h(static_cast<size_t>(m - 1));
+  for (int i = 0; i + 1 < m; ++i) h[static_cast<size_t>(i)] = x[static_cast<size_t>(i + 1)] - x[static_cast<size_t>(i)];
+  if (m == 3) {  // not-a-knot on three nodes: the interpolating parabola
+    const double a = h[0], b = h[1];
+    const double row[3] = {2.0 / (a * (a + b)), -2.0 / (a * b), 2.0 / (b * (a + b))};
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) out[static_cast<size_t>(r * 3 + c)] = row[c];
+    return out;
+  }
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m), B = Eigen::MatrixXd::Zero(m, m);
+  for (int i = 1; i + 1 < m; ++i) {  // continuity of the first derivative
+    const double hl = h[static_cast<size_t>(i - 1)], hr = h[static_cast<size_t>(i)];
+    A(i, i - 1) = hl / 6.0;
+    A(i, i) = (hl + hr) / 3.0;
+    A(i, i + 1) = hr / 6.0;
+    B(i, i - 1) = 1.0 / hl;
+    B(i, i) = -1.0 / hl - 1.0 / hr;
+    B(i, i + 1) = 1.0 / hr;
+  }
+  // not-a-knot: the third derivative is continuous at the second and last-but-one node
+  A(0, 0) = 1.0 / h[0];
+  A(0, 1) = -1.0 / h[0] - 1.0 / h[1];
+  A(0, 2) = 1.0 / h[1];
+  const double hp = h[static_cast<size_t>(m - 3)], hq = h[static_cast<size_t>(m - 2)];
+  A(m - 1, m - 3) = 1.0 / hp;
+  A(m - 1, m - 2) = -1.0 / hp - 1.0 / hq;
+  A(m - 1, m - 1) = 1.0 / hq;
+  const Eigen::MatrixXd S = A.partialPivLu().solve(B);
+  for (int r = 0; r < m; ++r)
+    for (int c = 0; c < m; ++c) out[static_cast<size_t>(r * m + c)] = S(r, c);
+  return out;
+}
+
 }  // namespace
 
 int TranslationBasis::num_blocks() const {
   if (kind == Kind::kFourier) return 2 * order + 1;
   int total = 0;
-  for (const auto& p : pieces) total += 2 * static_cast<int>(p.size());
-  return total;
+  for (const auto& p : pieces) total += static_cast<int>(p.size());
+  if (kind == Kind::kLinear) return total - static_cast<int>(pieces.size()) + 1;  // shared nodes once
+  return 2 * total;
 }
 
-int TranslationBasis::max_active() const { return kind == Kind::kFourier ? 2 * order + 1 : 4; }
+int TranslationBasis::max_active() const {
+  switch (kind) {
+    case Kind::kFourier: return 2 * order + 1;
+    case Kind::kLinear: return 2;
+    default: return 4;
+  }
+}
+
+std::vector<double> TranslationBasis::nodes() const {
+  if (!interpolatory()) throw std::invalid_argument("a Fourier translation basis has no nodes");
+  std::vector<double> out;
+  for (size_t p = 0; p < pieces.size(); ++p)
+    out.insert(out.end(), pieces[p].begin() + (p == 0 ? 0 : 1), pieces[p].end());
+  return out;
+}
+
+std::vector<double> TranslationBasis::node_operator() const {
+  const std::vector<double> all = nodes();
+  const size_t n = all.size(), blocks = static_cast<size_t>(num_blocks());
+  std::vector<double> op(blocks * n, 0.0);
+  if (kind == Kind::kLinear) {
+    for (size_t k = 0; k < n; ++k) op[k * n + k] = 1.0;
+    return op;
+  }
+  size_t row = 0, start = 0;
+  for (const auto& piece : pieces) {
+    const size_t m = piece.size();
+    for (size_t k = 0; k < m; ++k) op[(row + k) * n + start + k] = 1.0;  // the values
+    const std::vector<double> S = not_a_knot_operator(piece);
+    for (size_t r = 0; r < m; ++r)
+      for (size_t c = 0; c < m; ++c) op[(row + m + r) * n + start + c] = S[r * m + c];
+    row += 2 * m;
+    start += m - 1;
+  }
+  return op;
+}
 
 void TranslationBasis::validate(const std::string& where) const {
   if (kind == Kind::kFourier) {
@@ -151,22 +245,23 @@ void TranslationBasis::validate(const std::string& where) const {
     return;
   }
   if (pieces.empty()) throw std::invalid_argument(where + ": a spline needs at least one piece");
+  const char* what = kind == Kind::kLinear ? "linear" : "spline";
   std::int64_t nodes_total = 0;
   for (const auto& nodes : pieces) nodes_total += static_cast<std::int64_t>(nodes.size());
   if (nodes_total > kMaxModelCoefficients / 2)
-    throw std::invalid_argument(where + ": a spline with more than " + std::to_string(kMaxModelCoefficients / 2) +
-                                " nodes");
+    throw std::invalid_argument(where + ": a " + what + " basis with more than " +
+                                std::to_string(kMaxModelCoefficients / 2) + " nodes");
   for (size_t p = 0; p < pieces.size(); ++p) {
     const auto& nodes = pieces[p];
     if (nodes.size() < 2)
-      throw std::invalid_argument(where + ": every spline piece needs at least 2 nodes");
+      throw std::invalid_argument(where + ": every " + what + " piece needs at least 2 nodes");
     for (size_t k = 0; k < nodes.size(); ++k) {
-      if (!std::isfinite(nodes[k])) throw std::invalid_argument(where + ": spline nodes must be finite");
+      if (!std::isfinite(nodes[k])) throw std::invalid_argument(where + ": " + what + " nodes must be finite");
       if (k > 0 && !(nodes[k] > nodes[k - 1]))
-        throw std::invalid_argument(where + ": spline nodes must increase");
+        throw std::invalid_argument(where + ": " + what + " nodes must increase");
     }
     if (p > 0 && pieces[p - 1].back() != nodes.front())
-      throw std::invalid_argument(where + ": consecutive spline pieces must share their boundary node");
+      throw std::invalid_argument(where + ": consecutive " + what + " pieces must share their boundary node");
   }
 }
 
@@ -192,11 +287,12 @@ int TranslationBasis::active(double x, int* block, double* w, double* dw) const 
     }
     return 2 * order + 1;
   }
-  // Spline: the piece containing x (the end pieces extrapolate), then the interval.
+  // Spline and linear: the piece containing x (the end pieces extrapolate), then the interval.
+  const bool linear = kind == Kind::kLinear;
   size_t p = 0;
   int offset = 0;
   while (p + 1 < pieces.size() && x > pieces[p].back()) {
-    offset += 2 * static_cast<int>(pieces[p].size());
+    offset += linear ? static_cast<int>(pieces[p].size()) - 1 : 2 * static_cast<int>(pieces[p].size());
     ++p;
   }
   const std::vector<double>& nodes = pieces[p];
@@ -205,6 +301,15 @@ int TranslationBasis::active(double x, int* block, double* w, double* dw) const 
   k = std::min(std::max(k, 0), m - 2);
   const double h = nodes[static_cast<size_t>(k + 1)] - nodes[static_cast<size_t>(k)];
   const double t = (x - nodes[static_cast<size_t>(k)]) / h, u = 1.0 - t;
+  if (linear) {  // s(x) = u y_k + t y_k+1
+    block[0] = offset + k;
+    block[1] = offset + k + 1;
+    w[0] = u;
+    w[1] = t;
+    dw[0] = -1.0 / h;
+    dw[1] = 1.0 / h;
+    return 2;
+  }
   // s(x) = u y_k + t y_k+1 + h^2/6 [(u^3 - u) M_k + (t^3 - t) M_k+1]
   block[0] = offset + k;
   block[1] = offset + k + 1;
@@ -259,6 +364,116 @@ TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficie
                                 std::to_string(coef_.size()));
   for (double c : coef_)
     if (!std::isfinite(c)) throw std::invalid_argument("model coefficients must be finite");
+  const size_t nt = spec_.translations.size();
+  if (!spec_.domain_lower.empty() || !spec_.domain_upper.empty()) {
+    if (spec_.domain_lower.size() != nt || spec_.domain_upper.size() != nt)
+      throw std::invalid_argument("the domain needs a lower and an upper bound for each of the " +
+                                  std::to_string(nt) + " free translations");
+    for (size_t t = 0; t < nt; ++t)
+      if (!(std::isfinite(spec_.domain_lower[t]) && std::isfinite(spec_.domain_upper[t]) &&
+            spec_.domain_lower[t] <= spec_.domain_upper[t]))
+        throw std::invalid_argument("domain of translation basis " + std::to_string(t + 1) +
+                                    ": bounds must be finite and ordered");
+    domain_lo_ = spec_.domain_lower;
+    domain_hi_ = spec_.domain_upper;
+  } else {
+    for (const auto& b : spec_.translations) {
+      if (b.interpolatory()) {
+        domain_lo_.push_back(b.pieces.front().front());
+        domain_hi_.push_back(b.pieces.back().back());
+      } else {
+        domain_lo_.push_back(-INFINITY);
+        domain_hi_.push_back(INFINITY);
+      }
+    }
+  }
+  const Robot& r = robot_;
+  base_joint_ = r.base_translation() >= 0 ? r.num_tubes() + r.base_translation() : -1;
+  for (int k : r.free_translations()) {
+    free_joint_.push_back(r.num_tubes() + k);
+    free_relative_.push_back(r.description().translations[static_cast<size_t>(k)].relative_to_tube1);
+  }
+}
+
+void TipModel::offsets(const double* q, double* d) const {
+  const double l1 = base_joint_ >= 0 ? q[base_joint_] : 0.0;
+  for (size_t t = 0; t < free_joint_.size(); ++t)
+    d[t] = free_relative_[t] ? q[free_joint_[t]] : q[free_joint_[t]] - l1;
+}
+
+bool TipModel::in_domain(const double* q) const {
+  double d[kMaxTubes];
+  offsets(q, d);
+  for (size_t t = 0; t < free_joint_.size(); ++t)
+    if (!(d[t] >= domain_lo_[t] - kDomainTolerance && d[t] <= domain_hi_[t] + kDomainTolerance)) return false;
+  return true;
+}
+
+TipBasis::TipBasis(TipModelSpec spec) : spec_(std::move(spec)) {
+  std::int64_t size = 1, blocks = 1;
+  for (int q : spec_.angle_orders) {
+    if (q < 0 || q > 64) throw std::invalid_argument("angle order must be in [0, 64]");
+    size *= 2 * q + 1;
+    if (size > kMaxAngleBasisSize)
+      throw std::invalid_argument("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
+                                  " functions (lower the angle orders)");
+  }
+  block_stride_.assign(spec_.translations.size(), 1);
+  int act = 0;
+  for (size_t t = spec_.translations.size(); t-- > 0;) {
+    spec_.translations[t].validate("translation basis " + std::to_string(t + 1));
+    block_stride_[t] = static_cast<int>(blocks);
+    blocks *= spec_.translations[t].num_blocks();
+    if (blocks > kMaxModelCoefficients / (size * kModelOutputs))
+      throw std::invalid_argument("the model would have more than " + std::to_string(kMaxModelCoefficients) +
+                                  " coefficients (lower the orders or the translation nodes)");
+    act += spec_.translations[t].max_active();
+  }
+  angle_size_ = static_cast<int>(size);
+  num_blocks_ = static_cast<int>(blocks);
+  int fsize = 0;
+  for (int q : spec_.angle_orders) fsize = std::max(fsize, 2 * (2 * q + 1));
+  fourier_.assign(static_cast<size_t>(std::max(fsize, 2)), 0.0);
+  active_.assign(static_cast<size_t>(std::max(act, 1)), 0);
+  weights_.assign(active_.size(), 0.0);
+  dweights_.assign(active_.size(), 0.0);
+}
+
+void TipBasis::angle_row(const double* alpha, double* row) {
+  angle_product(spec_.angle_orders, alpha, fourier_.data(), row);
+}
+
+void TipBasis::design_row(const double* alpha, const double* translation, double* row) {
+  const long size = angle_size_;
+  std::fill(row, row + size * num_blocks_, 0.0);
+  // The angle part once, in block 0's place; copied (weighted) to the active blocks below.
+  std::vector<double>& angles = angles_;
+  angles.resize(static_cast<size_t>(size));
+  angle_row(alpha, angles.data());
+  const int nt = num_translations();
+  int counts[kMaxTubes] = {}, starts[kMaxTubes] = {};
+  for (int t = 0, pos = 0; t < nt; ++t) {
+    starts[t] = pos;
+    counts[t] = spec_.translations[static_cast<size_t>(t)].active(
+        translation[t], &active_[static_cast<size_t>(pos)], &weights_[static_cast<size_t>(pos)],
+        &dweights_[static_cast<size_t>(pos)]);
+    pos += counts[t];
+  }
+  int idx[kMaxTubes] = {};
+  while (true) {
+    long block = 0;
+    double w = 1.0;
+    for (int t = 0; t < nt; ++t) {
+      const size_t a = static_cast<size_t>(starts[t] + idx[t]);
+      block += static_cast<long>(active_[a]) * block_stride_[static_cast<size_t>(t)];
+      w *= weights_[a];
+    }
+    double* dst = row + block * size;
+    for (long k = 0; k < size; ++k) dst[k] += w * angles[static_cast<size_t>(k)];
+    int t = nt - 1;
+    while (t >= 0 && ++idx[t] == counts[t]) idx[t--] = 0;
+    if (t < 0) break;
+  }
 }
 
 TipModelEvaluator::TipModelEvaluator(const TipModel& model) : model_(&model) {
@@ -278,12 +493,6 @@ TipModelEvaluator::TipModelEvaluator(const TipModel& model) : model_(&model) {
   active_w_.assign(active_block_.size(), 0.0);
   active_dw_.assign(active_block_.size(), 0.0);
   jac_reduced_.assign(static_cast<size_t>(kModelOutputs * std::max(na + nt, 1)), 0.0);
-  const Robot& r = model.robot();
-  base_joint_ = r.base_translation() >= 0 ? r.num_tubes() + r.base_translation() : -1;
-  for (int k : r.free_translations()) {
-    free_joint_.push_back(r.num_tubes() + k);
-    free_relative_.push_back(r.description().translations[static_cast<size_t>(k)].relative_to_tube1);
-  }
 }
 
 // The tensor-product sum is contracted one angle at a time, last angle first:
@@ -399,10 +608,11 @@ void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
   const int nj = r.num_joints();
   double alpha[kMaxTubes], trans[kMaxTubes];
   for (int i = 0; i < na; ++i) alpha[i] = q[i + 1] - q[0];
-  const double l1 = base_joint_ >= 0 ? q[base_joint_] : 0.0;
-  for (int t = 0; t < nt; ++t)
-    trans[t] = free_relative_[static_cast<size_t>(t)] ? q[free_joint_[static_cast<size_t>(t)]]
-                                                      : q[free_joint_[static_cast<size_t>(t)]] - l1;
+  const int base_joint = m.base_joint();
+  const std::vector<int>& free_joint = m.free_joints();
+  const std::vector<char>& free_relative = m.free_relative();
+  const double l1 = base_joint >= 0 ? q[base_joint] : 0.0;
+  m.offsets(q, trans);
   double red[kModelOutputs];
   reduced(alpha, trans, red, jac != nullptr ? jac_reduced_.data() : nullptr);
   // g0 = [Rz(theta_1), l_1 e_z] g1 (eq. 6).
@@ -439,14 +649,14 @@ void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
                       jr[(r0 + 2) * ni + na + t]},
              o3[3];
       rot(in, o3);
-      const int j = free_joint_[static_cast<size_t>(t)];
+      const int j = free_joint[static_cast<size_t>(t)];
       for (int k = 0; k < 3; ++k) {
         jac[(r0 + k) * nj + j] += o3[k];
-        if (!free_relative_[static_cast<size_t>(t)]) dl1[k] -= o3[k];
+        if (!free_relative[static_cast<size_t>(t)]) dl1[k] -= o3[k];
       }
     }
-    if (base_joint_ >= 0)
-      for (int k = 0; k < 3; ++k) jac[(r0 + k) * nj + base_joint_] += dl1[k];
+    if (base_joint >= 0)
+      for (int k = 0; k < 3; ++k) jac[(r0 + k) * nj + base_joint] += dl1[k];
   }
 }
 

@@ -15,7 +15,10 @@
 
 namespace ctrkit {
 
-inline constexpr std::uint32_t kModelFormatVersion = 1;
+/// The version written; every version from kOldestModelFormatVersion is read
+/// (version 2 adds the "linear" translation basis and the fitted "domain").
+inline constexpr std::uint32_t kModelFormatVersion = 2;
+inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Largest JSON header a model file may have (real ones are a few KB).
 inline constexpr std::uint64_t kMaxModelHeaderBytes = std::uint64_t{16} << 20;

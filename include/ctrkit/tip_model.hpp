@@ -4,7 +4,11 @@
 // in every free translation:
 //   - "fourier": a Fourier series in 2 pi (d - origin) / wavelength (the paper's), or
 //   - "spline": a cubic spline interpolating the fit's translation nodes, piecewise
-//     between knots where the tip is only piecewise smooth (continuous there).
+//     between knots where the tip is only piecewise smooth (continuous there), or
+//   - "linear": the piecewise-linear interpolant of the nodes (2 active blocks a
+//     translation, so a product over several translations stays cheap to evaluate).
+// The basis functions are defined once, here: the evaluator and the fit's design
+// matrix (TipBasis, bound to Python) call the same routines.
 // Evaluation of the outputs and of their analytic Jacobian, for the reduced
 // inputs and for the joints through eq. 6, is allocation-free.
 #pragma once
@@ -30,11 +34,12 @@ inline constexpr std::int64_t kMaxAngleBasisSize = std::int64_t{1} << 20;
 
 /// The basis of one free translation input.
 struct TranslationBasis {
-  enum class Kind { kSpline, kFourier };
+  enum class Kind { kSpline, kFourier, kLinear };
   Kind kind = Kind::kSpline;
-  /// Spline: the pieces, each a list of ascending nodes (m); consecutive pieces
-  /// share their boundary node (a knot). Coefficient blocks per piece: the node
-  /// values, then the spline's second derivatives at the nodes.
+  /// Spline and linear: the pieces, each a list of ascending nodes (m); consecutive
+  /// pieces share their boundary node (a knot). Spline coefficient blocks per piece:
+  /// the node values, then the spline's second derivatives at the nodes. Linear:
+  /// one block per node (each shared node once), its value.
   std::vector<std::vector<double>> pieces;
   /// Fourier: order q, wavelength (m) and origin (m) of the argument.
   int order = 0;
@@ -48,11 +53,52 @@ struct TranslationBasis {
   int active(double x, int* block, double* weight, double* dweight) const;
   /// Throws std::invalid_argument when the basis is malformed.
   void validate(const std::string& where) const;
+  /// Whether the basis interpolates values at nodes (spline, linear): then a fit
+  /// splits into one problem per node.
+  bool interpolatory() const { return kind != Kind::kFourier; }
+  /// Interpolatory bases: the nodes, each shared boundary node once.
+  std::vector<double> nodes() const;
+  /// Interpolatory bases: the blocks' coefficients as linear functions of the
+  /// values at the nodes, row-major num_blocks() x nodes().size() (spline: the
+  /// values, then the not-a-knot second derivatives of each piece). Throws for Fourier.
+  std::vector<double> node_operator() const;
 };
 
 struct TipModelSpec {
   std::vector<int> angle_orders;               ///< one per alpha_2..alpha_n
   std::vector<TranslationBasis> translations;  ///< one per free translation joint
+  /// The box of translation offsets d the model was fitted on, per free
+  /// translation (m). Empty: the nodes' range (interpolatory bases), else unbounded.
+  std::vector<double> domain_lower, domain_upper;
+};
+
+/// The basis of a TipModel without coefficients: the rows of the fit's design
+/// matrix, computed by the same routines as the evaluation (so a fit and an
+/// evaluation cannot disagree). Not for the real-time path (it allocates once).
+class TipBasis {
+ public:
+  /// Throws std::invalid_argument when the spec is malformed or too large.
+  explicit TipBasis(TipModelSpec spec);
+  const TipModelSpec& spec() const { return spec_; }
+  int num_angles() const { return static_cast<int>(spec_.angle_orders.size()); }
+  int num_translations() const { return static_cast<int>(spec_.translations.size()); }
+  int angle_basis_size() const { return angle_size_; }
+  int num_blocks() const { return num_blocks_; }
+  /// Row-major strides of the block index over the translations (first slowest).
+  const std::vector<int>& block_strides() const { return block_stride_; }
+  /// The angle part: angle_basis_size() values prod_i f_i(alpha_i), first angle slowest.
+  void angle_row(const double* alpha, double* row);
+  /// One full row: num_blocks() x angle_basis_size() values, block-major (the
+  /// coefficient layout), so row . coefficients[:, :, o] is output o before the
+  /// tangent is normalised.
+  void design_row(const double* alpha, const double* translation, double* row);
+
+ private:
+  TipModelSpec spec_;
+  int angle_size_ = 1, num_blocks_ = 1;
+  std::vector<int> block_stride_;
+  std::vector<double> fourier_, weights_, dweights_, angles_;
+  std::vector<int> active_;
 };
 
 class TipModel {
@@ -75,13 +121,35 @@ class TipModel {
   const std::vector<double>& coefficients() const { return coef_; }
   const std::vector<int>& block_strides() const { return block_stride_; }
 
+  /// The fitted box of free translation offsets d (m), one per free translation
+  /// (spec().domain_*, else the nodes' range, else +-inf for a Fourier basis).
+  const std::vector<double>& domain_lower() const { return domain_lo_; }
+  const std::vector<double>& domain_upper() const { return domain_hi_; }
+  /// The free translations' offsets d (the model's translation inputs) of joints q.
+  void offsets(const double* q, double* d) const;
+  /// Whether joints q lie in the fitted domain (to within 1e-9 m). Outside it the
+  /// model extrapolates and claims nothing: use the exact model there.
+  bool in_domain(const double* q) const;
+  /// Joint of each free translation, and whether it is measured relative to tube 1.
+  const std::vector<int>& free_joints() const { return free_joint_; }
+  const std::vector<char>& free_relative() const { return free_relative_; }
+  /// Joint index of the translation that moves tube 1 rigidly (eq. 6), or -1.
+  int base_joint() const { return base_joint_; }
+
  private:
   Robot robot_;
   TipModelSpec spec_;
   std::vector<double> coef_;
   int angle_size_ = 1, num_blocks_ = 1;
   std::vector<int> block_stride_;
+  std::vector<double> domain_lo_, domain_hi_;
+  std::vector<int> free_joint_;
+  std::vector<char> free_relative_;
+  int base_joint_ = -1;
 };
+
+/// Tolerance of TipModel::in_domain (m).
+inline constexpr double kDomainTolerance = 1e-9;
 
 /// Scratch memory and the evaluation routines for one model. Not thread-safe:
 /// give each thread its own evaluator.
@@ -109,10 +177,6 @@ class TipModelEvaluator {
   std::vector<int> active_block_;  // per translation: max_active
   std::vector<double> active_w_, active_dw_;
   std::vector<double> jac_reduced_;
-  // Joint mapping (eq. 6)
-  std::vector<int> free_joint_;      // joint index of each free translation
-  std::vector<char> free_relative_;  // whether it is relative to tube 1
-  int base_joint_ = -1;
 };
 
 }  // namespace ctrkit

@@ -42,8 +42,8 @@ TranslationBasis basis_from_dict(const nb::dict& d) {
     b.order = nb::cast<int>(d["order"]);
     b.wavelength = nb::cast<double>(d["wavelength"]);
     b.origin = nb::cast<double>(d["origin"]);
-  } else if (kind == "spline") {
-    b.kind = TranslationBasis::Kind::kSpline;
+  } else if (kind == "spline" || kind == "linear") {
+    b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
     b.pieces = nb::cast<std::vector<std::vector<double>>>(d["pieces"]);
   } else {
     throw std::invalid_argument("unknown translation basis '" + kind + "'");
@@ -51,11 +51,48 @@ TranslationBasis basis_from_dict(const nb::dict& d) {
   return b;
 }
 
-TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
-                        In3 coefficients) {
+// The spec from Python: the orders, the bases' dicts (as in a model header) and
+// optionally the domain's lower and upper bounds (empty: implied by the nodes).
+TipModelSpec spec_from(std::vector<int> orders, const std::vector<nb::dict>& bases, std::vector<double> lower,
+                       std::vector<double> upper) {
   TipModelSpec spec;
   spec.angle_orders = std::move(orders);
   for (const nb::dict& d : bases) spec.translations.push_back(basis_from_dict(d));
+  spec.domain_lower = std::move(lower);
+  spec.domain_upper = std::move(upper);
+  return spec;
+}
+
+// Rows of the design matrix: the angle part only, or the full row.
+nb::ndarray<nb::numpy, double> design(TipBasis& basis, InMatrix alpha, const InMatrix* translations) {
+  require_columns(alpha, static_cast<size_t>(basis.num_angles()), "angle array");
+  const size_t rows = alpha.shape(0);
+  if (translations != nullptr) {
+    require_columns(*translations, static_cast<size_t>(basis.num_translations()), "translation array");
+    if (translations->shape(0) != rows) throw std::invalid_argument("angle and translation arrays must have the same rows");
+  }
+  const size_t width = static_cast<size_t>(basis.angle_basis_size()) *
+                       (translations != nullptr ? static_cast<size_t>(basis.num_blocks()) : 1);
+  if (rows * width > (size_t{1} << 28))
+    throw std::invalid_argument("the design matrix would have more than 2^28 entries: ask for fewer rows");
+  OutArray out = new_array({rows, width});
+  {
+    nb::gil_scoped_release release;
+    const size_t ca = alpha.shape(1);
+    for (size_t r = 0; r < rows; ++r) {
+      if (translations != nullptr)
+        basis.design_row(alpha.data() + r * ca, translations->data() + r * translations->shape(1),
+                         out.data() + r * width);
+      else
+        basis.angle_row(alpha.data() + r * ca, out.data() + r * width);
+    }
+  }
+  return out;
+}
+
+TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
+                        In3 coefficients, std::vector<double> lower, std::vector<double> upper) {
+  TipModelSpec spec = spec_from(std::move(orders), bases, std::move(lower), std::move(upper));
   if (coefficients.shape(2) != kModelOutputs)
     throw std::invalid_argument("coefficients must have 6 outputs in the last axis");
   const size_t blocks = coefficients.shape(0), size = coefficients.shape(1);
@@ -115,14 +152,73 @@ void bind_model(nb::module_& m) {
         nb::arg("translations"), nb::arg("threads") = 0, nb::arg("with_det") = true,
         "Tip IVP for every row on all cores; alpha, tip (p, t) and det(d alpha/d psi).");
 
+  nb::class_<TipBasis>(m, "TipBasis",
+                       "The basis of a TipModel without coefficients: the rows of a fit's design matrix, "
+                       "computed by the same C++ routines as the evaluation.")
+      .def("__init__",
+           [](TipBasis* self, std::vector<int> orders, std::vector<nb::dict> bases, std::vector<double> lower,
+              std::vector<double> upper) {
+             new (self) TipBasis(spec_from(std::move(orders), bases, std::move(lower), std::move(upper)));
+           },
+           nb::arg("angle_orders"), nb::arg("translation_bases"), nb::arg("domain_lower") = std::vector<double>{},
+           nb::arg("domain_upper") = std::vector<double>{})
+      .def_prop_ro("angle_basis_size", &TipBasis::angle_basis_size)
+      .def_prop_ro("num_blocks", &TipBasis::num_blocks)
+      .def_prop_ro("num_angles", &TipBasis::num_angles)
+      .def_prop_ro("num_translations", &TipBasis::num_translations)
+      .def("angle_design", [](TipBasis& b, InMatrix alpha) { return design(b, alpha, nullptr); }, nb::arg("alpha"),
+           "(N, angle_basis_size): prod_i f_i(alpha_i), first angle slowest.")
+      .def("design_matrix",
+           [](TipBasis& b, InMatrix alpha, InMatrix translations) { return design(b, alpha, &translations); },
+           nb::arg("alpha"), nb::arg("translations"),
+           "(N, num_blocks * angle_basis_size), block-major: row . coefficients[:, :, o] is output o "
+           "(the tangent before normalisation).");
+  m.def(
+      "translation_nodes", [](const nb::dict& d) { return basis_from_dict(d).nodes(); }, nb::arg("basis"),
+      "The nodes of an interpolatory translation basis (spline, linear), each shared node once.");
+  m.def(
+      "translation_node_operator",
+      [](const nb::dict& d) {
+        TranslationBasis b = basis_from_dict(d);
+        b.validate("translation basis");
+        const std::vector<double> op = b.node_operator();
+        const size_t blocks = static_cast<size_t>(b.num_blocks()), n = op.size() / blocks;
+        OutArray out = new_array({blocks, n});
+        std::copy(op.begin(), op.end(), out.data());
+        return out;
+      },
+      nb::arg("basis"),
+      "(blocks, nodes): an interpolatory basis's block coefficients from values at its nodes.");
+
   nb::class_<TipModel>(m, "TipModel")
       .def("__init__",
            [](TipModel* self, const Robot& robot, std::vector<int> orders,
-              std::vector<nb::dict> bases, In3 coefficients) {
-             new (self) TipModel(make_model(robot, std::move(orders), std::move(bases), coefficients));
+              std::vector<nb::dict> bases, In3 coefficients, std::vector<double> lower, std::vector<double> upper) {
+             new (self) TipModel(make_model(robot, std::move(orders), std::move(bases), coefficients,
+                                            std::move(lower), std::move(upper)));
            },
            nb::arg("robot"), nb::arg("angle_orders"), nb::arg("translation_bases"),
-           nb::arg("coefficients"))
+           nb::arg("coefficients"), nb::arg("domain_lower") = std::vector<double>{},
+           nb::arg("domain_upper") = std::vector<double>{})
+      .def_prop_ro("domain_lower", &TipModel::domain_lower)
+      .def_prop_ro("domain_upper", &TipModel::domain_upper)
+      .def(
+          "in_domain",
+          [](const TipModel& tm, InMatrix q) {
+            require_columns(q, static_cast<size_t>(tm.robot().num_joints()), "joint array");
+            const size_t rows = q.shape(0);
+            auto out = new_array_of<bool>({rows});
+            for (size_t r = 0; r < rows; ++r) out.data()[r] = tm.in_domain(q.data() + r * q.shape(1));
+            return out;
+          },
+          nb::arg("q"), "Whether each row of joints lies in the fitted domain.")
+      .def(
+          "design_matrix",
+          [](const TipModel& tm, InMatrix alpha, InMatrix translations) {
+            TipBasis b(tm.spec());
+            return design(b, alpha, &translations);
+          },
+          nb::arg("alpha"), nb::arg("translations"), "The design matrix of this model's basis (TipBasis.design_matrix).")
       .def_prop_ro("robot", &TipModel::robot)
       .def_prop_ro("num_angles", &TipModel::num_angles)
       .def_prop_ro("num_translations", &TipModel::num_translations)

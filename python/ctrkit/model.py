@@ -29,6 +29,9 @@ class ModelOutput:
     tangent: np.ndarray
     jacobian: Optional[np.ndarray] = None
     seconds: float = 0.0  #: time in the C++ loop
+    #: (N,) whether each input lies in the model's fitted domain; outside it the
+    #: values are extrapolations the model does not vouch for (use the exact model).
+    in_domain: Optional[np.ndarray] = None
 
 
 class Model:
@@ -57,6 +60,21 @@ class Model:
         return int(self.header.get("fitted_coefficients_per_output", self.core.coefficients_per_output))
 
     @property
+    def domain(self) -> list[dict]:
+        """The fitted box of each free translation offset: ``[{"joint", "lower", "upper"}]`` (m).
+        The model claims nothing outside it (``in_domain``)."""
+        names = [t["joint"] for t in self.translations]
+        return [{"joint": nm, "lower": float(lo), "upper": float(hi)}
+                for nm, lo, hi in zip(names, self.core.domain_lower, self.core.domain_upper)]
+
+    def in_domain(self, q) -> np.ndarray:
+        """(N,) bools: whether joints q (one row or (N, num_joints)) lie in the fitted domain."""
+        arr = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        if arr.ndim != 2 or arr.shape[1] != self.robot.num_joints:
+            raise InputError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
+        return np.asarray(self.core.in_domain(arr), dtype=bool)
+
+    @property
     def validation(self) -> dict:
         """The fit's validation figures (midpoint and random sets), from the header."""
         return self.header.get("validation", {})
@@ -72,7 +90,8 @@ class Model:
         if arr.ndim != 2 or arr.shape[1] != self.robot.num_joints:
             raise InputError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
         out = self.core.evaluate(arr, np.zeros((arr.shape[0], 0)), True, jacobian)
-        return ModelOutput(out["out"][:, :3], out["out"][:, 3:], out.get("jacobian"), out["seconds"])
+        return ModelOutput(out["out"][:, :3], out["out"][:, 3:], out.get("jacobian"), out["seconds"],
+                           np.asarray(self.core.in_domain(arr), dtype=bool))
 
     def evaluate_reduced(self, alpha, translations=None, *, jacobian: bool = False) -> ModelOutput:
         """Approximate g1 for input angles alpha_2..n (N, n-1) and free translation offsets (N, n_free)."""
@@ -83,7 +102,19 @@ class Model:
         else:
             t = np.ascontiguousarray(np.asarray(translations, dtype=float).reshape(a.shape[0], nt))
         out = self.core.evaluate(a, t, False, jacobian)
-        return ModelOutput(out["out"][:, :3], out["out"][:, 3:], out.get("jacobian"), out["seconds"])
+        lo, hi = np.asarray(self.core.domain_lower), np.asarray(self.core.domain_upper)
+        inside = np.all((t >= lo - 1e-9) & (t <= hi + 1e-9), axis=1)
+        return ModelOutput(out["out"][:, :3], out["out"][:, 3:], out.get("jacobian"), out["seconds"], inside)
+
+    def design_matrix(self, alpha, translations=None) -> np.ndarray:
+        """The fit's design rows at reduced inputs, from the C++ basis: (N, blocks x angle
+        functions) with ``rows @ coefficients.reshape(-1, 6)`` = the outputs before the
+        tangent is normalised (docs/model-format.md)."""
+        a = np.ascontiguousarray(np.atleast_2d(np.asarray(alpha, dtype=float)))
+        nt = self.core.num_translations
+        t = (np.zeros((a.shape[0], nt)) if translations is None
+             else np.ascontiguousarray(np.asarray(translations, dtype=float).reshape(a.shape[0], nt)))
+        return self.core.design_matrix(a, t)
 
     # --- files -------------------------------------------------------------
     def save(self, path: Union[str, Path]) -> Path:
@@ -91,11 +122,21 @@ class Model:
         return write_model_file(path, self.header, self.core.get_coefficients())
 
 
-def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict) -> Model:
-    """A Model from fitted coefficients (blocks, angle_basis_size, 6)."""
+def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict,
+               domain: Optional[list] = None) -> Model:
+    """A Model from fitted coefficients (blocks, angle_basis_size, 6). ``domain``: the
+    fitted box, ``[{"joint", "lower", "upper"}]`` per free translation (None: the nodes' range)."""
     coefficients = np.ascontiguousarray(coefficients, dtype=float)
-    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients)
-    header = build_header(robot, angle_orders, translations, coefficients, extra)
+    lower = [float(d["lower"]) for d in domain] if domain else []
+    upper = [float(d["upper"]) for d in domain] if domain else []
+    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients, lower, upper)
+    names = [t["joint"] for t in translations]
+    domain = [{"joint": nm, "lower": float(lo), "upper": float(hi)}
+              for nm, lo, hi in zip(names, core.domain_lower, core.domain_upper)]
+    if any(not (np.isfinite(d["lower"]) and np.isfinite(d["upper"])) for d in domain):
+        # A Fourier basis has no nodes: its domain is the range it was fitted on.
+        raise InputError("a model with a Fourier translation basis needs its fitted domain")
+    header = build_header(robot, angle_orders, translations, coefficients, dict(extra, domain=domain))
     return Model(robot, core, header)
 
 

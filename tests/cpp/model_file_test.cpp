@@ -134,7 +134,10 @@ TEST(ModelFile, EachDamageHasItsOwnError) {
   std::string bad = good;
   bad[0] = 'X';
   EXPECT_HAS(error_of(bad), "m.ctrkmodel: not a ctrkit model file");
-  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 2)), "model format version 2 is not supported");
+  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 3)),
+             "model format version 3 is not supported (this ctrkit reads versions 1 to 2; a newer ctrkit wrote it");
+  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 0)), "model format version 0 is not supported");
+  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 2)), "header version does not match the file version");
   EXPECT_HAS(error_of(good.substr(0, good.size() - 100)), "truncated");
   EXPECT_HAS(error_of(good + "x"), "truncated or damaged");
   EXPECT_HAS(error_of(good.substr(0, 20)), "not a ctrkit model file");
@@ -441,4 +444,34 @@ TEST(ModelFileFuzz, DamagedHeadersWithValidChecksums) {
   std::string summary;
   for (const auto& [what, n] : outcomes) summary += "  " + std::to_string(n) + "  " + what + "\n";
   std::printf("%d damaged files with valid checksums:\n%s", trials, summary.c_str());
+}
+
+TEST(ModelFile, VersionTwoCarriesTheLinearBasisAndTheDomain) {
+  auto v2 = [](const std::string& rest) {
+    return R"({"format": "ctrkit-model", "version": 2, "robot": )" + std::string(kRobot) + R"(, "robot_hash": ")" +
+           robot_hash(kRobot) + "\",\n " + rest + "}";
+  };
+  const std::string linear = R"("angles": [{"joint": "theta2", "order": 1}],
+ "translations": [{"joint": "l2", "basis": "linear", "pieces": [[-0.04, -0.02, 0.0]]}],
+ "coefficients": {"count": 54})";
+  const std::string domain = R"(, "domain": [{"joint": "l2", "lower": -0.03, "upper": -0.01}])";
+  LoadedModel m = load_model_bytes(model_bytes(v2(linear + domain), 54, 2), "m.ctrkmodel");
+  EXPECT_EQ(m.model.num_blocks(), 3);
+  EXPECT_EQ(m.model.domain_lower(), std::vector<double>{-0.03});
+  EXPECT_EQ(m.model.domain_upper(), std::vector<double>{-0.01});
+  const double inside[3] = {0.1, 0.2, -0.02}, outside[3] = {0.1, 0.2, -0.035};
+  EXPECT_TRUE(m.model.in_domain(inside));
+  EXPECT_FALSE(m.model.in_domain(outside));
+  // Version 2 needs the domain; version 1 has no linear basis; the domain names the joints.
+  EXPECT_HAS(error_of(model_bytes(v2(linear), 54, 2)), "bad header: header: missing key 'domain'");
+  EXPECT_HAS(error_of(model_bytes(header_for(kRobot, linear), 54, 1)),
+             "the linear basis needs model format version 2, the file says 1");
+  EXPECT_HAS(error_of(model_bytes(v2(linear + R"(, "domain": [{"joint": "l3", "lower": 0, "upper": 1}])"), 54, 2)),
+             "is for joint 'l3', the robot's is 'l2'");
+  EXPECT_HAS(error_of(model_bytes(v2(linear + R"(, "domain": [{"joint": "l2", "lower": 0, "upper": -1}])"), 54, 2)),
+             "lower bound above the upper bound");
+  // A version 1 file still loads; its domain is its nodes' range.
+  LoadedModel old = load_model_bytes(model_bytes(default_header()), "m.ctrkmodel");
+  EXPECT_EQ(old.model.domain_lower(), std::vector<double>{-0.04});
+  EXPECT_EQ(old.model.domain_upper(), std::vector<double>{0.0});
 }

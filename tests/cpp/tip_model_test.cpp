@@ -167,3 +167,114 @@ TEST(TipModel, RejectsInconsistentSpecs) {
   c[4] = NAN;
   EXPECT_THROW(TipModel(r, spec, c), std::invalid_argument);
 }
+
+namespace {
+TranslationBasis linear(std::vector<std::vector<double>> pieces) {
+  TranslationBasis b;
+  b.kind = TranslationBasis::Kind::kLinear;
+  b.pieces = std::move(pieces);
+  return b;
+}
+}  // namespace
+
+TEST(TipModel, LinearBasisInterpolatesLinearlyBetweenNodes) {
+  const TranslationBasis b = linear({{0.0, 0.1, 0.2}, {0.2, 0.35}});
+  EXPECT_EQ(b.num_blocks(), 4);  // the shared node 0.2 once
+  EXPECT_EQ(b.max_active(), 2);
+  EXPECT_EQ(b.nodes(), (std::vector<double>{0.0, 0.1, 0.2, 0.35}));
+  int block[2];
+  double w[2], dw[2];
+  const double nodes[] = {0.0, 0.1, 0.2, 0.35};
+  for (int k = 0; k < 4; ++k) {  // at a node: its block, weight 1
+    b.active(nodes[k], block, w, dw);
+    double at = 0.0;
+    for (int i = 0; i < 2; ++i)
+      if (block[i] == k) at += w[i];
+    EXPECT_NEAR(at, 1.0, 1e-15) << k;
+  }
+  // Between 0.2 and 0.35 (the second piece): blocks 2 and 3, weights linear.
+  EXPECT_EQ(b.active(0.26, block, w, dw), 2);
+  EXPECT_EQ(block[0], 2);
+  EXPECT_EQ(block[1], 3);
+  EXPECT_NEAR(w[1], 0.4, 1e-14);
+  EXPECT_NEAR(dw[1], 1.0 / 0.15, 1e-10);
+  EXPECT_NEAR(w[0] + w[1], 1.0, 1e-15);
+  // The node operator is the identity.
+  const auto op = b.node_operator();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) EXPECT_EQ(op[static_cast<size_t>(r * 4 + c)], r == c ? 1.0 : 0.0);
+}
+
+TEST(TipModel, SplineNodeOperatorIsExactForCubics) {
+  // Not-a-knot splines reproduce cubics: second derivatives 12 x - 2 of 2x^3 - x^2 + x/2 + 1.
+  const std::vector<double> x = {0.0, 0.1, 0.25, 0.3, 0.45, 0.6};
+  const TranslationBasis b = spline({x});
+  const auto op = b.node_operator();
+  ASSERT_EQ(op.size(), 12u * 6u);
+  for (size_t r = 0; r < 6; ++r) {
+    double v = 0.0, m = 0.0;
+    for (size_t c = 0; c < 6; ++c) {
+      const double y = 2 * x[c] * x[c] * x[c] - x[c] * x[c] + 0.5 * x[c] + 1;
+      v += op[r * 6 + c] * y;
+      m += op[(6 + r) * 6 + c] * y;
+    }
+    EXPECT_NEAR(v, 2 * x[r] * x[r] * x[r] - x[r] * x[r] + 0.5 * x[r] + 1, 1e-14);
+    EXPECT_NEAR(m, 12 * x[r] - 2, 1e-9);
+  }
+  EXPECT_THROW(fourier(1, 0.1, 0).node_operator(), std::invalid_argument);
+}
+
+TEST(TipModel, DesignRowsReproduceTheEvaluatorToRoundOff) {
+  // One basis implementation: row . coefficients is the evaluator's output (before
+  // the tangent is normalised), for every kind of translation basis.
+  Robot r = niti4();
+  std::vector<TranslationBasis> bases = {linear({{-0.04, -0.03, -0.02, -0.01}}),
+                                         spline({{-0.075, -0.065, -0.055}, {-0.055, -0.045}}),
+                                         fourier(2, 0.08, -0.075)};
+  TipModel m = random_model(r, {2, 1, 3}, bases, 11);
+  TipBasis basis(m.spec());
+  ASSERT_EQ(basis.num_blocks(), m.num_blocks());
+  ASSERT_EQ(basis.angle_basis_size(), m.angle_basis_size());
+  TipModelEvaluator ev(m);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(-3.0, 3.0), T(0.0, 1.0);
+  std::vector<double> row(static_cast<size_t>(basis.num_blocks()) * basis.angle_basis_size());
+  for (int trial = 0; trial < 50; ++trial) {
+    const double alpha[3] = {U(rng), U(rng), U(rng)};
+    const double d[3] = {-0.045 + 0.04 * T(rng), -0.08 + 0.04 * T(rng), -0.075 + 0.03 * T(rng)};
+    basis.design_row(alpha, d, row.data());
+    double raw[6] = {};
+    for (size_t k = 0; k < row.size(); ++k)
+      for (int o = 0; o < 6; ++o) raw[o] += row[k] * m.coefficients()[k * kModelOutputs + o];
+    double out[6];
+    ev.reduced(alpha, d, out, nullptr);
+    const double tn = std::sqrt(raw[3] * raw[3] + raw[4] * raw[4] + raw[5] * raw[5]);
+    for (int o = 0; o < 3; ++o) {
+      EXPECT_NEAR(out[o], raw[o], 1e-13);
+      EXPECT_NEAR(out[3 + o], raw[3 + o] / tn, 1e-13);
+    }
+  }
+}
+
+TEST(TipModel, TheDomainIsTheNodesRangeOrTheGivenBox) {
+  Robot r = dupont2010();
+  TipModel a = random_model(r, {1, 1}, {spline({{-0.075, -0.05, -0.036}, {-0.036, -0.018}})}, 2);
+  EXPECT_EQ(a.domain_lower(), std::vector<double>{-0.075});
+  EXPECT_EQ(a.domain_upper(), std::vector<double>{-0.018});
+  double q[5] = {0.1, 0.2, 0.3, 0.01, -0.05};
+  EXPECT_TRUE(a.in_domain(q));
+  q[4] = -0.0179;
+  EXPECT_FALSE(a.in_domain(q));
+  TipModelSpec spec = a.spec();
+  spec.domain_lower = {-0.06};
+  spec.domain_upper = {-0.04};
+  TipModel b(r, spec, a.coefficients());
+  q[4] = -0.05;
+  EXPECT_TRUE(b.in_domain(q));
+  q[4] = -0.065;
+  EXPECT_FALSE(b.in_domain(q));
+  spec.domain_upper = {-0.07};  // below the lower bound
+  EXPECT_THROW(TipModel(r, spec, a.coefficients()), std::invalid_argument);
+  spec.domain_upper = {};
+  EXPECT_THROW(TipModel(r, spec, a.coefficients()), std::invalid_argument);
+}

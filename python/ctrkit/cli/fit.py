@@ -18,12 +18,21 @@ def add_parser(sub) -> None:
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="model file (default: ROBOT_NAME.ctrkmodel; with --paper ROBOT_NAME-paper.ctrkmodel)")
-    p.add_argument("--grid", type=int, default=40, metavar="N", help="points per dimension (default 40)")
+    p.add_argument("--grid", type=int, default=None, metavar="N",
+                   help="points per angle and nodes per translation (default 40; 12 per angle with three angles or "
+                        "more)")
     p.add_argument("--order", metavar="A,B,...",
                    help="orders: the angles alpha_2..n (spline basis), then the translations "
                         "(fourier basis); default: searched")
-    p.add_argument("--basis", choices=("spline", "fourier"), default="spline",
-                   help="translation basis (default spline, with knots where the tip is not smooth)")
+    p.add_argument("--basis", choices=("auto", "spline", "linear", "fourier"), default="auto",
+                   help="translation basis (default auto: spline, with knots where the tip is not smooth, for one "
+                        "free translation; linear, which scales to several, otherwise)")
+    p.add_argument("--translation-step", type=float, metavar="MM",
+                   help="spline/linear bases: node spacing in mm (default: --grid nodes per translation)")
+    p.add_argument("--translations", metavar="limits|stable|J=LO:HI,...", default="limits",
+                   help="the translation box to fit, the model's domain: the joint limits (default), 'stable' "
+                        "(the largest box over which every rotation is stable, from ctrkit stability), or ranges "
+                        "in mm per joint, e.g. l2=-40:-20,l3=-70:-50 (others: their limits)")
     p.add_argument("--wavelength", metavar="M,...", help="fourier basis: wavelength per translation, m "
                                                            "(default twice its range)")
     p.add_argument("--paper", action="store_true",
@@ -54,21 +63,35 @@ def _orders(text: str) -> list[int]:
 
 
 def _options_from_args(args, robot):
-    from ..fitting import FitOptions
+    from ..fitting.options import default_options
 
-    if args.grid < 4 or args.grid > 400:
+    if args.grid is not None and not 4 <= args.grid <= 400:
         raise UsageError(f"--grid must be in [4, 400], got {args.grid}")
     if not 0 <= args.threads <= 1024:
         raise UsageError(f"--threads must be in [0, 1024] (0: all cores), got {args.threads}")
     basis = "fourier" if args.paper else args.basis
-    opts = FitOptions(grid=args.grid, translation_basis=basis, threads=args.threads,
-                      enforce_targets=not (args.no_enforce or args.paper))
+    opts = default_options(robot)
+    if args.paper:
+        opts.translation_step = None
+    if args.grid is not None:
+        opts.grid = args.grid
+    opts.translation_basis = basis
+    opts.threads = args.threads
+    opts.enforce_targets = not (args.no_enforce or args.paper)
+    if args.translation_step is not None:
+        if not 0.01 <= args.translation_step <= 1000:
+            raise UsageError(f"--translation-step must be in [0.01, 1000] mm, got {args.translation_step}")
+        if basis == "fourier":
+            raise UsageError("--translation-step applies to the spline and linear bases only")
+        opts.translation_step = args.translation_step * 1e-3
+    opts.translation_box = translation_box_from_args(args.translations, robot)
     na, nt = robot.num_tubes - 1, robot.core.num_free_translations
     orders = _orders(args.order) if args.order else ([2] * (na + nt) if args.paper else None)
     if orders is not None:
-        if basis == "spline":
+        if basis != "fourier":
+            shown = basis if basis != "auto" else ("spline" if nt <= 1 else "linear")
             if len(orders) != na:
-                raise UsageError(f"--order: the spline basis takes {na} angle orders (alpha_2..alpha_{na + 1}), "
+                raise UsageError(f"--order: the {shown} basis takes {na} angle orders (alpha_2..alpha_{na + 1}), "
                                  f"got {len(orders)}")
             opts.angle_orders = orders
         else:
@@ -86,6 +109,65 @@ def _options_from_args(args, robot):
             raise UsageError(f"--wavelength: give {nt} positive values (m)")
         opts.wavelengths = lams
     return opts
+
+
+def _stable_box(robot):
+    """The stable sub-box of the free translations, from the stability map (None: no
+    such map in this ctrkit)."""
+    try:
+        from ..stability import stable_translation_box
+    except ImportError:
+        return None
+    return stable_translation_box(robot)
+
+
+def translation_box_from_args(text: str, robot):
+    """--translations: None (the limits), the stable sub-box, or ranges in mm per joint."""
+    n = robot.num_tubes
+    names = [robot.joint_names[n + j] for j in robot.core.free_translations]
+    limits = [tuple(map(float, robot.joint_limits[n + j])) for j in robot.core.free_translations]
+    text = text.strip()
+    if text == "limits":
+        return None
+    if text == "stable":
+        box = _stable_box(robot)
+        if box is None:
+            raise UsageError("--translations stable needs the stability map (ctrkit stability), which this ctrkit "
+                             "does not have: give the box in mm instead, e.g. --translations "
+                             + ",".join(f"{nm}={lo * 1e3:g}:{hi * 1e3:g}" for nm, (lo, hi) in zip(names, limits)))
+        if isinstance(box, dict):
+            missing = [nm for nm in names if nm not in box]
+            if missing:
+                raise UsageError(f"the stable translation box names no range for {', '.join(missing)}")
+            box = [box[nm] for nm in names]
+        box = [tuple(map(float, b)) for b in box]
+        if len(box) != len(names):
+            raise UsageError(f"the stable translation box has {len(box)} ranges, the robot has {len(names)} free "
+                             "translations")
+        if any(not hi > lo for lo, hi in box):
+            raise UsageError(f"{robot.name} has no stable translation box (every translation range snaps "
+                             f"somewhere): control it with the exact IK (--ik exact)")
+        return box
+    box = list(limits)
+    for part in text.split(","):
+        name, sep, rng = part.partition("=")
+        name = name.strip()
+        lo_text, sep2, hi_text = rng.partition(":")
+        if not sep or not sep2:
+            raise UsageError(f"--translations: {part.strip()!r} is not JOINT=LO:HI (mm), 'limits' or 'stable'")
+        if name not in names:
+            raise UsageError(f"--translations: {name!r} is not a free translation of {robot.name} "
+                             f"({', '.join(names) or 'none'})")
+        lo, hi = parse_numbers(f"{lo_text},{hi_text}", "--translations")
+        k = names.index(name)
+        if not lo < hi:
+            raise UsageError(f"--translations: {name}={lo:g}:{hi:g} mm is empty")
+        llo, lhi = limits[k]
+        if lo * 1e-3 < llo - 1e-12 or hi * 1e-3 > lhi + 1e-12:
+            raise UsageError(f"--translations: {name}={lo:g}:{hi:g} mm leaves its limits "
+                             f"[{llo * 1e3:g}, {lhi * 1e3:g}] mm")
+        box[k] = (lo * 1e-3, hi * 1e-3)
+    return box
 
 
 def run(args: argparse.Namespace) -> int:
@@ -117,7 +199,8 @@ def run(args: argparse.Namespace) -> int:
     result.model.save(output)
     model = result.model
     summary = {"file": str(output), "robot": robot.name, "angle_orders": model.angle_orders,
-               "translation_basis": opts.translation_basis,
+               "translation_basis": model.header["fit"]["translation_basis"],
+               "domain": model.domain, "peak_memory_mb": result.peak_memory_mb,
                "coefficients": model.num_coefficients, "seconds": result.seconds,
                "midpoint": {k: result.midpoint[k] for k in ERROR_KEYS},
                "random": {k: result.random[k] for k in ERROR_KEYS}}
@@ -145,5 +228,7 @@ def _print_table(console, name, model, result, opts, output) -> None:
                      ("paper (Dupont et al. 2010)", PAPER)):
         table.add_row(label, *[f"{e[k]:.4f}" for k in ERROR_KEYS])
     console.print(table)
+    dom = ", ".join(f"{d['joint']} in [{d['lower'] * 1e3:.2f}, {d['upper'] * 1e3:.2f}] mm" for d in model.domain)
     console.print(f"{model.num_coefficients} coefficients per output; fitted in {result.seconds:.1f} s "
-                  f"({opts.grid} points per dimension); saved {output}")
+                  f"({opts.grid} points per angle, peak memory {result.peak_memory_mb:.0f} MB); "
+                  f"domain: {dom or 'all joints'}; saved {output}")

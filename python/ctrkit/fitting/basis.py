@@ -1,5 +1,6 @@
-"""The bases of the model: products of Fourier series in the angles, and cubic
-splines (or Fourier series) in the translations."""
+"""The bases of the model, from C++ (``_core.TipBasis``): the fit's design matrix is
+computed by the same routines as the model's evaluation, so a fit and an
+evaluation cannot disagree. Nothing here re-implements a basis function."""
 
 from __future__ import annotations
 
@@ -7,64 +8,31 @@ from typing import Sequence
 
 import numpy as np
 
-from .grid import unique_nodes
+from .. import _core
 
-__all__ = ["angle_design", "fourier_1d", "spline_blocks", "spline_operator"]
+__all__ = ["angle_design", "design_matrix", "node_operator", "tip_basis"]
 
 
-def fourier_1d(x: np.ndarray, q: int) -> np.ndarray:
-    """Columns 1, cos(k x), sin(k x) for k = 1..q: the real Fourier basis of order q."""
-    cols = [np.ones_like(x)]
-    for k in range(1, q + 1):
-        cols += [np.cos(k * x), np.sin(k * x)]
-    return np.column_stack(cols)
+def tip_basis(orders: Sequence[int], bases: Sequence[dict] = ()) -> "_core.TipBasis":
+    """The C++ basis of a model with these angle orders and translation bases (header dicts)."""
+    return _core.TipBasis([int(q) for q in orders], list(bases))
 
 
 def angle_design(alpha: np.ndarray, orders: Sequence[int]) -> np.ndarray:
-    """Rows: prod_i f_i(alpha_i), first angle slowest (the C++ layout)."""
-    rows = alpha.shape[0]
-    design = np.ones((rows, 1))
-    for i, q in enumerate(orders):
-        f = fourier_1d(alpha[:, i], q)
-        design = (design[:, :, None] * f[:, None, :]).reshape(rows, -1)
-    return design
+    """Rows prod_i f_i(alpha_i) (f = 1, cos, sin, ..., cos q, sin q), first angle slowest: the C++ layout."""
+    a = np.ascontiguousarray(np.asarray(alpha, dtype=float).reshape(len(alpha), -1))
+    return tip_basis(orders).angle_design(a)
 
 
-def spline_operator(nodes: np.ndarray) -> np.ndarray:
-    """Second derivatives at the nodes of the not-a-knot cubic spline through values
-    at `nodes`, as a matrix S (m x m): M = S y."""
-    m = len(nodes)
-    if m == 2:
-        return np.zeros((2, 2))
-    h = np.diff(nodes)
-    if m == 3:  # not-a-knot on three nodes: the interpolating parabola
-        row = 2.0 * np.array([1 / (h[0] * (h[0] + h[1])), -1 / (h[0] * h[1]), 1 / (h[1] * (h[0] + h[1]))])
-        return np.tile(row, (3, 1))
-    a = np.zeros((m, m))
-    b = np.zeros((m, m))
-    for i in range(1, m - 1):  # continuity of the first derivative
-        a[i, i - 1] = h[i - 1] / 6
-        a[i, i] = (h[i - 1] + h[i]) / 3
-        a[i, i + 1] = h[i] / 6
-        b[i, i - 1] = 1 / h[i - 1]
-        b[i, i] = -1 / h[i - 1] - 1 / h[i]
-        b[i, i + 1] = 1 / h[i]
-    # not-a-knot: the third derivative is continuous at the second and last-but-one node
-    a[0, 0], a[0, 1], a[0, 2] = 1 / h[0], -1 / h[0] - 1 / h[1], 1 / h[1]
-    a[-1, -3], a[-1, -2], a[-1, -1] = 1 / h[-2], -1 / h[-2] - 1 / h[-1], 1 / h[-1]
-    return np.linalg.solve(a, b)
+def design_matrix(alpha: np.ndarray, translations: np.ndarray, orders: Sequence[int],
+                  bases: Sequence[dict]) -> np.ndarray:
+    """Full design rows (N, blocks x angle functions), block-major: the coefficient layout."""
+    a = np.ascontiguousarray(np.asarray(alpha, dtype=float).reshape(len(alpha), -1))
+    t = np.ascontiguousarray(np.asarray(translations, dtype=float).reshape(len(alpha), -1))
+    return tip_basis(orders, bases).design_matrix(a, t)
 
 
-def spline_blocks(pieces: list[list[float]]) -> np.ndarray:
-    """E (blocks x unique nodes): values and second derivatives of each piece."""
-    unique = unique_nodes(pieces)
-    rows = []
-    start = 0
-    for p in pieces:
-        m = len(p)
-        sel = np.zeros((m, len(unique)))
-        sel[np.arange(m), start + np.arange(m)] = 1.0
-        rows.append(sel)
-        rows.append(spline_operator(np.array(p)) @ sel)
-        start += m - 1
-    return np.vstack(rows)
+def node_operator(basis: dict) -> np.ndarray:
+    """(blocks, nodes): an interpolatory translation basis's block coefficients from its
+    values at the nodes (spline: values, then the not-a-knot second derivatives)."""
+    return _core.translation_node_operator(basis)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..errors import ModelFileError
+from ..errors import FitError, ModelFileError
 from ..io.model_file import cached_model_path
 from ..model import Model, load_model
 from ..robot import Robot
@@ -23,6 +23,10 @@ def cached_model(robot: Robot, on_fit=None) -> Model:
             pass  # damaged or stale: fit again
     if on_fit is not None:
         on_fit(path)
-    model = fit_model(robot).model
+    try:
+        model = fit_model(robot).model
+    except FitError as exc:
+        raise FitError(f"{exc}. So {robot.name} has no default real-time model: fit one with other settings "
+                       f"(ctrkit fit {robot.name} ..., then --model FILE), or use the exact IK (--ik exact)") from None
     model.save(path)
     return load_model(path, robot)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import resource
 import time
 from typing import Callable, Optional
 
@@ -11,13 +12,41 @@ import numpy as np
 from ..errors import FitError
 from ..model import Model, make_model
 from ..robot import Robot
-from .basis import angle_design, fourier_1d, spline_blocks
+from .basis import angle_design, node_operator, tip_basis
 from .grid import TipData, translation_knots, translation_nodes, unique_nodes
-from .options import FitOptions, FitResult
+from .options import MAX_TIP_SOLVES, FitOptions, FitResult, default_options
 from .search import search_orders
 from .solve import check_rank, format_errors, solve_qr, tip_errors
 
-__all__ = ["fit_model"]
+__all__ = ["fit_model", "fold_message", "translation_box"]
+
+#: Tip data kept in memory for the order search and the fit (bytes); beyond it the
+#: slices are solved again when needed, so a fit stays well within 2 GB.
+KEEP_BYTES = 6e8
+#: Most translation slices of the midpoint validation set (a uniform subset beyond).
+MAX_MIDPOINT_SLICES = 400
+
+
+def translation_box(robot: Robot, options: FitOptions) -> list[tuple[float, float]]:
+    """The fitted range [lo, hi] of each free translation: the joint limits, or
+    ``options.translation_box`` (e.g. the stable sub-box) where given, which must lie inside them."""
+    n = robot.num_tubes
+    lim = robot.joint_limits
+    ranges = [tuple(map(float, lim[n + j])) for j in robot.core.free_translations]
+    if options.translation_box is None:
+        return ranges
+    box = [tuple(map(float, b)) for b in options.translation_box]
+    if len(box) != len(ranges):
+        raise FitError(f"the translation box gives {len(box)} ranges, the robot has {len(ranges)} free translations")
+    out = []
+    for (lo, hi), (blo, bhi), j in zip(ranges, box, robot.core.free_translations):
+        name = robot.joint_names[n + j]
+        if not (math.isfinite(blo) and math.isfinite(bhi) and blo < bhi):
+            raise FitError(f"translation box of {name}: [{blo}, {bhi}] m is not an interval")
+        if blo < lo - 1e-12 or bhi > hi + 1e-12:
+            raise FitError(f"translation box of {name}: [{blo}, {bhi}] m leaves its limits [{lo}, {hi}] m")
+        out.append((max(lo, blo), min(hi, bhi)))
+    return out
 
 
 class Fitter:
@@ -31,22 +60,29 @@ class Fitter:
         self.nt = robot.core.num_free_translations
         if options.grid < 4:
             raise FitError(f"grid must have at least 4 points per dimension, got {options.grid}")
-        lim = robot.joint_limits
-        self.ranges = [tuple(lim[n + j]) for j in robot.core.free_translations]
+        self.ranges = translation_box(robot, options)
         for (lo, hi), j in zip(self.ranges, robot.core.free_translations):
             if not hi > lo:
                 raise FitError(f"translation {robot.joint_names[n + j]} has an empty range [{lo}, {hi}]")
         basis = options.translation_basis
-        if basis not in ("spline", "fourier"):
-            raise FitError(f"translation basis must be 'spline' or 'fourier', got {basis!r}")
+        if basis == "auto":
+            basis = "spline" if self.nt <= 1 else "linear"
+        if basis not in ("spline", "linear", "fourier"):
+            raise FitError(f"translation basis must be 'auto', 'spline', 'linear' or 'fourier', got {basis!r}")
+        self.basis = basis
+        if options.translation_step is not None and not options.translation_step > 0:
+            raise FitError(f"translation step must be > 0 m, got {options.translation_step}")
         self.bases = []
         node_values = []
         mid_values = []
         for k, (lo, hi) in enumerate(self.ranges):
             name = robot.joint_names[n + robot.core.free_translations[k]]
-            if basis == "spline":
-                pieces = translation_nodes(lo, hi, translation_knots(robot, k), options.grid)
-                self.bases.append({"joint": name, "basis": "spline", "pieces": [list(map(float, p)) for p in pieces]})
+            if basis in ("spline", "linear"):
+                count = options.grid
+                if options.translation_step is not None:
+                    count = max(2 if basis == "linear" else 4, int(math.ceil((hi - lo) / options.translation_step - 1e-9)) + 1)
+                pieces = translation_nodes(lo, hi, translation_knots(robot, k, (lo, hi)), count)
+                self.bases.append({"joint": name, "basis": basis, "pieces": [list(map(float, p)) for p in pieces]})
                 nodes = unique_nodes(pieces)
             else:
                 orders = options.translation_orders or [2] * self.nt
@@ -62,16 +98,28 @@ class Fitter:
             mid_values.append(0.5 * (nodes[1:] + nodes[:-1]))
         per_slice = options.grid ** self.na
         slices = int(np.prod([len(v) for v in node_values])) if node_values else 1
-        keep = per_slice * slices * 9 * 8 < 2e9  # keep the data for the order search if < 2 GB
+        keep = per_slice * slices * (self.na + 7) * 8 < KEEP_BYTES  # keep the data for the order search
         self.data = TipData(robot, options.grid, node_values, False, options, keep)
-        self.mid = TipData(robot, options.grid, mid_values, True, options, keep)
+        mid_slices = int(np.prod([len(v) for v in mid_values])) if mid_values else 1
+        self.mid = TipData(robot, options.grid, mid_values, True, options, False,
+                           subset=MAX_MIDPOINT_SLICES if mid_slices > MAX_MIDPOINT_SLICES else None,
+                           seed=options.seed)
         # Angle midpoints at the translation nodes: the order search checks each
         # slice's angle fit on them, without the translation interpolation.
         self.same_nodes = TipData(robot, options.grid, node_values, True, options, keep)
         self.total_points = per_slice * slices
+        self.slices = slices
+        solves = per_slice * (slices + min(slices, 16) + min(mid_slices, MAX_MIDPOINT_SLICES))
+        if solves > MAX_TIP_SOLVES:
+            raise FitError(f"the grid needs {solves:.3g} tip solves ({options.grid} points per angle over {self.na} "
+                           f"angles, {slices} translation slices), more than the {MAX_TIP_SOLVES:.0e} allowed: "
+                           "lower --grid or raise --translation-step")
+        self.domain = [{"joint": b["joint"], "lower": float(lo), "upper": float(hi)}
+                       for b, (lo, hi) in zip(self.bases, self.ranges)]
 
-    # Spline basis: one QR per slice, then second derivatives along each translation.
-    def _fit_spline(self, orders):
+    # Interpolatory bases (spline, linear): one QR per slice (translation node), then
+    # the blocks from the node values along each translation (C++ node operators).
+    def _fit_interpolatory(self, orders):
         size = int(np.prod([2 * q + 1 for q in orders]))
         shape = [len(v) for v in self.data.values]
         values = np.zeros((*shape, size, 6))
@@ -81,22 +129,20 @@ class Fitter:
             self.progress("fit", (s + 1) / len(self.data))
         coef = values
         for t, b in enumerate(self.bases):
-            e = spline_blocks(b["pieces"])
+            e = node_operator(b)
+            if e.shape[0] == e.shape[1] and np.array_equal(e, np.eye(e.shape[0])):
+                continue  # linear: the blocks are the node values
             coef = np.moveaxis(np.tensordot(e, coef, axes=([1], [t])), 0, t)
         return coef.reshape(-1, size, 6)
 
-    # Fourier translation basis: tall-skinny QR over the slices.
+    # Fourier translation basis: tall-skinny QR over the slices, on the C++ design rows.
     def _fit_fourier(self, orders):
         r = None
         z = None
+        basis = tip_basis(orders, self.bases)
         for s in range(len(self.data)):
             d, alpha, tip = self.data.get(s)
-            a = angle_design(alpha, orders)
-            f = np.ones(1)
-            for t, b in enumerate(self.bases):
-                x = 2 * math.pi * (d[t] - b["origin"]) / b["wavelength"]
-                f = np.kron(f, fourier_1d(np.array([x]), b["order"])[0])
-            rows = np.kron(f[None, :], a)  # block-major, then angle index (the C++ layout)
+            rows = basis.design_matrix(np.ascontiguousarray(alpha), np.ascontiguousarray(np.tile(d, (len(alpha), 1))))
             stack = rows if r is None else np.vstack([r, rows])
             rhs = tip if z is None else np.vstack([z, tip])
             q_, r = np.linalg.qr(stack)
@@ -112,14 +158,27 @@ class Fitter:
         size (nodes for a spline: its second derivatives follow from the values)."""
         size = int(np.prod([2 * q + 1 for q in orders]))
         for b, v in zip(self.bases, self.data.values):
-            size *= len(v) if b["basis"] == "spline" else 2 * b["order"] + 1
+            size *= len(v) if b["basis"] != "fourier" else 2 * b["order"] + 1
+        return size
+
+    def stored_coefficients(self, orders) -> int:
+        """Coefficients per output as stored (a spline also stores its second derivatives)."""
+        size = int(np.prod([2 * q + 1 for q in orders]))
+        for b, v in zip(self.bases, self.data.values):
+            size *= {"spline": 2 * len(v) + 2 * (len(b.get("pieces", [])) - 1), "linear": len(v)}.get(
+                b["basis"], 2 * b.get("order", 0) + 1)
         return size
 
     def fit(self, orders) -> Model:
         """The model with these angle orders, fitted on the data."""
-        coef = self._fit_spline(orders) if self.options.translation_basis == "spline" else self._fit_fourier(orders)
+        stored = self.stored_coefficients(orders) * 6 * 8
+        if stored > self.options.memory_limit_bytes / 3:
+            raise FitError(f"the model at angle orders {list(orders)} would hold {stored / 1e6:.0f} MB of coefficients, "
+                           f"over a third of the memory limit ({self.options.memory_limit_bytes / 1e9:.1f} GB): "
+                           "lower the orders (--order) or coarsen the translation nodes (--translation-step)")
+        coef = self._fit_fourier(orders) if self.basis == "fourier" else self._fit_interpolatory(orders)
         return make_model(self.robot, orders, self.bases, coef,
-                          {"fitted_coefficients_per_output": self.degrees_of_freedom(orders)})
+                          {"fitted_coefficients_per_output": self.degrees_of_freedom(orders)}, domain=self.domain)
 
     def validate_midpoints(self, model: Model) -> dict:
         """Error figures on the grid midpoints (the paper's validation set)."""
@@ -136,7 +195,11 @@ class Fitter:
 
     def validate_random(self, model: Model) -> dict:
         """Error figures on random joints against the exact forward kinematics."""
-        q = self.robot.random_joints(self.options.random_samples, np.random.default_rng(self.options.seed))
+        rng = np.random.default_rng(self.options.seed)
+        if self.options.translation_box is None:  # the joint limits: the robot's own random joints
+            q = self.robot.random_joints(self.options.random_samples, rng)
+        else:
+            q = random_joints_in_box(self.robot, self.ranges, self.options.random_samples, rng)
         exact = self.robot.fk_batch(q)
         if not exact.converged.all():
             raise FitError(f"exact forward kinematics did not converge on {int((~exact.converged).sum())} "
@@ -145,24 +208,50 @@ class Fitter:
         return tip_errors(out.position, out.tangent, exact.position, exact.tangent)
 
 
+def random_joints_in_box(robot: Robot, ranges, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Random joints whose free translation offsets d lie in ``ranges`` (the model's domain)."""
+    q = robot.random_joints(count, rng)
+    n = robot.num_tubes
+    base = robot.core.base_translation
+    canonical = robot.spec.canonical["joints"]["translations"]
+    for (lo, hi), j in zip(ranges, robot.core.free_translations):
+        d = rng.uniform(lo, hi, count)
+        relative = canonical[j].get("relative_to_tube1", False) or base < 0
+        q[:, n + j] = d if relative else q[:, n + base] + d
+    return q
+
+
+def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
+    """What a fold means and what to do, naming the user's joints."""
+    n = robot.num_tubes
+    names = [robot.joint_names[n + j] for j in robot.core.free_translations]
+    where = ", ".join(f"{nm} = {v * 1e3:.2f} mm" for nm, v in zip(names, d))
+    angles = ", ".join(f"tip angle of tube {i + 2} = {v:.3f} rad" for i, v in enumerate(psi))
+    head = (f"the robot can snap: the map from tip angles to input angles folds (det(d alpha/d psi) = {det:.3g} <= 0 "
+            f"at {where or 'any translation'}; {angles}); its forward kinematics is not a function of the joints there")
+    if boxed:
+        return head + ", inside the translation box given: no model is fitted; give a smaller box"
+    return (head + ", so no model is fitted over the whole joint range. Fit the stable sub-box instead with "
+            f"`ctrkit fit {robot.name} --translations stable` (`ctrkit stability {robot.name}` shows it), "
+            "narrow the translation limits in the robot file, or control this robot with the exact IK (--ik exact)")
+
+
 def check_fold(fitter: Fitter) -> None:
     """FitError when det(d alpha / d psi) <= 0 anywhere on the grid (the robot can snap)."""
     for s in range(len(fitter.data)):
         fitter.data.get(s)
+        fitter.progress("tip data", (s + 1) / len(fitter.data))
     if fitter.data.min_det <= 0.0:
         psi, d = fitter.data.min_det_at
-        raise FitError(
-            f"the robot can snap: the map from tip angles to input angles folds "
-            f"(det(d alpha/d psi) = {fitter.data.min_det:.3g} <= 0 at psi = "
-            f"{[round(v, 4) for v in psi]} rad, translations {[round(v, 5) for v in d]} m); "
-            "its forward kinematics is not a function of the joints there, so no model is fitted")
+        raise FitError(fold_message(fitter.robot, fitter.data.min_det, psi, d,
+                                    fitter.options.translation_box is not None))
 
 
 def fit_model(robot: Robot, options: Optional[FitOptions] = None,
               progress: Optional[Callable[[str, float], None]] = None) -> FitResult:
     """Generates the data, checks for folds, fits (searching the orders unless given),
     validates on the midpoint set and on random joints against the exact model."""
-    options = options or FitOptions()
+    options = options or default_options(robot)
     t0 = time.perf_counter()
     fitter = Fitter(robot, options, progress)
     check_fold(fitter)
@@ -185,7 +274,8 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
             f"{format_errors(midpoint)}, random {format_errors(random)}; targets {format_errors(vars(options.targets))}. "
             "Raise the orders or the grid, or allow it (--no-enforce) to keep the model anyway")
     model.header.update({
-        "fit": {"grid": options.grid, "translation_basis": options.translation_basis,
+        "fit": {"grid": options.grid, "translation_basis": fitter.basis,
+                "translation_slices": fitter.slices, "translation_box": [list(r) for r in fitter.ranges],
                 "data_points": fitter.total_points, "seconds": seconds,
                 "tip_ivp_seconds": fitter.data.solve_seconds + fitter.mid.solve_seconds,
                 "min_det_dalpha_dpsi": fitter.data.min_det,
@@ -193,4 +283,6 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
         "validation": {"midpoint": midpoint, "random": random,
                        "targets": vars(options.targets)},
     })
-    return FitResult(model, midpoint, random, seconds, search)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KB on Linux
+    model.header["fit"]["peak_memory_mb"] = peak
+    return FitResult(model, midpoint, random, seconds, search, peak)

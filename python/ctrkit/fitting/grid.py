@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -17,10 +17,11 @@ from .options import FitOptions
 __all__ = ["TipData", "angle_grid", "translation_knots", "translation_nodes", "unique_nodes"]
 
 
-def translation_knots(robot: Robot, k: int) -> list[float]:
+def translation_knots(robot: Robot, k: int, box=None) -> list[float]:
     """Interior kinks of free translation k: where a break of a tube it moves meets
     a break of a tube it does not move (the other free translations at zero offset
-    from the group that holds tube 1: their crossings run diagonally and get no knot)."""
+    from the group that holds tube 1: their crossings run diagonally and get no knot),
+    inside ``box`` (lo, hi) if given, else inside the joint limits."""
     c = robot.spec.canonical
     n = robot.num_tubes
     joint = robot.core.free_translations[k]
@@ -29,7 +30,7 @@ def translation_knots(robot: Robot, k: int) -> list[float]:
     for j in robot.core.free_translations:
         if j != joint:
             others_free |= {t - 1 for t in c["joints"]["translations"][j]["tubes"]}
-    lo, hi = robot.joint_limits[n + joint]
+    lo, hi = box if box is not None else robot.joint_limits[n + joint]
 
     def breaks(i):
         s, out = 0.0, [0.0]
@@ -88,12 +89,15 @@ class TipData:
     """Tip IVP data, one slice (a combination of translation values) at a time."""
 
     def __init__(self, robot: Robot, grid: int, translation_values: list[np.ndarray], midpoints: bool,
-                 options: FitOptions, keep: bool):
+                 options: FitOptions, keep: bool, subset: Optional[int] = None, seed: int = 0):
         self.robot = robot
         self.psi = angle_grid(robot.num_tubes - 1, grid, midpoints)
         self.values = translation_values
         self.options = options
         self.combos = list(itertools.product(*[range(len(v)) for v in translation_values]))
+        if subset is not None and subset < len(self.combos):  # a uniform random subset of the slices
+            pick = np.sort(np.random.default_rng(seed).choice(len(self.combos), subset, replace=False))
+            self.combos = [self.combos[i] for i in pick]
         self.keep = keep
         self._cache: dict = {}
         self.min_det = math.inf

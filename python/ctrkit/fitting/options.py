@@ -7,7 +7,7 @@ from typing import Optional, Sequence
 
 from ..model import Model
 
-__all__ = ["FitOptions", "FitResult", "Targets"]
+__all__ = ["FitOptions", "FitResult", "MAX_TIP_SOLVES", "Targets", "default_options"]
 
 
 @dataclass
@@ -30,33 +30,62 @@ class Targets:
 @dataclass
 class FitOptions:
     """How to fit (all keyword arguments, defaults as shown):
-    ``FitOptions(grid=40, translation_basis="spline", angle_orders=None, ...)``.
+    ``FitOptions(grid=40, translation_basis="auto", angle_orders=None, ...)``.
 
-    grid: points per angle and nodes per translation (40); translation_basis:
-    "spline" (default) or "fourier" (the paper's); angle_orders: the Fourier
-    orders of alpha_2..alpha_n (None: searched); translation_orders and
-    wavelengths: the fourier basis's orders (2) and wavelengths (twice the range,
-    m); targets: :class:`Targets` (the paper's figures); enforce_targets: refuse a
-    model that misses them (True); coefficient_budget: per output, for the search
-    (60000); search_margin: the search aims at this fraction of the targets (0.8);
+    grid: points per angle, and nodes per translation unless translation_step
+    is given (40); translation_basis: "auto" (default: "spline" for one free
+    translation, "linear" for several), "spline", "linear" (piecewise-linear
+    in each translation: 2^k blocks active for k translations, so it scales) or
+    "fourier" (the paper's); translation_step: node spacing of the spline and
+    linear bases (m; None: ``grid`` nodes); translation_box: the range [lo, hi]
+    (m) of each free translation to fit (None: the joint limits; e.g. the stable
+    sub-box): the model's domain; angle_orders: the Fourier orders of
+    alpha_2..alpha_n (None: searched); translation_orders and wavelengths: the
+    fourier basis's orders (2) and wavelengths (twice the range, m); targets:
+    :class:`Targets` (the paper's figures); enforce_targets: refuse a model that
+    misses them (True); coefficient_budget: fitted coefficients per output, for
+    the search (4 000 000); memory_limit_bytes: the model's coefficients may take a
+    third of it (2 GB); search_margin: the search aims at this fraction of the targets (0.8);
     random_samples: random joints of the validation (1000); seed: their seed
     (2010); threads: for the data (0: all cores); integration:
     ``ctrkit.IntegrationSettings`` of the tip solves (None: defaults).
     """
 
     grid: int = 40  #: points per angle and nodes per translation
-    translation_basis: str = "spline"  #: "spline" or "fourier"
+    translation_basis: str = "auto"  #: "auto", "spline", "linear" or "fourier"
+    translation_step: Optional[float] = None  #: node spacing (m) of the spline/linear bases; None: grid nodes
+    translation_box: Optional[Sequence[Sequence[float]]] = None  #: per free translation [lo, hi] m; None: limits
     angle_orders: Optional[Sequence[int]] = None  #: None: searched
     translation_orders: Optional[Sequence[int]] = None  #: fourier basis only (default 2)
     wavelengths: Optional[Sequence[float]] = None  #: fourier basis only, m (default 2 x range)
     targets: Targets = field(default_factory=Targets)
     enforce_targets: bool = True  #: refuse a model that misses them
-    coefficient_budget: int = 60000  #: per output, for the order search
+    coefficient_budget: int = 4_000_000  #: fitted coefficients per output, for the order search
+    memory_limit_bytes: float = 2e9  #: the coefficients may take a third of it
     search_margin: float = 0.8  #: the search aims at this fraction of the targets (headroom for unseen points)
     random_samples: int = 1000
     seed: int = 2010
     threads: int = 0  #: 0: all cores
     integration: Optional[object] = None  #: ctrkit.IntegrationSettings
+
+
+def default_options(robot) -> "FitOptions":
+    """The default fit of a robot: the paper's grid (40 points a dimension) for up to two
+    input angles and one free translation; with more, a grid that keeps the data and
+    the least squares tractable (12 points per angle for three angles or more, linear
+    translation nodes every 5 mm for two free translations or more)."""
+    na = robot.num_tubes - 1
+    nt = robot.core.num_free_translations
+    opts = FitOptions()
+    if na >= 3:
+        opts.grid = 12
+    if nt >= 2:
+        opts.translation_step = 0.005
+    return opts
+
+
+#: Most tip solves a fit may make (data, search and validation sets together).
+MAX_TIP_SOLVES = 60_000_000
 
 
 @dataclass
@@ -68,3 +97,4 @@ class FitResult:
     random: dict
     seconds: float
     search: list  #: (angle orders, coefficients, midpoint errors) of every trial
+    peak_memory_mb: float = 0.0  #: the process's peak resident memory when the fit ended (MB)

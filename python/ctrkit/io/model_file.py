@@ -28,7 +28,7 @@ from .robot_file import RobotSpec, json_safe, spec_from_core
 __all__ = ["MODEL_FORMAT_VERSION", "ModelFileError", "build_header", "cache_dir", "cached_model_path",
            "read_model_file", "write_model_file"]
 
-MODEL_FORMAT_VERSION = 1
+MODEL_FORMAT_VERSION = 2
 _MAGIC = b"CTRKMODL"
 _PREFIX = struct.Struct("<8sIIQQ")  # magic, version, flags, header length, payload length
 

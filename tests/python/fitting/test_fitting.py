@@ -5,7 +5,7 @@ import pytest
 
 import ctrkit
 from ctrkit.fitting import FitError, FitOptions, Targets, fit_model, translation_knots, translation_nodes
-from ctrkit.fitting.basis import spline_blocks, spline_operator
+from ctrkit.fitting.basis import angle_design, design_matrix, node_operator
 from ctrkit.io.robot_file import parse_robot
 
 PAPER = Targets()
@@ -24,9 +24,49 @@ def test_dupont2010_kink_is_where_tube3_curvature_passes_tube1_end(dupont):
 def test_not_a_knot_spline_is_exact_for_cubics():
     x = np.array([0.0, 0.1, 0.25, 0.3, 0.45, 0.6])
     y = 2 * x**3 - x**2 + 0.5 * x + 1
-    assert np.allclose(spline_operator(x) @ y, 12 * x - 2, atol=1e-9)
-    e = spline_blocks([[0.0, 0.1, 0.2], [0.2, 0.3]])
+    e = node_operator({"basis": "spline", "pieces": [list(x)]})
+    assert np.allclose(e[:6] @ y, y, atol=1e-15)
+    assert np.allclose(e[6:] @ y, 12 * x - 2, atol=1e-9)
+    e = node_operator({"basis": "spline", "pieces": [[0.0, 0.1, 0.2], [0.2, 0.3]]})
     assert e.shape == (10, 4)  # 3 + 3 + 2 + 2 blocks from 4 unique nodes
+    assert np.array_equal(node_operator({"basis": "linear", "pieces": [[0.0, 0.1, 0.2], [0.2, 0.3]]}), np.eye(4))
+
+
+def test_angle_design_is_the_product_fourier_basis_first_angle_slowest():
+    # An independent construction: numpy's cos/sin, the tensor product by outer products.
+    alpha = np.random.default_rng(1).uniform(-4, 4, (30, 2))
+
+    def f(x, q):
+        return np.column_stack([np.ones_like(x)] + [g(k * x) for k in range(1, q + 1) for g in (np.cos, np.sin)])
+
+    expected = (f(alpha[:, 0], 2)[:, :, None] * f(alpha[:, 1], 3)[:, None, :]).reshape(30, -1)
+    assert np.allclose(angle_design(alpha, [2, 3]), expected, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("basis", ["spline", "linear"])
+def test_fit_and_evaluation_agree_to_round_off(dupont, basis):
+    # The fit's design rows (C++ TipBasis) times the coefficients are the evaluator's
+    # outputs, and at the data the model is the least-squares fit of those rows.
+    res = fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_basis=basis,
+                                       enforce_targets=False, random_samples=20))
+    model = res.model
+    rng = np.random.default_rng(4)
+    alpha = rng.uniform(-np.pi, np.pi, (300, 2))
+    d = rng.uniform(-0.075, -0.018, (300, 1))
+    raw = model.design_matrix(alpha, d) @ model.core.get_coefficients().reshape(-1, 6)
+    out = model.evaluate_reduced(alpha, d)
+    assert np.abs(raw[:, :3] - out.position).max() < 1e-15
+    assert np.abs(raw[:, 3:] / np.linalg.norm(raw[:, 3:], axis=1, keepdims=True) - out.tangent).max() < 1e-14
+    assert np.array_equal(design_matrix(alpha, d, [3, 3], model.translations), model.design_matrix(alpha, d))
+    # At a translation node the model is the slice's own least-squares fit: its
+    # residual is orthogonal to the angle design of that slice.
+    psi = ctrkit.fitting.grid.angle_grid(2, 12, False)
+    node = ctrkit._core.translation_nodes(model.translations[0])[5]
+    data = ctrkit._core.tip_ivp_grid(dupont.core, ctrkit.IntegrationSettings(), psi, np.full((len(psi), 1), node), 0,
+                                     False)
+    fitted = model.design_matrix(data["alpha"], np.full((len(psi), 1), node)) @ model.core.get_coefficients().reshape(-1, 6)
+    a = angle_design(data["alpha"], [3, 3])
+    assert np.abs(a.T @ (data["tip"] - fitted)).max() < 1e-10 * np.abs(a.T @ data["tip"]).max()
 
 
 def test_paper_model_has_125_coefficients_and_reports_its_errors(dupont):
@@ -118,3 +158,46 @@ def test_bad_options_are_refused(dupont):
         fit_model(dupont, FitOptions(grid=8, angle_orders=[6, 6]))
     with pytest.raises(FitError, match="translation basis must be"):
         fit_model(dupont, FitOptions(translation_basis="poly"))
+
+
+def test_the_model_claims_nothing_outside_its_domain(dupont):
+    box = [(-0.06, -0.03)]
+    res = fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_box=box, enforce_targets=False,
+                                       random_samples=40))
+    model = res.model
+    assert model.domain == [{"joint": "l3", "lower": -0.06, "upper": -0.03}]
+    assert res.model.header["fit"]["translation_box"] == [[-0.06, -0.03]]
+    q = np.array([[0.1, 0.2, 0.3, 0.01, -0.05], [0.1, 0.2, 0.3, 0.01, -0.07], [0, 0, 0, 0.0, -0.029]])
+    assert model.in_domain(q).tolist() == [True, False, False]
+    assert model.evaluate(q).in_domain.tolist() == [True, False, False]
+    # Saved and loaded (format version 2), the domain is kept; the IK stays inside it.
+    assert ctrkit.model.MODEL_FORMAT_VERSION == 2
+    with pytest.raises(FitError, match="leaves its limits"):
+        fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_box=[(-0.08, -0.03)]))
+
+
+def test_the_linear_basis_is_linear_between_translation_nodes(dupont):
+    res = fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_basis="linear",
+                                       enforce_targets=False, random_samples=20))
+    nodes = ctrkit._core.translation_nodes(res.model.translations[0])
+    alpha = np.random.default_rng(2).uniform(-3, 3, (50, 2))
+    a, b = (res.model.evaluate_reduced(alpha, np.full((50, 1), x)).position for x in nodes[3:5])
+    mid = res.model.evaluate_reduced(alpha, np.full((50, 1), 0.25 * nodes[3] + 0.75 * nodes[4])).position
+    assert np.abs(mid - (0.25 * a + 0.75 * b)).max() < 1e-15
+
+
+def test_a_snapping_robot_is_told_what_to_do(tmp_path):
+    robot = ctrkit.Robot(parse_robot(SNAPPING_TRANSLATED, "snapper.yaml"))
+    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*ctrkit fit snapper2 --translations stable"):
+        fit_model(robot, FitOptions(grid=12, angle_orders=[3]))
+
+
+SNAPPING_TRANSLATED = {
+    "name": "snapper2",
+    "tubes": [
+        {"sections": [{"length": 0.10, "radius": 0.05, "EI": 1.0}]},
+        {"sections": [{"length": 0.12, "radius": 0.05, "EI": 1.0}]},
+    ],
+    "joints": {"translations": [{"name": "l2", "tubes": [2], "relative_to_tube1": True,
+                                 "limits": [-0.02, 0.0]}]},
+}

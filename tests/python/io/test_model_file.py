@@ -1,5 +1,6 @@
 """Model files: round trip, and a clear error for each kind of damage."""
 
+import json
 import os
 import struct
 import zlib
@@ -38,7 +39,9 @@ def _rechecksum(data):
     (lambda d: d[:10], "not a ctrkit model file"),
     (lambda d: d.__setitem__(len(d) // 2, d[len(d) // 2] ^ 1) or d, "checksum mismatch"),
     (lambda d: b"PK\x03\x04" + d[4:], "not a ctrkit model file"),
-    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 2) + d[12:]), "model format version 2 is not supported"),
+    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 3) + d[12:]),
+     "model format version 3 is not supported (this ctrkit reads versions 1 to 2; a newer ctrkit wrote it: upgrade"),
+    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 1) + d[12:]), "header version does not match the file version"),
 ])
 def test_each_damage_has_its_own_error(tmp_path, model_file, change, message):
     path = _damaged(tmp_path, model_file, change)
@@ -148,3 +151,22 @@ def test_a_relative_stiffness_robot_reads_back_as_relative(model_file, dupont):
     for robot in (dupont, embedded):
         with pytest.raises(InputError, match="relative stiffnesses"):
             robot.fk(q, force=[0.05, 0.0, 0.0])
+
+
+def test_a_version_1_file_still_loads(tmp_path, model_file):
+    # A version 1 file is a version 2 file without "domain" (its domain: the nodes' range).
+    data = bytearray(model_file.read_bytes())
+    hlen = struct.unpack("<Q", data[16:24])[0]
+    header = json.loads(bytes(data[32:32 + hlen]))
+    assert header["version"] == 2 and header["domain"][0]["joint"] == "l3"
+    header["version"] = 1
+    del header["domain"]
+    head = json.dumps(header, sort_keys=True).encode()
+    body = data[:8] + struct.pack("<IIQQ", 1, 0, len(head), struct.unpack("<Q", data[24:32])[0]) + head + \
+        data[32 + hlen:-4]
+    path = tmp_path / "v1.ctrkmodel"
+    path.write_bytes(bytes(_rechecksum(body + b"    ")))
+    old, new = load_model(path), load_model(model_file)
+    assert old.domain == new.domain
+    q = old.robot.random_joints(5, np.random.default_rng(0))
+    assert np.array_equal(old.evaluate(q).position, new.evaluate(q).position)

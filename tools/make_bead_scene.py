@@ -1,9 +1,11 @@
-"""Lays out the built-in bead scene for dupont2010 (python/ctrkit/scenes/).
+"""Lays out a built-in bead scene (python/ctrkit/scenes/beads_ROBOT.yaml) for a robot.
 
-    python tools/make_bead_scene.py [--seed N]
+    python tools/make_bead_scene.py [--robot dupont2010] [--seed N]
 
 Three dodecahedral dice with three beads each, every bead touchable along its
-face normal and approachable from 10 mm back, checked on the exact model.
+face normal and approachable from 10 mm back, in the robot's stable workspace,
+checked on the exact model (ctrkit.apps.bead_scene.make_scene). Robots without a
+shipped scene get one laid out the same way on first use (``default_scene``).
 """
 
 import argparse
@@ -17,14 +19,18 @@ from ctrkit.fitting import cached_model
 from ctrkit.ik import IKSolver
 
 ap = argparse.ArgumentParser()
+ap.add_argument("--robot", default="dupont2010")
 ap.add_argument("--seed", type=int, default=7)
 args = ap.parse_args()
-robot = ctrkit.load_robot("dupont2010")
+robot = ctrkit.load_robot(args.robot)
 solver = IKSolver(cached_model(robot))
 scene = make_scene(robot, solver, np.random.default_rng(args.seed))
-out = Path(__file__).resolve().parents[1] / "python" / "ctrkit" / "scenes" / "beads_dupont2010.yaml"
-out.write_text("# The bead task of Dupont et al. (ICRA 2010), Fig. 7, laid out for dupont2010 by\n"
-               f"# tools/make_bead_scene.py --seed {args.seed}. Format: docs/scene-format.md.\n" + scene.to_yaml())
+out = Path(__file__).resolve().parents[1] / "python" / "ctrkit" / "scenes" / f"beads_{robot.name}.yaml"
+title = ("The bead task of Dupont et al. (ICRA 2010), Fig. 7, laid out for" if robot.name == "dupont2010"
+         else "The bead task (Dupont et al., ICRA 2010, Fig. 7) laid out for")
+out.write_text(f"# {title} {robot.name} by\n"
+               f"# tools/make_bead_scene.py --robot {robot.name} --seed {args.seed}. Format: docs/scene-format.md.\n"
+               + scene.to_yaml())
 print(f"wrote {out}: {len(scene.beads)} beads")
 for b in scene.beads:
     print(f"  die {b.die} face {b.face:2d}: centre {np.round(b.center * 1e3, 2)} mm, normal {np.round(b.normal, 3)}")

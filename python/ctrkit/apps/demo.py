@@ -1,8 +1,9 @@
 """``ctrkit demo``: the paper's bead task in real time, on the simulated robot or on an
 external actuator driver (``--plant external``).
 
-Loads (or fits once and caches) the real-time model, lays the built-in bead
-scene, runs the 1 kHz loop while a scripted operator touches the nine beads,
+Loads (or fits once and caches) the real-time model, lays the bead scene (the
+shipped one of a built-in robot, else one laid out for the robot by
+``apps/bead_scene.py`` once and cached), runs the 1 kHz loop while a scripted operator touches the nine beads,
 then prints a per-bead table and the loop's timing, and writes
 ``demo-report/``: tip_path.png, telemetry.csv and summary.json.
 """
@@ -19,12 +20,12 @@ def run_demo(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from ..errors import UsageError
     from ..fitting import cached_model
     from ..io.plant_file import load_plant
-    from ..io.scene_file import builtin_scene_path, load_scene
+    from ..io.scene_file import load_scene
     from ..model import load_model
     from ..robot import load_robot
+    from .bead_scene import default_scene
     from .bead_task import run_bead_task
 
     console = Console()
@@ -34,10 +35,11 @@ def run_demo(args: argparse.Namespace) -> int:
     else:
         model = cached_model(robot, on_fit=lambda p: console.print(
             f"fitting the real-time model of {robot.name} once (cached in {p}) ..."))
-    scene_path = Path(args.scene) if args.scene else builtin_scene_path(f"beads_{robot.name}")
-    if scene_path is None:
-        raise UsageError(f"no built-in bead scene for {robot.name}: give --scene")
-    scene = load_scene(scene_path)
+    if args.scene:
+        scene = load_scene(Path(args.scene))
+    else:
+        scene, _ = default_scene(robot, model, on_make=lambda p: console.print(
+            f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
     out = Path(args.output)
     with Progress(TextColumn("bead task, 1 kHz loop"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f} s"),
                   TimeRemainingColumn(), console=console, transient=True) as progress:
@@ -68,5 +70,7 @@ def run_demo(args: argparse.Namespace) -> int:
                   f"deadline misses {lp['deadline_misses']}; SCHED_FIFO {'granted' if lp['sched_fifo'] else 'not granted'}; "
                   f"IK over budget {lp['ik_budget_exceeded']} cycles (p99 {lp['ik_us_p99']:.1f} us)")
     ok = all(b["position_error_mm"] <= 1.0 and b["angle_error_deg"] <= 5.0 for b in summary["beads"])
-    console.print(f"all beads within 1 mm and 5 deg: {ok}; wrote {out}/ (tip_path.png, telemetry.csv, summary.json)")
+    goal = all(b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5 for b in summary["beads"])
+    console.print(f"all beads within 1 mm and 5 deg: {ok} (within 0.3 mm and 0.5 deg: {goal}); "
+                  f"wrote {out}/ (tip_path.png, telemetry.csv, summary.json)")
     return 0 if ok else 1

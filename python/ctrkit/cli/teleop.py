@@ -34,10 +34,24 @@ def _check_udp_address(text: str, allow_remote: bool) -> None:
         raise UsageError(f"--udp-address {text} is off the loopback: add --allow-remote to listen there")
 
 
+def _scene_for(model):
+    """The robot's bead scene (shipped, or laid out once and cached); None, said on stderr, when none can be laid out."""
+    import sys
+
+    from ..apps.bead_scene import default_scene
+    from ..errors import SceneError
+
+    try:
+        return default_scene(model.robot, model, on_make=lambda p: print(
+            f"laying out a bead scene for {model.robot.name} once (cached in {p}) ...", file=sys.stderr))[0]
+    except SceneError as exc:
+        print(f"no bead task: {exc}", file=sys.stderr)
+        return None
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit teleop``; returns its exit status (docs/cli.md)."""
     from ..apps.teleop import run_teleop
-    from ..io.scene_file import builtin_scene_path, load_scene
 
     if not 1 <= args.port <= 65535:
         raise UsageError("--port must be in [1, 65535]")
@@ -46,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError("--udp-port must be in [0, 65535]")
         _check_udp_address(args.udp_address, args.allow_remote)
     model = model_from_arg(args.model)
-    path = builtin_scene_path(f"beads_{model.robot.name}")
+    scene = _scene_for(model)
     try:
-        run_teleop(model, load_scene(path) if path else None, args.port, args.udp_port, args.record,
+        run_teleop(model, scene, args.port, args.udp_port, args.record,
                    args.udp_address, args.allow_remote)
     except RuntimeError as exc:
         if str(exc).startswith("cannot bind"):  # the machine (a port in use), not a bug

@@ -1,0 +1,70 @@
+"""The bead scene generator for any robot (apps/bead_scene.py)."""
+
+import numpy as np
+import pytest
+
+import ctrkit
+from ctrkit.apps.bead_scene import default_scene, exact_pose_ok, make_scene, scene_cache_path
+from ctrkit.fitting import FitOptions, fit_model
+from ctrkit.ik import IKSolver
+from ctrkit.io.scene_file import load_scene
+
+
+@pytest.fixture(scope="module")
+def small_model(tmp_path_factory):
+    """A quick model of dupont2010 under another name (so no shipped scene applies)."""
+    from importlib import resources
+
+    text = (resources.files("ctrkit") / "robots" / "dupont2010.yaml").read_text()
+    assert "name: dupont2010" in text
+    path = tmp_path_factory.mktemp("robot") / "dupont_copy.yaml"
+    path.write_text(text.replace("name: dupont2010", "name: dupont_copy", 1))
+    robot = ctrkit.load_robot(path)
+    return fit_model(robot, FitOptions(grid=16, angle_orders=[6, 6], enforce_targets=False, random_samples=20)).model
+
+
+def test_a_scene_is_laid_out_where_the_exact_model_reaches_every_bead(small_model):
+    robot = small_model.robot
+    solver = IKSolver(small_model)
+    scene = make_scene(robot, solver, np.random.default_rng(3), dice=2)
+    assert scene.robot == "dupont_copy" and len(scene.dice) == 2 and len(scene.beads) == 6
+    radius = scene.bead_diameter / 2
+    for bead in scene.beads:
+        p, t = bead.touch_pose(radius)
+        res = solver.solve(p, t, None, exact=True)
+        assert res.status == "converged"
+        assert exact_pose_ok(robot, res.joints, small_model)
+        fk = robot.fk(res.joints)  # an independent check of the touch on the exact model
+        assert np.linalg.norm(fk.position - p) < 1e-6
+        assert np.degrees(np.arccos(min(1.0, float(fk.tangent @ t)))) < 1e-3
+    c = [d.center for d in scene.dice]
+    assert np.linalg.norm(c[0] - c[1]) >= 0.012
+
+
+def test_exact_pose_ok_refuses_poses_out_of_limits_or_domain(small_model):
+    robot = small_model.robot
+    q = robot.home()
+    assert exact_pose_ok(robot, q, small_model)
+    q_out = q.copy()
+    q_out[4] = robot.joint_limits[4, 1] + 0.001
+    assert not exact_pose_ok(robot, q_out)
+
+
+def test_a_robot_with_fewer_than_five_joints_is_told_why_no_scene():
+    robot = ctrkit.load_robot("twotube")
+    with pytest.raises(ctrkit.errors.SceneError, match="twotube has 4 joints.*5 degrees of freedom.*--scene"):
+        make_scene(robot, None, np.random.default_rng(0))
+
+
+def test_the_shipped_scene_for_builtins_and_a_cached_one_for_other_robots(small_model, tmp_path, monkeypatch):
+    monkeypatch.setenv("CTRKIT_CACHE", str(tmp_path))
+    dupont = ctrkit.load_robot("dupont2010")
+    scene, path = default_scene(dupont, None)
+    assert path.name == "beads_dupont2010.yaml" and len(scene.beads) == 9
+    made = []
+    scene, path = default_scene(small_model.robot, small_model, on_make=made.append)
+    assert made == [path] and path == scene_cache_path(small_model.robot) and path.is_file()
+    assert oct(path.stat().st_mode & 0o777) in ("0o644", "0o664", "0o666")
+    assert len(scene.dice) == 3 and load_scene(path).dice[0].faces == scene.dice[0].faces
+    again, _ = default_scene(small_model.robot, small_model, on_make=made.append)
+    assert len(made) == 1 and np.array_equal(again.dice[0].center, scene.dice[0].center)

@@ -112,13 +112,17 @@ def _options_from_args(args, robot):
 
 
 def _stable_box(robot):
-    """The stable sub-box of the free translations, from the stability map (None: no
-    such map in this ctrkit)."""
-    try:
-        from ..stability import stable_translation_box
-    except ImportError:
-        return None
-    return stable_translation_box(robot)
+    """The stable sub-box of the translations (name -> [lo, hi] m), from the stability
+    map (ctrkit stability: every rotation snap-free at the grid's nodes), or None."""
+    import sys
+
+    import numpy as np
+
+    from ..stability import stability_map
+
+    print(f"ctrkit: mapping where {robot.name} can snap (ctrkit stability) ...", file=sys.stderr)
+    smap = stability_map(robot, rng=np.random.default_rng(2010))
+    return smap.stable_translation_box if smap.stable_translation_box is not None else []
 
 
 def translation_box_from_args(text: str, robot):
@@ -131,10 +135,11 @@ def translation_box_from_args(text: str, robot):
         return None
     if text == "stable":
         box = _stable_box(robot)
-        if box is None:
-            raise UsageError("--translations stable needs the stability map (ctrkit stability), which this ctrkit "
-                             "does not have: give the box in mm instead, e.g. --translations "
-                             + ",".join(f"{nm}={lo * 1e3:g}:{hi * 1e3:g}" for nm, (lo, hi) in zip(names, limits)))
+        if not box:
+            raise UsageError(f"{robot.name} has no stable translation box (at every translation some rotation "
+                             "snaps, see ctrkit stability): give a box in mm (--translations "
+                             + ",".join(f"{nm}={lo * 1e3:g}:{hi * 1e3:g}" for nm, (lo, hi) in zip(names, limits))
+                             + ", narrowed) or control it with the exact IK (--ik exact)")
         if isinstance(box, dict):
             missing = [nm for nm in names if nm not in box]
             if missing:

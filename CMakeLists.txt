@@ -90,6 +90,7 @@ add_library(ctrkit
   src/control/telemetry.cpp
   src/control/trajectory.cpp
   src/control/safety.cpp
+  src/control/tip_load.cpp
   src/control/cycle_ik.cpp
   src/control/simulated_plant.cpp
   src/control/external_plant.cpp

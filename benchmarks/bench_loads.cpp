@@ -1,11 +1,12 @@
 // Speed of the exact model under a tip wrench (docs/loads.md), one core:
-//   taskset -c 0 ./build/bench/benchmarks/bench_loads
+//   taskset -c 1 ./build/bench/benchmarks/bench_loads
 // niti4 (absolute stiffness) with random joints and random tip wrenches (force
 // components in [-0.2, 0.2] N, moment components in [-2, 2] mN m). Prints
 // per-call medians: the unloaded FK for comparison, the loaded FK cold (from the
 // unloaded solution, then the load) and warm (previous solution of a nearby
 // configuration and load: a 1 kHz step), and the derivatives after a solve
-// (compliance; compliance + joint Jacobian + stability).
+// (compliance; compliance + joint Jacobian + stability), and the simulated
+// plant's contact plane solved per loop cycle (control/tip_load.hpp).
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -13,6 +14,7 @@
 
 #include "bench_common.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 #include "test_robots.hpp"
 
@@ -91,6 +93,41 @@ int main() {
     bench::print(what == kCompliance ? "compliance (after a solve)"
                                      : "compliance + joint Jacobian + stability",
                  bench::summarize(samples));
+  }
+  // The simulated plant's contact plane in the loop (control/tip_load.hpp): a
+  // 1 kHz step of a brisk motion, warm from the previous step, for a plane across
+  // the tangent with the unloaded tip 2 mm inside, 1000 N/m (in contact every call).
+  {
+    ForwardKinematics free(robot);
+    samples.clear();
+    double solves = 0, contact = 0;
+    int not_converged = 0;
+    const int M = N / 5;
+    for (int k = 0; k < M; ++k) {
+      const FKResult& f0 = free.solve(q[k].data());
+      TipLoadSettings s;
+      s.contact = true;
+      s.plane_normal = (-f0.tangent() + Vec3(0.3, 0.2, 0.0)).normalized();
+      s.plane_point = f0.position() + 2e-3 * s.plane_normal;
+      s.stiffness = 1000.0;
+      TipLoadModel model(robot, s);
+      if (!model.solve(q[k].data(), false).converged) {
+        ++not_converged;
+        continue;
+      }
+      std::vector<double> p = q[k];
+      for (int j = 0; j < nj; ++j) p[static_cast<size_t>(j)] += j < robot.num_tubes() ? 1e-3 : 1e-5;
+      const auto t0 = std::chrono::steady_clock::now();
+      const TipLoadModel::Result& r = model.solve(p.data(), true);
+      const auto t1 = std::chrono::steady_clock::now();
+      not_converged += r.converged ? 0 : 1;
+      solves += r.solves;
+      contact += r.contact_force;
+      samples.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    }
+    bench::print("contact plane, warm (1 kHz step)", bench::summarize(samples));
+    std::printf("    %d configurations: mean loaded solves per call %.2f, mean contact force %.3f N, "
+                "not converged %d\n", M, solves / M, contact / M, not_converged);
   }
   std::printf("(checksum %.3g)\n", sink);
 }

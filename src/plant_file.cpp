@@ -1,5 +1,7 @@
 #include "ctrkit/plant_file.hpp"
 
+#include <cmath>
+
 #include "file_input.hpp"
 #include "yaml_input.hpp"
 
@@ -40,6 +42,47 @@ void read_group(YamlReader& y, const YAML::Node& node, const std::string& group,
   }
 }
 
+Vec3 vector3(YamlReader& y, const YAML::Node& v, const std::string& where) {
+  y.visit();
+  if (!v.IsSequence() || v.size() != 3)
+    YamlReader::fail(where, "must be a list of three numbers [x, y, z], got " + YamlReader::show(v));
+  return Vec3(y.number(v[0], where + " x"), y.number(v[1], where + " y"), y.number(v[2], where + " z"));
+}
+
+// The `load:` section (docs/plant-format.md, "Tip load").
+void read_load(YamlReader& y, const YAML::Node& node, TipLoadSettings& out) {
+  if (YamlReader::missing(node)) return;
+  y.require_keys(node, {"force", "contact", "stiffness_unit", "feedback", "feedback_scale"}, "load");
+  if (const YAML::Node v = y.member(node, "force"); v.IsDefined()) out.force = vector3(y, v, "load.force");
+  if (const YAML::Node c = y.member(node, "contact"); !YamlReader::missing(c)) {
+    y.require_keys(c, {"point", "normal", "stiffness"}, "load.contact");
+    const YAML::Node point = y.member(c, "point"), normal = y.member(c, "normal"), k = y.member(c, "stiffness");
+    if (!point.IsDefined() || !normal.IsDefined() || !k.IsDefined())
+      YamlReader::fail("load.contact", "needs point, normal and stiffness");
+    out.contact = true;
+    out.plane_point = vector3(y, point, "load.contact.point");
+    const Vec3 n = vector3(y, normal, "load.contact.normal");
+    const double len = n.norm();
+    if (!(len > 1e-12) || !std::isfinite(len))
+      YamlReader::fail("load.contact.normal", "must be a non-zero vector, got " + YamlReader::show(normal));
+    out.plane_normal = n / len;
+    out.stiffness = y.positive(k, "load.contact.stiffness");
+  }
+  if (const YAML::Node v = y.member(node, "stiffness_unit"); v.IsDefined())
+    out.stiffness_unit = y.positive(v, "load.stiffness_unit");
+  if (const YAML::Node v = y.member(node, "feedback"); v.IsDefined()) {
+    const std::string mode = y.string(v, "load.feedback");
+    if (mode == "position_error") out.feedback = ForceFeedback::kPositionError;
+    else if (mode == "tip_load") out.feedback = ForceFeedback::kTipLoad;
+    else if (mode == "both") out.feedback = ForceFeedback::kBoth;
+    else YamlReader::fail("load.feedback", "must be position_error, tip_load or both, got " + YamlReader::show(v));
+  }
+  if (const YAML::Node v = y.member(node, "feedback_scale"); v.IsDefined()) {
+    out.feedback_scale = y.number(v, "load.feedback_scale");
+    if (out.feedback_scale < 0) YamlReader::fail("load.feedback_scale", "must be >= 0, got " + YamlReader::show(v));
+  }
+}
+
 }  // namespace
 
 PlantSettings parse_plant_yaml(const std::string& text, const std::string& source_name) {
@@ -53,12 +96,15 @@ PlantSettings parse_plant_yaml(const std::string& text, const std::string& sourc
     if (only_groups)
       for (const auto& kv : top)
         only_groups = only_groups && kv.first.IsScalar() &&
-                      (kv.first.Scalar() == "rotation" || kv.first.Scalar() == "translation");
+                      (kv.first.Scalar() == "rotation" || kv.first.Scalar() == "translation" ||
+                       kv.first.Scalar() == "load");
     if (!only_groups)
-      YamlReader::fail("", "needs the mappings 'rotation' and 'translation' only, got " + YamlReader::show(top));
-    y.require_keys(top, {"rotation", "translation"}, "");  // each at most once
+      YamlReader::fail("", "needs the mappings 'rotation' and 'translation' only (and an optional 'load'), got " +
+                               YamlReader::show(top));
+    y.require_keys(top, {"rotation", "translation", "load"}, "");  // each at most once
     read_group(y, y.member(top, "rotation"), "rotation", plant.rotation);
     read_group(y, y.member(top, "translation"), "translation", plant.translation);
+    read_load(y, y.member(top, "load"), plant.load);
   } catch (const detail::InputError& e) {
     throw PlantFileError(prefix + e.what());
   }

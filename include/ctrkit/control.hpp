@@ -13,5 +13,6 @@
 #include "ctrkit/control/safety.hpp"
 #include "ctrkit/control/safety_flags.hpp"
 #include "ctrkit/control/simulated_plant.hpp"
+#include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/control/telemetry.hpp"
 #include "ctrkit/control/trajectory.hpp"

@@ -1,4 +1,5 @@
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
 
 #include <vector>
 
@@ -35,7 +36,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
   OutArray time = new_array({m}), late = new_array({m}), ik_us = new_array({m}), cyc_us = new_array({m}),
            plant_age = new_array({m});
   OutArray mp = new_array({m, 3}), mt = new_array({m, 3}), tp = new_array({m, 3}), tt = new_array({m, 3});
-  OutArray sp = new_array({m, 3}), st = new_array({m, 3}), force = new_array({m, 3});
+  OutArray sp = new_array({m, 3}), st = new_array({m, 3}), force = new_array({m, 3}), tip_force = new_array({m, 3});
   OutArray qd = new_array({m, nj}), qm = new_array({m, nj});
   for (size_t r = 0; r < m; ++r) {
     const Telemetry& t = recs[r];
@@ -56,6 +57,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
       sp.data()[3 * r + k] = t.slave_p[k];
       st.data()[3 * r + k] = t.slave_t[k];
       force.data()[3 * r + k] = t.force[k];
+      tip_force.data()[3 * r + k] = t.tip_force[k];
     }
     for (size_t j = 0; j < nj; ++j) {
       qd.data()[r * nj + j] = t.q_desired[j];
@@ -81,6 +83,7 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
   d["slave_position"] = sp;
   d["slave_tangent"] = st;
   d["force"] = force;
+  d["tip_force"] = tip_force;
   return d;
 }
 
@@ -97,10 +100,72 @@ void bind_control(nb::module_& m) {
       .def_rw("kp", &ActuatorSettings::kp)
       .def_rw("ki", &ActuatorSettings::ki)
       .def_rw("kd", &ActuatorSettings::kd);
+  auto vec3_get = [](const Vec3& v) { return nb::make_tuple(v[0], v[1], v[2]); };
+  auto vec3_set = [](Vec3& v, const std::vector<double>& x, const char* what) {
+    if (x.size() != 3) throw std::invalid_argument(std::string(what) + " takes 3 values (x, y, z)");
+    v = Vec3(x[0], x[1], x[2]);
+  };
+  nb::class_<TipLoadSettings>(m, "TipLoadSettings")
+      .def(nb::init<>())
+      .def_prop_rw("force", [=](const TipLoadSettings& s) { return vec3_get(s.force); },
+                   [=](TipLoadSettings& s, const std::vector<double>& x) { vec3_set(s.force, x, "force"); })
+      .def_rw("contact", &TipLoadSettings::contact)
+      .def_prop_rw("plane_point", [=](const TipLoadSettings& s) { return vec3_get(s.plane_point); },
+                   [=](TipLoadSettings& s, const std::vector<double>& x) { vec3_set(s.plane_point, x, "plane_point"); })
+      .def_prop_rw("plane_normal", [=](const TipLoadSettings& s) { return vec3_get(s.plane_normal); },
+                   [=](TipLoadSettings& s, const std::vector<double>& x) { vec3_set(s.plane_normal, x, "plane_normal"); })
+      .def_rw("stiffness", &TipLoadSettings::stiffness)
+      .def_rw("stiffness_unit", &TipLoadSettings::stiffness_unit)
+      .def_prop_rw("feedback", [](const TipLoadSettings& s) { return std::string(force_feedback_name(s.feedback)); },
+                   [](TipLoadSettings& s, const std::string& mode) {
+                     for (ForceFeedback f : {ForceFeedback::kPositionError, ForceFeedback::kTipLoad, ForceFeedback::kBoth})
+                       if (mode == force_feedback_name(f)) {
+                         s.feedback = f;
+                         return;
+                       }
+                     throw std::invalid_argument("feedback must be position_error, tip_load or both, got '" + mode + "'");
+                   })
+      .def_rw("feedback_scale", &TipLoadSettings::feedback_scale)
+      .def_prop_ro("active", &TipLoadSettings::active);
   nb::class_<PlantSettings>(m, "PlantSettings")
       .def(nb::init<>())
       .def_rw("rotation", &PlantSettings::rotation)
-      .def_rw("translation", &PlantSettings::translation);
+      .def_rw("translation", &PlantSettings::translation)
+      .def_rw("load", &PlantSettings::load);
+  nb::class_<TipLoadModel>(m, "TipLoadModel")
+      .def("__init__",
+           [](TipLoadModel* self, const Robot& robot, const TipLoadSettings& load, int max_iterations) {
+             LoadedFKSettings f;
+             f.max_iterations = max_iterations;
+             new (self) TipLoadModel(robot, load, f);
+           },
+           nb::arg("robot"), nb::arg("load"), nb::arg("max_iterations") = 30,
+           "The tip under a plant's load (constant force, contact plane): control/tip_load.hpp.")
+      .def("solve",
+           [](TipLoadModel& t, InVector q, bool warm) {
+             if (static_cast<int>(q.shape(0)) != t.robot().num_joints())
+               throw std::invalid_argument("expected " + std::to_string(t.robot().num_joints()) + " joint values");
+             const std::string err = t.robot().check_joints(q.data(), t.robot().num_joints(), false);
+             if (!err.empty()) throw std::invalid_argument(err);
+             const TipLoadModel::Result& r = t.solve(q.data(), warm);
+             nb::dict d;
+             OutArray p = new_array({3}), tan = new_array({3}), f = new_array({3});
+             for (int k = 0; k < 3; ++k) {
+               p.data()[k] = r.tip ? r.tip->tip.p[k] : 0.0;
+               tan.data()[k] = r.tip ? r.tip->tip.R(k, 2) : 0.0;
+               f.data()[k] = r.force[k];
+             }
+             d["position"] = p;
+             d["tangent"] = tan;
+             d["force"] = f;
+             d["contact_force"] = r.contact_force;
+             d["penetration"] = r.penetration;
+             d["converged"] = r.converged;
+             d["loaded_converged"] = r.loaded_converged;
+             d["solves"] = r.solves;
+             return d;
+           },
+           nb::arg("q"), nb::arg("warm") = false);
   nb::class_<LoopSettings>(m, "LoopSettings")
       .def(nb::init<>())
       .def_rw("rate_hz", &LoopSettings::rate_hz)

@@ -28,7 +28,13 @@ void copy3(const double* from, double* to) {
 
 // Flags that stop the desired joints from following the master.
 constexpr std::uint32_t kHoldsBeforeIk = kSafetyNoCommand | kSafetyPlantLost | kSafetyNotFinite |
-                                         kSafetyFkNotConverged | kSafetyException;
+                                         kSafetyFkNotConverged | kSafetyException | kSafetyLoadNotConverged;
+
+LoadedFKSettings loaded_settings(const LoopSettings& s) {
+  LoadedFKSettings f;
+  f.max_iterations = s.fk_max_iterations;
+  return f;
+}
 
 }  // namespace
 
@@ -68,7 +74,10 @@ ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings setting
     const ActuatorSettings& a = gains_.joint(robot, j);
     pid_[j].configure(a.kp, a.ki, a.kd, a.max_acceleration);
   }
+  if (gains_.load.active()) load_ = std::make_unique<TipLoadModel>(robot, gains_.load, loaded_settings(settings_));
 }
+
+ControlCycle::~ControlCycle() = default;
 
 void ControlCycle::set_trajectory(MasterTrajectory trajectory) {
   trajectory_ = std::move(trajectory);
@@ -166,6 +175,7 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   // Without a valid measurement (or its tip) the slave tip reported is the
   // last one known, flagged by the cause (plant_lost, not_finite, fk_not_converged).
   Vec3 sp(last_p_[0], last_p_[1], last_p_[2]), st(last_t_[0], last_t_[1], last_t_[2]);
+  Vec3 tip_force = Vec3::Zero();
   for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j];
   bool tip_ok = false;
   if (!ps.valid) {
@@ -174,8 +184,26 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     safety |= kSafetyNotFinite;
   } else {
     for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j] = ps.q[j];
-    const FKResult& tip = fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q);
-    if (!tip.converged) {
+    if (load_) {
+      const TipLoadModel::Result& r = load_->solve(ps.q, fk_warm_);
+      if (!r.converged) {
+        safety |= kSafetyLoadNotConverged;
+        fk_warm_ = false;
+      } else if (!r.tip->tip.p.allFinite() || !r.tip->tip.R.allFinite() || !r.force.allFinite()) {
+        safety |= kSafetyNotFinite;
+        fk_warm_ = false;
+      } else {
+        sp = r.tip->position();
+        st = r.tip->tangent();
+        for (int k = 0; k < 3; ++k) {
+          last_p_[k] = sp[k];
+          last_t_[k] = st[k];
+        }
+        tip_force = r.force;
+        tip_ok = true;
+        fk_warm_ = true;
+      }
+    } else if (const FKResult& tip = fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q); !tip.converged) {
       safety |= kSafetyFkNotConverged;
       fk_warm_ = false;  // the next solve starts cold, not from a failed iterate
     } else if (!tip.tip.p.allFinite() || !tip.tip.R.allFinite()) {
@@ -233,7 +261,8 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   // 6. Force feedback, only while following (any hold: zero).
   Vec3 force = Vec3::Zero();
   if (tip_ok && (safety & ~kSafetyRateLimited) == 0) {
-    if (!feedback_force(sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, settings_.force_limit, force))
+    if (!loop_feedback_force(gains_.load.feedback, sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, tip_force,
+                             gains_.load.feedback_scale, settings_.force_limit, force))
       safety |= kSafetyNotFinite;
   }
   if (!all_finite(act.acceleration, nj)) {  // belt and braces: nothing non-finite leaves the loop
@@ -244,6 +273,7 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     out_.force[k] = rec.force[k] = force[k];
     out_.slave_p[k] = rec.slave_p[k] = sp[k];
     out_.slave_t[k] = rec.slave_t[k] = st[k];
+    rec.tip_force[k] = tip_force[k];
   }
   act.hold = (safety & ~kSafetyRateLimited) != 0;
   act.safety = safety;

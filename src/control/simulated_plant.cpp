@@ -27,6 +27,7 @@ void validate(const PlantSettings& s) {
       throw std::invalid_argument(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +
                                   detail::format_g(a.encoder_resolution, 10));
   }
+  validate(s.load);
 }
 
 SimulatedJoints::SimulatedJoints(const Robot& robot, PlantSettings settings)

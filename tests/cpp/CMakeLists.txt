@@ -26,3 +26,11 @@ foreach(name mailbox telemetry trajectory safety cycle control_loop external_pla
   target_compile_definitions(control_${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")
   gtest_discover_tests(control_${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# The plant's tip load (src/control/tip_load.cpp) and the cycle under it.
+foreach(name tip_load contact_cycle)
+  add_executable(control_${name}_test control/${name}_test.cpp)
+  target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
+  target_compile_definitions(control_${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")
+  gtest_discover_tests(control_${name}_test DISCOVERY_TIMEOUT 60)
+endforeach()

@@ -148,3 +148,55 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   }
   EXPECT_EQ(g_allocations.load() - before_cycle, 0);
 }
+
+TEST(Allocation, CyclesUnderAContactLoadAllocateNothing) {
+  // The plant's contact plane (control/tip_load.hpp): every cycle solves the
+  // loaded tip warm and iterates the contact force with the compliance.
+  Robot r = dupont2010();
+  TranslationBasis spline;
+  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
+  std::vector<double> coef(static_cast<size_t>(10 * 25 * kModelOutputs), 0.0);
+  for (size_t b = 0; b < 10; ++b) {
+    coef[b * 25 * kModelOutputs + 2] = 0.15;  // z
+    coef[b * 25 * kModelOutputs + 5] = 1.0;   // t_z
+  }
+  TipModel model(r, TipModelSpec{{2, 2}, {spline}}, coef);
+  const double q0[5] = {0.0, 1.5, 2.5, 0.02, -0.05};
+  ForwardKinematics fk(r);
+  const Vec3 tip = fk.solve(q0).position(), tangent = fk.solve(q0).tangent();
+  PlantSettings ps;
+  ps.load.contact = true;
+  ps.load.plane_normal = (-tangent + Vec3(0.3, 0.2, 0.0)).normalized();
+  ps.load.plane_point = tip + 2e-3 * ps.load.plane_normal;  // the unloaded tip 2 mm inside
+  ps.load.stiffness = 1000.0;
+  ps.load.stiffness_unit = 0.049;
+  ps.load.feedback = ForceFeedback::kBoth;
+  LoopSettings settings;
+  settings.request_realtime = false;
+  ModelCycleIK ik(model);
+  ControlCycle cycle(r, ik, settings, ps);
+  SimulatedPlant plant(r, ps);
+  double q_now[5];
+  plant.prepare(q0, 0.0, q_now);
+  cycle.reset(q_now);
+  CycleInputs in;
+  in.command.present = true;
+  const double p[3] = {0.0, 0.0, 0.15}, t[3] = {0.0, 0.0, 1.0};
+  for (int k = 0; k < 3; ++k) {
+    in.command.p[k] = p[k];
+    in.command.t[k] = t[k];
+  }
+  double contact = 0.0;
+  const long before = g_allocations.load();
+  for (int k = 0; k < 200; ++k) {
+    in.time = in.command.time = k * 1e-3;
+    in.command.p[0] = 1e-4 * (k % 7);
+    plant.read(in.time, in.plant);
+    const CycleOutputs& out = cycle.step(in);
+    contact = std::max(contact, std::fabs(out.record.tip_force[0]) + std::fabs(out.record.tip_force[1]) +
+                                    std::fabs(out.record.tip_force[2]));
+    plant.write(in.time, 1e-3, out.actuator);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(contact, 0.1);  // N: the cycles did meet the wall
+}

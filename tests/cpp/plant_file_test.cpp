@@ -45,7 +45,8 @@ TEST(PlantFile, ErrorsNameFileKeyAndValue) {
             "plant.yaml: rotation.kp: must be a finite number, ");
   EXPECT_EQ(error_of("rotation: {gain: 1}\n").substr(0, 43), "plant.yaml: rotation: unknown key 'gain' (a");
   EXPECT_EQ(error_of("stages: {}\n"),
-            "plant.yaml: needs the mappings 'rotation' and 'translation' only, got {'stages': {}}");
+            "plant.yaml: needs the mappings 'rotation' and 'translation' only (and an optional 'load'), got "
+            "{'stages': {}}");
   EXPECT_EQ(error_of("rotation: 5\n"), "plant.yaml: rotation: must be a mapping of keys to values, got 5");
   EXPECT_EQ(error_of(""), "plant.yaml: the file is empty");
   EXPECT_EQ(error_of("rotation: &a {kp: 1}\ntranslation: *a\nrotation: {}\n"), "plant.yaml: key 'rotation' is given twice");

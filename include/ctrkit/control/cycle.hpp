@@ -11,14 +11,19 @@
 //     checked for convergence (while the plant is lost, or its tip fails, the
 //     slave tip and measured joints reported are the last known ones, those of
 //     the start joints before any measurement, and the flag says why);
+//     under the plant's tip load (PlantSettings::load:
+//     a constant force, a contact plane) the loaded model's tip, warm-started
+//     every cycle (tip_load.hpp);
 //  4. if nothing holds: rate limits, then the IK (a CycleIK strategy) from the
 //     last desired joints; a failed or out-of-workspace IK holds;
 //  5. joint PIDs on the measured joints toward the desired joints;
-//  6. the force feedback gain * (slave - master), saturated, only while
-//     following; zero in any hold.
+//  6. the force feedback gain * (slave - master) (the paper's law), or the
+//     modelled tip load, or both (PlantSettings::load.feedback), saturated, only
+//     while following; zero in any hold.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 
 #include "ctrkit/control/cycle_ik.hpp"
 #include "ctrkit/control/pid.hpp"
@@ -75,8 +80,11 @@ struct CycleOutputs {
 
 class ControlCycle {
  public:
-  /// Keeps references to `robot` and `ik`: they must outlive the cycle.
+  /// Keeps references to `robot` and `ik`: they must outlive the cycle. Throws
+  /// std::invalid_argument for bad settings, and for a tip load the robot cannot
+  /// carry (tip_load.hpp: relative stiffness without load.stiffness_unit).
   ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings settings, PlantSettings gains);
+  ~ControlCycle();
   /// Before a run (not real-time): start from joints `q` (held until a command
   /// comes), forget targets and integrals, rewind the trajectory.
   void reset(const double* q);
@@ -96,6 +104,7 @@ class ControlCycle {
   LoopSettings settings_;
   PlantSettings gains_;
   ForwardKinematics fk_;
+  std::unique_ptr<TipLoadModel> load_;  ///< the plant's tip load; null without one
   JointPid pid_[kMaxJoints];
   MasterTrajectory trajectory_;
   std::size_t cursor_ = 0;

@@ -24,6 +24,7 @@ enum SafetyFlag : std::uint32_t {
   kSafetyNotFinite = 1u << 8,        ///< a non-finite value inside the loop (measurement, tip, force)
   kSafetyException = 1u << 9,        ///< an exception in the loop thread: the loop stopped
   kSafetyMailboxBusy = 1u << 10,     ///< the command mailbox stayed busy for the bounded retries
+  kSafetyLoadNotConverged = 1u << 11,  ///< the tip under the plant's load (force, contact) did not converge
 };
 
 struct SafetyFlagInfo {
@@ -44,6 +45,7 @@ inline constexpr SafetyFlagInfo kSafetyFlags[] = {
     {kSafetyNotFinite, "not_finite", "non-finite value in the loop: holding"},
     {kSafetyException, "exception", "exception in the loop: stopped"},
     {kSafetyMailboxBusy, "mailbox_busy", "command mailbox busy: no fresh command this cycle"},
+    {kSafetyLoadNotConverged, "load_not_converged", "tip under the modelled load (contact) not converged: holding"},
 };
 inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSafetyFlags[0]);
 
@@ -53,6 +55,7 @@ inline constexpr std::uint32_t kSafetyNoCommand =
     kSafetyWatchdog | kSafetyBadCommand | kSafetyStopped | kSafetyMailboxBusy;
 /// Faults: something inside the loop or the plant failed (not the master's doing).
 inline constexpr std::uint32_t kSafetyFaults =
-    kSafetyIkFailed | kSafetyFkNotConverged | kSafetyPlantLost | kSafetyNotFinite | kSafetyException;
+    kSafetyIkFailed | kSafetyFkNotConverged | kSafetyPlantLost | kSafetyNotFinite | kSafetyException |
+    kSafetyLoadNotConverged;
 
 }  // namespace ctrkit

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "ctrkit/control/plant.hpp"
+#include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/robot.hpp"
 
 namespace ctrkit {
@@ -24,6 +25,10 @@ struct ActuatorSettings {
 struct PlantSettings {
   ActuatorSettings rotation;
   ActuatorSettings translation = {0.1, 4.0, 2.0, 0.001, 1e-6, 1421.0, 2000.0, 53.0};
+  /// A load on the tip (none by default): the loop's exact model of the
+  /// measured joints solves the robot under it (tip_load.hpp). The stages are
+  /// stiff: the load does not move the joints.
+  TipLoadSettings load;
   const ActuatorSettings& joint(const Robot& robot, int j) const {
     return j < robot.num_tubes() ? rotation : translation;
   }

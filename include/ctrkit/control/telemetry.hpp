@@ -27,6 +27,7 @@ struct Telemetry {
   double q_desired[kMaxJoints] = {}, q_measured[kMaxJoints] = {};
   double slave_p[3] = {}, slave_t[3] = {};     ///< exact tip of the measured joints
   double force[3] = {};                        ///< to the master, N
+  double tip_force[3] = {};                    ///< the plant's modelled load on the tip (constant + contact), N
 };
 
 /// Lock-free for its one producer; consumers take a mutex among themselves.

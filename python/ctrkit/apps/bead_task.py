@@ -24,6 +24,7 @@ from ..control.trajectory import MasterTrajectory
 from ..errors import SceneError
 from ..ik import IKSolver
 from ..io import json_text
+from ..io.plant_file import load_plant
 from ..io.scene_file import Scene
 from ..io.atomic import atomic_directory, atomic_savefig
 from ..io.telemetry_file import write_telemetry_csv
@@ -93,8 +94,11 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
                   on_waiting=None) -> dict:
     """Runs the bead task in real time, writes `output` (summary.json, telemetry.csv, master.csv,
     tip_path.png) and returns the summary. ``progress(t, total)`` is called at 30 Hz. With
-    `actuator_port` the loop drives an external actuator driver (see control.run_scripted)."""
+    `actuator_port` the loop drives an external actuator driver (see control.run_scripted).
+    A plant with a tip load (docs/plant-format.md) puts the modelled force on the tip in each
+    bead's ``tip_force_n`` and the summary's ``load``."""
     robot = model.robot
+    plant = plant or load_plant()
     q_start = robot.home()
     plan = plan_visits(scene, model, q_start)
     loop, tel = run_scripted(model, MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, plant,
@@ -107,9 +111,11 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
         tt = tel["slave_tangent"][sel].mean(axis=0)
         tt /= np.linalg.norm(tt)
         ang = math.degrees(math.atan2(np.linalg.norm(np.cross(tt, t_touch)), float(tt @ t_touch)))
+        tip_force = tel["tip_force"][sel].mean(axis=0) if "tip_force" in tel else np.zeros(3)
         beads.append({"bead": k + 1, "die": scene.beads[k].die + 1,
                       "position_error_mm": float(np.linalg.norm(p - p_touch) * 1e3),
-                      "angle_error_deg": ang, "time_s": float(end)})
+                      "angle_error_deg": ang, "time_s": float(end),
+                      "tip_force_n": float(np.linalg.norm(tip_force))})
     lat = tel["lateness_us"]
     live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command
     summary = {
@@ -123,6 +129,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
                  "ik_iterations_max": int(tel["ik_iterations"].max()),
                  "ik_us_median": float(np.median(tel["ik_us"])), "ik_us_p99": float(np.percentile(tel["ik_us"], 99)),
                  "telemetry_dropped": int(loop.dropped)},
+        "load": _load_summary(plant, tel),
         "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum(
             (tel["slave_position"][live] - tel["master_position"][live]) ** 2, axis=1))) * 1e3),
     }
@@ -134,6 +141,20 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
         write_master_csv(folder / "master.csv", tel)
         _plot(folder / "tip_path.png", scene, tel, plan)
     return summary
+
+
+def _load_summary(plant, tel: dict) -> Optional[dict]:
+    """The plant's tip load (docs/plant-format.md) and the largest modelled tip force; None without a load."""
+    load = getattr(plant, "load", None)
+    if load is None or not load.active:
+        return None
+    out = {"force_n": list(load.force), "feedback": load.feedback, "feedback_scale": load.feedback_scale,
+           "contact": None,
+           "max_tip_force_n": float(np.linalg.norm(tel["tip_force"], axis=1).max()) if len(tel["time"]) else 0.0}
+    if load.contact:
+        out["contact"] = {"point_m": list(load.plane_point), "normal": list(load.plane_normal),
+                          "stiffness_n_per_m": load.stiffness}
+    return out
 
 
 def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:

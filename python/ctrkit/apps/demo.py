@@ -20,6 +20,8 @@ def run_demo(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
+    from .. import _core
+    from ..errors import PlantFileError
     from ..fitting import cached_model
     from ..io.plant_file import load_plant
     from ..io.scene_file import load_scene
@@ -40,6 +42,13 @@ def run_demo(args: argparse.Namespace) -> int:
     else:
         scene, _ = default_scene(robot, model, on_make=lambda p: console.print(
             f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
+    external = args.plant == "external"
+    plant = load_plant(None if external else args.plant)
+    if plant.load.active:  # a tip load the robot cannot carry is bad input, named before the run
+        try:
+            _core.TipLoadModel(robot.core, plant.load)
+        except ValueError as exc:
+            raise PlantFileError(f"{args.plant}: {exc}") from None
     out = Path(args.output)
     with Progress(TextColumn("bead task, 1 kHz loop"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f} s"),
                   TimeRemainingColumn(), console=console, transient=True) as progress:
@@ -48,22 +57,26 @@ def run_demo(args: argparse.Namespace) -> int:
         def report(t, total):
             progress.update(task, completed=t, total=total)
 
-        external = args.plant == "external"
-
         def waiting(port):
             console.print(f"waiting for the actuator driver on 127.0.0.1:{port} (docs/actuator-protocol.md; e.g. "
                           f"python examples/actuator_driver/emulate_motors.py --port {port})")
 
-        summary = run_bead_task(model, scene, out, report, load_plant(None if external else args.plant),
+        summary = run_bead_task(model, scene, out, report, plant,
                                 actuator_port=args.actuator_port if external else None, on_waiting=waiting)
 
     table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, errors on the exact model)")
-    for col in ("bead", "die", "position error mm", "tangent error deg", "time s"):
+    loaded = summary["load"] is not None
+    for col in ("bead", "die", "position error mm", "tangent error deg", "time s") + (("tip force N",) if loaded else ()):
         table.add_column(col, justify="right")
     for b in summary["beads"]:
         table.add_row(str(b["bead"]), str(b["die"]), f"{b['position_error_mm']:.3f}",
-                      f"{b['angle_error_deg']:.3f}", f"{b['time_s']:.2f}")
+                      f"{b['angle_error_deg']:.3f}", f"{b['time_s']:.2f}",
+                      *((f"{b['tip_force_n']:.3f}",) if loaded else ()))
     console.print(table)
+    if loaded:
+        ld = summary["load"]
+        console.print(f"tip load (plant file): the slave tip is the exact model under it; largest modelled force "
+                      f"on the tip {ld['max_tip_force_n']:.3f} N; force feedback: {ld['feedback']}")
     lp = summary["loop"]
     console.print(f"loop: {lp['cycles']} cycles at 1 kHz; lateness median {lp['lateness_median_us']:.1f} us, "
                   f"p99 {lp['lateness_p99_us']:.1f} us, max {lp['lateness_max_us']:.1f} us; "

@@ -12,17 +12,21 @@ __all__ = ["write_telemetry_csv"]
 
 
 def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
-    """Writes drained telemetry (dict of arrays) with the robot's joint names as column names."""
+    """Writes drained telemetry (dict of arrays) with the robot's joint names as column names; the last
+    three columns are the plant's modelled force on the tip (N, zero without a load)."""
     names = robot.joint_names
     with atomic_write(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
                     "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
-                    "force_x", "force_y", "force_z", *[f"q_{n}" for n in names]])
+                    "force_x", "force_y", "force_z", *[f"q_{n}" for n in names],
+                    "tip_force_x", "tip_force_y", "tip_force_z"])
+        tip_force = tel.get("tip_force")
         for i in range(len(tel["time"])):
             w.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
                         int(tel["ik_iterations"][i]), int(tel["safety"][i]),
                         *[f"{v:.7f}" for v in tel["master_position"][i]],
                         *[f"{v:.7f}" for v in tel["slave_position"][i]],
                         *[f"{v:.4f}" for v in tel["force"][i]],
-                        *[f"{v:.7f}" for v in tel["q_measured"][i]]])
+                        *[f"{v:.7f}" for v in tel["q_measured"][i]],
+                        *[f"{v:.5f}" for v in (tip_force[i] if tip_force is not None else (0.0, 0.0, 0.0))]])

@@ -76,11 +76,13 @@ def test_recovers_the_truth_and_predicts_held_out_tips(dupont, tmp_path):
 
 
 def test_standard_errors_cover_the_truth():
-    """Over many noisy draws, |estimate - truth| < 2 std in about 95 % of the cases."""
+    """Over many noisy draws, |estimate - truth| < 1 std in about 68 % and < 2 std in about 95 %
+    of the cases (benchmarks/bench_calibration.py runs more draws). Standard errors off by a
+    factor of 1.5 either way would put the 1-std coverage near 49 % or 83 %: outside the bounds."""
     robot = ctrkit.load_robot("dupont2010")
     rng = np.random.default_rng(7)
     truth = perturbed_truth(robot, None, rng)
-    inside, total = 0, 0
+    inside, inside1, total = 0, 0, 0
     worst = 0.0
     for draw in range(20):
         data = synthetic_measurements(robot, robot.random_joints(60, rng), truth=truth,
@@ -89,11 +91,15 @@ def test_standard_errors_cover_the_truth():
         assert res.converged
         z = np.array([(res.value(n) - v) / s for (n, v), s in zip(truth.items(), res.std)])
         inside += int(np.sum(np.abs(z) < 2.0))
+        inside1 += int(np.sum(np.abs(z) < 1.0))
         total += z.size
         worst = max(worst, float(np.max(np.abs(z))))
-    coverage = inside / total
-    print(f"coverage of +-2 std: {coverage:.3f} over {total} estimates (worst |z| {worst:.2f})")
-    assert 0.88 <= coverage <= 1.0
+    coverage, coverage1 = inside / total, inside1 / total
+    print(f"coverage of +-1 std: {coverage1:.3f}, of +-2 std: {coverage:.3f} over {total} estimates "
+          f"(worst |z| {worst:.2f})")
+    # 140 estimates: binomial scatter 3.9 % (1 std) and 1.8 % (2 std); bounds at about 3 of it.
+    assert 0.56 <= coverage1 <= 0.80
+    assert 0.89 <= coverage <= 1.0
 
 
 def test_absolute_robot_with_torsion_and_base(niti4):

@@ -69,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     read_robot_file(out)  # it must load, through the same loader as every robot file
 
     if args.plot:
-        plot_residuals(result, args.plot, f"{robot.name}: {len(data)} measurements")
+        plot_residuals(result, args.plot, f"{robot.name}: {len(data)} measurements from {Path(args.data).name}; "
+                       f"before = the robot file, after = calibrated", position_sigma_mm=args.position_sigma)
     if args.json:
         report = result.to_json()
         report["robot"] = robot.name
@@ -82,12 +83,13 @@ def run(args: argparse.Namespace) -> int:
 
     con = Console()
     table = Table(title=f"{robot.name}: calibration from {len(data)} measurements")
-    for col in ("parameter", "file", "calibrated", "std", "change %"):
-        table.add_column(col, justify="right" if col != "parameter" else "left")
+    for col in ("parameter", "unit", "file", "calibrated", "std error", "change %"):
+        table.add_column(col, justify="right" if col not in ("parameter", "unit") else "left")
     for p, b, a, s, ok in zip(result.parameters, result.before, result.after, result.std,
                               result.identifiable):
         change = "" if b == 0 else f"{100 * (a - b) / abs(b):+.2f}"
-        table.add_row(p.name, f"{b:.6g}", f"{a:.6g}" if ok else "held", f"{s:.2g}" if ok else "-", change)
+        unit = p.unit or ("ratio to tube 1" if p.kind == "EI_ratio" else "factor" if p.kind == "torsion_scale" else "")
+        table.add_row(p.name, unit, f"{b:.6g}", f"{a:.6g}" if ok else "held", f"{s:.2g}" if ok else "-", change)
     con.print(table)
     for group in result.unidentifiable_groups:
         con.print(f"[yellow]the data cannot separate[/yellow] {', '.join(group)}: held at the file's values")
@@ -102,8 +104,9 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.converged else 1
 
 
-def plot_residuals(result, path, title: str) -> None:
-    """Per-measurement residuals before and after, and their distribution."""
+def plot_residuals(result, path, title: str, position_sigma_mm: float = 0.05) -> None:
+    """Per-measurement residuals before and after (against the data row), and the distribution of the
+    position residual components after, with the assumed noise (``position_sigma_mm``) marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,19 +116,24 @@ def plot_residuals(result, path, title: str) -> None:
     after = 1e3 * np.linalg.norm(result.residual_after[:, :3], axis=1)
     panels = 3 if result.has_tangents else 2
     fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 4.2))
-    k = np.arange(len(before))
+    k = np.arange(1, len(before) + 1)  # the data row (1 = the first row after the header)
     ax = axes[0]
     ax.semilogy(k, before, ".", color="tab:red", label=f"before (rms {np.sqrt(np.mean(before**2)):.3g} mm)")
     ax.semilogy(k, after, ".", color="tab:blue", label=f"after (rms {np.sqrt(np.mean(after**2)):.3g} mm)")
-    ax.set_xlabel("measurement")
-    ax.set_ylabel("tip position residual, mm")
+    ax.set_xlabel("measurement (data row)")
+    ax.set_ylabel("|model tip - measured tip|, mm")
     ax.set_title("position residual per measurement")
     ax.legend(fontsize=8)
     ax = axes[1]
     comps = 1e3 * result.residual_after[:, :3]
+    lim = max(float(np.abs(comps).max()), 3 * position_sigma_mm)
+    bins = np.linspace(-lim, lim, max(10, min(30, len(comps) // 4)) + 1)
     for c, name in enumerate("xyz"):
-        ax.hist(comps[:, c], bins=30, histtype="step", linewidth=1.5, label=name)
-    ax.set_xlabel("residual after calibration, mm")
+        ax.hist(comps[:, c], bins=bins, histtype="step", linewidth=1.5, label=name)
+    for sgn in (-1, 1):
+        ax.axvline(sgn * position_sigma_mm, color="k", ls="--", lw=0.8,
+                   label=f"+-{position_sigma_mm:g} mm: the assumed noise (--position-sigma)" if sgn > 0 else None)
+    ax.set_xlabel("model - measured, after calibration, mm")
     ax.set_ylabel("measurements")
     ax.set_title("position residual components after")
     ax.legend(fontsize=8)
@@ -135,8 +143,8 @@ def plot_residuals(result, path, title: str) -> None:
         ta = np.degrees(np.linalg.norm(result.residual_after[:, 3:], axis=1))
         ax.semilogy(k, tb, ".", color="tab:red", label=f"before (rms {np.sqrt(np.mean(tb**2)):.3g} deg)")
         ax.semilogy(k, ta, ".", color="tab:blue", label=f"after (rms {np.sqrt(np.mean(ta**2)):.3g} deg)")
-        ax.set_xlabel("measurement")
-        ax.set_ylabel("tangent residual, deg")
+        ax.set_xlabel("measurement (data row)")
+        ax.set_ylabel("angle between model and measured tangent, deg")
         ax.set_title("tangent residual per measurement")
         ax.legend(fontsize=8)
     fig.suptitle(title)

@@ -219,12 +219,18 @@ void bind_control(nb::module_& m) {
   nb::class_<ControlLoop>(m, "ControlLoop")
       .def(
           "__init__",
-          [](ControlLoop* self, const TipModel& model, LoopSettings s, PlantSettings p) {
-            new (self) ControlLoop(model, model.robot(), s, p);
+          [](ControlLoop* self, const TipModel& model, LoopSettings s, PlantSettings p, const Robot* robot) {
+            // `robot`: the robot as its file gives it, for the loop's exact model (a
+            // model file's embedded robot may not say that its stiffness is relative).
+            if (robot != nullptr && (robot->num_joints() != model.robot().num_joints() ||
+                                     robot->num_tubes() != model.robot().num_tubes()))
+              throw std::invalid_argument("the robot's joints differ from the model's");
+            new (self) ControlLoop(model, robot != nullptr ? *robot : model.robot(), s, p);
           },
           nb::arg("model"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
-          nb::keep_alive<1, 2>(),
-          "The real-time model's IK driving the simulated robot.")
+          nb::arg("robot").none() = nb::none(), nb::keep_alive<1, 2>(), nb::keep_alive<1, 5>(),
+          "The real-time model's IK driving the simulated robot; the exact model of the measured "
+          "joints is `robot`'s (default: the model's).")
       .def_static(
           "with_external_plant",
           [](const TipModel& model, LoopSettings s, PlantSettings p, const std::string& address, int port,

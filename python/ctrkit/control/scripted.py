@@ -37,7 +37,8 @@ def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=N
     once it announces itself (within `driver_timeout_s`)."""
     gains = plant or load_plant()
     if actuator_port is None:
-        loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains)
+        # The robot as its file says (with relative stiffness flagged) for the exact model.
+        loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains, model.robot.core)
     else:
         settings = _core.LoopSettings()
         settings.plant_timeout_s = EXTERNAL_PLANT_TIMEOUT_S

@@ -71,6 +71,7 @@ def test_a_relative_stiffness_robot_needs_the_stiffness_unit(dupont):
 
 def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(default_fit):
     """The master pushes the tip 3 mm into a wall the load-free IK knows nothing of."""
+    dupont = default_fit.model.robot
     model = default_fit.model
     out = model.evaluate(Q0)
     p0, t0 = out.position[0], out.tangent[0]
@@ -81,7 +82,7 @@ def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(defaul
     plant.load.stiffness = 500.0
     plant.load.stiffness_unit = 0.049
     plant.load.feedback = "tip_load"
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant)
+    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant, dupont.core)
     try:
         loop.start(model.core, Q0)
         target = p0 + 4e-3 * t0  # 3 mm behind the wall
@@ -105,3 +106,15 @@ def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(defaul
     # tip_load feedback: the modelled contact force itself, pointing out of the wall.
     assert np.allclose(d["force"][last], d["tip_force"][last], atol=1e-12)
     assert d["force"][last] @ -t0 > 0
+
+
+def test_the_loop_takes_the_file_robots_stiffness_kind(default_fit, dupont):
+    """The loop's exact model is the robot as its file gives it (run_scripted passes it): a model's
+    embedded robot need not say that dupont2010's stiffness is relative."""
+    plant = load_plant()
+    plant.load.force = [0.0, 0.01, 0.0]
+    with pytest.raises(ValueError, match="needs load.stiffness_unit"):
+        _core.ControlLoop(default_fit.model.core, _core.LoopSettings(), plant, dupont.core)
+    plant.load.stiffness_unit = 0.049
+    loop = _core.ControlLoop(default_fit.model.core, _core.LoopSettings(), plant, dupont.core)
+    loop.stop()

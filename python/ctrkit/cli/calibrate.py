@@ -83,12 +83,14 @@ def run(args: argparse.Namespace) -> int:
 
     con = Console()
     table = Table(title=f"{robot.name}: calibration from {len(data)} measurements")
-    for col in ("parameter", "unit", "file", "calibrated", "std error", "change %"):
-        table.add_column(col, justify="right" if col not in ("parameter", "unit") else "left")
+    table.caption = "EI_ratio: bending stiffness relative to tube 1's first section; std: one standard error"
+    for col in ("parameter", "unit", "file", "calibrated", "std", "change %"):
+        table.add_column(col, justify="right" if col not in ("parameter", "unit") else "left",
+                         no_wrap=col in ("parameter", "calibrated"))
     for p, b, a, s, ok in zip(result.parameters, result.before, result.after, result.std,
                               result.identifiable):
         change = "" if b == 0 else f"{100 * (a - b) / abs(b):+.2f}"
-        unit = p.unit or ("ratio to tube 1" if p.kind == "EI_ratio" else "factor" if p.kind == "torsion_scale" else "")
+        unit = p.unit or ("ratio" if p.kind == "EI_ratio" else "factor" if p.kind == "torsion_scale" else "")
         table.add_row(p.name, unit, f"{b:.6g}", f"{a:.6g}" if ok else "held", f"{s:.2g}" if ok else "-", change)
     con.print(table)
     for group in result.unidentifiable_groups:
@@ -132,11 +134,12 @@ def plot_residuals(result, path, title: str, position_sigma_mm: float = 0.05) ->
         ax.hist(comps[:, c], bins=bins, histtype="step", linewidth=1.5, label=name)
     for sgn in (-1, 1):
         ax.axvline(sgn * position_sigma_mm, color="k", ls="--", lw=0.8,
-                   label=f"+-{position_sigma_mm:g} mm: the assumed noise (--position-sigma)" if sgn > 0 else None)
+                   label=f"\u00b1{position_sigma_mm:g} mm: assumed noise" if sgn > 0 else None)
     ax.set_xlabel("model - measured, after calibration, mm")
     ax.set_ylabel("measurements")
     ax.set_title("position residual components after")
-    ax.legend(fontsize=8)
+    ax.set_ylim(0, 1.45 * ax.get_ylim()[1])  # room for the legend above the bars
+    ax.legend(fontsize=7, ncol=2, loc="upper left")
     if result.has_tangents:
         ax = axes[2]
         tb = np.degrees(np.linalg.norm(result.residual_before[:, 3:], axis=1))
@@ -144,7 +147,7 @@ def plot_residuals(result, path, title: str, position_sigma_mm: float = 0.05) ->
         ax.semilogy(k, tb, ".", color="tab:red", label=f"before (rms {np.sqrt(np.mean(tb**2)):.3g} deg)")
         ax.semilogy(k, ta, ".", color="tab:blue", label=f"after (rms {np.sqrt(np.mean(ta**2)):.3g} deg)")
         ax.set_xlabel("measurement (data row)")
-        ax.set_ylabel("angle between model and measured tangent, deg")
+        ax.set_ylabel("tangent angle error, deg")
         ax.set_title("tangent residual per measurement")
         ax.legend(fontsize=8)
     fig.suptitle(title)

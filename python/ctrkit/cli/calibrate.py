@@ -83,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
 
     con = Console()
     table = Table(title=f"{robot.name}: calibration from {len(data)} measurements")
-    table.caption = "EI_ratio: bending stiffness relative to tube 1's first section; std: one standard error"
+    table.caption = ("EI_ratio: bending stiffness relative to tube 1's first section; "
+                     if any(p.kind == "EI_ratio" for p in result.parameters) else "") + "std: one standard error"
     for col in ("parameter", "unit", "file", "calibrated", "std", "change %"):
         table.add_column(col, justify="right" if col not in ("parameter", "unit") else "left",
                          no_wrap=col in ("parameter", "calibrated"))

@@ -1,5 +1,8 @@
 #include "ctrkit/robot.hpp"
 
+#include "ctrkit/small_qp.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -140,13 +143,149 @@ Robot::Robot(RobotDescription description) : desc_(std::move(description)) {
     const bool moves_tube1 = tube_translation_[0] == static_cast<int>(j);
     if (moves_tube1 && t.relative_to_tube1)
       fail(where, "moves tube 1, so it cannot be relative to tube 1");
-    if (moves_tube1)
+    if (desc_.front_plate && t.relative_to_tube1)
+      fail(where, "with front_plate: true every translation is measured from the plate; "
+                  "relative_to_tube1 cannot be used");
+    if (desc_.front_plate && t.upper > 0.0)
+      fail(where, "with front_plate: true a translation is the position of the tubes' proximal "
+                  "end measured from the plate, which lies behind it (<= 0); upper limit " +
+                      num(t.upper) + " m is in front of the plate");
+    // With a plate no translation is a rigid motion: tube 1's is free like the others.
+    if (moves_tube1 && !desc_.front_plate)
       base_translation_ = static_cast<int>(j);
     else
       free_translations_.push_back(static_cast<int>(j));
   }
   if (!(std::isfinite(desc_.ik_gamma) && desc_.ik_gamma >= 0.0))
     fail("ik_gamma", "must be a finite number >= 0, got " + num(desc_.ik_gamma));
+  if (desc_.front_plate) {
+    // Some tube must reach out of the plate in every configuration: the tip is the
+    // furthest distal end, at least max_i (lowest l_i + L_i).
+    double reach = -INFINITY;
+    for (size_t i = 0; i < n; ++i) {
+      const int j = tube_translation_[i];
+      const double lo = j < 0 ? 0.0 : desc_.translations[static_cast<size_t>(j)].lower;
+      reach = std::max(reach, lo + desc_.tubes[i].length());
+    }
+    if (!(reach > 0.0))
+      fail("joints.translations", "with front_plate: true every tube can be retracted behind the "
+                                  "plate at the lower translation limits (the furthest distal end "
+                                  "reaches s = " + num(reach) + " m); the tip must stay in front of it");
+  }
+  build_coupled();
+}
+
+void Robot::build_coupled() {
+  coupled_.clear();
+  const int n = num_tubes(), nj = num_joints();
+  const CoupledLimits& c = desc_.coupled;
+  if (std::isnan(c.carriage_spacing) && std::isnan(c.distal_extension)) return;
+  // l_i(q) is linear in q (place() is): read its coefficients off unit vectors.
+  std::vector<std::vector<double>> coef(static_cast<size_t>(n), std::vector<double>(static_cast<size_t>(nj), 0.0));
+  std::vector<double> e(static_cast<size_t>(nj), 0.0);
+  for (int j = n; j < nj; ++j) {
+    e[static_cast<size_t>(j)] = 1.0;
+    TubePlacement p;
+    place(e.data(), p);
+    for (int i = 0; i < n; ++i) coef[static_cast<size_t>(i)][static_cast<size_t>(j)] = p.l1 + p.offset[i];
+    e[static_cast<size_t>(j)] = 0.0;
+  }
+  for (int i = 0; i + 1 < n; ++i) {
+    if (tube_translation_[static_cast<size_t>(i)] == tube_translation_[static_cast<size_t>(i) + 1]) continue;
+    const double li = desc_.tubes[static_cast<size_t>(i)].length();
+    const double lk = desc_.tubes[static_cast<size_t>(i) + 1].length();
+    for (int kind = 0; kind < 2; ++kind) {
+      const double limit = kind == 0 ? c.carriage_spacing : c.distal_extension;
+      if (std::isnan(limit)) continue;
+      // spacing: l_i - l_{i+1} >= cs; extension: l_{i+1} - l_i >= de + L_i - L_{i+1}.
+      const double sign = kind == 0 ? 1.0 : -1.0;
+      CoupledConstraint k;
+      k.outer_tube = i;
+      k.spacing = kind == 0;
+      k.bound = kind == 0 ? limit : limit + li - lk;
+      for (int j = n; j < nj; ++j) {
+        const double v = sign * (coef[static_cast<size_t>(i)][static_cast<size_t>(j)] -
+                                 coef[static_cast<size_t>(i) + 1][static_cast<size_t>(j)]);
+        if (v != 0.0 && k.count < 4) {
+          k.joint[k.count] = j;
+          k.coef[k.count] = v;
+          ++k.count;
+        }
+      }
+      if (k.count == 0) continue;  // both tubes fixed: nothing moves
+      coupled_.push_back(k);
+    }
+  }
+  if (coupled_.empty()) return;
+  // The limits must admit some joint vector: project the middle of the box.
+  std::vector<double> q(static_cast<size_t>(nj), 0.0);
+  for (int j = n; j < nj; ++j) {
+    const TranslationJoint& t = desc_.translations[static_cast<size_t>(j - n)];
+    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
+  }
+  if (!project_joints(q.data())) {
+    std::string rows;
+    for (size_t k = 0; k < coupled_.size(); ++k) rows += (k ? "; " : "") + describe_constraint(static_cast<int>(k));
+    std::string box;
+    for (int j = n; j < nj; ++j) {
+      const TranslationJoint& t = desc_.translations[static_cast<size_t>(j - n)];
+      box += (j > n ? ", " : "") + t.name + " in [" + num(t.lower) + ", " + num(t.upper) + "]";
+    }
+    fail("joints.coupled", "the coupled limits contradict the translation limits: no joint vector "
+                           "satisfies " + rows + " with " + box);
+  }
+}
+
+std::string Robot::describe_constraint(int index) const {
+  const CoupledConstraint& k = coupled_[static_cast<size_t>(index)];
+  std::string text;
+  for (int t = 0; t < k.count; ++t) {
+    const double c = k.coef[t];
+    const std::string name = joint_name(k.joint[t]);
+    if (t == 0)
+      text += (c < 0 ? "-" : "");
+    else
+      text += c < 0 ? " - " : " + ";
+    if (std::fabs(c) != 1.0) text += num(std::fabs(c)) + " ";
+    text += name;
+  }
+  text += " >= " + num(k.bound) + " m (" + (k.spacing ? "carriage_spacing" : "distal_extension") +
+          ", tubes " + std::to_string(k.outer_tube + 1) + " and " + std::to_string(k.outer_tube + 2) + ")";
+  return text;
+}
+
+bool Robot::project_joints(double* q) const {
+  const int n = num_tubes(), nj = num_joints();
+  for (int i = 0; i < n; ++i) {
+    const RotationJoint& r = desc_.rotations[static_cast<size_t>(i)];
+    q[i] = std::min(std::max(q[i], r.lower), r.upper);
+  }
+  const int nt = nj - n;
+  if (nt == 0) return true;
+  // Least squares over the translations: H = I, g = -q.
+  SmallQP qp;
+  qp.reset(nt);
+  double row[kMaxJoints];
+  for (int j = 0; j < nt; ++j) {
+    const TranslationJoint& t = desc_.translations[static_cast<size_t>(j)];
+    qp.add_bound(j, t.lower, +1);
+    qp.add_bound(j, t.upper, -1);
+  }
+  for (const CoupledConstraint& k : coupled_) {
+    for (int j = 0; j < nt; ++j) row[j] = 0.0;
+    for (int t = 0; t < k.count; ++t) row[k.joint[t] - n] += k.coef[t];
+    qp.add_row(row, k.bound);
+  }
+  JointMatrix H = JointMatrix::Identity(nt, nt);
+  double g[kMaxJoints];
+  for (int j = 0; j < nt; ++j) g[j] = -q[n + j];
+  if (qp.solve(H, g) != QPStatus::kSolved) return false;
+  for (int j = 0; j < nt; ++j) {
+    // Clamp rounding back into the box (the coupled rows hold to ~1e-15 m).
+    const TranslationJoint& t = desc_.translations[static_cast<size_t>(j)];
+    q[n + j] = std::min(std::max(qp.x[j], t.lower), t.upper);
+  }
+  return true;
 }
 
 std::string Robot::joint_name(int j) const {
@@ -157,6 +296,16 @@ std::string Robot::joint_name(int j) const {
 
 void Robot::place(const double* q, TubePlacement& out) const {
   const int n = num_tubes();
+  if (desc_.front_plate) {
+    // Positions measured from the plate (s = 0); no rigid translation.
+    out.l1 = 0.0;
+    for (int i = 0; i < n; ++i) {
+      out.theta[i] = q[i];
+      const int j = tube_translation_[static_cast<size_t>(i)];
+      out.offset[i] = j < 0 ? 0.0 : q[n + j];
+    }
+    return;
+  }
   const double l1 = base_translation_ >= 0 ? q[n + base_translation_] : 0.0;
   out.l1 = l1;
   for (int i = 0; i < n; ++i) {
@@ -209,6 +358,18 @@ std::string Robot::check_joints(const double* q, int count, bool enforce_limits)
     if (v < lo - tol || v > hi + tol)
       return "joint " + joint_name(j) + " = " + num(v) + " is outside its limits [" + num(lo) +
              ", " + num(hi) + "]";
+  }
+  if (!enforce_limits) return {};
+  for (size_t k = 0; k < coupled_.size(); ++k) {
+    const CoupledConstraint& c = coupled_[k];
+    const double v = c.value(q);
+    if (v < c.bound - 1e-12 * (1.0 + std::fabs(c.bound))) {
+      std::string joints;
+      for (int t = 0; t < c.count; ++t)
+        joints += (t ? ", " : "") + joint_name(c.joint[t]) + " = " + num(q[c.joint[t]]);
+      return "joints " + joints + " violate the coupled limit " + describe_constraint(static_cast<int>(k)) +
+             ": the left side is " + num(v) + " m";
+    }
   }
   return {};
 }

@@ -1,7 +1,8 @@
 // Robot description: tubes made of constant sections, and the joints that move them.
 //
-// Conventions (docs/design.md): SI units; tubes numbered outermost first; arc length
-// s = 0 at the proximal end of tube 1; at zero rotation every tube bends toward +x.
+// Conventions (docs/design.md, docs/robot-format.md): SI units; tubes numbered
+// outermost first; arc length s = 0 at the proximal end of tube 1, or at the front
+// plate when the robot has one; at zero rotation every tube bends toward +x.
 #pragma once
 
 #include <limits>
@@ -102,10 +103,32 @@ struct RobotDescription {
 };
 
 /// Where every tube is for one joint vector.
+///
+/// Without a front plate: offset[i] = d_i = l_i - l_1 (offset[0] = 0) and l1 is the
+/// rigid translation of the whole robot along the base z axis. With a front plate:
+/// offset[i] = l_i, each tube's proximal-end position measured from the plate
+/// (offset[0] may be nonzero, usually negative), and l1 = 0 (no rigid translation).
+/// Either way the proximal end of tube i is at l1 + offset[i] in the base frame.
 struct TubePlacement {
   double theta[kMaxTubes];  ///< rotation of each tube at its proximal end, rad
-  double offset[kMaxTubes];  ///< d_i = l_i - l_1, m (offset[0] = 0)
-  double l1 = 0.0;           ///< translation of tube 1 along the base z axis, m
+  double offset[kMaxTubes];  ///< tube i's proximal end at s = offset[i], m
+  double l1 = 0.0;           ///< rigid translation along the base z axis, m (0 with a plate)
+};
+
+/// One coupled limit as a linear inequality on the joint vector:
+/// sum_k coef[k] * q[joint[k]] >= bound (joints are indices into q).
+struct CoupledConstraint {
+  int count = 0;
+  int joint[4] = {};
+  double coef[4] = {};
+  double bound = 0.0;
+  int outer_tube = 0;    ///< 0-based index of the outer tube of the pair (inner = outer + 1)
+  bool spacing = true;   ///< carriage_spacing (true) or distal_extension (false)
+  double value(const double* q) const {
+    double v = 0.0;
+    for (int k = 0; k < count; ++k) v += coef[k] * q[joint[k]];
+    return v;
+  }
 };
 
 /// A validated robot. Joint vector layout: q = (theta_1 .. theta_n, then the
@@ -139,7 +162,22 @@ class Robot {
   /// joint limits when enforced).
   std::string check_joints(const double* q, int count, bool enforce_limits = true) const;
 
+  /// The coupled limits (RobotDescription::coupled) as linear inequalities on q,
+  /// one per limit and neighbouring pair of tubes on different carriages.
+  const std::vector<CoupledConstraint>& coupled_constraints() const { return coupled_; }
+  /// Human-readable form of constraint k with the joint names ("l2 - l3 >= 0.01 m
+  /// (carriage_spacing, tubes 2 and 3)").
+  std::string describe_constraint(int k) const;
+  /// Moves q (num_joints values) to the nearest joint vector (least squares in the
+  /// translations; rotations clamped) inside the joint limits and the coupled
+  /// limits. False only if that set is empty (validation refuses such robots).
+  bool project_joints(double* q) const;
+  /// True when the robot has a front plate (RobotDescription::front_plate).
+  bool front_plate() const { return desc_.front_plate; }
+
  private:
+  void build_coupled();
+  std::vector<CoupledConstraint> coupled_;
   RobotDescription desc_;
   std::vector<int> tube_translation_;  // per tube: translation joint index or -1
   std::vector<int> free_translations_;

@@ -85,6 +85,37 @@ void bind_robot(nb::module_& m) {
       .def_prop_ro("num_free_translations", &Robot::num_free_translations)
       .def_prop_ro("free_translations", &Robot::free_translations)
       .def_prop_ro("base_translation", &Robot::base_translation)
+      .def_prop_ro("front_plate", &Robot::front_plate)
+      .def_prop_ro(
+          "coupled_constraints",
+          [](const Robot& r) {
+            const auto& rows = r.coupled_constraints();
+            const size_t m = rows.size(), nj = static_cast<size_t>(r.num_joints());
+            OutArray a = new_array({m, nj}), b = new_array({m});
+            for (size_t k = 0; k < m; ++k) {
+              for (int t = 0; t < rows[k].count; ++t)
+                a.data()[k * nj + static_cast<size_t>(rows[k].joint[t])] += rows[k].coef[t];
+              b.data()[k] = rows[k].bound;
+            }
+            return nb::make_tuple(a, b);
+          },
+          "(A, b): the coupled limits as A q >= b (one row per limit and pair of tubes).")
+      .def(
+          "describe_constraint", &Robot::describe_constraint, nb::arg("k"),
+          "Coupled limit k in words, with the joint names.")
+      .def(
+          "project_joints",
+          [](const Robot& r, InVector q) {
+            if (static_cast<int>(q.shape(0)) != r.num_joints())
+              throw std::invalid_argument("expected " + std::to_string(r.num_joints()) +
+                                          " joint values");
+            OutArray out = new_array({q.shape(0)});
+            for (size_t j = 0; j < q.shape(0); ++j) out.data()[j] = q.data()[j];
+            if (!r.project_joints(out.data()))
+              throw std::invalid_argument("the robot's joint limits admit no joint vector");
+            return out;
+          },
+          nb::arg("q"), "The nearest joints inside the joint limits and the coupled limits.")
       .def("joint_name", &Robot::joint_name)
       .def(
           "check_joints",

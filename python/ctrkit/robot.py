@@ -299,21 +299,50 @@ class Robot:
         return f"Robot({self.name!r}, tubes={self.num_tubes}, joints={self.joint_names})"
 
     def home(self) -> np.ndarray:
-        """A joint vector inside the limits: zero rotations, translations at mid-range."""
+        """A joint vector inside the limits: zero rotations, translations at mid-range
+        (moved to the nearest point that satisfies the coupled limits, if any)."""
         q = np.zeros(self.num_joints)
         lim = self.joint_limits
         for j in range(self.num_tubes, self.num_joints):
             q[j] = 0.5 * (lim[j, 0] + lim[j, 1])
+        q = np.clip(q, lim[:, 0], lim[:, 1])
+        if self.core.coupled_constraints[1].size:
+            q = np.asarray(self.core.project_joints(q))
         return q
 
+    @property
+    def coupled_constraints(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, b): the coupled limits of the robot file as linear inequalities A q >= b."""
+        a, b = self.core.coupled_constraints
+        return np.asarray(a), np.asarray(b)
+
     def random_joints(self, count: int, rng: Optional[np.random.Generator] = None) -> np.ndarray:
-        """Uniform random joints: rotations in [-pi, pi] (or their limits), translations in limits."""
+        """Uniform random joints: rotations in [-pi, pi] (or their limits), translations in
+        their limits and, when the robot has coupled limits, inside them (uniform over
+        that set, by rejection)."""
         count = _count(count, "count", 0, MAX_RANDOM_JOINTS)
         rng = rng or np.random.default_rng()
         lim = self.joint_limits
         lo = np.where(np.isinf(lim[:, 0]), -math.pi, lim[:, 0])
         hi = np.where(np.isinf(lim[:, 1]), math.pi, lim[:, 1])
-        return lo + (hi - lo) * rng.random((count, self.num_joints))
+        a, b = self.coupled_constraints
+        if b.size == 0:
+            return lo + (hi - lo) * rng.random((count, self.num_joints))
+        out = np.empty((count, self.num_joints))
+        filled, tries = 0, 0
+        while filled < count:
+            batch = lo + (hi - lo) * rng.random((max(2 * (count - filled), 64), self.num_joints))
+            ok = batch[np.all(batch @ a.T >= b - 1e-12, axis=1)]
+            take = min(len(ok), count - filled)
+            out[filled:filled + take] = ok[:take]
+            filled += take
+            tries += 1
+            if tries > 1000 and filled < count:
+                raise InputError(
+                    f"{self.name}: the coupled limits leave too small a part of the translation box "
+                    f"to sample by rejection ({filled} of {count} after {tries} batches)"
+                )
+        return out
 
     # --- input checks ----------------------------------------------------
     def _joints(self, q: ArrayLike, check_limits: bool) -> np.ndarray:

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -203,4 +204,162 @@ TEST(ForwardKinematics, BudgetExhaustionIsReportedNotHidden) {
   EXPECT_FALSE(res.converged);
   EXPECT_EQ(res.iterations, 1);
   EXPECT_GT(res.residual, 1e-15);
+}
+
+// --- front plate (issue 12 item 4) --------------------------------------------
+
+#include "ctrkit/loaded_kinematics.hpp"
+#include "ctrkit/shape.hpp"
+
+TEST(FrontPlate, CurvedPartsInFrontEqualTheRobotWithoutPlateShifted) {
+  // niti6's curved sections start in front of the plate at every joint vector,
+  // so the part behind it is straight in either reading: without the plate, s = 0
+  // is tube 1's proximal end and l1 translates the robot rigidly, which must give
+  // the same tip for the same joint values (translations are then all measured in
+  // the base frame, i.e. from the plate).
+  const RobotDescription plate = shipped_robot("niti6");
+  RobotDescription shifted = plate;
+  shifted.front_plate = false;
+  shifted.coupled = CoupledLimits{};
+  for (TranslationJoint& t : shifted.translations) t.upper = 0.1;  // no plate: any sign
+  const Robot a(plate), b(shifted);
+  ASSERT_EQ(b.base_translation(), 0);
+  ForwardKinematics fa(a), fb(b);
+  int compared = 0;
+  for (const std::vector<double>& q : random_joints(a, 600, 7)) {
+    if (!a.check_joints(q.data(), a.num_joints()).empty()) continue;  // inside the coupled limits
+    const FKResult& ra = fa.solve(q.data());
+    const FKResult& rb = fb.solve(q.data());
+    ASSERT_TRUE(ra.converged && rb.converged) << q[0] << " " << q[1] << " " << q[2] << " " << q[3] << " " << q[4] << " " << q[5];
+    EXPECT_LT((ra.position() - rb.position()).norm(), 1e-9);
+    EXPECT_LT(angle_between(ra.tangent(), rb.tangent()), 1e-8);
+    ++compared;
+  }
+  EXPECT_GT(compared, 30);
+  // With every curved part in front, pushing all tubes out together by dz is a
+  // rigid translation by dz (nothing new bends: the plate straightens nothing).
+  std::vector<double> q = {0.3, -0.4, 1.0, -0.15, -0.20, -0.26};
+  const Vec3 p0 = fa.solve(q.data()).position();
+  for (int j = 3; j < 6; ++j) q[static_cast<size_t>(j)] += 0.01;
+  const Vec3 p1 = fa.solve(q.data()).position();
+  EXPECT_LT((p1 - p0 - Vec3(0, 0, 0.01)).norm(), 1e-12);
+}
+
+TEST(FrontPlate, ACurvedPartBehindThePlateIsStraight) {
+  // One tube curved along its whole length L = 0.1 m, radius r = 0.2 m, its
+  // proximal end b behind the plate: in front is an arc of length L - b.
+  RobotDescription d;
+  d.front_plate = true;
+  d.tubes = {tube({section(0.10, 0.2, 1.0)})};
+  d.translations = {translation({0}, false, -0.08, 0.0)};
+  const Robot r(d);
+  ForwardKinematics fk(r);
+  for (double b : {0.0, 0.03, 0.07}) {
+    const double q[2] = {0.0, -b};
+    const FKResult& res = fk.solve(q);
+    ASSERT_TRUE(res.converged);
+    const double a = (0.1 - b) / 0.2;
+    const Vec3 expect(0.2 * (1 - std::cos(a)), 0.0, 0.2 * std::sin(a));
+    EXPECT_LT((res.position() - expect).norm(), 1e-12) << "b = " << b;
+    EXPECT_LT(angle_between(res.tangent(), Vec3(std::sin(a), 0, std::cos(a))), 1e-12);
+  }
+  // Two tubes: the inner's curved section wholly behind the plate leaves the outer
+  // tube's arc, straightened only by the inner's stiffness: curvature k1 kappa1 / (k1 + k2).
+  RobotDescription two;
+  two.front_plate = true;
+  two.tubes = {tube({section(0.05, 0.1, 1.0)}), tube({section(0.10, 0.0, 0.5), section(0.05, 0.05, 0.5)})};
+  two.translations = {translation({1}, false, -0.2, 0.0)};
+  const Robot r2(two);
+  ForwardKinematics fk2(r2);
+  const double q3[3] = {0.0, 0.7, -0.15};  // tube 2 spans [-0.15, 0]: curved part [-0.05, 0] behind the plate
+  const FKResult& res = fk2.solve(q3);
+  ASSERT_TRUE(res.converged);
+  // In front only tube 1 (length 0.05, the tip): an arc of curvature 10.
+  const double k = 10.0, a = 0.05 * k;
+  const Vec3 expect(1 / k * (1 - std::cos(a)), 0.0, 1 / k * std::sin(a));
+  EXPECT_LT((res.position() - expect).norm(), 1e-12);
+  // Tube 2 at l2 = -0.05: straight inside tube 1 over [0, 0.05] (the arc's curvature
+  // is k1 kappa1 / (k1 + k2) = 10 / 1.5), then its own curved part alone over
+  // [0.05, 0.1] (curvature 20): two arcs in the x-z plane, no torque anywhere.
+  const double q4[3] = {0.0, 0.0, -0.05};
+  const FKResult& res4 = fk2.solve(q4);
+  ASSERT_TRUE(res4.converged);
+  const double k1 = 10.0 / 1.5, a1 = 0.05 * k1, k2 = 20.0, a2 = 0.05 * k2;
+  const Vec3 p1(1 / k1 * (1 - std::cos(a1)), 0.0, 1 / k1 * std::sin(a1));
+  const double x2 = 1 / k2 * (1 - std::cos(a2)), z2 = 1 / k2 * std::sin(a2);
+  const Vec3 p2 = p1 + Vec3(x2 * std::cos(a1) + z2 * std::sin(a1), 0.0, -x2 * std::sin(a1) + z2 * std::cos(a1));
+  EXPECT_LT((res4.position() - p2).norm(), 1e-12);
+  EXPECT_LT(angle_between(res4.tangent(), Vec3(std::sin(a1 + a2), 0, std::cos(a1 + a2))), 1e-12);
+}
+
+TEST(FrontPlate, Tube1TwistsBehindThePlateAsTheClosedFormSays) {
+  // Two curved tubes overlapping in front of the plate, tube 1's proximal end a
+  // distance b behind it. Behind the plate the tubes are straight, so tube 1's
+  // moment is constant there and its angle linear: theta1(-b) = theta1(0) - b m1/kz1,
+  // and m1 / kz1 is its twist rate just in front of the plate, where tube 1 is
+  // still straight (over [0, 0.02]).
+  RobotDescription d;
+  d.front_plate = true;
+  d.tubes = {tube({section(0.08, 0.0, 1.0), section(0.05, 0.12, 1.0)}),
+             tube({section(0.15, 0.0, 0.6), section(0.06, 0.08, 0.6)})};
+  d.translations = {translation({0}, false, -0.10, 0.0), translation({1}, false, -0.15, -0.0)};
+  const Robot r(d);
+  ForwardKinematics fk(r);
+  const double b = 0.06;
+  const double q[4] = {0.4, 2.0, -b, -0.12};  // curved overlap [0.03, 0.07]
+  const FKResult& res = fk.solve(q);
+  ASSERT_TRUE(res.converged);
+  const Vec3 tip = res.position();
+  const std::vector<BackboneFrame> f = backbone_shape(fk, q, {0.0, 0.01});
+  const double rate = (f[1].theta[0] - f[0].theta[0]) / 0.01;
+  EXPECT_GT(std::fabs(rate), 1e-2);  // the tubes really twist
+  EXPECT_NEAR(q[0], f[0].theta[0] - b * rate, 1e-9);
+  // The same physics: tube 1 shortened by b with its proximal end at the plate,
+  // turned there by theta1(0), gives the same tip; turned by the joint angle it does not.
+  RobotDescription cut = d;
+  cut.tubes[0].sections[0].length -= b;
+  const Robot rc(cut);
+  ForwardKinematics fc(rc);
+  const double qc[4] = {f[0].theta[0], 2.0, 0.0, -0.12};
+  EXPECT_LT((fc.solve(qc).position() - tip).norm(), 1e-9);
+  const double qw[4] = {0.4, 2.0, 0.0, -0.12};
+  EXPECT_GT((fc.solve(qw).position() - tip).norm(), 1e-4);
+}
+
+TEST(FrontPlate, LoadedSolverAtZeroLoadAgrees) {
+  const Robot r(shipped_robot("niti6"));
+  ForwardKinematics fk(r);
+  LoadedForwardKinematics lk(r);
+  for (const std::vector<double>& q : random_joints(r, 20, 11)) {
+    const FKResult& a = fk.solve(q.data());
+    const LoadedFKResult& b = lk.solve(q.data(), TipWrench{});
+    ASSERT_TRUE(a.converged && b.converged);
+    EXPECT_LT((a.position() - b.position()).norm(), 1e-9);
+  }
+}
+
+TEST(FrontPlate, Niti6IsSnapFreeInItsLimits) {
+  // Every joint vector inside the limits and the coupled limits: the shooting
+  // converges and the stability measure (min over s of det X, loads.md) is
+  // positive; cold and warm starts agree (one solution, not a branch).
+  const Robot r(shipped_robot("niti6"));
+  ForwardKinematics fk(r);
+  LoadedForwardKinematics lk(r);
+  LoadedDerivatives d;
+  double lowest = INFINITY;
+  int checked = 0;
+  for (const std::vector<double>& q : random_joints(r, 4000, 21)) {
+    if (!r.check_joints(q.data(), r.num_joints()).empty()) continue;
+    const LoadedFKResult& s = lk.solve(q.data(), TipWrench{});
+    ASSERT_TRUE(s.converged);
+    lk.derivatives(kStability, d);
+    lowest = std::min(lowest, d.stability);
+    const Vec3 cold = fk.solve(q.data()).position();
+    const FKResult& other = fk.solve(q.data(), s.twist);
+    EXPECT_LT((other.position() - cold).norm(), 1e-9);
+    ++checked;
+  }
+  EXPECT_GT(checked, 300);
+  EXPECT_GT(lowest, 0.1) << "lowest stability " << lowest;
+  std::printf("niti6: %d joint vectors, lowest stability %.3f\n", checked, lowest);
 }

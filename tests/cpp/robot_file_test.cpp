@@ -123,8 +123,12 @@ TEST(RobotFile, SpellingDoesNotChangeTheHash) {
 }
 
 TEST(RobotFile, FrontPlateAndCoupledLimits) {
-  const std::string text = replaced(dupont_text(), "tubes:\n", "front_plate: true\ntubes:\n") +
-                           "  coupled: {carriage_spacing: 0.01, distal_extension: 0.0}\n";
+  // dupont2010's tubes behind a plate: translations measured from it (<= 0), none relative.
+  std::string plate = replaced(dupont_text(), "tubes:\n", "front_plate: true\ntubes:\n");
+  plate = replaced(plate, "{name: l1, tubes: [1, 2], limits: [0.0, 0.050]}", "{name: l1, tubes: [1, 2], limits: [-0.05, 0.0]}");
+  plate = replaced(plate, "{name: l3, tubes: [3], relative_to_tube1: true, limits: [-0.075, -0.018]}",
+                   "{name: l3, tubes: [3], limits: [-0.1, -0.05]}");
+  const std::string text = plate + "  coupled: {carriage_spacing: 0.01, distal_extension: 0.0}\n";
   const RobotFile r = parse_robot_yaml(text, "plate.yaml");
   EXPECT_TRUE(r.description.front_plate);
   EXPECT_EQ(r.description.coupled.carriage_spacing, 0.01);

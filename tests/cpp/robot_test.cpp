@@ -213,3 +213,103 @@ TEST(RobotLocale, MessagesDoNotDependOnTheLocale) {
   EXPECT_EQ(error_of(d), in_c);
   EXPECT_EQ(r.check_joints(q, 5), joints_in_c);
 }
+
+// --- front plate and coupled limits (issue 12 item 4) -------------------------
+
+namespace {
+
+RobotDescription plate_pair() {
+  RobotDescription d;
+  d.front_plate = true;
+  d.tubes = {tube({section(0.10, 0.0, 1.0), section(0.05, 0.15, 1.0)}),
+             tube({section(0.15, 0.0, 0.5), section(0.05, 0.10, 0.5)})};
+  d.translations = {translation({0}, false, -0.10, -0.05), translation({1}, false, -0.15, -0.05)};
+  return d;
+}
+
+}  // namespace
+
+TEST(Robot, FrontPlatePlacesTubesFromThePlate) {
+  Robot r(plate_pair());
+  EXPECT_TRUE(r.front_plate());
+  EXPECT_EQ(r.base_translation(), -1);  // no rigid translation
+  EXPECT_EQ(r.num_free_translations(), 2);
+  const double q[4] = {0.1, 0.2, -0.07, -0.12};
+  TubePlacement p;
+  r.place(q, p);
+  EXPECT_DOUBLE_EQ(p.l1, 0.0);
+  EXPECT_DOUBLE_EQ(p.offset[0], -0.07);
+  EXPECT_DOUBLE_EQ(p.offset[1], -0.12);
+}
+
+TEST(Robot, FrontPlateValidation) {
+  RobotDescription d = plate_pair();
+  d.translations[1].relative_to_tube1 = true;
+  EXPECT_NE(error_of(d).find("relative_to_tube1 cannot be used"), std::string::npos) << error_of(d);
+  d = plate_pair();
+  d.translations[0].upper = 0.01;
+  EXPECT_NE(error_of(d).find("upper limit 0.01 m is in front of the plate"), std::string::npos) << error_of(d);
+  d = plate_pair();
+  d.translations[0].lower = -0.3;
+  d.translations[1].lower = -0.3;
+  EXPECT_NE(error_of(d).find("retracted behind the plate"), std::string::npos) << error_of(d);
+}
+
+TEST(Robot, CoupledLimitsAreLinearInequalitiesNamedByJoint) {
+  RobotDescription d = plate_pair();
+  d.coupled.carriage_spacing = 0.01;
+  d.coupled.distal_extension = 0.02;
+  Robot r(d);
+  ASSERT_EQ(r.coupled_constraints().size(), 2u);
+  EXPECT_EQ(r.describe_constraint(0), "l1 - l2 >= 0.01 m (carriage_spacing, tubes 1 and 2)");
+  // (l2 + 0.2) - (l1 + 0.15) >= 0.02  <=>  l2 - l1 >= -0.03
+  EXPECT_EQ(r.describe_constraint(1), "-l1 + l2 >= -0.03 m (distal_extension, tubes 1 and 2)");
+  const double ok[4] = {0, 0, -0.07, -0.09};
+  EXPECT_EQ(r.check_joints(ok, 4), "");
+  const double close[4] = {0, 0, -0.07, -0.075};  // carriages 5 mm apart
+  const std::string e = r.check_joints(close, 4);
+  EXPECT_NE(e.find("joints l1 = -0.07, l2 = -0.075 violate the coupled limit l1 - l2 >= 0.01 m"),
+            std::string::npos) << e;
+  EXPECT_EQ(r.check_joints(close, 4, /*enforce_limits=*/false), "");
+  const double inside[4] = {0, 0, -0.06, -0.10};  // tube 2 ends 10 mm beyond tube 1 only
+  EXPECT_NE(r.check_joints(inside, 4).find("distal_extension"), std::string::npos);
+  // Projection: the nearest point satisfying everything.
+  double q[4] = {0.0, 0.0, -0.07, -0.075};
+  ASSERT_TRUE(r.project_joints(q));
+  EXPECT_NEAR(q[2], -0.0675, 1e-12);
+  EXPECT_NEAR(q[3], -0.0775, 1e-12);
+  EXPECT_EQ(r.check_joints(q, 4), "");
+}
+
+TEST(Robot, ContradictoryCoupledLimitsAreRefused) {
+  RobotDescription d = plate_pair();
+  // Tube 2 must end 0.2 m beyond tube 1 while its carriage stays behind: impossible
+  // within the translation limits.
+  d.coupled.carriage_spacing = 0.0;
+  d.coupled.distal_extension = 0.2;
+  const std::string e = error_of(d);
+  EXPECT_NE(e.find("joints.coupled: the coupled limits contradict the translation limits"), std::string::npos) << e;
+  EXPECT_NE(e.find("l1 in [-0.1, -0.05], l2 in [-0.15, -0.05]"), std::string::npos) << e;
+  // Tubes on one carriage are not coupled.
+  d.translations = {translation({0, 1}, false, -0.1, -0.05)};
+  EXPECT_EQ(error_of(d), "");
+  EXPECT_EQ(Robot(d).coupled_constraints().size(), 0u);
+}
+
+TEST(Robot, CoupledLimitsWithRelativeCarriages) {
+  // niti4-like: l2 relative to tube 1; l_2 = l1 + q, so l1 - l2 = -q.
+  RobotDescription d;
+  d.tubes = {tube({section(0.1, 0.2, 1.0)}), tube({section(0.2, 0.1, 0.5)})};
+  d.translations = {translation({0}, false, 0.0, 0.05), translation({1}, true, -0.1, 0.0)};
+  d.coupled.carriage_spacing = 0.01;
+  Robot r(d);
+  ASSERT_EQ(r.coupled_constraints().size(), 1u);
+  EXPECT_EQ(r.describe_constraint(0), "-l2 >= 0.01 m (carriage_spacing, tubes 1 and 2)");
+}
+
+TEST(Robot, ShippedNiti6) {
+  Robot r(shipped_robot("niti6"));
+  EXPECT_EQ(r.num_joints(), 6);
+  EXPECT_TRUE(r.front_plate());
+  EXPECT_EQ(r.coupled_constraints().size(), 4u);
+}

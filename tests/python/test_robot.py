@@ -120,3 +120,42 @@ def test_bad_batches_get_clear_errors(dupont):
 def test_limits_can_be_waived_for_model_studies(dupont):
     res = dupont.fk([0, 0, 0, 0, -0.2], check_limits=False)
     assert res.converged
+
+
+# --- front plate and coupled limits (issue 12 item 4) -------------------------
+
+
+def test_niti6_random_joints_and_home_respect_the_coupled_limits():
+    robot = ctrkit.load_robot("niti6")
+    a, b = robot.coupled_constraints
+    assert a.shape == (4, 6) and b.shape == (4,)
+    q = robot.random_joints(2000, np.random.default_rng(1))
+    assert np.all(q @ a.T >= b - 1e-12)
+    lim = robot.joint_limits
+    assert np.all(q[:, 3:] >= lim[3:, 0]) and np.all(q[:, 3:] <= lim[3:, 1])
+    # Uniform inside: the carriages' spacing l1 - l2 covers its whole window [20, 60] mm.
+    gap = q[:, 3] - q[:, 4]
+    assert gap.min() < 0.022 and gap.max() > 0.058
+    home = robot.home()
+    assert robot.core.check_joints(home, True) == ""
+    assert np.all(home @ a.T >= b - 1e-12)
+
+
+def test_fk_names_the_joints_of_a_violated_coupled_limit():
+    robot = ctrkit.load_robot("niti6")
+    q = robot.home()
+    q[4] = q[3] - 0.005  # tube 2's carriage 5 mm behind tube 1's
+    with pytest.raises(ctrkit.InputError, match=r"joints l1 = .*, l2 = .* violate the coupled limit "
+                                                 r"l1 - l2 >= 0.02 m \(carriage_spacing, tubes 1 and 2\)"):
+        robot.fk(q)
+    assert robot.fk(q, check_limits=False).converged
+
+
+def test_plate_translations_are_measured_from_the_plate():
+    robot = ctrkit.load_robot("niti6")
+    q = robot.home()
+    _, offsets, l1 = robot.core.place(q)
+    assert l1 == 0.0 and np.allclose(offsets, q[3:])
+    # The tip is at s = max(l_i + L_i) from the plate.
+    lengths = [t.length for t in robot.core.description.tubes]
+    assert robot.tip_arc_length(q) == pytest.approx(max(q[3 + i] + lengths[i] for i in range(3)))

@@ -47,7 +47,7 @@ def test_fk_human_readable_and_negative_first_joint():
 def test_robots_lists_the_builtins():
     out = run("robots", "--json")
     names = [r["name"] for r in json.loads(out.stdout)]
-    assert names == ["dupont2010", "niti4", "twotube"]
+    assert names == ["dupont2010", "niti4", "niti6", "twotube"]
     assert "dupont2010" in run("robots").stdout
 
 

@@ -18,7 +18,7 @@ from ctrkit import RobotFileError, parse_robot, read_robot_file
 
 
 def test_builtins_are_listed_and_load():
-    assert ctrkit.builtin_robots() == ["dupont2010", "niti4", "twotube"]
+    assert ctrkit.builtin_robots() == ["dupont2010", "niti4", "niti6", "twotube"]
     for name in ctrkit.builtin_robots():
         robot = ctrkit.load_robot(name)
         assert robot.name == name

@@ -86,6 +86,7 @@ add_library(ctrkit
   src/tip_model.cpp
   src/model_file.cpp
   src/inverse_kinematics.cpp
+  src/exact_ik.cpp
   src/control/pid.cpp
   src/control/telemetry.cpp
   src/control/trajectory.cpp

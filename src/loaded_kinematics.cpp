@@ -1031,6 +1031,29 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
     });
 }
 
+void LoadedForwardKinematics::adopt_unloaded(const double* q, const double* psi, const Mat3& tip_bishop,
+                                             const Transform& tip) {
+  const Robot& rb = *robot_;
+  const int n = rb.num_tubes();
+  TubePlacement place;
+  rb.place(q, place);
+  set_offsets(place.offset);
+  l1_ = place.l1;
+  for (int i = 0; i < n; ++i) {
+    target_[i] = std::remainder(place.theta[i], kTwoPi);
+    psi_[i] = psi[i];
+  }
+  last_.converged = true;
+  last_.iterations = 0;
+  last_.passes = 0;
+  last_.load_levels = 0;
+  last_.residual = 0.0;
+  last_.tip = tip;
+  last_.tip_bishop = tip_bishop;
+  last_.load = TipWrench{};
+  last_.theta1 = q[0];
+}
+
 void LoadedForwardKinematics::parameter_derivatives(const SectionChange* directions, int count,
                                                     double* dtip) {
   if (!built_) throw std::logic_error("LoadedForwardKinematics::parameter_derivatives before solve");

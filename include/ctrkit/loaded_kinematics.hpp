@@ -140,6 +140,14 @@ class LoadedForwardKinematics {
   /// then the implicit-function theorem. Allocates nothing.
   void derivatives(unsigned what, LoadedDerivatives& out);
 
+  /// Takes a zero-load solution found by the unloaded shooting (ForwardKinematics,
+  /// the same model) as the last solution, so that derivatives() can follow without
+  /// a loaded solve: joints q, distal angles `psi` measured from the tip's Bishop
+  /// frame, that frame `tip_bishop` in the base frame, and the tip. For the exact
+  /// IK (exact_ik.cpp), which solves with the faster unloaded solver. Allocates
+  /// nothing.
+  void adopt_unloaded(const double* q, const double* psi, const Mat3& tip_bishop, const Transform& tip);
+
   /// d(tip)/d(t) at the last solution for `count` directions of the section
   /// parameters (direction k: the `count` arrays of SectionChange, one entry per
   /// section, are consecutive in `directions`). `dtip`: 6 x count, row-major, rows

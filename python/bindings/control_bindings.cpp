@@ -231,6 +231,15 @@ void bind_control(nb::module_& m) {
           nb::arg("robot").none() = nb::none(), nb::keep_alive<1, 2>(), nb::keep_alive<1, 5>(),
           "The real-time model's IK driving the simulated robot; the exact model of the measured "
           "joints is `robot`'s (default: the model's).")
+      .def(
+          "__init__",
+          [](ControlLoop* self, const Robot& robot, LoopSettings s, PlantSettings p) {
+            new (self) ControlLoop(robot, std::make_unique<ExactCycleIK>(robot),
+                                   std::make_unique<SimulatedPlant>(robot, p), s, p);
+          },
+          nb::arg("robot"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
+          nb::keep_alive<1, 2>(),
+          "The exact model's IK (no fitted model) driving the simulated robot.")
       .def_static(
           "with_external_plant",
           [](const TipModel& model, LoopSettings s, PlantSettings p, const std::string& address, int port,
@@ -247,6 +256,22 @@ void bind_control(nb::module_& m) {
           nb::arg("address") = "127.0.0.1", nb::arg("port") = 0, nb::arg("allow_remote") = false,
           nb::keep_alive<0, 1>(), nb::rv_policy::take_ownership,
           "The real-time model's IK driving an actuator driver process (docs/actuator-protocol.md).")
+      .def_static(
+          "with_external_plant",
+          [](const Robot& robot, LoopSettings s, PlantSettings p, const std::string& address, int port,
+             bool allow_remote) {
+            ExternalPlantSettings e;
+            e.address = address;
+            e.port = port;
+            e.allow_remote = allow_remote;
+            e.timeout_s = s.plant_timeout_s;
+            return new ControlLoop(robot, std::make_unique<ExactCycleIK>(robot),
+                                   std::make_unique<ExternalPlant>(robot, e), s, p);
+          },
+          nb::arg("robot"), nb::arg("settings") = LoopSettings(), nb::arg("plant") = PlantSettings(),
+          nb::arg("address") = "127.0.0.1", nb::arg("port") = 0, nb::arg("allow_remote") = false,
+          nb::keep_alive<0, 1>(), nb::rv_policy::take_ownership,
+          "The exact model's IK driving an actuator driver process.")
       .def(
           "start",
           [](ControlLoop& l, const TipModel& m, InVector q, double plant_timeout_s) {
@@ -255,6 +280,14 @@ void bind_control(nb::module_& m) {
             l.start(q0, plant_timeout_s);
           },
           nb::arg("model"), nb::arg("q0"), nb::arg("plant_timeout_s") = 5.0)
+      .def(
+          "start",
+          [](ControlLoop& l, const Robot& r, InVector q, double plant_timeout_s) {
+            const double* q0 = joints_of(r, q);
+            nb::gil_scoped_release release;
+            l.start(q0, plant_timeout_s);
+          },
+          nb::arg("robot"), nb::arg("q0"), nb::arg("plant_timeout_s") = 5.0)
       .def("stop", [](ControlLoop& l) {
         nb::gil_scoped_release release;
         l.stop();
@@ -286,6 +319,7 @@ void bind_control(nb::module_& m) {
                                                          frequency, duration));
            })
       .def("drain", [](ControlLoop& l, const TipModel& m) { return drain(l, m.robot()); })
+      .def("drain", [](ControlLoop& l, const Robot& r) { return drain(l, r); })
       .def("feedback", [](const ControlLoop& l) {
         double f[3], sp[3];
         std::uint32_t safety = 0;

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "arrays.hpp"
+#include "ctrkit/exact_ik.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 
 namespace ctrkit::py {
@@ -91,6 +92,50 @@ nb::dict solve_batch(const TipModel& model, const IKSettings& settings, InMatrix
   return d;
 }
 
+// Exact IK over N targets: in order, each from the previous solution (the first
+// from `seed`, cold if asked), or every one cold from `seed` (cold_each).
+nb::dict exact_batch(const Robot& robot, const ExactIKSettings& settings, InMatrix targets, InVector seed,
+                     bool cold_first, bool cold_each) {
+  require_columns(targets, 6, "target array");
+  const double* s0 = seed_of(robot, seed);
+  const size_t rows = targets.shape(0), nj = static_cast<size_t>(robot.num_joints());
+  OutArray q = new_array({rows, nj}), perr = new_array({rows}), aerr = new_array({rows}),
+           us = new_array({rows}), stab = new_array({rows});
+  auto evals = new_array_of<int>({rows});
+  auto status = new_array_of<int>({rows});
+  {
+    nb::gil_scoped_release release;
+    ExactIK ik(robot, settings);
+    double prev[kMaxJoints];
+    for (size_t j = 0; j < nj; ++j) prev[j] = s0[j];
+    for (size_t r = 0; r < rows; ++r) {
+      const double* t = targets.data() + 6 * r;
+      const Vec3 p(t[0], t[1], t[2]), tan(t[3], t[4], t[5]);
+      const bool cold = cold_each || (cold_first && r == 0);
+      const IKResult& res = cold ? ik.solve_cold(p, tan, cold_each ? s0 : prev) : ik.solve(p, tan, prev);
+      for (size_t j = 0; j < nj; ++j) {
+        q.data()[r * nj + j] = res.q[j];
+        if (res.status != IKStatus::kInvalid) prev[j] = res.q[j];
+      }
+      perr.data()[r] = res.position_error;
+      aerr.data()[r] = res.angle_error;
+      us.data()[r] = res.microseconds;
+      stab.data()[r] = ik.last_stability();
+      evals.data()[r] = res.evaluations;
+      status.data()[r] = static_cast<int>(res.status);
+    }
+  }
+  nb::dict d;
+  d["joints"] = q;
+  d["status"] = status;
+  d["evaluations"] = evals;
+  d["position_error"] = perr;
+  d["angle_error"] = aerr;
+  d["microseconds"] = us;
+  d["stability"] = stab;
+  return d;
+}
+
 }  // namespace
 
 void bind_ik(nb::module_& m) {
@@ -135,6 +180,45 @@ void bind_ik(nb::module_& m) {
             return result_dict(robot, ex.solve(vec3(p, "position"), vec3(t, "tangent"), seed_of(robot, seed)));
           },
           nb::arg("robot"), nb::arg("position"), nb::arg("tangent"), nb::arg("seed"));
+
+  nb::class_<ExactIKSettings>(m, "ExactIKSettings")
+      .def(nb::init<>())
+      .def_rw("gamma", &ExactIKSettings::gamma, "tangent-error scale, m/rad (0: the robot's)")
+      .def_rw("position_tolerance", &ExactIKSettings::position_tolerance, "m")
+      .def_rw("angle_tolerance", &ExactIKSettings::angle_tolerance, "rad")
+      .def_rw("max_evaluations", &ExactIKSettings::max_evaluations, "exact FK evaluations per solve")
+      .def_rw("max_microseconds", &ExactIKSettings::max_microseconds, "0: no time budget")
+      .def_rw("initial_damping", &ExactIKSettings::initial_damping)
+      .def_rw("max_rotation_step", &ExactIKSettings::max_rotation_step, "rad per iteration")
+      .def_rw("max_translation_step", &ExactIKSettings::max_translation_step, "m per iteration")
+      .def_rw("min_stability", &ExactIKSettings::min_stability,
+              "reject iterates whose stability measure is below this (NaN: no check)")
+      .def_rw("fk", &ExactIKSettings::fk, "settings of the exact model (LoadedFKSettings)");
+
+  nb::class_<ExactIK>(m, "ExactIK")
+      .def(nb::init<const Robot&, ExactIKSettings>(), nb::arg("robot"), nb::arg("settings") = ExactIKSettings(),
+           nb::keep_alive<1, 2>())
+      .def_prop_ro("gamma", &ExactIK::gamma)
+      .def(
+          "solve",
+          [](ExactIK& ik, InVector p, InVector t, InVector seed, bool cold) {
+            const Robot& robot = ik.robot();
+            const double* s = seed_of(robot, seed);
+            const Vec3 pv = vec3(p, "position"), tv = vec3(t, "tangent");
+            IKResult r;
+            {
+              nb::gil_scoped_release release;
+              r = cold ? ik.solve_cold(pv, tv, s) : ik.solve(pv, tv, s);
+            }
+            nb::dict d = result_dict(robot, r);
+            d["stability"] = ik.last_stability();
+            return d;
+          },
+          nb::arg("position"), nb::arg("tangent"), nb::arg("seed"), nb::arg("cold") = false);
+
+  m.def("exact_ik_batch", &exact_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("targets"),
+        nb::arg("seed"), nb::arg("cold_first") = false, nb::arg("cold_each") = false,
+        "Exact-model IK of N targets (N x 6): in order from the previous solution, or each cold from seed.");
 
   m.def("ik_batch", &solve_batch, nb::arg("model"), nb::arg("settings"), nb::arg("targets"), nb::arg("seed"),
         nb::arg("cold_first"), nb::arg("exact"), nb::arg("integration") = IntegrationSettings(),

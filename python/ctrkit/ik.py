@@ -19,7 +19,8 @@ from . import _core
 from .errors import InputError
 from .model import Model
 
-__all__ = ["IKBatch", "IKResult", "IKSettings", "IKSolver", "ik_settings"]
+__all__ = ["ExactIKSettings", "ExactIKSolver", "ExactKinematics", "IKBatch", "IKResult", "IKSettings", "IKSolver",
+           "IK_MODES", "exact_ik_settings", "ik_settings", "ik_solver_for", "select_kinematics"]
 
 IKSettings = _core.IKSettings
 IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``); make one, then set fields:
@@ -186,3 +187,196 @@ class IKSolver:
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
     """The angle between two vectors, rad (atan2: accurate near 0 and pi)."""
     return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))
+
+
+# --- the exact model's IK (no fitted model) ------------------------------------
+
+ExactIKSettings = _core.ExactIKSettings
+ExactIKSettings.__doc__ = """Settings of the exact-model IK (C++ ``ctrkit::ExactIKSettings``):
+``s = ExactIKSettings(); s.max_evaluations = 200``, or ``exact_ik_settings(max_evaluations=200)``.
+
+==========================  ========  ===========================================
+field                       default   meaning
+==========================  ========  ===========================================
+gamma                       0.0       tangent-error scale, m/rad (0: the robot's ``ik_gamma``)
+position_tolerance          1e-7      converged when the position error is below it, m
+angle_tolerance             1e-7      and the tangent error below this, rad
+max_evaluations             60        exact FK evaluations per solve (each trial point one)
+max_microseconds            0.0       time budget per solve, us (0: none)
+initial_damping             1e-4      Levenberg-Marquardt damping to start with
+max_rotation_step           0.5       largest rotation change per iteration, rad
+max_translation_step        0.01      largest translation change per iteration, m
+min_stability               nan       reject iterates whose stability measure is below it (nan: off)
+fk                                    the exact model's settings (``LoadedFKSettings``)
+==========================  ========  ===========================================
+"""
+
+
+def exact_ik_settings(**fields) -> ExactIKSettings:
+    """An :class:`ExactIKSettings` with the given fields set; unknown names are a TypeError."""
+    s = ExactIKSettings()
+    for name, value in fields.items():
+        if name.startswith("_") or not hasattr(s, name):
+            raise TypeError(f"ExactIKSettings has no field {name!r}")
+        setattr(s, name, value)
+    return s
+
+
+class ExactIKSolver:
+    """Inverse kinematics on the exact model (C++ ``ctrkit::ExactIK``): no fitted model.
+
+    Levenberg-Marquardt on the exact forward kinematics with its exact Jacobian
+    (variational equations), the joint limits and coupled limits as constraints,
+    an optional stability margin (docs/design.md, "Exact-model IK").
+
+    Args:
+        robot: the :class:`~ctrkit.robot.Robot`.
+        settings: an :class:`ExactIKSettings` (default: its defaults, table above).
+    """
+
+    def __init__(self, robot, settings: Optional[ExactIKSettings] = None):
+        self.robot = robot
+        self.settings = settings or ExactIKSettings()
+        self._ik = _core.ExactIK(robot.core, self.settings)
+
+    @property
+    def gamma(self) -> float:
+        """The tangent-error scale in use, m/rad (the settings' or the robot's)."""
+        return self._ik.gamma
+
+    def _seed(self, seed) -> np.ndarray:
+        if seed is None:
+            return self.robot.home()
+        try:
+            s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError("seed must be numbers") from None
+        if s.shape != (self.robot.num_joints,):
+            raise InputError(f"seed must have {self.robot.num_joints} joint values "
+                             f"({', '.join(self.robot.joint_names)}), got {s.size}")
+        err = self.robot.core.check_joints(s, False)
+        if err:
+            raise InputError(f"seed: {err}")
+        return s
+
+    def solve(self, position, tangent, seed=None, *, exact: bool = True) -> IKResult:
+        """Joints reaching the tip `position` (m) with `tangent`, on the exact model.
+
+        Args:
+            position: target tip position, 3 values, m, base frame.
+            tangent: target tip tangent, 3 values (normalised here).
+            seed: start joints (the previous cycle's); None: the robot's home, with restarts.
+            exact: accepted for the same call as :meth:`IKSolver.solve` (always exact here).
+        """
+        p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
+        if np.linalg.norm(t) < 1e-9:
+            raise InputError("tangent must not be zero")
+        out = self._ik.solve(p, t, self._seed(seed), seed is None)
+        return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
+                        out["position_error"], out["angle_error"], out["microseconds"])
+
+    def solve_batch(self, targets, seed=None, *, exact: bool = True, cold_each: bool = False) -> IKBatch:
+        """Targets (N x 6: position, tangent) in order, each warm-started from the last
+        (``cold_each``: every one cold from `seed` or the home). ``iterations`` holds
+        the FK evaluations of each solve."""
+        try:
+            tg = np.ascontiguousarray(targets, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("targets must be numbers") from None
+        if tg.ndim != 2 or tg.shape[1] != 6:
+            raise InputError(f"targets must have shape (N, 6), got {tg.shape}")
+        if not np.all(np.isfinite(tg)):
+            bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
+            raise InputError(f"target row {bad} is not finite")
+        out = _core.exact_ik_batch(self.robot.core, self.settings, tg, self._seed(seed), seed is None, cold_each)
+        status = np.array([STATUS[i] for i in out["status"]])
+        return IKBatch(out["joints"], status, out["evaluations"], out["position_error"], out["angle_error"],
+                       out["microseconds"], np.zeros(len(tg)))
+
+
+class ExactKinematics:
+    """The exact model in the place of a fitted :class:`~ctrkit.model.Model`, for the
+    loop and the apps (``--ik exact``): ``core`` is the robot's, so a control loop
+    built on it runs the exact IK (``ExactCycleIK``); ``evaluate`` is the exact FK."""
+
+    kind = "exact"
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.core = robot.core
+
+    def __repr__(self) -> str:
+        return f"ExactKinematics({self.robot.name!r})"
+
+    def evaluate(self, q, *, jacobian: bool = False):
+        """Exact tips for joints q (one row or (N, num_joints)), as a ModelOutput."""
+        from .model import ModelOutput
+
+        if jacobian:
+            raise InputError("ExactKinematics.evaluate gives no Jacobian (use Robot.fk(joint_jacobian=True))")
+        arr = np.atleast_2d(np.asarray(q, dtype=float))
+        batch = self.robot.fk_batch(arr, check_limits=False, warm_start=True)
+        return ModelOutput(np.asarray(batch.position), np.asarray(batch.tangent))
+
+
+def ik_solver_for(source):
+    """The IK for a fitted :class:`~ctrkit.model.Model` (:class:`IKSolver`) or for
+    :class:`ExactKinematics` (:class:`ExactIKSolver`)."""
+    if isinstance(source, ExactKinematics):
+        return ExactIKSolver(source.robot, exact_ik_settings(max_evaluations=400))
+    return IKSolver(source)
+
+
+IK_MODES = ("auto", "exact", "model")
+
+
+def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say=None, fit=None):
+    """What the IK runs on for ``--ik MODE``: a fitted :class:`~ctrkit.model.Model`, or
+    :class:`ExactKinematics`.
+
+    `arg` is a robot (built-in name or YAML file) or a model file; `model_file` an
+    explicit model file (``ctrkit demo --model``). ``model``: that model, or the
+    robot's cached default model (fitted once if missing). ``exact``: the exact
+    model (no model file, no fit). ``auto``: a model file given, else the robot's
+    cached default model if one exists and loads for this robot, else the exact
+    model; ``say(text)`` is told which. ``fit(robot, say)`` returns the robot's cached
+    default model for ``model`` (``fitting.cached_model``; this layer cannot fit)."""
+    from pathlib import Path
+
+    from .errors import ModelFileError
+    from .io.model_file import cached_model_path
+    from .model import load_model
+    from .robot import load_robot
+
+    if mode not in IK_MODES:
+        raise InputError(f"the IK mode must be one of {', '.join(IK_MODES)}, got {mode!r}")
+    say = say or (lambda text: None)
+    path = Path(arg)
+    given = Path(model_file) if model_file else (path if path.is_file() and path.suffix not in (".yaml", ".yml")
+                                                 else None)
+    if given is not None:
+        model = load_model(given, load_robot(arg) if model_file else None)
+        if mode == "exact":
+            return ExactKinematics(model.robot)
+        if mode == "auto":
+            say(f"--ik auto: the fitted model {given}")
+        return model
+    robot = load_robot(arg)
+    if mode == "exact":
+        return ExactKinematics(robot)
+    if mode == "model":
+        if fit is None:
+            raise InputError(f"--ik model: no model file given for {robot.name}")
+        return fit(robot, say)
+    cached = cached_model_path(robot)
+    if cached.exists():
+        try:
+            model = load_model(cached, robot)
+        except ModelFileError as exc:
+            say(f"--ik auto: the cached model of {robot.name} is not usable ({exc}): the exact model's IK")
+            return ExactKinematics(robot)
+        say(f"--ik auto: the fitted model of {robot.name} ({cached})")
+        return model
+    say(f"--ik auto: no fitted model of {robot.name} (none cached; `ctrkit fit {robot.name}` makes one): "
+        f"the exact model's IK")
+    return ExactKinematics(robot)

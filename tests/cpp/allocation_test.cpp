@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "ctrkit/control.hpp"
+#include "ctrkit/exact_ik.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/stability.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
@@ -95,6 +96,40 @@ TEST(Allocation, LoadedSolvesAndDerivativesAllocateNothing) {
     fk.parameter_derivatives(dirs.data(), 8, dtip);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(Allocation, ExactIKAllocatesNothing) {
+  // Warm solves along a path, with the stability margin on, and cold solves; on
+  // the plate robot with coupled limits (the constrained QP step) and dupont2010.
+  for (const char* name : {"niti6", "dupont2010"}) {
+    Robot r(shipped_robot(name));
+    ExactIKSettings s;
+    s.min_stability = 0.0;
+    ExactIK ik(r, s);
+    ExactCycleIK cycle(r);
+    ForwardKinematics fk(r);
+    const int nj = r.num_joints();
+    double q[6] = {0.1, 0.2, 0.3, -0.15, -0.2, -0.3};
+    if (nj == 5) {
+      q[3] = 0.02;
+      q[4] = -0.04;
+    }
+    r.project_joints(q);
+    const Vec3 p0 = fk.solve(q).position(), t0 = fk.last().tangent();
+    ik.solve(p0, t0, q);
+    ik.solve_cold(p0, t0, q);
+    cycle.solve(p0, t0, q, IKBudget{});
+    const long before = g_allocations.load();
+    for (int k = 0; k < 20; ++k) {
+      double g[6];
+      for (int j = 0; j < nj; ++j) g[j] = q[j] + (j < r.num_tubes() ? 0.002 * k : -0.0002 * k);
+      const Vec3 p = fk.solve(g).position(), t = fk.last().tangent();
+      ik.solve(p, t, q);
+      cycle.solve(p, t, q, IKBudget{});
+      if (k % 5 == 0) ik.solve_cold(p, t, q);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << name;
+  }
 }
 
 TEST(Allocation, ControlLoopCyclesAllocateNothing) {

@@ -5,16 +5,18 @@
 // by the cycle, flagged and holds the robot, but is not the way to fail).
 //
 //   ModelCycleIK  damped Gauss-Newton on a fitted TipModel (inverse_kinematics.hpp)
+//   ExactCycleIK  Levenberg-Marquardt on the exact model (exact_ik.hpp): no fit
 //
-// Further implementations (an exact-model IK) plug in the same way; the loop
-// needs no TipModel of its own.
+// The loop needs no TipModel of its own.
 #pragma once
 
+#include "ctrkit/exact_ik.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 
 namespace ctrkit {
 
-/// Per-cycle limits of an IK call.
+/// Per-cycle limits of an IK call. The model IK counts iterations; the exact IK
+/// counts FK evaluations (each trial point one exact solve) against the same number.
 struct IKBudget {
   int max_iterations = 8;
   double max_microseconds = 300.0;  ///< 0: none
@@ -40,6 +42,21 @@ class ModelCycleIK final : public CycleIK {
 
  private:
   InverseKinematics ik_;
+};
+
+/// The exact model's IK: every cycle warm-started LM on the exact forward
+/// kinematics (ExactIK), with the budget's max_iterations as its number of FK
+/// evaluations. Keeps a reference to `robot`: it must outlive this.
+class ExactCycleIK final : public CycleIK {
+ public:
+  explicit ExactCycleIK(const Robot& robot, ExactIKSettings settings = {}) : ik_(robot, settings) {}
+  const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
+                        const IKBudget& budget) override;
+  const char* name() const override { return "exact"; }
+  const ExactIK& ik() const { return ik_; }
+
+ private:
+  ExactIK ik_;
 };
 
 }  // namespace ctrkit

@@ -22,7 +22,7 @@ from .. import _core
 from ..control.scripted import run_scripted
 from ..control.trajectory import MasterTrajectory
 from ..errors import SceneError
-from ..ik import IKSolver
+from ..ik import ik_solver_for
 from ..io import json_text
 from ..io.plant_file import load_plant
 from ..io.scene_file import Scene
@@ -46,7 +46,7 @@ class Plan:
 
 def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
     """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring); SceneError if a bead cannot be approached."""
-    solver = IKSolver(model)
+    solver = ik_solver_for(model)
     radius = scene.bead_diameter / 2
     times, pos, tan, touches = [0.0], [], [], []
     out = model.evaluate(q_start)

@@ -32,15 +32,22 @@ def run_demo(args: argparse.Namespace) -> int:
 
     console = Console()
     robot = load_robot(args.robot)
-    if args.model:
-        model = load_model(args.model, robot)
-    else:
+    mode = getattr(args, "ik", "model")
+    if mode == "model" and not args.model:
         model = cached_model(robot, on_fit=lambda p: console.print(
             f"fitting the real-time model of {robot.name} once (cached in {p}) ..."))
+    elif mode == "model":
+        model = load_model(args.model, robot)
+    else:
+        from ..ik import select_kinematics
+
+        model = select_kinematics(args.robot, mode, args.model, say=console.print)
     if args.scene:
         scene = load_scene(Path(args.scene))
     else:
-        scene, _ = default_scene(robot, model, on_make=lambda p: console.print(
+        from ..ik import ik_solver_for
+
+        scene, _ = default_scene(robot, model, solver=ik_solver_for(model), on_make=lambda p: console.print(
             f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
     external = args.plant == "external"
     plant = load_plant(None if external else args.plant)
@@ -64,7 +71,9 @@ def run_demo(args: argparse.Namespace) -> int:
         summary = run_bead_task(model, scene, out, report, plant,
                                 actuator_port=args.actuator_port if external else None, on_waiting=waiting)
 
-    table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, errors on the exact model)")
+    ik_name = "exact-model IK" if getattr(model, "kind", "model") == "exact" else "fitted-model IK"
+    table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, {ik_name}, "
+                        f"errors on the exact model)")
     loaded = summary["load"] is not None
     for col in ("bead", "die", "position error mm", "tangent error deg", "time s") + (("tip force N",) if loaded else ()):
         table.add_column(col, justify="right")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..errors import UsageError
 
-__all__ = ["UsageError", "model_from_arg", "parse_numbers"]
+__all__ = ["IK_CHOICES", "UsageError", "add_ik_argument", "kinematics_from_arg", "model_from_arg", "parse_numbers"]
 
 
 def parse_numbers(text: str, what: str) -> list[float]:
@@ -38,3 +38,31 @@ def model_from_arg(arg: str):
     robot = load_robot(arg)
     return cached_model(robot, on_fit=lambda p: print(
         f"ctrkit: fitting the default model of {robot.name} once (cached in {p})", file=sys.stderr))
+
+
+IK_CHOICES = ("auto", "exact", "model")  # ik.IK_MODES
+
+
+def add_ik_argument(parser) -> None:
+    """Adds ``--ik exact|model|auto`` to a command that solves IK."""
+    parser.add_argument("--ik", choices=IK_CHOICES, default="auto",
+                        help="which IK: 'model' (the fitted real-time model, fitted once and cached if "
+                             "needed), 'exact' (the exact model: no model file, no fit) or 'auto' "
+                             "(default: a fitted model where one exists and is valid, else exact; says which)")
+
+
+def kinematics_from_arg(arg: str, mode: str, model_file: str = None):
+    """What the IK runs on for ``--ik MODE`` (``ik.select_kinematics``), saying which on
+    stderr (stdout stays clean for --json)."""
+    from ..ik import IK_MODES, select_kinematics
+
+    if mode not in IK_MODES:
+        raise UsageError(f"--ik must be one of {', '.join(IK_MODES)}, got {mode!r}")
+    from ..fitting import cached_model
+
+    def fit(robot, say):
+        return cached_model(robot, on_fit=lambda p: say(f"fitting the default model of {robot.name} once "
+                                                        f"(cached in {p})"))
+
+    return select_kinematics(arg, mode, model_file, say=lambda text: print(f"ctrkit: {text}", file=sys.stderr),
+                             fit=fit)

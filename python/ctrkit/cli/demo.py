@@ -13,6 +13,9 @@ def add_parser(sub) -> None:
                    help="a built-in robot's name or a robot file (default dupont2010)")
     p.add_argument("--robot", default=None, metavar="ROBOT", help="the same, as an option")
     p.add_argument("--model", metavar="FILE", help="model file (default: the robot's cached default model)")
+    from .common import add_ik_argument
+
+    add_ik_argument(p)
     p.add_argument("--scene", metavar="FILE", help="bead scene (default: the built-in one for the robot)")
     p.add_argument("--plant", metavar="FILE|external",
                    help="simulated actuators (default: the built-in plant file), or 'external': drive an actuator "

@@ -6,20 +6,23 @@ import argparse
 import math
 
 from ..io import json_text
-from .common import UsageError, model_from_arg, parse_numbers
+from .common import UsageError, add_ik_argument, kinematics_from_arg, parse_numbers
 
 
 def add_parser(sub) -> None:
     """Adds ``ctrkit ik`` to the command parsers ``sub``."""
     p = sub.add_parser("ik", help="inverse kinematics: joints for a tip position and tangent")
-    p.add_argument("model", metavar="MODEL",
-                   help="a model file, or a robot (built-in name or YAML): its cached default model, "
-                        "fitted on first use")
+    p.add_argument("model", metavar="ROBOT|MODEL",
+                   help="a robot (built-in name or YAML) or a model file; with --ik model a robot's "
+                        "cached default model is fitted on first use")
     p.add_argument("--position", required=True, metavar="X,Y,Z", help="desired tip position, m")
     p.add_argument("--tangent", required=True, metavar="TX,TY,TZ", help="desired tip tangent")
     p.add_argument("--seed", metavar="Q1,...", help="start joints (default: the robot's home, with restarts)")
-    p.add_argument("--exact", action="store_true", help="finish on the exact model (no approximation error)")
-    p.add_argument("--max-iterations", type=int, default=50, metavar="N")
+    p.add_argument("--exact", action="store_true",
+                   help="with the fitted model: finish on the exact model (no approximation error)")
+    add_ik_argument(p)
+    p.add_argument("--max-iterations", type=int, default=50, metavar="N",
+                   help="model IK: iterations; exact IK: 8 N exact FK evaluations (default 50: 400)")
     p.add_argument("--json", action="store_true",
                    help="print {joints, position, tangent, position_error, angle_error, iterations, status}")
     p.set_defaults(func=run)
@@ -29,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit ik``; returns its exit status (docs/cli.md)."""
     import numpy as np
 
-    from ..ik import IKSettings, IKSolver
+    from ..ik import ExactIKSolver, ExactKinematics, IKSettings, IKSolver, exact_ik_settings
 
     if not 1 <= args.max_iterations <= 10000:
         raise UsageError("--max-iterations must be in [1, 10000]")
@@ -39,23 +42,30 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--position and --tangent take 3 values each")
     if math.hypot(*tangent) < 1e-9:
         raise UsageError("--tangent must not be zero")
-    model = model_from_arg(args.model)
+    model = kinematics_from_arg(args.model, args.ik)
     robot = model.robot
+    exact_ik = isinstance(model, ExactKinematics)
     seed = None
     if args.seed:
         seed = parse_numbers(args.seed, "--seed")
         if len(seed) != robot.num_joints:
             raise UsageError(f"--seed: {robot.name} has {robot.num_joints} joints "
                              f"({', '.join(robot.joint_names)}), got {len(seed)} values")
-    settings = IKSettings()
-    settings.max_iterations = args.max_iterations
-    solver = IKSolver(model, settings)
+    if exact_ik:
+        solver = ExactIKSolver(robot, exact_ik_settings(max_evaluations=8 * args.max_iterations))
+    else:
+        settings = IKSettings()
+        settings.max_iterations = args.max_iterations
+        solver = IKSolver(model, settings)
     res = solver.solve(np.array(position), np.array(tangent), seed, exact=args.exact)
     if args.json:
-        print(json_text.dumps(res.to_json()))
+        out = res.to_json()
+        out["ik"] = "exact" if exact_ik else "model"
+        print(json_text.dumps(out))
     else:
-        on = "exact model" if args.exact else "real-time model"
-        print(f"{robot.name}: {res.status} in {res.iterations} iterations ({res.microseconds:.0f} us)")
+        on = "exact model" if (args.exact or exact_ik) else "real-time model"
+        how = "exact-model IK" if exact_ik else "model IK"
+        print(f"{robot.name}: {res.status} in {res.iterations} iterations ({res.microseconds:.0f} us, {how})")
         for name, v in zip(robot.joint_names, res.joints):
             unit = "rad" if name in robot.joint_names[:robot.num_tubes] else "m"
             print(f"  {name:8s} = {v: .6f} {unit}")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..io import json_text
-from .common import UsageError, model_from_arg, parse_numbers
+from .common import UsageError, add_ik_argument, kinematics_from_arg, parse_numbers
 
 
 def add_parser(sub) -> None:
@@ -14,6 +14,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("replay", help="replay a recorded master trajectory (CSV) through the 1 kHz loop")
     p.add_argument("trajectory", metavar="CSV", help="time_s,x,y,z,tx,ty,tz (e.g. a recorded master.csv)")
     p.add_argument("--model", default="dupont2010", metavar="ROBOT|MODEL")
+    add_ik_argument(p)
     p.add_argument("--seed", metavar="Q1,...", help="start joints (default: the robot's home)")
     p.add_argument("--output", default="replay-report", metavar="DIR")
     p.add_argument("--json", action="store_true")
@@ -27,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from ..apps.replay import replay
     from ..control.trajectory import from_csv
 
-    model = model_from_arg(args.model)
+    model = kinematics_from_arg(args.model, args.ik)
     robot = model.robot
     traj = from_csv(args.trajectory)
     q0 = robot.home()

@@ -6,14 +6,15 @@ import argparse
 import ipaddress
 
 from ..errors import Error
-from .common import UsageError, model_from_arg
+from .common import UsageError, add_ik_argument, kinematics_from_arg
 
 
 def add_parser(sub) -> None:
     """Adds ``ctrkit teleop`` to the command parsers ``sub``."""
     p = sub.add_parser("teleop", help="live teleoperation in the browser (viser): virtual master, 1 kHz loop")
     p.add_argument("model", metavar="ROBOT|MODEL", nargs="?", default="dupont2010",
-                   help="a model file, or a robot (its cached default model); default dupont2010")
+                   help="a robot or a model file (see --ik); default dupont2010")
+    add_ik_argument(p)
     p.add_argument("--port", type=int, default=8080, help="web page port on 127.0.0.1 (default 8080)")
     p.add_argument("--udp-port", type=int, metavar="N",
                    help="also take a network master on 127.0.0.1:N (docs/teleop-protocol.md; 0: any free port)")
@@ -42,7 +43,9 @@ def _scene_for(model):
     from ..errors import SceneError
 
     try:
-        return default_scene(model.robot, model, on_make=lambda p: print(
+        from ..ik import ik_solver_for
+
+        return default_scene(model.robot, model, solver=ik_solver_for(model), on_make=lambda p: print(
             f"laying out a bead scene for {model.robot.name} once (cached in {p}) ...", file=sys.stderr))[0]
     except SceneError as exc:
         print(f"no bead task: {exc}", file=sys.stderr)
@@ -59,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         if not 0 <= args.udp_port <= 65535:
             raise UsageError("--udp-port must be in [0, 65535]")
         _check_udp_address(args.udp_address, args.allow_remote)
-    model = model_from_arg(args.model)
+    model = kinematics_from_arg(args.model, args.ik)
     scene = _scene_for(model)
     try:
         run_teleop(model, scene, args.port, args.udp_port, args.record,

@@ -1,0 +1,108 @@
+// Inverse kinematics on the exact model (issue 12 item 3): no fitted model.
+//
+// Damped Newton / Levenberg-Marquardt in the joints on the error of paper eq.
+// 9-10 (position, and the tangent error scaled by gamma), exactly as the IK on
+// the real-time model (inverse_kinematics.hpp), but every evaluation is the exact
+// forward kinematics (the boundary-value problem, warm-started Newton shooting,
+// ForwardKinematics) and the Jacobian of an accepted point is the exact
+// derivative of it: the variational equations of the tip initial-value pass and
+// the implicit-function theorem through the converged shooting
+// (LoadedForwardKinematics::derivatives at zero load, on the adopted unloaded
+// solution), not finite differences.
+//
+// Constraints: every iterate satisfies the joint limits and the robot's coupled
+// limits (carriage spacing, distal extension). The step is the minimiser of the
+// damped quadratic model subject to those limits and to the per-iteration trust
+// region, a small QP (small_qp.hpp, Goldfarb-Idnani), so the solver slides along
+// an active limit instead of stopping at it.
+//
+// Stability: with `min_stability` set, a trial point whose stability measure
+// (LoadedDerivatives::stability: min over s of det X(s), > 0 stable) is below it
+// is rejected like a step that raises the error, so no accepted iterate (hence no
+// commanded configuration) lies below the margin. The stability helper's measure
+// in FK results is the same quantity; a different measure plugs in at
+// ExactIK::stability_of (one place).
+//
+// Budget: counted in FK evaluations (each trial point is one exact FK solve plus
+// its derivative pass), not in outer iterations, and optionally in wall-clock
+// microseconds. solve() allocates nothing.
+#pragma once
+
+#include <chrono>
+#include <limits>
+#include <memory>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/inverse_kinematics.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
+
+namespace ctrkit {
+
+struct ExactIKSettings {
+  /// Tangent-error scale (m/rad, eq. 10); 0: the robot's ik_gamma, else 180 mm / pi.
+  double gamma = 0.0;
+  double position_tolerance = 1e-7;  ///< m
+  double angle_tolerance = 1e-7;     ///< rad
+  /// FK evaluations per call (each trial point: one exact FK solve and its
+  /// derivatives).
+  int max_evaluations = 60;
+  /// Wall-clock budget per call in microseconds; 0: none.
+  double max_microseconds = 0.0;
+  double initial_damping = 1e-4;  ///< Levenberg-Marquardt lambda, relative to diag(J^T J)
+  /// Largest change per iteration (a trust region), rad and m.
+  double max_rotation_step = 0.5;
+  double max_translation_step = 0.01;
+  /// Reject iterates whose stability measure is below this (NaN: no check).
+  double min_stability = std::numeric_limits<double>::quiet_NaN();
+  /// The exact model's integration settings and the shooting tolerance.
+  LoadedFKSettings fk;
+};
+
+/// Warm-started exact-model IK; reuse one object for a sequence of targets.
+class ExactIK {
+ public:
+  explicit ExactIK(const Robot& robot, ExactIKSettings settings = {});
+  ~ExactIK();
+  ExactIK(const ExactIK&) = delete;
+  ExactIK& operator=(const ExactIK&) = delete;
+
+  const Robot& robot() const { return *robot_; }
+  const ExactIKSettings& settings() const { return settings_; }
+  double gamma() const { return gamma_; }
+  /// Changes the evaluation and time budgets of later calls (the loop's per-cycle budget).
+  void set_budget(int max_evaluations, double max_microseconds);
+
+  /// From `seed` (num_joints values, e.g. the previous cycle's solution; moved
+  /// into the limits first if outside). Rotations are not wrapped: the branch of
+  /// the seed is kept.
+  const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
+  /// Without a previous solution: from `home` turned rigidly toward the target's
+  /// azimuth (and, without a front plate, shifted along z to its height), then from
+  /// the home with the relative angles turned by pi, within one evaluation budget.
+  const IKResult& solve_cold(const Vec3& position, const Vec3& tangent, const double* home);
+  const IKResult& last() const { return result_; }
+  /// Stability measure at last().q (NaN when not known).
+  double last_stability() const { return stability_; }
+
+ private:
+  struct Point;
+  static FKSettings unloaded_settings(const LoadedFKSettings& s);
+  bool evaluate(const double* q, Point& out, const double* twist_guess);
+  bool differentiate(Point& out);
+  void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
+           IKResult& res, std::chrono::steady_clock::time_point start);
+  double stability_of(const LoadedDerivatives& d) const { return d.stability; }
+
+  const Robot* robot_;
+  ExactIKSettings settings_;
+  double gamma_;
+  LoadedForwardKinematics fk_;   // the derivative pass (zero load)
+  ForwardKinematics shooting_;   // the solves (unloaded shooting: faster)
+  std::unique_ptr<Point> current_, trial_;
+  bool have_warm_ = false;  // current_ holds the last solution: its twists start the next solve
+  IKResult result_;
+  double stability_ = 0.0;
+  double lo_[kMaxJoints], hi_[kMaxJoints];
+};
+
+}  // namespace ctrkit

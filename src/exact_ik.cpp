@@ -1,0 +1,387 @@
+#include "ctrkit/exact_ik.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "ctrkit/small_qp.hpp"
+#include "task_error.hpp"
+
+namespace ctrkit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using ik_detail::TaskError;
+using ik_detail::cost_of;
+using ik_detail::task_error;
+using ik_detail::task_jacobian;
+
+constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi rad
+constexpr double kPi = 3.14159265358979323846;
+
+bool finite3(const Vec3& v) { return v.allFinite(); }
+
+}  // namespace
+
+FKSettings ExactIK::unloaded_settings(const LoadedFKSettings& s) {
+  FKSettings f;
+  f.integration = s.integration;
+  f.max_iterations = s.max_iterations;
+  return f;
+}
+
+namespace {
+
+double elapsed_us(Clock::time_point start) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+// One evaluated joint vector: the tip (p, t), the exact solution there (twists:
+// the next solve's start; distal angles and tip Bishop frame: for the derivative
+// pass), and once differentiated d(p, t)/dq (6 x nj, row-major) and the
+// stability measure.
+struct ExactIK::Point {
+  double q[kMaxJoints] = {};
+  double pt[6] = {};
+  double twist[kMaxTubes] = {};
+  double psi[kMaxTubes] = {};
+  Mat3 tip_bishop = Mat3::Identity();
+  Transform tip;
+  double jpt[6 * kMaxJoints] = {};
+  double stability = 0.0;
+  LoadedDerivatives d;
+};
+
+ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
+    : robot_(&robot),
+      settings_(settings),
+      gamma_(settings.gamma > 0.0 ? settings.gamma
+                                  : robot.description().ik_gamma > 0.0 ? robot.description().ik_gamma
+                                                                        : kDefaultGamma),
+      fk_(robot, settings.fk),
+      shooting_(robot, unloaded_settings(settings.fk)),
+      current_(new Point),
+      trial_(new Point) {
+  const ExactIKSettings& s = settings_;
+  if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw std::invalid_argument("exact IK gamma must be >= 0");
+  if (!(s.position_tolerance > 0.0) || !(s.angle_tolerance > 0.0))
+    throw std::invalid_argument("exact IK tolerances must be > 0");
+  if (s.max_evaluations < 1 || s.max_evaluations > 100000)
+    throw std::invalid_argument("exact IK max_evaluations must be in [1, 100000]");
+  if (!(s.max_microseconds >= 0.0)) throw std::invalid_argument("exact IK max_microseconds must be >= 0");
+  if (!(s.initial_damping > 0.0 && s.initial_damping < 1e6))
+    throw std::invalid_argument("exact IK initial_damping must be in (0, 1e6)");
+  if (!(s.max_rotation_step > 0.0 && s.max_translation_step > 0.0))
+    throw std::invalid_argument("exact IK step limits must be > 0");
+  if (robot.num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the exact IK");
+  const int n = robot.num_tubes();
+  for (int i = 0; i < n; ++i) {
+    lo_[i] = robot.description().rotations[static_cast<size_t>(i)].lower;
+    hi_[i] = robot.description().rotations[static_cast<size_t>(i)].upper;
+  }
+  for (size_t j = 0; j < robot.description().translations.size(); ++j) {
+    lo_[n + static_cast<int>(j)] = robot.description().translations[j].lower;
+    hi_[n + static_cast<int>(j)] = robot.description().translations[j].upper;
+  }
+}
+
+ExactIK::~ExactIK() = default;
+
+void ExactIK::set_budget(int max_evaluations, double max_microseconds) {
+  settings_.max_evaluations = std::min(std::max(max_evaluations, 1), 100000);
+  settings_.max_microseconds = std::max(max_microseconds, 0.0);
+}
+
+bool ExactIK::evaluate(const double* q, Point& out, const double* twist_guess) {
+  const Robot& robot = *robot_;
+  const int n = robot.num_tubes(), nj = robot.num_joints();
+  for (int j = 0; j < nj; ++j) out.q[j] = q[j];
+  const FKResult& r = shooting_.solve(q, twist_guess);
+  if (!r.converged) return false;
+  const Vec3 p = r.tip.p, t = r.tip.R.col(2);
+  for (int k = 0; k < 3; ++k) {
+    out.pt[k] = p[k];
+    out.pt[3 + k] = t[k];
+  }
+  // The same solution in the loaded solver's terms: distal angles from the tip's
+  // Bishop frame (the reduced ones turned by the rigid rotation c), and that frame.
+  const double c = r.rotation;
+  for (int i = 0; i < n; ++i) {
+    out.twist[i] = r.twist[i];
+    out.psi[i] = shooting_.psi()[i] + c;
+  }
+  out.tip = r.tip;
+  out.tip_bishop = r.tip.R * rot_z(-out.psi[shooting_.tip_solver().segments().tip_tube()]);
+  out.stability = std::numeric_limits<double>::quiet_NaN();
+  return true;
+}
+
+bool ExactIK::differentiate(Point& out) {
+  const int nj = robot_->num_joints();
+  fk_.adopt_unloaded(out.q, out.psi, out.tip_bishop, out.tip);
+  const bool stab = !std::isnan(settings_.min_stability);
+  fk_.derivatives(kJointJacobian | (stab ? kStability : 0u), out.d);
+  out.stability = stab ? stability_of(out.d) : std::numeric_limits<double>::quiet_NaN();
+  const Vec3 t(out.pt[3], out.pt[4], out.pt[5]);
+  // Rows: position from the displacement rows; tangent dt = omega x t.
+  const double* J = out.d.joint_jacobian;
+  bool finite = true;
+  for (int j = 0; j < nj; ++j) {
+    const Vec3 w(J[3 * nj + j], J[4 * nj + j], J[5 * nj + j]);
+    const Vec3 dt = w.cross(t);
+    for (int k = 0; k < 3; ++k) {
+      out.jpt[k * nj + j] = J[k * nj + j];
+      out.jpt[(3 + k) * nj + j] = dt[k];
+    }
+  }
+  for (int k = 0; k < 6 * nj; ++k) finite = finite && std::isfinite(out.jpt[k]);
+  return finite && (!stab || std::isfinite(out.stability));
+}
+
+void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
+                  IKResult& res, Clock::time_point start) {
+  const Robot& robot = *robot_;
+  const int n = robot.num_tubes(), nj = robot.num_joints();
+  const ExactIKSettings& s = settings_;
+  const bool check_stability = !std::isnan(s.min_stability);
+  double x[kMaxJoints];
+  for (int j = 0; j < nj; ++j) x[j] = seed[j];
+  robot.project_joints(x);  // validation guarantees a feasible set
+  res.iterations = 0;
+  res.evaluations = 0;
+  res.status = IKStatus::kUnreachable;
+  for (int j = 0; j < nj; ++j) res.q[j] = x[j];
+  // The seed: the last call's final point when it is that (the loop's case: each
+  // cycle starts where the last one ended; no evaluation needed), else solved warm
+  // from the previous solution, else (or if that fails) cold.
+  bool same = have_warm_;
+  for (int j = 0; j < nj && same; ++j) same = current_->q[j] == x[j];
+  bool ok = same;
+  if (!same) {
+    ok = evaluate(x, *current_, have_warm_ ? current_->twist : nullptr);
+    ++res.evaluations;
+    if (!ok && have_warm_ && res.evaluations < max_evaluations) {
+      ok = evaluate(x, *current_, nullptr);
+      ++res.evaluations;
+    }
+    ok = ok && differentiate(*current_);
+  }
+  if (!ok) {
+    have_warm_ = false;
+    stability_ = std::numeric_limits<double>::quiet_NaN();
+    return;  // unreachable: the exact model has no (usable) solution at the seed
+  }
+  have_warm_ = true;
+  Point* cur = current_.get();
+  Point* tri = trial_.get();
+  TaskError e;
+  task_error(cur->pt, pd, td, gamma_, e);
+  double cost = cost_of(e.r);
+  double lambda = s.initial_damping;
+  int stalls = 0;
+  res.status = IKStatus::kBudget;
+  const std::vector<CoupledConstraint>& coupled = robot.coupled_constraints();
+  double jr[6 * kMaxJoints];
+  while (true) {
+    if (e.position_error <= s.position_tolerance && e.angle_error <= s.angle_tolerance) {
+      res.status = IKStatus::kConverged;
+      break;
+    }
+    if (res.evaluations >= max_evaluations) break;
+    if (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds) break;
+    task_jacobian(cur->pt, cur->jpt, nj, td, gamma_, jr);
+    double g[kMaxJoints];
+    JointMatrix h(nj, nj);
+    for (int i = 0; i < nj; ++i) {
+      g[i] = 0.0;
+      for (int k = 0; k < 6; ++k) g[i] += jr[k * nj + i] * e.r[k];
+      for (int j = 0; j <= i; ++j) {
+        double v = 0.0;
+        for (int k = 0; k < 6; ++k) v += jr[k * nj + i] * jr[k * nj + j];
+        h(i, j) = h(j, i) = v;
+      }
+    }
+    // The step's constraints: limits, trust region, coupled limits (all on dq).
+    SmallQP qp;
+    qp.reset(nj);
+    for (int j = 0; j < nj; ++j) {
+      const double cap = j < n ? s.max_rotation_step : s.max_translation_step;
+      qp.add_bound(j, std::max(lo_[j] - x[j], -cap), +1);
+      qp.add_bound(j, std::min(hi_[j] - x[j], cap), -1);
+    }
+    for (const CoupledConstraint& c : coupled) {
+      double row[kMaxJoints] = {};
+      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
+      // Rounding may leave x a hair outside; never ask for more than dq = 0 gives.
+      qp.add_row(row, std::min(c.bound - c.value(x), 0.0));
+    }
+    double trace = 0.0;
+    for (int i = 0; i < nj; ++i) trace += h(i, i);
+    const double floor = 1e-12 * (trace / nj + 1e-300);
+    bool accepted = false, out_of_budget = false;
+    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
+      JointMatrix a = h;
+      for (int i = 0; i < nj; ++i) a(i, i) += lambda * (h(i, i) + floor) + floor;
+      if (qp.solve(a, g) != QPStatus::kSolved) {
+        lambda *= 10.0;
+        continue;
+      }
+      double xn[kMaxJoints];
+      double moved = 0.0;
+      for (int j = 0; j < nj; ++j) {
+        xn[j] = std::min(std::max(x[j] + qp.x[j], lo_[j]), hi_[j]);
+        moved = std::max(moved, std::fabs(xn[j] - x[j]));
+      }
+      if (moved == 0.0) break;  // no feasible descent: a constrained minimum
+      if (res.evaluations >= max_evaluations ||
+          (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds)) {
+        out_of_budget = true;
+        break;
+      }
+      bool fine = evaluate(xn, *tri, cur->twist);
+      ++res.evaluations;
+      double cn = INFINITY;
+      TaskError en;
+      if (fine) {
+        task_error(tri->pt, pd, td, gamma_, en);
+        cn = cost_of(en.r);
+      }
+      // Differentiate only a point that would be accepted (and check its stability).
+      fine = fine && std::isfinite(cn) && cn < cost && differentiate(*tri);
+      const bool stable = !check_stability || (fine && tri->stability >= s.min_stability);
+      if (fine && stable) {
+        accepted = true;
+        stalls = (cost - cn) < 1e-3 * cost ? stalls + 1 : 0;
+        for (int j = 0; j < nj; ++j) x[j] = xn[j];
+        std::swap(cur, tri);
+        e = en;
+        const double gain = cost - cn;
+        cost = cn;
+        lambda = std::max(lambda * (gain > 0.25 * cost ? 0.2 : 0.5), 1e-12);
+      } else {
+        lambda *= 8.0;
+      }
+    }
+    if (out_of_budget) break;
+    if (accepted) ++res.iterations;
+    if (!accepted || stalls >= 3) {
+      res.status = IKStatus::kUnreachable;
+      break;
+    }
+  }
+  for (int j = 0; j < nj; ++j) res.q[j] = x[j];
+  res.position = Vec3(cur->pt[0], cur->pt[1], cur->pt[2]);
+  res.tangent = Vec3(cur->pt[3], cur->pt[4], cur->pt[5]);
+  res.position_error = e.position_error;
+  res.angle_error = e.angle_error;
+  stability_ = cur->stability;
+  // Leave the current point where the next call expects it.
+  if (cur != current_.get()) std::swap(*current_, *trial_);
+}
+
+namespace {
+
+bool prepare(const Robot& robot, const Vec3& pd, const Vec3& td_in, const double* seed, Vec3& td,
+             IKResult& res) {
+  res = IKResult();
+  const int nj = robot.num_joints();
+  bool ok = finite3(pd) && finite3(td_in) && td_in.norm() > 1e-9 && seed != nullptr;
+  for (int j = 0; ok && j < nj; ++j) ok = std::isfinite(seed[j]) && std::fabs(seed[j]) < 1e6;
+  if (!ok) {
+    res.status = IKStatus::kInvalid;
+    if (seed != nullptr)
+      for (int j = 0; j < nj; ++j) res.q[j] = std::isfinite(seed[j]) ? seed[j] : 0.0;
+    return false;
+  }
+  td = td_in.normalized();
+  for (int j = 0; j < nj; ++j) res.q[j] = seed[j];
+  return true;
+}
+
+}  // namespace
+
+const IKResult& ExactIK::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
+  const auto start = Clock::now();
+  Vec3 td;
+  if (prepare(*robot_, position, tangent, seed, td, result_))
+    run(position, td, seed, settings_.max_evaluations, result_, start);
+  result_.microseconds = elapsed_us(start);
+  return result_;
+}
+
+const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, const double* home) {
+  const auto start = Clock::now();
+  const Robot& robot = *robot_;
+  const int n = robot.num_tubes(), nj = robot.num_joints();
+  Vec3 td;
+  if (!prepare(robot, position, tangent, home, td, result_)) {
+    result_.microseconds = elapsed_us(start);
+    return result_;
+  }
+  const int budget = settings_.max_evaluations;
+  IKResult best;
+  best.status = IKStatus::kInvalid;
+  double best_stability = std::numeric_limits<double>::quiet_NaN();
+  int used = 0;
+  bool stalled = false;
+  const int seeds = std::min(1 << (n - 1), 8);
+  for (int k = 0; k < seeds && used < budget; ++k) {
+    double seed[kMaxJoints];
+    for (int j = 0; j < nj; ++j) seed[j] = home[j];
+    for (int i = 1; i < n; ++i)
+      if (k & (1 << (i - 1))) seed[i] += kPi;
+    robot.project_joints(seed);
+    // Rigid moves toward the target: turn about z to its azimuth; move along z to
+    // its height (rigid l_1 without a plate; all translations together with one,
+    // then back into the limits).
+    have_warm_ = false;
+    if (!evaluate(seed, *current_, nullptr)) {
+      ++used;
+      continue;
+    }
+    ++used;
+    const double* out = current_->pt;
+    const double turn = std::atan2(position.y(), position.x()) - std::atan2(out[1], out[0]);
+    if (std::isfinite(turn) && std::hypot(position.x(), position.y()) > 1e-6 &&
+        std::hypot(out[0], out[1]) > 1e-6)
+      for (int i = 0; i < n; ++i) seed[i] += turn;
+    const double dz = position.z() - out[2];
+    if (robot.base_translation() >= 0) {
+      seed[n + robot.base_translation()] += dz;
+    } else if (robot.front_plate()) {
+      for (int j = n; j < nj; ++j) seed[j] += dz;
+    }
+    robot.project_joints(seed);
+    have_warm_ = false;
+    IKResult trial;
+    run(position, td, seed, budget - used, trial, start);
+    used += trial.evaluations;
+    stalled = stalled || trial.status == IKStatus::kUnreachable;
+    const double score = trial.position_error + gamma_ * trial.angle_error;
+    if (trial.evaluations > 0 && (best.status == IKStatus::kInvalid ||
+                                  score < best.position_error + gamma_ * best.angle_error)) {
+      best = trial;
+      best_stability = stability_;
+    }
+    if (trial.status == IKStatus::kConverged) break;
+    if (settings_.max_microseconds > 0 && elapsed_us(start) > settings_.max_microseconds) break;
+  }
+  if (best.status == IKStatus::kInvalid) {  // no seed had an exact solution
+    best.status = IKStatus::kUnreachable;
+    for (int j = 0; j < nj; ++j) best.q[j] = home[j];
+  }
+  result_ = best;
+  result_.evaluations = used;
+  stability_ = best_stability;
+  if (result_.status != IKStatus::kConverged)
+    result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;
+  // The warm start must belong to the returned joints: re-solve there next time.
+  have_warm_ = false;
+  result_.microseconds = elapsed_us(start);
+  return result_;
+}
+
+}  // namespace ctrkit

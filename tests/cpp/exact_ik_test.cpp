@@ -1,0 +1,240 @@
+#include "ctrkit/exact_ik.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
+#include "test_robots.hpp"
+
+using namespace ctrkit;
+using namespace ctrkit::testing;
+
+namespace {
+
+double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+// Random joints inside the limits and the coupled limits (rejection).
+std::vector<double> random_q(const Robot& r, std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const int n = r.num_tubes(), nj = r.num_joints();
+  std::vector<double> q(static_cast<size_t>(nj));
+  for (int tries = 0; tries < 10000; ++tries) {
+    for (int i = 0; i < n; ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
+    for (int j = n; j < nj; ++j) {
+      const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
+      q[static_cast<size_t>(j)] = t.lower + (t.upper - t.lower) * U(rng);
+    }
+    if (r.check_joints(q.data(), nj).empty()) return q;
+  }
+  ADD_FAILURE() << "no joint vector inside the limits";
+  return q;
+}
+
+std::vector<double> home_of(const Robot& r) {
+  const int n = r.num_tubes(), nj = r.num_joints();
+  std::vector<double> q(static_cast<size_t>(nj), 0.0);
+  for (int j = n; j < nj; ++j) {
+    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
+    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
+  }
+  r.project_joints(q.data());
+  return q;
+}
+
+}  // namespace
+
+TEST(ExactIK, ReachesTipsOfNearbyJointsCheckedByAnIndependentFK) {
+  // Independent check: the unloaded shooting solver (ForwardKinematics), not the
+  // loaded one the IK uses.
+  for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6")), niti4()}) {
+    ExactIK ik(r);
+    ForwardKinematics fk(r);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> N(0.0, 1.0);
+    const int nj = r.num_joints(), n = r.num_tubes();
+    int converged = 0;
+    for (int k = 0; k < 40; ++k) {
+      const std::vector<double> goal = random_q(r, rng);
+      const FKResult& g = fk.solve(goal.data());
+      ASSERT_TRUE(g.converged);
+      const Vec3 p = g.position(), t = g.tangent();
+      std::vector<double> seed = goal;
+      for (int j = 0; j < nj; ++j) seed[static_cast<size_t>(j)] += (j < n ? 0.05 : 0.002) * N(rng);
+      const IKResult& res = ik.solve(p, t, seed.data());
+      EXPECT_TRUE(r.check_joints(res.q, nj).empty()) << r.check_joints(res.q, nj);
+      if (res.status != IKStatus::kConverged) continue;
+      ++converged;
+      const FKResult& check = fk.solve(res.q);
+      EXPECT_LT((check.position() - p).norm(), 2e-7) << r.name();
+      EXPECT_LT(angle_between(check.tangent(), t), 2e-7) << r.name();
+      EXPECT_LE(res.evaluations, ik.settings().max_evaluations);
+    }
+    EXPECT_GE(converged, 38) << r.name();
+  }
+}
+
+TEST(ExactIK, TheJacobianIsExactQuadraticConvergence) {
+  // From a seed close to a solution, Gauss-Newton with the exact Jacobian
+  // converges quadratically: a few evaluations reach 1e-10 m.
+  Robot r = dupont2010();
+  ExactIKSettings s;
+  s.position_tolerance = 1e-10;
+  s.angle_tolerance = 1e-10;
+  s.initial_damping = 1e-12;
+  ExactIK ik(r, s);
+  ForwardKinematics fk(r);
+  const double goal[5] = {0.3, -0.8, 1.7, 0.02, -0.04};
+  const FKResult& g = fk.solve(goal);
+  double seed[5] = {0.3 + 1e-3, -0.8 - 1e-3, 1.7 + 2e-3, 0.02 - 1e-4, -0.04 + 1e-4};
+  const IKResult& res = ik.solve(g.position(), g.tangent(), seed);
+  EXPECT_EQ(res.status, IKStatus::kConverged);
+  EXPECT_LE(res.evaluations, 5);
+}
+
+TEST(ExactIK, EveryIterateRespectsLimitsAndCoupledLimits) {
+  // niti6: a target reached only with tube 2's carriage closer than 20 mm to
+  // tube 1's: the IK stops on the coupled limit, reports unreachable, and its
+  // joints satisfy every limit.
+  Robot r(shipped_robot("niti6"));
+  RobotDescription free_desc = r.description();
+  free_desc.coupled = CoupledLimits{};
+  Robot unconstrained(free_desc);
+  ForwardKinematics fk(unconstrained);
+  const double goal[6] = {0.2, 0.5, -1.0, -0.150, -0.160, -0.190};  // l1 - l2 = 10 mm
+  const FKResult& g = fk.solve(goal);
+  ASSERT_TRUE(g.converged);
+  ExactIK ik(r);
+  std::vector<double> seed = home_of(r);
+  const IKResult& res = ik.solve_cold(g.position(), g.tangent(), seed.data());
+  EXPECT_TRUE(r.check_joints(res.q, 6).empty()) << r.check_joints(res.q, 6);
+  // The same target without the coupled limits is reached.
+  ExactIK ik_free(unconstrained);
+  const IKResult& res_free = ik_free.solve(g.position(), g.tangent(), goal);
+  EXPECT_EQ(res_free.status, IKStatus::kConverged);
+  if (res.status == IKStatus::kConverged) {
+    // Another joint vector reaches it within the coupled limits (redundancy): fine,
+    // but then it must be a different one.
+    EXPECT_GE(res.q[3] - res.q[4], 0.02 - 1e-12);
+  } else {
+    EXPECT_GT(res.position_error + ik.gamma() * res.angle_error, 1e-7);
+  }
+}
+
+TEST(ExactIK, BudgetIsCountedInEvaluations) {
+  Robot r = niti4();
+  ExactIKSettings s;
+  s.max_evaluations = 3;
+  ExactIK ik(r, s);
+  std::vector<double> seed = home_of(r);
+  ForwardKinematics fk(r);
+  std::vector<double> goal = seed;
+  goal[1] += 1.0;
+  goal[2] -= 1.5;
+  goal[5] -= 0.01;
+  const FKResult& g = fk.solve(goal.data());
+  const IKResult& res = ik.solve(g.position(), g.tangent(), seed.data());
+  EXPECT_LE(res.evaluations, 3);
+  EXPECT_EQ(res.status, IKStatus::kBudget);
+  ik.set_budget(200, 0.0);
+  const IKResult& more = ik.solve(g.position(), g.tangent(), seed.data());
+  EXPECT_EQ(more.status, IKStatus::kConverged);
+  EXPECT_GT(more.evaluations, 3);
+}
+
+TEST(ExactIK, NeverAcceptsAnIterateBelowTheStabilityMargin) {
+  Robot r = twotube();
+  ForwardKinematics fk(r);
+  // Measure along a path: the stability of the relative angle pi (least stable).
+  ExactIKSettings probe;
+  probe.min_stability = -1e300;  // compute, accept everything
+  ExactIK measure(r, probe);
+  const double seed[4] = {0.0, 0.2, 0.02, -0.02};
+  const double goal[4] = {0.0, 2.9, 0.02, -0.02};
+  const FKResult g = fk.solve(goal);  // copies: the solvers reuse their results
+  const IKResult free_res = measure.solve(g.position(), g.tangent(), seed);
+  ASSERT_EQ(free_res.status, IKStatus::kConverged);
+  const double at_goal = measure.last_stability();
+  const FKResult at = fk.solve(seed);
+  measure.solve(at.position(), at.tangent(), seed);
+  const double at_seed = measure.last_stability();
+  ASSERT_GT(at_seed, at_goal);  // turning toward pi lowers the measure
+  ExactIKSettings s;
+  s.min_stability = 0.5 * (at_seed + at_goal);
+  ExactIK ik(r, s);
+  const IKResult& res = ik.solve(g.position(), g.tangent(), seed);
+  EXPECT_NE(res.status, IKStatus::kConverged) << at_seed << " " << at_goal << " " << ik.last_stability() << " q " << res.q[0] << " " << res.q[1] << " " << res.q[2] << " " << res.q[3] << " free " << free_res.q[0] << " " << free_res.q[1];
+  EXPECT_GE(ik.last_stability(), s.min_stability);
+}
+
+TEST(ExactIK, ColdStartsReachRandomTargets) {
+  for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6"))}) {
+    ExactIKSettings s;
+    s.max_evaluations = 400;
+    ExactIK ik(r, s);
+    ForwardKinematics fk(r);
+    std::mt19937 rng(9);
+    const std::vector<double> home = home_of(r);
+    int converged = 0;
+    const int count = 30;
+    for (int k = 0; k < count; ++k) {
+      const std::vector<double> goal = random_q(r, rng);
+      const FKResult& g = fk.solve(goal.data());
+      const IKResult& res = ik.solve_cold(g.position(), g.tangent(), home.data());
+      if (res.status == IKStatus::kConverged) ++converged;
+      EXPECT_TRUE(r.check_joints(res.q, r.num_joints()).empty());
+    }
+    EXPECT_GE(converged, count - 1) << r.name();
+  }
+}
+
+TEST(ExactIK, BadInputIsInvalidNotACrash) {
+  Robot r = dupont2010();
+  ExactIK ik(r);
+  const double seed[5] = {0, 0, 0, 0.01, -0.03};
+  EXPECT_EQ(ik.solve(Vec3(NAN, 0, 0), Vec3::UnitZ(), seed).status, IKStatus::kInvalid);
+  EXPECT_EQ(ik.solve(Vec3(0, 0, 0.1), Vec3::Zero(), seed).status, IKStatus::kInvalid);
+  const double bad[5] = {0, NAN, 0, 0.01, -0.03};
+  EXPECT_EQ(ik.solve(Vec3(0, 0, 0.1), Vec3::UnitZ(), bad).status, IKStatus::kInvalid);
+  ExactIKSettings s;
+  s.max_evaluations = 0;
+  EXPECT_THROW(ExactIK(r, s), std::invalid_argument);
+}
+
+TEST(ExactIK, AdoptedUnloadedSolutionHasTheLoadedSolversDerivatives) {
+  // The IK differentiates the unloaded shooting's solution through
+  // LoadedForwardKinematics::adopt_unloaded: the same Jacobian and stability as a
+  // loaded solve at zero load, and the Jacobian agrees with central differences.
+  for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6"))}) {
+    const int nj = r.num_joints(), n = r.num_tubes();
+    std::mt19937 rng(17);
+    const std::vector<double> q = random_q(r, rng);
+    LoadedForwardKinematics solved(r), adopted(r);
+    solved.solve(q.data(), TipWrench{});
+    LoadedDerivatives a, b;
+    solved.derivatives(kJointJacobian | kStability, a);
+    ForwardKinematics fk(r);
+    const FKResult& u = fk.solve(q.data());
+    double psi[kMaxTubes];
+    for (int i = 0; i < n; ++i) psi[i] = fk.psi()[i] + u.rotation;
+    const int tip = fk.tip_solver().segments().tip_tube();
+    adopted.adopt_unloaded(q.data(), psi, u.tip.R * rot_z(-psi[tip]), u.tip);
+    adopted.derivatives(kJointJacobian | kStability, b);
+    for (int k = 0; k < 6 * nj; ++k) EXPECT_NEAR(a.joint_jacobian[k], b.joint_jacobian[k], 1e-7) << r.name() << " " << k;
+    EXPECT_NEAR(a.stability, b.stability, 1e-7);
+    // Central differences of the tip position (rows 0-2).
+    for (int j = 0; j < nj; ++j) {
+      const double h = j < n ? 1e-6 : 1e-7;
+      std::vector<double> qp = q, qm = q;
+      qp[static_cast<size_t>(j)] += h;
+      qm[static_cast<size_t>(j)] -= h;
+      const Vec3 pp = fk.solve(qp.data()).position();
+      const Vec3 pm = fk.solve(qm.data()).position();
+      const Vec3 d = (pp - pm) / (2 * h);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(b.joint_jacobian[k * nj + j], d[k], 2e-5) << r.name() << " joint " << j;
+    }
+  }
+}

@@ -1,0 +1,58 @@
+"""``--ik exact|model|auto`` (issue 12 item 3): the exact IK needs no model file and no fit."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+import ctrkit
+
+
+def run(*args, cache):
+    env = dict(os.environ, CTRKIT_CACHE=str(cache))
+    return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True, env=env)
+
+
+def _target(robot):
+    q = robot.random_joints(1, np.random.default_rng(4))[0]
+    res = robot.fk(q)
+    return ",".join(f"{v:.12g}" for v in res.position), ",".join(f"{v:.12g}" for v in res.tangent)
+
+
+def test_ik_exact_on_niti6_needs_no_model_and_no_fit(tmp_path):
+    robot = ctrkit.load_robot("niti6")
+    p, t = _target(robot)
+    out = run("ik", "niti6", "--ik", "exact", "--position", p, "--tangent", t, "--json", cache=tmp_path)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["ik"] == "exact" and data["status"] == "converged"
+    assert data["position_error"] < 1e-6 and data["angle_error"] < 1e-6
+    q = np.array(data["joints"])
+    assert robot.core.check_joints(q, True) == ""  # inside the limits and the coupled limits
+    check = robot.fk(q)
+    assert np.linalg.norm(check.position - np.array([float(v) for v in p.split(",")])) < 1e-6
+    assert list(tmp_path.iterdir()) == []  # nothing fitted, nothing cached
+
+
+def test_ik_auto_without_a_cached_model_says_it_uses_the_exact_ik(tmp_path):
+    robot = ctrkit.load_robot("dupont2010")
+    p, t = _target(robot)
+    out = run("ik", "dupont2010", "--position", p, "--tangent", t, cache=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "--ik auto: no fitted model of dupont2010" in out.stderr and "exact model's IK" in out.stderr
+    assert "exact-model IK" in out.stdout
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ik_auto_with_a_model_file_uses_it(model_file, tmp_path):
+    out = run("ik", str(model_file), "--position", "0.0356,0.0426,0.1888", "--tangent", "-0.1137,0.8077,0.5786",
+              "--json", cache=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["ik"] == "model" and "--ik auto: the fitted model" in out.stderr
+
+
+def test_bad_ik_choice_is_a_usage_error(tmp_path):
+    out = run("ik", "niti6", "--ik", "magic", "--position", "0,0,0.1", "--tangent", "0,0,1", cache=tmp_path)
+    assert out.returncode == 2 and "invalid choice: 'magic'" in out.stderr

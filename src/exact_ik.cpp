@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -215,8 +216,9 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
     for (const CoupledConstraint& c : coupled) {
       double row[kMaxJoints] = {};
       for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
-      // Rounding may leave x a hair outside; never ask for more than dq = 0 gives.
-      qp.add_row(row, std::min(c.bound - c.value(x), 0.0));
+      // Aimed 1e-13 inside, so that rounding never accumulates outside over many
+      // steps (an x a hair outside is pulled back in).
+      qp.add_row(row, c.bound - c.value(x) + 1e-13);
     }
     double trace = 0.0;
     for (int i = 0; i < nj; ++i) trace += h(i, i);
@@ -327,12 +329,30 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
   double best_stability = std::numeric_limits<double>::quiet_NaN();
   int used = 0;
   bool stalled = false;
-  const int seeds = std::min(1 << (n - 1), 8);
-  for (int k = 0; k < seeds && used < budget; ++k) {
+  // Seeds: the home with the relative angles turned by pi (all combinations, at
+  // most 8), then, while the budget lasts, pseudo-random ones (relative angles
+  // anywhere, translations anywhere in their limits; a fixed sequence, so a solve
+  // is repeatable), each moved rigidly toward the target first.
+  const int flips = std::min(1 << (n - 1), 8);
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;
+  auto uniform = [&state]() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+  };
+  for (int k = 0; used < budget; ++k) {
     double seed[kMaxJoints];
     for (int j = 0; j < nj; ++j) seed[j] = home[j];
-    for (int i = 1; i < n; ++i)
-      if (k & (1 << (i - 1))) seed[i] += kPi;
+    if (k < flips) {
+      for (int i = 1; i < n; ++i)
+        if (k & (1 << (i - 1))) seed[i] += kPi;
+    } else {
+      for (int i = 1; i < n; ++i) seed[i] = home[0] + (2.0 * uniform() - 1.0) * kPi;
+      for (int j = n; j < nj; ++j) {
+        const double lo = std::isfinite(lo_[j]) ? lo_[j] : home[j] - 0.05;
+        const double hi = std::isfinite(hi_[j]) ? hi_[j] : home[j] + 0.05;
+        seed[j] = lo + (hi - lo) * uniform();
+      }
+    }
     robot.project_joints(seed);
     // Rigid moves toward the target: turn about z to its azimuth; move along z to
     // its height (rigid l_1 without a plate; all translations together with one,

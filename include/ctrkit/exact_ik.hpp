@@ -77,8 +77,10 @@ class ExactIK {
   /// the seed is kept.
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
   /// Without a previous solution: from `home` turned rigidly toward the target's
-  /// azimuth (and, without a front plate, shifted along z to its height), then from
-  /// the home with the relative angles turned by pi, within one evaluation budget.
+  /// azimuth and moved along z to its height (l_1, or all translations with a
+  /// plate), then the same from the home with the relative angles turned by pi,
+  /// then from a fixed pseudo-random sequence of seeds, until one converges or the
+  /// evaluation budget is spent.
   const IKResult& solve_cold(const Vec3& position, const Vec3& tangent, const double* home);
   const IKResult& last() const { return result_; }
   /// Stability measure at last().q (NaN when not known).

@@ -71,7 +71,7 @@ struct SmallQP {
 
   /// Solves for H (n x n, SPD) and g. `tolerance`: a row counts as satisfied
   /// when a_k^T x >= b_k - tolerance.
-  QPStatus solve(const JointMatrix& H, const double* g, double tolerance = 1e-12) {
+  QPStatus solve(const JointMatrix& H, const double* g, double tolerance = 1e-14) {
     const Eigen::LLT<JointMatrix> llt(H);
     num_active = 0;
     blocking = -1;

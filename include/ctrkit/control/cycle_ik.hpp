@@ -46,10 +46,20 @@ class ModelCycleIK final : public CycleIK {
 
 /// The exact model's IK: every cycle warm-started LM on the exact forward
 /// kinematics (ExactIK), with the budget's max_iterations as its number of FK
-/// evaluations. Keeps a reference to `robot`: it must outlive this.
+/// evaluations, and by default the stability margin kLoopStabilityMargin (no
+/// joint vector below it is ever commanded). Keeps a reference to `robot`: it
+/// must outlive this.
 class ExactCycleIK final : public CycleIK {
  public:
-  explicit ExactCycleIK(const Robot& robot, ExactIKSettings settings = {}) : ik_(robot, settings) {}
+  /// Default margin on the stability measure (LoadedDerivatives::stability, 1 at
+  /// the tip, <= 0 unstable) for the loop.
+  static constexpr double kLoopStabilityMargin = 1e-3;
+  static ExactIKSettings loop_settings() {
+    ExactIKSettings s;
+    s.min_stability = kLoopStabilityMargin;
+    return s;
+  }
+  explicit ExactCycleIK(const Robot& robot, ExactIKSettings settings = loop_settings()) : ik_(robot, settings) {}
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
                         const IKBudget& budget) override;
   const char* name() const override { return "exact"; }

@@ -116,7 +116,7 @@ bool ExactIK::evaluate(const double* q, Point& out, const double* twist_guess) {
   }
   out.tip = r.tip;
   out.tip_bishop = r.tip.R * rot_z(-out.psi[shooting_.tip_solver().segments().tip_tube()]);
-  out.stability = std::numeric_limits<double>::quiet_NaN();
+  out.stability = stability_of(r);
   return true;
 }
 
@@ -124,8 +124,7 @@ bool ExactIK::differentiate(Point& out) {
   const int nj = robot_->num_joints();
   fk_.adopt_unloaded(out.q, out.psi, out.tip_bishop, out.tip);
   const bool stab = !std::isnan(settings_.min_stability);
-  fk_.derivatives(kJointJacobian | (stab ? kStability : 0u), out.d);
-  out.stability = stab ? stability_of(out.d) : std::numeric_limits<double>::quiet_NaN();
+  fk_.derivatives(kJointJacobian, out.d);
   const Vec3 t(out.pt[3], out.pt[4], out.pt[5]);
   // Rows: position from the displacement rows; tangent dt = omega x t.
   const double* J = out.d.joint_jacobian;

@@ -17,11 +17,10 @@
 // an active limit instead of stopping at it.
 //
 // Stability: with `min_stability` set, a trial point whose stability measure
-// (LoadedDerivatives::stability: min over s of det X(s), > 0 stable) is below it
-// is rejected like a step that raises the error, so no accepted iterate (hence no
-// commanded configuration) lies below the margin. The stability helper's measure
-// in FK results is the same quantity; a different measure plugs in at
-// ExactIK::stability_of (one place).
+// (FKResult::stability, docs/stability.md: min over s of det X(s), > 0 stable,
+// computed by every FK solve) is below it is rejected like a step that raises the
+// error, so no accepted iterate (hence no commanded configuration) lies below the
+// margin. A different measure plugs in at ExactIK::stability_of (one place).
 //
 // Budget: counted in FK evaluations (each trial point is one exact FK solve plus
 // its derivative pass), not in outer iterations, and optionally in wall-clock
@@ -93,7 +92,9 @@ class ExactIK {
   bool differentiate(Point& out);
   void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
            IKResult& res, std::chrono::steady_clock::time_point start);
-  double stability_of(const LoadedDerivatives& d) const { return d.stability; }
+  // The stability measure of a solve: the FK result's (min over s of det X(s),
+  // docs/stability.md; the same quantity as LoadedDerivatives::stability at zero load).
+  static double stability_of(const FKResult& r) { return r.stability; }
 
   const Robot* robot_;
   ExactIKSettings settings_;

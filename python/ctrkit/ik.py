@@ -308,6 +308,11 @@ class ExactKinematics:
     def __repr__(self) -> str:
         return f"ExactKinematics({self.robot.name!r})"
 
+    def in_domain(self, q) -> np.ndarray:
+        """True for every joint vector (one row or (N, num_joints)): the exact model has
+        no fitted domain (the joint limits are checked where joints enter)."""
+        return np.ones(np.atleast_2d(np.asarray(q, dtype=float)).shape[0], dtype=bool)
+
     def evaluate(self, q, *, jacobian: bool = False):
         """Exact tips for joints q (one row or (N, num_joints)), as a ModelOutput."""
         from .model import ModelOutput

@@ -38,7 +38,10 @@ def run_scripted(model, trajectory: MasterTrajectory, q0, plant=None, progress=N
     gains = plant or load_plant()
     if actuator_port is None:
         # The robot as its file says (with relative stiffness flagged) for the exact model.
-        loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains, model.robot.core)
+        if getattr(model, "kind", "model") == "exact":  # the robot itself: its exact IK, no fitted model
+            loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains)
+        else:
+            loop = _core.ControlLoop(model.core, _core.LoopSettings(), gains, model.robot.core)
     else:
         settings = _core.LoopSettings()
         settings.plant_timeout_s = EXTERNAL_PLANT_TIMEOUT_S

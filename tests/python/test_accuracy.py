@@ -48,4 +48,6 @@ def test_tip_ivp_is_consistent_with_the_boundary_value_solution(dupont):
     alpha = q[:, 1:3] - q[:, [0]]
     wrapped = np.angle(np.exp(1j * (tip.alpha - alpha)))
     assert np.max(np.abs(wrapped)) < 1e-9
-    assert np.max(np.linalg.norm(tip.position - batch.position, axis=1)) < 1e-12
+    # FK stops Newton at a distal-angle residual near 1e-11 rad (its cold branch search ends
+    # with a Newton solve); a residual r moves the tip by about r x 0.2 m: 1e-11 m bounds it.
+    assert np.max(np.linalg.norm(tip.position - batch.position, axis=1)) < 1e-11

@@ -9,9 +9,10 @@
 # Then: the C++ tests (GoogleTest, ctest), the C++ package both ways (a CMake
 # install, and the wheel's through `ctrkit --cmake-dir`, the README's C++ steps)
 # with examples/cpp_fk built against it, and the Python tests (pytest). The
-# control stress tests also run under ThreadSanitizer (tools/run_sanitizers.sh;
-# CTRKIT_SANITIZERS=all adds ASan+UBSan over every C++ test, 0 skips: clean on
-# 2026-12-18, 181 tests, see docs/performance.md "Sanitizers").
+# C++ tests also run under the sanitizers (tools/run_sanitizers.sh): every C++
+# test under ASan+UBSan (0 skips), the mailbox, ring and loop stress tests under
+# ThreadSanitizer (docs/performance.md "Sanitizers"). CTRKIT_SANITIZERS=asan or
+# =tsan runs one half, =0 none.
 # CTRKIT_JOBS (default 2) sets the build parallelism.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -67,8 +68,8 @@ cmake -S . -B build/tests -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Re
 cmake --build build/tests --parallel "$jobs"
 ctest --test-dir build/tests --output-on-failure --parallel "$jobs"
 
-say "C++ stress tests under ThreadSanitizer (tools/run_sanitizers.sh)"
-CTRKIT_SANITIZERS=${CTRKIT_SANITIZERS:-tsan} tools/run_sanitizers.sh
+say "C++ tests under ASan+UBSan, stress tests under TSan (tools/run_sanitizers.sh)"
+CTRKIT_SANITIZERS=${CTRKIT_SANITIZERS:-all} tools/run_sanitizers.sh
 
 say "C++ package from a CMake install: examples/cpp_fk against it"
 rm -rf build/install build/example build/example-wheel

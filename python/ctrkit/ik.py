@@ -128,19 +128,7 @@ class IKSolver:
         return self._ik.gamma
 
     def _seed(self, seed) -> np.ndarray:
-        if seed is None:
-            return self.robot.home()
-        try:
-            s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise InputError("seed must be numbers") from None
-        if s.shape != (self.robot.num_joints,):
-            raise InputError(f"seed must have {self.robot.num_joints} joint values "
-                             f"({', '.join(self.robot.joint_names)}), got {s.size}")
-        err = self.robot.core.check_joints(s, False)
-        if err:
-            raise InputError(f"seed: {err}")
-        return s
+        return _checked_seed(self.robot, seed)
 
     def solve(self, position, tangent, seed=None, *, exact: bool = False) -> IKResult:
         """Joints reaching the tip `position` (m) with `tangent` (any length > 0).
@@ -154,9 +142,7 @@ class IKSolver:
 
         Returns an :class:`IKResult`; bad input is an InputError (a ValueError).
         """
-        p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
-        if np.linalg.norm(t) < 1e-9:
-            raise InputError("tangent must not be zero")
+        p, t = _checked_target(position, tangent)
         s = self._seed(seed)
         out = self._ik.solve(self.model.core, p, t, s, seed is None)
         if exact and out["status"] != "invalid":
@@ -168,20 +154,52 @@ class IKSolver:
 
     def solve_batch(self, targets, seed=None, *, exact: bool = False) -> IKBatch:
         """Targets (N x 6: position, tangent) in order, each warm-started from the last."""
-        try:
-            tg = np.ascontiguousarray(targets, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("targets must be numbers") from None
-        if tg.ndim != 2 or tg.shape[1] != 6:
-            raise InputError(f"targets must have shape (N, 6), got {tg.shape}")
-        if not np.all(np.isfinite(tg)):
-            bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
-            raise InputError(f"target row {bad} is not finite")
+        tg = _checked_targets(targets)
         out = _core.ik_batch(self.model.core, self.settings, tg, self._seed(seed), seed is None, exact,
                              self.integration)
         status = np.array([STATUS[i] for i in out["status"]])
         return IKBatch(out["joints"], status, out["iterations"], out["position_error"], out["angle_error"],
                        out["microseconds"], out["exact_microseconds"])
+
+
+
+def _checked_target(position, tangent):
+    """One target as two 3-vectors; InputError for a zero tangent."""
+    p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
+    if np.linalg.norm(t) < 1e-9:
+        raise InputError("tangent must not be zero")
+    return p, t
+
+
+def _checked_targets(targets) -> np.ndarray:
+    """Targets as a finite N x 6 array (position, tangent); InputError naming the problem."""
+    try:
+        tg = np.ascontiguousarray(targets, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("targets must be numbers") from None
+    if tg.ndim != 2 or tg.shape[1] != 6:
+        raise InputError(f"targets must have shape (N, 6), got {tg.shape}")
+    if not np.all(np.isfinite(tg)):
+        bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
+        raise InputError(f"target row {bad} is not finite")
+    return tg
+
+
+def _checked_seed(robot, seed) -> np.ndarray:
+    """The start joints: the robot's home for None, else checked against its joints and limits."""
+    if seed is None:
+        return robot.home()
+    try:
+        s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError("seed must be numbers") from None
+    if s.shape != (robot.num_joints,):
+        raise InputError(f"seed must have {robot.num_joints} joint values "
+                         f"({', '.join(robot.joint_names)}), got {s.size}")
+    err = robot.core.check_joints(s, False)
+    if err:
+        raise InputError(f"seed: {err}")
+    return s
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
@@ -245,19 +263,7 @@ class ExactIKSolver:
         return self._ik.gamma
 
     def _seed(self, seed) -> np.ndarray:
-        if seed is None:
-            return self.robot.home()
-        try:
-            s = np.ascontiguousarray(seed, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise InputError("seed must be numbers") from None
-        if s.shape != (self.robot.num_joints,):
-            raise InputError(f"seed must have {self.robot.num_joints} joint values "
-                             f"({', '.join(self.robot.joint_names)}), got {s.size}")
-        err = self.robot.core.check_joints(s, False)
-        if err:
-            raise InputError(f"seed: {err}")
-        return s
+        return _checked_seed(self.robot, seed)
 
     def solve(self, position, tangent, seed=None, *, exact: bool = True) -> IKResult:
         """Joints reaching the tip `position` (m) with `tangent`, on the exact model.
@@ -268,9 +274,7 @@ class ExactIKSolver:
             seed: start joints (the previous cycle's); None: the robot's home, with restarts.
             exact: accepted for the same call as :meth:`IKSolver.solve` (always exact here).
         """
-        p, t = _vec3(position, "position"), _vec3(tangent, "tangent")
-        if np.linalg.norm(t) < 1e-9:
-            raise InputError("tangent must not be zero")
+        p, t = _checked_target(position, tangent)
         out = self._ik.solve(p, t, self._seed(seed), seed is None)
         return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
                         out["position_error"], out["angle_error"], out["microseconds"])
@@ -279,15 +283,7 @@ class ExactIKSolver:
         """Targets (N x 6: position, tangent) in order, each warm-started from the last
         (``cold_each``: every one cold from `seed` or the home). ``iterations`` holds
         the FK evaluations of each solve."""
-        try:
-            tg = np.ascontiguousarray(targets, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("targets must be numbers") from None
-        if tg.ndim != 2 or tg.shape[1] != 6:
-            raise InputError(f"targets must have shape (N, 6), got {tg.shape}")
-        if not np.all(np.isfinite(tg)):
-            bad = int(np.argwhere(~np.all(np.isfinite(tg), axis=1))[0, 0])
-            raise InputError(f"target row {bad} is not finite")
+        tg = _checked_targets(targets)
         out = _core.exact_ik_batch(self.robot.core, self.settings, tg, self._seed(seed), seed is None, cold_each)
         status = np.array([STATUS[i] for i in out["status"]])
         return IKBatch(out["joints"], status, out["evaluations"], out["position_error"], out["angle_error"],

@@ -89,6 +89,17 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
 
 }  // namespace
 
+// The external plant's settings from the Python arguments (one place for both loop kinds).
+static ExternalPlantSettings external_plant_settings(const std::string& address, int port, bool allow_remote,
+                                                     const LoopSettings& s) {
+  ExternalPlantSettings e;
+  e.address = address;
+  e.port = port;
+  e.allow_remote = allow_remote;
+  e.timeout_s = s.plant_timeout_s;
+  return e;
+}
+
 void bind_control(nb::module_& m) {
   nb::class_<ActuatorSettings>(m, "ActuatorSettings")
       .def(nb::init<>())
@@ -244,11 +255,7 @@ void bind_control(nb::module_& m) {
           "with_external_plant",
           [](const TipModel& model, LoopSettings s, PlantSettings p, const std::string& address, int port,
              bool allow_remote) {
-            ExternalPlantSettings e;
-            e.address = address;
-            e.port = port;
-            e.allow_remote = allow_remote;
-            e.timeout_s = s.plant_timeout_s;
+            const ExternalPlantSettings e = external_plant_settings(address, port, allow_remote, s);
             return new ControlLoop(model.robot(), std::make_unique<ModelCycleIK>(model),
                                    std::make_unique<ExternalPlant>(model.robot(), e), s, p);
           },
@@ -260,11 +267,7 @@ void bind_control(nb::module_& m) {
           "with_external_plant",
           [](const Robot& robot, LoopSettings s, PlantSettings p, const std::string& address, int port,
              bool allow_remote) {
-            ExternalPlantSettings e;
-            e.address = address;
-            e.port = port;
-            e.allow_remote = allow_remote;
-            e.timeout_s = s.plant_timeout_s;
+            const ExternalPlantSettings e = external_plant_settings(address, port, allow_remote, s);
             return new ControlLoop(robot, std::make_unique<ExactCycleIK>(robot),
                                    std::make_unique<ExternalPlant>(robot, e), s, p);
           },

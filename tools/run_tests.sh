@@ -5,10 +5,11 @@
 #     python3-venv, installed with apt-get when run as root, else one line saying
 #     what to install;
 #   - a virtual environment (.venv) when not run from one;
-#   - ctrkit with its test extras (pip install ".[test]").
+#   - ctrkit with its test and docs extras (pip install ".[test,docs]").
 # Then: the C++ tests (GoogleTest, ctest), the C++ package both ways (a CMake
 # install, and the wheel's through `ctrkit --cmake-dir`, the README's C++ steps)
-# with examples/cpp_fk built against it, and the Python tests (pytest). The
+# with examples/cpp_fk built against it, the Python tests (pytest) and the API
+# reference (tools/build_docs.sh, so a broken docstring fails the run). The
 # C++ tests also run under the sanitizers (tools/run_sanitizers.sh): every C++
 # test under ASan+UBSan (0 skips), the mailbox, ring and loop stress tests under
 # ThreadSanitizer (docs/performance.md "Sanitizers"). CTRKIT_SANITIZERS=asan or
@@ -57,8 +58,8 @@ if command -v ccache >/dev/null 2>&1; then
   export CMAKE_ARGS="${CMAKE_ARGS:-} -DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
 fi
 
-say "pip install .[test]"
-python -m pip install --quiet ".[test]"
+say "pip install .[test,docs]"
+python -m pip install --quiet ".[test,docs]"
 eigen_prefix=$(python -m cmeel cmake)
 
 # --- C++ ------------------------------------------------------------------------
@@ -88,3 +89,7 @@ cmake --build build/example-wheel
 # --- Python ---------------------------------------------------------------------
 say "Python tests (with the C++ example, for the model-file round trip)"
 CTRKIT_CPP_EXAMPLE="$PWD/build/example/cpp_fk" python -m pytest -q
+
+# --- API reference ----------------------------------------------------------------
+say "API reference (tools/build_docs.sh: Sphinx, warnings are errors)"
+tools/build_docs.sh

@@ -79,12 +79,13 @@ void run(const char* name, int cold_count) {
   us.reserve(static_cast<size_t>(cycles));
   const IKBudget budget;  // the loop's default: 8 evaluations, 300 us
   cycle.solve(pos[0], tan[0], seed.data(), budget);
-  long evals = 0;
+  long evals = 0, jacs = 0;
   int within = 0, converged = 0, max_evals = 0;
   for (int k = 0; k < cycles; ++k) {
     const IKResult& res = cycle.solve(pos[static_cast<size_t>(k)], tan[static_cast<size_t>(k)], seed.data(), budget);
     us.push_back(res.microseconds);
     evals += res.evaluations;
+    jacs += res.jacobians;
     max_evals = std::max(max_evals, res.evaluations);
     converged += res.status == IKStatus::kConverged;
     within += res.position_error <= 1e-6 && res.angle_error <= 1e-6;
@@ -93,9 +94,9 @@ void run(const char* name, int cold_count) {
   }
   const bench::Stats s = bench::summarize(us);
   std::printf("%-10s loop cycle (exact IK, 8 evaluations / 300 us): median %7.1f us  p99 %7.1f us  max %7.1f us; "
-              "evaluations mean %.2f max %d; converged %d/%d, within 1e-6 m/rad %d/%d\n",
+              "evaluations mean %.2f (Jacobian passes %.2f) max %d; converged %d/%d, within 1e-6 m/rad %d/%d\n",
               name, s.median_us, s.p99_us, *std::max_element(us.begin(), us.end()), double(evals) / cycles,
-              max_evals, converged, cycles, within, cycles);
+              double(jacs) / cycles, max_evals, converged, cycles, within, cycles);
 
   // --- cold targets --------------------------------------------------------------
   if (cold_count <= 0) return;

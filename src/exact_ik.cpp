@@ -20,13 +20,20 @@ using ik_detail::task_jacobian;
 
 constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi rad
 constexpr double kPi = 3.14159265358979323846;
+// A Broyden-updated Jacobian whose prediction along the last step was off by more
+// than this (relative) is recomputed before the next step.
+constexpr double kSecantMismatch = 0.1;
+// A step whose forecast gain (the Gauss-Newton model's) is below this fraction of
+// the cost is not taken: a local minimum (see run()).
+constexpr double kMinForecastGain = 1e-2;
 
 bool finite3(const Vec3& v) { return v.allFinite(); }
 
 }  // namespace
 
-FKSettings ExactIK::unloaded_settings(const LoadedFKSettings& s) {
+FKSettings ExactIK::unloaded_settings(const LoadedFKSettings& s, bool cold_search) {
   FKSettings f;
+  f.cold_search = cold_search;
   f.integration = s.integration;
   f.max_iterations = s.max_iterations;
   return f;
@@ -53,6 +60,8 @@ struct ExactIK::Point {
   Transform tip;
   double jpt[6 * kMaxJoints] = {};
   double stability = 0.0;
+  bool has_jacobian = false;    // jpt belongs to this point
+  bool exact_jacobian = false;  // ... and is the derivative pass's (else a Broyden update of one)
   LoadedDerivatives d;
 };
 
@@ -64,6 +73,7 @@ ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
                                                                         : kDefaultGamma),
       fk_(robot, settings.fk),
       shooting_(robot, unloaded_settings(settings.fk)),
+      tracking_(robot, unloaded_settings(settings.fk, false)),
       current_(new Point),
       trial_(new Point) {
   const ExactIKSettings& s = settings_;
@@ -100,7 +110,12 @@ bool ExactIK::evaluate(const double* q, Point& out, const double* twist_guess) {
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   for (int j = 0; j < nj; ++j) out.q[j] = q[j];
-  const FKResult& r = shooting_.solve(q, twist_guess);
+  out.has_jacobian = out.exact_jacobian = false;
+  // From a previous solution: Newton on its branch only (a failure rejects the
+  // point; the branch search of a cold start costs about 0.3 ms and may land on
+  // another branch, which a step must never do).
+  ForwardKinematics& fk = twist_guess != nullptr ? tracking_ : shooting_;
+  const FKResult& r = fk.solve(q, twist_guess);
   if (!r.converged) return false;
   const Vec3 p = r.tip.p, t = r.tip.R.col(2);
   for (int k = 0; k < 3; ++k) {
@@ -112,10 +127,10 @@ bool ExactIK::evaluate(const double* q, Point& out, const double* twist_guess) {
   const double c = r.rotation;
   for (int i = 0; i < n; ++i) {
     out.twist[i] = r.twist[i];
-    out.psi[i] = shooting_.psi()[i] + c;
+    out.psi[i] = fk.psi()[i] + c;
   }
   out.tip = r.tip;
-  out.tip_bishop = r.tip.R * rot_z(-out.psi[shooting_.tip_solver().segments().tip_tube()]);
+  out.tip_bishop = r.tip.R * rot_z(-out.psi[fk.tip_solver().segments().tip_tube()]);
   out.stability = stability_of(r);
   return true;
 }
@@ -138,11 +153,45 @@ bool ExactIK::differentiate(Point& out) {
     }
   }
   for (int k = 0; k < 6 * nj; ++k) finite = finite && std::isfinite(out.jpt[k]);
+  out.has_jacobian = out.exact_jacobian = finite;
   return finite && (!stab || std::isfinite(out.stability));
 }
 
+// Broyden's rank-1 update of the tip Jacobian from `from` to `to` (a secant step:
+// d(p, t) = y for dq), in the scaled norm where a translation of gamma metres
+// counts as one radian, so that neither kind of joint dominates the update.
+// Returns the secant mismatch |W (y - J dq)| / |W y| (W: tangent rows times gamma),
+// the relative error of the old Jacobian's prediction along the step.
+double ExactIK::secant_update(const Point& from, Point& to) const {
+  const int n = robot_->num_tubes(), nj = robot_->num_joints();
+  double dq[kMaxJoints], wdq[kMaxJoints], norm2 = 0.0;
+  for (int j = 0; j < nj; ++j) {
+    dq[j] = to.q[j] - from.q[j];
+    const double w = j < n ? 1.0 : 1.0 / (gamma_ * gamma_);
+    wdq[j] = w * dq[j];
+    norm2 += dq[j] * wdq[j];
+  }
+  for (int k = 0; k < 6 * nj; ++k) to.jpt[k] = from.jpt[k];
+  to.has_jacobian = true;
+  to.exact_jacobian = false;
+  if (!(norm2 > 0.0)) return 0.0;
+  double mis2 = 0.0, y2 = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    double pred = 0.0;
+    for (int j = 0; j < nj; ++j) pred += from.jpt[k * nj + j] * dq[j];
+    const double y = to.pt[k] - from.pt[k];
+    const double r = y - pred;
+    const double w = k < 3 ? 1.0 : gamma_ * gamma_;
+    mis2 += w * r * r;
+    y2 += w * y * y;
+    const double c = r / norm2;
+    for (int j = 0; j < nj; ++j) to.jpt[k * nj + j] += c * wdq[j];
+  }
+  return y2 > 0.0 ? std::sqrt(mis2 / y2) : 0.0;
+}
+
 void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
-                  IKResult& res, Clock::time_point start) {
+                  IKResult& res, Clock::time_point start, bool secant) {
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   const ExactIKSettings& s = settings_;
@@ -154,20 +203,37 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   res.evaluations = 0;
   res.status = IKStatus::kUnreachable;
   for (int j = 0; j < nj; ++j) res.q[j] = x[j];
+  // The budget, checked before every evaluation (an FK solve or a Jacobian pass).
+  auto out_of_budget = [&]() {
+    return res.evaluations >= max_evaluations ||
+           (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds);
+  };
   // The seed: the last call's final point when it is that (the loop's case: each
   // cycle starts where the last one ended; no evaluation needed), else solved warm
-  // from the previous solution, else (or if that fails) cold.
+  // from the previous solution (in secant mode its Jacobian carried over by a
+  // Broyden update when the seed is near), else (or if that fails) cold.
   bool same = have_warm_;
   for (int j = 0; j < nj && same; ++j) same = current_->q[j] == x[j];
   bool ok = same;
+  bool refresh = false;  // the current point's Jacobian must be recomputed before the next step
   if (!same) {
-    ok = evaluate(x, *current_, have_warm_ ? current_->twist : nullptr);
+    bool near = have_warm_ && secant && current_->has_jacobian;
+    for (int j = 0; j < nj && near; ++j)
+      near = std::fabs(x[j] - current_->q[j]) <= (j < n ? s.max_rotation_step : s.max_translation_step);
+    if (near) *trial_ = *current_;  // keep the old point for the secant update
+    ok = evaluate(x, near ? *trial_ : *current_, have_warm_ ? current_->twist : nullptr);
     ++res.evaluations;
     if (!ok && have_warm_ && res.evaluations < max_evaluations) {
+      near = false;
       ok = evaluate(x, *current_, nullptr);
       ++res.evaluations;
     }
-    ok = ok && differentiate(*current_);
+    if (ok && near) {
+      refresh = secant_update(*current_, *trial_) > kSecantMismatch;
+      std::swap(*current_, *trial_);
+    } else if (ok) {
+      refresh = true;  // differentiated before the first step (counted there)
+    }
   }
   if (!ok) {
     have_warm_ = false;
@@ -190,8 +256,18 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
       res.status = IKStatus::kConverged;
       break;
     }
-    if (res.evaluations >= max_evaluations) break;
-    if (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds) break;
+    if (out_of_budget()) break;
+    if (refresh || !cur->has_jacobian || (!cur->exact_jacobian && !secant)) {
+      // A Jacobian pass at the current point: one evaluation of the budget.
+      ++res.evaluations;
+      ++res.jacobians;
+      refresh = false;
+      if (!differentiate(*cur)) {
+        res.status = IKStatus::kUnreachable;
+        break;
+      }
+      if (out_of_budget()) break;
+    }
     task_jacobian(cur->pt, cur->jpt, nj, td, gamma_, jr);
     double g[kMaxJoints];
     JointMatrix h(nj, nj);
@@ -222,7 +298,7 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
     double trace = 0.0;
     for (int i = 0; i < nj; ++i) trace += h(i, i);
     const double floor = 1e-12 * (trace / nj + 1e-300);
-    bool accepted = false, out_of_budget = false;
+    bool accepted = false, budget_spent = false, at_minimum = false;
     for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
       JointMatrix a = h;
       for (int i = 0; i < nj; ++i) a(i, i) += lambda * (h(i, i) + floor) + floor;
@@ -237,9 +313,24 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
         moved = std::max(moved, std::fabs(xn[j] - x[j]));
       }
       if (moved == 0.0) break;  // no feasible descent: a constrained minimum
-      if (res.evaluations >= max_evaluations ||
-          (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds)) {
-        out_of_budget = true;
+      if (attempt == 0 && lambda <= 1e-3) {
+        // The linear model's own forecast for the (barely damped) step: when it
+        // promises less than kMinForecastGain of the cost, the point is a
+        // (constrained) local minimum above the tolerance, with an exact Jacobian;
+        // with an updated one, recompute it first. No evaluation spent on it.
+        double rp[6];
+        for (int k = 0; k < 6; ++k) {
+          rp[k] = e.r[k];
+          for (int j = 0; j < nj; ++j) rp[k] += jr[k * nj + j] * (xn[j] - x[j]);
+        }
+        if (cost - cost_of(rp) < kMinForecastGain * cost) {
+          if (!cur->exact_jacobian) refresh = true;
+          else at_minimum = true;
+          break;
+        }
+      }
+      if (out_of_budget()) {
+        budget_spent = true;
         break;
       }
       bool fine = evaluate(xn, *tri, cur->twist);
@@ -250,25 +341,54 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
         task_error(tri->pt, pd, td, gamma_, en);
         cn = cost_of(en.r);
       }
-      // Differentiate only a point that would be accepted (and check its stability).
-      fine = fine && std::isfinite(cn) && cn < cost && differentiate(*tri);
+      fine = fine && std::isfinite(cn) && cn < cost;
       const bool stable = !check_stability || (fine && tri->stability >= s.min_stability);
+      // Without secant updates: differentiate only a point that would be accepted.
+      double mismatch = 0.0;
+      if (fine && stable) {
+        if (secant)
+          mismatch = secant_update(*cur, *tri);
+        else
+          fine = differentiate(*tri), ++res.jacobians;
+      }
       if (fine && stable) {
         accepted = true;
-        stalls = (cost - cn) < 1e-3 * cost ? stalls + 1 : 0;
+        const double gain = cost - cn;
+        // A stalled error (tiny relative gains) with an exact Jacobian is a local
+        // minimum; with an updated one, first refresh the Jacobian.
+        if (gain < 1e-3 * cost) {
+          if (cur->exact_jacobian)
+            ++stalls;
+          else
+            refresh = true;
+        } else {
+          stalls = 0;
+        }
+        refresh = refresh || mismatch > kSecantMismatch;
         for (int j = 0; j < nj; ++j) x[j] = xn[j];
         std::swap(cur, tri);
         e = en;
-        const double gain = cost - cn;
         cost = cn;
         lambda = std::max(lambda * (gain > 0.25 * cost ? 0.2 : 0.5), 1e-12);
+      } else if (!cur->exact_jacobian) {
+        refresh = true;  // the updated Jacobian misled the step: recompute it here
+        break;
       } else {
         lambda *= 8.0;
       }
     }
-    if (out_of_budget) break;
-    if (accepted) ++res.iterations;
-    if (!accepted || stalls >= 3) {
+    if (budget_spent) break;
+    if (at_minimum) {
+      res.status = IKStatus::kUnreachable;
+      break;
+    }
+    if (accepted) {
+      ++res.iterations;
+      if (stalls >= 3) {
+        res.status = IKStatus::kUnreachable;
+        break;
+      }
+    } else if (!refresh) {
       res.status = IKStatus::kUnreachable;
       break;
     }
@@ -308,7 +428,7 @@ const IKResult& ExactIK::solve(const Vec3& position, const Vec3& tangent, const 
   const auto start = Clock::now();
   Vec3 td;
   if (prepare(*robot_, position, tangent, seed, td, result_))
-    run(position, td, seed, settings_.max_evaluations, result_, start);
+    run(position, td, seed, settings_.max_evaluations, result_, start, settings_.secant_updates);
   result_.microseconds = elapsed_us(start);
   return result_;
 }
@@ -376,7 +496,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     robot.project_joints(seed);
     have_warm_ = false;
     IKResult trial;
-    run(position, td, seed, budget - used, trial, start);
+    run(position, td, seed, budget - used, trial, start, false);
     used += trial.evaluations;
     stalled = stalled || trial.status == IKStatus::kUnreachable;
     const double score = trial.position_error + gamma_ * trial.angle_error;

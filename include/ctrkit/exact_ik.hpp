@@ -51,6 +51,13 @@ struct ExactIKSettings {
   /// Largest change per iteration (a trust region), rad and m.
   double max_rotation_step = 0.5;
   double max_translation_step = 0.01;
+  /// Warm solves (solve(), the loop's): after the first step, update the tip
+  /// Jacobian by Broyden's rank-1 secant formula from the FK evaluations instead of
+  /// a derivative pass at every accepted point; the analytic Jacobian is recomputed
+  /// only when the updated one mispredicts a step (relative secant mismatch above
+  /// 0.1), a step it proposes fails, or progress stalls. Cold solves always use the
+  /// analytic Jacobian. false: analytic at every accepted point.
+  bool secant_updates = true;
   /// Reject iterates whose stability measure is below this (NaN: no check).
   double min_stability = std::numeric_limits<double>::quiet_NaN();
   /// The exact model's integration settings and the shooting tolerance.
@@ -87,11 +94,12 @@ class ExactIK {
 
  private:
   struct Point;
-  static FKSettings unloaded_settings(const LoadedFKSettings& s);
+  static FKSettings unloaded_settings(const LoadedFKSettings& s, bool cold_search = true);
   bool evaluate(const double* q, Point& out, const double* twist_guess);
   bool differentiate(Point& out);
+  double secant_update(const Point& from, Point& to) const;
   void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
-           IKResult& res, std::chrono::steady_clock::time_point start);
+           IKResult& res, std::chrono::steady_clock::time_point start, bool secant);
   // The stability measure of a solve: the FK result's (min over s of det X(s),
   // docs/stability.md; the same quantity as LoadedDerivatives::stability at zero load).
   static double stability_of(const FKResult& r) { return r.stability; }
@@ -100,7 +108,8 @@ class ExactIK {
   ExactIKSettings settings_;
   double gamma_;
   LoadedForwardKinematics fk_;   // the derivative pass (zero load)
-  ForwardKinematics shooting_;   // the solves (unloaded shooting: faster)
+  ForwardKinematics shooting_;   // cold solves (unloaded shooting, faster; with the branch search)
+  ForwardKinematics tracking_;   // warm solves: Newton on the guess's branch, no search
   std::unique_ptr<Point> current_, trial_;
   bool have_warm_ = false;  // current_ holds the last solution: its twists start the next solve
   IKResult result_;

@@ -51,6 +51,7 @@ struct IKResult {
   IKStatus status = IKStatus::kInvalid;
   int iterations = 0;           ///< accepted steps
   int evaluations = 0;          ///< model evaluations (cost measure)
+  int jacobians = 0;            ///< exact IK: analytic Jacobian passes among the evaluations
   double position_error = 0.0;  ///< m, |p - p_des| at q
   double angle_error = 0.0;     ///< rad, angle(t, t_des) at q
   Vec3 position = Vec3::Zero();

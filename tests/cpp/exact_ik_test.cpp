@@ -238,3 +238,65 @@ TEST(ExactIK, AdoptedUnloadedSolutionHasTheLoadedSolversDerivatives) {
     }
   }
 }
+
+TEST(ExactIK, WarmSolvesWithSecantUpdatesReachTheExactTipWithFewJacobianPasses) {
+  // Along a moving target (the exact tips of a joint-space path, 1 kHz steps of a
+  // brisk motion), each warm solve starts from the last answer: with Broyden
+  // updates most solves need no derivative pass, and every answer is checked by
+  // an independent FK solve (a fresh solver, cold). Without secant updates the
+  // same answers need a Jacobian pass at every accepted point.
+  for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6")), niti4()}) {
+    const int n = r.num_tubes(), nj = r.num_joints();
+    std::vector<double> q = home_of(r);
+    ExactIKSettings with, without;
+    without.secant_updates = false;
+    ExactIK secant(r, with), analytic(r, without);
+    ForwardKinematics path_fk(r), check_fk(r);
+    std::vector<double> seed_s = q, seed_a = q;
+    int jac_s = 0, jac_a = 0, converged_s = 0, converged_a = 0, evals_s = 0;
+    const int steps = 200;
+    for (int k = 0; k < steps; ++k) {
+      std::vector<double> g = q;
+      for (int i = 0; i < n; ++i) g[static_cast<size_t>(i)] += 0.5 * std::sin(0.02 * k + i);
+      for (int j = n; j < nj; ++j) g[static_cast<size_t>(j)] += 0.004 * std::sin(0.015 * k + j);
+      r.project_joints(g.data());
+      const FKResult& t = path_fk.solve_warm(g.data());
+      ASSERT_TRUE(t.converged);
+      const Vec3 p = t.position(), tg = t.tangent();
+      const IKResult& a = secant.solve(p, tg, seed_s.data());
+      jac_s += a.jacobians;
+      evals_s += a.evaluations;
+      EXPECT_TRUE(r.check_joints(a.q, nj).empty()) << r.name();
+      if (a.status == IKStatus::kConverged) {
+        ++converged_s;
+        const FKResult& c = check_fk.solve(a.q);  // cold: independent of the IK's warm state
+        EXPECT_LT((c.position() - p).norm(), 2e-7) << r.name() << " step " << k;
+        EXPECT_LT(angle_between(c.tangent(), tg), 2e-7) << r.name() << " step " << k;
+      }
+      seed_s.assign(a.q, a.q + nj);
+      const IKResult& b = analytic.solve(p, tg, seed_a.data());
+      jac_a += b.jacobians;
+      converged_a += b.status == IKStatus::kConverged;
+      seed_a.assign(b.q, b.q + nj);
+    }
+    EXPECT_GE(converged_s, steps - 2) << r.name();
+    EXPECT_GE(converged_a, steps - 2) << r.name();
+    EXPECT_LT(jac_s, steps / 4) << r.name() << ": Jacobian passes with secant updates";
+    EXPECT_GE(jac_a, steps - 2) << r.name() << ": Jacobian passes without";
+    EXPECT_LE(evals_s, 4 * steps) << r.name();
+  }
+}
+
+TEST(ExactIK, ALocalMinimumAboveTheToleranceEndsTheSolveEarly) {
+  // A target beyond reach (1 m away): the solve ends as unreachable once the
+  // Gauss-Newton forecast promises no progress, long before its budget.
+  Robot r = dupont2010();
+  ExactIKSettings s;
+  s.max_evaluations = 200;
+  ExactIK ik(r, s);
+  const std::vector<double> seed = home_of(r);
+  const IKResult& res = ik.solve(Vec3(0.0, 0.0, 1.2), Vec3::UnitZ(), seed.data());
+  EXPECT_EQ(res.status, IKStatus::kUnreachable);
+  EXPECT_LT(res.evaluations, 100);
+  EXPECT_TRUE(r.check_joints(res.q, r.num_joints()).empty());
+}

@@ -9,6 +9,7 @@
 
 #include "ctrkit/backbone_step.hpp"
 #include "number_text.hpp"
+#include "shape_sampling.hpp"
 
 namespace ctrkit {
 namespace {
@@ -1077,73 +1078,18 @@ void LoadedForwardKinematics::parameter_derivatives(const SectionChange* directi
   }
 }
 
-namespace {
-
-struct Record {
-  double s;
-  Transform G;
-  double theta[kMaxTubes];
-};
-
-class Collector : public ShapeRecorder {
- public:
-  explicit Collector(int n) : n_(n) {}
-  void record(double s, const Transform& G, const double* theta) override {
-    Record r;
-    r.s = s;
-    r.G = G;
-    for (int i = 0; i < n_; ++i) r.theta[i] = theta[i];
-    records.push_back(r);
-  }
-  std::vector<Record> records;
-
- private:
-  int n_;
-};
-
-}  // namespace
-
 std::vector<BackboneFrame> LoadedForwardKinematics::shape(const std::vector<double>& s) {
   if (!built_) throw std::logic_error("LoadedForwardKinematics::shape before solve");
   const Robot& robot = *robot_;
-  const int n = robot.num_tubes();
-  const double s_max = table_.s_max();
-  // Arc lengths within rounding of the ends (a tip length summed in another
-  // order) are the ends.
-  const double tol = 1e-12 * (1.0 + s_max);
-  std::vector<double> at(s);
-  for (double& v : at) {
-    if (!(v >= -tol && v <= s_max + tol))
-      throw std::invalid_argument("shape arc length " + detail::format_g(v, 10) + " m is outside [0, " +
-                                  detail::format_g(s_max, 10) + "] m");
-    v = std::min(std::max(v, 0.0), s_max);
-  }
+  const std::vector<double> at = detail::shape_arc_lengths(s, table_.s_max());
   SegmentTable table(robot);
   table.build(offset_, settings_.integration, at.data(), static_cast<int>(at.size()));
-  Collector collector(n);
+  detail::ShapeCollector collector(robot.num_tubes());
   PassOutput out;
   pass(table, psi_, last_.tip_bishop, last_.load, last_.load.is_zero(), nullptr, out, &collector);
   Transform base;
   base.p = Vec3(0.0, 0.0, l1_);
-  std::vector<BackboneFrame> frames;
-  frames.reserve(at.size());
-  for (double v : at) {
-    const Record* best = &collector.records.front();
-    for (const Record& r : collector.records)
-      if (std::fabs(r.s - v) < std::fabs(best->s - v)) best = &r;
-    BackboneFrame f;
-    f.s = v;
-    f.frame = base * (out.G0 * best->G.inverse());
-    for (int i = 0; i < n; ++i) {
-      const double d = offset_[i], e = d + robot.tube(i).length();
-      if (v >= d - 1e-12 && v <= e + 1e-12) {
-        f.present |= 1u << i;
-        f.theta[i] = best->theta[i];
-      }
-    }
-    frames.push_back(f);
-  }
-  return frames;
+  return collector.frames(robot, offset_, at, base * out.G0, Transform{}, 0.0);
 }
 
 }  // namespace ctrkit

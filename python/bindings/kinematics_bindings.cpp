@@ -8,6 +8,7 @@
 
 #include "arrays.hpp"
 #include "checks.hpp"
+#include "frames.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/shape.hpp"
 #include "ctrkit/stability.hpp"
@@ -15,13 +16,6 @@
 
 namespace ctrkit::py {
 namespace {
-
-void copy_transform(const Transform& t, double* position, double* rotation) {
-  for (int r = 0; r < 3; ++r) {
-    position[r] = t.p[r];
-    for (int c = 0; c < 3; ++c) rotation[3 * r + c] = t.R(r, c);
-  }
-}
 
 nb::dict fk_to_dict(const Robot& robot, const FKResult& res) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
@@ -195,25 +189,10 @@ nb::dict shape(const Robot& robot, const FKSettings& settings, InVector q, InVec
   ForwardKinematics fk(robot, settings);
   const FKResult& res = fk.solve(q.data(), optional_twist(twist_guess, robot));
   std::vector<double> samples(s.data(), s.data() + s.shape(0));
-  std::vector<BackboneFrame> frames = backbone_shape(fk, q.data(), samples);
-  const size_t m = frames.size(), n = static_cast<size_t>(robot.num_tubes());
-  OutArray position = new_array({m, 3}), rotation = new_array({m, 3, 3}),
-           theta = new_array({m, n});
-  auto present = new_array_of<bool>({m, n});
-  for (size_t k = 0; k < m; ++k) {
-    copy_transform(frames[k].frame, position.data() + 3 * k, rotation.data() + 9 * k);
-    for (size_t i = 0; i < n; ++i) {
-      theta.data()[k * n + i] = frames[k].theta[i];
-      present.data()[k * n + i] = (frames[k].present >> i) & 1u;
-    }
-  }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["theta"] = theta;
-  d["present"] = present;
+  nb::dict d = frames_to_dict(backbone_shape(fk, q.data(), samples), robot.num_tubes());
   d["fk"] = fk_to_dict(robot, res);
   const double* off = fk.tip_solver().offsets();
+  const size_t n = static_cast<size_t>(robot.num_tubes());
   OutArray offsets = new_array({n});
   for (size_t i = 0; i < n; ++i) offsets.data()[i] = off[i];
   d["offsets"] = offsets;

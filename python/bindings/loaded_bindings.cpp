@@ -11,17 +11,11 @@
 #include <vector>
 
 #include "arrays.hpp"
+#include "frames.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 
 namespace ctrkit::py {
 namespace {
-
-void copy_transform(const Transform& t, double* position, double* rotation) {
-  for (int r = 0; r < 3; ++r) {
-    position[r] = t.p[r];
-    for (int c = 0; c < 3; ++c) rotation[3 * r + c] = t.R(r, c);
-  }
-}
 
 TipWrench wrench(const double* force, const double* moment) {
   TipWrench w;
@@ -262,24 +256,7 @@ void bind_loaded(nb::module_& m) {
           "shape",
           [](LoadedForwardKinematics& fk, InVector s) {
             std::vector<double> samples(s.data(), s.data() + s.shape(0));
-            const std::vector<BackboneFrame> frames = fk.shape(samples);
-            const size_t count = frames.size(), n = static_cast<size_t>(fk.robot().num_tubes());
-            OutArray position = new_array({count, 3}), rotation = new_array({count, 3, 3}),
-                     theta = new_array({count, n});
-            auto present = new_array_of<bool>({count, n});
-            for (size_t k = 0; k < count; ++k) {
-              copy_transform(frames[k].frame, position.data() + 3 * k, rotation.data() + 9 * k);
-              for (size_t i = 0; i < n; ++i) {
-                theta.data()[k * n + i] = frames[k].theta[i];
-                present.data()[k * n + i] = (frames[k].present >> i) & 1u;
-              }
-            }
-            nb::dict d;
-            d["position"] = position;
-            d["rotation"] = rotation;
-            d["theta"] = theta;
-            d["present"] = present;
-            return d;
+            return frames_to_dict(fk.shape(samples), fk.robot().num_tubes());
           },
           nb::arg("s"), "Backbone frames at arc lengths s for the last solution.");
 

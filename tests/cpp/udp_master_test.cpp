@@ -5,12 +5,6 @@
 // each good one answered with a feedback packet.
 #include "ctrkit/udp_master.hpp"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -22,6 +16,7 @@
 
 #include "control/fakes.hpp"
 #include "ctrkit/teleop_protocol.hpp"
+#include "loopback_socket.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
@@ -63,15 +58,9 @@ namespace {
 
 class Client {
  public:
-  explicit Client(int port) {
-    fd_ = socket(AF_INET, SOCK_DGRAM, 0);
-    to_.sin_family = AF_INET;
-    to_.sin_port = htons(static_cast<uint16_t>(port));
-    inet_pton(AF_INET, "127.0.0.1", &to_.sin_addr);
-  }
-  ~Client() { close(fd_); }
+  explicit Client(int port) : socket_(port) {}
   void send(const unsigned char* p, std::size_t n) {
-    ASSERT_EQ(sendto(fd_, p, n, 0, reinterpret_cast<const sockaddr*>(&to_), sizeof to_), static_cast<ssize_t>(n));
+    ASSERT_EQ(socket_.send(p, n), static_cast<ssize_t>(n));
   }
   void send(const teleop::PosePacket& m) {
     unsigned char buf[teleop::kPoseSize];
@@ -82,19 +71,17 @@ class Client {
   std::vector<teleop::FeedbackPacket> answers(std::size_t want, int ms) {
     std::vector<teleop::FeedbackPacket> out;
     while (out.size() < want) {
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, ms) <= 0) break;
       unsigned char buf[256];
-      const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+      const ssize_t n = socket_.receive(buf, sizeof buf, ms);
+      if (n < 0) break;
       teleop::FeedbackPacket f;
-      if (n > 0 && teleop::decode(buf, static_cast<std::size_t>(n), f) == teleop::DecodeResult::kOk) out.push_back(f);
+      if (teleop::decode(buf, static_cast<std::size_t>(n), f) == teleop::DecodeResult::kOk) out.push_back(f);
     }
     return out;
   }
 
  private:
-  int fd_;
-  sockaddr_in to_{};
+  LoopbackSocket socket_;
 };
 
 teleop::PosePacket pose(std::uint32_t session, std::uint32_t sequence, const Vec3& p) {

@@ -2,18 +2,13 @@
 // Loop times are passed by the test (a fake clock): loss detection is exact.
 #include "ctrkit/control/external_plant.hpp"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <thread>
 
 #include "fakes.hpp"
+#include "../loopback_socket.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
@@ -22,13 +17,7 @@ namespace {
 
 class Driver {
  public:
-  explicit Driver(int port) {
-    fd_ = socket(AF_INET, SOCK_DGRAM, 0);
-    to_.sin_family = AF_INET;
-    to_.sin_port = htons(static_cast<uint16_t>(port));
-    inet_pton(AF_INET, "127.0.0.1", &to_.sin_addr);
-  }
-  ~Driver() { close(fd_); }
+  explicit Driver(int port) : socket_(port) {}
   void send(std::uint32_t session, std::uint32_t seq, const double* q, std::uint32_t flags = 0, int corrupt = -1) {
     actuator::StatePacket s;
     s.num_joints = 5;
@@ -39,20 +28,17 @@ class Driver {
     unsigned char buf[actuator::kPacketSize];
     actuator::encode(s, buf);
     if (corrupt >= 0) buf[corrupt] ^= 0x21;
-    sendto(fd_, buf, sizeof buf, 0, reinterpret_cast<sockaddr*>(&to_), sizeof to_);
+    socket_.send(buf, sizeof buf);
   }
   bool receive(actuator::CommandPacket& c, int timeout_ms = 1000) {
-    pollfd p{fd_, POLLIN, 0};
-    if (poll(&p, 1, timeout_ms) <= 0) return false;
     unsigned char buf[512];
-    const ssize_t n = recv(fd_, buf, sizeof buf, 0);
+    const ssize_t n = socket_.receive(buf, sizeof buf, timeout_ms);
     return n > 0 && actuator::decode(buf, static_cast<std::size_t>(n), c, 5) == actuator::DecodeResult::kOk;
   }
   void settle() { std::this_thread::sleep_for(std::chrono::milliseconds(20)); }  // loopback delivery
 
  private:
-  int fd_;
-  sockaddr_in to_{};
+  LoopbackSocket socket_;
 };
 
 // prepare() drops what queued before it (an old driver's packets): announce after it began.

@@ -47,8 +47,9 @@ inline v2 load2(const double* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store4(double* p, v4 v) { std::memcpy(p, &v, sizeof v); }
-inline void store2(double* p, v2 v) { std::memcpy(p, &v, sizeof v); }
+// By reference: a 32-byte vector passed by value draws GCC's psABI note.
+inline void store4(double* p, const v4& v) { std::memcpy(p, &v, sizeof v); }
+inline void store2(double* p, const v2& v) { std::memcpy(p, &v, sizeof v); }
 
 CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, int len,
                                        const double* __restrict f, const double* __restrict df,

@@ -101,6 +101,29 @@ static ExternalPlantSettings external_plant_settings(const std::string& address,
 }
 
 void bind_control(nb::module_& m) {
+  // The scripted master's command at given times, as the loop samples it (the
+  // same MasterTrajectory): for planners that check a trajectory offline.
+  m.def(
+      "sample_waypoints",
+      [](InVector times, InMatrix positions, InMatrix tangents, bool linear, InVector at) {
+        const size_t n = times.shape(0), k = at.shape(0);
+        require_columns(positions, 3, "positions");
+        require_columns(tangents, 3, "tangents");
+        if (positions.shape(0) != n || tangents.shape(0) != n)
+          throw std::invalid_argument("need as many positions and tangents as times");
+        const MasterTrajectory tr = MasterTrajectory::waypoints(
+            std::vector<double>(times.data(), times.data() + n),
+            std::vector<double>(positions.data(), positions.data() + 3 * n),
+            std::vector<double>(tangents.data(), tangents.data() + 3 * n), linear);
+        OutArray p = new_array({k, 3}), t = new_array({k, 3});
+        size_t cursor = 0;
+        for (size_t i = 0; i < k; ++i)
+          if (!tr.sample(at.data()[i], cursor, p.data() + 3 * i, t.data() + 3 * i))
+            throw std::invalid_argument("sample time " + std::to_string(i) +
+                                        " is after the trajectory's end or not finite");
+        return nb::make_tuple(p, t);
+      },
+      nb::arg("times"), nb::arg("positions"), nb::arg("tangents"), nb::arg("linear"), nb::arg("at"));
   nb::class_<ActuatorSettings>(m, "ActuatorSettings")
       .def(nb::init<>())
       .def_rw("max_velocity", &ActuatorSettings::max_velocity)
@@ -203,6 +226,8 @@ void bind_control(nb::module_& m) {
   m.attr("SAFETY_MEANINGS") = meanings;
   m.attr("SAFETY_NO_COMMAND") = kSafetyNoCommand;
   m.attr("SAFETY_FAULTS") = kSafetyFaults;
+  // The exact IK's stability margin in the loop (ExactCycleIK): planners that simulate the loop use it.
+  m.attr("EXACT_LOOP_STABILITY_MARGIN") = ExactCycleIK::kLoopStabilityMargin;
 
   nb::class_<SimulatedJoints>(m, "SimulatedJoints")
       .def(nb::init<const Robot&, PlantSettings>(), nb::arg("robot"), nb::arg("plant") = PlantSettings(),

@@ -25,39 +25,12 @@ __all__ = ["default_scene", "exact_pose_ok", "make_scene", "scene_cache_path"]
 DEFAULT_SEED = 7
 
 
-def _rotation_taking(a: np.ndarray, b: np.ndarray, roll: float) -> np.ndarray:
-    """A rotation taking unit vector a to unit vector b, then turning by `roll` about b."""
-    v = np.cross(a, b)
-    c = float(np.dot(a, b))
-    if np.linalg.norm(v) < 1e-12:
-        base = np.eye(3) if c > 0 else -np.eye(3) + 2 * np.outer(_perp(a), _perp(a))
-    else:
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        base = np.eye(3) + vx + vx @ vx / (1 + c)
-    k = np.array([[0, -b[2], b[1]], [b[2], 0, -b[0]], [-b[1], b[0], 0]])
-    roll_m = np.eye(3) + math.sin(roll) * k + (1 - math.cos(roll)) * k @ k
-    return roll_m @ base
-
-
-def _perp(a):
-    p = np.cross(a, [1, 0, 0] if abs(a[0]) < 0.9 else [0, 1, 0])
-    return p / np.linalg.norm(p)
-
-
-def _fibonacci_sphere(count: int) -> np.ndarray:
-    k = np.arange(count) + 0.5
-    polar = np.arccos(1 - 2 * k / count)
-    azimuth = math.pi * (1 + 5 ** 0.5) * k
-    return np.column_stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)])
-
-
 def exact_pose_ok(robot, q, model=None) -> bool:
-    """Whether joints q are a usable pose on the exact model: within the limits, the
-    forward kinematics converged, elastically stable (when the robot can say), and
+    """Whether joints q are a usable pose on the exact model: within the joint limits
+    and the coupled limits (``Robot.check_joints``), the forward kinematics converged, elastically stable (when the robot can say), and
     inside the real-time model's fitted domain when a model is given."""
-    q = np.asarray(q, dtype=float)
-    lim = robot.joint_limits
-    if np.any(q < lim[:, 0] - 1e-12) or np.any(q > lim[:, 1] + 1e-12):
+    q = np.ascontiguousarray(q, dtype=float)
+    if q.shape != (robot.num_joints,) or not np.all(np.isfinite(q)) or robot.core.check_joints(q, True):
         return False
     if model is not None and not bool(model.in_domain(q)[0]):
         return False
@@ -83,89 +56,143 @@ def _spacing(robot, rng) -> float:
     return min(0.03, max(0.012, 0.2 * spread))
 
 
+def _random_rotations(count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 3, 3) rotations uniform on SO(3) (from uniform unit quaternions)."""
+    w, x, y, z = rng.normal(size=(4, count))
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)], axis=1)
+
+
+def _beads_ok(robot, solver, model, c, rot, normals0, faces, rho, approach, near, qs, tans, margin) -> bool:
+    """Whether every bead of a die at `c` turned by `rot` is touched and approached by the IK
+    (seeded from the nearby samples whose tangents are closest), checked on the exact model,
+    by joints at least `margin` inside the coupled limits."""
+    for f in faces:
+        nrm = rot @ normals0[f]
+        touch = c + rho * nrm
+        res = None
+        for k in near[np.argsort(-(tans[near] @ -nrm))[:3]]:
+            res = solver.solve(touch, -nrm, qs[k], exact=True)
+            if res.status == "converged" and exact_pose_ok(robot, res.joints, model):
+                break
+        if res.status != "converged" or not exact_pose_ok(robot, res.joints, model) or _slack(robot, res.joints) < margin:
+            return False
+        back = solver.solve(touch + approach * nrm, -nrm, res.joints, exact=True)
+        if (back.status != "converged" or not exact_pose_ok(robot, back.joints, model)
+                or _slack(robot, back.joints) < margin):
+            return False
+    return True
+
+
+def _slack(robot, q) -> float:
+    """How far joints q are inside the coupled limits (m; inf without any)."""
+    a, b = robot.coupled_constraints
+    return float(np.min(a @ q - b)) if b.size else math.inf
+
+
 def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius: float = 0.005,
                bead_diameter: float = 0.002, approach: float = 0.01, spacing: Optional[float] = None,
-               tries: int = 300, progress: Optional[Callable[[int, int], None]] = None) -> Scene:
-    """Lays out dice whose three beads (on the three faces around one vertex) the
-    robot can touch along their normals and reach from `approach` back along them.
+               tries: int = 1000, progress: Optional[Callable[[int, int], None]] = None,
+               samples: int = 20000, margin: float = 0.003) -> Scene:
+    """Lays out dice whose beads the robot can touch along their normals and reach
+    from `approach` back along them: three beads a die (the three faces around one
+    vertex), or, for dice where the robot's tangents cannot span those (their
+    normals are 63 deg apart), two beads on neighbouring faces, else one bead.
 
     `solver`: an IK solver with ``solve(position, tangent, seed, exact=...)``
-    (``ctrkit.ik.IKSolver`` on the robot's real-time model). For a die centre in
-    front of a stable pose, the tangents the tip can have there are sampled with
-    the inverse kinematics; the die is turned so that the vertex whose three
-    faces look toward the robot points against their mean, and each bead is then
-    checked on the exact model (touch and approach: converged, stable, within
-    the limits and the model's domain). `spacing` between die centres: m (None:
-    from the workspace's size). `progress(placed, tries_used)` after each try."""
+    (``ctrkit.ik.IKSolver`` on the robot's real-time model, or
+    ``ctrkit.ik.ExactIKSolver``). The robot's feasible joint set (joint limits
+    and coupled limits: ``Robot.random_joints``) is sampled (`samples` joint
+    vectors, converged and stable on the exact model, inside the model's domain),
+    and each sample's tip pose gives the centre of a die it would touch along a
+    face normal (one bead radius plus the inradius beyond the tip, along the
+    tangent). A die is placed at such a centre when the samples with centres
+    near it have tangents close to the bead tangents of some turn of the
+    die (turns sampled uniformly; no bead on top, where the post holds it); each
+    bead is then solved by the IK from those samples and checked on the exact
+    model (touch and approach: converged, stable, within the limits and the
+    model's domain, and `margin` (m) inside the coupled limits: the loop's IK,
+    local, tends to stall on them). `spacing` between die centres: m (None: from the
+    workspace's size). `progress(placed, tries_used)` after each try. A
+    :class:`SceneError` names the robot and why when the dice cannot be placed."""
     if robot.num_joints < 5:
         raise SceneError(f"{robot.name} has {robot.num_joints} joints: touching a bead along its face normal sets "
                          "the tip's position and tangent (5 degrees of freedom), so no bead scene can be laid out for "
                          "it; give one whose beads it reaches (--scene, docs/scene-format.md)")
     normals0 = dodecahedron_normals()
-    # The vertex shared by faces 0 and its two mutual neighbours.
+    # Beads on the three faces around one vertex (face 0 and its two mutual neighbours); where the robot's
+    # tangents cannot span them (their normals are 63 deg apart), on two neighbouring faces, else on one.
     adj = [f for f in range(12) if 0.4 < normals0[0] @ normals0[f] < 0.5]
     pair = next((a, b) for a in adj for b in adj if a < b and 0.4 < normals0[a] @ normals0[b] < 0.5)
-    faces = (0, *pair)
-    vertex = normals0[list(faces)].sum(axis=0)
-    vertex /= np.linalg.norm(vertex)
+    layouts = ((0, *pair), (0, pair[0]), (0,))
     r_b = bead_diameter / 2
     rho = inradius + r_b
-    dirs = _fibonacci_sphere(300)
     model = getattr(solver, "model", None)
     if spacing is None:
         spacing = _spacing(robot, rng)
-    n = robot.num_tubes
-    lim = robot.joint_limits
+    qs = robot.random_joints(samples, rng)
+    fk = robot.fk_batch(qs)
+    usable = np.asarray(fk.stable, dtype=bool)
+    if model is not None:
+        usable &= np.asarray(model.in_domain(qs), dtype=bool)
+    if not usable.any():
+        raise SceneError(f"{robot.name}: none of {samples} random joint vectors inside its limits is a converged, "
+                         "stable pose" + (" inside the model's domain" if model is not None else "")
+                         + "; give a scene file (--scene, docs/scene-format.md)")
+    qs, tips, tans = qs[usable], np.asarray(fk.position)[usable], np.asarray(fk.tangent)[usable]
+    centres = tips + rho * tans
+    near_radius = rho  # samples whose die centre is this close count as touching the same die
+    rotations = _random_rotations(2000, rng)
+    cos_ok = math.cos(math.radians(20.0))
     placed: list[Die] = []
-    for attempt in range(tries):
-        if progress is not None:
-            progress(len(placed), attempt)
+    why = {"crowded": 0, "few tangents": 0, "bead": 0}
+    attempt = 0
+    for faces in layouts:
+        bead_tangents = -np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])  # (R, faces, 3)
+        top = np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])[:, :, 2].max(axis=1) > 0.8
+        misses = 0  # tries in a row that placed nothing: give this layout up after `tries` // 2
+        for _ in range(tries):
+            if progress is not None:
+                progress(len(placed), attempt)
+            if len(placed) == dice or misses >= tries // 2:
+                break
+            attempt += 1
+            misses += 1
+            c = centres[rng.integers(len(centres))]
+            if any(np.linalg.norm(c - d.center) < spacing for d in placed):
+                why["crowded"] += 1
+                continue
+            near = np.flatnonzero(np.linalg.norm(centres - c, axis=1) < near_radius)
+            # For every turn of the die, how close each bead's tangent comes to a nearby sample's tangent
+            # (a bead on top, where the post holds the die, rules the turn out).
+            best = np.einsum("rfi,ni->rfn", bead_tangents, tans[near]).max(axis=2)  # (R, faces) best cosines
+            score = np.where(top, -2.0, best.min(axis=1))
+            order = [r for r in np.argsort(-score)[:4] if score[r] > cos_ok]
+            if not order:
+                why["few tangents"] += 1
+                continue
+            for r in order:
+                if _beads_ok(robot, solver, model, c, rotations[r], normals0, faces, rho, approach, near, qs, tans,
+                            margin):
+                    placed.append(Die(c.copy(), inradius, rotations[r], float(c[2] + inradius + 0.03), faces))
+                    misses = 0
+                    break
+            else:
+                why["bead"] += 1
         if len(placed) == dice:
             break
-        q = robot.random_joints(1, rng)[0]
-        # Translations away from their limits (room to approach), relative angles away from 0 (straight-ish
-        # poses point the tip along the axis, where few tangents are reachable).
-        for j in range(n, robot.num_joints):
-            lo, hi = lim[j]
-            q[j] = lo + (hi - lo) * rng.uniform(0.15, 0.85)
-        if n > 1:
-            q[1] = q[0] + rng.uniform(1.0, 2.2)
-        if not exact_pose_ok(robot, q, model):
-            continue
-        fk = robot.fk(q)
-        c = fk.position + rho * fk.tangent
-        if any(np.linalg.norm(c - d.center) < spacing for d in placed):
-            continue
-        reach = [t for t in dirs if solver.solve(c - rho * t, t, q).status == "converged"]
-        if len(reach) < 10:
-            continue
-        mean = np.mean(reach, axis=0)
-        mean /= np.linalg.norm(mean)
-        for roll in rng.uniform(0, 2 * math.pi, 6):
-            rot = _rotation_taking(vertex, -mean, roll)
-            normals = normals0 @ rot.T
-            if max(normals[f][2] for f in faces) > 0.8:  # a bead on top, where the post holds the die
-                continue
-            ok = True
-            seed = q
-            for f in faces:
-                nrm = normals[f]
-                touch = c + rho * nrm
-                res = solver.solve(touch, -nrm, seed, exact=True)
-                if res.status != "converged":
-                    res = solver.solve(touch, -nrm, None, exact=True)
-                back = solver.solve(touch + approach * nrm, -nrm, res.joints, exact=True)
-                if (res.status != "converged" or back.status != "converged"
-                        or not exact_pose_ok(robot, res.joints, model) or not exact_pose_ok(robot, back.joints, model)):
-                    ok = False
-                    break
-                seed = res.joints
-            if ok:
-                placed.append(Die(c, inradius, rot, float(c[2] + inradius + 0.03), faces))
-                break
     if len(placed) < dice:
-        raise SceneError(f"{robot.name}: could not place {dice} dice with 3 reachable, stable beads each in {tries} "
-                         f"tries (placed {len(placed)}); give a scene file (--scene, docs/scene-format.md)")
+        raise SceneError(
+            f"{robot.name}: could not place {dice} dice with a reachable, stable bead in {attempt} tries "
+            f"(placed {len(placed)}; {len(qs)} of {samples} random joint vectors inside its limits were usable "
+            f"poses): of the die centres tried, {why['crowded']} were closer than {spacing * 1e3:.0f} mm to a "
+            f"placed die, at {why['few tangents']} the poses nearby had no tangents within 20 deg of the beads' "
+            f"of any turn of the die (even with one bead a die), at {why['bead']} the IK did not touch and "
+            "approach every bead on the exact model; give a scene file (--scene, docs/scene-format.md)")
     return Scene("beads", robot.name, bead_diameter, tuple(placed))
 
 

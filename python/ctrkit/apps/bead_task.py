@@ -32,7 +32,16 @@ from ..io.trajectory_file import write_master_csv
 from ..model import Model
 
 APPROACH = 0.010  # m, out along the normal
-TOUCH_S, DWELL_S, RETRACT_S = 0.8, 0.5, 0.6
+TOUCH_S, DWELL_S, RETRACT_S = 0.8, 1.5, 0.6
+#: The error is measured over the last MEASURE_S of each dwell.
+MEASURE_S = 0.05
+#: The loop's IK as the planner simulates it: per cycle (1 kHz) this many iterations (the
+#: model IK) or exact FK evaluations (the exact IK), as LoopSettings.ik_max_iterations.
+LOOP_IK_ITERATIONS = 8
+#: A planned move is kept when the simulated loop IK stays within this of every command (m)
+#: and within TOUCH_TOLERANCE of the touch during the dwell.
+TRACK_TOLERANCE = 1e-4
+TOUCH_TOLERANCE = 1e-6
 
 
 @dataclass
@@ -44,45 +53,114 @@ class Plan:
     touches: list  # (bead index, dwell start, dwell end, touch position, touch tangent)
 
 
-def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
-    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring); SceneError if a bead cannot be approached."""
-    solver = ik_solver_for(model)
-    radius = scene.bead_diameter / 2
-    times, pos, tan, touches = [0.0], [], [], []
-    out = model.evaluate(q_start)
-    pos.append(out.position[0])
-    tan.append(out.tangent[0])
-    q = np.array(q_start, dtype=float)
-    t = 0.0
+def _loop_tracker(model):
+    """The loop's per-cycle IK as a batch: each target warm-started from the last answer,
+    with the loop's budget (LOOP_IK_ITERATIONS) and, for the exact IK, its stability margin."""
+    from ..ik import ExactIKSolver, ExactKinematics, IKSolver, exact_ik_settings, ik_settings
+
+    if isinstance(model, ExactKinematics):
+        return ExactIKSolver(model.robot, exact_ik_settings(max_evaluations=LOOP_IK_ITERATIONS,
+                                                             min_stability=_core.EXACT_LOOP_STABILITY_MARGIN))
+    return IKSolver(model, ik_settings(max_iterations=LOOP_IK_ITERATIONS))
+
+
+def _joint_path(model, q0: np.ndarray, q1: np.ndarray, speed: float = 1.0):
+    """Waypoints (durations, positions, tangents) of the model's tips along the straight joint-space
+    path q0 -> q1 (at most speed * 1.5 rad/s on rotations, speed * 20 mm/s on translations, on average)."""
     n = model.robot.num_tubes
+    dq = q1 - q0
+    span = max(np.abs(dq[:n]).max() / 1.5, np.abs(dq[n:]).max() / 0.02 if dq.size > n else 0.0, 0.6) / speed
+    steps = max(2, int(math.ceil(span / 0.25)))
+    out = model.evaluate(q0 + dq * (np.arange(1, steps + 1)[:, None] / steps))
+    return [span / steps] * steps, list(out.position), list(out.tangent)
+
+
+def _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home):
+    """Joint paths (tuples of joint vectors, the last at the approach pose) to try for a visit,
+    in order: from the plan's last joints `q`; from the loop's (simulated) joints; from those
+    through the home pose; and through the home pose to the joints of a cold solve of the
+    approach pose, and to those of the approach solved from a cold solve of the touch. Each is solved only when asked for (a generator)."""
+    for via in ((q,), (q_loop,), (q_loop, home)):
+        res = solver.solve(p_app, t_touch, via[-1])
+        if res.status == "converged":
+            yield (*via, res.joints)
+    for seed in (None, "touch"):
+        if seed == "touch":
+            touch = solver.solve(p_touch, t_touch, None)
+            if touch.status != "converged":
+                continue
+            seed = touch.joints
+        res = solver.solve(p_app, t_touch, seed)
+        if res.status == "converged":
+            yield q_loop, home, res.joints
+
+
+def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
+    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring); SceneError if a bead cannot be approached.
+
+    Each visit's move is checked before it is kept by running the loop's IK over
+    it as the loop will (every 1 ms command, warm-started from the last answer,
+    within the loop's per-cycle budget: ``_loop_tracker``): a move the loop's IK
+    would lose (its answer more than TRACK_TOLERANCE from a command, or short of
+    the bead by more than TOUCH_TOLERANCE while dwelling) is planned again
+    (``_candidate_paths``: from the joints the loop's IK will have, through the
+    home pose, toward the joints of a cold solve of the touch); the move the
+    loop's IK follows best is kept."""
+    solver = ik_solver_for(model)
+    tracker = _loop_tracker(model)
+    robot = model.robot
+    radius = scene.bead_diameter / 2
+    out = model.evaluate(q_start)
+    times, pos, tan, touches = [0.0], [out.position[0]], [out.tangent[0]], []
+    q = np.array(q_start, dtype=float)  # joints the plan's IK reached
+    q_loop = q.copy()  # joints the loop's IK will have (simulated)
+    t = 0.0
+    home = robot.home()
     for k, bead in enumerate(scene.beads):
         p_touch, t_touch = bead.touch_pose(radius)
         p_app = p_touch + APPROACH * bead.normal
-        res = solver.solve(p_app, t_touch, q)
-        if res.status != "converged":
-            res = solver.solve(p_app, t_touch, None)
-        if res.status != "converged":
-            raise SceneError(f"bead {k + 1} cannot be approached: {res.status}")
-        q_app = res.joints
-        # A joint-space path to the approach point, commanded as the model's tip poses.
-        dq = q_app - q
-        span = max(np.abs(dq[:n]).max() / 1.5, np.abs(dq[n:]).max() / 0.02 if dq.size > n else 0.0, 0.6)
-        steps = max(2, int(math.ceil(span / 0.25)))
-        for s in range(1, steps + 1):
-            o = model.evaluate(q + dq * (s / steps))
-            t += span / steps
-            times.append(t)
-            pos.append(o.position[0])
-            tan.append(o.tangent[0])
-        # Approach along the normal, dwell touching, retract.
-        for dt, p in ((TOUCH_S, p_touch), (DWELL_S, p_touch), (RETRACT_S, p_app)):
+        kept = None
+        for path, speed in ((pa, sp) for pa in _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home)
+                            for sp in (1.0, 0.4)):
+            dts, ps, ts = [], [], []
+            legs = list(zip(path[:-1], path[1:]))
+            if np.any(path[0] != q_loop):  # start where the loop's IK is
+                legs.insert(0, (q_loop, path[0]))
+            for a, b in legs:
+                d, p_, t_ = _joint_path(model, a, b, speed)
+                dts += d
+                ps += p_
+                ts += t_
+            # Approach along the normal, dwell touching, retract.
+            for dt, p in ((TOUCH_S, p_touch), (DWELL_S, p_touch), (RETRACT_S, p_app)):
+                dts.append(dt)
+                ps.append(p)
+                ts.append(t_touch)
+            seg_t = np.concatenate([[0.0], np.cumsum(dts)])
+            traj = MasterTrajectory(seg_t, np.vstack([pos[-1], ps]), np.vstack([tan[-1], ts]))
+            # The loop samples its commands at t = k ms from its start (its absolute cycle grid).
+            at = np.arange(math.floor(t * 1000) + 1, math.floor((t + seg_t[-1]) * 1000) + 1) * 1e-3 - t
+            at = at[(at > 0) & (at <= seg_t[-1])]
+            mp, mt = traj.sample(at)
+            track = tracker.solve_batch(np.hstack([mp, mt]), q_loop)
+            dwell = (at > seg_t[-3]) & (at <= seg_t[-2])
+            # Best: the loop's IK on the bead during the dwell, then the closest following.
+            score = (float(np.max(track.position_error[dwell])) > TOUCH_TOLERANCE,
+                     float(np.max(track.position_error)))
+            if kept is None or score < kept[0]:
+                kept = (score, dts, ps, ts, track.joints[-1], path[-1])
+            if score[0] is False and score[1] <= TRACK_TOLERANCE:
+                break
+        if kept is None:
+            raise SceneError(f"bead {k + 1} cannot be approached: the IK reaches no joints 10 mm out along its normal")
+        _, dts, ps, ts, q_loop, q = kept
+        for dt, p, tt in zip(dts, ps, ts):
             t += dt
             times.append(t)
             pos.append(p)
-            tan.append(t_touch)
+            tan.append(tt)
         dwell_end = t - RETRACT_S
         touches.append((k, dwell_end - DWELL_S, dwell_end, p_touch, t_touch))
-        q = q_app
     times.append(t + 0.3)
     pos.append(pos[-1])
     tan.append(tan[-1])
@@ -106,7 +184,7 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
 
     beads = []
     for k, start, end, p_touch, t_touch in plan.touches:
-        sel = (tel["time"] > end - 0.05) & (tel["time"] <= end)
+        sel = (tel["time"] > end - MEASURE_S) & (tel["time"] <= end)
         p = tel["slave_position"][sel].mean(axis=0)
         tt = tel["slave_tangent"][sel].mean(axis=0)
         tt /= np.linalg.norm(tt)

@@ -34,6 +34,19 @@ class MasterTrajectory:
         """Seconds from the start to the last sample."""
         return float(self.sinusoid["duration"]) if self.sinusoid else float(self.times[-1])
 
+    def sample(self, at) -> tuple[np.ndarray, np.ndarray]:
+        """The commands (positions (N, 3), unit tangents (N, 3)) at times `at` (s, within the
+        duration), as the loop samples them (the same C++ trajectory); waypoints only."""
+        from .. import _core
+
+        if self.sinusoid:
+            raise InputError("MasterTrajectory.sample: waypoint trajectories only")
+        at = np.ascontiguousarray(at, dtype=float).reshape(-1)
+        try:
+            return _core.sample_waypoints(self.times, self.positions, self.tangents, self.linear, at)
+        except ValueError as exc:
+            raise InputError(f"MasterTrajectory.sample: {exc}") from None
+
     def apply(self, loop) -> None:
         """Hands the trajectory to a ``_core.ControlLoop`` before it starts."""
         if self.sinusoid:

@@ -68,3 +68,60 @@ def test_the_shipped_scene_for_builtins_and_a_cached_one_for_other_robots(small_
     assert len(scene.dice) == 3 and load_scene(path).dice[0].faces == scene.dice[0].faces
     again, _ = default_scene(small_model.robot, small_model, on_make=made.append)
     assert len(made) == 1 and np.array_equal(again.dice[0].center, scene.dice[0].center)
+
+
+def _exact_solver(robot):
+    from ctrkit.ik import ExactKinematics, ik_solver_for
+
+    return ik_solver_for(ExactKinematics(robot))
+
+
+def test_a_scene_for_a_robot_with_coupled_limits_samples_its_feasible_set():
+    """niti6: carriage order, spacing and distal extension leave ~10 % of the translation
+    box; the dice are laid out from the feasible set, every bead touched on the exact model
+    by joints inside the coupled limits."""
+    robot = ctrkit.load_robot("niti6")
+    solver = _exact_solver(robot)
+    scene = make_scene(robot, solver, np.random.default_rng(1), dice=2, samples=5000)
+    assert len(scene.dice) == 2 and all(len(d.faces) >= 1 for d in scene.dice)
+    radius = scene.bead_diameter / 2
+    for bead in scene.beads:
+        p, t = bead.touch_pose(radius)
+        res = solver.solve(p, t, None)
+        assert res.status == "converged"
+        assert robot.core.check_joints(res.joints, True) == ""  # limits and coupled limits
+        fk = robot.fk(res.joints)
+        assert fk.stable and np.linalg.norm(fk.position - p) < 1e-6
+    a, b = robot.coupled_constraints
+    q = robot.home()
+    q[3], q[4] = -0.15, -0.14  # l1 - l2 = 10 mm < the 20 mm carriage spacing
+    assert np.any(a @ q < b) and not exact_pose_ok(robot, q)
+
+
+def test_dice_get_fewer_beads_where_the_tangents_cannot_span_three_faces():
+    """niti4's tip tangents stay within 38 deg of its axis: the three faces around a vertex
+    (normals 63 deg apart) are out of reach at one point, so each die gets what it can."""
+    robot = ctrkit.load_robot("niti4")
+    tangents = robot.fk_batch(robot.random_joints(2000, np.random.default_rng(0))).tangent
+    assert np.degrees(np.arccos(tangents[:, 2].min())) < 40
+    scene = make_scene(robot, _exact_solver(robot), np.random.default_rng(2), samples=3000, tries=40)
+    assert len(scene.dice) == 3 and all(1 <= len(d.faces) < 3 for d in scene.dice)
+
+
+def test_a_scene_that_cannot_be_placed_names_the_robot_and_why():
+    robot = ctrkit.load_robot("niti6")
+    with pytest.raises(ctrkit.errors.SceneError,
+                       match=r"niti6: could not place 3 dice .*placed 1.* closer than 1000 mm .*--scene"):
+        make_scene(robot, _exact_solver(robot), np.random.default_rng(1), spacing=1.0, samples=3000, tries=60)
+
+
+@pytest.mark.parametrize("name", ["niti6", "niti4"])
+def test_the_shipped_scenes_of_the_built_in_robots_are_reached_on_the_exact_model(name):
+    robot = ctrkit.load_robot(name)
+    scene, path = default_scene(robot, None)
+    assert path.name == f"beads_{name}.yaml" and scene.robot == name and len(scene.dice) == 3
+    solver = _exact_solver(robot)
+    for bead in scene.beads:
+        p, t = bead.touch_pose(scene.bead_diameter / 2)
+        res = solver.solve(p, t, None)
+        assert res.status == "converged" and exact_pose_ok(robot, res.joints)

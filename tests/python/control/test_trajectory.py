@@ -89,3 +89,24 @@ def test_plant_file(tmp_path):
     bad.write_text("motor: {}\n")
     with pytest.raises(PlantFileError, match="'rotation' and 'translation' only"):
         load_plant(bad)
+
+
+def test_sample_gives_the_loops_commands_minimum_jerk_and_slerp():
+    """MasterTrajectory.sample: the loop's own C++ sampler (a planner checks moves with it):
+    waypoints at their times, s(u) = 10u^3 - 15u^4 + 6u^5 between them, the tangent turning
+    along the great circle by the same fraction."""
+    p = np.array([[0.0, 0, 0.1], [0.01, 0.02, 0.1], [0.01, 0.02, 0.1]])
+    t = np.array([[0.0, 0, 1], [1.0, 0, 0], [1.0, 0, 0]])
+    traj = point_to_point(p, t, [1.0, 0.5])
+    at = np.array([0.0, 0.25, 0.5, 1.0, 1.2, 1.5])
+    mp, mt = traj.sample(at)
+    s = lambda u: 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5  # noqa: E731
+    for k, u in enumerate([0.0, 0.25, 0.5, 1.0]):
+        np.testing.assert_allclose(mp[k], p[0] + s(u) * (p[1] - p[0]), atol=1e-15)
+        ang = s(u) * math.pi / 2
+        np.testing.assert_allclose(mt[k], [math.sin(ang), 0, math.cos(ang)], atol=1e-12)
+    np.testing.assert_allclose(mp[4:], p[1:][[0, 1]], atol=1e-15)
+    with pytest.raises(ValueError, match="after the trajectory's end"):
+        traj.sample([1.6])
+    with pytest.raises(ValueError, match="waypoint"):
+        sinusoid([0, 0, 0.1], [0, 0, 1], [1, 0, 0], 0.01, 10, 1).sample([0.1])

@@ -88,7 +88,8 @@ def test_robot_file_path_works(tmp_path):
 
 
 def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
-    """The README's main job: all nine beads within 1 mm and 5 degrees on the exact model."""
+    """The README's main job: all nine beads within 1 mm and 5 degrees on the exact model, and
+    within the issue's goal, 0.3 mm and 0.5 degrees (the operator dwells until the slave settles)."""
     out = run("demo", "--model", str(model_file), "--output", str(tmp_path / "report"))
     assert out.returncode == 0, out.stdout + out.stderr
     report = tmp_path / "report"
@@ -97,7 +98,7 @@ def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
     assert len(summary["beads"]) == 9
     for b in summary["beads"]:
         assert set(b) >= {"position_error_mm", "angle_error_deg", "time_s"}
-        assert b["position_error_mm"] <= 1.0 and b["angle_error_deg"] <= 5.0
+        assert b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5, summary["beads"]
     loop = summary["loop"]
     assert set(loop) >= {"cycles", "lateness_median_us", "lateness_p99_us", "lateness_max_us", "deadline_misses",
                          "sched_fifo", "ik_budget_exceeded"}

@@ -86,12 +86,16 @@ def run(args: argparse.Namespace) -> int:
         for r in range(6):
             con.print("  " + " ".join(f"{1e3 * c[r, k]:11.4g}" for k in range(6)))
     state = "stable" if res.stable else "[red]UNSTABLE (the robot snaps away from it)[/red]"
-    if res.status == "bistable":
+    if not res.converged:
+        # No equilibrium was found: its stability is unknown (the measure of an unconverged iterate means nothing).
+        state = "[red]unknown: Newton did not converge, no equilibrium found[/red]"
+    elif res.status == "bistable":
         state = f"stable, bistable ({res.stable_branches} stable solutions; this is the one " \
                 "reached by turning from aligned tubes)"
     elif res.stable_branches == 0:
         state += ": no stable solution found"
-    con.print(f"stability         : {state} (measure {res.stability:.4g}, docs/stability.md)")
+    measure = f"measure {res.stability:.4g}, " if res.converged else ""
+    con.print(f"stability         : {state} ({measure}docs/stability.md)")
     status = "converged" if res.converged else "[red]NOT converged[/red]"
     con.print(f"Newton            : {status} in {res.iterations} iterations "
               f"(residual {res.residual:.1e} rad)")

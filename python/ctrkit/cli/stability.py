@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
         con.print(f"stable translation box (every rotation stable): {text} ({nodes})")
     for ex in smap.unstable_examples[:5]:
         joints = ", ".join(f"{k}={v:.4g}" for k, v in ex["joints"].items())
-        con.print(f"  snaps near: {joints}  ({ex['status']}, {ex['stable_branches']} stable solutions)")
+        what = "no equilibrium found at" if ex["status"] == "not_converged" else "snaps near"
+        con.print(f"  {what}: {joints}  ({ex['status']}, {ex['stable_branches']} stable solutions)")
     if args.output:
         con.print(f"wrote {summary['file']}")
     return 0

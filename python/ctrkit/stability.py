@@ -291,7 +291,8 @@ def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
                 ax.axvspan(1e3 * lo - 1e3 * step / 2, 1e3 * hi + 1e3 * step / 2, color="none",
                            ec="k", lw=1.5, ls="--", label="stable box")
             ax.set_xlabel(f"{smap.translation_names[d]} (mm)")
-            ax.set_ylabel(f"relative angle {robot.joint_names[k + 1]} - {robot.joint_names[0]} (deg)")
+            if d == 0:  # one label a row (the panels of a row share the angle): in the next column's place it overlaps
+                ax.set_ylabel(f"relative angle {robot.joint_names[k + 1]} - {robot.joint_names[0]} (deg)")
             if k == 0 and d == 0 and box is not None:
                 ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{robot.name}: worst stability measure of the equilibria\n"

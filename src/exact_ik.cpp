@@ -6,26 +6,15 @@
 #include <stdexcept>
 #include <string>
 
-#include "ctrkit/small_qp.hpp"
-#include "task_error.hpp"
+#include "ctrkit/detail/levenberg_marquardt.hpp"
 
 namespace ctrkit {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-using ik_detail::TaskError;
-using ik_detail::cost_of;
-using ik_detail::task_error;
-using ik_detail::task_jacobian;
 
 constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi rad
 constexpr double kPi = 3.14159265358979323846;
-// A Broyden-updated Jacobian whose prediction along the last step was off by more
-// than this (relative) is recomputed before the next step.
-constexpr double kSecantMismatch = 0.1;
-// A step whose forecast gain (the Gauss-Newton model's) is below this fraction of
-// the cost is not taken: a local minimum (see run()).
-constexpr double kMinForecastGain = 1e-2;
+
 
 bool finite3(const Vec3& v) { return v.allFinite(); }
 
@@ -41,9 +30,7 @@ FKSettings ExactIK::unloaded_settings(const LoadedFKSettings& s, bool cold_searc
 
 namespace {
 
-double elapsed_us(Clock::time_point start) {
-  return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
-}
+double elapsed_us(IKClock* clock, double start_us) { return clock->now_us() - start_us; }
 
 }  // namespace
 
@@ -75,7 +62,8 @@ ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
       shooting_(robot, unloaded_settings(settings.fk)),
       tracking_(robot, unloaded_settings(settings.fk, false)),
       current_(new Point),
-      trial_(new Point) {
+      trial_(new Point),
+      clock_(&steady_ik_clock()) {
   const ExactIKSettings& s = settings_;
   if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw std::invalid_argument("exact IK gamma must be >= 0");
   if (!(s.position_tolerance > 0.0) || !(s.angle_tolerance > 0.0))
@@ -190,12 +178,47 @@ double ExactIK::secant_update(const Point& from, Point& to) const {
   return y2 > 0.0 ? std::sqrt(mis2 / y2) : 0.0;
 }
 
+// The LM core's Problem (detail/levenberg_marquardt.hpp) on the exact model: slot
+// k is points_[k]; an evaluation is one exact FK solve warm from the current slot's
+// twists, the Jacobian a derivative pass or a Broyden update, the rows the coupled
+// limits, and a point is acceptable when it keeps the stability margin.
+struct ExactIK::Problem {
+  ExactIK& ik;
+  Point* points[2];
+  int num_joints() const { return ik.robot_->num_joints(); }
+  int num_rotations() const { return ik.robot_->num_tubes(); }
+  const double* lower() const { return ik.lo_; }
+  const double* upper() const { return ik.hi_; }
+  void add_rows(SmallQP& qp, const double* x) const {
+    const int nj = num_joints();
+    for (const CoupledConstraint& c : ik.robot_->coupled_constraints()) {
+      double row[kMaxJoints] = {};
+      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
+      // Aimed 1e-13 inside, so that rounding never accumulates outside over many
+      // steps (an x a hair outside is pulled back in).
+      (void)nj;
+      qp.add_row(row, c.bound - c.value(x) + 1e-13);
+    }
+  }
+  bool evaluate(const double* x, int slot, int from) {
+    return ik.evaluate(x, *points[slot], points[from]->twist);
+  }
+  bool acceptable(int slot) const {
+    return std::isnan(ik.settings_.min_stability) || points[slot]->stability >= ik.settings_.min_stability;
+  }
+  bool differentiate(int slot) { return ik.differentiate(*points[slot]); }
+  const double* value(int slot) const { return points[slot]->pt; }
+  const double* jacobian(int slot) const { return points[slot]->jpt; }
+  bool has_jacobian(int slot) const { return points[slot]->has_jacobian; }
+  bool exact_jacobian(int slot) const { return points[slot]->exact_jacobian; }
+  double secant_update(int from, int to) { return ik.secant_update(*points[from], *points[to]); }
+};
+
 void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
-                  IKResult& res, Clock::time_point start, bool secant) {
+                  IKResult& res, double start_us, bool secant) {
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   const ExactIKSettings& s = settings_;
-  const bool check_stability = !std::isnan(s.min_stability);
   double x[kMaxJoints];
   for (int j = 0; j < nj; ++j) x[j] = seed[j];
   robot.project_joints(x);  // validation guarantees a feasible set
@@ -203,11 +226,6 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   res.evaluations = 0;
   res.status = IKStatus::kUnreachable;
   for (int j = 0; j < nj; ++j) res.q[j] = x[j];
-  // The budget, checked before every evaluation (an FK solve or a Jacobian pass).
-  auto out_of_budget = [&]() {
-    return res.evaluations >= max_evaluations ||
-           (s.max_microseconds > 0 && elapsed_us(start) > s.max_microseconds);
-  };
   // The seed: the last call's final point when it is that (the loop's case: each
   // cycle starts where the last one ended; no evaluation needed), else solved warm
   // from the previous solution (in secant mode its Jacobian carried over by a
@@ -215,7 +233,7 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   bool same = have_warm_;
   for (int j = 0; j < nj && same; ++j) same = current_->q[j] == x[j];
   bool ok = same;
-  bool refresh = false;  // the current point's Jacobian must be recomputed before the next step
+  bool refresh = false;  // the current point's Jacobian must be recomputed before the first step
   if (!same) {
     bool near = have_warm_ && secant && current_->has_jacobian;
     for (int j = 0; j < nj && near; ++j)
@@ -229,10 +247,8 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
       ++res.evaluations;
     }
     if (ok && near) {
-      refresh = secant_update(*current_, *trial_) > kSecantMismatch;
+      refresh = secant_update(*current_, *trial_) > detail::kSecantMismatch;
       std::swap(*current_, *trial_);
-    } else if (ok) {
-      refresh = true;  // differentiated before the first step (counted there)
     }
   }
   if (!ok) {
@@ -241,166 +257,17 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
     return;  // unreachable: the exact model has no (usable) solution at the seed
   }
   have_warm_ = true;
-  Point* cur = current_.get();
-  Point* tri = trial_.get();
-  TaskError e;
-  task_error(cur->pt, pd, td, gamma_, e);
-  double cost = cost_of(e.r);
-  double lambda = s.initial_damping;
-  int stalls = 0;
-  res.status = IKStatus::kBudget;
-  const std::vector<CoupledConstraint>& coupled = robot.coupled_constraints();
-  double jr[6 * kMaxJoints];
-  while (true) {
-    if (e.position_error <= s.position_tolerance && e.angle_error <= s.angle_tolerance) {
-      res.status = IKStatus::kConverged;
-      break;
-    }
-    if (out_of_budget()) break;
-    if (refresh || !cur->has_jacobian || (!cur->exact_jacobian && !secant)) {
-      // A Jacobian pass at the current point: one evaluation of the budget.
-      ++res.evaluations;
-      ++res.jacobians;
-      refresh = false;
-      if (!differentiate(*cur)) {
-        res.status = IKStatus::kUnreachable;
-        break;
-      }
-      if (out_of_budget()) break;
-    }
-    task_jacobian(cur->pt, cur->jpt, nj, td, gamma_, jr);
-    double g[kMaxJoints];
-    JointMatrix h(nj, nj);
-    for (int i = 0; i < nj; ++i) {
-      g[i] = 0.0;
-      for (int k = 0; k < 6; ++k) g[i] += jr[k * nj + i] * e.r[k];
-      for (int j = 0; j <= i; ++j) {
-        double v = 0.0;
-        for (int k = 0; k < 6; ++k) v += jr[k * nj + i] * jr[k * nj + j];
-        h(i, j) = h(j, i) = v;
-      }
-    }
-    // The step's constraints: limits, trust region, coupled limits (all on dq).
-    SmallQP qp;
-    qp.reset(nj);
-    for (int j = 0; j < nj; ++j) {
-      const double cap = j < n ? s.max_rotation_step : s.max_translation_step;
-      qp.add_bound(j, std::max(lo_[j] - x[j], -cap), +1);
-      qp.add_bound(j, std::min(hi_[j] - x[j], cap), -1);
-    }
-    for (const CoupledConstraint& c : coupled) {
-      double row[kMaxJoints] = {};
-      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
-      // Aimed 1e-13 inside, so that rounding never accumulates outside over many
-      // steps (an x a hair outside is pulled back in).
-      qp.add_row(row, c.bound - c.value(x) + 1e-13);
-    }
-    double trace = 0.0;
-    for (int i = 0; i < nj; ++i) trace += h(i, i);
-    const double floor = 1e-12 * (trace / nj + 1e-300);
-    bool accepted = false, budget_spent = false, at_minimum = false;
-    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      JointMatrix a = h;
-      for (int i = 0; i < nj; ++i) a(i, i) += lambda * (h(i, i) + floor) + floor;
-      if (qp.solve(a, g) != QPStatus::kSolved) {
-        lambda *= 10.0;
-        continue;
-      }
-      double xn[kMaxJoints];
-      double moved = 0.0;
-      for (int j = 0; j < nj; ++j) {
-        xn[j] = std::min(std::max(x[j] + qp.x[j], lo_[j]), hi_[j]);
-        moved = std::max(moved, std::fabs(xn[j] - x[j]));
-      }
-      if (moved == 0.0) break;  // no feasible descent: a constrained minimum
-      if (attempt == 0 && lambda <= 1e-3) {
-        // The linear model's own forecast for the (barely damped) step: when it
-        // promises less than kMinForecastGain of the cost, the point is a
-        // (constrained) local minimum above the tolerance, with an exact Jacobian;
-        // with an updated one, recompute it first. No evaluation spent on it.
-        double rp[6];
-        for (int k = 0; k < 6; ++k) {
-          rp[k] = e.r[k];
-          for (int j = 0; j < nj; ++j) rp[k] += jr[k * nj + j] * (xn[j] - x[j]);
-        }
-        if (cost - cost_of(rp) < kMinForecastGain * cost) {
-          if (!cur->exact_jacobian) refresh = true;
-          else at_minimum = true;
-          break;
-        }
-      }
-      if (out_of_budget()) {
-        budget_spent = true;
-        break;
-      }
-      bool fine = evaluate(xn, *tri, cur->twist);
-      ++res.evaluations;
-      double cn = INFINITY;
-      TaskError en;
-      if (fine) {
-        task_error(tri->pt, pd, td, gamma_, en);
-        cn = cost_of(en.r);
-      }
-      fine = fine && std::isfinite(cn) && cn < cost;
-      const bool stable = !check_stability || (fine && tri->stability >= s.min_stability);
-      // Without secant updates: differentiate only a point that would be accepted.
-      double mismatch = 0.0;
-      if (fine && stable) {
-        if (secant)
-          mismatch = secant_update(*cur, *tri);
-        else
-          fine = differentiate(*tri), ++res.jacobians;
-      }
-      if (fine && stable) {
-        accepted = true;
-        const double gain = cost - cn;
-        // A stalled error (tiny relative gains) with an exact Jacobian is a local
-        // minimum; with an updated one, first refresh the Jacobian.
-        if (gain < 1e-3 * cost) {
-          if (cur->exact_jacobian)
-            ++stalls;
-          else
-            refresh = true;
-        } else {
-          stalls = 0;
-        }
-        refresh = refresh || mismatch > kSecantMismatch;
-        for (int j = 0; j < nj; ++j) x[j] = xn[j];
-        std::swap(cur, tri);
-        e = en;
-        cost = cn;
-        lambda = std::max(lambda * (gain > 0.25 * cost ? 0.2 : 0.5), 1e-12);
-      } else if (!cur->exact_jacobian) {
-        refresh = true;  // the updated Jacobian misled the step: recompute it here
-        break;
-      } else {
-        lambda *= 8.0;
-      }
-    }
-    if (budget_spent) break;
-    if (at_minimum) {
-      res.status = IKStatus::kUnreachable;
-      break;
-    }
-    if (accepted) {
-      ++res.iterations;
-      if (stalls >= 3) {
-        res.status = IKStatus::kUnreachable;
-        break;
-      }
-    } else if (!refresh) {
-      res.status = IKStatus::kUnreachable;
-      break;
-    }
-  }
-  for (int j = 0; j < nj; ++j) res.q[j] = x[j];
-  res.position = Vec3(cur->pt[0], cur->pt[1], cur->pt[2]);
-  res.tangent = Vec3(cur->pt[3], cur->pt[4], cur->pt[5]);
-  res.position_error = e.position_error;
-  res.angle_error = e.angle_error;
-  stability_ = cur->stability;
+  Problem problem{*this, {current_.get(), trial_.get()}};
+  detail::LMBudget budget;
+  budget.max_evaluations = max_evaluations;
+  budget.max_microseconds = s.max_microseconds;
+  budget.clock = clock_;
+  budget.start_us = start_us;
+  int cur = 0;
+  detail::levenberg_marquardt(problem, s, budget, pd, td, gamma_, secant, refresh, x, res, cur);
+  stability_ = problem.points[cur]->stability;
   // Leave the current point where the next call expects it.
-  if (cur != current_.get()) std::swap(*current_, *trial_);
+  if (cur != 0) std::swap(*current_, *trial_);
 }
 
 namespace {
@@ -425,21 +292,21 @@ bool prepare(const Robot& robot, const Vec3& pd, const Vec3& td_in, const double
 }  // namespace
 
 const IKResult& ExactIK::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
-  const auto start = Clock::now();
+  const double start = clock_->now_us();
   Vec3 td;
   if (prepare(*robot_, position, tangent, seed, td, result_))
     run(position, td, seed, settings_.max_evaluations, result_, start, settings_.secant_updates);
-  result_.microseconds = elapsed_us(start);
+  result_.microseconds = elapsed_us(clock_, start);
   return result_;
 }
 
 const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, const double* home) {
-  const auto start = Clock::now();
+  const double start = clock_->now_us();
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
   if (!prepare(robot, position, tangent, home, td, result_)) {
-    result_.microseconds = elapsed_us(start);
+    result_.microseconds = elapsed_us(clock_, start);
     return result_;
   }
   const int budget = settings_.max_evaluations;
@@ -506,7 +373,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
       best_stability = stability_;
     }
     if (trial.status == IKStatus::kConverged) break;
-    if (settings_.max_microseconds > 0 && elapsed_us(start) > settings_.max_microseconds) break;
+    if (settings_.max_microseconds > 0 && elapsed_us(clock_, start) > settings_.max_microseconds) break;
   }
   if (best.status == IKStatus::kInvalid) {  // no seed had an exact solution
     best.status = IKStatus::kUnreachable;
@@ -519,7 +386,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;
   // The warm start must belong to the returned joints: re-solve there next time.
   have_warm_ = false;
-  result_.microseconds = elapsed_us(start);
+  result_.microseconds = elapsed_us(clock_, start);
   return result_;
 }
 

@@ -9,7 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "ctrkit/forward_kinematics.hpp"
-#include "task_error.hpp"
+#include "ctrkit/detail/levenberg_marquardt.hpp"
 
 namespace ctrkit {
 namespace {
@@ -18,120 +18,67 @@ constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi 
 
 using Clock = std::chrono::steady_clock;
 
-using ik_detail::TaskError;
-using ik_detail::cost_of;
-using ik_detail::task_error;
-using ik_detail::task_jacobian;
 
 bool finite3(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
 
-// Projected Levenberg-Marquardt on an evaluator f(x, pt, jpt) returning the tip
-// (p, t) at x and its Jacobian (6 x nj). Box bounds lo/hi (may be infinite).
+double elapsed_us(IKClock* clock, double start_us) { return clock->now_us() - start_us; }
+
+class SteadyClock final : public IKClock {
+ public:
+  double now_us() override {
+    return std::chrono::duration<double, std::micro>(Clock::now().time_since_epoch()).count();
+  }
+};
+
+// The LM core's Problem (detail/levenberg_marquardt.hpp) for an evaluator
+// f(x, pt, jpt) that gives the tip (p, t) at x and its exact Jacobian (6 x nj) at
+// once: the real-time model (analytic) or ExactRefinement's tip passes (forward
+// differences). Box bounds only.
+template <class F>
+struct JointEvaluator {
+  F& f;
+  int nj, nrot;
+  const double* lo;
+  const double* hi;
+  double pt[2][6];
+  double jpt[2][6 * kMaxJoints];
+  int num_joints() const { return nj; }
+  int num_rotations() const { return nrot; }
+  const double* lower() const { return lo; }
+  const double* upper() const { return hi; }
+  void add_rows(SmallQP&, const double*) const {}
+  bool evaluate(const double* x, int slot, int /*from*/) {
+    f(x, pt[slot], jpt[slot]);
+    return true;  // a non-finite value is refused by the core (its cost is not finite)
+  }
+  bool acceptable(int) const { return true; }
+  bool differentiate(int) { return true; }
+  const double* value(int slot) const { return pt[slot]; }
+  const double* jacobian(int slot) const { return jpt[slot]; }
+  bool has_jacobian(int) const { return true; }
+  bool exact_jacobian(int) const { return true; }
+  double secant_update(int, int) { return 0.0; }
+};
+
+// LM from res.q (clamped into the box) on evaluator f, within the settings' step
+// budget (max_iterations accepted steps) and time budget from start_us.
 template <class F>
 void levenberg_marquardt(F&& f, int nj, int nrot, const double* lo, const double* hi, const Vec3& pd,
-                         const Vec3& td, double gamma, const IKSettings& s, IKResult& res,
-                         Clock::time_point start) {
-  double x[kMaxJoints], pt[6], jpt[6 * kMaxJoints], jr[6 * kMaxJoints];
+                         const Vec3& td, double gamma, const IKSettings& s, IKResult& res, IKClock* clock,
+                         double start_us) {
+  JointEvaluator<F> problem{f, nj, nrot, lo, hi, {}, {}};
+  double x[kMaxJoints];
   for (int j = 0; j < nj; ++j) x[j] = std::min(std::max(res.q[j], lo[j]), hi[j]);
-  f(x, pt, jpt);
-  ++res.evaluations;
-  TaskError e;
-  task_error(pt, pd, td, gamma, e);
-  double cost = cost_of(e.r);
-  double lambda = s.initial_damping;
-  int stalls = 0;
-  res.status = IKStatus::kBudget;
   res.iterations = 0;
-  while (true) {
-    if (e.position_error <= s.position_tolerance && e.angle_error <= s.angle_tolerance) {
-      res.status = IKStatus::kConverged;
-      break;
-    }
-    if (res.iterations >= s.max_iterations) break;
-    if (s.max_microseconds > 0 &&
-        std::chrono::duration<double, std::micro>(Clock::now() - start).count() > s.max_microseconds)
-      break;
-    task_jacobian(pt, jpt, nj, td, gamma, jr);
-    double g[kMaxJoints], h[kMaxJoints][kMaxJoints];
-    for (int i = 0; i < nj; ++i) {
-      g[i] = 0.0;
-      for (int k = 0; k < 6; ++k) g[i] += jr[k * nj + i] * e.r[k];
-      for (int j = 0; j <= i; ++j) {
-        double v = 0.0;
-        for (int k = 0; k < 6; ++k) v += jr[k * nj + i] * jr[k * nj + j];
-        h[i][j] = h[j][i] = v;
-      }
-    }
-    // Active set: a variable at a bound whose descent direction points outward stays there.
-    bool free[kMaxJoints];
-    for (int i = 0; i < nj; ++i)
-      free[i] = !((x[i] <= lo[i] && g[i] > 0.0) || (x[i] >= hi[i] && g[i] < 0.0));
-    bool accepted = false;
-    for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-      int idx[kMaxJoints], m = 0;
-      for (int i = 0; i < nj; ++i)
-        if (free[i]) idx[m++] = i;
-      if (m == 0) break;
-      JointMatrix a(m, m);
-      JointVector rhs(m);
-      double trace = 0.0;
-      for (int u = 0; u < m; ++u) trace += h[idx[u]][idx[u]];
-      const double floor = 1e-12 * (trace / m + 1e-300);
-      for (int u = 0; u < m; ++u) {
-        for (int v = 0; v < m; ++v) a(u, v) = h[idx[u]][idx[v]];
-        a(u, u) += lambda * (h[idx[u]][idx[u]] + floor) + floor;
-        rhs[u] = -g[idx[u]];
-      }
-      const Eigen::LLT<JointMatrix> llt(a);
-      if (llt.info() != Eigen::Success) {
-        lambda *= 10.0;
-        continue;
-      }
-      const JointVector step = llt.solve(rhs);
-      // Trust region: scale the whole step so no joint moves more than its limit.
-      double shrink = 1.0;
-      for (int u = 0; u < m; ++u) {
-        const double cap = idx[u] < nrot ? s.max_rotation_step : s.max_translation_step;
-        if (std::fabs(step[u]) * shrink > cap) shrink = cap / std::fabs(step[u]);
-      }
-      double xn[kMaxJoints];
-      for (int i = 0; i < nj; ++i) xn[i] = x[i];
-      for (int u = 0; u < m; ++u)
-        xn[idx[u]] = std::min(std::max(x[idx[u]] + shrink * step[u], lo[idx[u]]), hi[idx[u]]);
-      double ptn[6], jptn[6 * kMaxJoints];
-      f(xn, ptn, jptn);
-      ++res.evaluations;
-      TaskError en;
-      task_error(ptn, pd, td, gamma, en);
-      const double cn = cost_of(en.r);
-      if (std::isfinite(cn) && cn < cost) {
-        accepted = true;
-        // A stalled error (tiny relative gains, step after step) means a local
-        // minimum above the tolerance: the target is out of reach from here.
-        stalls = (cost - cn) < 1e-3 * cost ? stalls + 1 : 0;
-        for (int i = 0; i < nj; ++i) x[i] = xn[i];
-        for (int k = 0; k < 6; ++k) pt[k] = ptn[k];
-        for (int k = 0; k < 6 * nj; ++k) jpt[k] = jptn[k];
-        e = en;
-        const double gain = cost - cn;
-        cost = cn;
-        lambda = std::max(lambda * (gain > 0.25 * cost ? 0.2 : 0.5), 1e-12);
-      } else {
-        lambda *= 8.0;
-      }
-    }
-    ++res.iterations;
-    if (!accepted || stalls >= 3) {
-      if (!accepted) --res.iterations;
-      res.status = IKStatus::kUnreachable;
-      break;
-    }
-  }
-  for (int j = 0; j < nj; ++j) res.q[j] = x[j];
-  res.position = Vec3(pt[0], pt[1], pt[2]);
-  res.tangent = Vec3(pt[3], pt[4], pt[5]);
-  res.position_error = e.position_error;
-  res.angle_error = e.angle_error;
+  problem.evaluate(x, 0, 0);
+  ++res.evaluations;
+  detail::LMBudget budget;
+  budget.max_iterations = s.max_iterations;
+  budget.max_microseconds = s.max_microseconds;
+  budget.clock = clock;
+  budget.start_us = start_us;
+  int cur = 0;
+  detail::levenberg_marquardt(problem, s, budget, pd, td, gamma, /*secant=*/false, /*refresh=*/false, x, res, cur);
 }
 
 void joint_bounds(const Robot& r, double* lo, double* hi) {
@@ -196,6 +143,11 @@ void validate(const IKSettings& s) {
 
 }  // namespace
 
+IKClock& steady_ik_clock() {
+  static SteadyClock clock;
+  return clock;
+}
+
 const char* to_string(IKStatus s) {
   switch (s) {
     case IKStatus::kConverged: return "converged";
@@ -207,35 +159,34 @@ const char* to_string(IKStatus s) {
 }
 
 InverseKinematics::InverseKinematics(const TipModel& model, IKSettings settings)
-    : eval_(model), settings_(settings), gamma_(choose_gamma(settings, model.robot())) {
+    : eval_(model), settings_(settings), gamma_(choose_gamma(settings, model.robot())), clock_(&steady_ik_clock()) {
   validate(settings_);
   if (model.robot().num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
+  model_bounds(model, lo_, hi_);
 }
 
 const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
-  const auto start = Clock::now();
+  const double start = clock_->now_us();
   const Robot& robot = eval_.model().robot();
   Vec3 td;
   if (prepare(robot, position, tangent, seed, td, result_)) {
-    double lo[kMaxJoints], hi[kMaxJoints];
-    model_bounds(eval_.model(), lo, hi);
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, robot.num_joints(), robot.num_tubes(), lo, hi, position, td, gamma_, settings_,
-                        result_, start);
+    levenberg_marquardt(f, robot.num_joints(), robot.num_tubes(), lo_, hi_, position, td, gamma_, settings_,
+                        result_, clock_, start);
   }
-  result_.microseconds = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+  result_.microseconds = elapsed_us(clock_, start);
   return result_;
 }
 
 const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& tangent,
                                              const double* home) {
-  const auto start = Clock::now();
+  const double start = clock_->now_us();
   const Robot& robot = eval_.model().robot();
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
   if (!prepare(robot, position, tangent, home, td, result_)) return result_;
-  double lo[kMaxJoints], hi[kMaxJoints];
-  model_bounds(eval_.model(), lo, hi);
+  const double* lo = lo_;
+  const double* hi = hi_;
   const int budget = settings_.max_iterations;
   IKResult best;
   best.status = IKStatus::kInvalid;
@@ -263,16 +214,14 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
     IKResult trial;
     for (int j = 0; j < nj; ++j) trial.q[j] = seed[j];
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, s, trial, start);
+    levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, s, trial, clock_, start);
     used += trial.iterations;
     evaluations += trial.evaluations;
     stalled = stalled || trial.status == IKStatus::kUnreachable;
     const double score = trial.position_error + gamma_ * trial.angle_error;
     if (best.status == IKStatus::kInvalid || score < best.position_error + gamma_ * best.angle_error) best = trial;
     if (trial.status == IKStatus::kConverged) break;
-    if (settings_.max_microseconds > 0 &&
-        std::chrono::duration<double, std::micro>(Clock::now() - start).count() > settings_.max_microseconds)
-      break;
+    if (settings_.max_microseconds > 0 && elapsed_us(clock_, start) > settings_.max_microseconds) break;
   }
   result_ = best;
   result_.iterations = used;
@@ -281,23 +230,27 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
   // have been cut short by the shared budget; it proves nothing either way).
   if (result_.status != IKStatus::kConverged)
     result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;
-  result_.microseconds = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+  result_.microseconds = elapsed_us(clock_, start);
   return result_;
 }
 
 ExactRefinement::ExactRefinement(const Robot& robot, IKSettings settings, IntegrationSettings integration)
-    : robot_(&robot), settings_(settings), integration_(integration), gamma_(choose_gamma(settings, robot)) {
+    : robot_(&robot),
+      settings_(settings),
+      integration_(integration),
+      gamma_(choose_gamma(settings, robot)),
+      clock_(&steady_ik_clock()) {
   validate(settings_);
   if (robot.num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
 }
 
 const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
-  const auto start = Clock::now();
+  const double start = clock_->now_us();
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
   if (!prepare(robot, position, tangent, seed, td, result_)) {
-    result_.microseconds = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+    result_.microseconds = elapsed_us(clock_, start);
     return result_;
   }
   // Start: the exact solution at the seed gives the distal angles.
@@ -359,7 +312,7 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
   IKSettings tight = settings_;
   tight.position_tolerance = settings_.exact_position_tolerance;
   tight.angle_tolerance = settings_.exact_angle_tolerance;
-  levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, tight, result_, start);
+  levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, tight, result_, clock_, start);
   // Back to joints.
   double pt[6], joints[kMaxJoints];
   tip_at(result_.q, pt, joints);
@@ -367,7 +320,7 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
   constexpr double kTwoPi = 6.283185307179586476925286766559;
   for (int i = 1; i < n; ++i) joints[i] += kTwoPi * std::round((seed[i] - joints[i]) / kTwoPi);
   for (int j = 0; j < nj; ++j) result_.q[j] = joints[j];
-  result_.microseconds = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+  result_.microseconds = elapsed_us(clock_, start);
   return result_;
 }
 

@@ -27,7 +27,6 @@
 // microseconds. solve() allocates nothing.
 #pragma once
 
-#include <chrono>
 #include <limits>
 #include <memory>
 
@@ -37,20 +36,17 @@
 
 namespace ctrkit {
 
-struct ExactIKSettings {
-  /// Tangent-error scale (m/rad, eq. 10); 0: the robot's ik_gamma, else 180 mm / pi.
-  double gamma = 0.0;
-  double position_tolerance = 1e-7;  ///< m
-  double angle_tolerance = 1e-7;     ///< rad
-  /// FK evaluations per call (each trial point: one exact FK solve and its
-  /// derivatives).
+/// The exact IK's settings: LMSettings (gamma, tolerances, damping, trust
+/// region, time budget; here with tolerances 1e-7 m and 1e-7 rad) and its
+/// budget in evaluations.
+struct ExactIKSettings : LMSettings {
+  ExactIKSettings() {
+    position_tolerance = 1e-7;
+    angle_tolerance = 1e-7;
+  }
+  /// Evaluations per call: an exact FK solve (a trial point), or an analytic
+  /// Jacobian pass; the budget is checked before each.
   int max_evaluations = 60;
-  /// Wall-clock budget per call in microseconds; 0: none.
-  double max_microseconds = 0.0;
-  double initial_damping = 1e-4;  ///< Levenberg-Marquardt lambda, relative to diag(J^T J)
-  /// Largest change per iteration (a trust region), rad and m.
-  double max_rotation_step = 0.5;
-  double max_translation_step = 0.01;
   /// Warm solves (solve(), the loop's): after the first step, update the tip
   /// Jacobian by Broyden's rank-1 secant formula from the FK evaluations instead of
   /// a derivative pass at every accepted point; the analytic Jacobian is recomputed
@@ -77,6 +73,8 @@ class ExactIK {
   double gamma() const { return gamma_; }
   /// Changes the evaluation and time budgets of later calls (the loop's per-cycle budget).
   void set_budget(int max_evaluations, double max_microseconds);
+  /// The clock of the time budget (nullptr: steady_ik_clock()); must outlive this.
+  void set_clock(IKClock* clock) { clock_ = clock != nullptr ? clock : &steady_ik_clock(); }
 
   /// From `seed` (num_joints values, e.g. the previous cycle's solution; moved
   /// into the limits first if outside). Rotations are not wrapped: the branch of
@@ -94,12 +92,14 @@ class ExactIK {
 
  private:
   struct Point;
+  struct Problem;
+  friend struct Problem;
   static FKSettings unloaded_settings(const LoadedFKSettings& s, bool cold_search = true);
   bool evaluate(const double* q, Point& out, const double* twist_guess);
   bool differentiate(Point& out);
   double secant_update(const Point& from, Point& to) const;
   void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
-           IKResult& res, std::chrono::steady_clock::time_point start, bool secant);
+           IKResult& res, double start_us, bool secant);
   // The stability measure of a solve: the FK result's (min over s of det X(s),
   // docs/stability.md; the same quantity as LoadedDerivatives::stability at zero load).
   static double stability_of(const FKResult& r) { return r.stability; }
@@ -115,6 +115,7 @@ class ExactIK {
   IKResult result_;
   double stability_ = 0.0;
   double lo_[kMaxJoints], hi_[kMaxJoints];
+  IKClock* clock_;
 };
 
 }  // namespace ctrkit

@@ -28,19 +28,37 @@ enum class IKStatus {
 
 const char* to_string(IKStatus s);
 
-struct IKSettings {
+/// A monotonic time source for the IK budgets, in microseconds. The default
+/// (steady_ik_clock) reads std::chrono::steady_clock; tests inject a fake one
+/// (set_clock) so that a time budget is tested without the wall clock.
+class IKClock {
+ public:
+  virtual ~IKClock() = default;
+  virtual double now_us() = 0;
+};
+/// The default clock (std::chrono::steady_clock); shared, stateless.
+IKClock& steady_ik_clock();
+
+/// What both IKs (the model's and the exact one) share: the error of paper eq.
+/// 9-10, the Levenberg-Marquardt damping, the trust region and the time budget
+/// (one LM core: ctrkit/detail/levenberg_marquardt.hpp).
+struct LMSettings {
   /// Tangent-error scale (m/rad, eq. 10); 0: the robot's ik_gamma, else 180 mm / pi.
   double gamma = 0.0;
   double position_tolerance = 1e-6;  ///< m
   double angle_tolerance = 1e-5;     ///< rad
-  int max_iterations = 50;
-  /// Wall-clock budget per call in microseconds; 0: none.
+  /// Wall-clock budget per call in microseconds, checked before every evaluation; 0: none.
   double max_microseconds = 0.0;
   double initial_damping = 1e-4;  ///< Levenberg-Marquardt lambda, relative to diag(J^T J)
   /// Largest change per iteration (a trust region: far from the solution the
   /// linear model is not to be trusted further), rad and m.
   double max_rotation_step = 0.5;
   double max_translation_step = 0.01;
+};
+
+/// The model IK's settings: LMSettings and its budget in accepted steps.
+struct IKSettings : LMSettings {
+  int max_iterations = 50;
   /// Tolerances of ExactRefinement (tighter: it removes the approximation error).
   double exact_position_tolerance = 1e-7;  ///< m
   double exact_angle_tolerance = 1e-7;     ///< rad
@@ -71,6 +89,8 @@ class InverseKinematics {
     settings_.max_iterations = max_iterations;
     settings_.max_microseconds = max_microseconds;
   }
+  /// The clock of the time budget (nullptr: steady_ik_clock()); must outlive this.
+  void set_clock(IKClock* clock) { clock_ = clock != nullptr ? clock : &steady_ik_clock(); }
   /// `seed`: num_joints values (the previous cycle's solution).
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
   /// Without a previous solution: rotates and translates `home` rigidly (eq. 6)
@@ -84,6 +104,8 @@ class InverseKinematics {
   IKSettings settings_;
   double gamma_;
   IKResult result_;
+  IKClock* clock_;
+  double lo_[kMaxJoints], hi_[kMaxJoints];  // the joint limits narrowed to the model's domain
 };
 
 /// Damped Newton on the exact model, warm-started by an approximate solution.
@@ -93,6 +115,8 @@ class ExactRefinement {
                            IntegrationSettings integration = {});
   /// `seed`: joints near the solution (e.g. the real-time model's).
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed);
+  /// The clock of the time budget (nullptr: steady_ik_clock()); must outlive this.
+  void set_clock(IKClock* clock) { clock_ = clock != nullptr ? clock : &steady_ik_clock(); }
 
  private:
   const Robot* robot_;
@@ -100,6 +124,7 @@ class ExactRefinement {
   IntegrationSettings integration_;
   double gamma_;
   IKResult result_;
+  IKClock* clock_;
 };
 
 }  // namespace ctrkit

@@ -186,7 +186,10 @@ void bind_ik(nb::module_& m) {
       .def_rw("gamma", &ExactIKSettings::gamma, "tangent-error scale, m/rad (0: the robot's)")
       .def_rw("position_tolerance", &ExactIKSettings::position_tolerance, "m")
       .def_rw("angle_tolerance", &ExactIKSettings::angle_tolerance, "rad")
-      .def_rw("max_evaluations", &ExactIKSettings::max_evaluations, "exact FK evaluations per solve")
+      .def_rw("max_evaluations", &ExactIKSettings::max_evaluations,
+              "evaluations per solve (an exact FK solve or an analytic Jacobian pass)")
+      .def_rw("secant_updates", &ExactIKSettings::secant_updates,
+              "warm solves: Broyden updates of the Jacobian, analytic pass only when needed")
       .def_rw("max_microseconds", &ExactIKSettings::max_microseconds, "0: no time budget")
       .def_rw("initial_damping", &ExactIKSettings::initial_damping)
       .def_rw("max_rotation_step", &ExactIKSettings::max_rotation_step, "rad per iteration")

@@ -23,7 +23,8 @@ __all__ = ["ExactIKSettings", "ExactIKSolver", "ExactKinematics", "IKBatch", "IK
            "IK_MODES", "exact_ik_settings", "ik_settings", "ik_solver_for", "select_kinematics"]
 
 IKSettings = _core.IKSettings
-IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``); make one, then set fields:
+IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``, which shares ``LMSettings`` with
+:class:`ExactIKSettings`: both IKs run one Levenberg-Marquardt core); make one, then set fields:
 ``s = IKSettings(); s.max_iterations = 100``, or ``ik_settings(max_iterations=100)``.
 
 ==========================  ========  ===========================================
@@ -33,7 +34,7 @@ gamma                       0.0       tangent-error scale, m/rad (0: the robot's
 position_tolerance          1e-6      converged when the position error is below it, m
 angle_tolerance             1e-5      and the tangent error below this, rad
 max_iterations              50        damped Gauss-Newton iterations per solve
-max_microseconds            0.0       time budget per solve, us (0: none)
+max_microseconds            0.0       time budget per solve, us (0: none), checked before every evaluation
 initial_damping             1e-4      Levenberg-Marquardt damping to start with
 max_rotation_step           0.5       largest rotation change per iteration, rad
 max_translation_step        0.01      largest translation change per iteration, m
@@ -219,8 +220,11 @@ field                       default   meaning
 gamma                       0.0       tangent-error scale, m/rad (0: the robot's ``ik_gamma``)
 position_tolerance          1e-7      converged when the position error is below it, m
 angle_tolerance             1e-7      and the tangent error below this, rad
-max_evaluations             60        exact FK evaluations per solve (each trial point one)
-max_microseconds            0.0       time budget per solve, us (0: none)
+max_evaluations             60        evaluations per solve: an exact FK solve (a trial point) or an
+                                      analytic Jacobian pass; the budgets are checked before each
+secant_updates              True      warm solves update the Jacobian by Broyden's formula and redo the
+                                      analytic pass only when it mispredicts a step (cold: analytic)
+max_microseconds            0.0       time budget per solve, us (0: none), checked before every evaluation
 initial_damping             1e-4      Levenberg-Marquardt damping to start with
 max_rotation_step           0.5       largest rotation change per iteration, rad
 max_translation_step        0.01      largest translation change per iteration, m

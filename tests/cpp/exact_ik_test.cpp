@@ -300,3 +300,36 @@ TEST(ExactIK, ALocalMinimumAboveTheToleranceEndsTheSolveEarly) {
   EXPECT_LT(res.evaluations, 100);
   EXPECT_TRUE(r.check_joints(res.q, r.num_joints()).empty());
 }
+
+TEST(ExactIK, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
+  // A fake clock that advances by 1000 us at every reading, budget 1500 us: the
+  // start (0), the first iteration's check (1000), the check before the first trial
+  // evaluation (2000: spent). From a seed that is not the last answer, only the seed
+  // is evaluated (and its Jacobian pass, checked at 1000 us... which is within).
+  struct TickingClock final : IKClock {
+    double t = 0.0, step = 1000.0;
+    double now_us() override {
+      const double now = t;
+      t += step;
+      return now;
+    }
+  } clock;
+  Robot r = niti4();
+  ExactIKSettings s;
+  s.max_microseconds = 1500.0;
+  ExactIK ik(r, s);
+  ik.set_clock(&clock);
+  std::vector<double> seed = home_of(r);
+  ForwardKinematics fk(r);
+  std::vector<double> goal = seed;
+  goal[1] += 0.3;
+  goal[5] -= 0.003;
+  const FKResult& g = fk.solve(goal.data());
+  const IKResult& res = ik.solve(g.position(), g.tangent(), seed.data());
+  EXPECT_EQ(res.status, IKStatus::kBudget);
+  EXPECT_LE(res.evaluations, 2);  // the seed's FK and at most its Jacobian pass; no trial point
+  EXPECT_EQ(res.iterations, 0);
+  clock.step = 0.0;  // a clock that stands still: the evaluation budget alone
+  const IKResult& more = ik.solve(g.position(), g.tangent(), seed.data());
+  EXPECT_EQ(more.status, IKStatus::kConverged);
+}

@@ -12,6 +12,55 @@
 using namespace ctrkit;
 using namespace ctrkit::testing;
 
+namespace {
+
+// A fake clock that advances by `step` microseconds at every reading.
+struct TickingClock final : IKClock {
+  double t = 0.0, step = 0.0;
+  double now_us() override {
+    const double now = t;
+    t += step;
+    return now;
+  }
+};
+
+}  // namespace
+
+TEST(InverseKinematics, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
+  // Each reading of the fake clock advances it by 1000 us; the budget is 1500 us.
+  // Readings: the solve's start (0), the check at the top of the first iteration
+  // (1000: within), the check before the first trial evaluation (2000: spent). So
+  // only the seed is evaluated. Checked once per outer iteration (the old rule), the
+  // first iteration would have evaluated its trial points past the budget.
+  Robot r = dupont2010();
+  TipModel m = smooth_model(r);
+  TipModelEvaluator ev(m);
+  const double q[5] = {0.3, 1.0, 2.0, 0.02, -0.05};
+  double out[6];
+  ev.joints(q, out, nullptr);
+  const double seed[5] = {0.6, 0.7, 2.4, 0.025, -0.045};
+  IKSettings s;
+  s.max_microseconds = 1500.0;
+  InverseKinematics ik(m, s);
+  TickingClock clock;
+  clock.step = 1000.0;
+  ik.set_clock(&clock);
+  const IKResult& res = ik.solve(Vec3(out[0], out[1], out[2]), Vec3(out[3], out[4], out[5]), seed);
+  EXPECT_EQ(res.status, IKStatus::kBudget);
+  EXPECT_EQ(res.evaluations, 1);
+  EXPECT_EQ(res.iterations, 0);
+  // The same solve without a time budget converges (the budget was the only limit).
+  ik.set_budget(50, 0.0);
+  EXPECT_EQ(ik.solve(Vec3(out[0], out[1], out[2]), Vec3(out[3], out[4], out[5]), seed).status,
+            IKStatus::kConverged);
+  // A clock that stands still never ends the solve early.
+  clock.step = 0.0;
+  ik.set_budget(50, 1500.0);
+  EXPECT_EQ(ik.solve(Vec3(out[0], out[1], out[2]), Vec3(out[3], out[4], out[5]), seed).status,
+            IKStatus::kConverged);
+  ik.set_clock(nullptr);  // back to the steady clock
+}
+
 TEST(InverseKinematics, SolvesModelTargetsFromNearbySeeds) {
   Robot r = dupont2010();
   TipModel m = smooth_model(r);

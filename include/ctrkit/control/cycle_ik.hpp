@@ -39,6 +39,8 @@ class ModelCycleIK final : public CycleIK {
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
                         const IKBudget& budget) override;
   const char* name() const override { return "model"; }
+  /// The clock of the time budget (nullptr: the steady clock); tests inject a fake one.
+  void set_clock(IKClock* clock) { ik_.set_clock(clock); }
 
  private:
   InverseKinematics ik_;
@@ -64,6 +66,8 @@ class ExactCycleIK final : public CycleIK {
                         const IKBudget& budget) override;
   const char* name() const override { return "exact"; }
   const ExactIK& ik() const { return ik_; }
+  /// The clock of the time budget (nullptr: the steady clock); tests inject a fake one.
+  void set_clock(IKClock* clock) { ik_.set_clock(clock); }
 
  private:
   ExactIK ik_;

@@ -1,6 +1,6 @@
 // The tip error of paper eq. 9-10 and its exact Jacobian, shared by the IK on
 // the real-time model (inverse_kinematics.cpp) and on the exact model
-// (exact_ik.cpp). Internal header.
+// (exact_ik.cpp), through their one LM core (levenberg_marquardt.hpp). Internal header.
 #pragma once
 
 #include <algorithm>
@@ -8,7 +8,7 @@
 
 #include "ctrkit/lie_group.hpp"
 
-namespace ctrkit::ik_detail {
+namespace ctrkit::detail {
 
 // Tip error of eq. 9 (with the angle by atan2, valid beyond 90 degrees) and
 // its Jacobian from the Jacobian of (p, t). `jt` rows: 6 x nj, (p, t) order.
@@ -73,4 +73,4 @@ inline double cost_of(const double* r) {
   return 0.5 * c;
 }
 
-}  // namespace ctrkit::ik_detail
+}  // namespace ctrkit::detail

@@ -9,6 +9,9 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
+
+#include "ctrkit/forward_kinematics.hpp"
 
 #include "../test_models.hpp"
 #include "../test_robots.hpp"
@@ -119,4 +122,194 @@ TEST(ModelCycleIK, BadTargetsFailByStatus) {
   EXPECT_EQ(ik.solve(Vec3(0, 0, 0.1), Vec3::Zero(), seed, b).status, IKStatus::kInvalid);
   const double bad_seed[5] = {nan, 1.0, 2.0, 0.02, -0.05};
   EXPECT_EQ(ik.solve(Vec3(0, 0, 0.1), Vec3::UnitZ(), bad_seed, b).status, IKStatus::kInvalid);
+}
+
+// ---------------------------------------------------------------------------
+// ExactCycleIK: the exact model's IK as the loop's strategy.
+
+namespace {
+
+double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+std::vector<double> mid_joints(const Robot& r) {
+  const int n = r.num_tubes(), nj = r.num_joints();
+  std::vector<double> q(static_cast<size_t>(nj), 0.0);
+  for (int j = n; j < nj; ++j) {
+    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
+    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
+  }
+  r.project_joints(q.data());
+  return q;
+}
+
+// A fake clock that advances by `step` microseconds at every reading.
+struct TickingClock final : IKClock {
+  double t = 0.0, step = 0.0;
+  double now_us() override {
+    const double now = t;
+    t += step;
+    return now;
+  }
+};
+
+}  // namespace
+
+TEST(ExactCycleIK, WarmCyclesFollowAMovingTargetCheckedByAnIndependentFK) {
+  // 1 kHz cycles along the exact tips of a joint-space motion (every joint moving),
+  // each cycle seeded with the last answer, as the loop does; no time budget, so the
+  // run is deterministic. Every answer satisfies the limits and coupled limits and
+  // is at or above the loop's stability margin; a converged one puts the tip (by a
+  // separate, cold FK solver) within 2e-7 m / 2e-7 rad of the target.
+  for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6")), niti4()}) {
+    const int n = r.num_tubes(), nj = r.num_joints();
+    ExactCycleIK ik(r);
+    EXPECT_STREQ(ik.name(), "exact");
+    ForwardKinematics path_fk(r), check_fk(r);
+    const std::vector<double> mid = mid_joints(r);
+    std::vector<double> seed = mid;
+    IKBudget budget;
+    budget.max_microseconds = 0.0;
+    int converged = 0;
+    const int cycles = 300;
+    for (int k = 0; k < cycles; ++k) {
+      std::vector<double> g = mid;
+      const double t = 1e-3 * k;
+      for (int i = 0; i < n; ++i) g[static_cast<size_t>(i)] += 0.8 * std::sin(2 * M_PI * (0.5 + 0.2 * i) * t);
+      for (int j = n; j < nj; ++j) g[static_cast<size_t>(j)] += 0.005 * std::sin(2 * M_PI * 0.7 * t + j);
+      r.project_joints(g.data());
+      const FKResult& goal = path_fk.solve_warm(g.data());
+      ASSERT_TRUE(goal.converged);
+      const Vec3 p = goal.position(), tg = goal.tangent();
+      const IKResult& res = ik.solve(p, tg, seed.data(), budget);
+      ASSERT_NE(res.status, IKStatus::kInvalid);
+      EXPECT_TRUE(r.check_joints(res.q, nj).empty()) << r.name() << " cycle " << k << ": " << r.check_joints(res.q, nj);
+      EXPECT_GE(ik.ik().last_stability(), ExactCycleIK::kLoopStabilityMargin) << r.name() << " cycle " << k;
+      if (res.status == IKStatus::kConverged) {
+        ++converged;
+        const FKResult& c = check_fk.solve(res.q);
+        EXPECT_LT((c.position() - p).norm(), 2e-7) << r.name() << " cycle " << k;
+        EXPECT_LT(angle_between(c.tangent(), tg), 2e-7) << r.name() << " cycle " << k;
+        EXPECT_GE(c.stability, ExactCycleIK::kLoopStabilityMargin) << r.name() << " cycle " << k;
+      }
+      for (int j = 0; j < nj; ++j) seed[static_cast<size_t>(j)] = res.q[j];
+    }
+    EXPECT_GE(converged, cycles - 3) << r.name();
+  }
+}
+
+TEST(ExactCycleIK, ATargetBeyondTheCoupledLimitsIsApproachedWithinThem) {
+  // niti6: the exact tip of joints with tube 2's carriage 10 mm from tube 1's (the
+  // robot requires 20 mm), reached from a feasible start over many cycles: every
+  // answer keeps the spacing and the other limits, none claims convergence there.
+  Robot r(shipped_robot("niti6"));
+  RobotDescription free_desc = r.description();
+  free_desc.coupled = CoupledLimits{};
+  Robot unconstrained(free_desc);
+  ForwardKinematics fk(unconstrained);
+  const double goal[6] = {0.2, 0.5, -1.0, -0.150, -0.160, -0.190};
+  const FKResult& g = fk.solve(goal);
+  ASSERT_TRUE(g.converged);
+  ASSERT_FALSE(r.check_joints(goal, 6).empty());  // the goal itself violates the coupled limits
+  const Vec3 p = g.position(), t = g.tangent();
+  ExactCycleIK ik(r);
+  std::vector<double> seed = {0.2, 0.5, -1.0, -0.150, -0.175, -0.200};
+  r.project_joints(seed.data());
+  IKBudget budget;
+  budget.max_microseconds = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const IKResult& res = ik.solve(p, t, seed.data(), budget);
+    ASSERT_NE(res.status, IKStatus::kInvalid);
+    EXPECT_TRUE(r.check_joints(res.q, 6).empty()) << "cycle " << k << ": " << r.check_joints(res.q, 6);
+    EXPECT_GE(res.q[3] - res.q[4], 0.02 - 1e-12) << "cycle " << k;  // l1 - l2 >= the 20 mm spacing
+    if (res.status == IKStatus::kConverged) {
+      // Redundancy may reach the tip another way; then it must be within the limits (checked above).
+      EXPECT_LE(res.position_error, ik.ik().settings().position_tolerance);
+    }
+    for (int j = 0; j < 6; ++j) seed[static_cast<size_t>(j)] = res.q[j];
+  }
+}
+
+TEST(ExactCycleIK, NoCycleCommandsAJointVectorBelowTheStabilityMargin) {
+  // twotube: turning the relative angle toward pi lowers the stability measure. A
+  // margin between the measure at the start and at the goal: the cycles stop short
+  // of the goal, every answer at or above the margin (by an independent FK solve).
+  Robot r = twotube();
+  ForwardKinematics fk(r), check(r);
+  const double start[4] = {0.0, 0.2, 0.02, -0.02};
+  const double goal_q[4] = {0.0, 2.9, 0.02, -0.02};
+  const FKResult at_start = fk.solve(start);
+  const FKResult at_goal = fk.solve(goal_q);
+  ASSERT_TRUE(at_start.converged && at_goal.converged);
+  ASSERT_GT(at_start.stability, at_goal.stability);
+  ExactIKSettings s = ExactCycleIK::loop_settings();
+  s.min_stability = 0.5 * (at_start.stability + at_goal.stability);
+  ExactCycleIK ik(r, s);
+  std::vector<double> seed(start, start + 4);
+  IKBudget budget;
+  budget.max_microseconds = 0.0;
+  bool converged = false;
+  for (int k = 0; k < 200; ++k) {
+    const IKResult& res = ik.solve(at_goal.position(), at_goal.tangent(), seed.data(), budget);
+    ASSERT_NE(res.status, IKStatus::kInvalid);
+    const FKResult& c = check.solve(res.q);
+    ASSERT_TRUE(c.converged);
+    EXPECT_GE(c.stability, s.min_stability - 1e-9) << "cycle " << k;
+    converged = converged || res.status == IKStatus::kConverged;
+    for (int j = 0; j < 4; ++j) seed[static_cast<size_t>(j)] = res.q[j];
+  }
+  EXPECT_FALSE(converged);  // the goal lies below the margin
+}
+
+TEST(ExactCycleIK, TheCycleTimeBudgetIsCheckedBeforeEveryEvaluationOnAFakeClock) {
+  // Each reading of the fake clock advances it by 1000 us; the cycle's budget is
+  // 1500 us: the solve's start (0) and the first check (1000) pass, the check before
+  // the first trial point (2000) does not. So a cycle evaluates at most its seed
+  // (and that seed's Jacobian), and reports kBudget; the budget is per call.
+  Robot r(shipped_robot("niti6"));
+  ExactCycleIK ik(r);
+  TickingClock clock;
+  clock.step = 1000.0;
+  ik.set_clock(&clock);
+  std::vector<double> seed = mid_joints(r);
+  std::vector<double> goal = seed;
+  goal[1] += 0.2;
+  goal[4] -= 0.002;
+  r.project_joints(goal.data());
+  ForwardKinematics fk(r);
+  const FKResult& g = fk.solve(goal.data());
+  ASSERT_TRUE(g.converged);
+  IKBudget tight;
+  tight.max_iterations = 100;
+  tight.max_microseconds = 1500.0;
+  const IKResult& a = ik.solve(g.position(), g.tangent(), seed.data(), tight);
+  EXPECT_EQ(a.status, IKStatus::kBudget);
+  EXPECT_LE(a.evaluations, 2);
+  EXPECT_EQ(a.iterations, 0);
+  EXPECT_TRUE(r.check_joints(a.q, r.num_joints()).empty());
+  // The evaluation budget alone (a clock that stands still): 100 evaluations suffice.
+  clock.step = 0.0;
+  const IKResult& b = ik.solve(g.position(), g.tangent(), seed.data(), tight);
+  EXPECT_EQ(b.status, IKStatus::kConverged);
+  // And an evaluation budget of 1 with the clock standing: one evaluation, no more.
+  IKBudget one;
+  one.max_iterations = 1;
+  one.max_microseconds = 0.0;
+  const IKResult& c = ik.solve(g.position(), g.tangent(), seed.data(), one);
+  EXPECT_LE(c.evaluations, 1);
+  ik.set_clock(nullptr);
+}
+
+TEST(ModelCycleIK, SaysWhereTheFittedModelIsValid) {
+  // The synthetic model is fitted for l3 in [-75, -18] mm (its nodes); the exact IK
+  // is valid everywhere.
+  Robot r = dupont2010();
+  TipModel m = smooth_model(r);
+  ModelCycleIK model_ik(m);
+  ExactCycleIK exact_ik(r);
+  const double inside[5] = {0.3, 1.0, 2.0, 0.02, -0.05};
+  const double outside[5] = {0.3, 1.0, 2.0, 0.02, -0.010};
+  EXPECT_TRUE(model_ik.in_domain(inside));
+  EXPECT_FALSE(model_ik.in_domain(outside));
+  EXPECT_EQ(model_ik.in_domain(outside), m.in_domain(outside));
+  EXPECT_TRUE(exact_ik.in_domain(outside));
 }

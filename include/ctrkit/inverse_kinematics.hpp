@@ -83,6 +83,7 @@ class InverseKinematics {
   explicit InverseKinematics(const TipModel& model, IKSettings settings = {});
   const IKSettings& settings() const { return settings_; }
   double gamma() const { return gamma_; }
+  const TipModel& model() const { return eval_.model(); }
   /// Changes the iteration and time budgets of later calls (the control loop's
   /// per-cycle budget, control/cycle_ik.hpp). Values as in IKSettings.
   void set_budget(int max_iterations, double max_microseconds) {

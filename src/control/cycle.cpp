@@ -28,7 +28,8 @@ void copy3(const double* from, double* to) {
 
 // Flags that stop the desired joints from following the master.
 constexpr std::uint32_t kHoldsBeforeIk = kSafetyNoCommand | kSafetyPlantLost | kSafetyNotFinite |
-                                         kSafetyFkNotConverged | kSafetyException | kSafetyLoadNotConverged;
+                                         kSafetyFkNotConverged | kSafetyException | kSafetyLoadNotConverged |
+                                         kSafetyUnstable;
 
 LoadedFKSettings loaded_settings(const LoopSettings& s) {
   LoadedFKSettings f;
@@ -217,7 +218,11 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
         last_t_[k] = st[k];
       }
       tip_ok = true;
-      fk_warm_ = true;
+      fk_warm_ = true;  // stay on the measured branch, unstable or not: it is the robot's
+      // A converged solution past a conjugate point (stability.hpp): the robot's
+      // equilibrium is unstable and it snaps under any disturbance. Hold; the tip is
+      // still reported (it is a solution of the model), the force is zero.
+      if (!(tip.stability > 0.0)) safety |= kSafetyUnstable;
     }
   }
 
@@ -237,6 +242,8 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
       safety |= kSafetyIkFailed;
     } else if (res.position_error > settings_.workspace_tolerance) {
       safety |= kSafetyWorkspace;  // hold the last reachable target
+    } else if (!ik_.in_domain(res.q)) {
+      safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
     } else {
       for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
       for (int k = 0; k < 3; ++k) {

@@ -30,6 +30,11 @@ class CycleIK {
                                 const IKBudget& budget) = 0;
   /// A short name for telemetry and reports ("model", "exact", ...).
   virtual const char* name() const = 0;
+  /// Whether the strategy's kinematics claim validity at joints q (num_joints
+  /// values): a fitted model only inside its fitted domain (TipModel::in_domain);
+  /// the exact model everywhere. The cycle holds an answer outside it
+  /// (kSafetyOutOfDomain) rather than command what the model merely extrapolates.
+  virtual bool in_domain(const double* /*q*/) const { return true; }
 };
 
 /// The real-time model's IK. Keeps a reference to `model`: it must outlive this.
@@ -39,6 +44,7 @@ class ModelCycleIK final : public CycleIK {
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
                         const IKBudget& budget) override;
   const char* name() const override { return "model"; }
+  bool in_domain(const double* q) const override { return ik_.model().in_domain(q); }
   /// The clock of the time budget (nullptr: the steady clock); tests inject a fake one.
   void set_clock(IKClock* clock) { ik_.set_clock(clock); }
 

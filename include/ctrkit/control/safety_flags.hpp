@@ -25,6 +25,12 @@ enum SafetyFlag : std::uint32_t {
   kSafetyException = 1u << 9,        ///< an exception in the loop thread: the loop stopped
   kSafetyMailboxBusy = 1u << 10,     ///< the command mailbox stayed busy for the bounded retries
   kSafetyLoadNotConverged = 1u << 11,  ///< the tip under the plant's load (force, contact) did not converge
+  /// The exact model of the measured joints is on an unstable branch (stability
+  /// measure <= 0, FKResult::stability): the robot is about to snap.
+  kSafetyUnstable = 1u << 12,
+  /// The IK's answer lies outside the fitted model's domain (CycleIK::in_domain):
+  /// the model only extrapolates there, so its answer is not commanded.
+  kSafetyOutOfDomain = 1u << 13,
 };
 
 struct SafetyFlagInfo {
@@ -46,6 +52,9 @@ inline constexpr SafetyFlagInfo kSafetyFlags[] = {
     {kSafetyException, "exception", "exception in the loop: stopped"},
     {kSafetyMailboxBusy, "mailbox_busy", "command mailbox busy: no fresh command this cycle"},
     {kSafetyLoadNotConverged, "load_not_converged", "tip under the modelled load (contact) not converged: holding"},
+    {kSafetyUnstable, "unstable", "measured joints on an unstable branch of the exact model (snap): holding"},
+    {kSafetyOutOfDomain, "out_of_domain",
+     "target needs joints outside the fitted model's domain: holding (the exact IK works there)"},
 };
 inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSafetyFlags[0]);
 
@@ -56,6 +65,6 @@ inline constexpr std::uint32_t kSafetyNoCommand =
 /// Faults: something inside the loop or the plant failed (not the master's doing).
 inline constexpr std::uint32_t kSafetyFaults =
     kSafetyIkFailed | kSafetyFkNotConverged | kSafetyPlantLost | kSafetyNotFinite | kSafetyException |
-    kSafetyLoadNotConverged;
+    kSafetyLoadNotConverged | kSafetyUnstable;
 
 }  // namespace ctrkit

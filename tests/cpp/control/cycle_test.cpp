@@ -5,9 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
+#include <string>
 
+#include "ctrkit/control/safety_flags.hpp"
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/robot_file.hpp"
 #include "fakes.hpp"
 
 using namespace ctrkit;
@@ -201,4 +207,89 @@ TEST(ControlCycle, SameInputsSameOutputs) {
   run(a);
   run(b);
   EXPECT_EQ(a, b);
+}
+
+// The exact model of the measured joints on an unstable branch (issue 12): a robot
+// that snaps (tests/robots/snap2.yaml), measured first at a stable configuration,
+// then at joints far away where Newton warm-started from the first solution
+// converges to an unstable equilibrium (found by the same FK the loop uses). The
+// cycle holds with kSafetyUnstable, runs no IK, gives no force, and says why.
+TEST(ControlCycle, AMeasuredStateOnAnUnstableBranchHoldsWithItsFlag) {
+  const Robot robot(
+      load_robot_file(std::string(CTRKIT_ROBOTS_DIR) + "/../../../tests/robots/snap2.yaml").description);
+  ASSERT_EQ(robot.num_joints(), 4);
+  LoopSettings settings;
+  // Find (a, b): a solved cold is stable; b solved warm from a's twists is unstable.
+  FKSettings fs;
+  fs.max_iterations = settings.fk_max_iterations;
+  ForwardKinematics fk(robot, fs);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  double a[4] = {}, b[4] = {};
+  bool found = false;
+  for (int tries = 0; tries < 500 && !found; ++tries) {
+    const double qa[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    const double qb[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    const FKResult ra = fk.solve(qa);
+    if (!ra.converged || !ra.stable) continue;
+    const FKResult& rb = fk.solve(qb, ra.twist);
+    if (rb.converged && rb.stability < 0.0) {
+      std::copy(qa, qa + 4, a);
+      std::copy(qb, qb + 4, b);
+      found = true;
+    }
+  }
+  ASSERT_TRUE(found) << "no warm start onto an unstable branch found";
+  FakeIK ik;
+  ControlCycle cycle(robot, ik, settings, PlantSettings());
+  cycle.reset(a);
+  CycleInputs in;
+  in.plant.valid = true;
+  for (int j = 0; j < 4; ++j) in.plant.q[j] = a[j];
+  const FKResult tip_a = ForwardKinematics(robot).solve(a);
+  in.time = 0.0;
+  in.command.present = true;
+  in.command.time = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    in.command.p[k] = tip_a.position()[k];
+    in.command.t[k] = tip_a.tangent()[k];
+  }
+  const CycleOutputs& first = cycle.step(in);
+  EXPECT_EQ(first.safety & kSafetyUnstable, 0u);
+  EXPECT_FALSE(first.actuator.hold);
+  const int calls = ik.calls;
+  EXPECT_EQ(calls, 1);
+  // The plant now measures b: the cycle's warm FK lands on the unstable branch.
+  for (int j = 0; j < 4; ++j) in.plant.q[j] = b[j];
+  in.time = in.command.time = 1e-3;
+  const CycleOutputs& second = cycle.step(in);
+  EXPECT_EQ(second.safety & kSafetyUnstable, kSafetyUnstable);
+  EXPECT_NE(second.safety & kSafetyFaults, 0u);  // a fault, like fk_not_converged
+  EXPECT_TRUE(second.actuator.hold);
+  EXPECT_EQ(ik.calls, calls);  // no IK on an unstable measured state
+  for (double f : second.force) EXPECT_EQ(f, 0.0);
+  // It says why: the flag's name and meaning (the one table).
+  bool named = false;
+  for (const SafetyFlagInfo& info : kSafetyFlags)
+    if (info.bit == kSafetyUnstable) named = std::string(info.name) == "unstable" && std::string(info.meaning).find("unstable") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
+// A fitted model claims nothing outside its domain (issue 12): an IK answer there is
+// held with kSafetyOutOfDomain, never commanded; back inside, the cycle follows.
+TEST(ControlCycle, AnAnswerOutsideTheFittedDomainIsHeldWithItsFlag) {
+  Bench b;
+  b.ik.use_answer = true;
+  for (int j = 0; j < 5; ++j) b.ik.answer[j] = kQ0[j] + 0.01;
+  b.ik.domain = false;
+  const CycleOutputs& o = b.step(0.0, b.tip0, b.tan0);
+  EXPECT_EQ(o.safety & kSafetyOutOfDomain, kSafetyOutOfDomain);
+  EXPECT_TRUE(o.actuator.hold);
+  for (int j = 0; j < 5; ++j) EXPECT_EQ(o.actuator.q_desired[j], kQ0[j]) << j;  // the answer is not commanded
+  for (double f : o.force) EXPECT_EQ(f, 0.0);
+  b.ik.domain = true;
+  const CycleOutputs& p = b.step(1e-3, b.tip0, b.tan0);
+  EXPECT_EQ(p.safety & kSafetyOutOfDomain, 0u);
+  EXPECT_FALSE(p.actuator.hold);
+  for (int j = 0; j < 5; ++j) EXPECT_EQ(p.actuator.q_desired[j], kQ0[j] + 0.01) << j;
 }

@@ -31,6 +31,8 @@ class FakeIK final : public CycleIK {
     return result;
   }
   const char* name() const override { return "fake"; }
+  bool in_domain(const double*) const override { return domain; }
+  bool domain = true;  ///< what in_domain says (a fitted model's domain)
   int calls = 0;
   bool throws = false, use_answer = false;
   double answer[kMaxJoints] = {};

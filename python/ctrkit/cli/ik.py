@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from ..io import json_text
 from .common import UsageError, add_ik_argument, kinematics_from_arg, parse_numbers
@@ -58,6 +59,17 @@ def run(args: argparse.Namespace) -> int:
         settings.max_iterations = args.max_iterations
         solver = IKSolver(model, settings)
     res = solver.solve(np.array(position), np.array(tangent), seed, exact=args.exact)
+    if args.ik == "auto" and not exact_ik:
+        # auto keeps the fitted model only where it claims validity: a converged
+        # answer inside its fitted domain. Else the exact model's IK (it says why).
+        inside = bool(model.in_domain(res.joints)[0])
+        if not inside or res.status != "converged":
+            why = ("its answer lies outside the model's fitted domain" if not inside
+                   else f"the model IK ended {res.status}")
+            print(f"ctrkit: --ik auto: {why}: the exact model's IK", file=sys.stderr)
+            exact_ik = True
+            solver = ExactIKSolver(robot, exact_ik_settings(max_evaluations=8 * args.max_iterations))
+            res = solver.solve(np.array(position), np.array(tangent), seed)
     if args.json:
         out = res.to_json()
         out["ik"] = "exact" if exact_ik else "model"

@@ -56,3 +56,30 @@ def test_ik_auto_with_a_model_file_uses_it(model_file, tmp_path):
 def test_bad_ik_choice_is_a_usage_error(tmp_path):
     out = run("ik", "niti6", "--ik", "magic", "--position", "0,0,0.1", "--tangent", "0,0,1", cache=tmp_path)
     assert out.returncode == 2 and "invalid choice: 'magic'" in out.stderr
+
+
+def test_ik_auto_leaves_a_fitted_model_outside_its_domain(tmp_path):
+    """auto keeps a fitted model only where it claims validity: the paper's model
+    fitted for l3 in [-50, -30] mm, a target whose joints have l3 = -65 mm: the
+    model IK (kept inside its domain) cannot reach it, so auto says so and answers
+    with the exact IK; ``--ik model`` keeps the model and its answer in the domain."""
+    model = tmp_path / "narrow.ctrkmodel"
+    fit = run("fit", "dupont2010", "--paper", "--translations", "l3=-50:-30", "-o", str(model),
+              cache=tmp_path / "cache")
+    assert fit.returncode == 0, fit.stderr
+    robot = ctrkit.load_robot("dupont2010")
+    tip = robot.fk([0.3, 1.0, 2.0, 0.02, -0.065])
+    p = ",".join(f"{v:.12g}" for v in tip.position)
+    t = ",".join(f"{v:.12g}" for v in tip.tangent)
+    out = run("ik", str(model), "--position", p, "--tangent", t, "--json", cache=tmp_path / "cache")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["ik"] == "exact" and data["status"] == "converged"
+    assert "--ik auto:" in out.stderr and "the exact model's IK" in out.stderr
+    check = robot.fk(np.array(data["joints"]))
+    assert np.linalg.norm(check.position - tip.position) < 1e-6
+    forced = run("ik", str(model), "--ik", "model", "--position", p, "--tangent", t, "--json",
+                 cache=tmp_path / "cache")
+    kept = json.loads(forced.stdout)
+    assert kept["ik"] == "model"
+    assert -0.050 - 1e-9 <= kept["joints"][4] <= -0.030 + 1e-9  # never outside the fitted domain

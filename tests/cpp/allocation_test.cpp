@@ -128,6 +128,17 @@ TEST(Allocation, ExactIKAllocatesNothing) {
       cycle.solve(p, t, q, IKBudget{});
       if (k % 5 == 0) ik.solve_cold(p, t, q);
     }
+    // The loop's own way: each cycle seeded with the last answer (no seed
+    // evaluation; Broyden updates and, now and then, an analytic Jacobian pass).
+    double seed[6];
+    for (int j = 0; j < nj; ++j) seed[j] = q[j];
+    for (int k = 0; k < 40; ++k) {
+      double g[6];
+      for (int j = 0; j < nj; ++j) g[j] = q[j] + (j < r.num_tubes() ? 0.003 * k : -0.0001 * k);
+      const Vec3 p = fk.solve(g).position(), t = fk.last().tangent();
+      const IKResult& res = cycle.solve(p, t, seed, IKBudget{});
+      for (int j = 0; j < nj; ++j) seed[j] = res.q[j];
+    }
     EXPECT_EQ(g_allocations.load() - before, 0) << name;
   }
 }

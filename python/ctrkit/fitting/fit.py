@@ -227,6 +227,14 @@ def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
     names = [robot.joint_names[n + j] for j in robot.core.free_translations]
     where = ", ".join(f"{nm} = {v * 1e3:.2f} mm" for nm, v in zip(names, d))
     angles = ", ".join(f"tip angle of tube {i + 2} = {v:.3f} rad" for i, v in enumerate(psi))
+    outside = _coupled_violation(robot, d)
+    if outside:
+        # The fit's grid is a box over the translations; a robot with coupled limits reaches only part of it.
+        return (f"the translation box folds where the robot cannot go: det(d alpha/d psi) = {det:.3g} <= 0 at "
+                f"{where}; {angles}, but there {outside}, so the robot never reaches it (within its coupled limits it "
+                "may be snap-free). A fit covers a box of translations, and this robot's coupled limits leave only part "
+                f"of its limit box reachable: fit a box inside them (`ctrkit fit {robot.name} --translations "
+                f"{names[0]}=LO:HI,...`, mm) or control this robot with the exact IK (--ik exact)")
     head = (f"the robot can snap: the map from tip angles to input angles folds (det(d alpha/d psi) = {det:.3g} <= 0 "
             f"at {where or 'any translation'}; {angles}); its forward kinematics is not a function of the joints there")
     if boxed:
@@ -234,6 +242,24 @@ def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
     return (head + ", so no model is fitted over the whole joint range. Fit the stable sub-box instead with "
             f"`ctrkit fit {robot.name} --translations stable` (`ctrkit stability {robot.name}` shows it), "
             "narrow the translation limits in the robot file, or control this robot with the exact IK (--ik exact)")
+
+
+def _coupled_violation(robot: Robot, d) -> str:
+    """The robot's own words for how the translation offsets `d` (free translations, the fit's
+    coordinates, at zero rotation and base translation) violate its coupled limits; '' if they do not."""
+    a, b = robot.coupled_constraints
+    if not b.size or d is None or not len(d):
+        return ""
+    n = robot.num_tubes
+    q = robot.home()
+    q[:n] = 0.0
+    base = robot.core.base_translation
+    canonical = robot.spec.canonical["joints"]["translations"]
+    for v, j in zip(d, robot.core.free_translations):
+        relative = canonical[j].get("relative_to_tube1", False) or base < 0
+        q[n + j] = v if relative else q[n + base] + v
+    msg = robot.core.check_joints(np.ascontiguousarray(q), True)
+    return msg if "coupled limit" in msg else ""
 
 
 def check_fold(fitter: Fitter) -> None:

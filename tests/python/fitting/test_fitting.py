@@ -201,3 +201,18 @@ SNAPPING_TRANSLATED = {
     "joints": {"translations": [{"name": "l2", "tubes": [2], "relative_to_tube1": True,
                                  "limits": [-0.02, 0.0]}]},
 }
+
+
+def test_a_fold_outside_the_coupled_limits_is_not_called_a_snap():
+    """niti6's limit box folds at l1 - l2 = 95 mm (`ctrkit fit niti6` found det -4.24 there), where
+    its distal_extension limit (l1 - l2 <= 60 mm) never lets it go: the message says so and
+    what to do, and a fold inside the coupled limits is still a snap."""
+    from ctrkit.fitting.fit import fold_message
+
+    robot = ctrkit.load_robot("niti6")
+    msg = fold_message(robot, -4.24, [0.0, -3.142], [-0.125, -0.22, -0.32], False)
+    assert "can snap" not in msg and "the robot never reaches it" in msg
+    assert "l1 = -0.125, l2 = -0.22 violate the coupled limit" in msg and "distal_extension" in msg
+    assert "ctrkit fit niti6 --translations l1=LO:HI" in msg and "--ik exact" in msg
+    inside = fold_message(robot, -1.0, [0.0, 0.0], [-0.15, -0.19, -0.23], False)
+    assert inside.startswith("the robot can snap") and "--translations stable" in inside

@@ -85,6 +85,11 @@ def _beads_ok(robot, solver, model, c, rot, normals0, faces, rho, approach, near
         if (back.status != "converged" or not exact_pose_ok(robot, back.joints, model)
                 or _slack(robot, back.joints) < margin):
             return False
+        # The demo's planner has no samples to seed from: it must find the bead from a cold start
+        # (apps/bead_task.py, _candidate_paths: the touch cold, then the approach from it).
+        cold = solver.solve(touch, -nrm, None)
+        if cold.status != "converged" or solver.solve(touch + approach * nrm, -nrm, cold.joints).status != "converged":
+            return False
     return True
 
 
@@ -116,7 +121,8 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
     bead is then solved by the IK from those samples and checked on the exact
     model (touch and approach: converged, stable, within the limits and the
     model's domain, and `margin` (m) inside the coupled limits: the loop's IK,
-    local, tends to stall on them). `spacing` between die centres: m (None: from the
+    local, tends to stall on them; and found again from a cold start of the
+    touch, then the approach from it, as the demo's planner does). `spacing` between die centres: m (None: from the
     workspace's size). `progress(placed, tries_used)` after each try. A
     :class:`SceneError` names the robot and why when the dice cannot be placed."""
     if robot.num_joints < 5:

@@ -61,3 +61,19 @@ def test_the_demo_on_a_short_scene_reaches_the_goal_with_the_exact_ik(tmp_path, 
     summary = bead_task.run_bead_task(ExactKinematics(robot), short, tmp_path / "report")
     for b in summary["beads"]:
         assert b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5, summary["beads"]
+
+
+def test_a_scene_laid_out_for_a_robot_file_can_be_planned(tmp_path, monkeypatch):
+    """examples/my_robot: the generator found bead 2's approach from its sampled seeds, the planner
+    (cold starts) did not, and every demo run stopped on 'bead 2 cannot be approached'; the
+    generator now keeps only beads the planner finds from a cold start."""
+    from pathlib import Path
+
+    from ctrkit.ik import ik_solver_for
+
+    monkeypatch.setenv("CTRKIT_CACHE", str(tmp_path))
+    robot = ctrkit.load_robot(Path(__file__).resolve().parents[3] / "examples" / "my_robot" / "lab3.yaml")
+    kin = ExactKinematics(robot)
+    scene, _ = default_scene(robot, kin, solver=ik_solver_for(kin))
+    plan = bead_task.plan_visits(scene, kin, robot.home())
+    assert len(plan.touches) == len(scene.beads) >= 3

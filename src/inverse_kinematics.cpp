@@ -253,11 +253,22 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
     result_.microseconds = elapsed_us(clock_, start);
     return result_;
   }
-  // Start: the exact solution at the seed gives the distal angles.
+  // Start: the exact solution at the seed gives the distal angles. One Newton
+  // solve from untwisted tubes first (the seed is a model answer, near a solution);
+  // only when that is not a stable solution the cold branch search (about 0.3 ms,
+  // docs/stability.md) looks for the stable one.
   FKSettings fks;
   fks.integration = integration_;
-  ForwardKinematics fk(robot, fks);
-  fk.solve(seed);
+  fks.cold_search = false;
+  ForwardKinematics quick(robot, fks);
+  fks.cold_search = true;
+  ForwardKinematics searched(robot, fks);
+  ForwardKinematics* chosen = &quick;
+  if (!quick.solve(seed).stable) {
+    searched.solve(seed);
+    chosen = &searched;
+  }
+  const ForwardKinematics& fk = *chosen;
   // Unknowns y = (theta_1, psi_2..psi_n relative to tube 1, translation joints).
   double y[kMaxJoints], lo[kMaxJoints], hi[kMaxJoints];
   joint_bounds(robot, lo, hi);

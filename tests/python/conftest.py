@@ -1,9 +1,17 @@
 import os
+import signal
 import sys
 
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
+
+# A suite started in the background by a non-interactive shell (nohup, `&`, some CI
+# runners) inherits SIGINT ignored, and so would every process it starts: Python
+# then installs no KeyboardInterrupt handler, and the tests that stop a child with
+# Ctrl-C (SIGINT) would wait for it in vain. A handler here is reset to the default
+# on exec, so the children get the SIGINT a terminal would give them.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import ctrkit  # noqa: E402
 

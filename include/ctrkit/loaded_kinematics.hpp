@@ -48,6 +48,11 @@ struct LoadedFKSettings {
   /// Load levels of the continuation (0 -> full load) used when Newton from the
   /// start does not converge; the level step halves on failure, doubles on success.
   int max_load_levels = 64;
+  /// Integration passes one solve may spend, all starts and levels together: a
+  /// bound on its time whatever the load (a load far beyond the tubes' bending
+  /// scale, e.g. a unit mistake, would otherwise run levels x iterations x line
+  /// search, minutes). A solve that reaches it ends not converged.
+  int max_passes = 4000;
 };
 
 struct LoadedFKResult {
@@ -177,6 +182,7 @@ class LoadedForwardKinematics {
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
                 double* residual, double* jacobian);
   bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop);
+  bool out_of_passes() const { return last_.passes >= settings_.max_passes; }
   template <class Emit>
   void implicit(const Columns& cols, int first, int count, Emit emit);
 

@@ -176,7 +176,9 @@ void bind_loaded(nb::module_& m) {
       .def_rw("tolerance", &LoadedFKSettings::tolerance, "residual tolerance, rad")
       .def_rw("max_iterations", &LoadedFKSettings::max_iterations, "Newton steps per load level")
       .def_rw("max_load_levels", &LoadedFKSettings::max_load_levels,
-              "load levels of the continuation");
+              "load levels of the continuation")
+      .def_rw("max_passes", &LoadedFKSettings::max_passes,
+              "integration passes one solve may spend (a bound on its time); reached: not converged");
 
   nb::class_<LoadedForwardKinematics>(m, "LoadedForwardKinematics")
       .def(nb::init<const Robot&, LoadedFKSettings>(), nb::arg("robot"),

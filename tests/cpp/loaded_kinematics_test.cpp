@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "ctrkit/forward_kinematics.hpp"
@@ -350,6 +352,58 @@ TEST(LoadedKinematics, WarmStartsConvergeFast) {
     EXPECT_LE(res.iterations, 3);
     EXPECT_EQ(res.load_levels, 1);
   }
+}
+
+// A load far beyond the tubes' bending scale (niti4 with E in GPa written as
+// 70, i.e. 1e9 times too soft) is refused at once with a message about units;
+// it ran for over 10 minutes from the CLI before (up to 1e6 steps a segment,
+// levels x iterations x line search).
+TEST(LoadedKinematics, ALoadNoTubeCarriesIsRefusedNamingTheUnits) {
+  RobotDescription soft = niti4().description();
+  for (Tube& tube : soft.tubes)
+    for (Section& s : tube.sections) {
+      s.bending_stiffness *= 1e-9;
+      s.torsional_stiffness *= 1e-9;
+    }
+  Robot r(soft);
+  LoadedForwardKinematics fk(r);
+  std::mt19937 rng(5);
+  const std::vector<double> q = random_joints(r, rng);
+  TipWrench w;
+  w.force = Vec3(0.05, 0.0, 0.0);
+  try {
+    fk.solve(q.data(), w);
+    FAIL() << "a load 1e9 times beyond the tubes' scale was solved";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("check the robot file's units"), std::string::npos) << e.what();
+  }
+  // The same load on the real robot is an ordinary one.
+  Robot real = niti4();
+  LoadedForwardKinematics ok(real);
+  EXPECT_TRUE(ok.solve(q.data(), w).converged);
+}
+
+// One solve spends at most max_passes integration passes (+ the first and the
+// final one), whatever the load; real loads stay far inside the default.
+TEST(LoadedKinematics, EverySolveEndsWithinItsPassBudget) {
+  Robot r = niti4();
+  std::mt19937 rng(7);
+  LoadedFKSettings tight;
+  tight.max_passes = 10;
+  LoadedForwardKinematics fk_tight(r, tight), fk(r);
+  int most = 0, cut = 0;
+  for (int k = 0; k < 20; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    const TipWrench w = random_wrench(rng, 2.0, 2e-2);
+    const LoadedFKResult& full = fk.solve(q.data(), w);
+    ASSERT_TRUE(full.converged) << k;
+    most = std::max(most, full.passes);
+    const LoadedFKResult& res = fk_tight.solve(q.data(), w);
+    EXPECT_LE(res.passes, tight.max_passes + 2) << k;
+    if (!res.converged) ++cut;
+  }
+  EXPECT_GT(cut, 0) << "no solve needed more than 10 passes: the budget was not exercised";
+  EXPECT_LT(most, LoadedFKSettings().max_passes / 10) << "cold solves of real loads spend " << most;
 }
 
 // Compliance and joint Jacobians are derivatives of the solver's own map: they

@@ -59,3 +59,39 @@ def test_bad_loads_exit_2_with_one_line(args, message):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("ctrkit: error: ") and message in lines[0], out.stderr
+
+
+def test_a_unit_mistake_under_load_is_refused_at_once(tmp_path):
+    # E in GPa written as 70 (Pa): 1e9 times too soft. This ran over 10 minutes,
+    # immune to Ctrl-C, before the loaded solver checked the load's scale.
+    robot = tmp_path / "soft.yaml"
+    robot.write_text(SOFT_ROBOT)
+    out = run("fk", str(robot), "--joints", "0,0,-0.05", "--force", "0.05,0,0")
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "check the robot file's units" in lines[0] and "E in Pa" in lines[0], out.stderr
+    # The same robot with E in Pa carries the load.
+    robot.write_text(SOFT_ROBOT.replace("E: 70\n", "E: 70.0e9\n"))
+    out = run("fk", str(robot), "--joints", "0,0,-0.05", "--force", "0.05,0,0", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["converged"] is True
+
+
+SOFT_ROBOT = """\
+name: soft
+poisson_ratio: 0.33
+tubes:
+  - name: outer
+    outer_diameter: 2.40e-3
+    inner_diameter: 2.10e-3
+    E: 70
+    sections: [{length: 0.10, radius: 0.180}]
+  - name: inner
+    outer_diameter: 1.80e-3
+    inner_diameter: 1.50e-3
+    E: 70
+    sections: [{length: 0.20}, {length: 0.06, radius: 0.100}]
+joints:
+  rotations: [{name: theta1}, {name: theta2}]
+  translations: [{name: l2, tubes: [2], limits: [-0.15, 0.0]}]
+"""

@@ -30,24 +30,11 @@ using namespace ctrkit;
 
 namespace {
 
-double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
-
-std::vector<double> home_of(const Robot& r) {
-  const int n = r.num_tubes(), nj = r.num_joints();
-  std::vector<double> q(static_cast<size_t>(nj), 0.0);
-  for (int j = n; j < nj; ++j) {
-    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
-    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
-  }
-  r.project_joints(q.data());
-  return q;
-}
-
 void run(const char* name, int cold_count) {
   const Robot robot(ctrkit::testing::shipped_robot(name));
   const int n = robot.num_tubes(), nj = robot.num_joints();
   ForwardKinematics fk(robot);
-  const std::vector<double> home = home_of(robot);
+  const std::vector<double> home = ctrkit::testing::home_joints(robot);
 
   // --- per cycle along a trajectory --------------------------------------------
   const int cycles = 20000;
@@ -124,12 +111,12 @@ void run(const char* name, int cold_count) {
     cold_evals.push_back(res.evaluations);
     const FKResult& check = fk.solve(res.q);
     const bool ok = check.converged && (check.position() - p).norm() <= 1e-6 &&
-                    angle_between(check.tangent(), t) <= 1e-6 && robot.check_joints(res.q, nj).empty();
+                    ctrkit::testing::angle_between(check.tangent(), t) <= 1e-6 && robot.check_joints(res.q, nj).empty();
     reached += ok;
     if (!ok && misses.size() < 5) {
       char buf[200];
       std::snprintf(buf, sizeof buf, "status %s, error %.3g mm %.3g deg", to_string(res.status),
-                    (check.position() - p).norm() * 1e3, angle_between(check.tangent(), t) * 180 / M_PI);
+                    (check.position() - p).norm() * 1e3, ctrkit::testing::angle_between(check.tangent(), t) * 180 / M_PI);
       misses.push_back(buf);
     }
   }

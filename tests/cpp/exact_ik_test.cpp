@@ -9,13 +9,12 @@
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 #include "test_robots.hpp"
+#include "ticking_clock.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
 
 namespace {
-
-double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
 
 // Random joints inside the limits and the coupled limits (rejection).
 std::vector<double> random_q(const Robot& r, std::mt19937& rng) {
@@ -31,17 +30,6 @@ std::vector<double> random_q(const Robot& r, std::mt19937& rng) {
     if (r.check_joints(q.data(), nj).empty()) return q;
   }
   ADD_FAILURE() << "no joint vector inside the limits";
-  return q;
-}
-
-std::vector<double> home_of(const Robot& r) {
-  const int n = r.num_tubes(), nj = r.num_joints();
-  std::vector<double> q(static_cast<size_t>(nj), 0.0);
-  for (int j = n; j < nj; ++j) {
-    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
-    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
-  }
-  r.project_joints(q.data());
   return q;
 }
 
@@ -108,7 +96,7 @@ TEST(ExactIK, EveryIterateRespectsLimitsAndCoupledLimits) {
   const FKResult& g = fk.solve(goal);
   ASSERT_TRUE(g.converged);
   ExactIK ik(r);
-  std::vector<double> seed = home_of(r);
+  std::vector<double> seed = home_joints(r);
   const IKResult& res = ik.solve_cold(g.position(), g.tangent(), seed.data());
   EXPECT_TRUE(r.check_joints(res.q, 6).empty()) << r.check_joints(res.q, 6);
   // The same target without the coupled limits is reached.
@@ -129,7 +117,7 @@ TEST(ExactIK, BudgetIsCountedInEvaluations) {
   ExactIKSettings s;
   s.max_evaluations = 3;
   ExactIK ik(r, s);
-  std::vector<double> seed = home_of(r);
+  std::vector<double> seed = home_joints(r);
   ForwardKinematics fk(r);
   std::vector<double> goal = seed;
   goal[1] += 1.0;
@@ -177,7 +165,7 @@ TEST(ExactIK, ColdStartsReachRandomTargets) {
     ExactIK ik(r, s);
     ForwardKinematics fk(r);
     std::mt19937 rng(9);
-    const std::vector<double> home = home_of(r);
+    const std::vector<double> home = home_joints(r);
     int converged = 0;
     const int count = 30;
     for (int k = 0; k < count; ++k) {
@@ -247,7 +235,7 @@ TEST(ExactIK, WarmSolvesWithSecantUpdatesReachTheExactTipWithFewJacobianPasses) 
   // same answers need a Jacobian pass at every accepted point.
   for (const Robot& r : {dupont2010(), Robot(shipped_robot("niti6")), niti4()}) {
     const int n = r.num_tubes(), nj = r.num_joints();
-    std::vector<double> q = home_of(r);
+    std::vector<double> q = home_joints(r);
     ExactIKSettings with, without;
     without.secant_updates = false;
     ExactIK secant(r, with), analytic(r, without);
@@ -294,7 +282,7 @@ TEST(ExactIK, ALocalMinimumAboveTheToleranceEndsTheSolveEarly) {
   ExactIKSettings s;
   s.max_evaluations = 200;
   ExactIK ik(r, s);
-  const std::vector<double> seed = home_of(r);
+  const std::vector<double> seed = home_joints(r);
   const IKResult& res = ik.solve(Vec3(0.0, 0.0, 1.2), Vec3::UnitZ(), seed.data());
   EXPECT_EQ(res.status, IKStatus::kUnreachable);
   EXPECT_LT(res.evaluations, 100);
@@ -306,20 +294,13 @@ TEST(ExactIK, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
   // start (0), the first iteration's check (1000), the check before the first trial
   // evaluation (2000: spent). From a seed that is not the last answer, only the seed
   // is evaluated (and its Jacobian pass, checked at 1000 us... which is within).
-  struct TickingClock final : IKClock {
-    double t = 0.0, step = 1000.0;
-    double now_us() override {
-      const double now = t;
-      t += step;
-      return now;
-    }
-  } clock;
+  TickingClock clock(1000.0);
   Robot r = niti4();
   ExactIKSettings s;
   s.max_microseconds = 1500.0;
   ExactIK ik(r, s);
   ik.set_clock(&clock);
-  std::vector<double> seed = home_of(r);
+  std::vector<double> seed = home_joints(r);
   ForwardKinematics fk(r);
   std::vector<double> goal = seed;
   goal[1] += 0.3;

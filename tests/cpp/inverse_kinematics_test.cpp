@@ -8,23 +8,10 @@
 #include "ctrkit/forward_kinematics.hpp"
 #include "test_models.hpp"
 #include "test_robots.hpp"
+#include "ticking_clock.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
-
-namespace {
-
-// A fake clock that advances by `step` microseconds at every reading.
-struct TickingClock final : IKClock {
-  double t = 0.0, step = 0.0;
-  double now_us() override {
-    const double now = t;
-    t += step;
-    return now;
-  }
-};
-
-}  // namespace
 
 TEST(InverseKinematics, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
   // Each reading of the fake clock advances it by 1000 us; the budget is 1500 us.

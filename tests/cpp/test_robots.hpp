@@ -72,4 +72,20 @@ inline Robot two_arcs(double l1, double r1, double k1, double l2, double r2, dou
   return Robot(d);
 }
 
+/// The middle of every translation range (rotations 0), projected onto the
+/// coupled limits: a home every test and benchmark can start from.
+inline std::vector<double> home_joints(const Robot& r) {
+  const int n = r.num_tubes(), nj = r.num_joints();
+  std::vector<double> q(static_cast<size_t>(nj), 0.0);
+  for (int j = n; j < nj; ++j) {
+    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
+    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
+  }
+  r.project_joints(q.data());
+  return q;
+}
+
+/// Angle between two directions, rad (accurate near 0, unlike acos of the dot).
+inline double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
 }  // namespace ctrkit::testing

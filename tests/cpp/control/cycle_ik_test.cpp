@@ -15,6 +15,7 @@
 
 #include "../test_models.hpp"
 #include "../test_robots.hpp"
+#include "../ticking_clock.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
@@ -127,33 +128,6 @@ TEST(ModelCycleIK, BadTargetsFailByStatus) {
 // ---------------------------------------------------------------------------
 // ExactCycleIK: the exact model's IK as the loop's strategy.
 
-namespace {
-
-double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
-
-std::vector<double> mid_joints(const Robot& r) {
-  const int n = r.num_tubes(), nj = r.num_joints();
-  std::vector<double> q(static_cast<size_t>(nj), 0.0);
-  for (int j = n; j < nj; ++j) {
-    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
-    q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
-  }
-  r.project_joints(q.data());
-  return q;
-}
-
-// A fake clock that advances by `step` microseconds at every reading.
-struct TickingClock final : IKClock {
-  double t = 0.0, step = 0.0;
-  double now_us() override {
-    const double now = t;
-    t += step;
-    return now;
-  }
-};
-
-}  // namespace
-
 TEST(ExactCycleIK, WarmCyclesFollowAMovingTargetCheckedByAnIndependentFK) {
   // 1 kHz cycles along the exact tips of a joint-space motion (every joint moving),
   // each cycle seeded with the last answer, as the loop does; no time budget, so the
@@ -165,7 +139,7 @@ TEST(ExactCycleIK, WarmCyclesFollowAMovingTargetCheckedByAnIndependentFK) {
     ExactCycleIK ik(r);
     EXPECT_STREQ(ik.name(), "exact");
     ForwardKinematics path_fk(r), check_fk(r);
-    const std::vector<double> mid = mid_joints(r);
+    const std::vector<double> mid = home_joints(r);
     std::vector<double> seed = mid;
     IKBudget budget;
     budget.max_microseconds = 0.0;
@@ -270,7 +244,7 @@ TEST(ExactCycleIK, TheCycleTimeBudgetIsCheckedBeforeEveryEvaluationOnAFakeClock)
   TickingClock clock;
   clock.step = 1000.0;
   ik.set_clock(&clock);
-  std::vector<double> seed = mid_joints(r);
+  std::vector<double> seed = home_joints(r);
   std::vector<double> goal = seed;
   goal[1] += 0.2;
   goal[4] -= 0.002;

@@ -30,10 +30,6 @@ std::vector<std::vector<double>> random_joints(const Robot& r, int count, unsign
   return out;
 }
 
-double angle_between(const Vec3& a, const Vec3& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b));
-}
-
 }  // namespace
 
 TEST(ForwardKinematics, ConvergesOnRandomConfigurations) {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "ctrkit/lie_group.hpp"
 #include "ctrkit/robot.hpp"
 #include "ctrkit/robot_file.hpp"
 

@@ -21,8 +21,10 @@ constexpr int kGridSeeds = 6;
 // Distinct solutions differ by more than this in some distal angle, rad.
 constexpr double kSameRoot = 1e-6;
 constexpr int kMaxRoots = 1 + kGridSeeds;
-// Newton steps of the whole search, in units of FKSettings::max_iterations.
-constexpr int kSearchBudget = 8;
+// Newton steps of the whole search, in units of FKSettings::max_iterations (8
+// left 7 of 3000 cold starts of examples/my_robot unconverged: the continuation
+// had spent it before the grid seeds ran).
+constexpr int kSearchBudget = 16;
 
 }  // namespace
 

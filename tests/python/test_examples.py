@@ -151,3 +151,16 @@ def test_demo_names_the_bead_it_cannot_approach(tmp_path):
     assert out.returncode == 2, out.stderr
     assert "bead 1 cannot be approached" in out.stderr
     assert "10 mm out along its normal" in out.stderr
+
+
+def test_every_cold_start_finds_an_equilibrium():
+    # 7 of these 3000 cold starts ended not converged while the branch search shared
+    # one budget of 8 x max_iterations Newton steps with the continuation (a slow
+    # rotation from the aligned tubes reaches a stable equilibrium at each of them);
+    # with 16 x, none does.
+    import ctrkit
+
+    robot = ctrkit.load_robot(str(ROBOT))
+    batch = robot.fk_batch(robot.random_joints(3000, np.random.default_rng(0)))
+    assert batch.converged.all(), np.flatnonzero(~batch.converged)
+    assert (batch.stability > 0).all()

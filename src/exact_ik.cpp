@@ -11,12 +11,7 @@
 namespace ctrkit {
 namespace {
 
-
-constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi rad
 constexpr double kPi = 3.14159265358979323846;
-
-
-bool finite3(const Vec3& v) { return v.allFinite(); }
 
 }  // namespace
 
@@ -27,12 +22,6 @@ FKSettings ExactIK::unloaded_settings(const LoadedFKSettings& s, bool cold_searc
   f.max_iterations = s.max_iterations;
   return f;
 }
-
-namespace {
-
-double elapsed_us(IKClock* clock, double start_us) { return clock->now_us() - start_us; }
-
-}  // namespace
 
 // One evaluated joint vector: the tip (p, t), the exact solution there (twists:
 // the next solve's start; distal angles and tip Bishop frame: for the derivative
@@ -55,9 +44,7 @@ struct ExactIK::Point {
 ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
     : robot_(&robot),
       settings_(settings),
-      gamma_(settings.gamma > 0.0 ? settings.gamma
-                                  : robot.description().ik_gamma > 0.0 ? robot.description().ik_gamma
-                                                                        : kDefaultGamma),
+      gamma_(detail::ik_gamma(settings, robot)),
       fk_(robot, settings.fk),
       shooting_(robot, unloaded_settings(settings.fk)),
       tracking_(robot, unloaded_settings(settings.fk, false)),
@@ -270,33 +257,12 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   if (cur != 0) std::swap(*current_, *trial_);
 }
 
-namespace {
-
-bool prepare(const Robot& robot, const Vec3& pd, const Vec3& td_in, const double* seed, Vec3& td,
-             IKResult& res) {
-  res = IKResult();
-  const int nj = robot.num_joints();
-  bool ok = finite3(pd) && finite3(td_in) && td_in.norm() > 1e-9 && seed != nullptr;
-  for (int j = 0; ok && j < nj; ++j) ok = std::isfinite(seed[j]) && std::fabs(seed[j]) < 1e6;
-  if (!ok) {
-    res.status = IKStatus::kInvalid;
-    if (seed != nullptr)
-      for (int j = 0; j < nj; ++j) res.q[j] = std::isfinite(seed[j]) ? seed[j] : 0.0;
-    return false;
-  }
-  td = td_in.normalized();
-  for (int j = 0; j < nj; ++j) res.q[j] = seed[j];
-  return true;
-}
-
-}  // namespace
-
 const IKResult& ExactIK::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
   const double start = clock_->now_us();
   Vec3 td;
-  if (prepare(*robot_, position, tangent, seed, td, result_))
+  if (detail::prepare_ik_request(*robot_, position, tangent, seed, td, result_))
     run(position, td, seed, settings_.max_evaluations, result_, start, settings_.secant_updates);
-  result_.microseconds = elapsed_us(clock_, start);
+  result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
 }
 
@@ -305,8 +271,8 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
-  if (!prepare(robot, position, tangent, home, td, result_)) {
-    result_.microseconds = elapsed_us(clock_, start);
+  if (!detail::prepare_ik_request(robot, position, tangent, home, td, result_)) {
+    result_.microseconds = detail::elapsed_us(clock_, start);
     return result_;
   }
   const int budget = settings_.max_evaluations;
@@ -373,7 +339,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
       best_stability = stability_;
     }
     if (trial.status == IKStatus::kConverged) break;
-    if (settings_.max_microseconds > 0 && elapsed_us(clock_, start) > settings_.max_microseconds) break;
+    if (settings_.max_microseconds > 0 && detail::elapsed_us(clock_, start) > settings_.max_microseconds) break;
   }
   if (best.status == IKStatus::kInvalid) {  // no seed had an exact solution
     best.status = IKStatus::kUnreachable;
@@ -386,7 +352,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;
   // The warm start must belong to the returned joints: re-solve there next time.
   have_warm_ = false;
-  result_.microseconds = elapsed_us(clock_, start);
+  result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
 }
 

@@ -14,14 +14,7 @@
 namespace ctrkit {
 namespace {
 
-constexpr double kDefaultGamma = 0.18 / 3.14159265358979323846;  // 180 mm / pi rad
-
 using Clock = std::chrono::steady_clock;
-
-
-bool finite3(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
-
-double elapsed_us(IKClock* clock, double start_us) { return clock->now_us() - start_us; }
 
 class SteadyClock final : public IKClock {
  public:
@@ -107,29 +100,6 @@ void model_bounds(const TipModel& m, double* lo, double* hi) {
   }
 }
 
-bool prepare(const Robot& robot, const Vec3& pd, const Vec3& td_in, const double* seed, Vec3& td,
-             IKResult& res) {
-  res = IKResult();
-  const int nj = robot.num_joints();
-  bool ok = finite3(pd) && finite3(td_in) && td_in.norm() > 1e-9 && seed != nullptr;
-  for (int j = 0; ok && j < nj; ++j) ok = std::isfinite(seed[j]) && std::fabs(seed[j]) < 1e6;
-  if (!ok) {
-    res.status = IKStatus::kInvalid;
-    if (seed != nullptr)
-      for (int j = 0; j < nj; ++j) res.q[j] = std::isfinite(seed[j]) ? seed[j] : 0.0;
-    return false;
-  }
-  td = td_in.normalized();
-  for (int j = 0; j < nj; ++j) res.q[j] = seed[j];
-  return true;
-}
-
-double choose_gamma(const IKSettings& s, const Robot& r) {
-  if (s.gamma > 0.0) return s.gamma;
-  if (r.description().ik_gamma > 0.0) return r.description().ik_gamma;
-  return kDefaultGamma;
-}
-
 void validate(const IKSettings& s) {
   if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw std::invalid_argument("IK gamma must be >= 0");
   if (!(s.position_tolerance > 0.0) || !(s.angle_tolerance > 0.0))
@@ -159,7 +129,7 @@ const char* to_string(IKStatus s) {
 }
 
 InverseKinematics::InverseKinematics(const TipModel& model, IKSettings settings)
-    : eval_(model), settings_(settings), gamma_(choose_gamma(settings, model.robot())), clock_(&steady_ik_clock()) {
+    : eval_(model), settings_(settings), gamma_(detail::ik_gamma(settings, model.robot())), clock_(&steady_ik_clock()) {
   validate(settings_);
   if (model.robot().num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
   model_bounds(model, lo_, hi_);
@@ -169,12 +139,12 @@ const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tange
   const double start = clock_->now_us();
   const Robot& robot = eval_.model().robot();
   Vec3 td;
-  if (prepare(robot, position, tangent, seed, td, result_)) {
+  if (detail::prepare_ik_request(robot, position, tangent, seed, td, result_)) {
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
     levenberg_marquardt(f, robot.num_joints(), robot.num_tubes(), lo_, hi_, position, td, gamma_, settings_,
                         result_, clock_, start);
   }
-  result_.microseconds = elapsed_us(clock_, start);
+  result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
 }
 
@@ -184,7 +154,7 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
   const Robot& robot = eval_.model().robot();
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
-  if (!prepare(robot, position, tangent, home, td, result_)) return result_;
+  if (!detail::prepare_ik_request(robot, position, tangent, home, td, result_)) return result_;
   const double* lo = lo_;
   const double* hi = hi_;
   const int budget = settings_.max_iterations;
@@ -221,7 +191,7 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
     const double score = trial.position_error + gamma_ * trial.angle_error;
     if (best.status == IKStatus::kInvalid || score < best.position_error + gamma_ * best.angle_error) best = trial;
     if (trial.status == IKStatus::kConverged) break;
-    if (settings_.max_microseconds > 0 && elapsed_us(clock_, start) > settings_.max_microseconds) break;
+    if (settings_.max_microseconds > 0 && detail::elapsed_us(clock_, start) > settings_.max_microseconds) break;
   }
   result_ = best;
   result_.iterations = used;
@@ -230,7 +200,7 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
   // have been cut short by the shared budget; it proves nothing either way).
   if (result_.status != IKStatus::kConverged)
     result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;
-  result_.microseconds = elapsed_us(clock_, start);
+  result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
 }
 
@@ -238,7 +208,7 @@ ExactRefinement::ExactRefinement(const Robot& robot, IKSettings settings, Integr
     : robot_(&robot),
       settings_(settings),
       integration_(integration),
-      gamma_(choose_gamma(settings, robot)),
+      gamma_(detail::ik_gamma(settings, robot)),
       clock_(&steady_ik_clock()) {
   validate(settings_);
   if (robot.num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
@@ -249,8 +219,8 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
   const Robot& robot = *robot_;
   const int n = robot.num_tubes(), nj = robot.num_joints();
   Vec3 td;
-  if (!prepare(robot, position, tangent, seed, td, result_)) {
-    result_.microseconds = elapsed_us(clock_, start);
+  if (!detail::prepare_ik_request(robot, position, tangent, seed, td, result_)) {
+    result_.microseconds = detail::elapsed_us(clock_, start);
     return result_;
   }
   // Start: the exact solution at the seed gives the distal angles. One Newton
@@ -331,7 +301,7 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
   constexpr double kTwoPi = 6.283185307179586476925286766559;
   for (int i = 1; i < n; ++i) joints[i] += kTwoPi * std::round((seed[i] - joints[i]) / kTwoPi);
   for (int j = 0; j < nj; ++j) result_.q[j] = joints[j];
-  result_.microseconds = elapsed_us(clock_, start);
+  result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
 }
 

@@ -49,6 +49,40 @@ struct LMBudget {
   }
 };
 
+/// The tangent-error scale when neither the settings nor the robot give one:
+/// 180 mm / pi rad.
+inline constexpr double kDefaultIKGamma = 0.18 / 3.14159265358979323846;
+
+/// The tangent-error scale of a solve (eq. 10): the settings', else the robot's
+/// ik_gamma, else kDefaultIKGamma.
+inline double ik_gamma(const LMSettings& s, const Robot& r) {
+  if (s.gamma > 0.0) return s.gamma;
+  if (r.description().ik_gamma > 0.0) return r.description().ik_gamma;
+  return kDefaultIKGamma;
+}
+
+inline double elapsed_us(IKClock* clock, double start_us) { return clock->now_us() - start_us; }
+
+/// Checks one IK request (finite position, a finite non-zero tangent, a finite
+/// seed within 1e6) and starts `res` from the seed: false and status kInvalid
+/// (res.q the seed's finite values) when it is refused; else td is the unit tangent.
+inline bool prepare_ik_request(const Robot& robot, const Vec3& pd, const Vec3& td_in,
+                               const double* seed, Vec3& td, IKResult& res) {
+  res = IKResult();
+  const int nj = robot.num_joints();
+  bool ok = pd.allFinite() && td_in.allFinite() && td_in.norm() > 1e-9 && seed != nullptr;
+  for (int j = 0; ok && j < nj; ++j) ok = std::isfinite(seed[j]) && std::fabs(seed[j]) < 1e6;
+  if (!ok) {
+    res.status = IKStatus::kInvalid;
+    if (seed != nullptr)
+      for (int j = 0; j < nj; ++j) res.q[j] = std::isfinite(seed[j]) ? seed[j] : 0.0;
+    return false;
+  }
+  td = td_in.normalized();
+  for (int j = 0; j < nj; ++j) res.q[j] = seed[j];
+  return true;
+}
+
 /// A Broyden-updated Jacobian whose prediction along the last step was off by more
 /// than this (relative) is recomputed before the next step.
 inline constexpr double kSecantMismatch = 0.1;

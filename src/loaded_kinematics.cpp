@@ -305,6 +305,41 @@ void add_explicit_rate(const LoadedParams& p, const LoadedParams& dp, const doub
   dS[(iW + 2) * L + col] += -(du[0] * wy - du[1] * wx);
 }
 
+// A load is refused when even the stiffest cross-section the robot has (every
+// tube's stiffest section together) over its whole length would carry it at
+// F L^2 / EI > kMaxLoadScale or M L / EI > kMaxLoadScale: no elastic tube
+// survives that (the elastica curls into a radius of L / 100), the step rule
+// would ask for up to 1e6 steps a segment, and it is almost always a unit mistake.
+constexpr double kMaxLoadScale = 1e4;
+
+// The load check's bending scale, a robot constant: EI summed over every tube's
+// stiffest section, and the longest tube.
+void bending_scale(const Robot& robot, double& ei, double& length) {
+  ei = 0.0;
+  length = 0.0;
+  for (int i = 0; i < robot.num_tubes(); ++i) {
+    double stiffest = 0.0;
+    for (const Section& s : robot.tube(i).sections) stiffest = std::max(stiffest, s.bending_stiffness);
+    ei += stiffest;
+    length = std::max(length, robot.tube(i).length());
+  }
+}
+
+void check_load_scale(const Robot& robot, const TipWrench& load, double ei, double length) {
+  const double f = load.force.norm() * length * length / ei, m = load.moment.norm() * length / ei;
+  if (f <= kMaxLoadScale && m <= kMaxLoadScale) return;
+  const bool by_force = f > kMaxLoadScale;
+  throw std::invalid_argument(
+      "robot '" + robot.name() + "': the tip " + (by_force ? "force " : "moment ") +
+      detail::format_g(by_force ? load.force.norm() : load.moment.norm(), 6) +
+      (by_force ? " N is " : " N m is ") + detail::format_g(by_force ? f : m, 3) +
+      " times the robot's bending scale (" + (by_force ? "EI / L^2 = " : "EI / L = ") +
+      detail::format_g(by_force ? ei / (length * length) : ei / length, 3) +
+      (by_force ? " N" : " N m") + ", EI summed over the tubes' stiffest sections, L the longest tube), beyond " +
+      detail::format_g(kMaxLoadScale, 3) +
+      " that no elastic tube carries; check the robot file's units (E in Pa, diameters and lengths in m)");
+}
+
 }  // namespace
 
 LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
@@ -317,6 +352,7 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     throw std::invalid_argument("loaded FK max_load_levels must be in [1, 10000]");
   if (settings_.max_passes < 10 || settings_.max_passes > 10000000)
     throw std::invalid_argument("loaded FK max_passes must be in [10, 10000000]");
+  bending_scale(robot, scale_ei_, scale_length_);
   const int n = robot.num_tubes();
   Work& W = *work_;
   W.section_base[0] = 0;
@@ -743,34 +779,6 @@ namespace {
       "N m^2 (EI, or E with the tube diameters)");
 }
 
-// A load is refused when even the stiffest cross-section the robot has (every
-// tube's stiffest section together) over its whole length would carry it at
-// F L^2 / EI > kMaxLoadScale or M L / EI > kMaxLoadScale: no elastic tube
-// survives that (the elastica curls into a radius of L / 100), the step rule
-// would ask for up to 1e6 steps a segment, and it is almost always a unit mistake.
-constexpr double kMaxLoadScale = 1e4;
-
-void check_load_scale(const Robot& robot, const TipWrench& load) {
-  double ei = 0.0, length = 0.0;
-  for (int i = 0; i < robot.num_tubes(); ++i) {
-    double stiffest = 0.0;
-    for (const Section& s : robot.tube(i).sections) stiffest = std::max(stiffest, s.bending_stiffness);
-    ei += stiffest;
-    length = std::max(length, robot.tube(i).length());
-  }
-  const double f = load.force.norm() * length * length / ei, m = load.moment.norm() * length / ei;
-  if (f <= kMaxLoadScale && m <= kMaxLoadScale) return;
-  const bool by_force = f > kMaxLoadScale;
-  throw std::invalid_argument(
-      "robot '" + robot.name() + "': the tip " + (by_force ? "force " : "moment ") +
-      detail::format_g(by_force ? load.force.norm() : load.moment.norm(), 6) +
-      (by_force ? " N is " : " N m is ") + detail::format_g(by_force ? f : m, 3) +
-      " times the robot's bending scale (" + (by_force ? "EI / L^2 = " : "EI / L = ") +
-      detail::format_g(by_force ? ei / (length * length) : ei / length, 3) +
-      (by_force ? " N" : " N m") + ", EI summed over the tubes' stiffest sections, L the longest tube), beyond " +
-      detail::format_g(kMaxLoadScale, 3) +
-      " that no elastic tube carries; check the robot file's units (E in Pa, diameters and lengths in m)");
-}
 }  // namespace
 
 // residual (n + 3) and, when non-null, its Jacobian (column-major) with respect
@@ -860,7 +868,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   if (!load.force.allFinite() || !load.moment.allFinite())
     throw std::invalid_argument("the tip force and moment must be finite");
   if (!load.is_zero() && rb.description().relative_stiffness) throw_relative(rb);
-  if (!load.is_zero()) check_load_scale(rb, load);
+  if (!load.is_zero()) check_load_scale(rb, load, scale_ei_, scale_length_);
   // The start may be last_ itself: take what it says before overwriting.
   bool warm = start != nullptr && start->converged;
   double twist[kMaxTubes] = {};

@@ -194,6 +194,9 @@ class LoadedForwardKinematics {
   double target_[kMaxTubes] = {};
   double psi_[kMaxTubes] = {};
   double l1_ = 0.0;
+  // The load check's bending scale (robot constants, set once): EI summed over
+  // every tube's stiffest section, N m^2, and the longest tube, m.
+  double scale_ei_ = 0.0, scale_length_ = 0.0;
   LoadedFKResult last_;
   std::unique_ptr<Work> work_;
 };

@@ -19,6 +19,12 @@ Two samplings, both on the exact model:
   ``stable_translation_box`` is the largest box of snap-free nodes (by volume
   relative to the limits). It is checked at the nodes only; finer ``samples``
   give finer grids.
+
+A robot with coupled limits (carriage spacing, distal extension) can never
+reach the grid nodes that break them, and those are often where it would snap.
+They are not solved: they count neither as snap-free nor as snapping, the box
+is the largest one whose *reachable* nodes are all snap-free (it contains at
+least one), and ``worst_stability`` is the minimum over reachable nodes.
 """
 
 from __future__ import annotations
@@ -55,10 +61,11 @@ class StabilityMap:
     unstable_examples: list  #: up to MAX_EXAMPLES dicts: joints (by name), status, stable_branches, stability
     translation_names: list  #: the translation joints of the grid (shape-changing ones)
     nodes: list  #: per grid translation: (m,) node values, m
-    snap_free: np.ndarray  #: bool grid over the nodes: every equilibrium stable
-    worst: np.ndarray  #: min stability measure over the distal-angle grid, per node
+    snap_free: np.ndarray  #: bool grid over the nodes: reachable and every equilibrium stable
+    worst: np.ndarray  #: min stability measure over the distal-angle grid, per node (NaN: unreachable)
     stable_translation_box: Optional[dict]  #: name -> [lo, hi] m (all translations), None if none
-    equilibria: int  #: tip passes of the grid (distal angles x nodes)
+    reachable: np.ndarray  #: bool grid over the nodes: inside the coupled limits
+    equilibria: int  #: tip passes of the grid (distal angles x reachable nodes)
     alpha: np.ndarray  #: (nodes, P, n-1) input angles of the grid equilibria, wrapped to [-pi, pi)
     measure: np.ndarray  #: (nodes, P) their stability measure
     seconds: float  #: wall time
@@ -76,7 +83,9 @@ class StabilityMap:
                                  for name, nodes in zip(self.translation_names, self.nodes)},
             "snap_free_nodes": int(self.snap_free.sum()),
             "grid_nodes": int(self.snap_free.size),
-            "worst_stability": float(np.min(self.worst)) if self.worst.size else None,
+            "reachable_nodes": int(self.reachable.sum()),
+            "worst_stability": (float(np.min(self.worst[self.reachable]))
+                                if self.reachable.any() else None),
             "equilibria": int(self.equilibria),
             "seconds": float(self.seconds),
         }
@@ -90,8 +99,23 @@ def _shape_translations(robot: Robot) -> list[int]:
     return [n + t for t in range(robot.num_joints - n) if t != rigid]
 
 
-def _grid_sizes(robot: Robot, samples: int) -> tuple[int, int]:
-    """Nodes per translation and distal-angle points per tube, scaled with samples."""
+def _reachable_fraction(robot: Robot, trans: list[int]) -> float:
+    """Fraction of the translation box (other joints at home) inside the coupled limits."""
+    a, b = robot.coupled_constraints
+    if b.size == 0 or not trans:
+        return 1.0
+    lim = robot.joint_limits
+    rows = np.broadcast_to(robot.home(), (4096, robot.num_joints)).copy()
+    u = np.random.default_rng(12345).random((len(rows), len(trans)))
+    for d, j in enumerate(trans):
+        rows[:, j] = lim[j, 0] + (lim[j, 1] - lim[j, 0]) * u[:, d]
+    return max(float(np.mean(np.all(rows @ a.T >= b - 1e-12, axis=1))), 1e-3)
+
+
+def _grid_sizes(robot: Robot, samples: int, reachable: float = 1.0) -> tuple[int, int]:
+    """Nodes per translation and distal-angle points per tube, scaled with samples.
+    ``reachable``: the fraction of the translation box inside the coupled limits;
+    the grid is refined so that about as many nodes are reachable as without them."""
     nt = len(_shape_translations(robot))
     u = robot.num_tubes - 1
     # About `samples` tip passes over the translation grid, split evenly in
@@ -99,30 +123,43 @@ def _grid_sizes(robot: Robot, samples: int) -> tuple[int, int]:
     budget = max(64, 4 * samples)
     dims = nt + u
     per = budget ** (1.0 / max(dims, 1))
-    m = int(min(33, max(3, round(per)))) if nt else 1
-    p = int(min(96, max(6, round(budget / max(m ** nt, 1)) ** (1.0 / max(u, 1))))) if u else 1
+    m = int(min(33, max(3, round(per * reachable ** (-1.0 / max(nt, 1)))))) if nt else 1
+    solved = max(m ** nt * reachable, 1.0)
+    p = int(min(96, max(6, round(budget / solved) ** (1.0 / max(u, 1))))) if u else 1
     return m, p
 
 
-def _largest_box(ok: np.ndarray, nodes: list) -> Optional[tuple]:
-    """Index ranges (lo, hi) per dimension of the largest all-True box (volume
-    relative to each node span; ties: more nodes). None when no node is True."""
-    if ok.size == 0 or not ok.any():
-        return None
-    nt = ok.ndim
-    bad = (~ok).astype(np.int64)
-    table = bad.copy()
+def _box_counter(mask: np.ndarray):
+    """count(lo, hi): the True entries of mask in the index box [lo, hi] (summed-area table)."""
+    nt = mask.ndim
+    table = mask.astype(np.int64)
     for axis in range(nt):
         table = np.cumsum(table, axis=axis)
     table = np.pad(table, [(1, 0)] * nt)
 
-    def bad_in(lo, hi):
+    def count(lo, hi):
         total = 0
         for corner in itertools.product((0, 1), repeat=nt):
             idx = tuple(hi[d] + 1 if c else lo[d] for d, c in enumerate(corner))
             sign = (-1) ** (nt - sum(corner))
             total += sign * table[idx]
         return total
+
+    return count
+
+
+def _largest_box(ok: np.ndarray, nodes: list, reachable: Optional[np.ndarray] = None) -> Optional[tuple]:
+    """Index ranges (lo, hi) per dimension of the largest box whose reachable nodes
+    are all True and which holds at least one (volume relative to each node span;
+    ties: more nodes). None when no node is True. ``reachable`` defaults to all."""
+    if reachable is None:
+        reachable = np.ones(ok.shape, dtype=bool)
+    ok = ok & reachable
+    if ok.size == 0 or not ok.any():
+        return None
+    nt = ok.ndim
+    bad_in = _box_counter(reachable & ~ok)
+    good_in = _box_counter(ok)
 
     spans = [max(float(v[-1] - v[0]), 1e-300) for v in nodes]
     best, best_key = None, (-1.0, -1)
@@ -135,8 +172,14 @@ def _largest_box(ok: np.ndarray, nodes: list) -> Optional[tuple]:
         key = (round(volume, 12), count)
         if key <= best_key:
             continue
-        if bad_in(lo, hi) == 0:
+        if bad_in(lo, hi) == 0 and good_in(lo, hi) > 0:
             best, best_key = (lo, hi), key
+    if best is not None:  # shrink to the reachable nodes it holds: claim no more than was solved
+        lo, hi = best
+        inside = tuple(slice(a, b + 1) for a, b in zip(lo, hi))
+        where = np.argwhere(reachable[inside])
+        best = ([a + int(k) for a, k in zip(lo, where.min(axis=0))],
+                [a + int(k) for a, k in zip(lo, where.max(axis=0))])
     return best
 
 
@@ -157,7 +200,7 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
     lim = robot.joint_limits
     home = robot.home()
     trans = _shape_translations(robot)
-    m, p = _grid_sizes(robot, samples)
+    m, p = _grid_sizes(robot, samples, _reachable_fraction(robot, trans))
     nodes = [np.linspace(lim[j, 0], lim[j, 1], m) if lim[j, 1] > lim[j, 0] else np.array([lim[j, 0]])
              for j in trans]
     node_list = list(itertools.product(*[range(len(v)) for v in nodes])) if trans else [()]
@@ -204,13 +247,19 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
     # 2. The translation grid x distal-angle grid.
     integration = _core.IntegrationSettings()
     shape = tuple(len(v) for v in nodes)
-    worst = np.empty(shape if trans else ())
-    alpha = np.empty((len(node_list), len(psi), n - 1))
-    meas = np.empty((len(node_list), len(psi)))
+    worst = np.full(shape if trans else (), np.nan)
+    reachable = np.ones(shape if trans else (), dtype=bool)
+    alpha = np.full((len(node_list), len(psi), n - 1), np.nan)
+    meas = np.full((len(node_list), len(psi)), np.nan)
+    coupled_a, coupled_b = robot.coupled_constraints
     for k, idx in enumerate(node_list):
         row = home.copy()
         for d, j in enumerate(trans):
             row[j] = nodes[d][idx[d]]
+        if coupled_b.size and not np.all(coupled_a @ row >= coupled_b - 1e-12):
+            reachable[idx] = False  # the robot cannot be there: not solved, counts for nothing
+            tick(len(psi))
+            continue
         qrows = np.ascontiguousarray(np.broadcast_to(row, (len(psi), robot.num_joints)))
         res = _core.tip_stability_batch(robot.core, integration, qrows, np.ascontiguousarray(psi))
         alpha[k] = np.remainder(res["alpha"] + math.pi, 2.0 * math.pi) - math.pi
@@ -221,8 +270,8 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
         else:
             worst = np.array(w)
         tick(len(psi))
-    snap_free = worst > 0.0
-    box_idx = _largest_box(np.atleast_1d(snap_free), nodes) if trans else None
+    snap_free = reachable & (np.nan_to_num(worst, nan=-1.0) > 0.0)
+    box_idx = _largest_box(np.atleast_1d(snap_free), nodes, np.atleast_1d(reachable)) if trans else None
     box: Optional[dict] = None
     if not trans:
         box = {} if bool(snap_free) else None
@@ -240,7 +289,7 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
         stable_fraction=float(np.mean(unique)) if samples else 1.0, status_counts=counts,
         unstable_examples=examples, translation_names=[names[j] for j in trans], nodes=nodes,
         snap_free=np.atleast_1d(snap_free), worst=np.atleast_1d(worst), stable_translation_box=box,
-        equilibria=len(node_list) * len(psi), alpha=alpha, measure=meas,
+        reachable=np.atleast_1d(reachable), equilibria=int(np.sum(reachable)) * len(psi), alpha=alpha, measure=meas,
         seconds=time.perf_counter() - t0,
     )
 
@@ -273,7 +322,10 @@ def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
                 continue
             values = smap.nodes[d]
             img = np.full((bins, len(values)), np.nan)
+            reach = smap.reachable.ravel()  # node_list runs in the grid's C order
             for e, idx in enumerate(node_list):
+                if not reach[e]:
+                    continue  # outside the coupled limits: nothing solved
                 col = idx[d]
                 b = np.clip(np.searchsorted(edges, smap.alpha[e, :, k], side="right") - 1, 0, bins - 1)
                 cur = img[:, col]

@@ -89,3 +89,23 @@ def test_map_of_a_snapping_robot(snap2, tmp_path):
 def test_bad_samples_are_refused(twotube):
     with pytest.raises(ctrkit.InputError, match="samples"):
         stability_map(twotube, 3)
+
+
+def test_map_counts_only_what_the_coupled_limits_let_the_robot_reach(tmp_path):
+    # snap2 snaps unless its inner tube is retracted beyond about 87 mm. A coupled
+    # limit l1 - (l1 + l2) >= 0.095 m keeps it there: the robot cannot snap, and
+    # the map must say so, not count the grid nodes it can never reach.
+    text = (ROBOTS / "snap2.yaml").read_text()
+    path = tmp_path / "snap2_spaced.yaml"
+    path.write_text(text.rstrip() + "\n  coupled: {carriage_spacing: 0.095}\n")
+    robot = ctrkit.load_robot(path)
+    smap = stability_map(robot, 200, np.random.default_rng(1))
+    summary = smap.to_json()
+    assert smap.stable_fraction == 1.0
+    assert 0 < summary["reachable_nodes"] < summary["grid_nodes"]
+    assert summary["snap_free_nodes"] == summary["reachable_nodes"]
+    assert summary["worst_stability"] > 0.0
+    # The box holds reachable nodes only, all of them at l2 <= -0.095.
+    lo, hi = smap.stable_translation_box["l2"]
+    assert lo == -0.1 and hi <= -0.095 + 1e-12
+    assert np.all(np.isnan(smap.worst[~smap.reachable]))

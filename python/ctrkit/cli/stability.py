@@ -67,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     con.print("  " + ", ".join(f"{k} {v}" for k, v in summary["status_counts"].items()))
     box = smap.stable_translation_box
     nodes = f"{summary['snap_free_nodes']} of {summary['grid_nodes']} translation nodes snap-free"
+    if summary["reachable_nodes"] < summary["grid_nodes"]:
+        nodes += f", {summary['reachable_nodes']} inside the coupled limits"
     if box is None:
         con.print(f"[red]no translation is snap-free[/red] ({nodes})")
     else:

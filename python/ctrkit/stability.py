@@ -150,8 +150,9 @@ def _box_counter(mask: np.ndarray):
 
 def _largest_box(ok: np.ndarray, nodes: list, reachable: Optional[np.ndarray] = None) -> Optional[tuple]:
     """Index ranges (lo, hi) per dimension of the largest box whose reachable nodes
-    are all True and which holds at least one (volume relative to each node span;
-    ties: more nodes). None when no node is True. ``reachable`` defaults to all."""
+    are all True and which holds at least one: by volume relative to each node span
+    (ties: more nodes), or, when some nodes are unreachable, by the reachable nodes
+    it holds (ties: volume). None when no node is True. ``reachable``: all by default."""
     if reachable is None:
         reachable = np.ones(ok.shape, dtype=bool)
     ok = ok & reachable
@@ -160,6 +161,7 @@ def _largest_box(ok: np.ndarray, nodes: list, reachable: Optional[np.ndarray] = 
     nt = ok.ndim
     bad_in = _box_counter(reachable & ~ok)
     good_in = _box_counter(ok)
+    coupled = not reachable.all()
 
     spans = [max(float(v[-1] - v[0]), 1e-300) for v in nodes]
     best, best_key = None, (-1.0, -1)
@@ -169,6 +171,17 @@ def _largest_box(ok: np.ndarray, nodes: list, reachable: Optional[np.ndarray] = 
         hi = [b for _, b in box]
         volume = math.prod((nodes[d][hi[d]] - nodes[d][lo[d]]) / spans[d] for d in range(nt))
         count = math.prod(hi[d] - lo[d] + 1 for d in range(nt))
+        if coupled:
+            # Rank by the reachable part the box covers (its reachable nodes), not its
+            # volume, most of which the robot may never reach.
+            if count <= best_key[0]:
+                continue
+            good = good_in(lo, hi)
+            key = (good, round(volume, 12))
+            if key <= best_key or bad_in(lo, hi) != 0 or good == 0:
+                continue
+            best, best_key = (lo, hi), key
+            continue
         key = (round(volume, 12), count)
         if key <= best_key:
             continue

@@ -11,6 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import ctrkit
+from ctrkit.stability import stability_map
+
 ROBOT = Path(__file__).resolve().parents[2] / "examples" / "my_robot" / "lab3.yaml"
 
 # The file's tubes (outer, middle, inner), copied here so that the check below does not read the file
@@ -102,8 +105,16 @@ def test_stability_finds_the_snap_of_the_overlapping_curves(tmp_path):
     box = data["stable_translation_box"]
     assert set(box) == {"l2", "l3"}
     assert -0.200 <= box["l2"][0] <= box["l2"][1] <= -0.120
-    assert box["l3"][1] == pytest.approx(-0.170)  # the inner curve beyond the middle tube: no overlap, no snap
-    assert box["l3"][0] > -0.22  # ... and not with the curves overlapping
+    assert box["l3"][0] > -0.22  # not with the curves overlapping
+    assert 0 < data["reachable_nodes"] < data["grid_nodes"]  # distal_extension: 0 cuts the grid diagonally
+    # Snap-free exactly where the inner curve is out beyond the middle tube's: every
+    # snap-free node has l3 - l2 above every reachable node that snaps.
+    smap = stability_map(ctrkit.load_robot(ROBOT), 100, np.random.default_rng(0))
+    l2, l3 = np.meshgrid(*smap.nodes, indexing="ij")
+    out_beyond = l3 - l2
+    snaps = smap.reachable & ~smap.snap_free
+    assert smap.snap_free.any() and snaps.any()
+    assert out_beyond[smap.snap_free].min() > out_beyond[snaps].max()
 
 
 def test_ik_exact_reaches_a_tip_of_fk(tmp_path):

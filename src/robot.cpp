@@ -236,22 +236,32 @@ void Robot::build_coupled() {
   }
 }
 
-std::string Robot::describe_constraint(int index) const {
-  const CoupledConstraint& k = coupled_[static_cast<size_t>(index)];
+namespace {
+// The joint combination sum c_t q_t of a coupled limit, written with a positive
+// leading term (so "l1 - l2", not "-l1 + l2"); sign is -1 when that flipped it.
+std::string constraint_expression(const CoupledConstraint& k, const Robot& r, double* sign) {
+  *sign = (k.count > 0 && k.coef[0] < 0) ? -1.0 : 1.0;
   std::string text;
   for (int t = 0; t < k.count; ++t) {
-    const double c = k.coef[t];
-    const std::string name = joint_name(k.joint[t]);
+    const double c = *sign * k.coef[t];
     if (t == 0)
       text += (c < 0 ? "-" : "");
     else
       text += c < 0 ? " - " : " + ";
     if (std::fabs(c) != 1.0) text += num(std::fabs(c)) + " ";
-    text += name;
+    text += r.joint_name(k.joint[t]);
   }
-  text += " >= " + num(k.bound) + " m (" + (k.spacing ? "carriage_spacing" : "distal_extension") +
-          ", tubes " + std::to_string(k.outer_tube + 1) + " and " + std::to_string(k.outer_tube + 2) + ")";
   return text;
+}
+}  // namespace
+
+std::string Robot::describe_constraint(int index) const {
+  const CoupledConstraint& k = coupled_[static_cast<size_t>(index)];
+  double sign = 1.0;
+  const std::string expr = constraint_expression(k, *this, &sign);
+  return expr + (sign > 0 ? " >= " : " <= ") + num(sign * k.bound) + " m (" +
+         (k.spacing ? "carriage_spacing" : "distal_extension") + ", tubes " +
+         std::to_string(k.outer_tube + 1) + " and " + std::to_string(k.outer_tube + 2) + ")";
 }
 
 bool Robot::project_joints(double* q) const {
@@ -367,8 +377,10 @@ std::string Robot::check_joints(const double* q, int count, bool enforce_limits)
       std::string joints;
       for (int t = 0; t < c.count; ++t)
         joints += (t ? ", " : "") + joint_name(c.joint[t]) + " = " + num(q[c.joint[t]]);
+      double sign = 1.0;
+      const std::string expr = constraint_expression(c, *this, &sign);
       return "joints " + joints + " violate the coupled limit " + describe_constraint(static_cast<int>(k)) +
-             ": the left side is " + num(v) + " m";
+             ": " + expr + " is " + num(sign * v) + " m";
     }
   }
   return {};

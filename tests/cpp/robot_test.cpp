@@ -262,8 +262,8 @@ TEST(Robot, CoupledLimitsAreLinearInequalitiesNamedByJoint) {
   Robot r(d);
   ASSERT_EQ(r.coupled_constraints().size(), 2u);
   EXPECT_EQ(r.describe_constraint(0), "l1 - l2 >= 0.01 m (carriage_spacing, tubes 1 and 2)");
-  // (l2 + 0.2) - (l1 + 0.15) >= 0.02  <=>  l2 - l1 >= -0.03
-  EXPECT_EQ(r.describe_constraint(1), "-l1 + l2 >= -0.03 m (distal_extension, tubes 1 and 2)");
+  // (l2 + 0.2) - (l1 + 0.15) >= 0.02  <=>  l1 - l2 <= 0.03: written with l1 leading, as a user reads it
+  EXPECT_EQ(r.describe_constraint(1), "l1 - l2 <= 0.03 m (distal_extension, tubes 1 and 2)");
   const double ok[4] = {0, 0, -0.07, -0.09};
   EXPECT_EQ(r.check_joints(ok, 4), "");
   const double close[4] = {0, 0, -0.07, -0.075};  // carriages 5 mm apart
@@ -272,7 +272,10 @@ TEST(Robot, CoupledLimitsAreLinearInequalitiesNamedByJoint) {
             std::string::npos) << e;
   EXPECT_EQ(r.check_joints(close, 4, /*enforce_limits=*/false), "");
   const double inside[4] = {0, 0, -0.06, -0.10};  // tube 2 ends 10 mm beyond tube 1 only
-  EXPECT_NE(r.check_joints(inside, 4).find("distal_extension"), std::string::npos);
+  const std::string inside_error = r.check_joints(inside, 4);
+  EXPECT_NE(inside_error.find("violate the coupled limit l1 - l2 <= 0.03 m (distal_extension, tubes 1 and 2): "
+                              "l1 - l2 is 0.04 m"),
+            std::string::npos) << inside_error;
   // Projection: the nearest point satisfying everything.
   double q[4] = {0.0, 0.0, -0.07, -0.075};
   ASSERT_TRUE(r.project_joints(q));
@@ -304,7 +307,7 @@ TEST(Robot, CoupledLimitsWithRelativeCarriages) {
   d.coupled.carriage_spacing = 0.01;
   Robot r(d);
   ASSERT_EQ(r.coupled_constraints().size(), 1u);
-  EXPECT_EQ(r.describe_constraint(0), "-l2 >= 0.01 m (carriage_spacing, tubes 1 and 2)");
+  EXPECT_EQ(r.describe_constraint(0), "l2 <= -0.01 m (carriage_spacing, tubes 1 and 2)");
 }
 
 TEST(Robot, ShippedNiti6) {

@@ -279,7 +279,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
   IKResult best;
   best.status = IKStatus::kInvalid;
   double best_stability = std::numeric_limits<double>::quiet_NaN();
-  int used = 0;
+  int used = 0, steps = 0, jacobians = 0;
   bool stalled = false;
   // Seeds: the home with the relative angles turned by pi (all combinations, at
   // most 8), then, while the budget lasts, pseudo-random ones (relative angles
@@ -331,6 +331,8 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     IKResult trial;
     run(position, td, seed, budget - used, trial, start, false);
     used += trial.evaluations;
+    steps += trial.iterations;
+    jacobians += trial.jacobians;
     stalled = stalled || trial.status == IKStatus::kUnreachable;
     const double score = trial.position_error + gamma_ * trial.angle_error;
     if (trial.evaluations > 0 && (best.status == IKStatus::kInvalid ||
@@ -346,7 +348,9 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     for (int j = 0; j < nj; ++j) best.q[j] = home[j];
   }
   result_ = best;
-  result_.evaluations = used;
+  result_.evaluations = used;  // the cost of the whole search, not of the best start alone
+  result_.iterations = steps;
+  result_.jacobians = jacobians;
   stability_ = best_stability;
   if (result_.status != IKStatus::kConverged)
     result_.status = stalled ? IKStatus::kUnreachable : IKStatus::kBudget;

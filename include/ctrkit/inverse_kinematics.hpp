@@ -67,8 +67,8 @@ struct IKSettings : LMSettings {
 struct IKResult {
   double q[kMaxJoints] = {};
   IKStatus status = IKStatus::kInvalid;
-  int iterations = 0;           ///< accepted steps
-  int evaluations = 0;          ///< model evaluations (cost measure)
+  int iterations = 0;           ///< accepted steps (a solve with restarts: over all its starts)
+  int evaluations = 0;          ///< model evaluations (cost measure; with restarts: over all starts)
   int jacobians = 0;            ///< exact IK: analytic Jacobian passes among the evaluations
   double position_error = 0.0;  ///< m, |p - p_des| at q
   double angle_error = 0.0;     ///< rad, angle(t, t_des) at q

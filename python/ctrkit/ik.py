@@ -64,17 +64,18 @@ class IKResult:
     position: np.ndarray  #: achieved tip position (m), on the model solved
     tangent: np.ndarray  #: achieved tangent
     status: str  #: converged, budget, unreachable or invalid
-    iterations: int
+    iterations: int  #: accepted steps (a solve with restarts: over all its starts)
     position_error: float  #: m
     angle_error: float  #: rad
     microseconds: float
+    evaluations: int = 0  #: model or exact-FK evaluations (the cost; with restarts: over all starts)
 
     def to_json(self) -> dict:
         """JSON-ready dict (what ``ctrkit ik --json`` prints)."""
         return {"joints": [float(v) for v in self.joints], "position": [float(v) for v in self.position],
                 "tangent": [float(v) for v in self.tangent], "position_error": float(self.position_error),
                 "angle_error": float(self.angle_error), "iterations": int(self.iterations),
-                "status": self.status}
+                "evaluations": int(self.evaluations), "status": self.status}
 
 
 @dataclass(frozen=True)
@@ -147,11 +148,12 @@ class IKSolver:
         s = self._seed(seed)
         out = self._ik.solve(self.model.core, p, t, s, seed is None)
         if exact and out["status"] != "invalid":
-            approx_iters = out["iterations"]
+            approx_iters, approx_evals = out["iterations"], out["evaluations"]
             out = self._exact.solve(self.robot.core, p, t, out["joints"])
             out["iterations"] += approx_iters
+            out["evaluations"] += approx_evals
         return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
-                        out["position_error"], out["angle_error"], out["microseconds"])
+                        out["position_error"], out["angle_error"], out["microseconds"], out["evaluations"])
 
     def solve_batch(self, targets, seed=None, *, exact: bool = False) -> IKBatch:
         """Targets (N x 6: position, tangent) in order, each warm-started from the last."""
@@ -281,7 +283,7 @@ class ExactIKSolver:
         p, t = _checked_target(position, tangent)
         out = self._ik.solve(p, t, self._seed(seed), seed is None)
         return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
-                        out["position_error"], out["angle_error"], out["microseconds"])
+                        out["position_error"], out["angle_error"], out["microseconds"], out["evaluations"])
 
     def solve_batch(self, targets, seed=None, *, exact: bool = True, cold_each: bool = False) -> IKBatch:
         """Targets (N x 6: position, tangent) in order, each warm-started from the last

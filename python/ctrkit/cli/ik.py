@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
     p.add_argument("--max-iterations", type=int, default=50, metavar="N",
                    help="model IK: iterations; exact IK: 8 N exact FK evaluations (default 50: 400)")
     p.add_argument("--json", action="store_true",
-                   help="print {joints, position, tangent, position_error, angle_error, iterations, status}")
+                   help="print {joints, position, tangent, position_error, angle_error, iterations, evaluations, status, ik}")
     p.set_defaults(func=run)
 
 
@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         on = "exact model" if (args.exact or exact_ik) else "real-time model"
         how = "exact-model IK" if exact_ik else "model IK"
-        print(f"{robot.name}: {res.status} in {res.iterations} iterations ({res.microseconds:.0f} us, {how})")
+        cost = f"{res.iterations} iterations, {res.evaluations} {'exact FK solves' if exact_ik else 'model evaluations'}"
+        print(f"{robot.name}: {res.status} after {cost} ({res.microseconds:.0f} us, {how})")
         for name, v in zip(robot.joint_names, res.joints):
             unit = "rad" if name in robot.joint_names[:robot.num_tubes] else "m"
             print(f"  {name:8s} = {v: .6f} {unit}")

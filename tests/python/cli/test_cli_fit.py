@@ -71,7 +71,8 @@ def test_ik_json_and_errors(model_file):
               "--exact", "--json")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert set(data) == {"joints", "position", "tangent", "position_error", "angle_error", "iterations", "status", "ik"}
+    assert set(data) == {"joints", "position", "tangent", "position_error", "angle_error", "iterations", "evaluations",
+                         "status", "ik"}
     assert data["ik"] == "model"
     assert data["status"] == "converged" and data["position_error"] < 1e-6
     far = run("ik", str(model_file), "--position", "0.3,0,0", "--tangent", "0,0,1", "--json")

@@ -26,20 +26,29 @@ class SteadyClock final : public IKClock {
 // The LM core's Problem (detail/levenberg_marquardt.hpp) for an evaluator
 // f(x, pt, jpt) that gives the tip (p, t) at x and its exact Jacobian (6 x nj) at
 // once: the real-time model (analytic) or ExactRefinement's tip passes (forward
-// differences). Box bounds only.
+// differences). The box bounds, and the robot's coupled limits as rows on the step
+// (they involve translation joints only, which both IKs' unknowns keep as they are).
 template <class F>
 struct JointEvaluator {
   F& f;
   int nj, nrot;
   const double* lo;
   const double* hi;
+  const std::vector<CoupledConstraint>* coupled;
   double pt[2][6];
   double jpt[2][6 * kMaxJoints];
   int num_joints() const { return nj; }
   int num_rotations() const { return nrot; }
   const double* lower() const { return lo; }
   const double* upper() const { return hi; }
-  void add_rows(SmallQP&, const double*) const {}
+  void add_rows(SmallQP& qp, const double* x) const {
+    for (const CoupledConstraint& c : *coupled) {
+      double row[kMaxJoints] = {};
+      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
+      // Aimed 1e-13 inside, as the exact IK does, so rounding never drifts outside.
+      qp.add_row(row, c.bound - c.value(x) + 1e-13);
+    }
+  }
   bool evaluate(const double* x, int slot, int /*from*/) {
     f(x, pt[slot], jpt[slot]);
     return true;  // a non-finite value is refused by the core (its cost is not finite)
@@ -56,11 +65,22 @@ struct JointEvaluator {
 // LM from res.q (clamped into the box) on evaluator f, within the settings' step
 // budget (max_iterations accepted steps) and time budget from start_us.
 template <class F>
-void levenberg_marquardt(F&& f, int nj, int nrot, const double* lo, const double* hi, const Vec3& pd,
+void levenberg_marquardt(F&& f, const Robot& robot, const double* lo, const double* hi, const Vec3& pd,
                          const Vec3& td, double gamma, const IKSettings& s, IKResult& res, IKClock* clock,
                          double start_us) {
-  JointEvaluator<F> problem{f, nj, nrot, lo, hi, {}, {}};
+  const int nj = robot.num_joints(), nrot = robot.num_tubes();
+  JointEvaluator<F> problem{f, nj, nrot, lo, hi, &robot.coupled_constraints(), {}, {}};
   double x[kMaxJoints];
+  if (!robot.coupled_constraints().empty()) {
+    // A seed outside the coupled limits (a user's, or a fitted model's home) is moved
+    // inside first: the steps' rows keep a feasible point feasible, and a seed that
+    // already meets the tolerance would otherwise be returned as it is. Translations
+    // only: the rotation unknowns may be distal angles (ExactRefinement).
+    double z[kMaxJoints];
+    for (int j = 0; j < nj; ++j) z[j] = res.q[j];
+    robot.project_joints(z);
+    for (int j = nrot; j < nj; ++j) res.q[j] = z[j];
+  }
   for (int j = 0; j < nj; ++j) x[j] = std::min(std::max(res.q[j], lo[j]), hi[j]);
   res.iterations = 0;
   problem.evaluate(x, 0, 0);
@@ -141,8 +161,7 @@ const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tange
   Vec3 td;
   if (detail::prepare_ik_request(robot, position, tangent, seed, td, result_)) {
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, robot.num_joints(), robot.num_tubes(), lo_, hi_, position, td, gamma_, settings_,
-                        result_, clock_, start);
+    levenberg_marquardt(f, robot, lo_, hi_, position, td, gamma_, settings_, result_, clock_, start);
   }
   result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
@@ -184,7 +203,7 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
     IKResult trial;
     for (int j = 0; j < nj; ++j) trial.q[j] = seed[j];
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, s, trial, clock_, start);
+    levenberg_marquardt(f, robot, lo, hi, position, td, gamma_, s, trial, clock_, start);
     used += trial.iterations;
     evaluations += trial.evaluations;
     stalled = stalled || trial.status == IKStatus::kUnreachable;
@@ -293,7 +312,7 @@ const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent
   IKSettings tight = settings_;
   tight.position_tolerance = settings_.exact_position_tolerance;
   tight.angle_tolerance = settings_.exact_angle_tolerance;
-  levenberg_marquardt(f, nj, n, lo, hi, position, td, gamma_, tight, result_, clock_, start);
+  levenberg_marquardt(f, robot, lo, hi, position, td, gamma_, tight, result_, clock_, start);
   // Back to joints.
   double pt[6], joints[kMaxJoints];
   tip_at(result_.q, pt, joints);

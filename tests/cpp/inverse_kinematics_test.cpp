@@ -105,6 +105,36 @@ TEST(InverseKinematics, UnreachableTargetGivesFiniteJointsWithinLimits) {
   EXPECT_LE(res.q[4], -0.018);
 }
 
+TEST(InverseKinematics, KeepsTheCoupledLimitsWhereTheTargetLiesBeyondThem) {
+  // dupont2010 with a carriage spacing between tube 2 (on tube 1's carriage) and
+  // tube 3 (its own, relative to tube 1): l3 <= -0.05 m. The targets are the
+  // model's tips just beyond it (l3 = -0.049 .. -0.045), solved from just inside
+  // (without the limit's rows the IK converges there), and from the target's own
+  // joints (outside, already solved: without moving the seed inside first the IK
+  // returns it). It may stop on the limit or find another joint solution of the
+  // synthetic model, but never cross the limit.
+  RobotDescription d = dupont2010_description();
+  d.coupled.carriage_spacing = 0.05;
+  Robot r(d);
+  ASSERT_EQ(r.coupled_constraints().size(), 1u);
+  TipModel m = smooth_model(r);
+  TipModelEvaluator ev(m);
+  InverseKinematics ik(m);
+  for (double beyond : {-0.049, -0.047, -0.045}) {
+    double q[5] = {0.3, -0.4, 0.5, 0.03, beyond}, out[6];
+    ev.joints(q, out, nullptr);
+    const Vec3 p(out[0], out[1], out[2]), t(out[3], out[4], out[5]);
+    const double inside[5] = {0.3, -0.4, 0.5, 0.03, -0.0505};
+    for (const double* seed : {static_cast<const double*>(inside), static_cast<const double*>(q)}) {
+      for (bool cold : {false, true}) {
+        const IKResult& res = cold ? ik.solve_cold(p, t, seed) : ik.solve(p, t, seed);
+        EXPECT_EQ(r.check_joints(res.q, 5), "") << beyond << " " << cold << " " << seed[4];
+        EXPECT_LE(res.q[4], -0.05 + 1e-12) << beyond << " " << cold << " " << seed[4];
+      }
+    }
+  }
+}
+
 TEST(InverseKinematics, ErrorNeverIncreasesWithMoreIterations) {
   Robot r = dupont2010();
   TipModel m = smooth_model(r);

@@ -45,8 +45,54 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t ve
     spec.angle_orders.push_back(
         static_cast<int>(JsonReader::integer(JsonReader::member(angles[i], "order", w), w + ".order", 0, kMaxOrder)));
   }
-  const Json& translations = JsonReader::array(JsonReader::member(h, "translations", "header"), "translations");
   const auto& free = robot.free_translations();
+  const size_t nt = free.size();
+  // Version 3: the translation map u = A (d - d0) (docs/model-format.md); the
+  // bases and the domain are then over u, each input named by its label.
+  std::vector<std::string> labels;
+  for (size_t k = 0; k < nt; ++k) labels.push_back(robot.joint_name(robot.num_tubes() + free[k]));
+  if (version < 3 && JsonReader::find(h, "translation_map") != nullptr)
+    JsonReader::fail("translation_map", "needs model format version 3, the file says " + std::to_string(version));
+  if (version >= 3) {
+    const Json& map = JsonReader::member(h, "translation_map", "header");
+    JsonReader::require_keys(map, {"matrix", "origin", "rigid", "inputs"}, {}, "translation_map");
+    const Json& rows = JsonReader::array(JsonReader::member(map, "matrix", "translation_map"), "translation_map.matrix");
+    if (rows.size() != nt)
+      JsonReader::fail("translation_map.matrix", "has " + std::to_string(rows.size()) + " rows, the robot has " +
+                                                     std::to_string(nt) + " free translations");
+    for (size_t r = 0; r < nt; ++r) {
+      const std::string w = "translation_map.matrix[" + std::to_string(r + 1) + "]";
+      const Json& row = JsonReader::array(rows[r], w);
+      if (row.size() != nt)
+        JsonReader::fail(w, "has " + std::to_string(row.size()) + " values, the robot has " + std::to_string(nt) +
+                                " free translations");
+      for (const Json& v : row) spec.translation_matrix.push_back(JsonReader::number(v, w));
+    }
+    const Json& origin = JsonReader::array(JsonReader::member(map, "origin", "translation_map"), "translation_map.origin");
+    if (origin.size() != nt)
+      JsonReader::fail("translation_map.origin", "has " + std::to_string(origin.size()) + " values, the robot has " +
+                                                     std::to_string(nt) + " free translations");
+    for (const Json& v : origin) spec.translation_origin.push_back(JsonReader::number(v, "translation_map.origin"));
+    const Json& rigid = JsonReader::array(JsonReader::member(map, "rigid", "translation_map"), "translation_map.rigid");
+    if (rigid.size() != nt)
+      JsonReader::fail("translation_map.rigid", "has " + std::to_string(rigid.size()) + " flags, the robot has " +
+                                                    std::to_string(nt) + " free translations");
+    for (const Json& v : rigid) spec.translation_rigid.push_back(JsonReader::boolean(v, "translation_map.rigid") ? 1 : 0);
+    const Json& inputs = JsonReader::array(JsonReader::member(map, "inputs", "translation_map"), "translation_map.inputs");
+    if (inputs.size() != nt)
+      JsonReader::fail("translation_map.inputs", "has " + std::to_string(inputs.size()) + " names, the robot has " +
+                                                     std::to_string(nt) + " free translations");
+    for (size_t k = 0; k < nt; ++k) {
+      labels[k] = JsonReader::string(inputs[k], item("translation_map.inputs", k));
+      if (labels[k].empty()) JsonReader::fail(item("translation_map.inputs", k), "must not be empty");
+    }
+    try {
+      validate_translation_map(spec, nt);
+    } catch (const std::invalid_argument& e) {
+      JsonReader::fail("translation_map", std::string(e.what()).substr(std::string("translation map: ").size()));
+    }
+  }
+  const Json& translations = JsonReader::array(JsonReader::member(h, "translations", "header"), "translations");
   if (translations.size() != free.size())
     JsonReader::fail("translations", "lists " + std::to_string(translations.size()) +
                                          " translation bases, the robot has " + std::to_string(free.size()) +
@@ -55,8 +101,10 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t ve
     const std::string w = item("translations", k);
     const Json& t = translations[k];
     const std::string joint = JsonReader::string(JsonReader::member(t, "joint", w), w + ".joint");
-    const std::string expected = robot.joint_name(robot.num_tubes() + free[k]);
-    if (joint != expected) JsonReader::fail(w, "is for joint '" + joint + "', the robot's is '" + expected + "'");
+    const std::string& expected = labels[k];
+    if (joint != expected)
+      JsonReader::fail(w, "is for " + std::string(version >= 3 ? "input '" : "joint '") + joint + "', the " +
+                              (version >= 3 ? "translation map's is '" : "robot's is '") + expected + "'");
     TranslationBasis b;
     const std::string kind = JsonReader::string(JsonReader::member(t, "basis", w), w + ".basis");
     if (kind == "fourier") {
@@ -91,8 +139,10 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t ve
     for (size_t k = 0; k < domain.size(); ++k) {
       const std::string w = item("domain", k);
       const std::string joint = JsonReader::string(JsonReader::member(domain[k], "joint", w), w + ".joint");
-      const std::string expected = robot.joint_name(robot.num_tubes() + free[k]);
-      if (joint != expected) JsonReader::fail(w, "is for joint '" + joint + "', the robot's is '" + expected + "'");
+      const std::string& expected = labels[k];
+      if (joint != expected)
+        JsonReader::fail(w, "is for " + std::string(version >= 3 ? "input '" : "joint '") + joint + "', the " +
+                                (version >= 3 ? "translation map's is '" : "robot's is '") + expected + "'");
       const double lo = JsonReader::number(JsonReader::member(domain[k], "lower", w), w + ".lower");
       const double hi = JsonReader::number(JsonReader::member(domain[k], "upper", w), w + ".upper");
       if (!(lo <= hi)) JsonReader::fail(w, "lower bound above the upper bound");

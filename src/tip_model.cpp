@@ -388,6 +388,15 @@ TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficie
       }
     }
   }
+  validate_translation_map(spec_, nt);
+  mapped_ = has_translation_map(spec_);
+  map_.assign(nt * nt, 0.0);
+  origin_.assign(nt, 0.0);
+  rigid_.assign(nt, 0);
+  for (size_t t = 0; t < nt; ++t) map_[t * nt + t] = 1.0;
+  if (!spec_.translation_matrix.empty()) map_ = spec_.translation_matrix;
+  if (!spec_.translation_origin.empty()) origin_ = spec_.translation_origin;
+  if (!spec_.translation_rigid.empty()) rigid_ = spec_.translation_rigid;
   const Robot& r = robot_;
   base_joint_ = r.base_translation() >= 0 ? r.num_tubes() + r.base_translation() : -1;
   for (int k : r.free_translations()) {
@@ -402,12 +411,75 @@ void TipModel::offsets(const double* q, double* d) const {
     d[t] = free_relative_[t] ? q[free_joint_[t]] : q[free_joint_[t]] - l1;
 }
 
-bool TipModel::in_domain(const double* q) const {
+void TipModel::inputs(const double* q, double* u) const {
   double d[kMaxTubes];
   offsets(q, d);
-  for (size_t t = 0; t < free_joint_.size(); ++t)
-    if (!(d[t] >= domain_lo_[t] - kDomainTolerance && d[t] <= domain_hi_[t] + kDomainTolerance)) return false;
+  const size_t nt = free_joint_.size();
+  if (!mapped_) {
+    for (size_t t = 0; t < nt; ++t) u[t] = d[t];
+    return;
+  }
+  for (size_t k = 0; k < nt; ++k) {
+    double v = 0.0;
+    for (size_t t = 0; t < nt; ++t) v += map_[k * nt + t] * (d[t] - origin_[t]);
+    u[k] = v;
+  }
+}
+
+bool TipModel::in_domain(const double* q) const {
+  double u[kMaxTubes];
+  inputs(q, u);
+  const size_t nt = free_joint_.size();
+  for (size_t t = 0; t < nt; ++t)
+    if (!(u[t] >= domain_lo_[t] - kDomainTolerance && u[t] <= domain_hi_[t] + kDomainTolerance)) return false;
+  if (mapped_) {
+    // A box in u is not a box in the joints: the joints' own limits bound it too.
+    const auto& tr = robot_.description().translations;
+    for (size_t t = 0; t < nt; ++t) {
+      if (!(free_relative_[t] || base_joint_ < 0)) continue;
+      const int j = free_joint_[t];
+      const auto& lim = tr[static_cast<size_t>(j - robot_.num_tubes())];
+      if (!(q[j] >= lim.lower - kDomainTolerance && q[j] <= lim.upper + kDomainTolerance)) return false;
+    }
+  }
   return true;
+}
+
+bool has_translation_map(const TipModelSpec& spec) {
+  if (!spec.translation_matrix.empty() || !spec.translation_origin.empty()) return true;
+  for (char c : spec.translation_rigid)
+    if (c) return true;
+  return false;
+}
+
+void validate_translation_map(const TipModelSpec& spec, size_t nt) {
+  if (!spec.translation_matrix.empty()) {
+    if (spec.translation_matrix.size() != nt * nt)
+      throw std::invalid_argument("translation map: the matrix needs " + std::to_string(nt) + " x " +
+                                  std::to_string(nt) + " values (one row per translation input), got " +
+                                  std::to_string(spec.translation_matrix.size()));
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(nt), static_cast<Eigen::Index>(nt));
+    for (size_t r = 0; r < nt; ++r)
+      for (size_t c = 0; c < nt; ++c) {
+        const double v = spec.translation_matrix[r * nt + c];
+        if (!std::isfinite(v)) throw std::invalid_argument("translation map: the matrix must be finite");
+        a(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = v;
+      }
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a);
+    const auto& sv = svd.singularValues();
+    if (nt > 0 && !(sv(sv.size() - 1) > 1e-9 * sv(0)))
+      throw std::invalid_argument("translation map: the matrix is singular (condition number over 1e9)");
+  }
+  if (!spec.translation_origin.empty()) {
+    if (spec.translation_origin.size() != nt)
+      throw std::invalid_argument("translation map: the origin needs " + std::to_string(nt) + " values, got " +
+                                  std::to_string(spec.translation_origin.size()));
+    for (double v : spec.translation_origin)
+      if (!std::isfinite(v)) throw std::invalid_argument("translation map: the origin must be finite");
+  }
+  if (!spec.translation_rigid.empty() && spec.translation_rigid.size() != nt)
+    throw std::invalid_argument("translation map: rigid needs " + std::to_string(nt) + " flags, got " +
+                                std::to_string(spec.translation_rigid.size()));
 }
 
 TipBasis::TipBasis(TipModelSpec spec) : spec_(std::move(spec)) {
@@ -591,6 +663,10 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
     out[o] = raw[o];
     out[3 + o] = raw[3 + o] * inv;
   }
+  const bool rigid = m.mapped() && !m.spec().translation_rigid.empty();
+  if (rigid)
+    for (int t = 0; t < nt; ++t)
+      if (m.spec().translation_rigid[static_cast<size_t>(t)]) out[2] += translation[t];
   if (!want_jac) return;
   for (int i = 0; i < ni; ++i) {
     const double* col = slots_.data() + static_cast<long>(1 + i) * slot_len_;
@@ -600,6 +676,9 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
       jac[(3 + o) * ni + i] = (col[3 + o] - out[3 + o] * dot) * inv;
     }
   }
+  if (rigid)
+    for (int t = 0; t < nt; ++t)
+      if (m.spec().translation_rigid[static_cast<size_t>(t)]) jac[2 * ni + na + t] += 1.0;
 }
 
 void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
@@ -613,9 +692,23 @@ void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
   const std::vector<int>& free_joint = m.free_joints();
   const std::vector<char>& free_relative = m.free_relative();
   const double l1 = base_joint >= 0 ? q[base_joint] : 0.0;
-  m.offsets(q, trans);
+  m.inputs(q, trans);
   double red[kModelOutputs];
   reduced(alpha, trans, red, jac != nullptr ? jac_reduced_.data() : nullptr);
+  if (jac != nullptr && m.mapped()) {
+    // Chain rule through u = A (d - d0): the translation columns become d out / d d = (d out / d u) A.
+    double* jr = jac_reduced_.data();
+    const double* a = m.translation_matrix().data();
+    for (int o = 0; o < kModelOutputs; ++o) {
+      double du[kMaxTubes];
+      for (int k = 0; k < nt; ++k) du[k] = jr[o * ni + na + k];
+      for (int t = 0; t < nt; ++t) {
+        double v = 0.0;
+        for (int k = 0; k < nt; ++k) v += du[k] * a[k * nt + t];
+        jr[o * ni + na + t] = v;
+      }
+    }
+  }
   // g0 = [Rz(theta_1), l_1 e_z] g1 (eq. 6).
   double s, c;
   fast_sincos(q[0], s, c);

@@ -15,9 +15,11 @@
 
 namespace ctrkit {
 
-/// The version written; every version from kOldestModelFormatVersion is read
-/// (version 2 adds the "linear" translation basis and the fitted "domain").
-inline constexpr std::uint32_t kModelFormatVersion = 2;
+/// The newest version; every version from kOldestModelFormatVersion is read
+/// (version 2 adds the "linear" translation basis and the fitted "domain";
+/// version 3 the "translation_map", required there). Python writes a model
+/// without a translation map as version 2, so older readers still take it.
+inline constexpr std::uint32_t kModelFormatVersion = 3;
 inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 
 /// Largest JSON header a model file may have (real ones are a few KB).

@@ -7,12 +7,16 @@
 //     between knots where the tip is only piecewise smooth (continuous there), or
 //   - "linear": the piecewise-linear interpolant of the nodes (2 active blocks a
 //     translation, so a product over several translations stays cheap to evaluate).
+// The translation inputs may be linear combinations of the offsets (u = A (d - d0),
+// e.g. differences of neighbouring carriages, where the tip's kinks are coordinate
+// planes), and an input that moves the whole tip rigidly along z adds u_k e_z.
 // The basis functions are defined once, here: the evaluator and the fit's design
 // matrix (TipBasis, bound to Python) call the same routines.
 // Evaluation of the outputs and of their analytic Jacobian, for the reduced
 // inputs and for the joints through eq. 6, is allocation-free.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -67,10 +71,25 @@ struct TranslationBasis {
 struct TipModelSpec {
   std::vector<int> angle_orders;               ///< one per alpha_2..alpha_n
   std::vector<TranslationBasis> translations;  ///< one per free translation joint
-  /// The box of translation offsets d the model was fitted on, per free
-  /// translation (m). Empty: the nodes' range (interpolatory bases), else unbounded.
+  /// The box of the model's translation inputs u the model was fitted on, per
+  /// free translation (m). Empty: the nodes' range (interpolatory bases), else unbounded.
   std::vector<double> domain_lower, domain_upper;
+  /// The linear change of translation coordinates: the model's translation inputs
+  /// (the bases' variables, the domain's box) are u = A (d - d0), d the free
+  /// translations' offsets (TipModel::offsets). `translation_matrix`: A, row-major
+  /// nt x nt, invertible; `translation_origin`: d0 (nt). Both empty: u = d (identity).
+  std::vector<double> translation_matrix, translation_origin;
+  /// Per translation input: 1 when u_k moves the reduced tip rigidly along z
+  /// (g1 = basis sum + u_k e_z: every tube moves with u_k and no section boundary
+  /// crosses where bending starts; its basis is then constant). Empty: none.
+  std::vector<char> translation_rigid;
 };
+
+/// Whether a spec changes the translation coordinates (a matrix, an origin or rigid inputs).
+bool has_translation_map(const TipModelSpec& spec);
+/// Throws std::invalid_argument when the spec's translation map does not fit nt
+/// translations (sizes, non-finite values, a singular matrix).
+void validate_translation_map(const TipModelSpec& spec, std::size_t nt);
 
 /// The basis of a TipModel without coefficients: the rows of the fit's design
 /// matrix, computed by the same routines as the evaluation (so a fit and an
@@ -121,14 +140,23 @@ class TipModel {
   const std::vector<double>& coefficients() const { return coef_; }
   const std::vector<int>& block_strides() const { return block_stride_; }
 
-  /// The fitted box of free translation offsets d (m), one per free translation
+  /// The fitted box of the translation inputs u (m), one per free translation
   /// (spec().domain_*, else the nodes' range, else +-inf for a Fourier basis).
   const std::vector<double>& domain_lower() const { return domain_lo_; }
   const std::vector<double>& domain_upper() const { return domain_hi_; }
-  /// The free translations' offsets d (the model's translation inputs) of joints q.
+  /// The free translations' offsets d of joints q (eq. 6: relative to tube 1).
   void offsets(const double* q, double* d) const;
-  /// Whether joints q lie in the fitted domain (to within 1e-9 m). Outside it the
-  /// model extrapolates and claims nothing: use the exact model there.
+  /// The model's translation inputs u = A (d - d0) of joints q (u = d without a map).
+  void inputs(const double* q, double* u) const;
+  /// Whether the translation coordinates are changed (spec().translation_matrix or rigid inputs).
+  bool mapped() const { return mapped_; }
+  /// A (row-major nt x nt) and d0; the identity and zero without a map.
+  const std::vector<double>& translation_matrix() const { return map_; }
+  const std::vector<double>& translation_origin() const { return origin_; }
+  /// Whether joints q lie in the fitted domain (to within 1e-9 m): u in the box
+  /// and, with a map, each free translation that is a joint itself within its
+  /// joint limits. Outside it the model extrapolates and claims nothing: use the
+  /// exact model there.
   bool in_domain(const double* q) const;
   /// Joint of each free translation, and whether it is measured relative to tube 1.
   const std::vector<int>& free_joints() const { return free_joint_; }
@@ -143,6 +171,9 @@ class TipModel {
   int angle_size_ = 1, num_blocks_ = 1;
   std::vector<int> block_stride_;
   std::vector<double> domain_lo_, domain_hi_;
+  std::vector<double> map_, origin_;
+  std::vector<char> rigid_;
+  bool mapped_ = false;
   std::vector<int> free_joint_;
   std::vector<char> free_relative_;
   int base_joint_ = -1;
@@ -158,13 +189,14 @@ class TipModelEvaluator {
   explicit TipModelEvaluator(const TipModel& model);
   const TipModel& model() const { return *model_; }
 
-  /// Reduced model g1: inputs alpha_2..n and the free translations' offsets d.
-  /// out = (p, t) with t normalised; jac (when non-null) = d out / d inputs,
-  /// row-major 6 x num_inputs().
+  /// Reduced model g1: inputs alpha_2..n and the model's translation inputs u
+  /// (the offsets d without a translation map). out = (p, t) with t normalised;
+  /// jac (when non-null) = d out / d inputs, row-major 6 x num_inputs().
   void reduced(const double* alpha, const double* translation, double* out, double* jac);
 
-  /// Full model g0 via eq. 6 from joints q (robot joint order). jac (when
-  /// non-null) = d out / d q, row-major 6 x num_joints.
+  /// Full model g0 via eq. 6 from joints q (robot joint order), through the
+  /// translation map u = A (d - d0). jac (when non-null) = d out / d q, row-major
+  /// 6 x num_joints (the chain rule through A).
   void joints(const double* q, double* out, double* jac);
 
  private:

@@ -53,13 +53,18 @@ TranslationBasis basis_from_dict(const nb::dict& d) {
 
 // The spec from Python: the orders, the bases' dicts (as in a model header) and
 // optionally the domain's lower and upper bounds (empty: implied by the nodes).
+// With a translation map: A row-major (nt x nt), d0, and the rigid flags (all empty: none).
 TipModelSpec spec_from(std::vector<int> orders, const std::vector<nb::dict>& bases, std::vector<double> lower,
-                       std::vector<double> upper) {
+                       std::vector<double> upper, std::vector<double> matrix = {}, std::vector<double> origin = {},
+                       const std::vector<bool>& rigid = {}) {
   TipModelSpec spec;
   spec.angle_orders = std::move(orders);
   for (const nb::dict& d : bases) spec.translations.push_back(basis_from_dict(d));
   spec.domain_lower = std::move(lower);
   spec.domain_upper = std::move(upper);
+  spec.translation_matrix = std::move(matrix);
+  spec.translation_origin = std::move(origin);
+  for (bool r : rigid) spec.translation_rigid.push_back(r ? 1 : 0);
   return spec;
 }
 
@@ -91,8 +96,10 @@ nb::ndarray<nb::numpy, double> design(TipBasis& basis, InMatrix alpha, const InM
 }
 
 TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
-                        In3 coefficients, std::vector<double> lower, std::vector<double> upper) {
-  TipModelSpec spec = spec_from(std::move(orders), bases, std::move(lower), std::move(upper));
+                        In3 coefficients, std::vector<double> lower, std::vector<double> upper,
+                        std::vector<double> matrix, std::vector<double> origin, const std::vector<bool>& rigid) {
+  TipModelSpec spec = spec_from(std::move(orders), bases, std::move(lower), std::move(upper), std::move(matrix),
+                                std::move(origin), rigid);
   if (coefficients.shape(2) != kModelOutputs)
     throw std::invalid_argument("coefficients must have 6 outputs in the last axis");
   const size_t blocks = coefficients.shape(0), size = coefficients.shape(1);
@@ -193,15 +200,31 @@ void bind_model(nb::module_& m) {
   nb::class_<TipModel>(m, "TipModel")
       .def("__init__",
            [](TipModel* self, const Robot& robot, std::vector<int> orders,
-              std::vector<nb::dict> bases, In3 coefficients, std::vector<double> lower, std::vector<double> upper) {
+              std::vector<nb::dict> bases, In3 coefficients, std::vector<double> lower, std::vector<double> upper,
+              std::vector<double> matrix, std::vector<double> origin, std::vector<bool> rigid) {
              new (self) TipModel(make_model(robot, std::move(orders), std::move(bases), coefficients,
-                                            std::move(lower), std::move(upper)));
+                                            std::move(lower), std::move(upper), std::move(matrix),
+                                            std::move(origin), rigid));
            },
            nb::arg("robot"), nb::arg("angle_orders"), nb::arg("translation_bases"),
            nb::arg("coefficients"), nb::arg("domain_lower") = std::vector<double>{},
-           nb::arg("domain_upper") = std::vector<double>{})
+           nb::arg("domain_upper") = std::vector<double>{}, nb::arg("translation_matrix") = std::vector<double>{},
+           nb::arg("translation_origin") = std::vector<double>{}, nb::arg("translation_rigid") = std::vector<bool>{})
       .def_prop_ro("domain_lower", &TipModel::domain_lower)
       .def_prop_ro("domain_upper", &TipModel::domain_upper)
+      .def_prop_ro("mapped", &TipModel::mapped)
+      .def_prop_ro("translation_matrix", &TipModel::translation_matrix)
+      .def_prop_ro("translation_origin", &TipModel::translation_origin)
+      .def(
+          "inputs",
+          [](const TipModel& tm, InMatrix q) {
+            require_columns(q, static_cast<size_t>(tm.robot().num_joints()), "joint array");
+            const size_t rows = q.shape(0), nt = static_cast<size_t>(tm.num_translations());
+            OutArray out = new_array({rows, nt});
+            for (size_t r = 0; r < rows; ++r) tm.inputs(q.data() + r * q.shape(1), out.data() + r * nt);
+            return out;
+          },
+          nb::arg("q"), "The model's translation inputs u = A (d - d0) of each row of joints.")
       .def(
           "in_domain",
           [](const TipModel& tm, InMatrix q) {

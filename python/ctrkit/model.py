@@ -67,8 +67,23 @@ class Model:
         return [{"joint": nm, "lower": float(lo), "upper": float(hi)}
                 for nm, lo, hi in zip(names, self.core.domain_lower, self.core.domain_upper)]
 
+    @property
+    def translation_map(self) -> Optional[dict]:
+        """The change of translation coordinates ``{"matrix", "origin", "rigid", "inputs"}``:
+        the model's translation inputs are u = matrix (d - origin); None: u = d."""
+        return self.header.get("translation_map")
+
+    def inputs(self, q) -> np.ndarray:
+        """(N, translation inputs): the model's translation inputs u of joints q (the
+        offsets d without a translation map); ``evaluate_reduced`` takes these."""
+        arr = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        if arr.ndim != 2 or arr.shape[1] != self.robot.num_joints:
+            raise InputError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
+        return np.asarray(self.core.inputs(arr))
+
     def in_domain(self, q) -> np.ndarray:
-        """(N,) bools: whether joints q (one row or (N, num_joints)) lie in the fitted domain."""
+        """(N,) bools: whether joints q (one row or (N, num_joints)) lie in the fitted domain
+        (the box of the translation inputs and, with a translation map, the joint limits)."""
         arr = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
         if arr.ndim != 2 or arr.shape[1] != self.robot.num_joints:
             raise InputError(f"expected (N, {self.robot.num_joints}) joint values, got shape {arr.shape}")
@@ -94,7 +109,8 @@ class Model:
                            np.asarray(self.core.in_domain(arr), dtype=bool))
 
     def evaluate_reduced(self, alpha, translations=None, *, jacobian: bool = False) -> ModelOutput:
-        """Approximate g1 for input angles alpha_2..n (N, n-1) and free translation offsets (N, n_free)."""
+        """Approximate g1 for input angles alpha_2..n (N, n-1) and the model's translation
+        inputs (N, n_free): the offsets d, or u = A (d - d0) with a translation map (``inputs``)."""
         a = np.ascontiguousarray(np.atleast_2d(np.asarray(alpha, dtype=float)))
         nt = self.core.num_translations
         if translations is None:
@@ -123,20 +139,31 @@ class Model:
 
 
 def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarray, extra: dict,
-               domain: Optional[list] = None) -> Model:
+               domain: Optional[list] = None, translation_map: Optional[dict] = None) -> Model:
     """A Model from fitted coefficients (blocks, angle_basis_size, 6). ``domain``: the
-    fitted box, ``[{"joint", "lower", "upper"}]`` per free translation (None: the nodes' range)."""
+    fitted box, ``[{"joint", "lower", "upper"}]`` per translation input (None: the nodes' range).
+    ``translation_map``: ``{"matrix", "origin", "rigid", "inputs"}`` (docs/model-format.md): the
+    inputs are u = matrix (d - origin), named by ``inputs``; None: u = d."""
     coefficients = np.ascontiguousarray(coefficients, dtype=float)
     lower = [float(d["lower"]) for d in domain] if domain else []
     upper = [float(d["upper"]) for d in domain] if domain else []
-    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients, lower, upper)
+    matrix, origin, rigid = [], [], []
+    if translation_map is not None:
+        matrix = [float(v) for row in translation_map["matrix"] for v in row]
+        origin = [float(v) for v in translation_map["origin"]]
+        rigid = [bool(v) for v in translation_map["rigid"]]
+    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients, lower, upper,
+                          matrix, origin, rigid)
     names = [t["joint"] for t in translations]
     domain = [{"joint": nm, "lower": float(lo), "upper": float(hi)}
               for nm, lo, hi in zip(names, core.domain_lower, core.domain_upper)]
     if any(not (np.isfinite(d["lower"]) and np.isfinite(d["upper"])) for d in domain):
         # A Fourier basis has no nodes: its domain is the range it was fitted on.
         raise InputError("a model with a Fourier translation basis needs its fitted domain")
-    header = build_header(robot, angle_orders, translations, coefficients, dict(extra, domain=domain))
+    extra = dict(extra, domain=domain)
+    if translation_map is not None:
+        extra["translation_map"] = translation_map
+    header = build_header(robot, angle_orders, translations, coefficients, extra)
     return Model(robot, core, header)
 
 

@@ -134,8 +134,8 @@ TEST(ModelFile, EachDamageHasItsOwnError) {
   std::string bad = good;
   bad[0] = 'X';
   EXPECT_HAS(error_of(bad), "m.ctrkmodel: not a ctrkit model file");
-  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 3)),
-             "model format version 3 is not supported (this ctrkit reads versions 1 to 2; a newer ctrkit wrote it");
+  EXPECT_HAS(error_of(model_bytes(default_header(), 108, 4)),
+             "model format version 4 is not supported (this ctrkit reads versions 1 to 3; a newer ctrkit wrote it");
   EXPECT_HAS(error_of(model_bytes(default_header(), 108, 0)), "model format version 0 is not supported");
   EXPECT_HAS(error_of(model_bytes(default_header(), 108, 2)), "header version does not match the file version");
   EXPECT_HAS(error_of(good.substr(0, good.size() - 100)), "truncated");
@@ -474,4 +474,54 @@ TEST(ModelFile, VersionTwoCarriesTheLinearBasisAndTheDomain) {
   LoadedModel old = load_model_bytes(model_bytes(default_header()), "m.ctrkmodel");
   EXPECT_EQ(old.model.domain_lower(), std::vector<double>{-0.04});
   EXPECT_EQ(old.model.domain_upper(), std::vector<double>{0.0});
+}
+
+TEST(ModelFile, VersionThreeCarriesTheTranslationMap) {
+  // kRobot3 (l2, l3 relative to tube 1) in u = (l2, l2 - l3) about d0 = (0, -0.04).
+  auto v3 = [](const std::string& map) {
+    return R"({"format": "ctrkit-model", "version": 3, "robot": )" + std::string(kRobot3) + R"(, "robot_hash": ")" +
+           robot_hash(kRobot3) + R"(",
+ "angles": [{"joint": "theta2", "order": 0}, {"joint": "theta3", "order": 0}],
+ "translations": [{"joint": "l2", "basis": "linear", "pieces": [[-0.04, 0.0]]},
+                  {"joint": "l2 - l3", "basis": "linear", "pieces": [[0.0, 0.02, 0.04]]}],
+ "domain": [{"joint": "l2", "lower": -0.04, "upper": 0.0}, {"joint": "l2 - l3", "lower": 0.0, "upper": 0.04}],
+ "coefficients": {"count": 36}, "translation_map": )" + map + "}";
+  };
+  const std::string good = R"({"matrix": [[1, 0], [1, -1]], "origin": [0, -0.04], "rigid": [false, false],
+                               "inputs": ["l2", "l2 - l3"]})";
+  LoadedModel m = load_model_bytes(model_bytes(v3(good), 36, 3), "m.ctrkmodel");
+  EXPECT_TRUE(m.model.mapped());
+  EXPECT_EQ(m.model.translation_matrix(), (std::vector<double>{1, 0, 1, -1}));
+  EXPECT_EQ(m.model.translation_origin(), (std::vector<double>{0, -0.04}));
+  const double q[5] = {0, 0, 0, -0.01, -0.07};  // u = (-0.01, -0.01 - (-0.07 + 0.04)) = (-0.01, 0.02)
+  double u[2];
+  m.model.inputs(q, u);
+  EXPECT_NEAR(u[0], -0.01, 1e-15);
+  EXPECT_NEAR(u[1], 0.02, 1e-15);
+  EXPECT_TRUE(m.model.in_domain(q));
+  const double outside[5] = {0, 0, 0, -0.01, -0.03};  // u2 = -0.02 (and l3 beyond its limits)
+  EXPECT_FALSE(m.model.in_domain(outside));
+  // Each malformed part is refused naming its field.
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0]]")), 36, 3)),
+             "bad header: translation_map.matrix: has 1 rows, the robot has 2 free translations");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [1]]")), 36, 3)),
+             "bad header: translation_map.matrix[2]: has 1 values");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [2, 0]]")), 36, 3)),
+             "bad header: translation_map: the matrix is singular");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [\"x\", 0]]")), 36, 3)),
+             "bad header: translation_map.matrix[2]");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[0, -0.04]", "[0]")), 36, 3)),
+             "bad header: translation_map.origin: has 1 values");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[false, false]", "[false, 1]")), 36, 3)),
+             "bad header: translation_map.rigid");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, R"(, "rigid": [false, false])", "")), 36, 3)),
+             "bad header: translation_map: missing key 'rigid'");
+  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, R"("l2 - l3"])", R"("l3"])")), 36, 3)),
+             "bad header: translations[2]: is for input 'l2 - l3', the translation map's is 'l3'");
+  // Version 3 needs the map; version 2 cannot carry one (an older reader would ignore it).
+  const std::string no_map = replaced(v3(good), R"(, "translation_map": )" + good, "");
+  EXPECT_HAS(error_of(model_bytes(no_map, 36, 3)), "bad header: header: missing key 'translation_map'");
+  const std::string as_v2 = replaced(v3(good), R"("version": 3)", R"("version": 2)");
+  EXPECT_HAS(error_of(model_bytes(as_v2, 36, 2)),
+             "bad header: translation_map: needs model format version 3, the file says 2");
 }

@@ -278,3 +278,119 @@ TEST(TipModel, TheDomainIsTheNodesRangeOrTheGivenBox) {
   spec.domain_upper = {};
   EXPECT_THROW(TipModel(r, spec, a.coefficients()), std::invalid_argument);
 }
+
+namespace {
+
+// niti6 in the coordinates its fit uses: u = (l1, l1 - l2, l2 - l3) about an origin,
+// l1 rigid (a constant basis), cubic splines with a knot in the two differences.
+TipModelSpec mapped_niti6_spec() {
+  TipModelSpec spec;
+  spec.angle_orders = {2, 3};
+  spec.translations = {fourier(0, 0.16, -0.2), spline({{0.02, 0.03, 0.04, 0.05}, {0.05, 0.055, 0.06}}),
+                       spline({{0.02, 0.035, 0.045, 0.055}, {0.055, 0.0575, 0.06}})};
+  spec.translation_matrix = {1, 0, 0, 1, -1, 0, 0, 1, -1};
+  spec.translation_origin = {0.001, -0.002, 0.003};
+  spec.translation_rigid = {1, 0, 0};
+  spec.domain_lower = {-0.2, 0.02, 0.02};
+  spec.domain_upper = {-0.12, 0.06, 0.06};
+  return spec;
+}
+
+TipModel model_with(const Robot& robot, TipModelSpec spec, unsigned seed) {
+  long size = 1, blocks = 1;
+  for (int q : spec.angle_orders) size *= 2 * q + 1;
+  for (const auto& b : spec.translations) blocks *= b.num_blocks();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> N(0.0, 0.01);
+  std::vector<double> c(static_cast<size_t>(blocks * size * kModelOutputs), 0.0);
+  for (double& v : c) v = N(rng);
+  for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kModelOutputs + 5)] += 1.0;
+  return TipModel(robot, std::move(spec), std::move(c));
+}
+
+}  // namespace
+
+TEST(TipModel, MappedJointJacobianMatchesCentralDifferences) {
+  const Robot r(shipped_robot("niti6"));
+  TipModel m = model_with(r, mapped_niti6_spec(), 11);
+  EXPECT_TRUE(m.mapped());
+  TipModelEvaluator ev(m);
+  std::vector<double> q = {0.3, -1.2, 2.5, -0.15, -0.188, -0.231};  // l1 - l2 = 38 mm, l2 - l3 = 43 mm
+  double out[6];
+  std::vector<double> jac(36);
+  ev.joints(q.data(), out, jac.data());
+  auto f = [&](const double* v, double* o) { ev.joints(v, o, nullptr); };
+  expect_jacobians_match(jac, numeric_jacobian(f, q));
+  // The translation inputs are A (d - d0), and the rigid input adds itself to z.
+  double u[3];
+  m.inputs(q.data(), u);
+  EXPECT_NEAR(u[0], -0.15 - 0.001, 1e-15);
+  EXPECT_NEAR(u[1], (-0.15 - 0.001) - (-0.188 + 0.002), 1e-15);
+  EXPECT_NEAR(u[2], (-0.188 + 0.002) - (-0.231 - 0.003), 1e-15);
+  const double alpha[2] = {q[1] - q[0], q[2] - q[0]};
+  double red[6], shifted[6];
+  ev.reduced(alpha, u, red, nullptr);
+  double u2[3] = {u[0] + 0.01, u[1], u[2]};
+  ev.reduced(alpha, u2, shifted, nullptr);
+  EXPECT_NEAR(shifted[2] - red[2], 0.01, 1e-15);
+  for (int o : {0, 1, 3, 4, 5}) EXPECT_EQ(shifted[o], red[o]);
+  EXPECT_NEAR(out[0], std::cos(q[0]) * red[0] - std::sin(q[0]) * red[1], 1e-15);
+  EXPECT_NEAR(out[2], red[2], 1e-15);
+}
+
+TEST(TipModel, AnIdentityMapGivesTheSameModel) {
+  const Robot r = niti4();
+  const int nf = r.num_free_translations();
+  TipModelSpec spec;
+  spec.angle_orders.assign(static_cast<size_t>(r.num_tubes() - 1), 1);
+  for (int t = 0; t < nf; ++t) spec.translations.push_back(spline({{-0.3, -0.2, -0.1, 0.0}}));
+  TipModel plain = model_with(r, spec, 5);
+  spec.translation_matrix.assign(static_cast<size_t>(nf * nf), 0.0);
+  for (int t = 0; t < nf; ++t) spec.translation_matrix[static_cast<size_t>(t * nf + t)] = 1.0;
+  spec.translation_origin.assign(static_cast<size_t>(nf), 0.0);
+  TipModel mapped = model_with(r, spec, 5);
+  TipModelEvaluator a(plain), b(mapped);
+  std::vector<double> q(static_cast<size_t>(r.num_joints()));
+  for (size_t j = 0; j < q.size(); ++j) q[j] = j < static_cast<size_t>(r.num_tubes()) ? 0.4 * j - 1 : -0.25 + 0.03 * j;
+  double oa[6], ob[6];
+  std::vector<double> ja(6 * q.size()), jb(6 * q.size());
+  a.joints(q.data(), oa, ja.data());
+  b.joints(q.data(), ob, jb.data());
+  for (int o = 0; o < 6; ++o) EXPECT_EQ(oa[o], ob[o]);
+  for (size_t k = 0; k < ja.size(); ++k) EXPECT_EQ(ja[k], jb[k]);
+}
+
+TEST(TipModel, MappedDomainIsTheBoxInUAndTheJointLimits) {
+  const Robot r(shipped_robot("niti6"));
+  TipModelSpec spec = mapped_niti6_spec();
+  spec.translation_origin.clear();
+  TipModel m = model_with(r, spec, 3);
+  const double inside[6] = {0, 0, 0, -0.15, -0.19, -0.23};       // l1 - l2 = 40, l2 - l3 = 40 mm
+  const double spacing[6] = {0, 0, 0, -0.15, -0.16, -0.23};      // l1 - l2 = 10 mm: outside the box in u
+  const double beyond_l3[6] = {0, 0, 0, -0.121, -0.141, -0.161};  // in the box in u, l3 above its limit -0.18
+  EXPECT_TRUE(m.in_domain(inside));
+  EXPECT_FALSE(m.in_domain(spacing));
+  EXPECT_FALSE(m.in_domain(beyond_l3));
+}
+
+TEST(TipModel, MalformedTranslationMapsAreRefused) {
+  const Robot r(shipped_robot("niti6"));
+  auto error = [&](void (*change)(TipModelSpec&)) {
+    TipModelSpec spec = mapped_niti6_spec();
+    change(spec);
+    try {
+      model_with(r, spec, 1);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error([](TipModelSpec& s) { s.translation_matrix.pop_back(); }).find("the matrix needs 3 x 3"),
+            std::string::npos);
+  EXPECT_NE(error([](TipModelSpec& s) { s.translation_matrix = {1, 0, 0, 1, -1, 0, 2, -2, 0}; }).find("singular"),
+            std::string::npos);
+  EXPECT_NE(error([](TipModelSpec& s) { s.translation_matrix[4] = NAN; }).find("finite"), std::string::npos);
+  EXPECT_NE(error([](TipModelSpec& s) { s.translation_origin = {0.0}; }).find("the origin needs 3"),
+            std::string::npos);
+  EXPECT_NE(error([](TipModelSpec& s) { s.translation_rigid = {1}; }).find("rigid needs 3"), std::string::npos);
+}

@@ -28,7 +28,9 @@ from .robot_file import RobotSpec, json_safe, spec_from_core
 __all__ = ["MODEL_FORMAT_VERSION", "ModelFileError", "build_header", "cache_dir", "cached_model_path",
            "read_model_file", "write_model_file"]
 
-MODEL_FORMAT_VERSION = 2
+#: The newest format version. A model without a translation map is written as version 2
+#: (older ctrkit reads it); one with a map as version 3 (older ctrkit refuses it).
+MODEL_FORMAT_VERSION = 3
 _MAGIC = b"CTRKMODL"
 _PREFIX = struct.Struct("<8sIIQQ")  # magic, version, flags, header length, payload length
 
@@ -37,7 +39,7 @@ def build_header(robot, angle_orders, translations, coefficients: np.ndarray, ex
     """The JSON header of a model file for `robot` (a ctrkit.Robot) and its coefficients."""
     header = {
         "format": "ctrkit-model",
-        "version": MODEL_FORMAT_VERSION,
+        "version": 3 if "translation_map" in extra else 2,
         "ctrkit_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": json_safe(robot.spec.canonical),
@@ -70,9 +72,10 @@ def write_model_file(path: Union[str, Path], header: dict, coefficients: np.ndar
     coefficients = np.ascontiguousarray(coefficients, dtype="<f8")
     header = dict(header)
     header["coefficients"] = dict(header["coefficients"], count=int(coefficients.size))
-    head = json.dumps(json_safe(header), sort_keys=True, allow_nan=False).encode()
     payload = coefficients.tobytes()
-    body = _PREFIX.pack(_MAGIC, MODEL_FORMAT_VERSION, 0, len(head), len(payload)) + head + payload
+    version = int(header.get("version", MODEL_FORMAT_VERSION))  # build_header's: 3 with a translation map, else 2
+    head = json.dumps(json_safe(header), sort_keys=True, allow_nan=False).encode()
+    body = _PREFIX.pack(_MAGIC, version, 0, len(head), len(payload)) + head + payload
     atomic_write_bytes(path, body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF))
     return path
 

@@ -39,8 +39,8 @@ def _rechecksum(data):
     (lambda d: d[:10], "not a ctrkit model file"),
     (lambda d: d.__setitem__(len(d) // 2, d[len(d) // 2] ^ 1) or d, "checksum mismatch"),
     (lambda d: b"PK\x03\x04" + d[4:], "not a ctrkit model file"),
-    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 3) + d[12:]),
-     "model format version 3 is not supported (this ctrkit reads versions 1 to 2; a newer ctrkit wrote it: upgrade"),
+    (lambda d: _rechecksum(d[:8] + struct.pack("<I", 4) + d[12:]),
+     "model format version 4 is not supported (this ctrkit reads versions 1 to 3; a newer ctrkit wrote it: upgrade"),
     (lambda d: _rechecksum(d[:8] + struct.pack("<I", 1) + d[12:]), "header version does not match the file version"),
 ])
 def test_each_damage_has_its_own_error(tmp_path, model_file, change, message):

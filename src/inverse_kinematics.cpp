@@ -37,6 +37,10 @@ struct JointEvaluator {
   const std::vector<CoupledConstraint>* coupled;
   double pt[2][6];
   double jpt[2][6 * kMaxJoints];
+  // Rows a . q >= b beyond the box and the coupled limits (a mapped model's domain), or none.
+  int num_rows;
+  const double (*row_a)[kMaxJoints];
+  const double* row_b;
   int num_joints() const { return nj; }
   int num_rotations() const { return nrot; }
   const double* lower() const { return lo; }
@@ -47,6 +51,11 @@ struct JointEvaluator {
       for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
       // Aimed 1e-13 inside, as the exact IK does, so rounding never drifts outside.
       qp.add_row(row, c.bound - c.value(x) + 1e-13);
+    }
+    for (int k = 0; k < num_rows; ++k) {
+      double v = 0.0;
+      for (int j = 0; j < nj; ++j) v += row_a[k][j] * x[j];
+      qp.add_row(row_a[k], row_b[k] - v + 1e-13);
     }
   }
   bool evaluate(const double* x, int slot, int /*from*/) {
@@ -67,9 +76,10 @@ struct JointEvaluator {
 template <class F>
 void levenberg_marquardt(F&& f, const Robot& robot, const double* lo, const double* hi, const Vec3& pd,
                          const Vec3& td, double gamma, const IKSettings& s, IKResult& res, IKClock* clock,
-                         double start_us) {
+                         double start_us, int num_rows = 0, const double (*row_a)[kMaxJoints] = nullptr,
+                         const double* row_b = nullptr) {
   const int nj = robot.num_joints(), nrot = robot.num_tubes();
-  JointEvaluator<F> problem{f, nj, nrot, lo, hi, &robot.coupled_constraints(), {}, {}};
+  JointEvaluator<F> problem{f, nj, nrot, lo, hi, &robot.coupled_constraints(), {}, {}, num_rows, row_a, row_b};
   double x[kMaxJoints];
   if (!robot.coupled_constraints().empty()) {
     // A seed outside the coupled limits (a user's, or a fitted model's home) is moved
@@ -111,12 +121,65 @@ void joint_bounds(const Robot& r, double* lo, double* hi) {
 // to tube 1, or no rigid base translation), so the model is never used outside it.
 void model_bounds(const TipModel& m, double* lo, double* hi) {
   joint_bounds(m.robot(), lo, hi);
+  if (m.mapped()) return;  // the domain is a box in u: rows (domain_rows), not bounds
   for (size_t t = 0; t < m.free_joints().size(); ++t) {
     if (!(m.free_relative()[t] || m.base_joint() < 0)) continue;
     const int j = m.free_joints()[t];
     lo[j] = std::max(lo[j], m.domain_lower()[t]);
     hi[j] = std::min(hi[j], m.domain_upper()[t]);
     if (lo[j] > hi[j]) lo[j] = hi[j] = 0.5 * (m.domain_lower()[t] + m.domain_upper()[t]);
+  }
+}
+
+// A mapped model's domain as rows a . q >= b: u_k = sum_t A_kt (d_t - d0_t) with
+// d_t = q_j (relative to tube 1, or no rigid base translation) or q_j - l_1. A face
+// that a joint bound or a coupled limit already gives (niti6: all of them) is left
+// out, and the rows stop where the step's QP has no room (kMaxQPRows): the loop's
+// in_domain check still refuses an answer outside.
+template <class Rows>
+void domain_rows(const TipModel& m, const double* lo, const double* hi, Rows& rows) {
+  rows.count = 0;
+  if (!m.mapped()) return;
+  const Robot& r = m.robot();
+  const int nt = m.num_translations(), nj = r.num_joints();
+  const auto& a = m.translation_matrix();
+  const auto& d0 = m.translation_origin();
+  int room = kMaxQPRows - 2 * nj - static_cast<int>(r.coupled_constraints().size());
+  for (int k = 0; k < nt; ++k) {
+    double coef[kMaxJoints] = {};
+    double offset = 0.0;  // u_k = coef . q + offset
+    for (int t = 0; t < nt; ++t) {
+      const double akt = a[static_cast<size_t>(k * nt + t)];
+      coef[m.free_joints()[static_cast<size_t>(t)]] += akt;
+      if (!m.free_relative()[static_cast<size_t>(t)] && m.base_joint() >= 0) coef[m.base_joint()] -= akt;
+      offset -= akt * d0[static_cast<size_t>(t)];
+    }
+    for (int sign : {+1, -1}) {
+      double row[kMaxJoints] = {};
+      for (int j = 0; j < nj; ++j) row[j] = sign * coef[j];
+      const double bound = (sign > 0 ? m.domain_lower()[static_cast<size_t>(k)]
+                                     : -m.domain_upper()[static_cast<size_t>(k)]) - sign * offset;
+      // Implied by a joint bound (one joint, coefficient +-1)?
+      int nz = 0, at = -1;
+      for (int j = 0; j < nj; ++j)
+        if (row[j] != 0.0) ++nz, at = j;
+      bool implied = nz == 1 && ((row[at] == 1.0 && lo[at] >= bound - 1e-12) ||
+                                 (row[at] == -1.0 && -hi[at] >= bound - 1e-12));
+      // Or by a coupled limit with the same row?
+      for (const CoupledConstraint& c : r.coupled_constraints()) {
+        double cr[kMaxJoints] = {};
+        for (int t = 0; t < c.count; ++t) cr[c.joint[t]] += c.coef[t];
+        bool same = true;
+        for (int j = 0; j < nj; ++j) same = same && std::fabs(cr[j] - row[j]) < 1e-12;
+        implied = implied || (same && c.bound >= bound - 1e-12);
+      }
+      if (implied) continue;
+      if (room <= 0) return;
+      for (int j = 0; j < kMaxJoints; ++j) rows.a[rows.count][j] = row[j];
+      rows.b[rows.count] = bound;
+      ++rows.count;
+      --room;
+    }
   }
 }
 
@@ -153,6 +216,7 @@ InverseKinematics::InverseKinematics(const TipModel& model, IKSettings settings)
   validate(settings_);
   if (model.robot().num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
   model_bounds(model, lo_, hi_);
+  domain_rows(model, lo_, hi_, rows_);
 }
 
 const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
@@ -161,7 +225,8 @@ const IKResult& InverseKinematics::solve(const Vec3& position, const Vec3& tange
   Vec3 td;
   if (detail::prepare_ik_request(robot, position, tangent, seed, td, result_)) {
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, robot, lo_, hi_, position, td, gamma_, settings_, result_, clock_, start);
+    levenberg_marquardt(f, robot, lo_, hi_, position, td, gamma_, settings_, result_, clock_, start, rows_.count,
+                        rows_.a, rows_.b);
   }
   result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
@@ -203,7 +268,8 @@ const IKResult& InverseKinematics::solve_cold(const Vec3& position, const Vec3& 
     IKResult trial;
     for (int j = 0; j < nj; ++j) trial.q[j] = seed[j];
     auto f = [this](const double* q, double* pt, double* jpt) { eval_.joints(q, pt, jpt); };
-    levenberg_marquardt(f, robot, lo, hi, position, td, gamma_, s, trial, clock_, start);
+    levenberg_marquardt(f, robot, lo, hi, position, td, gamma_, s, trial, clock_, start, rows_.count, rows_.a,
+                        rows_.b);
     used += trial.iterations;
     evaluations += trial.evaluations;
     stalled = stalled || trial.status == IKStatus::kUnreachable;

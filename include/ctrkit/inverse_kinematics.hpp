@@ -107,6 +107,13 @@ class InverseKinematics {
   IKResult result_;
   IKClock* clock_;
   double lo_[kMaxJoints], hi_[kMaxJoints];  // the joint limits narrowed to the model's domain
+  // With a translation map the domain is a box in u = A (d - d0), not in the joints:
+  // its faces as rows a . q >= b of every step's QP.
+  struct DomainRows {
+    int count = 0;
+    double a[2 * kMaxTubes][kMaxJoints] = {};
+    double b[2 * kMaxTubes] = {};
+  } rows_;
 };
 
 /// Damped Newton on the exact model, warm-started by an approximate solution.

@@ -11,6 +11,7 @@
 #include "ctrkit/control.hpp"
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/stability.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 #include "ctrkit/tip_model.hpp"
@@ -68,6 +69,34 @@ TEST(Allocation, HotPathsAllocateNothing) {
     ev.joints(q, out, jac);
   }
   EXPECT_EQ(g_allocations.load() - before_model, 0);
+
+  // A model with a translation map (niti6 in u = (l1, l1 - l2, l2 - l3), l1 rigid), and its IK.
+  const Robot n6(shipped_robot("niti6"));
+  TranslationBasis constant, s2, s3;
+  constant.kind = TranslationBasis::Kind::kFourier;
+  constant.wavelength = 0.16;
+  constant.origin = -0.2;
+  s2.pieces = {{0.02, 0.035, 0.05}, {0.05, 0.06}};
+  s3.pieces = {{0.02, 0.04, 0.055}, {0.055, 0.06}};
+  TipModelSpec mapped{{2, 2}, {constant, s2, s3}, {-0.2, 0.02, 0.02}, {-0.12, 0.06, 0.06}};
+  mapped.translation_matrix = {1, 0, 0, 1, -1, 0, 0, 1, -1};
+  mapped.translation_rigid = {1, 0, 0};
+  std::vector<double> mc(static_cast<size_t>(1 * 10 * 10 * 25 * kModelOutputs), 0.001);
+  for (size_t b = 0; b < 100; ++b) mc[b * 25 * kModelOutputs + 5] = 1.0;
+  TipModel mapped_model(n6, mapped, mc);
+  TipModelEvaluator mev(mapped_model);
+  InverseKinematics mik(mapped_model);
+  double mjac[36];
+  const double home6[6] = {0.0, 0.5, -0.5, -0.16, -0.2, -0.24};
+  const long before_mapped = g_allocations.load();
+  for (int k = 0; k < 100; ++k) {
+    const double q[6] = {0.01 * k, 1.0, 2.0, -0.15, -0.19 + 0.0001 * k, -0.235};
+    mev.joints(q, out, nullptr);
+    mev.joints(q, out, mjac);
+    (void)mapped_model.in_domain(q);
+    mik.solve(Vec3(0.0, 0.0, 0.1), Vec3(0.0, 0.0, 1.0), home6);
+  }
+  EXPECT_EQ(g_allocations.load() - before_mapped, 0);
   const long before_probe = g_allocations.load();
   // The counter works: an allocation is seen.
   auto* probe = new int(3);

@@ -33,6 +33,11 @@ def add_parser(sub) -> None:
                    help="the translation box to fit, the model's domain: the joint limits (default), 'stable' "
                         "(the largest box over which every rotation is stable, from ctrkit stability), or ranges "
                         "in mm per joint, e.g. l2=-40:-20,l3=-70:-50 (others: their limits)")
+    p.add_argument("--coordinates", choices=("auto", "joints"), default="auto",
+                   help="translation inputs (default auto: on a robot with coupled carriages and --translations "
+                        "limits, the outermost carriage and the differences of neighbouring ones, whose box is the "
+                        "coupled limits and where the tip's kinks are coordinate planes; joints: the translations "
+                        "themselves)")
     p.add_argument("--wavelength", metavar="M,...", help="fourier basis: wavelength per translation, m "
                                                            "(default twice its range)")
     p.add_argument("--paper", action="store_true",
@@ -85,6 +90,7 @@ def _options_from_args(args, robot):
             raise UsageError("--translation-step applies to the spline and linear bases only")
         opts.translation_step = args.translation_step * 1e-3
     opts.translation_box = translation_box_from_args(args.translations, robot)
+    opts.translation_coordinates = args.coordinates
     na, nt = robot.num_tubes - 1, robot.core.num_free_translations
     orders = _orders(args.order) if args.order else ([2] * (na + nt) if args.paper else None)
     if orders is not None:
@@ -219,9 +225,11 @@ def run(args: argparse.Namespace) -> int:
 def _print_table(console, name, model, result, opts, output) -> None:
     from rich.table import Table
 
-    bases = ", ".join(f"{t['joint']}: {t['basis']}" + (f" order {t['order']}" if t["basis"] == "fourier" else
+    rigid = (model.translation_map or {}).get("rigid", [False] * len(model.translations))
+    bases = ", ".join(f"{t['joint']}: " + ("rigid shift" if r else t["basis"] + (f" order {t['order']}"
+                      if t["basis"] == "fourier" else
                       f" ({sum(len(p) for p in t['pieces']) - len(t['pieces']) + 1} nodes, "
-                      f"{len(t['pieces'])} pieces)") for t in model.translations)
+                      f"{len(t['pieces'])} pieces)")) for t, r in zip(model.translations, rigid))
     table = Table(title=f"{name}: real-time model, angle orders {model.angle_orders}; {bases}")
     table.add_column("validation set")
     table.add_column("position mean mm", justify="right")

@@ -13,7 +13,8 @@ from ..errors import FitError
 from ..model import Model, make_model
 from ..robot import Robot
 from .basis import angle_design, node_operator, tip_basis
-from .grid import TipData, translation_knots, translation_nodes, unique_nodes
+from .coordinates import choose_coordinates
+from .grid import TipData, piece_nodes, translation_knots, translation_nodes, unique_nodes
 from .options import MAX_TIP_SOLVES, FitOptions, FitResult, default_options
 from .search import search_orders
 from .solve import check_rank, format_errors, solve_qr, tip_errors
@@ -60,13 +61,26 @@ class Fitter:
         self.nt = robot.core.num_free_translations
         if options.grid < 4:
             raise FitError(f"grid must have at least 4 points per dimension, got {options.grid}")
-        self.ranges = translation_box(robot, options)
-        for (lo, hi), j in zip(self.ranges, robot.core.free_translations):
+        if options.translation_coordinates not in ("auto", "joints"):
+            raise FitError("translation coordinates must be 'auto' or 'joints', got "
+                           f"{options.translation_coordinates!r}")
+        # On a robot with coupled carriages, the inputs u = A (d - d0) over the coupled limits.
+        self.coords = None
+        if options.translation_coordinates == "auto" and options.translation_box is None:
+            self.coords = choose_coordinates(robot)
+        if self.coords is not None:
+            self.ranges = list(self.coords.box)
+            names = list(self.coords.names)
+        else:
+            self.ranges = translation_box(robot, options)
+            names = [robot.joint_names[n + j] for j in robot.core.free_translations]
+        for (lo, hi), name in zip(self.ranges, names):
             if not hi > lo:
-                raise FitError(f"translation {robot.joint_names[n + j]} has an empty range [{lo}, {hi}]")
+                raise FitError(f"translation {name} has an empty range [{lo}, {hi}]")
         basis = options.translation_basis
         if basis == "auto":
-            basis = "spline" if self.nt <= 1 else "linear"
+            aligned = self.coords is not None and not self.coords.diagonal
+            basis = "spline" if self.nt <= 1 or aligned else "linear"
         if basis not in ("spline", "linear", "fourier"):
             raise FitError(f"translation basis must be 'auto', 'spline', 'linear' or 'fourier', got {basis!r}")
         self.basis = basis
@@ -76,8 +90,21 @@ class Fitter:
         node_values = []
         mid_values = []
         for k, (lo, hi) in enumerate(self.ranges):
-            name = robot.joint_names[n + robot.core.free_translations[k]]
-            if basis in ("spline", "linear"):
+            name = names[k]
+            if self.coords is not None and self.coords.rigid[k]:
+                # The tip moves rigidly along z with this input: a constant basis, one node;
+                # the model adds the input to z (translation_map.rigid).
+                self.bases.append({"joint": name, "basis": "fourier", "order": 0, "wavelength": float(2.0 * (hi - lo)),
+                                   "origin": float(lo)})
+                node_values.append(np.array([0.5 * (lo + hi)]))
+                mid_values.append(np.array([0.5 * (lo + hi)]))
+                continue
+            if self.coords is not None and basis in ("spline", "linear"):
+                step = options.translation_step or (hi - lo) / max(options.grid - 1, 1)
+                pieces = piece_nodes(lo, hi, self.coords.knots[k], step, 4 if basis == "spline" else 1)
+                self.bases.append({"joint": name, "basis": basis, "pieces": [list(map(float, p)) for p in pieces]})
+                nodes = unique_nodes(pieces)
+            elif basis in ("spline", "linear"):
                 count = options.grid
                 if options.translation_step is not None:
                     count = max(2 if basis == "linear" else 4, int(math.ceil((hi - lo) / options.translation_step - 1e-9)) + 1)
@@ -99,14 +126,15 @@ class Fitter:
         per_slice = options.grid ** self.na
         slices = int(np.prod([len(v) for v in node_values])) if node_values else 1
         keep = per_slice * slices * (self.na + 7) * 8 < KEEP_BYTES  # keep the data for the order search
-        self.data = TipData(robot, options.grid, node_values, False, options, keep)
+        offsets = self.coords.to_offsets if self.coords is not None else None
+        self.data = TipData(robot, options.grid, node_values, False, options, keep, offsets=offsets)
         mid_slices = int(np.prod([len(v) for v in mid_values])) if mid_values else 1
         self.mid = TipData(robot, options.grid, mid_values, True, options, False,
                            subset=MAX_MIDPOINT_SLICES if mid_slices > MAX_MIDPOINT_SLICES else None,
-                           seed=options.seed)
+                           seed=options.seed, offsets=offsets)
         # Angle midpoints at the translation nodes: the order search checks each
         # slice's angle fit on them, without the translation interpolation.
-        self.same_nodes = TipData(robot, options.grid, node_values, True, options, keep)
+        self.same_nodes = TipData(robot, options.grid, node_values, True, options, keep, offsets=offsets)
         self.total_points = per_slice * slices
         self.slices = slices
         solves = per_slice * (slices + min(slices, 16) + min(mid_slices, MAX_MIDPOINT_SLICES))
@@ -117,6 +145,15 @@ class Fitter:
         self.domain = [{"joint": b["joint"], "lower": float(lo), "upper": float(hi)}
                        for b, (lo, hi) in zip(self.bases, self.ranges)]
 
+
+    def _basis_part(self, u, tip):
+        """The tip data the basis fits: without the rigid inputs' shift along z (the model adds it)."""
+        if self.coords is None or not any(self.coords.rigid):
+            return tip
+        out = np.array(tip, dtype=float)
+        out[:, 2] -= sum(float(u[k]) for k, r in enumerate(self.coords.rigid) if r)
+        return out
+
     # Interpolatory bases (spline, linear): one QR per slice (translation node), then
     # the blocks from the node values along each translation (C++ node operators).
     def _fit_interpolatory(self, orders):
@@ -124,11 +161,13 @@ class Fitter:
         shape = [len(v) for v in self.data.values]
         values = np.zeros((*shape, size, 6))
         for s in range(len(self.data)):
-            _, alpha, tip = self.data.get(s)
-            values[self.data.combos[s]] = solve_qr(angle_design(alpha, orders), tip, orders)
+            u, alpha, tip = self.data.get(s)
+            values[self.data.combos[s]] = solve_qr(angle_design(alpha, orders), self._basis_part(u, tip), orders)
             self.progress("fit", (s + 1) / len(self.data))
         coef = values
         for t, b in enumerate(self.bases):
+            if b["basis"] == "fourier" and b["order"] == 0:
+                continue  # a constant (rigid input): its one block is the value at its one node
             e = node_operator(b)
             if e.shape[0] == e.shape[1] and np.array_equal(e, np.eye(e.shape[0])):
                 continue  # linear: the blocks are the node values
@@ -143,6 +182,7 @@ class Fitter:
         for s in range(len(self.data)):
             d, alpha, tip = self.data.get(s)
             rows = basis.design_matrix(np.ascontiguousarray(alpha), np.ascontiguousarray(np.tile(d, (len(alpha), 1))))
+            tip = self._basis_part(d, tip)
             stack = rows if r is None else np.vstack([r, rows])
             rhs = tip if z is None else np.vstack([z, tip])
             q_, r = np.linalg.qr(stack)
@@ -178,7 +218,8 @@ class Fitter:
                            "lower the orders (--order) or coarsen the translation nodes (--translation-step)")
         coef = self._fit_fourier(orders) if self.basis == "fourier" else self._fit_interpolatory(orders)
         return make_model(self.robot, orders, self.bases, coef,
-                          {"fitted_coefficients_per_output": self.degrees_of_freedom(orders)}, domain=self.domain)
+                          {"fitted_coefficients_per_output": self.degrees_of_freedom(orders)}, domain=self.domain,
+                          translation_map=self.coords.header() if self.coords is not None else None)
 
     def validate_midpoints(self, model: Model) -> dict:
         """Error figures on the grid midpoints (the paper's validation set)."""
@@ -305,6 +346,9 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
                 "data_points": fitter.total_points, "seconds": seconds,
                 "tip_ivp_seconds": fitter.data.solve_seconds + fitter.mid.solve_seconds,
                 "min_det_dalpha_dpsi": fitter.data.min_det,
+                "translation_coordinates": (None if fitter.coords is None else {
+                    "inputs": fitter.coords.names, "rigid": fitter.coords.rigid, "knots": fitter.coords.knots,
+                    "diagonal_crossings": fitter.coords.diagonal}),
                 "search": [{"angle_orders": o, "coefficients": c, "midpoint": e} for o, c, e in search]},
         "validation": {"midpoint": midpoint, "random": random,
                        "targets": vars(options.targets)},

@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from .. import _core
 from ..robot import Robot
 from .options import FitOptions
 
-__all__ = ["TipData", "angle_grid", "translation_knots", "translation_nodes", "unique_nodes"]
+__all__ = ["TipData", "angle_grid", "piece_nodes", "translation_knots", "translation_nodes", "unique_nodes"]
 
 
 def translation_knots(robot: Robot, k: int, box=None) -> list[float]:
@@ -67,6 +67,18 @@ def translation_nodes(lo: float, hi: float, knots: Sequence[float], count: int) 
     return [list(np.linspace(a, b, c + 1)) for (a, b), c in zip(zip(edges[:-1], edges[1:]), counts)]
 
 
+def piece_nodes(lo: float, hi: float, knots: Sequence[float], step: float, min_intervals: int) -> list[list[float]]:
+    """Nodes over [lo, hi] in pieces between knots, each piece uniform with spacing at most
+    ``step`` and at least ``min_intervals`` intervals (a short piece next to a knot still gets
+    a cubic: its not-a-knot spline needs 4 nodes)."""
+    edges = [lo, *knots, hi]
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        m = max(min_intervals, int(math.ceil((b - a) / step - 1e-9)))
+        out.append(list(np.linspace(a, b, m + 1)))
+    return out
+
+
 def unique_nodes(pieces: list[list[float]]) -> np.ndarray:
     """The nodes of spline pieces, each shared boundary node once."""
     nodes = [pieces[0][0]]
@@ -89,8 +101,11 @@ class TipData:
     """Tip IVP data, one slice (a combination of translation values) at a time."""
 
     def __init__(self, robot: Robot, grid: int, translation_values: list[np.ndarray], midpoints: bool,
-                 options: FitOptions, keep: bool, subset: Optional[int] = None, seed: int = 0):
+                 options: FitOptions, keep: bool, subset: Optional[int] = None, seed: int = 0,
+                 offsets: Optional[Callable[[np.ndarray], np.ndarray]] = None):
         self.robot = robot
+        #: the offsets d of the model's translation inputs u (None: u = d)
+        self.offsets = offsets
         self.psi = angle_grid(robot.num_tubes - 1, grid, midpoints)
         self.values = translation_values
         self.options = options
@@ -108,11 +123,12 @@ class TipData:
         return len(self.combos)
 
     def get(self, index: int):
-        """(translation values, alpha, tip) of slice `index` (solved on first use)."""
+        """(translation inputs u, alpha, tip) of slice `index` (solved on first use)."""
         if index in self._cache:
             return self._cache[index]
         combo = self.combos[index]
-        d = np.array([self.values[t][i] for t, i in enumerate(combo)], dtype=float)
+        u = np.array([self.values[t][i] for t, i in enumerate(combo)], dtype=float)
+        d = self.offsets(u[None, :])[0] if self.offsets is not None else u
         tr = np.tile(d, (len(self.psi), 1))
         t0 = time.perf_counter()
         out = _core.tip_ivp_grid(self.robot.core, self.options.integration or _core.IntegrationSettings(),
@@ -122,7 +138,7 @@ class TipData:
         if out["det"][k] < self.min_det:
             self.min_det = float(out["det"][k])
             self.min_det_at = (self.psi[k].tolist(), d.tolist())
-        item = (d, out["alpha"], out["tip"])
+        item = (u, out["alpha"], out["tip"])
         if self.keep:
             self._cache[index] = item
         return item

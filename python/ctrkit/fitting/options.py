@@ -39,7 +39,11 @@ class FitOptions:
     "fourier" (the paper's); translation_step: node spacing of the spline and
     linear bases (m; None: ``grid`` nodes); translation_box: the range [lo, hi]
     (m) of each free translation to fit (None: the joint limits; e.g. the stable
-    sub-box): the model's domain; angle_orders: the Fourier orders of
+    sub-box): the model's domain; translation_coordinates: "auto" (default: on
+    a robot with coupled carriages and no translation_box, the inputs
+    u = (l1, l1 - l2, l2 - l3, ...), whose box is the coupled limits and where
+    the tip's kinks are coordinate planes, fitting/coordinates.py) or "joints"
+    (the free translations' offsets); angle_orders: the Fourier orders of
     alpha_2..alpha_n (None: searched); translation_orders and wavelengths: the
     fourier basis's orders (2) and wavelengths (twice the range, m); targets:
     :class:`Targets` (the paper's figures); enforce_targets: refuse a model that
@@ -55,6 +59,9 @@ class FitOptions:
     translation_basis: str = "auto"  #: "auto", "spline", "linear" or "fourier"
     translation_step: Optional[float] = None  #: node spacing (m) of the spline/linear bases; None: grid nodes
     translation_box: Optional[Sequence[Sequence[float]]] = None  #: per free translation [lo, hi] m; None: limits
+    #: "auto": on a robot whose coupled limits bound neighbouring carriages' differences, fit in
+    #: u = (l1, l1 - l2, ...) over the coupled limits (fitting/coordinates.py); "joints": the offsets
+    translation_coordinates: str = "auto"
     angle_orders: Optional[Sequence[int]] = None  #: None: searched
     translation_orders: Optional[Sequence[int]] = None  #: fourier basis only (default 2)
     wavelengths: Optional[Sequence[float]] = None  #: fourier basis only, m (default 2 x range)

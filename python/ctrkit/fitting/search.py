@@ -19,7 +19,7 @@ def search_orders(fitter, search: list):
     budget = fitter.options.coefficient_budget
     grid = fitter.options.grid
     stride = max(1, len(fitter.data) // 16)
-    subset = range(0, len(fitter.data), stride)
+    subset = sorted(set(range(0, len(fitter.data), stride)) | corner_slices(fitter.data))
 
     def trial(orders):
         ps, ts, pr, tr = [], [], [], []
@@ -63,4 +63,27 @@ def search_orders(fitter, search: list):
                 break
             passing = lower
     model = fitter.fit(passing)
-    return model, fitter.validate_midpoints(model), passing
+    midpoint = fitter.validate_midpoints(model)
+    # The subset may miss the hardest slices: while the whole midpoint set misses the
+    # targets, raise every order by 2 (within the grid and the budget) and fit again.
+    while not targets.met(midpoint):
+        higher = [q + 2 for q in passing]
+        if max(2 * q + 1 for q in higher) > grid or fitter.degrees_of_freedom(higher) > budget:
+            break
+        search.append((list(passing), fitter.degrees_of_freedom(passing), midpoint))
+        fitter.progress("search", min(1.0, len(search) / 10))
+        passing = higher
+        model = fitter.fit(passing)
+        midpoint = fitter.validate_midpoints(model)
+    return model, midpoint, passing
+
+
+def corner_slices(data) -> set:
+    """The slices at the corners of the translation grid (first and last node of each
+    translation): where tubes overlap most or least, often the hardest for the angle fit."""
+    lens = [len(v) for v in data.values]
+    corners = set()
+    for pick in range(1 << len(lens)):
+        combo = tuple((n - 1) if (pick >> t) & 1 else 0 for t, n in enumerate(lens))
+        corners.add(combo)
+    return {i for i, c in enumerate(data.combos) if c in corners}

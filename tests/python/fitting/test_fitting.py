@@ -170,8 +170,8 @@ def test_the_model_claims_nothing_outside_its_domain(dupont):
     q = np.array([[0.1, 0.2, 0.3, 0.01, -0.05], [0.1, 0.2, 0.3, 0.01, -0.07], [0, 0, 0, 0.0, -0.029]])
     assert model.in_domain(q).tolist() == [True, False, False]
     assert model.evaluate(q).in_domain.tolist() == [True, False, False]
-    # Saved and loaded (format version 2), the domain is kept; the IK stays inside it.
-    assert ctrkit.model.MODEL_FORMAT_VERSION == 2
+    # Saved and loaded (format version 2: no translation map), the domain is kept; the IK stays inside it.
+    assert ctrkit.model.MODEL_FORMAT_VERSION == 3 and model.header["version"] == 2
     with pytest.raises(FitError, match="leaves its limits"):
         fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_box=[(-0.08, -0.03)]))
 

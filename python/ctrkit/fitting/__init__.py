@@ -20,11 +20,19 @@ Two bases for the translations:
   wavelength; the full problem is solved by QR, accumulated slice by slice
   (a tall-skinny QR), again one slice in memory.
 
+On a robot with coupled carriages (niti6) the translation inputs are
+u = (l1, l1 - l2, l2 - l3, ...) instead (``coordinates.py``): the coupled limits
+are then a box, the tip's kinks coordinate planes that get knots, and an input
+that moves the tip rigidly is added, not fitted (the model file's
+``translation_map``).
+
 The angle orders are chosen by a search (``choose_orders``): all angle orders
 rise together in steps of 2 from 4 until the midpoint validation errors are
 within ``search_margin`` (0.8) of the targets or the coefficient budget is
 reached; then each order is lowered while that still holds. The margin leaves
-headroom for points the midpoint set does not sample.
+headroom for points the midpoint set does not sample. The search fits a subset
+of the slices (every k-th, and the grid's corners); when the fitted model then
+misses the targets on the whole midpoint set, all orders rise by 2 again.
 """
 
 from ..errors import FitError

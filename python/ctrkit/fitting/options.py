@@ -79,8 +79,9 @@ class FitOptions:
 def default_options(robot) -> "FitOptions":
     """The default fit of a robot: the paper's grid (40 points a dimension) for up to two
     input angles and one free translation; with more, a grid that keeps the data and
-    the least squares tractable (12 points per angle for three angles or more, linear
-    translation nodes every 5 mm for two free translations or more)."""
+    the least squares tractable (12 points per angle for three angles or more, translation
+    nodes every 5 mm for two free translations or more: linear, or cubic splines in the
+    coordinates of coupled carriages, fitting/coordinates.py)."""
     na = robot.num_tubes - 1
     nt = robot.core.num_free_translations
     opts = FitOptions()

@@ -1,10 +1,11 @@
-"""Inverse kinematics on dupont2010's default model: tracking, cold starts,
-unreachable targets, and the exact refinement.
+"""Inverse kinematics on a fitted model (default: dupont2010's): tracking, cold
+starts, unreachable targets, and the exact refinement.
 
-    taskset -c 0 python benchmarks/bench_ik.py [MODEL_FILE]
+    taskset -c 0 python benchmarks/bench_ik.py [MODEL_FILE [COLD_TARGETS]]
 
-(without a file, the robot's cached default model). Times are those measured
-inside the C++ solver for each call, one core.
+(without a file, dupont2010's cached default model; with one, the robot it was
+fitted for; COLD_TARGETS: 10000). Times are those measured inside the C++
+solver for each call, one core.
 """
 
 import math
@@ -122,14 +123,14 @@ def exact(solver, model, rng, n=1000):
 
 
 def main():
-    robot = ctrkit.load_robot("dupont2010")
-    model = load_model(sys.argv[1], robot) if len(sys.argv) > 1 else cached_model(robot)
+    model = load_model(sys.argv[1]) if len(sys.argv) > 1 else cached_model(ctrkit.load_robot("dupont2010"))
+    robot = model.robot
     print(f"{robot.name}: model with angle orders {model.angle_orders}, gamma = "
           f"{IKSolver(model).gamma * 1e3:.3f} mm/rad")
     rng = np.random.default_rng(2010)
     solver = IKSolver(model)
     tracking(solver, model, rng)
-    cold(solver, model, rng)
+    cold(solver, model, rng, int(sys.argv[2]) if len(sys.argv) > 2 else 10000)
     unreachable(solver, model)
     exact(solver, model, rng)
 

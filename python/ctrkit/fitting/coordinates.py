@@ -90,12 +90,21 @@ def choose_coordinates(robot: Robot) -> Optional[TranslationCoordinates]:
     if base >= 0 and not all(canonical[j].get("relative_to_tube1", False) for j in free):
         return None  # offsets d = l_j - l_1: the coupled rows are not on d alone
     cols = [n + j for j in free]
-    lim = robot.joint_limits
     # Bounds of d_k - d_{k+1} given by the coupled rows c (q_a - q_b) >= bound.
     diff_lo = [-np.inf] * nt
     diff_hi = [np.inf] * nt
+    lim = robot.joint_limits
+    dlim = [list(map(float, lim[c])) for c in cols]
     for row, bound in zip(a, b):
         nz = [int(i) for i in np.flatnonzero(np.abs(row) > 0)]
+        if len(nz) == 1 and nz[0] in cols:
+            # A limit on one offset (its neighbour is fixed to the base): it narrows that offset's range.
+            k, c = cols.index(nz[0]), row[nz[0]]
+            if c > 0:
+                dlim[k][0] = max(dlim[k][0], bound / c)
+            else:
+                dlim[k][1] = min(dlim[k][1], bound / c)
+            continue
         if len(nz) != 2 or any(i not in cols for i in nz) or abs(row[nz[0]] + row[nz[1]]) > 1e-12:
             continue
         ka, kb = cols.index(nz[0]), cols.index(nz[1])
@@ -113,7 +122,7 @@ def choose_coordinates(robot: Robot) -> Optional[TranslationCoordinates]:
     matrix = np.zeros((nt, nt))
     matrix[0, 0] = 1.0
     labels = [names[0]]
-    dlim = [tuple(map(float, lim[c])) for c in cols]
+    dlim = [(float(round(lo, 12)), float(round(hi, 12))) for lo, hi in dlim]
     box = [dlim[0]]
     for k in range(1, nt):
         if np.isinf(diff_lo[k]) and np.isinf(diff_hi[k]):

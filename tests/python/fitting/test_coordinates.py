@@ -153,3 +153,36 @@ def test_the_stability_check_still_refuses_a_box_that_snaps():
     with pytest.raises(FitError, match="the robot can snap"):
         fit_model(robot, FitOptions(grid=12, angle_orders=[3], translation_step=0.01, enforce_targets=False,
                                     random_samples=20, threads=1))
+
+
+NO_PLATE = {
+    "name": "relcarriages", "description": "tube 1 on the base translation, tubes 2 and 3 on carriages relative to it",
+    "poisson_ratio": 0.3,
+    "tubes": [
+        {"name": "a", "outer_diameter": 1.4e-3, "inner_diameter": 1.2e-3, "E": 60.0e9,
+         "sections": [{"length": 0.10}, {"length": 0.05, "radius": 0.14}]},
+        {"name": "b", "outer_diameter": 1.1e-3, "inner_diameter": 0.97e-3, "E": 60.0e9,
+         "sections": [{"length": 0.14}, {"length": 0.05, "radius": 0.09}]},
+        {"name": "c", "outer_diameter": 0.92e-3, "inner_diameter": 0.80e-3, "E": 60.0e9,
+         "sections": [{"length": 0.20}, {"length": 0.04, "radius": 0.05}]},
+    ],
+    "joints": {"translations": [{"name": "l1", "tubes": [1], "limits": [0.0, 0.05]},
+                                {"name": "l2", "tubes": [2], "relative_to_tube1": True, "limits": [-0.08, 0.0]},
+                                {"name": "l3", "tubes": [3], "relative_to_tube1": True, "limits": [-0.16, 0.0]}],
+               "coupled": {"carriage_spacing": 0.01, "distal_extension": 0.01}},
+}
+
+
+def test_coordinates_without_a_plate_follow_the_relative_carriages():
+    robot = ctrkit.Robot(parse_robot(copy.deepcopy(NO_PLATE), "relcarriages.yaml"))
+    c = choose_coordinates(robot)
+    # l1 moves everything rigidly (eq. 6) and is no model input; l2 is bounded alone (tube 1 is
+    # the base): -l2 >= 10 mm and (l2 + 0.19) - 0.15 >= 10 mm; l2 - l3 by the two limits of tubes 2, 3.
+    assert c.names == ["l2", "l2 - l3"]
+    np.testing.assert_allclose(c.box, [(-0.03, -0.01), (0.01, 0.04)])
+    # Tube 2's curved start (0.14 m) passes tube 1's distal end (0.15 m) at l2 = 10 mm: outside;
+    # tube 3's curved start (0.2 m) passes tube 2's end (0.19 m) at l2 - l3 = 10 mm: a face, not inside;
+    # tube 3's curved start passes tube 1's end (0.15 m) where l3 = -50 mm, diagonal in u (l2 - (l2 - l3)).
+    assert c.knots == [[], []]
+    assert any("tube 1 at 150 mm" in d and "tube 3 at 200 mm" in d for d in c.diagonal), c.diagonal
+    assert c.rigid == [False, False]

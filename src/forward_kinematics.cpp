@@ -76,7 +76,8 @@ const char* to_string(FKStatus status) {
   return "not_converged";
 }
 
-bool ForwardKinematics::newton(double* psi, double* residual_max) {
+bool ForwardKinematics::newton(double* psi, double* residual_max, int max_iterations) {
+  const int limit = max_iterations < 0 ? settings_.max_iterations : max_iterations;
   const int u = robot().num_tubes() - 1;
   if (u == 0) {
     *residual_max = 0.0;
@@ -91,7 +92,7 @@ bool ForwardKinematics::newton(double* psi, double* residual_max) {
       converged = true;
       break;
     }
-    if (it >= settings_.max_iterations) break;
+    if (it >= limit) break;
     TubeMatrix a(u, u);
     TubeVector rhs(u);
     for (int i = 0; i < u; ++i) {

@@ -12,6 +12,8 @@ constexpr double kPi = 3.14159265358979323846264338327950288;
 constexpr double kTwoPi = 2.0 * kPi;
 // Continuation from the aligned robot: steps of at most this much input angle.
 constexpr double kContinuationStep = kPi / 8.0;
+// Newton steps allowed for one continuation step before it is halved.
+constexpr int kContinuationIterations = 10;
 // Grid over the distal angles: at most this many points (per dimension at least 2,
 // at most 24).
 constexpr int kGridBudget = 81;
@@ -77,41 +79,75 @@ void ForwardKinematics::cold_start() {
   // input angles turned linearly to the target (each by at most half a turn): the
   // solution a quasi-static rotation from alignment reaches.
   double p[kMaxTubes] = {};
-  double biggest = 0.0;
-  for (int i = 1; i < n; ++i) biggest = std::max(biggest, std::fabs(target[i]));
-  double done = 0.0, step = biggest > 0.0 ? std::min(1.0, kContinuationStep / biggest) : 1.0;
-  const double max_step = step;
   int continued = -1;
-  bool ok = true;
   const int before = last_.iterations;
   // The whole search takes at most this many Newton steps (each solve at most
   // max_iterations): a small iteration budget keeps a cold start small too.
   const int budget = kSearchBudget * settings_.max_iterations;
   auto exhausted = [&] { return last_.iterations - before >= budget; };
-  while (done < 1.0) {
-    const double level = std::min(1.0, done + step);
-    double trial[kMaxTubes];
-    trial[0] = 0.0;
-    for (int i = 1; i < n; ++i) {
-      target_[i] = level * target[i];
-      trial[i] = p[i] + (level - done) * target[i];  // same twists, next angles
-    }
-    double res;
-    if (newton(trial, &res)) {
-      for (int i = 1; i < n; ++i) p[i] = trial[i];
-      done = level;
-      step = std::min(2.0 * step, max_step);
-      if (done >= 1.0) continued = add_root(p, res, last_.iterations - before);
-    } else {
-      step *= 0.5;
-      if (step < 1e-4 * max_step || exhausted()) {
-        ok = false;
-        break;
+  // Turns the input angles linearly from 0 to `goal` (relative to tube 1), each
+  // step a short Newton solve from the last solution (a step that needs more than
+  // kContinuationIterations is halved: near a fold Newton crawls, and the full
+  // iteration limit there spent the budget before the grid below could run).
+  // Leaves p at the last solution reached; returns whether it got to the goal.
+  double end_residual = 0.0;
+  auto continue_to = [&](const double* goal) {
+    for (int i = 0; i < n; ++i) p[i] = 0.0;
+    double biggest = 0.0;
+    for (int i = 1; i < n; ++i) biggest = std::max(biggest, std::fabs(goal[i]));
+    double done = 0.0, step = biggest > 0.0 ? std::min(1.0, kContinuationStep / biggest) : 1.0;
+    const double max_step = step;
+    while (done < 1.0) {
+      const double level = std::min(1.0, done + step);
+      double trial[kMaxTubes];
+      trial[0] = 0.0;
+      for (int i = 1; i < n; ++i) {
+        target_[i] = level * goal[i];
+        trial[i] = p[i] + (level - done) * goal[i];  // same twists, next angles
       }
+      double res;
+      const bool last = level >= 1.0;
+      if (newton(trial, &res, last ? -1 : kContinuationIterations)) {
+        for (int i = 1; i < n; ++i) p[i] = trial[i];
+        done = level;
+        step = std::min(2.0 * step, max_step);
+        end_residual = res;
+      } else {
+        step *= 0.5;
+        if (step < 1e-4 * max_step || exhausted()) return false;
+      }
+    }
+    return true;
+  };
+  // The input angles' shortest way round first; if that ends at a fold, the other
+  // way round for every tube turned by more than a quarter turn (the same input
+  // angles, another path, often another branch: on a bistable robot the short way
+  // may end where its branch folds while the long way reaches a stable solution).
+  if (continue_to(target)) {
+    continued = add_root(p, end_residual, last_.iterations - before);
+  } else if (!exhausted()) {
+    double other[kMaxTubes];
+    bool differs = false;
+    for (int i = 0; i < n; ++i) {
+      other[i] = target[i];
+      if (i > 0 && std::fabs(target[i]) > 0.5 * kPi) {
+        other[i] = target[i] - std::copysign(kTwoPi, target[i]);
+        differs = true;
+      }
+    }
+    double reached[kMaxTubes];
+    for (int i = 0; i < n; ++i) reached[i] = p[i];
+    if (differs && continue_to(other)) {
+      // The same configuration, written for the shortest-way targets (a whole turn
+      // of a tube's distal angle turns its input angle by a whole turn): so it is
+      // recognised as the grid's root below, and twists come out as physical.
+      for (int i = 1; i < n; ++i) p[i] += target[i] - other[i];
+      continued = add_root(p, end_residual, last_.iterations - before);
+    } else {
+      for (int i = 0; i < n; ++i) p[i] = reached[i];  // report the first path's end if all fails
     }
   }
   for (int i = 0; i < n; ++i) target_[i] = target[i];
-  (void)ok;
 
   // 2. A grid over the distal angles (one torsion pass a point): Newton from the
   // local minima of the wrapped residual, so that every branch is found.

@@ -98,7 +98,8 @@ class ForwardKinematics {
  private:
   void evaluate(const double* psi, double* residual, double* jacobian);
   /// Newton from psi (in place) on the current targets; true when converged.
-  bool newton(double* psi, double* residual_max);
+  /// max_iterations < 0: the settings' limit.
+  bool newton(double* psi, double* residual_max, int max_iterations = -1);
   /// Cold start: sets psi_ and last_.converged / stable_branches (src/stability.cpp).
   void cold_start();
   FKSettings settings_;

@@ -137,16 +137,41 @@ def test_ik_exact_reaches_a_tip_of_fk(tmp_path):
     assert list(tmp_path.iterdir()) == []  # no model fitted or cached
 
 
-def test_fk_without_convergence_does_not_claim_a_snap(tmp_path):
-    # A cold start that fails here (the stability map's not_converged samples), although a slow rotation
-    # from the aligned tubes reaches a stable equilibrium (measure 1): the output must not call it unstable.
-    out = run("fk", str(ROBOT), "--joints", "2.242,-2.651,-0.7331,-0.1868,-0.2506", cache=tmp_path)
-    if out.returncode == 0:  # the cold search found it
-        assert "stability         : stable" in out.stdout
-        return
-    assert out.returncode == 1, out.stderr
-    assert "Newton did not converge, no equilibrium found" in out.stdout
-    assert "UNSTABLE" not in out.stdout and "snaps away" not in out.stdout
+def test_fk_without_convergence_does_not_claim_a_snap(monkeypatch, capsys):
+    # Every joint vector has an equilibrium, so an unconverged FK is a solver failure, rare and
+    # changing as the solver improves: force one (2 Newton steps, no search) and check what `ctrkit
+    # fk` prints. The iterate's measure means nothing: the output must not call it unstable.
+    from ctrkit import FKSettings
+    from ctrkit.cli.main import main
+    from ctrkit.robot import Robot
+
+    original = Robot.fk
+
+    def starved_fk(self, q, **kwargs):
+        s = FKSettings()
+        s.max_iterations, s.cold_search = 2, False
+        return original(self, q, **{**kwargs, "settings": s})
+
+    monkeypatch.setattr(Robot, "fk", starved_fk)
+    code = main(["fk", str(ROBOT), "--joints", "2.242,-2.651,-0.7331,-0.1868,-0.2506"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "Newton did not converge, no equilibrium found" in out and "NOT converged in 2 iterations" in out
+    assert "UNSTABLE" not in out and "snaps away" not in out
+
+
+def test_cold_fk_finds_the_stable_equilibrium_the_short_way_round_misses():
+    # Joint vectors of this snapping robot where turning the tubes the shortest way round from
+    # alignment ends at a fold (they were 6 of 40 000 random cold starts that ended not_converged).
+    # A slow rotation reaches a stable equilibrium at each; the cold start must find it.
+    robot = ctrkit.load_robot(ROBOT)
+    for q in ([-1.62, 0.9532, -2.35, -0.1221, -0.18], [-1.54, -1.643, 1.588, -0.1514, -0.207],
+              [-3.004, -0.5491, 2.437, -0.1252, -0.1827]):
+        res = robot.fk(q)
+        assert res.converged and res.stable and res.stability > 0.1, (q, res.status)
+        # An equilibrium of these joints, not of others: the twists turn the distal angles back to q.
+        again = robot.fk(q, twist_guess=res.twist)
+        assert again.converged and np.allclose(again.position, res.position, atol=1e-9)
 
 
 def test_demo_names_the_bead_it_cannot_approach(tmp_path):

@@ -203,6 +203,9 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
         tip_force = r.force;
         tip_ok = true;
         fk_warm_ = true;
+        // As without a load (below): the loaded equilibrium past a conjugate point
+        // snaps; hold, tip reported, no force fed back.
+        if (!(r.stability > 0.0)) safety |= kSafetyUnstable;
       }
     } else if (const FKResult& tip = fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q); !tip.converged) {
       safety |= kSafetyFkNotConverged;

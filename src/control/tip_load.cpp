@@ -77,6 +77,14 @@ TipLoadModel::TipLoadModel(const Robot& robot, const TipLoadSettings& settings, 
       robot_(std::make_unique<Robot>(loaded_description(robot, settings))),
       fk_(*robot_, fk_settings) {}
 
+// The measure of the last loaded solve, when it is the converged answer: the loop
+// must not follow joints whose loaded equilibrium is unstable (it snaps).
+void TipLoadModel::measure_stability(Result& r) {
+  if (!r.converged) return;
+  fk_.derivatives(kStability, derivatives_);
+  r.stability = derivatives_.stability;
+}
+
 const TipLoadModel::Result& TipLoadModel::solve(const double* q, bool warm) {
   Result& r = result_;
   r = Result();
@@ -99,6 +107,7 @@ const TipLoadModel::Result& TipLoadModel::solve(const double* q, bool warm) {
       r.converged = r.loaded_converged;
       r.force = s.force;
       r.tip = last;
+      measure_stability(r);
       return r;
     }
     // g(f) = f - k max(0, delta(f)), delta the penetration under the force. For a
@@ -143,6 +152,7 @@ const TipLoadModel::Result& TipLoadModel::solve(const double* q, bool warm) {
     r.force = s.force + r.contact_force * n;
     r.tip = last;
     last_contact_force_ = r.converged ? r.contact_force : 0.0;
+    measure_stability(r);
   } catch (const std::invalid_argument&) {
     // Non-finite joints reach here only through a caller's bug: report, never throw.
     r = Result();

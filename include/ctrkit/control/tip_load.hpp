@@ -11,6 +11,8 @@
 // that deflects; the force feedback may reflect F_tip (ForceFeedback).
 #pragma once
 
+#include <limits>
+
 #include <memory>
 
 #include "ctrkit/loaded_kinematics.hpp"
@@ -63,6 +65,10 @@ class TipLoadModel {
     double contact_force = 0.0; ///< along the normal, N (>= 0)
     double penetration = 0.0;   ///< (p0 - p_tip) . n, m (< 0: clear of the plane)
     int solves = 0;             ///< loaded solves this call
+    /// The loaded equilibrium's stability measure (LoadedDerivatives::stability,
+    /// docs/loads.md): > 0 stable, <= 0 past a conjugate point (the robot snaps
+    /// under this load). NaN when not converged.
+    double stability = std::numeric_limits<double>::quiet_NaN();
     const LoadedFKResult* tip = nullptr;  ///< the loaded solution (valid until the next call)
   };
 
@@ -84,6 +90,7 @@ class TipLoadModel {
   static constexpr int kMaxContactIterations = 40;
 
  private:
+  void measure_stability(Result& r);
   TipLoadSettings settings_;
   std::unique_ptr<Robot> robot_;
   LoadedForwardKinematics fk_;

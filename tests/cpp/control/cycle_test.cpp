@@ -12,6 +12,7 @@
 #include <string>
 
 #include "ctrkit/control/safety_flags.hpp"
+#include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/robot_file.hpp"
 #include "fakes.hpp"
@@ -273,6 +274,63 @@ TEST(ControlCycle, AMeasuredStateOnAnUnstableBranchHoldsWithItsFlag) {
   for (const SafetyFlagInfo& info : kSafetyFlags)
     if (info.bit == kSafetyUnstable) named = std::string(info.name) == "unstable" && std::string(info.meaning).find("unstable") != std::string::npos;
   EXPECT_TRUE(named);
+}
+
+// The same under a tip load (PlantSettings::load): the cycle's loaded model of the
+// measured joints carries its own stability measure (the loaded equilibrium's,
+// docs/loads.md), and one past a conjugate point holds with kSafetyUnstable too.
+TEST(ControlCycle, AMeasuredStateOnAnUnstableLoadedBranchHoldsWithItsFlag) {
+  const Robot robot(
+      load_robot_file(std::string(CTRKIT_ROBOTS_DIR) + "/../../../tests/robots/snap2.yaml").description);
+  LoopSettings settings;
+  PlantSettings plant;
+  plant.load.force = Vec3(0.0, 2e-3, 0.0);  // 2 mN sideways: a load, not one that changes which branch is stable
+  // (a, b) as above, on the loop's own loaded model: a cold is stable, b warm from a is not.
+  TipLoadModel model(robot, plant.load, [&] {
+    LoadedFKSettings f;
+    f.max_iterations = settings.fk_max_iterations;
+    return f;
+  }());
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  double a[4] = {}, b[4] = {};
+  bool found = false;
+  for (int tries = 0; tries < 500 && !found; ++tries) {
+    const double qa[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    const double qb[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    const TipLoadModel::Result& ra = model.solve(qa, false);
+    if (!ra.converged || !(ra.stability > 0.0)) continue;
+    const TipLoadModel::Result& rb = model.solve(qb, true);
+    if (rb.converged && rb.stability < 0.0) {
+      std::copy(qa, qa + 4, a);
+      std::copy(qb, qb + 4, b);
+      found = true;
+    }
+  }
+  ASSERT_TRUE(found) << "no warm loaded solve onto an unstable branch found";
+  FakeIK ik;
+  ControlCycle cycle(robot, ik, settings, plant);
+  cycle.reset(a);
+  CycleInputs in;
+  in.plant.valid = true;
+  for (int j = 0; j < 4; ++j) in.plant.q[j] = a[j];
+  const TipLoadModel::Result& tip_a = model.solve(a, false);
+  in.command.present = true;
+  for (int k = 0; k < 3; ++k) {
+    in.command.p[k] = tip_a.tip->tip.p[k];
+    in.command.t[k] = tip_a.tip->tip.R(k, 2);
+  }
+  const CycleOutputs& first = cycle.step(in);
+  EXPECT_EQ(first.safety & kSafetyUnstable, 0u) << first.safety;
+  const int calls = ik.calls;
+  EXPECT_EQ(calls, 1);
+  for (int j = 0; j < 4; ++j) in.plant.q[j] = b[j];
+  in.time = in.command.time = 1e-3;
+  const CycleOutputs& second = cycle.step(in);
+  EXPECT_EQ(second.safety & kSafetyUnstable, kSafetyUnstable) << second.safety;
+  EXPECT_TRUE(second.actuator.hold);
+  EXPECT_EQ(ik.calls, calls);
+  for (double f : second.force) EXPECT_EQ(f, 0.0);
 }
 
 // A fitted model claims nothing outside its domain (issue 12): an IK answer there is

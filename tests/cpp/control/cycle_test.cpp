@@ -22,6 +22,25 @@ using namespace ctrkit::testing;
 
 namespace {
 
+// snap2 joints (a, b) such that stable_cold(a) and unstable_warm(b) (solved warm
+// from a's solution) hold: a stable measured state, then one the loop's warm
+// solve lands on an unstable branch from. False when 500 random pairs hold none.
+template <class StableCold, class UnstableWarm>
+bool find_snap_pair(StableCold stable_cold, UnstableWarm unstable_warm, double* a, double* b) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int tries = 0; tries < 500; ++tries) {
+    const double qa[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    const double qb[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
+    if (stable_cold(qa) && unstable_warm(qb)) {
+      std::copy(qa, qa + 4, a);
+      std::copy(qb, qb + 4, b);
+      return true;
+    }
+  }
+  return false;
+}
+
 struct Bench {
   Robot robot = dupont2010();
   FakeIK ik;
@@ -224,22 +243,18 @@ TEST(ControlCycle, AMeasuredStateOnAnUnstableBranchHoldsWithItsFlag) {
   FKSettings fs;
   fs.max_iterations = settings.fk_max_iterations;
   ForwardKinematics fk(robot, fs);
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  double a[4] = {}, b[4] = {};
-  bool found = false;
-  for (int tries = 0; tries < 500 && !found; ++tries) {
-    const double qa[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
-    const double qb[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
-    const FKResult ra = fk.solve(qa);
-    if (!ra.converged || !ra.stable) continue;
-    const FKResult& rb = fk.solve(qb, ra.twist);
-    if (rb.converged && rb.stability < 0.0) {
-      std::copy(qa, qa + 4, a);
-      std::copy(qb, qb + 4, b);
-      found = true;
-    }
-  }
+  double a[4] = {}, b[4] = {}, twist_a[kMaxTubes] = {};
+  const bool found = find_snap_pair(
+      [&](const double* q) {
+        const FKResult& r = fk.solve(q);
+        std::copy(r.twist, r.twist + kMaxTubes, twist_a);
+        return r.converged && r.stable;
+      },
+      [&](const double* q) {
+        const FKResult& r = fk.solve(q, twist_a);
+        return r.converged && r.stability < 0.0;
+      },
+      a, b);
   ASSERT_TRUE(found) << "no warm start onto an unstable branch found";
   FakeIK ik;
   ControlCycle cycle(robot, ik, settings, PlantSettings());
@@ -291,22 +306,17 @@ TEST(ControlCycle, AMeasuredStateOnAnUnstableLoadedBranchHoldsWithItsFlag) {
     f.max_iterations = settings.fk_max_iterations;
     return f;
   }());
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
   double a[4] = {}, b[4] = {};
-  bool found = false;
-  for (int tries = 0; tries < 500 && !found; ++tries) {
-    const double qa[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
-    const double qb[4] = {0.0, (2 * U(rng) - 1) * M_PI, 0.05 * U(rng), -0.03 * U(rng)};
-    const TipLoadModel::Result& ra = model.solve(qa, false);
-    if (!ra.converged || !(ra.stability > 0.0)) continue;
-    const TipLoadModel::Result& rb = model.solve(qb, true);
-    if (rb.converged && rb.stability < 0.0) {
-      std::copy(qa, qa + 4, a);
-      std::copy(qb, qb + 4, b);
-      found = true;
-    }
-  }
+  const bool found = find_snap_pair(
+      [&](const double* q) {
+        const TipLoadModel::Result& r = model.solve(q, false);
+        return r.converged && r.stability > 0.0;
+      },
+      [&](const double* q) {
+        const TipLoadModel::Result& r = model.solve(q, true);
+        return r.converged && r.stability < 0.0;
+      },
+      a, b);
   ASSERT_TRUE(found) << "no warm loaded solve onto an unstable branch found";
   FakeIK ik;
   ControlCycle cycle(robot, ik, settings, plant);

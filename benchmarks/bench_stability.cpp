@@ -1,5 +1,6 @@
 // Elastic stability (docs/stability.md): 10 000 random solves of every built-in
-// robot and of the two snapping test robots (tests/robots/snap2.yaml, snap3.yaml),
+// robot, of the two snapping test robots (tests/robots/snap2.yaml, snap3.yaml) and
+// of a new user's snapping design (examples/my_robot/lab3.yaml),
 // cold (with the branch search) and warm from the previous random sample (a far
 // start, which lands on other branches). Every converged solution's stability is
 // checked independently by the loaded solver's Jacobi test at zero load (its own
@@ -25,14 +26,17 @@ using namespace ctrkit;
 
 namespace {
 
+// Uniform in the limits and, by rejection, inside the coupled limits.
 std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::vector<double> q(static_cast<size_t>(r.num_joints()));
-  for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
-  for (size_t j = 0; j < r.description().translations.size(); ++j) {
-    const TranslationJoint& t = r.description().translations[j];
-    q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
-  }
+  do {
+    for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
+    for (size_t j = 0; j < r.description().translations.size(); ++j) {
+      const TranslationJoint& t = r.description().translations[j];
+      q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
+    }
+  } while (!r.check_joints(q.data(), r.num_joints()).empty());
   return q;
 }
 
@@ -78,9 +82,11 @@ void print(const char* what, const Counts& c) {
 int main(int argc, char** argv) {
   const int count = argc > 1 ? std::atoi(argv[1]) : 10000;
   const std::string robots = CTRKIT_ROBOTS_DIR, tests = CTRKIT_TEST_ROBOTS_DIR;
+  // Every built-in robot, the two snapping test robots and a new user's snapping design.
   const std::vector<std::string> files = {robots + "/dupont2010.yaml", robots + "/niti4.yaml",
                                           robots + "/twotube.yaml", tests + "/snap2.yaml",
-                                          tests + "/snap3.yaml"};
+                                          tests + "/snap3.yaml", robots + "/niti6.yaml",
+                                          tests + "/../../examples/my_robot/lab3.yaml"};
   int total_bad = 0;
   for (const std::string& file : files) {
     const Robot r(load_robot_file(file).description);

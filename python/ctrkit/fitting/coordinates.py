@@ -199,3 +199,51 @@ def _crossings(robot: Robot, coords: TranslationCoordinates) -> None:
         coords.rigid[k] = bool(plate and moves_all and not touches_plate[k] and not knots[k])
     coords.knots = [sorted(s) if not coords.rigid[k] else [] for k, s in enumerate(knots)]
     coords.diagonal = diagonal
+
+
+def linear_error(robot: Robot, coords: TranslationCoordinates, k: int, step: float, lines: int = 48,
+                 seed: int = 2010) -> tuple[float, float]:
+    """Max error (mm, deg) of linear interpolation along input k with nodes ``step`` apart
+    (knots among them), probed on the exact FK: on ``lines`` random lines along u_k (random
+    rotations, the other inputs random in the box), the tip at each interval's midpoint
+    against the mean of its ends. Decides whether input k can take the cheaper linear basis."""
+    from .grid import piece_nodes, unique_nodes
+
+    rng = np.random.default_rng(seed)
+    n = robot.num_tubes
+    lo, hi = coords.box[k]
+    nodes = unique_nodes(piece_nodes(lo, hi, coords.knots[k], step, 1))
+    mids = 0.5 * (nodes[1:] + nodes[:-1])
+    free = list(robot.core.free_translations)
+    canonical = robot.spec.canonical["joints"]["translations"]
+    base = robot.core.base_translation
+    lim = robot.joint_limits
+    rows = []
+    for _ in range(lines):
+        q0 = np.zeros(robot.num_joints)
+        q0[:n] = rng.uniform(-np.pi, np.pi, n)
+        if base >= 0:
+            q0[n + base] = 0.5 * (lim[n + base, 0] + lim[n + base, 1])
+        u0 = np.array([rng.uniform(a, b) for a, b in coords.box])
+        for x in np.concatenate([nodes, mids]):
+            u = u0.copy()
+            u[k] = x
+            d = coords.to_offsets(u[None, :])[0]
+            q = q0.copy()
+            for v, j in zip(d, free):
+                relative = canonical[j].get("relative_to_tube1", False) or base < 0
+                q[n + j] = v if relative else q0[n + base] + v
+            rows.append(q)
+    fk = robot.fk_batch(np.array(rows), check_limits=False)
+    m = len(nodes)
+    p = fk.position.reshape(lines, -1, 3)
+    t = fk.tangent.reshape(lines, -1, 3)
+    pm = 0.5 * (p[:, : m - 1] + p[:, 1:m])
+    tm = 0.5 * (t[:, : m - 1] + t[:, 1:m])
+    tm /= np.linalg.norm(tm, axis=2, keepdims=True)
+    ep = np.linalg.norm(pm - p[:, m:], axis=2).max() * 1e3
+    cross = np.linalg.norm(np.cross(tm, t[:, m:]), axis=2)
+    ea = np.degrees(np.arctan2(cross, np.sum(tm * t[:, m:], axis=2))).max()
+    if not fk.converged.all():
+        return np.inf, np.inf
+    return float(ep), float(ea)

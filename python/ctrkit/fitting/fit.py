@@ -13,7 +13,7 @@ from ..errors import FitError
 from ..model import Model, make_model
 from ..robot import Robot
 from .basis import angle_design, node_operator, tip_basis
-from .coordinates import choose_coordinates
+from .coordinates import choose_coordinates, linear_error
 from .grid import TipData, piece_nodes, translation_knots, translation_nodes, unique_nodes
 from .options import MAX_TIP_SOLVES, FitOptions, FitResult, default_options
 from .search import search_orders
@@ -89,6 +89,10 @@ class Fitter:
         self.bases = []
         node_values = []
         mid_values = []
+        self.linear_probe = []
+        input_bases = options.input_bases
+        if self.coords is not None and input_bases is None and options.translation_basis == "auto":
+            input_bases = self._choose_input_bases(options, names)
         for k, (lo, hi) in enumerate(self.ranges):
             name = names[k]
             if self.coords is not None and self.coords.rigid[k]:
@@ -99,10 +103,22 @@ class Fitter:
                 node_values.append(np.array([0.5 * (lo + hi)]))
                 mid_values.append(np.array([0.5 * (lo + hi)]))
                 continue
-            if self.coords is not None and basis in ("spline", "linear"):
+            override = None
+            if self.coords is not None and input_bases is not None:
+                if len(input_bases) != self.nt:
+                    raise FitError(f"input_bases gives {len(input_bases)} entries, the model has {self.nt} "
+                                   f"translation inputs ({', '.join(names)})")
+                override = input_bases[k]
+            if self.coords is not None and (override is not None or basis in ("spline", "linear")):
+                kind = basis
                 step = options.translation_step or (hi - lo) / max(options.grid - 1, 1)
-                pieces = piece_nodes(lo, hi, self.coords.knots[k], step, 4 if basis == "spline" else 1)
-                self.bases.append({"joint": name, "basis": basis, "pieces": [list(map(float, p)) for p in pieces]})
+                if override is not None:
+                    kind, step = override[0], float(override[1])
+                    if kind not in ("spline", "linear") or not step > 0:
+                        raise FitError(f"input_bases for {name}: give ('spline' or 'linear', node spacing > 0 m), "
+                                       f"got {tuple(override)!r}")
+                pieces = piece_nodes(lo, hi, self.coords.knots[k], step, 4 if kind == "spline" else 1)
+                self.bases.append({"joint": name, "basis": kind, "pieces": [list(map(float, p)) for p in pieces]})
                 nodes = unique_nodes(pieces)
             elif basis in ("spline", "linear"):
                 count = options.grid
@@ -145,6 +161,29 @@ class Fitter:
         self.domain = [{"joint": b["joint"], "lower": float(lo), "upper": float(hi)}
                        for b, (lo, hi) in zip(self.bases, self.ranges)]
 
+
+    #: In the aligned coordinates, an input takes the linear basis (2 blocks an evaluation
+    #: instead of a spline's 4) with nodes LINEAR_STEP_FRACTION x the spline's spacing apart
+    #: when linear interpolation there stays within LINEAR_ERROR_FRACTION of the targets' maxima
+    #: on the exact FK (coordinates.linear_error); otherwise the spline.
+    LINEAR_STEP_FRACTION = 0.4
+    LINEAR_ERROR_FRACTION = 0.25
+
+    def _choose_input_bases(self, options, names):
+        step = options.translation_step
+        out = []
+        for k, (lo, hi) in enumerate(self.ranges):
+            if self.coords.rigid[k]:
+                out.append(None)
+                continue
+            h = self.LINEAR_STEP_FRACTION * (step or (hi - lo) / max(options.grid - 1, 1))
+            ep, ea = linear_error(self.robot, self.coords, k, h, seed=options.seed)
+            ok = (ep <= self.LINEAR_ERROR_FRACTION * options.targets.position_max_mm
+                  and ea <= self.LINEAR_ERROR_FRACTION * options.targets.angle_max_deg)
+            self.linear_probe.append({"input": names[k], "step": h, "position_max_mm": ep, "angle_max_deg": ea,
+                                      "linear": bool(ok)})
+            out.append(("linear", h) if ok else None)
+        return out
 
     def _basis_part(self, u, tip):
         """The tip data the basis fits: without the rigid inputs' shift along z (the model adds it)."""
@@ -344,13 +383,14 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
             "Raise the orders or the grid, or allow it (--no-enforce) to keep the model anyway")
     model.header.update({
         "fit": {"grid": options.grid, "translation_basis": fitter.basis,
+                "translation_bases": [b["basis"] for b in fitter.bases],
                 "translation_slices": fitter.slices, "translation_box": [list(r) for r in fitter.ranges],
                 "data_points": fitter.total_points, "seconds": seconds,
                 "tip_ivp_seconds": fitter.data.solve_seconds + fitter.mid.solve_seconds,
                 "min_det_dalpha_dpsi": fitter.data.min_det,
                 "translation_coordinates": (None if fitter.coords is None else {
                     "inputs": fitter.coords.names, "rigid": fitter.coords.rigid, "knots": fitter.coords.knots,
-                    "diagonal_crossings": fitter.coords.diagonal}),
+                    "diagonal_crossings": fitter.coords.diagonal, "linear_probe": fitter.linear_probe}),
                 "search": [{"angle_orders": o, "coefficients": c, "midpoint": e} for o, c, e in search]},
         "validation": {"midpoint": midpoint, "random": random,
                        "targets": vars(options.targets)},

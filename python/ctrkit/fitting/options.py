@@ -43,7 +43,12 @@ class FitOptions:
     a robot with coupled carriages and no translation_box, the inputs
     u = (l1, l1 - l2, l2 - l3, ...), whose box is the coupled limits and where
     the tip's kinks are coordinate planes, fitting/coordinates.py) or "joints"
-    (the free translations' offsets); angle_orders: the Fourier orders of
+    (the free translations' offsets); input_bases: in those aligned coordinates,
+    per input None or (basis, node spacing m) overriding translation_basis and
+    translation_step for it (None: no override; by default, with translation_basis
+    "auto", an input whose linear interpolation with nodes 0.4 x the spline's
+    spacing apart stays within a quarter of the targets' maxima on the exact FK
+    takes that linear basis: half the blocks an evaluation); angle_orders: the Fourier orders of
     alpha_2..alpha_n (None: searched); translation_orders and wavelengths: the
     fourier basis's orders (2) and wavelengths (twice the range, m); targets:
     :class:`Targets` (the paper's figures); enforce_targets: refuse a model that
@@ -62,6 +67,10 @@ class FitOptions:
     #: "auto": on a robot whose coupled limits bound neighbouring carriages' differences, fit in
     #: u = (l1, l1 - l2, ...) over the coupled limits (fitting/coordinates.py); "joints": the offsets
     translation_coordinates: str = "auto"
+    #: In the aligned coordinates: per translation input, (basis, node spacing m) to use instead of
+    #: translation_basis / translation_step, e.g. [None, ("linear", 0.002), None] (None: those; a rigid
+    #: input takes none). A linear input reads 2 blocks an evaluation, a spline 4.
+    input_bases: Optional[Sequence] = None
     angle_orders: Optional[Sequence[int]] = None  #: None: searched
     translation_orders: Optional[Sequence[int]] = None  #: fourier basis only (default 2)
     wavelengths: Optional[Sequence[float]] = None  #: fourier basis only, m (default 2 x range)

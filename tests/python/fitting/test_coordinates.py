@@ -186,3 +186,21 @@ def test_coordinates_without_a_plate_follow_the_relative_carriages():
     assert c.knots == [[], []]
     assert any("tube 1 at 150 mm" in d and "tube 3 at 200 mm" in d for d in c.diagonal), c.diagonal
     assert c.rigid == [False, False]
+
+
+def test_an_input_takes_the_linear_basis_where_linear_interpolation_meets_the_targets(niti6):
+    from ctrkit.fitting.coordinates import linear_error
+    from ctrkit.fitting.fit import Fitter
+    from ctrkit.fitting.options import default_options
+
+    c = choose_coordinates(niti6)
+    # Along l1 - l2 the tip is nearly linear: nodes 2 mm apart interpolate it to ~0.015 mm,
+    # 0.009 deg; along l2 - l3 (tube 3's 50 mm radius) ~0.1 mm, 0.26 deg.
+    ep, ea = linear_error(niti6, c, 1, 0.002)
+    assert 0.005 < ep < 0.025 and 0.002 < ea < 0.015
+    ep, ea = linear_error(niti6, c, 2, 0.002)
+    assert ep > 0.05 and ea > 0.1
+    fitter = Fitter(niti6, default_options(niti6), None)
+    assert [b["basis"] for b in fitter.bases] == ["fourier", "linear", "spline"]
+    assert [len(v) for v in fitter.data.values] == [1, 21, 12]
+    assert [p["linear"] for p in fitter.linear_probe] == [True, False]

@@ -59,7 +59,13 @@ def run(args: argparse.Namespace) -> int:
     A2, A3 = np.meshgrid(a, a, indexing="ij")
     alpha = np.zeros((A2.size, n - 1))
     alpha[:, 0], alpha[:, 1] = A2.ravel(), A3.ravel()
-    surf = model.evaluate_reduced(alpha, np.tile(d, (A2.size, 1))).position[:, 0].reshape(A2.shape) * 1e3
+    u = d
+    if model.translation_map is not None:  # the model's inputs are u = A (d - d0): map the offsets
+        qd = robot.home()
+        for v, j in zip(d, robot.core.free_translations):
+            qd[n + j] = v
+        u = model.inputs(qd)[0]
+    surf = model.evaluate_reduced(alpha, np.tile(u, (A2.size, 1))).position[:, 0].reshape(A2.shape) * 1e3
 
     q = robot.random_joints(args.samples, np.random.default_rng(0))
     exact = robot.fk_batch(q)

@@ -204,3 +204,23 @@ def test_an_input_takes_the_linear_basis_where_linear_interpolation_meets_the_ta
     assert [b["basis"] for b in fitter.bases] == ["fourier", "linear", "spline"]
     assert [len(v) for v in fitter.data.values] == [1, 21, 12]
     assert [p["linear"] for p in fitter.linear_probe] == [True, False]
+
+
+def test_eval_and_plot_fit_take_a_mapped_model(niti6, small_fit, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    path = small_fit.model.save(tmp_path / "niti6.ctrkmodel")
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True)
+
+    q = [0.3, -1.0, 2.0, -0.15, -0.19, -0.23]
+    out = run("eval", str(path), "--joints", ",".join(map(str, q)), "--json")
+    assert out.returncode == 0, out.stderr
+    np.testing.assert_allclose(json.loads(out.stdout)["position"], small_fit.model.evaluate(q).position[0], atol=1e-12)
+    png = tmp_path / "fit.png"
+    out = run("plot-fit", str(path), "-o", str(png), "--samples", "50")
+    assert out.returncode == 0, out.stderr
+    assert png.stat().st_size > 10000

@@ -6,6 +6,7 @@
 #include <random>
 #include <vector>
 
+#include "ctrkit/inverse_kinematics.hpp"
 #include "test_robots.hpp"
 
 using namespace ctrkit;
@@ -393,4 +394,49 @@ TEST(TipModel, MalformedTranslationMapsAreRefused) {
   EXPECT_NE(error([](TipModelSpec& s) { s.translation_origin = {0.0}; }).find("the origin needs 3"),
             std::string::npos);
   EXPECT_NE(error([](TipModelSpec& s) { s.translation_rigid = {1}; }).find("rigid needs 3"), std::string::npos);
+}
+
+TEST(TipModel, TheModelIKKeepsAMappedDomainThatIsNoBoxInTheJoints) {
+  // A model of niti6 whose tip is (0, 0, l1 - l2) pointing along z, fitted on a box in u
+  // narrower than the coupled limits (l1 - l2 and l2 - l3 in [30, 50] mm; no origin, l1 not
+  // rigid). A target at z = 58 mm needs l1 - l2 = 58 mm, which the coupled limits allow but
+  // the domain does not: the model IK stops on the domain's face (its faces are rows of
+  // every step's QP); without them it converges outside.
+  const Robot r(shipped_robot("niti6"));
+  TipModelSpec spec = mapped_niti6_spec();
+  spec.translation_origin.clear();
+  spec.translation_rigid.clear();
+  spec.domain_lower = {-0.2, 0.03, 0.03};
+  spec.domain_upper = {-0.12, 0.05, 0.05};
+  const std::vector<double> u2_nodes = {0.02, 0.03, 0.04, 0.05, 0.05, 0.055, 0.06};  // per piece
+  auto value_block = [](int b, int& node) {  // pieces of 4 and 3 nodes: values, then M
+    if (b < 4) return (node = b), true;
+    if (b >= 8 && b < 11) return (node = 4 + b - 8), true;
+    return false;
+  };
+  const int size = 5 * 7, blocks = 1 * 14 * 14;
+  std::vector<double> c(static_cast<size_t>(blocks * size * kModelOutputs), 0.0);
+  for (int b2 = 0; b2 < 14; ++b2)
+    for (int b3 = 0; b3 < 14; ++b3) {
+      int n2 = 0, n3 = 0;
+      if (!value_block(b2, n2) || !value_block(b3, n3)) continue;
+      double* entry = &c[static_cast<size_t>((b2 * 14 + b3) * size * kModelOutputs)];
+      entry[2] = u2_nodes[static_cast<size_t>(n2)];  // z = l1 - l2 (linear: its M are 0)
+      entry[5] = 1.0;                                // t = e_z
+    }
+  TipModel m(r, spec, c);
+  TipModelEvaluator ev(m);
+  const double probe[6] = {0.2, -0.4, 0.9, -0.15, -0.192, -0.232};
+  double out[6];
+  ev.joints(probe, out, nullptr);
+  ASSERT_NEAR(out[2], 0.042, 1e-12);
+  InverseKinematics ik(m);
+  const double seed[6] = {0.2, -0.4, 0.9, -0.15, -0.19, -0.23};  // u = (-0.15, 0.04, 0.04)
+  ASSERT_TRUE(m.in_domain(seed));
+  const IKResult& res = ik.solve(Vec3(0.0, 0.0, 0.058), Vec3(0.0, 0.0, 1.0), seed);
+  EXPECT_TRUE(m.in_domain(res.q)) << res.q[3] << " " << res.q[4] << " " << res.q[5];
+  double u[3];
+  m.inputs(res.q, u);
+  EXPECT_NEAR(u[1], 0.05, 1e-9);  // on the face, as close as the domain allows
+  EXPECT_NE(res.status, IKStatus::kConverged);
 }

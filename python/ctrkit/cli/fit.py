@@ -211,6 +211,7 @@ def run(args: argparse.Namespace) -> int:
     model = result.model
     summary = {"file": str(output), "robot": robot.name, "angle_orders": model.angle_orders,
                "translation_basis": model.header["fit"]["translation_basis"],
+               "translation_bases": [t["basis"] for t in model.translations],
                "domain": model.domain, "peak_memory_mb": result.peak_memory_mb,
                "coefficients": model.num_coefficients, "seconds": result.seconds,
                "midpoint": {k: result.midpoint[k] for k in ERROR_KEYS},

@@ -19,6 +19,7 @@ def test_fit_paper_json_writes_its_own_file_readable_by_the_group(tmp_path):
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["coefficients"] == 125 and isinstance(data["seconds"], float)
+    assert data["translation_basis"] == "fourier" and data["translation_bases"] == ["fourier"]
     assert set(data["midpoint"]) == KEYS and set(data["random"]) == KEYS
     assert data["file"] == "dupont2010-paper.ctrkmodel"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dupont2010-paper.ctrkmodel"]  # not the default's name

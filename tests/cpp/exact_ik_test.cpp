@@ -88,11 +88,9 @@ TEST(ExactIK, EveryIterateRespectsLimitsAndCoupledLimits) {
   // tube 1's: the IK stops on the coupled limit, reports unreachable, and its
   // joints satisfy every limit.
   Robot r(shipped_robot("niti6"));
-  RobotDescription free_desc = r.description();
-  free_desc.coupled = CoupledLimits{};
-  Robot unconstrained(free_desc);
+  Robot unconstrained = without_coupled_limits(r);
   ForwardKinematics fk(unconstrained);
-  const double goal[6] = {0.2, 0.5, -1.0, -0.150, -0.160, -0.190};  // l1 - l2 = 10 mm
+  const double* goal = kNiti6BeyondSpacing;  // l1 - l2 = 10 mm
   const FKResult& g = fk.solve(goal);
   ASSERT_TRUE(g.converged);
   ExactIK ik(r);

@@ -86,6 +86,19 @@ inline std::vector<double> home_joints(const Robot& r) {
   return q;
 }
 
+/// A robot's description without its coupled limits (a reference that may go where
+/// the robot may not).
+inline Robot without_coupled_limits(const Robot& r) {
+  RobotDescription d = r.description();
+  d.coupled = CoupledLimits{};
+  return Robot(d);
+}
+
+/// niti6's joints with tube 2's carriage 10 mm from tube 1's (the robot requires
+/// 20 mm): their exact tip is a target the robot can reach only beyond its coupled
+/// limits (or, by redundancy, another way).
+inline constexpr double kNiti6BeyondSpacing[6] = {0.2, 0.5, -1.0, -0.150, -0.160, -0.190};
+
 /// Angle between two directions, rad (accurate near 0, unlike acos of the dot).
 inline double angle_between(const Vec3& a, const Vec3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
 

@@ -176,11 +176,9 @@ TEST(ExactCycleIK, ATargetBeyondTheCoupledLimitsIsApproachedWithinThem) {
   // robot requires 20 mm), reached from a feasible start over many cycles: every
   // answer keeps the spacing and the other limits, none claims convergence there.
   Robot r(shipped_robot("niti6"));
-  RobotDescription free_desc = r.description();
-  free_desc.coupled = CoupledLimits{};
-  Robot unconstrained(free_desc);
+  Robot unconstrained = without_coupled_limits(r);
   ForwardKinematics fk(unconstrained);
-  const double goal[6] = {0.2, 0.5, -1.0, -0.150, -0.160, -0.190};
+  const double* goal = kNiti6BeyondSpacing;  // l1 - l2 = 10 mm
   const FKResult& g = fk.solve(goal);
   ASSERT_TRUE(g.converged);
   ASSERT_FALSE(r.check_joints(goal, 6).empty());  // the goal itself violates the coupled limits

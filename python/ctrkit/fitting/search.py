@@ -51,8 +51,13 @@ def search_orders(fitter, search: list):
                            "give the orders (--order) or a coarser translation grid")
         best = min(search, key=lambda r: r[2]["angle_max_deg"])
         if fitter.options.enforce_targets:
+            top = (grid - 1) // 2
             raise FitError("no angle order up to the grid and the coefficient budget "
-                           f"({budget} per output) meets the targets; best: orders {best[0]}, {format_errors(best[2])}")
+                           f"({budget} per output) meets the targets; best: orders {best[0]}, {format_errors(best[2])}. "
+                           f"The grid of {grid} points per angle allows orders up to {top}: a finer one "
+                           f"(--grid {grid + 8}: more tip solves and coefficients) may meet them, a smaller "
+                           "translation box (--translations) makes the fit easier, --no-enforce keeps the best "
+                           "model anyway; or use --ik exact, which needs no model")
         passing = best[0]
     # Lower each order (by at most 2) while the targets still hold.
     for i in range(fitter.na):

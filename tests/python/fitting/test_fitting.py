@@ -216,3 +216,13 @@ def test_a_fold_outside_the_coupled_limits_is_not_called_a_snap():
     assert "ctrkit fit niti6 --translations l1=LO:HI" in msg and "--ik exact" in msg
     inside = fold_message(robot, -1.0, [0.0, 0.0], [-0.15, -0.19, -0.23], False)
     assert inside.startswith("the robot can snap") and "--translations stable" in inside
+
+
+def test_a_search_that_misses_the_targets_says_what_to_do(dupont):
+    # Grid 9: orders up to 4 only, far below what dupont2010 needs ([10, 11]).
+    with pytest.raises(FitError) as err:
+        fit_model(dupont, FitOptions(grid=9, random_samples=20))
+    msg = str(err.value)
+    assert msg.startswith("no angle order up to the grid") and "best: orders [4, 4]" in msg
+    assert "allows orders up to 4" in msg and "--grid 17" in msg
+    assert "--translations" in msg and "--no-enforce" in msg and "--ik exact" in msg

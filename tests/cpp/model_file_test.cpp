@@ -501,23 +501,23 @@ TEST(ModelFile, VersionThreeCarriesTheTranslationMap) {
   EXPECT_TRUE(m.model.in_domain(q));
   const double outside[5] = {0, 0, 0, -0.01, -0.03};  // u2 = -0.02 (and l3 beyond its limits)
   EXPECT_FALSE(m.model.in_domain(outside));
-  // Each malformed part is refused naming its field.
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0]]")), 36, 3)),
-             "bad header: translation_map.matrix: has 1 rows, the robot has 2 free translations");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [1]]")), 36, 3)),
-             "bad header: translation_map.matrix[2]: has 1 values");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [2, 0]]")), 36, 3)),
-             "bad header: translation_map: the matrix is singular");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[[1, 0], [1, -1]]", "[[1, 0], [\"x\", 0]]")), 36, 3)),
-             "bad header: translation_map.matrix[2]");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[0, -0.04]", "[0]")), 36, 3)),
-             "bad header: translation_map.origin: has 1 values");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, "[false, false]", "[false, 1]")), 36, 3)),
-             "bad header: translation_map.rigid");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, R"(, "rigid": [false, false])", "")), 36, 3)),
-             "bad header: translation_map: missing key 'rigid'");
-  EXPECT_HAS(error_of(model_bytes(v3(replaced(good, R"("l2 - l3"])", R"("l3"])")), 36, 3)),
-             "bad header: translations[2]: is for input 'l2 - l3', the translation map's is 'l3'");
+  // Each malformed part is refused naming its field: (text in the good header, its
+  // replacement, what the error must say).
+  const struct {
+    const char* from;
+    const char* to;
+    const char* says;
+  } bad[] = {
+      {"[[1, 0], [1, -1]]", "[[1, 0]]", "bad header: translation_map.matrix: has 1 rows, the robot has 2 free translations"},
+      {"[[1, 0], [1, -1]]", "[[1, 0], [1]]", "bad header: translation_map.matrix[2]: has 1 values"},
+      {"[[1, 0], [1, -1]]", "[[1, 0], [2, 0]]", "bad header: translation_map: the matrix is singular"},
+      {"[[1, 0], [1, -1]]", "[[1, 0], [\"x\", 0]]", "bad header: translation_map.matrix[2]"},
+      {"[0, -0.04]", "[0]", "bad header: translation_map.origin: has 1 values"},
+      {"[false, false]", "[false, 1]", "bad header: translation_map.rigid"},
+      {R"(, "rigid": [false, false])", "", "bad header: translation_map: missing key 'rigid'"},
+      {R"("l2 - l3"])", R"("l3"])", "bad header: translations[2]: is for input 'l2 - l3', the translation map's is 'l3'"},
+  };
+  for (const auto& b : bad) EXPECT_HAS(error_of(model_bytes(v3(replaced(good, b.from, b.to)), 36, 3)), b.says) << b.to;
   // Version 3 needs the map; version 2 cannot carry one (an older reader would ignore it).
   const std::string no_map = replaced(v3(good), R"(, "translation_map": )" + good, "");
   EXPECT_HAS(error_of(model_bytes(no_map, 36, 3)), "bad header: header: missing key 'translation_map'");

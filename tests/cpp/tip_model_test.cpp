@@ -30,9 +30,8 @@ TranslationBasis fourier(int order, double wavelength, double origin) {
   return b;
 }
 
-TipModel random_model(const Robot& robot, std::vector<int> orders,
-                          std::vector<TranslationBasis> bases, unsigned seed) {
-  TipModelSpec spec{std::move(orders), std::move(bases)};
+// A model of `spec` with small random coefficients (seeded).
+TipModel model_with(const Robot& robot, TipModelSpec spec, unsigned seed) {
   long size = 1, blocks = 1;
   for (int q : spec.angle_orders) size *= 2 * q + 1;
   for (const auto& b : spec.translations) blocks *= b.num_blocks();
@@ -43,6 +42,11 @@ TipModel random_model(const Robot& robot, std::vector<int> orders,
   // A dominant constant tangent component keeps |t~| away from zero.
   for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kModelOutputs + 5)] += 1.0;
   return TipModel(robot, std::move(spec), std::move(c));
+}
+
+TipModel random_model(const Robot& robot, std::vector<int> orders,
+                          std::vector<TranslationBasis> bases, unsigned seed) {
+  return model_with(robot, TipModelSpec{std::move(orders), std::move(bases)}, seed);
 }
 
 // d out / d x by central differences, for a function of `count` inputs.
@@ -295,18 +299,6 @@ TipModelSpec mapped_niti6_spec() {
   spec.domain_lower = {-0.2, 0.02, 0.02};
   spec.domain_upper = {-0.12, 0.06, 0.06};
   return spec;
-}
-
-TipModel model_with(const Robot& robot, TipModelSpec spec, unsigned seed) {
-  long size = 1, blocks = 1;
-  for (int q : spec.angle_orders) size *= 2 * q + 1;
-  for (const auto& b : spec.translations) blocks *= b.num_blocks();
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> N(0.0, 0.01);
-  std::vector<double> c(static_cast<size_t>(blocks * size * kModelOutputs), 0.0);
-  for (double& v : c) v = N(rng);
-  for (long b = 0; b < blocks; ++b) c[static_cast<size_t>(b * size * kModelOutputs + 5)] += 1.0;
-  return TipModel(robot, std::move(spec), std::move(c));
 }
 
 }  // namespace

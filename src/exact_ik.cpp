@@ -41,6 +41,39 @@ struct ExactIK::Point {
   LoadedDerivatives d;
 };
 
+struct ExactIKState::Data {
+  ExactIK::Point point;
+  bool have_warm = false;
+  double damping = 0.0, stability = 0.0;
+  IKResult result;
+};
+
+ExactIKState::ExactIKState() : data_(new Data) {}
+ExactIKState::~ExactIKState() = default;
+ExactIKState::ExactIKState(const ExactIKState& other) : data_(new Data(*other.data_)) {}
+ExactIKState& ExactIKState::operator=(const ExactIKState& other) {
+  *data_ = *other.data_;
+  return *this;
+}
+
+void ExactIK::save(ExactIKState& state) const {
+  ExactIKState::Data& d = *state.data_;
+  d.point = *current_;
+  d.have_warm = have_warm_;
+  d.damping = damping_;
+  d.stability = stability_;
+  d.result = result_;
+}
+
+void ExactIK::restore(const ExactIKState& state) {
+  const ExactIKState::Data& d = *state.data_;
+  *current_ = d.point;
+  have_warm_ = d.have_warm;
+  damping_ = d.damping;
+  stability_ = d.stability;
+  result_ = d.result;
+}
+
 ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
     : robot_(&robot),
       settings_(settings),
@@ -79,6 +112,16 @@ ExactIK::~ExactIK() = default;
 void ExactIK::set_budget(int max_evaluations, double max_microseconds) {
   settings_.max_evaluations = std::min(std::max(max_evaluations, 1), 100000);
   settings_.max_microseconds = std::max(max_microseconds, 0.0);
+}
+
+const double* ExactIK::current_twist() const { return have_warm_ ? current_->twist : nullptr; }
+
+bool ExactIK::warm_start(const double* q, const double* twist) {
+  double x[kMaxJoints];
+  for (int j = 0; j < robot_->num_joints(); ++j) x[j] = q[j];
+  robot_->project_joints(x);
+  have_warm_ = twist != nullptr && evaluate(x, *current_, twist);
+  return have_warm_;
 }
 
 bool ExactIK::evaluate(const double* q, Point& out, const double* twist_guess) {
@@ -250,6 +293,9 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   budget.max_microseconds = s.max_microseconds;
   budget.clock = clock_;
   budget.start_us = start_us;
+  // Continuing from the last call's final point (the loop's cycles): its damping too.
+  if (!same) damping_ = 0.0;
+  budget.damping = &damping_;
   int cur = 0;
   detail::levenberg_marquardt(problem, s, budget, pd, td, gamma_, secant, refresh, x, res, cur);
   stability_ = problem.points[cur]->stability;

@@ -60,6 +60,25 @@ struct ExactIKSettings : LMSettings {
   LoadedFKSettings fk;
 };
 
+class ExactIK;
+
+/// What a warm ExactIK::solve continues from (the current point with its exact
+/// solution, Jacobian and damping, the last result): ExactIK::save / restore, so
+/// that a planner can try a move from the state the loop's IK will have and go
+/// back (bead_task.py). Copyable.
+class ExactIKState {
+ public:
+  ExactIKState();
+  ~ExactIKState();
+  ExactIKState(const ExactIKState& other);
+  ExactIKState& operator=(const ExactIKState& other);
+
+ private:
+  friend class ExactIK;
+  struct Data;
+  std::unique_ptr<Data> data_;
+};
+
 /// Warm-started exact-model IK; reuse one object for a sequence of targets.
 class ExactIK {
  public:
@@ -86,7 +105,18 @@ class ExactIK {
   /// then from a fixed pseudo-random sequence of seeds, until one converges or the
   /// evaluation budget is spent.
   const IKResult& solve_cold(const Vec3& position, const Vec3& tangent, const double* home);
+  /// Makes joints q the current point, the exact solution there solved by Newton
+  /// from `twist` (num_tubes values, a previous solution's FKResult::twist: its
+  /// branch, no branch search); the next solve() from q starts there without an
+  /// evaluation. False (and no current point) when that solve fails.
+  bool warm_start(const double* q, const double* twist);
+  /// The twists of the current point (the exact solution at the last answer's
+  /// joints): its branch, for warm_start. nullptr when there is none.
+  const double* current_twist() const;
   const IKResult& last() const { return result_; }
+  /// The state later warm solves continue from (ExactIKState), and back to it.
+  void save(ExactIKState& state) const;
+  void restore(const ExactIKState& state);
   /// Stability measure at last().q (NaN when not known).
   double last_stability() const { return stability_; }
 
@@ -94,6 +124,7 @@ class ExactIK {
   struct Point;
   struct Problem;
   friend struct Problem;
+  friend class ExactIKState;
   static FKSettings unloaded_settings(const LoadedFKSettings& s, bool cold_search = true);
   bool evaluate(const double* q, Point& out, const double* twist_guess);
   bool differentiate(Point& out);
@@ -112,6 +143,7 @@ class ExactIK {
   ForwardKinematics tracking_;   // warm solves: Newton on the guess's branch, no search
   std::unique_ptr<Point> current_, trial_;
   bool have_warm_ = false;  // current_ holds the last solution: its twists start the next solve
+  double damping_ = 0.0;    // the last solve's final LM damping (continued by the next from its point)
   IKResult result_;
   double stability_ = 0.0;
   double lo_[kMaxJoints], hi_[kMaxJoints];

@@ -1,6 +1,9 @@
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <memory>
+#include <optional>
 #include <vector>
 
 #include "arrays.hpp"
@@ -87,6 +90,129 @@ nb::dict drain(ControlLoop& loop, const Robot& robot) {
   return d;
 }
 
+// The loop's IK stage over N commands (simulate_following), as a dict of arrays.
+using InIntVector = nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+nb::dict records_dict(const std::vector<FollowRecord>& recs, size_t nj);
+
+nb::dict following(const Robot& robot, CycleIK& ik, const LoopSettings& s, InIntVector max_evaluations,
+                   InMatrix commands, InVector q0) {
+  require_columns(commands, 6, "command array");
+  const double* seed = joints_of(robot, q0);
+  const size_t n = commands.shape(0), nj = static_cast<size_t>(robot.num_joints());
+  if (max_evaluations.shape(0) != n) throw std::invalid_argument("need one max_evaluations a command");
+  for (size_t r = 0; r < n; ++r)
+    if (max_evaluations.data()[r] < 1 || max_evaluations.data()[r] > 100000)
+      throw std::invalid_argument("max_evaluations must be in [1, 100000]");
+  std::vector<FollowRecord> recs(n);
+  {
+    nb::gil_scoped_release release;
+    simulate_following(robot, ik, s, max_evaluations.data(), commands.data(), n, seed, recs.data());
+  }
+  return records_dict(recs, nj);
+}
+
+nb::dict records_dict(const std::vector<FollowRecord>& recs, size_t nj) {
+  const size_t n = recs.size();
+  OutArray qd = new_array({n, nj}), tp = new_array({n, 3}), tt = new_array({n, 3}), pe = new_array({n}),
+           ae = new_array({n});
+  auto ev = new_array_of<std::int32_t>({n});
+  auto it = new_array_of<std::int32_t>({n});
+  auto st = new_array_of<std::int32_t>({n});
+  auto sf = new_array_of<std::uint32_t>({n});
+  for (size_t r = 0; r < n; ++r) {
+    const FollowRecord& f = recs[r];
+    for (size_t j = 0; j < nj; ++j) qd.data()[r * nj + j] = f.q_desired[j];
+    for (int k = 0; k < 3; ++k) {
+      tp.data()[3 * r + k] = f.target_p[k];
+      tt.data()[3 * r + k] = f.target_t[k];
+    }
+    pe.data()[r] = f.position_error;
+    ae.data()[r] = f.angle_error;
+    ev.data()[r] = f.evaluations;
+    it.data()[r] = f.iterations;
+    st.data()[r] = f.status;
+    sf.data()[r] = f.safety;
+  }
+  nb::dict d;
+  d["q_desired"] = qd;
+  d["target_position"] = tp;
+  d["target_tangent"] = tt;
+  d["position_error"] = pe;
+  d["angle_error"] = ae;
+  d["evaluations"] = ev;
+  d["iterations"] = it;
+  d["status"] = st;
+  d["safety"] = sf;
+  return d;
+}
+
+// The loop's IK stage as the bead task's planner runs it move after move: the
+// IK's state (exact: its current point, Jacobian, damping; the branch) and the
+// follower's carried from one run to the next as the loop carries them, and
+// fork() to try a move and keep it or go back.
+struct LoopIKSimulation {
+  const Robot* robot = nullptr;
+  const TipModel* model = nullptr;
+  LoopSettings settings;
+  std::unique_ptr<ExactCycleIK> exact;
+  std::unique_ptr<ModelCycleIK> fitted;
+  std::unique_ptr<CommandFollower> follower;
+
+  CycleIK& ik() { return exact ? static_cast<CycleIK&>(*exact) : static_cast<CycleIK&>(*fitted); }
+  void start(const double* q0) {
+    validate(settings);
+    follower = std::make_unique<CommandFollower>(*robot, ik(), settings);
+    follower->reset(q0);
+  }
+  std::unique_ptr<LoopIKSimulation> fork() const {
+    auto out = std::make_unique<LoopIKSimulation>();
+    out->robot = robot;
+    out->model = model;
+    out->settings = settings;
+    if (exact) {
+      out->exact = std::make_unique<ExactCycleIK>(*robot);
+      ExactIKState state;
+      exact->save(state);
+      out->exact->restore(state);
+    } else {
+      out->fitted = std::make_unique<ModelCycleIK>(*model);
+    }
+    out->start(follower->q_desired());
+    out->follower->copy_state_from(*follower);
+    return out;
+  }
+  nb::dict run(InIntVector budgets, InMatrix commands) {
+    require_columns(commands, 6, "command array");
+    const size_t n = commands.shape(0), nj = static_cast<size_t>(robot->num_joints());
+    if (budgets.shape(0) != n) throw std::invalid_argument("need one max_evaluations a command");
+    for (size_t r = 0; r < n; ++r)
+      if (budgets.data()[r] < 1 || budgets.data()[r] > 100000)
+        throw std::invalid_argument("max_evaluations must be in [1, 100000]");
+    std::vector<FollowRecord> recs(n);
+    {
+      nb::gil_scoped_release release;
+      for (size_t r = 0; r < n; ++r) {
+        const IKResult* res = nullptr;
+        FollowRecord& rec = recs[r];
+        const double* c = commands.data() + 6 * r;
+        rec.safety = follower->follow(c, c + 3, IKBudget{budgets.data()[r], 0.0}, res);
+        for (size_t j = 0; j < nj; ++j) rec.q_desired[j] = follower->q_desired()[j];
+        for (int k = 0; k < 3; ++k) {
+          rec.target_p[k] = follower->target_position()[k];
+          rec.target_t[k] = follower->target_tangent()[k];
+        }
+        rec.position_error = res->position_error;
+        rec.angle_error = res->angle_error;
+        rec.evaluations = res->evaluations;
+        rec.iterations = res->iterations;
+        rec.status = static_cast<int>(res->status);
+      }
+    }
+    return records_dict(recs, nj);
+  }
+};
+
 }  // namespace
 
 // The external plant's settings from the Python arguments (one place for both loop kinds).
@@ -101,6 +227,132 @@ static ExternalPlantSettings external_plant_settings(const std::string& address,
 }
 
 void bind_control(nb::module_& m) {
+  nb::class_<LoopIKSimulation>(m, "LoopIKSimulation",
+                               "The loop's IK stage (rate limits, the IK, the holds) as a planner simulates it: "
+                               "run() continues from where the last run ended, fork() copies the state.")
+      .def(
+          "__init__",
+          [](LoopIKSimulation* self, const Robot& robot, LoopSettings s, InVector q0) {
+            new (self) LoopIKSimulation();
+            self->robot = &robot;
+            self->settings = s;
+            self->exact = std::make_unique<ExactCycleIK>(robot);
+            self->start(joints_of(robot, q0));
+          },
+          nb::arg("robot"), nb::arg("settings"), nb::arg("q0"), nb::keep_alive<1, 2>(),
+          "The exact IK's stage (ExactCycleIK) from desired joints q0 (its first cycle cold, as the loop's).")
+      .def(
+          "__init__",
+          [](LoopIKSimulation* self, const TipModel& model, LoopSettings s, InVector q0) {
+            new (self) LoopIKSimulation();
+            self->robot = &model.robot();
+            self->model = &model;
+            self->settings = s;
+            self->fitted = std::make_unique<ModelCycleIK>(model);
+            self->start(joints_of(model.robot(), q0));
+          },
+          nb::arg("model"), nb::arg("settings"), nb::arg("q0"), nb::keep_alive<1, 2>(),
+          "The fitted model's stage (ModelCycleIK) from desired joints q0.")
+      .def("run", &LoopIKSimulation::run, nb::arg("max_evaluations"), nb::arg("commands"),
+           "One command a cycle (N x 6), cycle r within max_evaluations[r] evaluations (int32), no clock; "
+           "the records as simulate_following's.")
+      .def("fork", [](const LoopIKSimulation& s) { return s.fork().release(); }, nb::rv_policy::take_ownership,
+           nb::keep_alive<0, 1>(), "A copy of the state: the same next cycles.")
+      .def_prop_ro(
+          "twist",
+          [](const LoopIKSimulation& s) -> nb::object {
+            const double* tw = s.exact ? s.exact->ik().current_twist() : nullptr;
+            if (tw == nullptr) return nb::none();
+            const size_t n = static_cast<size_t>(s.robot->num_tubes());
+            OutArray t = new_array({n});
+            for (size_t i = 0; i < n; ++i) t.data()[i] = tw[i];
+            return nb::cast(t);
+          },
+          "The exact IK's branch at its current point (its twists), None without one or for a fitted model.");
+  // The loop's IK stage (CommandFollower: rate limits, the IK, the holds) over a
+  // planned move, with a budget in evaluations and no clock (repeatable): the
+  // bead task's planner keeps only moves this follows.
+  m.def(
+      "simulate_following",
+      [](const Robot& robot, LoopSettings s, InIntVector max_evaluations, InMatrix commands, InVector q0,
+         std::optional<InVector> twist0) {
+        ExactCycleIK ik(robot);
+        const size_t n = static_cast<size_t>(robot.num_tubes());
+        if (twist0) {
+          if (twist0->shape(0) != n) throw std::invalid_argument("expected " + std::to_string(n) + " twists");
+          if (!ik.warm_start(joints_of(robot, q0), twist0->data()))
+            throw std::invalid_argument("no exact solution at q0 on the branch of twist0");
+        }
+        nb::dict d = following(robot, ik, s, max_evaluations, commands, q0);
+        const double* tw = ik.ik().current_twist();
+        if (tw != nullptr) {
+          OutArray t = new_array({n});
+          for (size_t i = 0; i < n; ++i) t.data()[i] = tw[i];
+          d["twist"] = t;
+        } else {
+          d["twist"] = nb::none();
+        }
+        return d;
+      },
+      nb::arg("robot"), nb::arg("settings"), nb::arg("max_evaluations"), nb::arg("commands"), nb::arg("q0"),
+      nb::arg("twist0").none() = nb::none(),
+      "The exact IK's loop stage (ExactCycleIK) over N commands (N x 6), one a cycle (budget: max_evaluations[r], int32), from desired joints q0 "
+      "(on the branch of twist0, a previous solution's twists; None: a cold start there, as the loop's first "
+      "cycle). 'twist': the IK's branch at the end (None if it has none).");
+  // The exact tips along a joint path on one branch (Newton from the previous row's
+  // solution, no branch search; row 0 from twist0, or cold), as the loop's IK follows it.
+  m.def(
+      "exact_path_tips",
+      [](const Robot& robot, InMatrix q, std::optional<InVector> twist0) {
+        const size_t n = q.shape(0), nt = static_cast<size_t>(robot.num_tubes());
+        require_columns(q, static_cast<size_t>(robot.num_joints()), "joint array");
+        if (twist0 && twist0->shape(0) != nt) throw std::invalid_argument("expected " + std::to_string(nt) + " twists");
+        OutArray p = new_array({n, 3}), t = new_array({n, 3}), tw = new_array({n, nt}), stab = new_array({n});
+        auto ok = new_array_of<bool>({n});
+        {
+          nb::gil_scoped_release release;
+          FKSettings fs;
+          fs.cold_search = false;
+          ForwardKinematics track(robot, fs);
+          ForwardKinematics cold(robot);
+          double prev[kMaxTubes] = {};
+          bool have = twist0.has_value();
+          if (have)
+            for (size_t i = 0; i < nt; ++i) prev[i] = twist0->data()[i];
+          for (size_t r = 0; r < n; ++r) {
+            const FKResult& res = have ? track.solve(q.data() + r * robot.num_joints(), prev)
+                                       : cold.solve(q.data() + r * robot.num_joints());
+            ok.data()[r] = res.converged;
+            stab.data()[r] = res.stability;
+            for (int k = 0; k < 3; ++k) {
+              p.data()[3 * r + k] = res.tip.p[k];
+              t.data()[3 * r + k] = res.tip.R(k, 2);
+            }
+            for (size_t i = 0; i < nt; ++i) tw.data()[r * nt + i] = res.twist[i];
+            have = res.converged;
+            if (have)
+              for (size_t i = 0; i < nt; ++i) prev[i] = res.twist[i];
+          }
+        }
+        nb::dict d;
+        d["position"] = p;
+        d["tangent"] = t;
+        d["twist"] = tw;
+        d["stability"] = stab;
+        d["converged"] = ok;
+        return d;
+      },
+      nb::arg("robot"), nb::arg("q"), nb::arg("twist0").none() = nb::none(),
+      "Exact tips of joint rows q (N x num_joints) on one branch: row 0 by Newton from twist0 (None: cold), "
+      "each next row from the previous row's solution.");
+  m.def(
+      "simulate_following",
+      [](const TipModel& model, LoopSettings s, InIntVector max_evaluations, InMatrix commands, InVector q0) {
+        ModelCycleIK ik(model);
+        return following(model.robot(), ik, s, max_evaluations, commands, q0);
+      },
+      nb::arg("model"), nb::arg("settings"), nb::arg("max_evaluations"), nb::arg("commands"), nb::arg("q0"),
+      "The fitted model's loop stage (ModelCycleIK) over N commands (N x 6), one a cycle, from desired joints q0.");
   // The scripted master's command at given times, as the loop samples it (the
   // same MasterTrajectory): for planners that check a trajectory offline.
   m.def(

@@ -67,8 +67,72 @@ void validate(const LoopSettings& s) {
                                 std::to_string(s.fk_max_iterations));
 }
 
+void CommandFollower::reset(const double* q) {
+  for (int j = 0; j < robot_.num_joints(); ++j) q_des_[j] = q[j];
+  have_target_ = false;
+}
+
+void CommandFollower::copy_state_from(const CommandFollower& other) {
+  for (int j = 0; j < kMaxJoints; ++j) q_des_[j] = other.q_des_[j];
+  copy3(other.target_p_, target_p_);
+  copy3(other.target_t_, target_t_);
+  have_target_ = other.have_target_;
+}
+
+std::uint32_t CommandFollower::follow(const double* mp, const double* mt, const IKBudget& budget,
+                                      const IKResult*& result) {
+  const int nj = robot_.num_joints();
+  const double dt = 1.0 / settings_.rate_hz;
+  std::uint32_t safety = 0;
+  Vec3 want(mp[0], mp[1], mp[2]), want_t = Vec3(mt[0], mt[1], mt[2]).normalized();
+  if (have_target_) {
+    const Vec3 cur(target_p_[0], target_p_[1], target_p_[2]), cur_t(target_t_[0], target_t_[1], target_t_[2]);
+    safety |= rate_limit(cur, cur_t, settings_.max_tip_speed * dt, settings_.max_tangent_rate * dt, want, want_t);
+  }
+  const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
+  result = &res;
+  if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
+    safety |= kSafetyIkFailed;
+  } else if (res.position_error > settings_.workspace_tolerance) {
+    safety |= kSafetyWorkspace;  // hold the last reachable target
+  } else if (!ik_.in_domain(res.q)) {
+    safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
+  } else {
+    for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
+    for (int k = 0; k < 3; ++k) {
+      target_p_[k] = want[k];
+      target_t_[k] = want_t[k];
+    }
+    have_target_ = true;
+  }
+  return safety;
+}
+
+void simulate_following(const Robot& robot, CycleIK& ik, const LoopSettings& settings, const int* max_evaluations,
+                        const double* commands, std::size_t count, const double* q0, FollowRecord* out) {
+  validate(settings);
+  CommandFollower f(robot, ik, settings);
+  f.reset(q0);
+  const int nj = robot.num_joints();
+  for (std::size_t r = 0; r < count; ++r) {
+    const IKBudget budget{max_evaluations[r], 0.0};
+    const IKResult* res = nullptr;
+    FollowRecord& rec = out[r];
+    rec.safety = f.follow(commands + 6 * r, commands + 6 * r + 3, budget, res);
+    for (int j = 0; j < nj; ++j) rec.q_desired[j] = f.q_desired()[j];
+    copy3(f.target_position(), rec.target_p);
+    copy3(f.target_tangent(), rec.target_t);
+    rec.position_error = res->position_error;
+    rec.angle_error = res->angle_error;
+    rec.evaluations = res->evaluations;
+    rec.iterations = res->iterations;
+    rec.status = static_cast<int>(res->status);
+  }
+}
+
 ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings settings, PlantSettings gains)
-    : robot_(robot), ik_(ik), settings_(settings), gains_(gains), fk_(robot, fk_settings(settings)) {
+    : robot_(robot), ik_(ik), settings_(settings), gains_(gains), fk_(robot, fk_settings(settings)),
+      follower_(robot, ik, settings) {
   validate(settings_);
   validate(gains_);
   for (int j = 0; j < robot.num_joints(); ++j) {
@@ -89,11 +153,8 @@ void ControlCycle::set_trajectory(MasterTrajectory trajectory) {
 void ControlCycle::reset(const double* q) {
   const std::string problem = robot_.check_joints(q, robot_.num_joints(), true);
   if (!problem.empty()) throw std::invalid_argument(problem);
-  for (int j = 0; j < robot_.num_joints(); ++j) {
-    q_des_[j] = q[j];
-    pid_[j].reset();
-  }
-  have_target_ = false;
+  follower_.reset(q);
+  for (int j = 0; j < robot_.num_joints(); ++j) pid_[j].reset();
   fk_warm_ = false;
   cursor_ = 0;
   trajectory_done_ = trajectory_.empty();
@@ -119,7 +180,7 @@ const CycleOutputs& ControlCycle::step(const CycleInputs& in) noexcept {
     // force, and the exception flag (the thread stops on it).
     const int nj = robot_.num_joints();
     for (int j = 0; j < nj; ++j) {
-      out_.actuator.q_desired[j] = q_des_[j];
+      out_.actuator.q_desired[j] = follower_.q_desired()[j];
       out_.actuator.acceleration[j] = 0.0;
     }
     out_.actuator.hold = true;
@@ -231,41 +292,24 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
 
   // 4. Follow: rate limits, then the IK; a failed or unreachable IK holds.
   if ((safety & kHoldsBeforeIk) == 0) {
-    Vec3 want(mp[0], mp[1], mp[2]), want_t = Vec3(mt[0], mt[1], mt[2]).normalized();
-    if (have_target_) {
-      const Vec3 cur(target_p_[0], target_p_[1], target_p_[2]), cur_t(target_t_[0], target_t_[1], target_t_[2]);
-      safety |= rate_limit(cur, cur_t, settings_.max_tip_speed * dt, settings_.max_tangent_rate * dt, want, want_t);
-    }
     const IKBudget budget{settings_.ik_max_iterations, settings_.ik_budget_us};
-    const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
-    rec.ik_us = res.microseconds;
-    rec.ik_iterations = res.iterations;
-    rec.ik_status = static_cast<int>(res.status);
-    if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
-      safety |= kSafetyIkFailed;
-    } else if (res.position_error > settings_.workspace_tolerance) {
-      safety |= kSafetyWorkspace;  // hold the last reachable target
-    } else if (!ik_.in_domain(res.q)) {
-      safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
-    } else {
-      for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
-      for (int k = 0; k < 3; ++k) {
-        target_p_[k] = want[k];
-        target_t_[k] = want_t[k];
-      }
-      have_target_ = true;
-    }
+    const IKResult* res = nullptr;
+    safety |= follower_.follow(mp, mt, budget, res);
+    rec.ik_us = res->microseconds;
+    rec.ik_iterations = res->iterations;
+    rec.ik_status = static_cast<int>(res->status);
   }
-  copy3(target_p_, rec.target_p);
-  copy3(target_t_, rec.target_t);
+  const double* q_des = follower_.q_desired();
+  copy3(follower_.target_position(), rec.target_p);
+  copy3(follower_.target_tangent(), rec.target_t);
 
   // 5. Joint PIDs toward the desired joints (on the measured ones).
   ActuatorCommand& act = out_.actuator;
   const bool measured = ps.valid && all_finite(ps.q, nj) && all_finite(ps.v, nj);
   for (int j = 0; j < nj; ++j) {
-    act.q_desired[j] = q_des_[j];
-    act.acceleration[j] = measured ? pid_[j].update(q_des_[j] - ps.q[j], ps.v[j], dt) : 0.0;
-    rec.q_desired[j] = q_des_[j];
+    act.q_desired[j] = q_des[j];
+    act.acceleration[j] = measured ? pid_[j].update(q_des[j] - ps.q[j], ps.v[j], dt) : 0.0;
+    rec.q_desired[j] = q_des[j];
   }
 
   // 6. Force feedback, only while following (any hold: zero).

@@ -78,6 +78,62 @@ struct CycleOutputs {
   Telemetry record;             ///< all but cycle, lateness_us and cycle_us (the thread's)
 };
 
+/// Step 4 of a cycle, the loop's IK stage, with the state it carries from cycle
+/// to cycle (the desired joints, the last followed target): the master command
+/// rate-limited from the last target (max_tip_speed, max_tangent_rate), the IK
+/// (a CycleIK strategy) from the desired joints within a budget, and the holds (a
+/// failed IK, an answer more than workspace_tolerance off, one outside the
+/// strategy's domain: the desired joints and the target stay). ControlCycle runs
+/// it every cycle; the bead task's planner runs the same code over a planned move
+/// (simulate_following) with a budget in evaluations only, so that the move it
+/// keeps is the one the loop's IK follows. Allocates nothing.
+class CommandFollower {
+ public:
+  /// Keeps references to `robot` and `ik`: they must outlive this.
+  CommandFollower(const Robot& robot, CycleIK& ik, const LoopSettings& settings)
+      : robot_(robot), ik_(ik), settings_(settings) {}
+  /// Desired joints q (num_joints values), no target yet.
+  void reset(const double* q);
+  /// One cycle's command (mp, mt: position, tangent) within `budget`; returns the
+  /// flags raised (rate_limited, ik_failed, workspace, out_of_domain). `result`:
+  /// the IK's answer, valid until the next call.
+  std::uint32_t follow(const double* mp, const double* mt, const IKBudget& budget, const IKResult*& result);
+  const double* q_desired() const { return q_des_; }
+  const double* target_position() const { return target_p_; }
+  const double* target_tangent() const { return target_t_; }
+  CycleIK& ik() { return ik_; }
+  /// The state carried from cycle to cycle (not the IK's): a copy for another follower.
+  void copy_state_from(const CommandFollower& other);
+
+ private:
+  const Robot& robot_;
+  CycleIK& ik_;
+  LoopSettings settings_;
+  double q_des_[kMaxJoints] = {}, target_p_[3] = {}, target_t_[3] = {0, 0, 1};
+  bool have_target_ = false;
+};
+
+/// One simulated cycle of simulate_following.
+struct FollowRecord {
+  double q_desired[kMaxJoints] = {};
+  double target_p[3] = {}, target_t[3] = {0, 0, 1};
+  double position_error = 0.0;  ///< the IK answer's, m
+  double angle_error = 0.0;     ///< rad
+  int evaluations = 0;          ///< the IK's (exact: FK solves and Jacobian passes; model: evaluations)
+  int iterations = 0;
+  int status = 0;               ///< IKStatus
+  std::uint32_t safety = 0;     ///< CommandFollower::follow's flags
+};
+
+/// The loop's IK stage (CommandFollower) over `count` commands (count x 6:
+/// position, tangent; one a cycle at settings.rate_hz) from desired joints q0,
+/// cycle r with a budget of max_evaluations[r] evaluations and no clock (so the
+/// result is repeatable: the loop's clock cuts its IK at a varying number of
+/// evaluations, which a planner covers by several such sequences). `out`: count
+/// records. The planner's simulation of a move.
+void simulate_following(const Robot& robot, CycleIK& ik, const LoopSettings& settings, const int* max_evaluations,
+                        const double* commands, std::size_t count, const double* q0, FollowRecord* out);
+
 class ControlCycle {
  public:
   /// Keeps references to `robot` and `ik`: they must outlive the cycle. Throws
@@ -109,9 +165,9 @@ class ControlCycle {
   MasterTrajectory trajectory_;
   std::size_t cursor_ = 0;
   CycleOutputs out_;
-  // State carried from cycle to cycle.
-  double q_des_[kMaxJoints] = {}, target_p_[3] = {}, target_t_[3] = {0, 0, 1};
-  bool have_target_ = false, trajectory_done_ = true, fk_warm_ = false;
+  // State carried from cycle to cycle (the IK stage's in follower_).
+  CommandFollower follower_;
+  bool trajectory_done_ = true, fk_warm_ = false;
   // The last slave tip and measured joints known (reported while the plant is lost).
   double last_p_[3] = {}, last_t_[3] = {0, 0, 1}, last_q_[kMaxJoints] = {};
 };

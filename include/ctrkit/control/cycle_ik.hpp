@@ -72,6 +72,11 @@ class ExactCycleIK final : public CycleIK {
                         const IKBudget& budget) override;
   const char* name() const override { return "exact"; }
   const ExactIK& ik() const { return ik_; }
+  /// ExactIK::warm_start: the next cycle from q starts on the branch of `twist`.
+  bool warm_start(const double* q, const double* twist) { return ik_.warm_start(q, twist); }
+  /// ExactIK::save / restore: the state the next cycle continues from.
+  void save(ExactIKState& state) const { ik_.save(state); }
+  void restore(const ExactIKState& state) { ik_.restore(state); }
   /// The clock of the time budget (nullptr: the steady clock); tests inject a fake one.
   void set_clock(IKClock* clock) { ik_.set_clock(clock); }
 

@@ -23,6 +23,9 @@ __all__ = ["default_scene", "exact_pose_ok", "make_scene", "scene_cache_path"]
 
 #: Seed of the scenes laid out for robots without a shipped one.
 DEFAULT_SEED = 7
+#: Version of the generator in the cache file's name: a scene cached by an earlier generator
+#: (e.g. one whose dice the planner now refuses) is laid out again.
+GENERATOR_VERSION = 2
 
 
 def exact_pose_ok(robot, q, model=None) -> bool:
@@ -102,7 +105,7 @@ def _slack(robot, q) -> float:
 def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius: float = 0.005,
                bead_diameter: float = 0.002, approach: float = 0.01, spacing: Optional[float] = None,
                tries: int = 1000, progress: Optional[Callable[[int, int], None]] = None,
-               samples: int = 20000, margin: float = 0.003) -> Scene:
+               samples: int = 20000, margin: float = 0.003, plan_rounds: int = 6, plan: bool = True) -> Scene:
     """Lays out dice whose beads the robot can touch along their normals and reach
     from `approach` back along them: three beads a die (the three faces around one
     vertex), or, for dice where the robot's tangents cannot span those (their
@@ -122,7 +125,10 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
     model (touch and approach: converged, stable, within the limits and the
     model's domain, and `margin` (m) inside the coupled limits: the loop's IK,
     local, tends to stall on them; and found again from a cold start of the
-    touch, then the approach from it, as the demo's planner does). `spacing` between die centres: m (None: from the
+    touch, then the approach from it, as the demo's planner does). The scene is then planned
+    as the demo plans it (``bead_task.plan_visits``: the loop's IK simulated over every move);
+    a die with a bead the loop would lose is dropped and another laid out elsewhere, up to
+    `plan_rounds` times (``plan=False``: not planned, the dice as placed). `spacing` between die centres: m (None: from the
     workspace's size). `progress(placed, tries_used)` after each try. A
     :class:`SceneError` names the robot and why when the dice cannot be placed."""
     if robot.num_joints < 5:
@@ -154,57 +160,76 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
     near_radius = rho  # samples whose die centre is this close count as touching the same die
     rotations = _random_rotations(2000, rng)
     cos_ok = math.cos(math.radians(20.0))
+    from .bead_task import PlanError, plan_visits
+    from ..ik import ExactKinematics
+
+    kin = model if model is not None else ExactKinematics(robot)  # what the demo's loop runs
     placed: list[Die] = []
-    why = {"crowded": 0, "few tangents": 0, "bead": 0}
+    rejected: list[np.ndarray] = []  # centres of dice the planner found the loop would lose a bead of
+    why = {"crowded": 0, "few tangents": 0, "bead": 0, "plan": 0}
     attempt = 0
-    for faces in layouts:
-        bead_tangents = -np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])  # (R, faces, 3)
-        top = np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])[:, :, 2].max(axis=1) > 0.8
-        misses = 0  # tries in a row that placed nothing: give this layout up after `tries` // 2
-        for _ in range(tries):
-            if progress is not None:
-                progress(len(placed), attempt)
-            if len(placed) == dice or misses >= tries // 2:
-                break
-            attempt += 1
-            misses += 1
-            c = centres[rng.integers(len(centres))]
-            if any(np.linalg.norm(c - d.center) < spacing for d in placed):
-                why["crowded"] += 1
-                continue
-            near = np.flatnonzero(np.linalg.norm(centres - c, axis=1) < near_radius)
-            # For every turn of the die, how close each bead's tangent comes to a nearby sample's tangent
-            # (a bead on top, where the post holds the die, rules the turn out).
-            best = np.einsum("rfi,ni->rfn", bead_tangents, tans[near]).max(axis=2)  # (R, faces) best cosines
-            score = np.where(top, -2.0, best.min(axis=1))
-            order = [r for r in np.argsort(-score)[:4] if score[r] > cos_ok]
-            if not order:
-                why["few tangents"] += 1
-                continue
-            for r in order:
-                if _beads_ok(robot, solver, model, c, rotations[r], normals0, faces, rho, approach, near, qs, tans,
-                            margin):
-                    placed.append(Die(c.copy(), inradius, rotations[r], float(c[2] + inradius + 0.03), faces))
-                    misses = 0
+    for _round in range(plan_rounds):
+        for faces in layouts:
+            bead_tangents = -np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])  # (R, faces, 3)
+            top = np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])[:, :, 2].max(axis=1) > 0.8
+            misses = 0  # tries in a row that placed nothing: give this layout up after `tries` // 2
+            for _ in range(tries):
+                if progress is not None:
+                    progress(len(placed), attempt)
+                if len(placed) == dice or misses >= tries // 2:
                     break
-            else:
-                why["bead"] += 1
-        if len(placed) == dice:
+                attempt += 1
+                misses += 1
+                c = centres[rng.integers(len(centres))]
+                if any(np.linalg.norm(c - d.center) < spacing for d in placed) or any(
+                        np.linalg.norm(c - r) < near_radius for r in rejected):
+                    why["crowded"] += 1
+                    continue
+                near = np.flatnonzero(np.linalg.norm(centres - c, axis=1) < near_radius)
+                # For every turn of the die, how close each bead's tangent comes to a nearby sample's tangent
+                # (a bead on top, where the post holds the die, rules the turn out).
+                best = np.einsum("rfi,ni->rfn", bead_tangents, tans[near]).max(axis=2)  # (R, faces) best cosines
+                score = np.where(top, -2.0, best.min(axis=1))
+                order = [r for r in np.argsort(-score)[:4] if score[r] > cos_ok]
+                if not order:
+                    why["few tangents"] += 1
+                    continue
+                for r in order:
+                    if _beads_ok(robot, solver, model, c, rotations[r], normals0, faces, rho, approach, near, qs,
+                                 tans, margin):
+                        placed.append(Die(c.copy(), inradius, rotations[r], float(c[2] + inradius + 0.03), faces))
+                        misses = 0
+                        break
+                else:
+                    why["bead"] += 1
+            if len(placed) == dice:
+                break
+        if len(placed) < dice:
             break
-    if len(placed) < dice:
-        raise SceneError(
-            f"{robot.name}: could not place {dice} dice with a reachable, stable bead in {attempt} tries "
-            f"(placed {len(placed)}; {len(qs)} of {samples} random joint vectors inside its limits were usable "
-            f"poses): of the die centres tried, {why['crowded']} were closer than {spacing * 1e3:.0f} mm to a "
-            f"placed die, at {why['few tangents']} the poses nearby had no tangents within 20 deg of the beads' "
-            f"of any turn of the die (even with one bead a die), at {why['bead']} the IK did not touch and "
-            "approach every bead on the exact model; give a scene file (--scene, docs/scene-format.md)")
-    return Scene("beads", robot.name, bead_diameter, tuple(placed))
+        # The demo's planner on the whole scene (the loop's IK simulated over every move): a die
+        # with a bead it would lose is laid out again elsewhere.
+        if not plan:
+            return Scene("beads", robot.name, bead_diameter, tuple(placed))
+        try:
+            plan_visits(Scene("beads", robot.name, bead_diameter, tuple(placed)), kin, robot.home())
+            return Scene("beads", robot.name, bead_diameter, tuple(placed))
+        except PlanError as exc:
+            die = Scene("beads", robot.name, bead_diameter, tuple(placed)).beads[exc.bead].die
+            rejected.append(placed.pop(die).center)
+            why["plan"] += 1
+    raise SceneError(
+        f"{robot.name}: could not place {dice} dice with a reachable, stable bead in {attempt} tries "
+        f"(placed {len(placed)}; {len(qs)} of {samples} random joint vectors inside its limits were usable "
+        f"poses): of the die centres tried, {why['crowded']} were closer than {spacing * 1e3:.0f} mm to a "
+        f"placed die, at {why['few tangents']} the poses nearby had no tangents within 20 deg of the beads' "
+        f"of any turn of the die (even with one bead a die), at {why['bead']} the IK did not touch and "
+        f"approach every bead on the exact model, and {why['plan']} placed dice had a bead the loop's IK "
+        "would lose on the way (the demo's planner); give a scene file (--scene, docs/scene-format.md)")
 
 
 def scene_cache_path(robot) -> Path:
     """Where the scene laid out for a robot without a shipped one is kept (by its hash)."""
-    return cache_dir() / "scenes" / f"beads_{robot.name}-{robot.hash[:16]}.yaml"
+    return cache_dir() / "scenes" / f"beads_{robot.name}-{robot.hash[:16]}-v{GENERATOR_VERSION}.yaml"
 
 
 def default_scene(robot, model, on_make: Optional[Callable[[Path], None]] = None,

@@ -35,15 +35,20 @@ APPROACH = 0.010  # m, out along the normal
 TOUCH_S, DWELL_S, RETRACT_S = 0.8, 1.5, 0.6
 #: The error is measured over the last MEASURE_S of each dwell.
 MEASURE_S = 0.05
-#: The loop's IK as the planner simulates it: per cycle (1 kHz) this many iterations (the
-#: model IK) or exact FK evaluations (the exact IK), as LoopSettings.ik_max_iterations.
-LOOP_IK_ITERATIONS = 8
-#: A planned move is kept when the simulated loop IK stays within this of every command (m)
-#: and within TOUCH_TOLERANCE of the touch during the dwell.
+#: The fewest evaluations a cycle (the exact IK: FK solves and analytic Jacobian passes; the
+#: model IK: iterations) the planner assumes the loop's IK gets. The loop stops its IK at
+#: LoopSettings.ik_max_iterations (8) evaluations or ik_budget_us (300 us), whichever comes
+#: first, so its clock cuts a cycle at a varying count; on this class of machine an exact FK
+#: evaluation costs 10-15 us and a Jacobian pass 34-42 us on one idle core (examples/my_robot),
+#: so 4 fit in 300 us even at twice that cost. A clock is not repeatable: the planner simulates
+#: each move with every count from this to the loop's (``_budgets``) and keeps it only when all
+#: pass, since the IK's path is not monotone in its budget (examples/my_robot: a move followed
+#: with 4, 5 and 8 evaluations a cycle was lost, 2.2 mm off and held, with 6 and 12).
+PLAN_IK_EVALUATIONS = 4
+#: A planned move is kept when the simulated loop follows every command without a hold, its IK
+#: within this of every command (m), and within TOUCH_TOLERANCE of the touch during the dwell.
 TRACK_TOLERANCE = 1e-4
 TOUCH_TOLERANCE = 1e-6
-
-
 @dataclass
 class Plan:
     """The scripted operator's master waypoints, and when each bead is touched."""
@@ -53,26 +58,77 @@ class Plan:
     touches: list  # (bead index, dwell start, dwell end, touch position, touch tangent)
 
 
-def _loop_tracker(model):
-    """The loop's per-cycle IK as a batch: each target warm-started from the last answer,
-    with the loop's budget (LOOP_IK_ITERATIONS) and, for the exact IK, its stability margin."""
-    from ..ik import ExactIKSolver, ExactKinematics, IKSolver, exact_ik_settings, ik_settings
+class PlanError(SceneError):
+    """A bead the planner cannot visit: no planned move is one the loop's IK follows.
+    ``bead`` is its index in the scene (0-based)."""
 
-    if isinstance(model, ExactKinematics):
-        return ExactIKSolver(model.robot, exact_ik_settings(max_evaluations=LOOP_IK_ITERATIONS,
-                                                             min_stability=_core.EXACT_LOOP_STABILITY_MARGIN))
-    return IKSolver(model, ik_settings(max_iterations=LOOP_IK_ITERATIONS))
+    def __init__(self, message: str, bead: int):
+        super().__init__(message)
+        self.bead = bead
 
 
-def _joint_path(model, q0: np.ndarray, q1: np.ndarray, speed: float = 1.0):
-    """Waypoints (durations, positions, tangents) of the model's tips along the straight joint-space
-    path q0 -> q1 (at most speed * 1.5 rad/s on rotations, speed * 20 mm/s on translations, on average)."""
+def _holds() -> int:
+    f = _core.SAFETY_FLAGS
+    return f["ik_failed"] | f["workspace"] | f["out_of_domain"]
+
+
+def _budgets(count: int, seed: int) -> list:
+    """The per-cycle evaluation budgets a move is simulated with: the loop's ik_max_iterations,
+    each count down to PLAN_IK_EVALUATIONS, and a fixed pseudo-random mix of them (the loop's
+    clock cuts cycles differently from one to the next)."""
+    hi = _core.LoopSettings().ik_max_iterations
+    out = [np.full(count, e, dtype=np.int32) for e in range(hi, PLAN_IK_EVALUATIONS - 1, -1)]
+    out.append(np.random.default_rng(seed).integers(PLAN_IK_EVALUATIONS, hi + 1, count).astype(np.int32))
+    return out
+
+
+def simulate_loop_ik(model, commands: np.ndarray, q0: np.ndarray, twist=None, budget=None) -> dict:
+    """The loop's IK stage over `commands` (N x 6: position, tangent; one a 1 ms cycle) from
+    desired joints `q0`: the same C++ code as the loop's cycle (CommandFollower: the rate limits,
+    the IK from the last desired joints, the holds), with the loop's IK strategy (the exact IK
+    with its stability margin, or the fitted model's), `budget` evaluations a cycle (a number,
+    or one a command; None: the loop's ik_max_iterations) and no clock, so the result is
+    repeatable. On the exact model the IK starts on the branch
+    of `twist` (the twists the loop's IK had at q0, as the loop carries them from cycle to cycle;
+    None: cold, the loop's first cycle). Returns the arrays of ``_core.simulate_following``
+    (q_desired, target_position, position_error, angle_error, evaluations, status, safety, and
+    on the exact model ``twist``, the IK's branch at the end)."""
+    c = np.ascontiguousarray(commands, dtype=float)
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    settings = _core.LoopSettings()
+    ev = np.ascontiguousarray(np.broadcast_to(settings.ik_max_iterations if budget is None else budget, len(c)),
+                              dtype=np.int32)
+    if getattr(model, "kind", "model") == "exact":
+        return _core.simulate_following(model.core, settings, ev, c, q0, twist)
+    return _core.simulate_following(model.core, settings, ev, c, q0)
+
+
+def _joint_path(model, q0: np.ndarray, q1: np.ndarray, speed: float = 1.0, twist=None):
+    """Waypoints (durations, positions, tangents) of the tips along the straight joint-space
+    path q0 -> q1 (at most speed * 1.5 rad/s on rotations, speed * 20 mm/s on translations, on
+    average), and the exact model's branch at q1 (``twist``: None for a fitted model). On the exact
+    model the tips are those of the branch the loop's IK is on at q0 (`twist`; None: a cold solve
+    at q0, as the loop's first cycle), followed by Newton from row to row, as the loop's IK follows
+    them: where the robot is bistable a cold solve at each waypoint may land on the other branch,
+    tips the loop's IK cannot reach without a snap. None for the tips when the branch ends
+    between q0 and q1 (a fold: the exact model has no solution there on it)."""
     n = model.robot.num_tubes
     dq = q1 - q0
     span = max(np.abs(dq[:n]).max() / 1.5, np.abs(dq[n:]).max() / 0.02 if dq.size > n else 0.0, 0.6) / speed
     steps = max(2, int(math.ceil(span / 0.25)))
-    out = model.evaluate(q0 + dq * (np.arange(1, steps + 1)[:, None] / steps))
-    return [span / steps] * steps, list(out.position), list(out.tangent)
+    qs = q0 + dq * (np.arange(0, steps + 1)[:, None] / steps)
+    if getattr(model, "kind", "model") != "exact":
+        out = model.evaluate(qs[1:])
+        return [span / steps] * steps, list(out.position), list(out.tangent), None
+    # The branch between waypoints too: Newton steps of about 0.02 rad / 0.3 mm.
+    fine = max(1, int(math.ceil(max(np.abs(dq[:n]).max() / 0.02,
+                                    np.abs(dq[n:]).max() / 3e-4 if dq.size > n else 0.0) / steps)))
+    qf = q0 + dq * (np.arange(0, steps * fine + 1)[:, None] / (steps * fine))
+    out = _core.exact_path_tips(model.robot.core, np.ascontiguousarray(qf), twist)
+    if not np.all(out["converged"]) or not np.all(out["stability"] >= _core.EXACT_LOOP_STABILITY_MARGIN):
+        return None
+    return ([span / steps] * steps, list(out["position"][fine::fine]), list(out["tangent"][fine::fine]),
+            out["twist"][-1].copy())
 
 
 def _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home):
@@ -95,42 +151,87 @@ def _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home):
             yield q_loop, home, res.joints
 
 
-def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
-    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring); SceneError if a bead cannot be approached.
+#: Speeds of a planned move (fractions of _joint_path's), fastest first; a slower one is tried
+#: when the loop's IK does not follow the faster.
+SPEEDS = (1.0, 0.4, 0.15)
 
-    Each visit's move is checked before it is kept by running the loop's IK over
-    it as the loop will (every 1 ms command, warm-started from the last answer,
-    within the loop's per-cycle budget: ``_loop_tracker``): a move the loop's IK
-    would lose (its answer more than TRACK_TOLERANCE from a command, or short of
-    the bead by more than TOUCH_TOLERANCE while dwelling) is planned again
-    (``_candidate_paths``: from the joints the loop's IK will have, through the
-    home pose, toward the joints of a cold solve of the touch); the move the
-    loop's IK follows best is kept."""
+
+def _simulate_move(sims, kinds, move, p_touch, holds, score=(0, 0.0, 0.0)):
+    """The loop's IK stage over a planned move (its commands), continued from each of `sims`
+    (``_core.LoopIKSimulation``, forked: they stay as they were) with the budgets `kinds` (one
+    array each), until one misses the bead while dwelling. Returns the worst (held cycles,
+    distance from the bead while dwelling, lag behind a command) over them and `score`, the
+    forked simulations, and the first one's records."""
+    _, _, _, commands, dwell, _ = move
+    forks, first = [], None
+    for sim, ev in zip(sims, kinds):
+        f = sim.fork()
+        rec = f.run(ev, commands)
+        forks.append(f)
+        first = first or rec
+        # The loop's IK on the bead during the dwell, the target it follows the bead itself.
+        on_bead = max(float(np.max(rec["position_error"][dwell])),
+                      float(np.max(np.linalg.norm(rec["target_position"][dwell] - p_touch, axis=1))))
+        score = (max(score[0], int(np.count_nonzero(rec["safety"] & holds))), max(score[1], on_bead),
+                 max(score[2], float(np.max(rec["position_error"]))))
+        if on_bead > TOUCH_TOLERANCE:
+            break
+    return score, forks, first
+
+
+def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
+    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring).
+
+    Each visit's move is checked before it is kept by running the loop's IK stage over
+    it as the loop will (every 1 ms command, rate-limited, solved from the last desired
+    joints, held where the loop holds: ``_core.LoopIKSimulation``, the cycle's own code,
+    its state carried from move to move as the loop carries it), once for each budget of
+    ``_budgets`` (the loop's 8 evaluations a cycle down to PLAN_IK_EVALUATIONS): a move is kept at once when, with every
+    budget, no cycle holds, the IK stays within TRACK_TOLERANCE of every command and within
+    TOUCH_TOLERANCE of the bead while dwelling. Else it is planned again
+    (``_candidate_paths``: from the joints the loop's IK will have, through the home pose,
+    toward the joints of a cold solve of the touch; each at the SPEEDS), and if none is
+    kept at once, the one with the fewest held cycles (then the least lag) among those on
+    the bead while dwelling with every budget (a brief hold on the way, e.g. one cycle 2.004
+    mm behind a fast command, is recovered from). A :class:`PlanError` (a SceneError)
+    names the bead when no move touches it with every budget: the loop would lose it, and
+    the demo is not run on a plan it knows to fail."""
     solver = ik_solver_for(model)
-    tracker = _loop_tracker(model)
     robot = model.robot
+    holds = _holds()
     radius = scene.bead_diameter / 2
     out = model.evaluate(q_start)
     times, pos, tan, touches = [0.0], [out.position[0]], [out.tangent[0]], []
     q = np.array(q_start, dtype=float)  # joints the plan's IK reached
     q_loop = q.copy()  # joints the loop's IK will have (simulated)
+    branch = None  # the exact model's branch there (the IK's twists; None: the loop's first cycle, cold)
+    # The loop's IK stage, one simulation per budget kind (``_budgets``), carried from move to move.
+    sims = [_core.LoopIKSimulation(model.core, _core.LoopSettings(), np.ascontiguousarray(q_start, dtype=float))
+            for _ in _budgets(1, 0)]
     t = 0.0
     home = robot.home()
     for k, bead in enumerate(scene.beads):
         p_touch, t_touch = bead.touch_pose(radius)
         p_app = p_touch + APPROACH * bead.normal
-        kept = None
+        kept, best, tried, deferred = None, None, 0, []
         for path, speed in ((pa, sp) for pa in _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home)
-                            for sp in (1.0, 0.4)):
+                            for sp in SPEEDS):
+            tried += 1
             dts, ps, ts = [], [], []
             legs = list(zip(path[:-1], path[1:]))
             if np.any(path[0] != q_loop):  # start where the loop's IK is
                 legs.insert(0, (q_loop, path[0]))
+            tw, leg = branch, ()
             for a, b in legs:
-                d, p_, t_ = _joint_path(model, a, b, speed)
+                leg = _joint_path(model, a, b, speed, tw)
+                if leg is None:
+                    break
+                d, p_, t_, tw = leg
                 dts += d
                 ps += p_
                 ts += t_
+            if leg is None:
+                continue  # the path leaves the branch the loop's IK is on
             # Approach along the normal, dwell touching, retract.
             for dt, p in ((TOUCH_S, p_touch), (DWELL_S, p_touch), (RETRACT_S, p_app)):
                 dts.append(dt)
@@ -142,18 +243,39 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
             at = np.arange(math.floor(t * 1000) + 1, math.floor((t + seg_t[-1]) * 1000) + 1) * 1e-3 - t
             at = at[(at > 0) & (at <= seg_t[-1])]
             mp, mt = traj.sample(at)
-            track = tracker.solve_batch(np.hstack([mp, mt]), q_loop)
             dwell = (at > seg_t[-3]) & (at <= seg_t[-2])
-            # Best: the loop's IK on the bead during the dwell, then the closest following.
-            score = (float(np.max(track.position_error[dwell])) > TOUCH_TOLERANCE,
-                     float(np.max(track.position_error)))
-            if kept is None or score < kept[0]:
-                kept = (score, dts, ps, ts, track.joints[-1], path[-1])
-            if score[0] is False and score[1] <= TRACK_TOLERANCE:
+            move = (dts, ps, ts, np.hstack([mp, mt]), dwell, path[-1])
+            kinds = _budgets(len(at), k)
+            clean = lambda sc: sc[0] == 0 and sc[1] <= TOUCH_TOLERANCE and sc[2] <= TRACK_TOLERANCE  # noqa: E731
+            score, forks, rec = _simulate_move(sims[:1], kinds[:1], move, p_touch, holds)
+            if clean(score):
+                score, rest, _ = _simulate_move(sims[1:], kinds[1:], move, p_touch, holds, score)
+                if clean(score):
+                    kept = (move, forks + rest, rec)
+                    break
+            if score[1] <= TOUCH_TOLERANCE:  # on the bead with the loop's budget: held or behind on the way
+                deferred.append((score[0], score[2], len(deferred), move, kinds))
+            elif best is None or score < best:
+                best = score  # misses the bead with the loop's own budget
+        # No move followed cleanly with every budget: the least held (then least behind) of those
+        # that touch the bead with every budget.
+        for _, _, _, move, kinds in (sorted(deferred, key=lambda d: d[:3]) if kept is None else ()):
+            score, forks, rec = _simulate_move(sims, kinds, move, p_touch, holds)
+            if score[1] <= TOUCH_TOLERANCE and len(forks) == len(sims):
+                kept = (move, forks, rec)
                 break
+            best = score if best is None else min(best, score)
         if kept is None:
-            raise SceneError(f"bead {k + 1} cannot be approached: the IK reaches no joints 10 mm out along its normal")
-        _, dts, ps, ts, q_loop, q = kept
+            if best is None:
+                raise PlanError(f"bead {k + 1} cannot be approached: " + (
+                    "every planned move leaves the branch of the exact model the loop's IK is on (a snap on the way)"
+                    if tried else "the IK reaches no joints 10 mm out along its normal"), k)
+            raise PlanError(
+                f"bead {k + 1} (die {bead.die + 1}): the loop's IK, simulated over each of {tried} planned moves, "
+                f"loses it (best: {best[0]} cycles held, {best[1] * 1e3:.3f} mm off the bead while dwelling, "
+                f"{best[2] * 1e3:.3f} mm behind a command); the demo would not touch it", k)
+        (dts, ps, ts, _, _, q), sims, rec = kept
+        q_loop, branch = rec["q_desired"][-1], sims[0].twist
         for dt, p, tt in zip(dts, ps, ts):
             t += dt
             times.append(t)

@@ -82,7 +82,7 @@ def test_a_scene_for_a_robot_with_coupled_limits_samples_its_feasible_set():
     by joints inside the coupled limits."""
     robot = ctrkit.load_robot("niti6")
     solver = _exact_solver(robot)
-    scene = make_scene(robot, solver, np.random.default_rng(1), dice=2, samples=5000)
+    scene = make_scene(robot, solver, np.random.default_rng(1), dice=2, samples=5000, plan=False)
     assert len(scene.dice) == 2 and all(len(d.faces) >= 1 for d in scene.dice)
     radius = scene.bead_diameter / 2
     for bead in scene.beads:
@@ -104,7 +104,7 @@ def test_dice_get_fewer_beads_where_the_tangents_cannot_span_three_faces():
     robot = ctrkit.load_robot("niti4")
     tangents = robot.fk_batch(robot.random_joints(2000, np.random.default_rng(0))).tangent
     assert np.degrees(np.arccos(tangents[:, 2].min())) < 40
-    scene = make_scene(robot, _exact_solver(robot), np.random.default_rng(2), samples=3000, tries=40)
+    scene = make_scene(robot, _exact_solver(robot), np.random.default_rng(2), samples=3000, tries=40, plan=False)
     assert len(scene.dice) == 3 and all(1 <= len(d.faces) < 3 for d in scene.dice)
 
 

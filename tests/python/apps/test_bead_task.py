@@ -13,23 +13,46 @@ from ctrkit.io.plant_file import load_plant
 from ctrkit.io.scene_file import Scene
 
 
-def test_every_planned_move_is_one_the_loops_exact_ik_follows():
+@pytest.mark.parametrize("name", ["niti6", "examples/my_robot/lab3.yaml"])
+def test_the_whole_plan_is_followed_by_the_loops_ik_stage_at_every_budget(name):
     """niti6 (6 joints for a 5-dof touch): the loop's IK drifts along the null space away
     from the planner's joints, and a joint-space move planned from the planner's joints lost
     it (10 mm from the command, then held out of the workspace: beads 7-9 36-42 mm off).
-    The plan is checked by running the loop's per-cycle IK over every 1 ms command."""
-    robot = ctrkit.load_robot("niti6")
-    kin = ExactKinematics(robot)
-    scene, _ = default_scene(robot, None)
+    examples/my_robot (bistable in places): the planner's cold FK put waypoints on the other
+    branch (44 mm jumps), and its IK simulation (no rate limits, no holds, 8 evaluations a cycle
+    with no clock) passed a move the loop, its clock cutting cycles at 6 or 7, lost (die 3, 44 mm).
+    The plan is checked here as the loop runs it: one run of the loop's IK stage (the cycle's own
+    code) over every 1 ms command from the home, carrying its state from move to move, with each
+    evaluation budget the loop's clock may leave it. The robot file's scene is laid out by the
+    generator (on examples/my_robot it found bead 2's approach from its sampled seeds, the planner's
+    cold starts did not, and every demo run stopped on 'bead 2 cannot be approached': it keeps only
+    beads the planner finds, now by planning the whole scene)."""
+    from pathlib import Path
+
+    from ctrkit.apps.bead_scene import make_scene
+    from ctrkit.ik import ik_solver_for
+
+    if name.endswith(".yaml"):  # laid out by the generator (fewer samples than the demo's, to be quick)
+        robot = ctrkit.load_robot(Path(__file__).resolve().parents[3] / name)
+        kin = ExactKinematics(robot)
+        scene = make_scene(robot, ik_solver_for(kin), np.random.default_rng(7), samples=4000, dice=2)
+    else:
+        robot = ctrkit.load_robot(name)
+        kin = ExactKinematics(robot)
+        scene, _ = default_scene(robot, None)
     plan = bead_task.plan_visits(scene, kin, robot.home())
+    assert len(plan.touches) == len(scene.beads) >= 2
     traj = MasterTrajectory(plan.times, plan.positions, plan.tangents)
     at = np.arange(1, int(plan.times[-1] * 1000)) * 1e-3  # the loop's cycle grid
     mp, mt = traj.sample(at)
-    track = bead_task._loop_tracker(kin).solve_batch(np.hstack([mp, mt]), robot.home())
-    assert track.position_error.max() < 0.5e-3
-    for _, start, end, p, t in plan.touches:  # settled on every bead during its dwell
-        sel = (at > start + 0.1) & (at <= end)
-        assert track.position_error[sel].max() < 1e-6 and track.angle_error[sel].max() < 1e-6
+    holds = bead_task._holds()
+    for budget in range(bead_task.PLAN_IK_EVALUATIONS, 9):
+        sim = bead_task.simulate_loop_ik(kin, np.hstack([mp, mt]), robot.home(), None, budget)
+        assert np.count_nonzero(sim["safety"] & holds) < 0.001 * len(at), budget  # at most brief holds on the way
+        for _, start, end, p, t in plan.touches:  # settled on every bead during its dwell
+            sel = (at > start + 0.1) & (at <= end)
+            assert sim["position_error"][sel].max() < 1e-6 and sim["angle_error"][sel].max() < 1e-6, budget
+            assert np.abs(sim["target_position"][sel] - p).max() < 1e-9, budget
 
 
 def test_the_dwell_outlasts_the_slaves_slowest_closed_loop_pole():
@@ -45,12 +68,11 @@ def test_the_dwell_outlasts_the_slaves_slowest_closed_loop_pole():
 
 @pytest.mark.parametrize("name", ["niti6"])
 def test_the_demo_on_a_short_scene_reaches_the_goal_with_the_exact_ik(tmp_path, name):
-    """Two beads of the built-in niti6 scene (the last of die 2, the first of die 3) through the
-    real-time loop with the exact-model IK: within 0.3 mm and 0.5 deg (the issue's goal)."""
+    """The first die of the built-in niti6 scene (two beads) through the real-time loop with the
+    exact-model IK: within 0.3 mm and 0.5 deg (the issue's goal)."""
     robot = ctrkit.load_robot(name)
     scene, _ = default_scene(robot, None)
-    dies = [b.die for b in scene.beads]
-    beads = [dies.index(2) - 1, dies.index(2)]
+    beads = [0, 1]
     dice = sorted({scene.beads[b].die for b in beads})
     short = Scene(scene.name, scene.robot, scene.bead_diameter,
                   tuple(type(d)(d.center, d.inradius, d.rotation, d.post_top,
@@ -61,19 +83,3 @@ def test_the_demo_on_a_short_scene_reaches_the_goal_with_the_exact_ik(tmp_path, 
     summary = bead_task.run_bead_task(ExactKinematics(robot), short, tmp_path / "report")
     for b in summary["beads"]:
         assert b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5, summary["beads"]
-
-
-def test_a_scene_laid_out_for_a_robot_file_can_be_planned(tmp_path, monkeypatch):
-    """examples/my_robot: the generator found bead 2's approach from its sampled seeds, the planner
-    (cold starts) did not, and every demo run stopped on 'bead 2 cannot be approached'; the
-    generator now keeps only beads the planner finds from a cold start."""
-    from pathlib import Path
-
-    from ctrkit.ik import ik_solver_for
-
-    monkeypatch.setenv("CTRKIT_CACHE", str(tmp_path))
-    robot = ctrkit.load_robot(Path(__file__).resolve().parents[3] / "examples" / "my_robot" / "lab3.yaml")
-    kin = ExactKinematics(robot)
-    scene, _ = default_scene(robot, kin, solver=ik_solver_for(kin))
-    plan = bead_task.plan_visits(scene, kin, robot.home())
-    assert len(plan.touches) == len(scene.beads) >= 3

@@ -399,8 +399,10 @@ class Recorder:
 
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
-               record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False) -> None:
-    """``ctrkit teleop``: runs the app until Ctrl-C or SIGTERM."""
+               record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False,
+               duration: Optional[float] = None) -> None:
+    """``ctrkit teleop``: runs the app until Ctrl-C or SIGTERM, or for `duration` seconds (then stops as on
+    SIGTERM: the recording closed whole)."""
     import signal
 
     app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
@@ -411,11 +413,13 @@ def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Option
 
     signal.signal(signal.SIGTERM, terminate)
     app.start()
-    print(f"ctrkit teleop: open {app.url} (Ctrl-C to stop)"
+    print(f"ctrkit teleop: open {app.url} ("
+          + (f"stops after {duration:g} s; " if duration is not None else "") + "Ctrl-C to stop)"
           + (f"; UDP master input on {udp_address}:{app.udp.port}" if app.udp is not None else ""), flush=True)
+    end = None if duration is None else time.monotonic() + duration
     try:
-        while True:
-            time.sleep(0.5)
+        while end is None or time.monotonic() < end:
+            time.sleep(0.5 if end is None else max(0.0, min(0.5, end - time.monotonic())))
     except KeyboardInterrupt:
         pass
     finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import math
 
 from ..errors import Error
 from .common import UsageError, add_ik_argument, kinematics_from_arg
@@ -23,6 +24,11 @@ def add_parser(sub) -> None:
     p.add_argument("--allow-remote", action="store_true", help="allow --udp-address off the loopback")
     p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable) and "
                                                     "DIR/telemetry.csv")
+    p.add_argument("--scene", metavar="FILE|none",
+                   help="bead scene of the bead task (docs/scene-format.md); default: the robot's built-in one, else "
+                        "one laid out once and cached, as ctrkit demo does; 'none': no bead task")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="stop after S seconds, as on SIGTERM (a headless run; default: until Ctrl-C or SIGTERM)")
     p.set_defaults(func=run)
 
 
@@ -35,13 +41,18 @@ def _check_udp_address(text: str, allow_remote: bool) -> None:
         raise UsageError(f"--udp-address {text} is off the loopback: add --allow-remote to listen there")
 
 
-def _scene_for(model):
-    """The robot's bead scene (shipped, or laid out once and cached); None, said on stderr, when none can be laid out."""
+def _scene_for(model, scene_arg=None):
+    """The bead scene: the file `scene_arg` ('none': no scene), else the robot's (shipped, or laid out once
+    and cached); None, said on stderr, when none can be laid out."""
     import sys
+    from pathlib import Path
 
     from ..apps.bead_scene import default_scene
     from ..errors import SceneError
+    from ..io.scene_file import load_scene
 
+    if scene_arg is not None:
+        return None if scene_arg == "none" else load_scene(Path(scene_arg))
     try:
         from ..ik import ik_solver_for
 
@@ -62,11 +73,13 @@ def run(args: argparse.Namespace) -> int:
         if not 0 <= args.udp_port <= 65535:
             raise UsageError("--udp-port must be in [0, 65535]")
         _check_udp_address(args.udp_address, args.allow_remote)
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UsageError(f"--duration must be a number of seconds > 0, got {args.duration}")
     model = kinematics_from_arg(args.model, args.ik)
-    scene = _scene_for(model)
+    scene = _scene_for(model, args.scene)
     try:
         run_teleop(model, scene, args.port, args.udp_port, args.record,
-                   args.udp_address, args.allow_remote)
+                   args.udp_address, args.allow_remote, duration=args.duration)
     except RuntimeError as exc:
         if str(exc).startswith("cannot bind"):  # the machine (a port in use), not a bug
             raise Error(f"--udp-port: {exc}") from None

@@ -61,3 +61,31 @@ def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_pa
     assert all(b > a for a, b in zip(cycles, cycles[1:]))  # nothing lost in between, in order
     traj = from_csv(out / "master.csv")  # the commands are replayable
     assert traj.duration > 1.0
+
+
+def test_a_headless_run_on_a_robot_file_stops_after_duration_with_a_recording(tmp_path):
+    """A new user's robot file (examples/my_robot), the exact IK, a scene file, no browser:
+    ``--duration`` stops it as SIGTERM does (exit 0), the recording whole, its columns the
+    robot's own joint names."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    out = tmp_path / "rec"
+    res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", str(root / "examples/my_robot/lab3.yaml"),
+                          "--ik", "exact", "--scene", str(root / "examples/my_robot/lab3_scene.yaml"),
+                          "--port", str(_free_port()), "--duration", "2", "--record", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "stops after 2 s" in res.stdout and "token=" in res.stdout
+    with (out / "telemetry.csv").open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert [c for c in rows[0] if c.startswith("q_")] == ["q_theta1", "q_theta2", "q_theta3", "q_l2", "q_l3"]
+    assert len(rows) - 1 > 500 and all(len(r) == len(rows[0]) for r in rows)
+
+
+def test_duration_and_scene_are_checked(tmp_path):
+    for extra, word in ((["--duration", "0"], "--duration"), (["--duration", "nan"], "--duration"),
+                        (["--scene", str(tmp_path / "missing.yaml")], "missing.yaml")):
+        res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", "dupont2010", "--ik", "exact",
+                              "--port", str(_free_port()), *extra], capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr, res.stderr

@@ -44,7 +44,7 @@ struct ExactIK::Point {
 struct ExactIKState::Data {
   ExactIK::Point point;
   bool have_warm = false;
-  double damping = 0.0, stability = 0.0;
+  double stability = 0.0;
   IKResult result;
 };
 
@@ -60,7 +60,6 @@ void ExactIK::save(ExactIKState& state) const {
   ExactIKState::Data& d = *state.data_;
   d.point = *current_;
   d.have_warm = have_warm_;
-  d.damping = damping_;
   d.stability = stability_;
   d.result = result_;
 }
@@ -69,7 +68,6 @@ void ExactIK::restore(const ExactIKState& state) {
   const ExactIKState::Data& d = *state.data_;
   *current_ = d.point;
   have_warm_ = d.have_warm;
-  damping_ = d.damping;
   stability_ = d.stability;
   result_ = d.result;
 }
@@ -293,9 +291,6 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   budget.max_microseconds = s.max_microseconds;
   budget.clock = clock_;
   budget.start_us = start_us;
-  // Continuing from the last call's final point (the loop's cycles): its damping too.
-  if (!same) damping_ = 0.0;
-  budget.damping = &damping_;
   int cur = 0;
   detail::levenberg_marquardt(problem, s, budget, pd, td, gamma_, secant, refresh, x, res, cur);
   stability_ = problem.points[cur]->stability;

@@ -63,7 +63,7 @@ struct ExactIKSettings : LMSettings {
 class ExactIK;
 
 /// What a warm ExactIK::solve continues from (the current point with its exact
-/// solution, Jacobian and damping, the last result): ExactIK::save / restore, so
+/// solution and Jacobian, the last result): ExactIK::save / restore, so
 /// that a planner can try a move from the state the loop's IK will have and go
 /// back (bead_task.py). Copyable.
 class ExactIKState {
@@ -143,7 +143,6 @@ class ExactIK {
   ForwardKinematics tracking_;   // warm solves: Newton on the guess's branch, no search
   std::unique_ptr<Point> current_, trial_;
   bool have_warm_ = false;  // current_ holds the last solution: its twists start the next solve
-  double damping_ = 0.0;    // the last solve's final LM damping (continued by the next from its point)
   IKResult result_;
   double stability_ = 0.0;
   double lo_[kMaxJoints], hi_[kMaxJoints];

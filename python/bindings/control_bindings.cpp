@@ -148,7 +148,7 @@ nb::dict records_dict(const std::vector<FollowRecord>& recs, size_t nj) {
 }
 
 // The loop's IK stage as the bead task's planner runs it move after move: the
-// IK's state (exact: its current point, Jacobian, damping; the branch) and the
+// IK's state (exact: its current point and Jacobian, on its branch) and the
 // follower's carried from one run to the next as the loop carries them, and
 // fork() to try a move and keep it or go back.
 struct LoopIKSimulation {

@@ -182,26 +182,3 @@ TEST(LevenbergMarquardt, UnreachableTargetsEndAtTheClosestPointWithoutSpendingTh
   EXPECT_LE(run.x[0], 2.0);
   EXPECT_LE(run.x[1], 2.0);
 }
-
-TEST(LevenbergMarquardt, ACarriedDampingContinuesWhereTheLastSolveRanOutOfBudget) {
-  // Every trial point rejected: each rejection multiplies the damping by 8. With
-  // LMBudget::damping the next solve (the loop's next cycle from the same point)
-  // starts from the damping the last one grew to, instead of retrying its steps.
-  FakeClock clock;
-  ToyProblem p{&clock};
-  p.reject_all = true;
-  const double goal[2] = {0.5, 0.6}, seed[2] = {0.3, 0.9};
-  double carried = 0.0;
-  detail::LMBudget budget;
-  budget.max_evaluations = 4;  // the seed's evaluation (with its Jacobian), 3 trial points
-  budget.damping = &carried;
-  const double d0 = LMSettings().initial_damping;
-  solve(p, goal, seed, budget);
-  EXPECT_NEAR(carried, d0 * 512.0, 1e-12 * d0);
-  solve(p, goal, seed, budget);
-  EXPECT_NEAR(carried, d0 * 512.0 * 512.0, 1e-9 * d0);
-  double fresh = 0.0;  // without a carried value: the settings' initial damping
-  budget.damping = &fresh;
-  solve(p, goal, seed, budget);
-  EXPECT_NEAR(fresh, d0 * 512.0, 1e-12 * d0);
-}

@@ -44,11 +44,6 @@ struct LMBudget {
   double max_microseconds = 0.0;
   IKClock* clock = nullptr;
   double start_us = 0.0;
-  /// Carried damping (nullptr: none): the solve starts with max(initial_damping,
-  /// *damping) and leaves its final damping there, so that a warm solve continuing
-  /// where the last one ran out of budget keeps the damping it had grown to instead
-  /// of retrying the steps that failed (each cycle of the loop, a few evaluations).
-  double* damping = nullptr;
   bool time_spent() const {
     return max_microseconds > 0.0 && clock != nullptr && clock->now_us() - start_us > max_microseconds;
   }
@@ -112,7 +107,7 @@ void levenberg_marquardt(P& p, const LMSettings& s, const LMBudget& budget, cons
   TaskError e;
   task_error(p.value(cur), pd, td, gamma, e);
   double cost = cost_of(e.r);
-  double lambda = budget.damping != nullptr ? std::max(s.initial_damping, *budget.damping) : s.initial_damping;
+  double lambda = s.initial_damping;
   int stalls = 0;
   res.status = IKStatus::kBudget;
   double jr[6 * kMaxJoints];
@@ -258,7 +253,6 @@ void levenberg_marquardt(P& p, const LMSettings& s, const LMBudget& budget, cons
       break;
     }
   }
-  if (budget.damping != nullptr) *budget.damping = lambda;
   const double* pt = p.value(cur);
   for (int j = 0; j < nj; ++j) res.q[j] = x[j];
   res.position = Vec3(pt[0], pt[1], pt[2]);

@@ -25,7 +25,7 @@ __all__ = ["default_scene", "exact_pose_ok", "make_scene", "scene_cache_path"]
 DEFAULT_SEED = 7
 #: Version of the generator in the cache file's name: a scene cached by an earlier generator
 #: (e.g. one whose dice the planner now refuses) is laid out again.
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 
 
 def exact_pose_ok(robot, q, model=None) -> bool:

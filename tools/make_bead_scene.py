@@ -5,7 +5,9 @@
 Three dodecahedral dice with beads (three a die where the robot's tangents span
 the faces around a vertex, else two or one), every bead touchable along its face
 normal and approachable from 10 mm back, in the robot's stable workspace, checked
-on the exact model (ctrkit.apps.bead_scene.make_scene). ``--ik exact`` (default)
+on the exact model, and the whole scene planned as ``ctrkit demo`` plans it (the
+loop's IK stage simulated over every move with every budget the loop may get; a die
+with a bead the loop would lose is laid out again: ctrkit.apps.bead_scene.make_scene). ``--ik exact`` (default)
 solves the beads with the exact-model IK (no fit); ``--ik model`` with the robot's
 cached real-time model (fitted once), so every bead is also inside its domain.
 Robots without a shipped scene get one laid out the same way on first use

@@ -198,12 +198,18 @@ class TeleopApp:
         self._set_mode("gizmo")
 
     def bead_task(self) -> None:
-        """Drives the gizmo through the bead visits (the scripted operator, at display rate)."""
+        """Drives the gizmo through the bead visits (the scripted operator, at display rate); a scene
+        the planner refuses (bead_task.plan_visits: SceneError) is said on stdout, nothing moves."""
         if self.scene is None:
             return
+        from ..errors import SceneError
         from .bead_task import plan_visits
 
-        plan = plan_visits(self.scene, self.model, self.latest_joints())
+        try:
+            plan = plan_visits(self.scene, self.model, self.latest_joints())
+        except SceneError as exc:  # e.g. a bead the loop's IK would lose: said, and the app goes on
+            print(f"ctrkit teleop: no bead task: {exc}", flush=True)
+            return
         self._set_mode("gizmo")
         start = time.time()
         while not self._stop.is_set():

@@ -148,3 +148,20 @@ def test_the_panel_names_units_and_the_scale(app):
     names = [s.label for s in app.sliders]
     assert names[0].endswith("[deg]") and names[3].endswith("[mm]")
     assert "3x their diameter" in app.status.content and "1 cm" in app.status.content
+
+
+def test_a_bead_task_the_planner_refuses_is_said_and_the_app_goes_on(app, capsys):
+    """Start bead task on a scene whose bead the robot cannot approach (1 m above it): the
+    planner's SceneError is one line on stdout (it was a traceback in the button's thread)."""
+    import numpy as np
+
+    from ctrkit.io.scene_file import Die, Scene
+
+    far = Scene("beads", "dupont2010", 0.002, (Die(np.array([0.0, 0.0, 1.0]), 0.005, np.eye(3), 1.05, (0,)),))
+    saved, app.scene = app.scene, far
+    try:
+        app.bead_task()
+    finally:
+        app.scene = saved
+    out = capsys.readouterr().out
+    assert "ctrkit teleop: no bead task: bead 1 cannot be approached" in out

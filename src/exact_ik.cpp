@@ -218,15 +218,7 @@ struct ExactIK::Problem {
   const double* lower() const { return ik.lo_; }
   const double* upper() const { return ik.hi_; }
   void add_rows(SmallQP& qp, const double* x) const {
-    const int nj = num_joints();
-    for (const CoupledConstraint& c : ik.robot_->coupled_constraints()) {
-      double row[kMaxJoints] = {};
-      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
-      // Aimed 1e-13 inside, so that rounding never accumulates outside over many
-      // steps (an x a hair outside is pulled back in).
-      (void)nj;
-      qp.add_row(row, c.bound - c.value(x) + 1e-13);
-    }
+    detail::add_coupled_rows(qp, ik.robot_->coupled_constraints(), x);
   }
   bool evaluate(const double* x, int slot, int from) {
     return ik.evaluate(x, *points[slot], points[from]->twist);

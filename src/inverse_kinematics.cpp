@@ -46,12 +46,7 @@ struct JointEvaluator {
   const double* lower() const { return lo; }
   const double* upper() const { return hi; }
   void add_rows(SmallQP& qp, const double* x) const {
-    for (const CoupledConstraint& c : *coupled) {
-      double row[kMaxJoints] = {};
-      for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
-      // Aimed 1e-13 inside, as the exact IK does, so rounding never drifts outside.
-      qp.add_row(row, c.bound - c.value(x) + 1e-13);
-    }
+    detail::add_coupled_rows(qp, *coupled, x);
     for (int k = 0; k < num_rows; ++k) {
       double v = 0.0;
       for (int j = 0; j < nj; ++j) v += row_a[k][j] * x[j];

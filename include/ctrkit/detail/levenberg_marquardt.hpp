@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <vector>
 
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/small_qp.hpp"
@@ -81,6 +82,17 @@ inline bool prepare_ik_request(const Robot& robot, const Vec3& pd, const Vec3& t
   td = td_in.normalized();
   for (int j = 0; j < nj; ++j) res.q[j] = seed[j];
   return true;
+}
+
+/// The robot's coupled limits as rows on the step dq at x (every IK's QP). Aimed
+/// 1e-13 inside, so that rounding never accumulates outside over many steps (an x a
+/// hair outside is pulled back in).
+inline void add_coupled_rows(SmallQP& qp, const std::vector<CoupledConstraint>& coupled, const double* x) {
+  for (const CoupledConstraint& c : coupled) {
+    double row[kMaxJoints] = {};
+    for (int t = 0; t < c.count; ++t) row[c.joint[t]] += c.coef[t];
+    qp.add_row(row, c.bound - c.value(x) + 1e-13);
+  }
 }
 
 /// A Broyden-updated Jacobian whose prediction along the last step was off by more

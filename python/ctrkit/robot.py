@@ -316,6 +316,18 @@ class Robot:
         a, b = self.core.coupled_constraints
         return np.asarray(a), np.asarray(b)
 
+    def within_coupled_limits(self, q: np.ndarray) -> np.ndarray:
+        """Whether each joint vector (a row of q, or q itself) satisfies the coupled limits
+        (1e-12 m tolerance); all True for a robot without any. Limits are not checked."""
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 0 or q.shape[-1] != self.num_joints:
+            raise InputError(f"{self.name}: joint vectors have {self.num_joints} values "
+                             f"({', '.join(self.joint_names)}), got shape {q.shape}")
+        a, b = self.coupled_constraints
+        if b.size == 0:
+            return np.ones(q.shape[:-1], dtype=bool)
+        return np.all(q @ a.T >= b - 1e-12, axis=-1)
+
     def random_joints(self, count: int, rng: Optional[np.random.Generator] = None) -> np.ndarray:
         """Uniform random joints: rotations in [-pi, pi] (or their limits), translations in
         their limits and, when the robot has coupled limits, inside them (uniform over
@@ -325,14 +337,13 @@ class Robot:
         lim = self.joint_limits
         lo = np.where(np.isinf(lim[:, 0]), -math.pi, lim[:, 0])
         hi = np.where(np.isinf(lim[:, 1]), math.pi, lim[:, 1])
-        a, b = self.coupled_constraints
-        if b.size == 0:
+        if self.coupled_constraints[1].size == 0:
             return lo + (hi - lo) * rng.random((count, self.num_joints))
         out = np.empty((count, self.num_joints))
         filled, tries = 0, 0
         while filled < count:
             batch = lo + (hi - lo) * rng.random((max(2 * (count - filled), 64), self.num_joints))
-            ok = batch[np.all(batch @ a.T >= b - 1e-12, axis=1)]
+            ok = batch[self.within_coupled_limits(batch)]
             take = min(len(ok), count - filled)
             out[filled:filled + take] = ok[:take]
             filled += take

@@ -101,15 +101,14 @@ def _shape_translations(robot: Robot) -> list[int]:
 
 def _reachable_fraction(robot: Robot, trans: list[int]) -> float:
     """Fraction of the translation box (other joints at home) inside the coupled limits."""
-    a, b = robot.coupled_constraints
-    if b.size == 0 or not trans:
+    if robot.coupled_constraints[1].size == 0 or not trans:
         return 1.0
     lim = robot.joint_limits
     rows = np.broadcast_to(robot.home(), (4096, robot.num_joints)).copy()
     u = np.random.default_rng(12345).random((len(rows), len(trans)))
     for d, j in enumerate(trans):
         rows[:, j] = lim[j, 0] + (lim[j, 1] - lim[j, 0]) * u[:, d]
-    return max(float(np.mean(np.all(rows @ a.T >= b - 1e-12, axis=1))), 1e-3)
+    return max(float(np.mean(robot.within_coupled_limits(rows))), 1e-3)
 
 
 def _grid_sizes(robot: Robot, samples: int, reachable: float = 1.0) -> tuple[int, int]:
@@ -264,12 +263,11 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
     reachable = np.ones(shape if trans else (), dtype=bool)
     alpha = np.full((len(node_list), len(psi), n - 1), np.nan)
     meas = np.full((len(node_list), len(psi)), np.nan)
-    coupled_a, coupled_b = robot.coupled_constraints
     for k, idx in enumerate(node_list):
         row = home.copy()
         for d, j in enumerate(trans):
             row[j] = nodes[d][idx[d]]
-        if coupled_b.size and not np.all(coupled_a @ row >= coupled_b - 1e-12):
+        if not robot.within_coupled_limits(row):
             reachable[idx] = False  # the robot cannot be there: not solved, counts for nothing
             tick(len(psi))
             continue

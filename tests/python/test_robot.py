@@ -141,6 +141,21 @@ def test_niti6_random_joints_and_home_respect_the_coupled_limits():
     assert np.all(home @ a.T >= b - 1e-12)
 
 
+def test_within_coupled_limits_agrees_with_the_core_check():
+    robot = ctrkit.load_robot("niti6")
+    lim = robot.joint_limits
+    rng = np.random.default_rng(3)
+    q = np.zeros((500, 6))
+    q[:, 3:] = lim[3:, 0] + (lim[3:, 1] - lim[3:, 0]) * rng.random((500, 3))  # the box, mostly outside
+    inside = robot.within_coupled_limits(q)
+    assert 0 < inside.sum() < len(q)
+    assert list(inside) == [robot.core.check_joints(row, True) == "" for row in q]
+    assert robot.within_coupled_limits(q[0]) == inside[0]  # one vector: one bool
+    assert ctrkit.load_robot("dupont2010").within_coupled_limits(np.zeros((3, 5))).tolist() == [True] * 3
+    with pytest.raises(ctrkit.InputError, match=r"niti6: joint vectors have 6 values .*got shape \(2, 5\)"):
+        robot.within_coupled_limits(np.zeros((2, 5)))
+
+
 def test_fk_names_the_joints_of_a_violated_coupled_limit():
     robot = ctrkit.load_robot("niti6")
     q = robot.home()

@@ -384,6 +384,6 @@ def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say
             return ExactKinematics(robot)
         say(f"--ik auto: the fitted model of {robot.name} ({cached})")
         return model
-    say(f"--ik auto: no fitted model of {robot.name} (none cached; `ctrkit fit {robot.name}` makes one): "
+    say(f"--ik auto: no fitted model of {robot.name} (none cached; `ctrkit fit {robot.argument}` makes one): "
         f"the exact model's IK")
     return ExactKinematics(robot)

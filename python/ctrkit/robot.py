@@ -7,6 +7,7 @@ array with the GIL released.
 from __future__ import annotations
 
 import math
+import shlex
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -252,6 +253,14 @@ class Robot:
     def name(self) -> str:
         """The robot's name."""
         return self.core.name
+
+    @property
+    def argument(self) -> str:
+        """How a command line names this robot, shell-quoted, for the commands a message
+        suggests: the built-in name, else the path of the file it was read from as given
+        (``examples/my_robot/lab3.yaml``, not the name ``lab3``, which ``load_robot``
+        would not find); the name when it came from neither (a model's embedded robot)."""
+        return shlex.quote(self.builtin or self.spec.source or self.name)
 
     @property
     def description(self) -> str:

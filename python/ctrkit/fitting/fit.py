@@ -313,16 +313,16 @@ def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
         return (f"the translation box folds where the robot cannot go: det(d alpha/d psi) = {det:.3g} <= 0 at "
                 f"{where}; {angles}, but there {outside}, so the robot never reaches it (within its coupled limits it "
                 "may be snap-free). A fit covers a box of translations, and this robot's coupled limits leave only part "
-                f"of its limit box reachable: fit over the coupled limits themselves (`ctrkit fit {robot.name}` without "
+                f"of its limit box reachable: fit over the coupled limits themselves (`ctrkit fit {robot.argument}` without "
                 "--translations: coordinates aligned with the carriages, --coordinates auto), fit a box inside "
-                f"them (`ctrkit fit {robot.name} --translations {names[0]}=LO:HI,...`, mm) or control this robot "
+                f"them (`ctrkit fit {robot.argument} --translations {names[0]}=LO:HI,...`, mm) or control this robot "
                 "with the exact IK (--ik exact)")
     head = (f"the robot can snap: the map from tip angles to input angles folds (det(d alpha/d psi) = {det:.3g} <= 0 "
             f"at {where or 'any translation'}; {angles}); its forward kinematics is not a function of the joints there")
     if boxed:
         return head + ", inside the translation box given: no model is fitted; give a smaller box"
     return (head + ", so no model is fitted over the whole joint range. Fit the stable sub-box instead with "
-            f"`ctrkit fit {robot.name} --translations stable` (`ctrkit stability {robot.name}` shows it), "
+            f"`ctrkit fit {robot.argument} --translations stable` (`ctrkit stability {robot.argument}` shows it), "
             "narrow the translation limits in the robot file, or control this robot with the exact IK (--ik exact)")
 
 

@@ -188,7 +188,9 @@ def test_the_linear_basis_is_linear_between_translation_nodes(dupont):
 
 def test_a_snapping_robot_is_told_what_to_do(tmp_path):
     robot = ctrkit.Robot(parse_robot(SNAPPING_TRANSLATED, "snapper.yaml"))
-    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*ctrkit fit snapper2 --translations stable"):
+    # The suggestion names the robot as the user did (the file), not by its name, which
+    # load_robot would not find.
+    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*ctrkit fit snapper.yaml --translations stable"):
         fit_model(robot, FitOptions(grid=12, angle_orders=[3]))
 
 

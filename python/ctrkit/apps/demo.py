@@ -23,6 +23,7 @@ def run_demo(args: argparse.Namespace) -> int:
     from .. import _core
     from ..errors import PlantFileError
     from ..fitting import cached_model
+    from .progress import ProgressReport
     from ..io.plant_file import load_plant
     from ..io.scene_file import load_scene
     from ..model import load_model
@@ -34,8 +35,9 @@ def run_demo(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     mode = getattr(args, "ik", "model")
     if mode == "model" and not args.model:
-        model = cached_model(robot, on_fit=lambda p: console.print(
-            f"fitting the real-time model of {robot.name} once (cached in {p}) ..."))
+        with ProgressReport(f"fit {robot.name}") as report:
+            model = cached_model(robot, on_fit=lambda p: console.print(
+                f"fitting the real-time model of {robot.name} once (cached in {p}) ..."), progress=report)
     elif mode == "model":
         model = load_model(args.model, robot)
     else:

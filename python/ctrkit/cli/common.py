@@ -8,7 +8,8 @@ from pathlib import Path
 
 from ..errors import UsageError
 
-__all__ = ["IK_CHOICES", "UsageError", "add_ik_argument", "kinematics_from_arg", "model_from_arg", "parse_numbers"]
+__all__ = ["IK_CHOICES", "UsageError", "add_ik_argument", "fit_default_model", "kinematics_from_arg", "model_from_arg",
+           "parse_numbers"]
 
 
 def parse_numbers(text: str, what: str) -> list[float]:
@@ -28,7 +29,6 @@ def parse_numbers(text: str, what: str) -> list[float]:
 
 def model_from_arg(arg: str):
     """A model file, or a robot (built-in name or YAML file): its cached default model."""
-    from ..fitting import cached_model
     from ..model import load_model
     from ..robot import load_robot
 
@@ -36,8 +36,18 @@ def model_from_arg(arg: str):
     if path.is_file() and path.suffix not in (".yaml", ".yml"):
         return load_model(path)
     robot = load_robot(arg)
-    return cached_model(robot, on_fit=lambda p: print(
-        f"ctrkit: fitting the default model of {robot.name} once (cached in {p})", file=sys.stderr))
+    return fit_default_model(robot, lambda text: print(f"ctrkit: {text}", file=sys.stderr))
+
+
+def fit_default_model(robot, say):
+    """The robot's cached default model, fitted once if missing: ``say`` tells that it
+    fits, and the fit's progress goes to stderr (bars on a terminal, else lines)."""
+    from ..apps.progress import ProgressReport
+    from ..fitting import cached_model
+
+    with ProgressReport(f"fit {robot.name}") as report:
+        return cached_model(robot, on_fit=lambda p: say(f"fitting the default model of {robot.name} once "
+                                                        f"(cached in {p})"), progress=report)
 
 
 IK_CHOICES = ("auto", "exact", "model")  # ik.IK_MODES
@@ -58,11 +68,5 @@ def kinematics_from_arg(arg: str, mode: str, model_file: str = None):
 
     if mode not in IK_MODES:
         raise UsageError(f"--ik must be one of {', '.join(IK_MODES)}, got {mode!r}")
-    from ..fitting import cached_model
-
-    def fit(robot, say):
-        return cached_model(robot, on_fit=lambda p: say(f"fitting the default model of {robot.name} once "
-                                                        f"(cached in {p})"))
-
     return select_kinematics(arg, mode, model_file, say=lambda text: print(f"ctrkit: {text}", file=sys.stderr),
-                             fit=fit)
+                             fit=fit_default_model)

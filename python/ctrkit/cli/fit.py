@@ -67,7 +67,7 @@ def _orders(text: str) -> list[int]:
     return out
 
 
-def _options_from_args(args, robot):
+def _options_from_args(args, robot, progress=None):
     from ..fitting.options import default_options
 
     if args.grid is not None and not 4 <= args.grid <= 400:
@@ -89,7 +89,7 @@ def _options_from_args(args, robot):
         if basis == "fourier":
             raise UsageError("--translation-step applies to the spline and linear bases only")
         opts.translation_step = args.translation_step * 1e-3
-    opts.translation_box = translation_box_from_args(args.translations, robot)
+    opts.translation_box = translation_box_from_args(args.translations, robot, progress)
     opts.translation_coordinates = args.coordinates
     na, nt = robot.num_tubes - 1, robot.core.num_free_translations
     orders = _orders(args.order) if args.order else ([2] * (na + nt) if args.paper else None)
@@ -117,21 +117,20 @@ def _options_from_args(args, robot):
     return opts
 
 
-def _stable_box(robot):
+def _stable_box(robot, progress=None):
     """The stable sub-box of the translations (name -> [lo, hi] m), from the stability
     map (ctrkit stability: every rotation snap-free at the grid's nodes), or None."""
-    import sys
-
     import numpy as np
 
     from ..stability import stability_map
 
-    print(f"ctrkit: mapping where {robot.name} can snap (ctrkit stability) ...", file=sys.stderr)
-    smap = stability_map(robot, rng=np.random.default_rng(2010))
+    report = progress or (lambda what, frac: None)
+    smap = stability_map(robot, rng=np.random.default_rng(2010),
+                         progress=lambda done, total: report("stability map", done / max(total, 1)))
     return smap.stable_translation_box if smap.stable_translation_box is not None else []
 
 
-def translation_box_from_args(text: str, robot):
+def translation_box_from_args(text: str, robot, progress=None):
     """--translations: None (the limits), the stable sub-box, or ranges in mm per joint."""
     n = robot.num_tubes
     names = [robot.joint_names[n + j] for j in robot.core.free_translations]
@@ -140,7 +139,7 @@ def translation_box_from_args(text: str, robot):
     if text == "limits":
         return None
     if text == "stable":
-        box = _stable_box(robot)
+        box = _stable_box(robot, progress)
         if not box:
             raise UsageError(f"{robot.name} has no stable translation box (at every translation some rotation "
                              "snaps, see ctrkit stability): give a box in mm (--translations "
@@ -184,25 +183,16 @@ def translation_box_from_args(text: str, robot):
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit fit``; returns its exit status (docs/cli.md)."""
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from ..apps.progress import ProgressReport
     from ..fitting import FitError, fit_model
     from ..robot import load_robot
 
     robot = load_robot(args.robot)
-    opts = _options_from_args(args, robot)
-    output = Path(args.output) if args.output else default_output(robot.name, args.paper)
-    err_console = Console(stderr=True)
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-                  TimeElapsedColumn(), console=err_console, transient=True,
-                  disable=args.json or not err_console.is_terminal) as progress:
-        tasks = {}
-
-        def report(what, frac):
-            if what not in tasks:
-                tasks[what] = progress.add_task(what, total=1.0)
-            progress.update(tasks[what], completed=frac)
-
+    # A terminal gets the bars; a log, CI or a pipe a line every few seconds (--json too: stderr).
+    with ProgressReport(f"fit {robot.name}", bar=False if args.json else None) as report:
+        opts = _options_from_args(args, robot, report)
+        output = Path(args.output) if args.output else default_output(robot.name, args.paper)
         try:
             result = fit_model(robot, opts, report)
         except FitError as exc:

@@ -32,8 +32,8 @@ def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit stability``; returns its exit status (docs/cli.md)."""
     import numpy as np
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from ..apps.progress import ProgressReport
     from ..robot import load_robot
     from ..stability import plot_stability_map, stability_map
 
@@ -42,16 +42,9 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None and Path(args.output).suffix.lower() != ".png":
         raise UsageError(f"-o {args.output}: the file name must end in .png")
     robot = load_robot(args.robot)
-    err = Console(stderr=True)
-    with Progress(TextColumn("stability map"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-                  TimeElapsedColumn(), console=err, transient=True,
-                  disable=args.json or not err.is_terminal) as progress:
-        task = progress.add_task("stability", total=1.0)
-
-        def report(done, total):
-            progress.update(task, completed=done / max(total, 1))
-
-        smap = stability_map(robot, args.samples, np.random.default_rng(args.seed), report)
+    with ProgressReport(f"stability {robot.name}", bar=False if args.json else None) as report:
+        smap = stability_map(robot, args.samples, np.random.default_rng(args.seed),
+                             lambda done, total: report("stability map", done / max(total, 1)))
     summary = smap.to_json()
     if args.output:
         out = Path(args.output)

@@ -11,10 +11,10 @@ from .fit import fit_model
 __all__ = ["cached_model"]
 
 
-def cached_model(robot: Robot, on_fit=None) -> Model:
+def cached_model(robot: Robot, on_fit=None, progress=None) -> Model:
     """The robot's default model from the cache (io.model_file.cache_dir), fitted and
     saved there on first use. ``on_fit(path)`` is called before a fit starts (it
-    takes a while)."""
+    takes a while); ``progress(phase, fraction)`` during it (``fit_model``'s)."""
     path = cached_model_path(robot)
     if path.exists():
         try:
@@ -24,9 +24,9 @@ def cached_model(robot: Robot, on_fit=None) -> Model:
     if on_fit is not None:
         on_fit(path)
     try:
-        model = fit_model(robot).model
+        model = fit_model(robot, progress=progress).model
     except FitError as exc:
         raise FitError(f"{exc}. So {robot.name} has no default real-time model: fit one with other settings "
-                       f"(ctrkit fit {robot.name} ..., then --model FILE), or use the exact IK (--ik exact)") from None
+                       f"(ctrkit fit {robot.argument} ..., then --model FILE), or use the exact IK (--ik exact)") from None
     model.save(path)
     return load_model(path, robot)

@@ -280,7 +280,9 @@ class Fitter:
             q = self.robot.random_joints(self.options.random_samples, rng)
         else:
             q = random_joints_in_box(self.robot, self.ranges, self.options.random_samples, rng)
+        self.progress("validate on the exact model", 0.0)
         exact = self.robot.fk_batch(q)
+        self.progress("validate on the exact model", 1.0)
         if not exact.converged.all():
             raise FitError(f"exact forward kinematics did not converge on {int((~exact.converged).sum())} "
                            "random configurations")

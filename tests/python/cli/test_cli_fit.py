@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -54,7 +55,9 @@ def test_fit_errors_exit_2(args, message, tmp_path):
     out = run(*args, cwd=tmp_path)
     assert out.returncode == 2, out.stdout
     lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], out.stderr
+    # One error line, after the progress lines a fit slower than 5 s prints.
+    assert all(line.startswith("ctrkit: fit dupont2010: ") for line in lines[:-1]), out.stderr
+    assert message in lines[-1], out.stderr
     assert not list(tmp_path.glob("*.ctrkmodel"))  # nothing written
 
 
@@ -84,3 +87,26 @@ def test_ik_json_and_errors(model_file):
                           (["--position", "0,0,0.1", "--tangent", "0,0,1", "--seed", "1,2"], "has 5 joints")]:
         bad = run("ik", str(model_file), *args)
         assert bad.returncode == 2 and message in bad.stderr, bad.stderr
+
+
+def test_fit_with_stderr_not_a_terminal_prints_progress_lines(tmp_path):
+    env = dict(os.environ, CTRKIT_PROGRESS_SECONDS="0.02")
+    out = subprocess.run([sys.executable, "-m", "ctrkit.cli", "fit", "twotube", "--grid", "16", "--order", "3",
+                          "--no-enforce", "-o", "t.ctrkmodel"], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert out.returncode == 0, out.stderr
+    lines = out.stderr.splitlines()
+    assert lines and all(re.fullmatch(r"ctrkit: fit twotube: [a-z ]+ +\d+ % \(\d+ s\)", line) for line in lines), lines
+
+
+def test_a_snapping_robot_file_is_refused_with_a_command_that_names_the_file(tmp_path):
+    """The suggestion names the robot as given (`ctrkit fit snap2.yaml ...`): that loads."""
+    import shutil
+    from pathlib import Path
+
+    shutil.copy(Path(__file__).parents[2] / "robots" / "snap2.yaml", tmp_path / "snap2.yaml")
+    out = run("fit", "snap2.yaml", "--grid", "12", "--order", "3", cwd=tmp_path)
+    assert out.returncode == 2
+    suggested = re.search(r"`ctrkit fit (\S+) --translations stable`", out.stderr)
+    assert suggested and suggested.group(1) == "snap2.yaml", out.stderr
+    check = run("stability", suggested.group(1), "--samples", "10", "--json", cwd=tmp_path)
+    assert check.returncode == 0 and "unknown robot" not in check.stderr

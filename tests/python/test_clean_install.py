@@ -1,0 +1,90 @@
+"""What a user installs is what runs: the built wheel in a fresh virtual environment with its
+run-time dependencies only (no test or docs extras), every command of the command line once on
+good input, each exit 0. A module imported at run time but listed only in an extra fails here
+(scipy, imported by calibrate, was in the test extra only)."""
+
+import os
+import socket
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ctrkit
+from ctrkit.calibration import synthetic_measurements
+from ctrkit.cli.main import COMMANDS
+from ctrkit.io.measurement_file import write_measurements
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def pip(python, *args):
+    res = subprocess.run([python, "-m", "pip", "-q", *args], capture_output=True, text=True)
+    assert res.returncode == 0, f"pip {' '.join(args)}: {res.stdout[-2000:]}{res.stderr[-2000:]}"
+
+
+@pytest.fixture(scope="module")
+def clean_ctrkit(tmp_path_factory):
+    """The ctrkit executable of a fresh venv holding the wheel built from this checkout."""
+    base = tmp_path_factory.mktemp("clean")
+    wheels = base / "wheels"
+    # The wheel, built once with this environment's build tools (the same build folder as an
+    # editable install, so an unchanged core is not compiled again).
+    pip(sys.executable, "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(ROOT))
+    wheel = next(wheels.glob("ctrkit-*.whl"))
+    env_dir = base / "venv"
+    venv.EnvBuilder(with_pip=True, system_site_packages=False, clear=True).create(env_dir)
+    py = env_dir / "bin" / "python"
+    pip(str(py), "install", str(wheel))
+    return env_dir / "bin" / "ctrkit"
+
+
+def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
+    robot = ctrkit.load_robot("dupont2010")
+    rng = np.random.default_rng(3)
+    measured = tmp_path / "measured.csv"
+    write_measurements(measured, robot.joint_names,
+                       synthetic_measurements(robot, robot.random_joints(12, rng), truth={}, rng=rng))
+    master = tmp_path / "master.csv"
+    tip = robot.fk(robot.home())
+    master.write_text("time_s,x,y,z,tx,ty,tz\n" + "".join(
+        f"{t},{tip.position[0]},{tip.position[1]},{tip.position[2]},{','.join(map(str, tip.tangent))}\n"
+        for t in (0.0, 0.5)))
+    model = tmp_path / "paper.ctrkmodel"
+    with socket.socket() as s:  # a free port for the viewer
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    commands = {
+        "robots": ["robots"],
+        "fk": ["fk", "dupont2010", "--joints", "0,1,2,0.01,-0.05"],
+        "shape": ["shape", "dupont2010", "--joints", "0,1,2,0.01,-0.05", "-o", str(tmp_path / "shape.csv")],
+        "workspace": ["workspace", "twotube", "-o", str(tmp_path / "workspace.png")],
+        "stability": ["stability", "twotube", "-o", str(tmp_path / "map.png")],
+        "fit": ["fit", "dupont2010", "--paper", "--threads", "1", "-o", str(model)],
+        "eval": ["eval", str(model), "--joints", "0,1,2,0.01,-0.05"],
+        "plot_fit": ["plot-fit", str(model), "-o", str(tmp_path / "fit.png")],
+        "ik": ["ik", "dupont2010", "--ik", "exact", "--position", ",".join(map(str, tip.position)),
+               "--tangent", ",".join(map(str, tip.tangent))],
+        "calibrate": ["calibrate", "dupont2010", str(measured), "-o", str(tmp_path / "calibrated.yaml")],
+        "teleop": ["teleop", "dupont2010", "--ik", "exact", "--scene", "none", "--port", str(port),
+                   "--duration", "2", "--record", str(tmp_path / "rec")],
+        "replay": ["replay", str(master), "--model", "dupont2010", "--ik", "exact",
+                   "--output", str(tmp_path / "replay")],
+        "demo": ["demo", "dupont2010", "--ik", "exact", "--output", str(tmp_path / "demo")],
+    }
+    assert set(commands) == set(COMMANDS), "every command of the CLI runs here once"
+    env = dict(os.environ, CTRKIT_CACHE=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    env.pop("PYTHONPATH", None)
+    failed = []
+    for name in COMMANDS:
+        res = subprocess.run([str(clean_ctrkit), *commands[name]], capture_output=True, text=True, env=env,
+                             cwd=tmp_path, timeout=900)
+        print(f"ctrkit {' '.join(commands[name])}: exit {res.returncode}")
+        if res.returncode != 0:
+            failed.append(f"{name}: exit {res.returncode}: {res.stderr.strip()[-400:]}")
+    assert not failed, "\n".join(failed)

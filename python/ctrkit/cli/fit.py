@@ -202,7 +202,8 @@ def run(args: argparse.Namespace) -> int:
     summary = {"file": str(output), "robot": robot.name, "angle_orders": model.angle_orders,
                "translation_basis": model.header["fit"]["translation_basis"],
                "translation_bases": [t["basis"] for t in model.translations],
-               "domain": model.domain, "peak_memory_mb": result.peak_memory_mb,
+               "domain": model.domain, "domain_fraction": result.domain_fraction,
+               "peak_memory_mb": result.peak_memory_mb,
                "coefficients": model.num_coefficients, "seconds": result.seconds,
                "midpoint": {k: result.midpoint[k] for k in ERROR_KEYS},
                "random": {k: result.random[k] for k in ERROR_KEYS}}
@@ -233,6 +234,9 @@ def _print_table(console, name, model, result, opts, output) -> None:
         table.add_row(label, *[f"{e[k]:.4f}" for k in ERROR_KEYS])
     console.print(table)
     dom = ", ".join(f"{d['joint']} in [{d['lower'] * 1e3:.2f}, {d['upper'] * 1e3:.2f}] mm" for d in model.domain)
+    if model.header["fit"].get("stable_domain"):
+        dom += (f" (the snap-free part: it holds {100 * result.domain_fraction:.1f} % of the random feasible joint "
+                "vectors with a unique stable equilibrium; outside it --ik auto uses the exact IK)")
     console.print(f"{model.num_coefficients} coefficients per output; fitted in {result.seconds:.1f} s "
                   f"({opts.grid} points per angle, peak memory {result.peak_memory_mb:.0f} MB); "
                   f"domain: {dom or 'all joints'}; saved {output}")

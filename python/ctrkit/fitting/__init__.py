@@ -26,10 +26,16 @@ are then a box, the tip's kinks coordinate planes that get knots, and an input
 that moves the tip rigidly is added, not fitted (the model file's
 ``translation_map``).
 
-The angle orders are chosen by a search (``choose_orders``): all angle orders
+The angle orders are chosen by a search (``search_orders``): all angle orders
 rise together in steps of 2 from 4 until the midpoint validation errors are
-within ``search_margin`` (0.8) of the targets or the coefficient budget is
-reached; then each order is lowered while that still holds. The margin leaves
+within ``search_margin`` (0.8) of the targets, or the data stop supporting
+higher orders (the grid, the budget, a rank-deficient slice, or a step that
+no longer improves the errors: then a refusal, before the whole fit); then each
+order is lowered while that still holds. Least squares never fail on rank
+(``solve.py``: QR, else the SVD's minimum-norm solution).
+
+A robot that can snap somewhere in its box gets the largest box of snap-free
+nodes as its domain (``stable_domain``; docs/design.md, "Stable domain"). The margin leaves
 headroom for points the midpoint set does not sample. The search fits a subset
 of the slices (every k-th, and the grid's corners); when the fitted model then
 misses the targets on the whole midpoint set, all orders rise by 2 again.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import resource
 import time
@@ -15,9 +17,9 @@ from ..robot import Robot
 from .basis import angle_design, node_operator, tip_basis
 from .coordinates import choose_coordinates, linear_error
 from .grid import TipData, piece_nodes, translation_knots, translation_nodes, unique_nodes
-from .options import MAX_TIP_SOLVES, FitOptions, FitResult, default_options
+from .options import MAX_TIP_SOLVES, STABLE_DET, FitOptions, FitResult, default_options
 from .search import search_orders
-from .solve import check_rank, format_errors, solve_qr, tip_errors
+from .solve import format_errors, lstsq, solve_triangular_or_lstsq, tip_errors
 
 __all__ = ["fit_model", "fold_message", "translation_box"]
 
@@ -74,6 +76,12 @@ class Fitter:
         else:
             self.ranges = translation_box(robot, options)
             names = [robot.joint_names[n + j] for j in robot.core.free_translations]
+        if options.input_box is not None:
+            if len(options.input_box) != len(self.ranges):
+                raise FitError(f"the input box gives {len(options.input_box)} ranges, the model has "
+                               f"{len(self.ranges)} translation inputs ({', '.join(names)})")
+            self.ranges = [(max(lo, float(b[0])), min(hi, float(b[1])))
+                           for (lo, hi), b in zip(self.ranges, options.input_box)]
         for (lo, hi), name in zip(self.ranges, names):
             if not hi > lo:
                 raise FitError(f"translation {name} has an empty range [{lo}, {hi}]")
@@ -93,6 +101,9 @@ class Fitter:
         input_bases = options.input_bases
         if self.coords is not None and input_bases is None and options.translation_basis == "auto":
             input_bases = self._choose_input_bases(options, names)
+        self.input_bases = input_bases
+        #: the box that folded when the domain is its stable part (fit_model)
+        self.folded_box = None
         for k, (lo, hi) in enumerate(self.ranges):
             name = names[k]
             if self.coords is not None and self.coords.rigid[k]:
@@ -117,7 +128,8 @@ class Fitter:
                     if kind not in ("spline", "linear") or not step > 0:
                         raise FitError(f"input_bases for {name}: give ('spline' or 'linear', node spacing > 0 m), "
                                        f"got {tuple(override)!r}")
-                pieces = piece_nodes(lo, hi, self.coords.knots[k], step, 4 if kind == "spline" else 1)
+                inner = [x for x in self.coords.knots[k] if lo + 1e-9 < x < hi - 1e-9]  # a narrowed box has fewer
+                pieces = piece_nodes(lo, hi, inner, step, 4 if kind == "spline" else 1)
                 self.bases.append({"joint": name, "basis": kind, "pieces": [list(map(float, p)) for p in pieces]})
                 nodes = unique_nodes(pieces)
             elif basis in ("spline", "linear"):
@@ -201,7 +213,7 @@ class Fitter:
         values = np.zeros((*shape, size, 6))
         for s in range(len(self.data)):
             u, alpha, tip = self.data.get(s)
-            values[self.data.combos[s]] = solve_qr(angle_design(alpha, orders), self._basis_part(u, tip), orders)
+            values[self.data.combos[s]] = lstsq(angle_design(alpha, orders), self._basis_part(u, tip))[0]
             self.progress("fit", (s + 1) / len(self.data))
         coef = values
         for t, b in enumerate(self.bases):
@@ -227,8 +239,7 @@ class Fitter:
             q_, r = np.linalg.qr(stack)
             z = q_.T @ rhs
             self.progress("fit", (s + 1) / len(self.data))
-        check_rank(r, orders)
-        coef = np.linalg.solve(r, z) if r.shape[0] == r.shape[1] else np.linalg.lstsq(r, z, rcond=None)[0]
+        coef = solve_triangular_or_lstsq(r, z)
         size = int(np.prod([2 * q + 1 for q in orders]))
         return coef.reshape(-1, size, 6)
 
@@ -274,12 +285,12 @@ class Fitter:
         return tip_errors(np.vstack(ps), np.vstack(ts), np.vstack(pr), np.vstack(tr))
 
     def validate_random(self, model: Model) -> dict:
-        """Error figures on random joints against the exact forward kinematics."""
+        """Error figures on random joints in the model's domain against the exact forward kinematics."""
         rng = np.random.default_rng(self.options.seed)
-        if self.options.translation_box is None:  # the joint limits: the robot's own random joints
-            q = self.robot.random_joints(self.options.random_samples, rng)
-        else:
+        if self.options.translation_box is not None:
             q = random_joints_in_box(self.robot, self.ranges, self.options.random_samples, rng)
+        else:  # the robot's own random joints (limits, coupled limits) that the domain holds
+            q = random_joints_in_domain(self.robot, model, self.options.random_samples, rng)
         self.progress("validate on the exact model", 0.0)
         exact = self.robot.fk_batch(q)
         self.progress("validate on the exact model", 1.0)
@@ -288,6 +299,31 @@ class Fitter:
                            "random configurations")
         out = model.evaluate(q)
         return tip_errors(out.position, out.tangent, exact.position, exact.tangent)
+
+    def domain_fraction(self, model: Model) -> float:
+        """Of the robot's random feasible joint vectors with a unique stable equilibrium (the
+        exact model's cold start, which searches for every stable one), the fraction in the domain."""
+        rng = np.random.default_rng(self.options.seed + 1)
+        q = self.robot.random_joints(self.options.random_samples, rng)
+        self.progress("domain fraction on the exact model", 0.0)
+        stable = np.array([s == "stable" for s in self.robot.fk_batch(q).status])
+        self.progress("domain fraction on the exact model", 1.0)
+        if not stable.any():
+            return 0.0
+        return float(np.mean(model.in_domain(q[stable])))
+
+
+def random_joints_in_domain(robot: Robot, model: Model, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` of the robot's random joints (within its limits and coupled limits) that lie in
+    the model's domain, by rejection; FitError when the domain holds under 1 in 1000 of them."""
+    rows, drawn = [], 0
+    while sum(len(r) for r in rows) < count:
+        if drawn >= 1000 * count:
+            raise FitError(f"the model's domain holds {sum(len(r) for r in rows)} of {drawn} random joint vectors")
+        q = robot.random_joints(count, rng)
+        drawn += count
+        rows.append(q[model.in_domain(q)])
+    return np.vstack(rows)[:count]
 
 
 def random_joints_in_box(robot: Robot, ranges, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -303,8 +339,9 @@ def random_joints_in_box(robot: Robot, ranges, count: int, rng: np.random.Genera
     return q
 
 
-def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
-    """What a fold means and what to do, naming the user's joints."""
+def fold_message(robot: Robot, det: float, psi, d, boxed: bool, stable: bool = True) -> str:
+    """What a fold means and what to do, naming the user's joints. ``stable`` False: the
+    fit looked for a snap-free box of its grid's nodes and found none."""
     n = robot.num_tubes
     names = [robot.joint_names[n + j] for j in robot.core.free_translations]
     where = ", ".join(f"{nm} = {v * 1e3:.2f} mm" for nm, v in zip(names, d))
@@ -323,6 +360,10 @@ def fold_message(robot: Robot, det: float, psi, d, boxed: bool) -> str:
             f"at {where or 'any translation'}; {angles}); its forward kinematics is not a function of the joints there")
     if boxed:
         return head + ", inside the translation box given: no model is fitted; give a smaller box"
+    if not stable:
+        return (head + f", and no node of the fit's translation grid is snap-free by the margin (det >= {STABLE_DET:g} "
+                f"at every rotation), so there is no stable domain to fit (`ctrkit stability {robot.argument}` shows "
+                "where it snaps): control this robot with the exact IK (--ik exact), or narrow the translation limits in the robot file")
     return (head + ", so no model is fitted over the whole joint range. Fit the stable sub-box instead with "
             f"`ctrkit fit {robot.argument} --translations stable` (`ctrkit stability {robot.argument}` shows it), "
             "narrow the translation limits in the robot file, or control this robot with the exact IK (--ik exact)")
@@ -346,15 +387,57 @@ def _coupled_violation(robot: Robot, d) -> str:
     return msg if "coupled limit" in msg else ""
 
 
-def check_fold(fitter: Fitter) -> None:
-    """FitError when det(d alpha / d psi) <= 0 anywhere on the grid (the robot can snap)."""
+def check_fold(fitter: Fitter, refuse: bool = True) -> bool:
+    """Solves the grid; whether det(d alpha / d psi) <= 0 anywhere on it (the robot can
+    snap), a FitError then unless ``refuse`` is False."""
     for s in range(len(fitter.data)):
         fitter.data.get(s)
         fitter.progress("tip data", (s + 1) / len(fitter.data))
-    if fitter.data.min_det <= 0.0:
-        psi, d = fitter.data.min_det_at
-        raise FitError(fold_message(fitter.robot, fitter.data.min_det, psi, d,
+    if fitter.data.min_det > 0.0:
+        return False
+    if refuse:
+        raise FitError(fold_message(fitter.robot, fitter.data.min_det, *fitter.data.min_det_at,
                                     fitter.options.translation_box is not None))
+    return True
+
+
+def stable_input_box(fitter: Fitter, threshold: float = STABLE_DET) -> Optional[list]:
+    """The box of the translation inputs, with grid nodes for corners, whose nodes all have
+    det(d alpha/d psi) >= threshold and which is the largest such by volume (relative to the
+    whole box, so an input of one node counts as full); None when no node qualifies."""
+    shape = [len(v) for v in fitter.data.values]
+    ok = np.zeros(shape, dtype=bool)
+    for index, combo in enumerate(fitter.data.combos):
+        ok[combo] = fitter.data.slice_min_det.get(index, -math.inf) >= threshold
+    if not ok.any():
+        return None
+    bad = np.pad((~ok).astype(np.int64), [(1, 0)] * len(shape))
+    for axis in range(len(shape)):
+        bad = np.cumsum(bad, axis=axis)  # bad[i+1, j+1, ...] = bad nodes in [0..i] x [0..j] x ...
+    values = [np.asarray(v, dtype=float) for v in fitter.data.values]
+    spans = [max(v[-1] - v[0], 0.0) for v in values]
+    best, best_volume = None, -1.0
+    for lo in itertools.product(*[range(n) for n in shape]):
+        # Bad nodes in [lo, hi] for every upper corner hi >= lo at once (inclusion-exclusion).
+        count = 0
+        for corner in itertools.product((0, 1), repeat=len(shape)):
+            sl = tuple(slice(lo[a] + 1, None) if c else slice(lo[a], lo[a] + 1) for a, c in enumerate(corner))
+            sign = (-1) ** (len(shape) - sum(corner))
+            count = count + sign * bad[sl]
+        free = count == 0
+        if not free.any():
+            continue
+        volume = np.ones(free.shape)
+        for a, v in enumerate(values):
+            width = (v[lo[a]:] - v[lo[a]]) / spans[a] if spans[a] > 0 else np.ones(shape[a] - lo[a])
+            volume = volume * width.reshape([-1 if b == a else 1 for b in range(len(shape))])
+        volume = np.where(free, volume, -1.0)
+        k = int(np.argmax(volume))
+        if volume.flat[k] > best_volume:
+            hi = np.unravel_index(k, volume.shape)
+            best_volume = float(volume.flat[k])
+            best = [(float(v[lo[a]]), float(v[lo[a] + hi[a]])) for a, v in enumerate(values)]
+    return best if best_volume > 0 else None
 
 
 def fit_model(robot: Robot, options: Optional[FitOptions] = None,
@@ -364,7 +447,19 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
     options = options or default_options(robot)
     t0 = time.perf_counter()
     fitter = Fitter(robot, options, progress)
-    check_fold(fitter)
+    auto = options.stable_domain and options.translation_box is None and options.input_box is None
+    if check_fold(fitter, refuse=not auto):
+        # The robot can snap somewhere in the box: fit its snap-free part, the model's domain.
+        box = stable_input_box(fitter)
+        if box is None:
+            raise FitError(fold_message(robot, fitter.data.min_det, *fitter.data.min_det_at, False, stable=False))
+        first = fitter
+        options = dataclasses.replace(options, input_box=box, input_bases=first.input_bases)  # probed once
+        fitter = Fitter(robot, options, progress)
+        fitter.linear_probe = first.linear_probe
+        fitter.folded_box = {"box": [list(r) for r in first.ranges], "min_det": first.data.min_det,
+                             "stable_det": STABLE_DET}
+        check_fold(fitter)
     search = []
     if options.angle_orders is not None:
         orders = [int(q) for q in options.angle_orders]
@@ -372,11 +467,16 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
             raise FitError(f"give {fitter.na} angle orders (alpha_2..alpha_{robot.num_tubes}), got {len(orders)}")
         if any(q < 0 for q in orders):
             raise FitError(f"angle orders must be >= 0, got {orders}")
+        size, samples = int(np.prod([2 * q + 1 for q in orders])), options.grid ** fitter.na
+        if size > samples:
+            raise FitError(f"{size} basis functions but only {samples} samples per slice: lower the angle orders "
+                           f"{orders} or refine the grid")
         model = fitter.fit(orders)
         midpoint = fitter.validate_midpoints(model)
     else:
         model, midpoint, orders = search_orders(fitter, search)
     random = fitter.validate_random(model)
+    fraction = fitter.domain_fraction(model) if fitter.folded_box is not None else 1.0
     seconds = time.perf_counter() - t0
     if options.enforce_targets and not (options.targets.met(midpoint) and options.targets.met(random)):
         raise FitError(
@@ -390,6 +490,7 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
                 "data_points": fitter.total_points, "seconds": seconds,
                 "tip_ivp_seconds": fitter.data.solve_seconds + fitter.mid.solve_seconds,
                 "min_det_dalpha_dpsi": fitter.data.min_det,
+                "stable_domain": fitter.folded_box, "domain_fraction": fraction,
                 "translation_coordinates": (None if fitter.coords is None else {
                     "inputs": fitter.coords.names, "rigid": fitter.coords.rigid, "knots": fitter.coords.knots,
                     "diagonal_crossings": fitter.coords.diagonal, "linear_probe": fitter.linear_probe}),
@@ -399,4 +500,4 @@ def fit_model(robot: Robot, options: Optional[FitOptions] = None,
     })
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KB on Linux
     model.header["fit"]["peak_memory_mb"] = peak
-    return FitResult(model, midpoint, random, seconds, search, peak)
+    return FitResult(model, midpoint, random, seconds, search, peak, fraction)

@@ -117,6 +117,8 @@ class TipData:
         self._cache: dict = {}
         self.min_det = math.inf
         self.min_det_at = None
+        #: slice index -> its smallest det(d alpha/d psi) (the fold check's map of the grid)
+        self.slice_min_det: dict = {}
         self.solve_seconds = 0.0
 
     def __len__(self):
@@ -135,6 +137,7 @@ class TipData:
                                  self.psi, tr.reshape(len(self.psi), -1), self.options.threads, True)
         self.solve_seconds += time.perf_counter() - t0
         k = int(np.argmin(out["det"]))
+        self.slice_min_det[index] = float(out["det"][k])
         if out["det"][k] < self.min_det:
             self.min_det = float(out["det"][k])
             self.min_det_at = (self.psi[k].tolist(), d.tolist())

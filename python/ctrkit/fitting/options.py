@@ -7,7 +7,7 @@ from typing import Optional, Sequence
 
 from ..model import Model
 
-__all__ = ["FitOptions", "FitResult", "MAX_TIP_SOLVES", "Targets", "default_options"]
+__all__ = ["FitOptions", "FitResult", "MAX_TIP_SOLVES", "STABLE_DET", "Targets", "default_options"]
 
 
 @dataclass
@@ -57,7 +57,13 @@ class FitOptions:
     third of it (2 GB); search_margin: the search aims at this fraction of the targets (0.8);
     random_samples: random joints of the validation (1000); seed: their seed
     (2010); threads: for the data (0: all cores); integration:
-    ``ctrkit.IntegrationSettings`` of the tip solves (None: defaults).
+    ``ctrkit.IntegrationSettings`` of the tip solves (None: defaults);
+    stable_domain: when the grid folds somewhere (the robot can snap there) and no
+    translation_box is given, fit the largest box of the translation inputs whose
+    nodes are all snap-free by a margin (det(d alpha/d psi) >= STABLE_DET), the
+    model's domain, instead of refusing (True); input_box: per translation input
+    (the aligned coordinates when chosen) a [lo, hi] range (m) narrowing the fitted
+    box (None: the whole box; the stable domain sets it).
     """
 
     grid: int = 40  #: points per angle and nodes per translation
@@ -83,6 +89,13 @@ class FitOptions:
     seed: int = 2010
     threads: int = 0  #: 0: all cores
     integration: Optional[object] = None  #: ctrkit.IntegrationSettings
+    stable_domain: bool = True  #: fit the snap-free box where the whole one folds
+    input_box: Optional[Sequence[Sequence[float]]] = None  #: per translation input [lo, hi] m
+
+#: Smallest det(d alpha/d psi) at a node of a stable domain (1 where the tubes do not
+#: interact): the margin to the fold, between nodes and grid angles, where the tip's
+#: dependence on the angles also grows too steep for a Fourier series of useful order.
+STABLE_DET = 0.5
 
 
 def default_options(robot) -> "FitOptions":
@@ -115,3 +128,5 @@ class FitResult:
     seconds: float
     search: list  #: (angle orders, coefficients, midpoint errors) of every trial
     peak_memory_mb: float = 0.0  #: the process's peak resident memory when the fit ended (MB)
+    #: of random feasible joint vectors with a unique stable equilibrium, the fraction in the domain
+    domain_fraction: float = 1.0

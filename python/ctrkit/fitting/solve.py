@@ -1,12 +1,14 @@
-"""Least squares by QR with a rank check, and the accuracy figures of a fit."""
+"""Least squares that cannot fail on rank, and the accuracy figures of a fit."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import FitError
+__all__ = ["RCOND", "format_errors", "lstsq", "solve_triangular_or_lstsq", "tip_errors"]
 
-__all__ = ["check_rank", "format_errors", "solve_qr", "tip_errors"]
+#: Singular values below RCOND x the largest are dropped (the data do not determine
+#: those combinations of basis functions; float64 round-off is about 1e-16).
+RCOND = 1e-10
 
 
 def tip_errors(p, t, p_ref, t_ref) -> dict:
@@ -18,22 +20,30 @@ def tip_errors(p, t, p_ref, t_ref) -> dict:
             "angle_mean_deg": float(ea.mean()), "angle_max_deg": float(ea.max()), "samples": int(len(ep))}
 
 
-def check_rank(r: np.ndarray, orders) -> None:
-    """FitError when the triangular factor is numerically rank deficient."""
+def _full_rank(r: np.ndarray) -> bool:
     diag = np.abs(np.diag(r))
-    if diag.size and (not np.all(np.isfinite(diag)) or diag.min() <= 1e-11 * diag.max()):
-        raise FitError(f"the least-squares problem is rank deficient at angle orders {list(orders)}: "
-                       "lower the orders or refine the grid")
+    return bool(diag.size and np.all(np.isfinite(diag)) and diag.min() > 1e3 * RCOND * diag.max())
 
 
-def solve_qr(design: np.ndarray, rhs: np.ndarray, orders) -> np.ndarray:
-    """Least squares by QR, refusing under-determined or rank-deficient problems."""
-    if design.shape[0] < design.shape[1]:
-        raise FitError(f"{design.shape[1]} basis functions but only {design.shape[0]} samples per slice: "
-                       f"lower the angle orders {list(orders)} or refine the grid")
-    q, r = np.linalg.qr(design)
-    check_rank(r, orders)
-    return np.linalg.solve(r, q.T @ rhs)
+def lstsq(design: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, int]:
+    """Least squares (coefficients, numerical rank). Householder QR when the problem is
+    clearly of full rank (the usual case, and the cheapest), else the SVD solve that drops
+    singular values below RCOND: the minimum-norm solution, never a failure. With fewer
+    samples than functions it is the minimum-norm one too (the order search never asks)."""
+    if design.shape[0] >= design.shape[1]:
+        q, r = np.linalg.qr(design)
+        if _full_rank(r):
+            return np.linalg.solve(r, q.T @ rhs), design.shape[1]
+    coef, _, rank, _ = np.linalg.lstsq(design, rhs, rcond=RCOND)
+    return coef, int(rank)
+
+
+def solve_triangular_or_lstsq(r: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The solution of the accumulated triangular system r x = z (a tall-skinny QR's),
+    by the SVD solve of the same system when r is numerically singular."""
+    if r.shape[0] == r.shape[1] and _full_rank(r):
+        return np.linalg.solve(r, z)
+    return np.linalg.lstsq(r, z, rcond=RCOND)[0]
 
 
 def format_errors(e: dict) -> str:

@@ -98,15 +98,24 @@ def test_fit_with_stderr_not_a_terminal_prints_progress_lines(tmp_path):
     assert lines and all(re.fullmatch(r"ctrkit: fit twotube: [a-z ]+ +\d+ % \(\d+ s\)", line) for line in lines), lines
 
 
-def test_a_snapping_robot_file_is_refused_with_a_command_that_names_the_file(tmp_path):
-    """The suggestion names the robot as given (`ctrkit fit snap2.yaml ...`): that loads."""
-    import shutil
-    from pathlib import Path
+SNAPPER = """name: snapper2
+tubes:
+  - sections: [{length: 0.10, radius: 0.05, EI: 1.0}]
+  - sections: [{length: 0.12, radius: 0.05, EI: 1.0}]
+joints:
+  translations: [{name: l2, tubes: [2], relative_to_tube1: true, limits: [-0.02, 0.0]}]
+"""
 
-    shutil.copy(Path(__file__).parents[2] / "robots" / "snap2.yaml", tmp_path / "snap2.yaml")
-    out = run("fit", "snap2.yaml", "--grid", "12", "--order", "3", cwd=tmp_path)
-    assert out.returncode == 2
-    suggested = re.search(r"`ctrkit fit (\S+) --translations stable`", out.stderr)
-    assert suggested and suggested.group(1) == "snap2.yaml", out.stderr
-    check = run("stability", suggested.group(1), "--samples", "10", "--json", cwd=tmp_path)
-    assert check.returncode == 0 and "unknown robot" not in check.stderr
+
+def test_a_robot_file_without_a_stable_domain_is_refused_with_commands_that_work_as_printed(tmp_path):
+    """It snaps at every translation: refused in seconds (exit 2, nothing written), and the
+    suggested command names the file as given (`ctrkit stability snap.yaml`), which runs."""
+    (tmp_path / "snap.yaml").write_text(SNAPPER)
+    out = run("fit", "snap.yaml", "--grid", "12", cwd=tmp_path)
+    assert out.returncode == 2 and not list(tmp_path.glob("*.ctrkmodel"))
+    assert "no stable domain" in out.stderr and "--ik exact" in out.stderr
+    suggested = re.search(r"`ctrkit (stability \S+)`", out.stderr)
+    assert suggested and suggested.group(1) == "stability snap.yaml", out.stderr
+    check = run(*suggested.group(1).split(), "--samples", "10", "--json", cwd=tmp_path)
+    assert check.returncode == 0, check.stderr
+    assert json.loads(check.stdout)["robot"] == "snapper2"

@@ -187,11 +187,40 @@ def test_the_linear_basis_is_linear_between_translation_nodes(dupont):
 
 
 def test_a_snapping_robot_is_told_what_to_do(tmp_path):
+    """snapper2 folds at every translation node by more than the stable domain's margin: no
+    stable domain, refused at once; the suggestion names the robot as the user did (the
+    file), not by its name, which load_robot would not find."""
     robot = ctrkit.Robot(parse_robot(SNAPPING_TRANSLATED, "snapper.yaml"))
-    # The suggestion names the robot as the user did (the file), not by its name, which
-    # load_robot would not find.
-    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*ctrkit fit snapper.yaml --translations stable"):
+    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*no stable domain.*ctrkit stability snapper.yaml"):
         fit_model(robot, FitOptions(grid=12, angle_orders=[3]))
+    with pytest.raises(FitError, match=r"can snap.*at l2 = .* mm.*ctrkit fit snapper.yaml --translations stable"):
+        fit_model(robot, FitOptions(grid=12, angle_orders=[3], stable_domain=False))
+
+
+def test_a_robot_that_snaps_in_part_of_its_range_gets_the_stable_part_as_domain():
+    """With l2 down to -120 mm the tubes' curved parts overlap little enough there: the fit
+    takes the largest box of nodes snap-free by the margin as the model's domain."""
+    from ctrkit.fitting.options import STABLE_DET
+
+    spec = {**SNAPPING_TRANSLATED, "joints": {"translations": [{**SNAPPING_TRANSLATED["joints"]["translations"][0],
+                                                                 "limits": [-0.12, 0.0]}]}}
+    robot = ctrkit.Robot(parse_robot(spec, "snapper.yaml"))
+    res = fit_model(robot, FitOptions(grid=12, angle_orders=[4], enforce_targets=False, random_samples=50))
+    (dom,) = res.model.domain
+    assert dom["lower"] == -0.12 and -0.11 < dom["upper"] < -0.05
+    fit = res.model.header["fit"]
+    assert fit["stable_domain"]["box"] == [[-0.12, 0.0]] and fit["stable_domain"]["min_det"] < 0
+    assert 0.0 < res.domain_fraction < 1.0 and fit["domain_fraction"] == res.domain_fraction
+    # Every node of the domain is snap-free by the margin, the node past its edge is not.
+    nodes = ctrkit._core.translation_nodes(res.model.translations[0])
+    psi = np.linspace(-np.pi, np.pi, 48, endpoint=False)[:, None]
+    det = [ctrkit._core.tip_ivp_grid(robot.core, ctrkit.IntegrationSettings(), psi, np.full((48, 1), x), 1,
+                                     True)["det"].min() for x in (*nodes, dom["upper"] + 0.012)]
+    assert min(det[:-1]) >= 0.95 * STABLE_DET and det[-1] < STABLE_DET
+    q = np.array([[0.0, 0.0, -0.115], [0.0, 0.0, -0.01]])
+    assert res.model.in_domain(q).tolist() == [True, False]
+    # Its random validation joints come from the domain: none of them snaps.
+    assert res.random["samples"] == 50
 
 
 SNAPPING_TRANSLATED = {

@@ -189,6 +189,7 @@ class Fitter:
                 out.append(None)
                 continue
             h = self.LINEAR_STEP_FRACTION * (step or (hi - lo) / max(options.grid - 1, 1))
+            self.progress("translation bases on the exact model", k / len(self.ranges))
             ep, ea = linear_error(self.robot, self.coords, k, h, seed=options.seed)
             ok = (ep <= self.LINEAR_ERROR_FRACTION * options.targets.position_max_mm
                   and ea <= self.LINEAR_ERROR_FRACTION * options.targets.angle_max_deg)
@@ -196,6 +197,16 @@ class Fitter:
                                       "linear": bool(ok)})
             out.append(("linear", h) if ok else None)
         return out
+
+    def inputs_of(self, q: np.ndarray) -> np.ndarray:
+        """(N, translation inputs): the fit's translation inputs u of joints q (the offsets d
+        of the free translations, eq. 6, through the aligned coordinates when chosen)."""
+        n = self.robot.num_tubes
+        base = self.robot.core.base_translation
+        canonical = self.robot.spec.canonical["joints"]["translations"]
+        d = np.column_stack([q[:, n + j] if canonical[j].get("relative_to_tube1", False) or base < 0
+                             else q[:, n + j] - q[:, n + base] for j in self.robot.core.free_translations])
+        return self.coords.to_inputs(d) if self.coords is not None else d
 
     def _basis_part(self, u, tip):
         """The tip data the basis fits: without the rigid inputs' shift along z (the model adds it)."""
@@ -401,43 +412,55 @@ def check_fold(fitter: Fitter, refuse: bool = True) -> bool:
     return True
 
 
-def stable_input_box(fitter: Fitter, threshold: float = STABLE_DET) -> Optional[list]:
+def stable_input_box(fitter: Fitter, threshold: float = STABLE_DET, samples: int = 20000) -> Optional[list]:
     """The box of the translation inputs, with grid nodes for corners, whose nodes all have
-    det(d alpha/d psi) >= threshold and which is the largest such by volume (relative to the
-    whole box, so an input of one node counts as full); None when no node qualifies."""
+    det(d alpha/d psi) >= threshold and which holds the most of ``samples`` random feasible
+    joint vectors of the robot (its limits and coupled limits: the part of the box the robot
+    reaches, which a box's volume does not measure); None when no such box holds any."""
     shape = [len(v) for v in fitter.data.values]
     ok = np.zeros(shape, dtype=bool)
     for index, combo in enumerate(fitter.data.combos):
         ok[combo] = fitter.data.slice_min_det.get(index, -math.inf) >= threshold
     if not ok.any():
         return None
-    bad = np.pad((~ok).astype(np.int64), [(1, 0)] * len(shape))
-    for axis in range(len(shape)):
-        bad = np.cumsum(bad, axis=axis)  # bad[i+1, j+1, ...] = bad nodes in [0..i] x [0..j] x ...
+    dims = len(shape)
+    bad = _cumulative(np.pad((~ok).astype(np.int64), [(1, 0)] * dims))  # bad nodes in [0..i) x [0..j) x ...
     values = [np.asarray(v, dtype=float) for v in fitter.data.values]
-    spans = [max(v[-1] - v[0], 0.0) for v in values]
-    best, best_volume = None, -1.0
+    # The random joints' inputs, binned between consecutive nodes (one bin for a one-node input).
+    u = fitter.inputs_of(fitter.robot.random_joints(samples, np.random.default_rng(fitter.options.seed)))
+    edges = [np.concatenate([[-np.inf], v[1:-1], [np.inf]]) if len(v) > 1 else np.array([-np.inf, np.inf])
+             for v in values]
+    hist = np.histogramdd(u, bins=edges)[0] if dims else np.array(float(samples))
+    mass = _cumulative(np.pad(hist, [(1, 0)] * dims))  # samples in bins [0..i) x ...
+
+    def box_sums(cum, lo, upper_index):
+        # Sums over [lo, hi] for every upper corner hi >= lo at once (inclusion-exclusion).
+        total = 0
+        for corner in itertools.product((0, 1), repeat=dims):
+            sl = tuple(upper_index(a) if c else slice(lo[a], lo[a] + 1) for a, c in enumerate(corner))
+            total = total + (-1) ** (dims - sum(corner)) * cum[sl]
+        return total
+
+    best, best_mass = None, 0.0
     for lo in itertools.product(*[range(n) for n in shape]):
-        # Bad nodes in [lo, hi] for every upper corner hi >= lo at once (inclusion-exclusion).
-        count = 0
-        for corner in itertools.product((0, 1), repeat=len(shape)):
-            sl = tuple(slice(lo[a] + 1, None) if c else slice(lo[a], lo[a] + 1) for a, c in enumerate(corner))
-            sign = (-1) ** (len(shape) - sum(corner))
-            count = count + sign * bad[sl]
-        free = count == 0
+        free = box_sums(bad, lo, lambda a: slice(lo[a] + 1, None)) == 0
         if not free.any():
             continue
-        volume = np.ones(free.shape)
-        for a, v in enumerate(values):
-            width = (v[lo[a]:] - v[lo[a]]) / spans[a] if spans[a] > 0 else np.ones(shape[a] - lo[a])
-            volume = volume * width.reshape([-1 if b == a else 1 for b in range(len(shape))])
-        volume = np.where(free, volume, -1.0)
-        k = int(np.argmax(volume))
-        if volume.flat[k] > best_volume:
-            hi = np.unravel_index(k, volume.shape)
-            best_volume = float(volume.flat[k])
+        # Bins lo..hi-1 along an input of several nodes (none when hi = lo), its one bin otherwise.
+        held = box_sums(mass, lo, lambda a: slice(lo[a], None) if shape[a] > 1 else slice(1, 2))
+        held = np.where(free, held, -1.0)
+        k = int(np.argmax(held))
+        if held.flat[k] > best_mass:
+            hi = np.unravel_index(k, held.shape)
+            best_mass = float(held.flat[k])
             best = [(float(v[lo[a]]), float(v[lo[a] + hi[a]])) for a, v in enumerate(values)]
-    return best if best_volume > 0 else None
+    return best
+
+
+def _cumulative(a: np.ndarray) -> np.ndarray:
+    for axis in range(a.ndim):
+        a = np.cumsum(a, axis=axis)
+    return a
 
 
 def fit_model(robot: Robot, options: Optional[FitOptions] = None,

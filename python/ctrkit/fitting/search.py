@@ -11,6 +11,9 @@ from .solve import format_errors, lstsq, tip_errors
 #: An order is raised only while it improves the worst of the four figures (relative to
 #: its target) by at least this factor: beyond, the data no longer support higher orders.
 MIN_GAIN = 0.9
+#: A finer grid is suggested only when its next least squares stay below this (about ten
+#: minutes of one core): beyond, the suggestion would not work as printed.
+MAX_SUGGESTED_FLOPS = 5e12
 
 __all__ = ["search_orders"]
 
@@ -89,11 +92,23 @@ def search_orders(fitter, search: list):
         if fitter.options.enforce_targets:
             top = (grid - 1) // 2
             why = f" (the search stopped: {stop})" if stop else ""
+            finer = grid + 8
+            # The least squares of the next orders a finer grid allows: samples x functions^2 a slice.
+            flops = 2.0 * finer ** fitter.na * (2 * top + 5) ** (2 * fitter.na) * len(fitter.data)
+            if stop or flops > MAX_SUGGESTED_FLOPS:
+                more = (f"a finer grid would need about {flops / 1e12:.0f} TFLOP of least squares for the next "
+                        "orders (the angle basis grows as (2 q + 1)^angles)" if not stop else
+                        "a finer grid does not help where the data stop supporting higher orders")
+                raise FitError("no angle order up to the grid and the coefficient budget "
+                               f"({budget} per output) meets the targets{why}; best: orders {best[0]}, "
+                               f"{format_errors(best[2])}. {more[0].upper() + more[1:]}: control this robot with "
+                               "the exact IK (--ik exact, no model needed), or keep the best model anyway "
+                               "(--no-enforce)")
             raise FitError("no angle order up to the grid and the coefficient budget "
                            f"({budget} per output) meets the targets{why}; best: orders {best[0]}, "
                            f"{format_errors(best[2])}. "
                            f"The grid of {grid} points per angle allows orders up to {top}: a finer one "
-                           f"(--grid {grid + 8}: more tip solves and coefficients) may meet them, a smaller "
+                           f"(--grid {finer}: more tip solves and coefficients) may meet them, a smaller "
                            "translation box (--translations) makes the fit easier, --no-enforce keeps the best "
                            "model anyway; or use --ik exact, which needs no model")
         passing = best[0]

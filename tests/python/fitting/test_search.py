@@ -75,9 +75,11 @@ def test_the_search_stops_when_higher_orders_no_longer_help():
     (two trials, not every order up to the grid), saying why."""
     fitter = _NoiseFitter()
     search = []
-    with pytest.raises(FitError, match=r"the search stopped: raising the orders to \[6, 6\] no longer improved"):
+    with pytest.raises(FitError, match=r"the search stopped: raising the orders to \[6, 6\] no longer improved") as err:
         search_orders(fitter, search)
     assert [s[0] for s in search] == [[4, 4], [6, 6]]
+    # A finer grid would not help: the refusal suggests what works instead.
+    assert "--grid" not in str(err.value) and "--ik exact" in str(err.value)
 
 
 def test_the_search_stops_where_a_slice_is_rank_deficient():

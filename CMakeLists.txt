@@ -87,6 +87,7 @@ add_library(ctrkit
   src/model_file.cpp
   src/inverse_kinematics.cpp
   src/exact_ik.cpp
+  src/task_reach.cpp
   src/control/pid.cpp
   src/control/telemetry.cpp
   src/control/trajectory.cpp

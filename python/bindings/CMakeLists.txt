@@ -13,6 +13,7 @@ nanobind_add_module(_core NB_STATIC
   ik_bindings.cpp
   control_bindings.cpp
   file_bindings.cpp
+  design_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

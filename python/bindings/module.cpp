@@ -11,6 +11,7 @@ void bind_model(nb::module_& m);
 void bind_ik(nb::module_& m);
 void bind_control(nb::module_& m);
 void bind_files(nb::module_& m);
+void bind_design(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
@@ -22,4 +23,5 @@ NB_MODULE(_core, m) {
   ctrkit::py::bind_ik(m);
   ctrkit::py::bind_control(m);
   ctrkit::py::bind_files(m);
+  ctrkit::py::bind_design(m);
 }

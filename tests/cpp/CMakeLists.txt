@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One executable per source file under test, mirroring src/.
-foreach(name robot small_qp levenberg_marquardt exact_ik segments torsion_rhs lie_group tip_ivp forward_kinematics stability loaded_kinematics shape allocation
+foreach(name robot small_qp levenberg_marquardt exact_ik task_reach segments torsion_rhs lie_group tip_ivp forward_kinematics stability loaded_kinematics shape allocation
              tip_grid tip_model model_file inverse_kinematics teleop_protocol udp_master
              number_text file_input sha256 json_input yaml_input robot_json robot_file
              plant_file scene_file)

@@ -24,7 +24,7 @@ def test_every_test_file_is_built():
 
 def test_python_tests_mirror_the_package_layers():
     package = ROOT / "python" / "ctrkit"
-    for layer in ("io", "fitting", "control", "protocol", "apps", "cli"):
+    for layer in ("io", "fitting", "control", "protocol", "design", "apps", "cli"):
         assert (package / layer / "__init__.py").is_file()
         assert list((ROOT / "tests" / "python" / layer).glob("test_*.py")), f"tests/python/{layer}/ has no tests"
 

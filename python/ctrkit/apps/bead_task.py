@@ -25,13 +25,13 @@ from ..errors import SceneError
 from ..ik import ik_solver_for
 from ..io import json_text
 from ..io.plant_file import load_plant
-from ..io.scene_file import Scene
+from ..io.scene_file import APPROACH_DISTANCE, Scene
 from ..io.atomic import atomic_directory, atomic_savefig
 from ..io.telemetry_file import write_telemetry_csv
 from ..io.trajectory_file import write_master_csv
 from ..model import Model
 
-APPROACH = 0.010  # m, out along the normal
+APPROACH = APPROACH_DISTANCE  # m, out along the normal (the scene format's)
 TOUCH_S, DWELL_S, RETRACT_S = 0.8, 1.5, 0.6
 #: The error is measured over the last MEASURE_S of each dwell.
 MEASURE_S = 0.05

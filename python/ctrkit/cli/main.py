@@ -25,7 +25,7 @@ from .._version import __version__
 from ..errors import Error, InputError
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
-COMMANDS = ("robots", "fk", "shape", "workspace", "stability", "demo", "fit", "eval", "plot_fit", "ik", "calibrate", "teleop",
+COMMANDS = ("robots", "fk", "shape", "workspace", "stability", "design", "demo", "fit", "eval", "plot_fit", "ik", "calibrate", "teleop",
             "replay")
 
 # Options whose values may start with '-' (negative numbers): argparse would take

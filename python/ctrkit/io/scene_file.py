@@ -28,9 +28,12 @@ import yaml
 from .. import _core
 from ..errors import SceneError
 
-__all__ = ["Bead", "Die", "Scene", "SceneError", "builtin_scene_path", "dodecahedron_normals", "load_scene"]
+__all__ = ["APPROACH_DISTANCE", "Bead", "Die", "Scene", "SceneError", "builtin_scene_path", "dodecahedron_normals", "load_scene"]
 
 PHI = (1 + 5 ** 0.5) / 2
+#: The bead task approaches every bead from this far out along its normal, m (and
+#: retracts there): a scene's bead asks for the touch pose and this approach pose.
+APPROACH_DISTANCE = 0.010
 
 
 def dodecahedron_normals() -> np.ndarray:
@@ -54,6 +57,10 @@ class Bead:
     def touch_pose(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """Tip position on the bead's surface along the normal, tangent into the face."""
         return self.center + radius * self.normal, -self.normal
+
+    def approach_pose(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """The touch pose moved APPROACH_DISTANCE out along the normal (same tangent)."""
+        return self.center + (radius + APPROACH_DISTANCE) * self.normal, -self.normal
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,13 @@
 """What one design of a study costs (docs/performance.md, "Design studies").
 
-    python benchmarks/bench_design.py [STUDY.yaml] [--designs N] [--seed S]
+    python benchmarks/bench_design.py [STUDY.yaml] [--designs N] [--seed S] [--robot FILE]
 
 Evaluates the study's base robot and N random designs from its space (in this
 process, no Dask) and prints, per evaluation, the survey (translation samples x
 distal-angle grid: one tip pass with the Jacobi fields each) and the targets'
 exact IK (per target: tries, FK evaluations, microseconds), then the medians.
-Default study: examples/design/study.yaml.
+Default study: examples/design/study.yaml. ``--robot FILE`` (e.g. a study's best.yaml)
+also prints that robot's cost pose by pose (reached or not, FK evaluations, microseconds).
 """
 
 import argparse
@@ -23,6 +24,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("study", nargs="?", default=str(ROOT / "examples" / "design" / "study.yaml"))
 ap.add_argument("--designs", type=int, default=40)
 ap.add_argument("--seed", type=int, default=0)
+ap.add_argument("--robot", default=None)
 args = ap.parse_args()
 problem = setup_problem(read_study(args.study))
 s = problem.study
@@ -34,6 +36,24 @@ print(f"start ({problem.base_name}): {start['evaluation_ms']:.1f} ms = survey {s
       f"({start['equilibria']} equilibria, {1e3 * start['survey_ms'] / start['equilibria']:.1f} us each) + reach "
       f"{start['reach_ms']:.1f} ms ({start['reached']}/{start['targets']} reached, {start['ik_evaluations']} FK "
       f"evaluations, {1e3 * start['reach_ms'] / start['poses']:.0f} us a pose)")
+if args.robot:
+    from ctrkit import _core
+    from ctrkit.design.evaluate import _settings, angle_grid, translation_samples
+    from ctrkit.robot import load_robot
+
+    robot = load_robot(args.robot)
+    reach = _core.TaskReach(robot.core, _settings(problem))
+    t0 = time.perf_counter()
+    sv = reach.survey(translation_samples(robot, s.translation_samples), angle_grid(robot.num_tubes, s.angle_grid))
+    out = reach.reach(problem.poses)
+    wall = 1e3 * (time.perf_counter() - t0)
+    print(f"{args.robot}: {wall:.1f} ms = survey {1e-3 * sv['microseconds']:.1f} ms + reach "
+          f"{1e-3 * out['microseconds'].sum():.1f} ms over {len(problem.poses)} poses")
+    for ok in (True, False):
+        sel = out["reached"] == ok
+        if sel.any():
+            print(f"  {'reached' if ok else 'not reached'}: {int(sel.sum())} poses, median {np.median(out['microseconds'][sel]):.0f} us, "
+                  f"{np.median(out['evaluations'][sel]):.0f} FK evaluations, {np.median(out['tries'][sel]):.0f} IK starts")
 lo, hi = problem.bounds()
 rng = np.random.default_rng(args.seed)
 rows, t0 = [], time.perf_counter()

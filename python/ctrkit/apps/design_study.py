@@ -1,9 +1,10 @@
 """Running a design study on Dask (``ctrkit design``, docs/design-format.md).
 
-The optimiser (``ctrkit.design.Search``) runs here, in the client; every design it
-asks for is one Dask task (``evaluate_design``, retried on another worker when its
-worker dies). Each result is appended to ``DIR/designs.csv`` (written, flushed and
-fsynced as it arrives) before anything else happens to it, so a study killed at any
+The optimiser (``ctrkit.design.Search``) runs here, in the client; the new designs
+of each generation are split into batches, about TASKS_PER_WORKER a worker, each one
+Dask task (``evaluate_design`` in turn; retried on another worker when its worker
+dies). Each result is appended to ``DIR/designs.csv`` (written, flushed and fsynced
+as its batch arrives) before anything else happens to it, so a study killed at any
 moment has lost at most the designs in flight. Restarted with the same study and
 seed, the search is replayed: pymoo asks for the same designs in the same order
 when told the same results, and a design found in the table is told its stored
@@ -12,7 +13,7 @@ to (the study file's SHA-256, the seed); another study or seed in the same folde
 is refused.
 
 Results: ``DIR/pareto.png`` and ``.pdf``, ``DIR/best.yaml`` (a robot file),
-``DIR/summary.json``.
+``DIR/best_scene.yaml`` (the scene's beads it reaches), ``DIR/summary.json``.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ __all__ = ["DesignTable", "StudyProgress", "connect", "run_study"]
 
 #: Generations in a row that bring no new design before the search is declared done.
 MAX_STALE_GENERATIONS = 50
+#: Tasks a generation's new designs are split into, per worker.
+TASKS_PER_WORKER = 4
 #: How long a scheduler given by --scheduler has to answer, s.
 CONNECT_TIMEOUT = 5.0
 
@@ -172,16 +175,27 @@ def connect(scheduler: Optional[str], workers: Optional[int]):
     return Client(cluster, set_as_default=False), cluster
 
 
-def _evaluate_task(problem: DesignProblem, x) -> dict:
-    """One Dask task: design x evaluated (None: the study's base robot), with the worker's address."""
+def _evaluate_batch(problem: DesignProblem, xs: list) -> list:
+    """One Dask task: designs xs evaluated in turn (None: the study's base robot), each
+    row with the worker's address."""
     from distributed import get_worker
 
-    row = evaluate_start(problem) if x is None else evaluate_design(problem, x)
     try:
-        row["worker"] = get_worker().address
+        where = get_worker().address
     except ValueError:  # run outside a worker (tests)
-        row["worker"] = ""
-    return row
+        where = ""
+    rows = []
+    for x in xs:
+        row = evaluate_start(problem) if x is None else evaluate_design(problem, x)
+        row["worker"] = where
+        rows.append(row)
+    return rows
+
+
+def _workers(client, scheduler: Optional[str], workers: Optional[int]) -> int:
+    if scheduler is None:
+        return workers or os.cpu_count() or 1
+    return max(1, len(client.scheduler_info(n_workers=-1)["workers"]))
 
 
 def _best(rows: list) -> Optional[dict]:
@@ -243,7 +257,7 @@ def run_study(problem: DesignProblem, out: Path, *, budget: int, seed: int, work
         _meta(out, problem, seed)
         table = DesignTable(out / "designs.csv", _columns(problem))
         try:
-            nworkers = len(client.scheduler_info(n_workers=-1)["workers"]) if scheduler else (workers or os.cpu_count())
+            nworkers = _workers(client, scheduler, workers)
             if on_connected is not None:
                 on_connected(nworkers)
             new = 0
@@ -263,8 +277,8 @@ def run_study(problem: DesignProblem, out: Path, *, budget: int, seed: int, work
                     on_progress(state)
 
             if "start" not in table.rows:
-                row = client.submit(_evaluate_task, problem, None, key=f"ctrkit-design-start-{problem.sha256[:16]}",
-                                    retries=3, pure=False).result()
+                row = client.submit(_evaluate_batch, problem, [None], key=f"ctrkit-design-start-{problem.sha256[:16]}",
+                                    retries=3, pure=False).result()[0]
                 row.update(key="start", kind="start", generation=-1, member=-1)
                 record(row)
             if on_progress is not None:
@@ -284,21 +298,26 @@ def run_study(problem: DesignProblem, out: Path, *, budget: int, seed: int, work
                 cut = len(fresh) > room
                 fresh = fresh[:room]
                 stale = 0 if fresh else stale + 1
+                # Batches of designs, about TASKS_PER_WORKER a worker: Dask's cost per task (a few ms,
+                # tens under load) shared by the batch, and still every worker busy to the end.
+                size = max(1, math.ceil(len(fresh) / (TASKS_PER_WORKER * _workers(client, scheduler, workers))))
                 futures = {}
-                for k, x, key in fresh:
-                    digest = hashlib.sha1(key.encode()).hexdigest()[:16]
-                    fut = client.submit(_evaluate_task, problem, x, key=f"ctrkit-design-{problem.sha256[:12]}-{digest}",
-                                        retries=3, pure=False)
-                    futures[fut] = (k, key)
+                for b in range(0, len(fresh), size):
+                    batch = fresh[b:b + size]
+                    digest = hashlib.sha1("/".join(key for _, _, key in batch).encode()).hexdigest()[:16]
+                    fut = client.submit(_evaluate_batch, problem, [x for _, x, _ in batch], retries=3, pure=False,
+                                        key=f"ctrkit-design-{problem.sha256[:12]}-{digest}")
+                    futures[fut] = batch
                 for fut in as_completed(list(futures), loop=client.loop):
-                    k, key = futures[fut]
+                    batch = futures[fut]
                     try:
-                        row = fut.result()
+                        found = fut.result()
                     except Exception as exc:  # a task that failed on every retry (workers died, or a bug)
-                        raise Error(f"design {search.generation}.{k} failed on the Dask workers: "
-                                    f"{type(exc).__name__}: {' '.join(str(exc).split())}") from exc
-                    row.update(key=key, kind="search", generation=search.generation, member=k)
-                    record(row)
+                        raise Error(f"designs {search.generation}.{batch[0][0]}-{batch[-1][0]} failed on the Dask "
+                                    f"workers: {type(exc).__name__}: {' '.join(str(exc).split())}") from exc
+                    for (k, _, key), row in zip(batch, found):
+                        row.update(key=key, kind="search", generation=search.generation, member=k)
+                        record(row)
                 state.generation = search.generation
                 if cut:
                     break

@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
         def connected(n):
             where = args.scheduler or "a local cluster"
-            err.print(f"ctrkit design: {problem.name} on {where} ({n} workers), {problem.num_targets} targets ({len(problem.poses)} poses), "
+            err.print(f"ctrkit design: {problem.name} on {where} ({n} worker{'s' if n != 1 else ''}), {problem.num_targets} targets ({len(problem.poses)} poses), "
                       f"{len(problem.variables)} variables, budget {args.budget}, seed {args.seed}")
 
         summary = run_study(problem, out, budget=args.budget, seed=args.seed, workers=args.workers,
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         con = Console()
         table = Table(title=f"design study {problem.name}: {summary['designs_evaluated']} designs "
                             f"({summary['evaluated_this_run']} this run, {summary['seconds']:.1f} s, "
-                            f"{summary['workers']} workers)")
+                            f"{summary['workers']} worker{'s' if summary['workers'] != 1 else ''})")
         for col in ("", "targets reached", "worst stability", "max strain %", "cost", "feasible"):
             table.add_column(col, justify="right")
         if summary["start"] is not None:

@@ -337,7 +337,8 @@ def ik_solver_for(source):
 IK_MODES = ("auto", "exact", "model")
 
 
-def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say=None, fit=None):
+def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say=None, fit=None,
+                      loop: bool = False):
     """What the IK runs on for ``--ik MODE``: a fitted :class:`~ctrkit.model.Model`, or
     :class:`ExactKinematics`.
 
@@ -347,7 +348,11 @@ def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say
     model (no model file, no fit). ``auto``: a model file given, else the robot's
     cached default model if one exists and loads for this robot, else the exact
     model; ``say(text)`` is told which. ``fit(robot, say)`` returns the robot's cached
-    default model for ``model`` (``fitting.cached_model``; this layer cannot fit)."""
+    default model for ``model`` (``fitting.cached_model``; this layer cannot fit).
+    ``loop``: for the 1 kHz loop, which holds rather than command joints outside a model's
+    domain and does not switch solvers mid-run: ``auto`` then passes over a cached model
+    whose domain is only the snap-free part of the robot's joint space (a fit that found
+    a fold, ``fit.stable_domain`` in its header) and takes the exact model."""
     from pathlib import Path
 
     from .errors import ModelFileError
@@ -381,6 +386,14 @@ def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say
             model = load_model(cached, robot)
         except ModelFileError as exc:
             say(f"--ik auto: the cached model of {robot.name} is not usable ({exc}): the exact model's IK")
+            return ExactKinematics(robot)
+        partial = (model.header.get("fit") or {}).get("stable_domain")
+        if loop and partial:
+            share = (model.header.get("fit") or {}).get("domain_fraction")
+            held = f"{100 * share:.0f} % of " if isinstance(share, (int, float)) else "part of "
+            say(f"--ik auto: the fitted model of {robot.name} ({cached}) covers only {held}its stable joint space "
+                "(the snap-free part; the loop would hold outside it): the exact model's IK (--ik model uses the "
+                "model)")
             return ExactKinematics(robot)
         say(f"--ik auto: the fitted model of {robot.name} ({cached})")
         return model

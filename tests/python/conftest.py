@@ -42,3 +42,11 @@ def default_fit(dupont):
 @pytest.fixture(scope="session")
 def model_file(default_fit, tmp_path_factory):
     return default_fit.model.save(tmp_path_factory.mktemp("model") / "dupont2010.ctrkmodel")
+
+
+def snapper_yaml(lower: float) -> str:
+    """Two tubes with curved tips of radius 50 mm (they snap where the curves overlap
+    most), tube 2's translation l2 in [lower, 0] m: a robot file's text."""
+    return ("name: snapper2\ntubes:\n  - sections: [{length: 0.10, radius: 0.05, EI: 1.0}]\n"
+            "  - sections: [{length: 0.12, radius: 0.05, EI: 1.0}]\njoints:\n"
+            f"  translations: [{{name: l2, tubes: [2], relative_to_tube1: true, limits: [{lower}, 0.0]}}]\n")

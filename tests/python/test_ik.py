@@ -131,3 +131,28 @@ def test_bad_input(solver):
         solver.solve_batch(np.zeros((3, 5)))
     with pytest.raises(ValueError, match="target row 1 is not finite"):
         solver.solve_batch([[0, 0, 0.1, 0, 0, 1], [0, 0, np.nan, 0, 0, 1]])
+
+
+def test_auto_passes_over_a_cached_model_of_the_snap_free_part_for_the_loop(tmp_path, monkeypatch):
+    """A robot that snaps in part of its range: its default model's domain is the snap-free
+    part. ``ctrkit ik`` (per target: model inside, exact outside) uses it; the 1 kHz loop, which
+    would hold outside it, takes the exact IK and says why."""
+    import ctrkit
+    from ctrkit.fitting import FitOptions, fit_model
+    from ctrkit.ik import ExactKinematics, select_kinematics
+    from ctrkit.io.model_file import cached_model_path
+
+    monkeypatch.setenv("CTRKIT_CACHE", str(tmp_path / "cache"))
+    from conftest import snapper_yaml
+
+    (tmp_path / "halfsnap.yaml").write_text(snapper_yaml(-0.12))  # snap-free below l2 = -95 mm
+    robot = ctrkit.load_robot(tmp_path / "halfsnap.yaml")
+    res = fit_model(robot, FitOptions(grid=12, angle_orders=[4], enforce_targets=False, random_samples=50))
+    assert res.model.header["fit"]["stable_domain"]
+    res.model.save(cached_model_path(robot))
+    said = []
+    kin = select_kinematics(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append, loop=True)
+    assert isinstance(kin, ExactKinematics)
+    assert "covers only" in said[-1] and "the exact model's IK" in said[-1]
+    kin = select_kinematics(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append)
+    assert not isinstance(kin, ExactKinematics) and kin.header["fit"]["stable_domain"]

@@ -43,7 +43,7 @@ def run_demo(args: argparse.Namespace) -> int:
     else:
         from ..ik import select_kinematics
 
-        model = select_kinematics(args.robot, mode, args.model, say=console.print)
+        model = select_kinematics(args.robot, mode, args.model, say=console.print, loop=True)
     if args.scene:
         scene = load_scene(Path(args.scene))
     else:

@@ -61,12 +61,12 @@ def add_ik_argument(parser) -> None:
                              "(default: a fitted model where one exists and is valid, else exact; says which)")
 
 
-def kinematics_from_arg(arg: str, mode: str, model_file: str = None):
-    """What the IK runs on for ``--ik MODE`` (``ik.select_kinematics``), saying which on
-    stderr (stdout stays clean for --json)."""
+def kinematics_from_arg(arg: str, mode: str, model_file: str = None, loop: bool = True):
+    """What the IK runs on for ``--ik MODE`` (``ik.select_kinematics``; ``loop``: for the
+    1 kHz loop, ``ctrkit ik`` passes False), saying which on stderr (stdout stays clean for --json)."""
     from ..ik import IK_MODES, select_kinematics
 
     if mode not in IK_MODES:
         raise UsageError(f"--ik must be one of {', '.join(IK_MODES)}, got {mode!r}")
     return select_kinematics(arg, mode, model_file, say=lambda text: print(f"ctrkit: {text}", file=sys.stderr),
-                             fit=fit_default_model)
+                             fit=fit_default_model, loop=loop)

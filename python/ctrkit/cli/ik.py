@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--position and --tangent take 3 values each")
     if math.hypot(*tangent) < 1e-9:
         raise UsageError("--tangent must not be zero")
-    model = kinematics_from_arg(args.model, args.ik)
+    model = kinematics_from_arg(args.model, args.ik, loop=False)  # auto falls back to exact per target
     robot = model.robot
     exact_ik = isinstance(model, ExactKinematics)
     seed = None

@@ -98,19 +98,12 @@ def test_fit_with_stderr_not_a_terminal_prints_progress_lines(tmp_path):
     assert lines and all(re.fullmatch(r"ctrkit: fit twotube: [a-z ]+ +\d+ % \(\d+ s\)", line) for line in lines), lines
 
 
-SNAPPER = """name: snapper2
-tubes:
-  - sections: [{length: 0.10, radius: 0.05, EI: 1.0}]
-  - sections: [{length: 0.12, radius: 0.05, EI: 1.0}]
-joints:
-  translations: [{name: l2, tubes: [2], relative_to_tube1: true, limits: [-0.02, 0.0]}]
-"""
-
-
 def test_a_robot_file_without_a_stable_domain_is_refused_with_commands_that_work_as_printed(tmp_path):
     """It snaps at every translation: refused in seconds (exit 2, nothing written), and the
     suggested command names the file as given (`ctrkit stability snap.yaml`), which runs."""
-    (tmp_path / "snap.yaml").write_text(SNAPPER)
+    from conftest import snapper_yaml
+
+    (tmp_path / "snap.yaml").write_text(snapper_yaml(-0.02))
     out = run("fit", "snap.yaml", "--grid", "12", cwd=tmp_path)
     assert out.returncode == 2 and not list(tmp_path.glob("*.ctrkmodel"))
     assert "no stable domain" in out.stderr and "--ik exact" in out.stderr

@@ -3,7 +3,7 @@
 # (phantom.yaml, laid out by make_phantom.py) that the built-in niti6 mostly
 # cannot reach.
 #
-#   ctrkit design examples/design/study.yaml -o design-out --budget 400
+#   ctrkit design examples/design/study.yaml -o design-out --budget 800
 #   ctrkit demo design-out/best.yaml --scene design-out/best_scene.yaml --ik exact
 name: phantom
 robot: niti6
@@ -24,3 +24,5 @@ constraints:
   max_length: 0.55
 task:
   scene: phantom.yaml            # every bead's touch pose is a target
+search:
+  population: 32                 # designs a generation

@@ -23,6 +23,14 @@ search:
 """
 
 
+#: niti6 with only tube 1's curvature free: every design is niti6-like (snap-free, reaching its beads).
+NARROW = (STUDY.replace("curvature: [0.0, 20.0], curved_length: [0.03, 0.07]", "curvature: [6.5, 7.5], curved_length: 0.05")
+          .replace("curvature: [0.0, 30.0], curved_length: [0.03, 0.07]", "curvature: 11.111, curved_length: 0.045")
+          .replace("curvature: [0.0, 40.0], curved_length: [0.03, 0.07]", "curvature: 20.0, curved_length: 0.04")
+          .replace("[b, c]", "[b]"))
+assert NARROW.count("[6.5, 7.5]") == 1 and "[0.03, 0.07]" not in NARROW
+
+
 def write_study(folder: Path, text: str = STUDY, name: str = "study.yaml") -> Path:
     """Writes a study file (SCENE: niti6's shipped bead scene) and returns its path."""
     path = Path(folder) / name

@@ -17,7 +17,7 @@ import ctrkit
 from ctrkit.calibration import synthetic_measurements
 from ctrkit.cli.main import COMMANDS
 from ctrkit.io.measurement_file import write_measurements
-from study_helpers import STUDY, write_study
+from study_helpers import NARROW, write_study
 
 pytestmark = pytest.mark.slow
 
@@ -60,14 +60,7 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
     with socket.socket() as s:  # a free port for the viewer
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    # A study of niti6 with only tube 1's curvature free (every design is niti6-like: feasible),
-    # run by a one-worker local cluster.
-    study = write_study(tmp_path, STUDY.replace("curvature: [0.0, 20.0], curved_length: [0.03, 0.07]",
-                                                "curvature: [6.5, 7.5], curved_length: 0.05")
-                        .replace("curvature: [0.0, 30.0], curved_length: [0.03, 0.07]",
-                                 "curvature: 11.111, curved_length: 0.045")
-                        .replace("curvature: [0.0, 40.0], curved_length: [0.03, 0.07]",
-                                 "curvature: 20.0, curved_length: 0.04").replace("[b, c]", "[b]"))
+    study = write_study(tmp_path, NARROW)  # every design niti6-like: feasible; a one-worker local cluster
     commands = {
         "robots": ["robots"],
         "fk": ["fk", "dupont2010", "--joints", "0,1,2,0.01,-0.05"],

@@ -344,7 +344,7 @@ def _design_json(problem: DesignProblem, row: dict) -> dict:
                       "straight_length": row[f"tube{i + 1}_straight_length"], "size": size,
                       "outer_diameter": c.outer_diameter if c else None,
                       "inner_diameter": c.inner_diameter if c else None, "E": c.E if c else None})
-    return {"targets_reached_fraction": row["reached_fraction"], "targets_reached": row["reached"],
+    return {"key": row["key"], "targets_reached_fraction": row["reached_fraction"], "targets_reached": row["reached"],
             "targets": row["targets"], "reached": [problem.target_names[k] for k, c in enumerate(row["reached_mask"])
                                                    if c == "1"],
             "min_stability": row["min_stability"], "max_strain": row["max_strain"], "cost": row["cost"],
@@ -408,21 +408,48 @@ def _plot(problem: DesignProblem, out: Path, rows: list, start: Optional[dict], 
     plt.close(fig)
 
 
-def _reached_scene(problem: DesignProblem, row: dict):
-    """The study's bead scene with only the beads a design reaches (None: no scene, or no bead reached)."""
+def _scene_of(problem: DesignProblem, keep: list):
+    """The study's bead scene with only the beads whose (0-based) numbers are in `keep`; None when none."""
     from ..io.scene_file import Die, Scene, load_scene
 
-    if problem.study.scene is None:
-        return None
     scene = load_scene(problem.study.scene)
-    mask = row["reached_mask"][:len(scene.beads)]  # the scene's beads are the first targets, in order
     dice, k = [], 0
     for d in scene.dice:
-        faces = tuple(f for j, f in enumerate(d.faces) if mask[k + j] == "1")
+        faces = tuple(f for j, f in enumerate(d.faces) if k + j in keep)
         k += len(d.faces)
         if faces:
             dice.append(Die(d.center, d.inradius, d.rotation, d.post_top, faces))
     return Scene(scene.name, f"{problem.name}-best", scene.bead_diameter, tuple(dice)) if dice else None
+
+
+def _demo_scene(problem: DesignProblem, robot, row: dict):
+    """The beads of the study's scene a design reaches that ``ctrkit demo`` can visit: the
+    reached ones, planned as the demo plans them (``bead_task.plan_visits``: the loop's IK
+    simulated over every move), a bead the planner would lose dropped and the rest planned
+    again. Returns (scene or None, kept bead numbers, dropped bead numbers)."""
+    from ..ik import ExactKinematics
+    from .bead_task import PlanError, plan_visits
+
+    if problem.study.scene is None:
+        return None, [], []
+    beads = [k for k, name in enumerate(problem.target_names) if name.startswith("bead ")]
+    keep = [k for k in beads if row["reached_mask"][k] == "1"]  # the scene's beads are the first targets
+    dropped = []
+    while keep:
+        scene = _scene_of(problem, keep)
+        try:
+            plan_visits(scene, ExactKinematics(robot), robot.home())
+            return scene, keep, dropped
+        except PlanError as exc:
+            dropped.append(keep.pop(exc.bead))
+    return None, keep, dropped
+
+
+def _old_summary(out: Path) -> dict:
+    try:
+        return json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 def _results(problem: DesignProblem, out: Path, table: DesignTable, *, seconds: float, search_seconds: float,
@@ -439,14 +466,23 @@ def _results(problem: DesignProblem, out: Path, table: DesignTable, *, seconds: 
                          comment=f"The best design of study {problem.name} (ctrkit design, seed {seed}, {len(rows)} "
                                  f"designs):\n{best['reached']} of {best['targets']} targets reached, worst stability "
                                  f"margin {best['min_stability']:.3f}, max strain {100 * best['max_strain']:.2f} %.")
-        scene = _reached_scene(problem, best)
+        old = _old_summary(out)
+        if (old.get("best") or {}).get("key") == best["key"] and old.get("best_scene") and \
+                (out / old["best_scene"]).exists():  # the same best as last time: planned already
+            names = list(problem.target_names)
+            kept = [names.index(n) for n in old["best_scene_beads"]]
+            dropped = [names.index(n) for n in old["best_scene_dropped"]]
+            scene = _scene_of(problem, kept)
+        else:
+            scene, kept, dropped = _demo_scene(problem, problem.robot(design, name=f"{problem.name}-best"), best)
         if scene is not None:
             atomic_write_bytes(out / "best_scene.yaml", (
                 f"# The beads of {problem.study.scene} that the best design of study {problem.name} reaches "
-                "(ctrkit design). Format: docs/scene-format.md.\n" + scene.to_yaml()).encode())
+                "and ctrkit demo's planner visits (ctrkit design). Format: docs/scene-format.md.\n"
+                + scene.to_yaml()).encode())
     else:
         (out / "best.yaml").unlink(missing_ok=True)
-        scene = None
+        scene, kept, dropped = None, [], []
     if scene is None:
         (out / "best_scene.yaml").unlink(missing_ok=True)
     summary = {
@@ -457,6 +493,8 @@ def _results(problem: DesignProblem, out: Path, table: DesignTable, *, seconds: 
         "seed": seed,
         "best": _design_json(problem, best) if best is not None else None,
         "best_scene": "best_scene.yaml" if scene is not None else None,
+        "best_scene_beads": [problem.target_names[k] for k in kept],
+        "best_scene_dropped": [problem.target_names[k] for k in dropped],
         "start": _design_json(problem, start) if start is not None else None,
         "pareto_designs": int(pareto_mask(rows).sum()),
         "feasible_designs": sum(1 for r in rows if r["feasible"]),

@@ -10,7 +10,7 @@ from ctrkit.apps.design_study import DesignTable, _columns, pareto_mask, run_stu
 from ctrkit.design import setup_problem
 from ctrkit.errors import InputError
 from ctrkit.io.study_file import read_study
-from study_helpers import write_study
+from study_helpers import NARROW, write_study
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +70,11 @@ def test_pareto_mask():
     assert pareto_mask(rows).tolist() == [True, False, True, False, True]
 
 
-def test_a_study_on_a_local_cluster(tmp_path, problem):
-    """End to end in this process: one worker, two generations; the outputs and a resume
-    that evaluates nothing."""
+def test_a_study_on_a_local_cluster(tmp_path):
+    """End to end in this process: one worker, two generations of niti6-like designs; the
+    outputs (best.yaml, best_scene.yaml planned as the demo plans it) and a resume that
+    evaluates nothing."""
+    problem = setup_problem(read_study(write_study(tmp_path, NARROW)))
     out = tmp_path / "out"
     seen = []
     summary = run_study(problem, out, budget=12, seed=2, workers=1, on_progress=lambda s: seen.append(s.done))
@@ -82,11 +84,18 @@ def test_a_study_on_a_local_cluster(tmp_path, problem):
     for name in ("designs.csv", "pareto.png", "pareto.pdf", "summary.json", "study.json"):
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "summary.json").read_text())["designs_evaluated"] == 12
+    assert summary["best"]["targets_reached"] == 6 and summary["feasible_designs"] == 12
     if summary["best"] is not None:
         best = ctrkit.load_robot(out / "best.yaml")
         assert best.num_tubes == 3 and best.fk(best.home()).converged
         assert [t["curvature"] for t in summary["best"]["tubes"]] == [
             s.curvature for s in (t.sections[1] for t in best.core.description.tubes)]
+        # best_scene.yaml: the reached beads the demo's planner visits; the others named as dropped
+        assert sorted(summary["best_scene_beads"] + summary["best_scene_dropped"]) == sorted(summary["best"]["reached"])
+        if summary["best_scene"] is not None:
+            from ctrkit.io.scene_file import load_scene
+
+            assert len(load_scene(out / "best_scene.yaml").beads) == len(summary["best_scene_beads"]) > 0
     again = run_study(problem, out, budget=12, seed=2, workers=1)
     assert again["evaluated_this_run"] == 0 and again["designs_evaluated"] == 12
     with pytest.raises(InputError, match="holds the results of seed 2"):

@@ -168,17 +168,25 @@ TEST(TaskReach, ConesAndPositionOnlyTargetsAcceptWhatTheirTangentAllows) {
   // tangent out of reach, inside a 70 degree cone reachable, a position alone too.
   const Vec3 t = g.tangent(), normal = t.cross(Vec3::UnitZ()).normalized();
   const Vec3 off = Eigen::AngleAxisd(M_PI / 3.0, normal) * t;
-  ReachTarget exact, cone, point;
-  exact.position = cone.position = point.position = g.position();
+  // A narrow cone around a tangent pointing back toward the base: the position is
+  // reached (the loose solve) but no tangent in the cone, so not reached.
+  const Vec3 back = Eigen::AngleAxisd(2.0 * M_PI / 3.0, normal) * t;
+  ReachTarget exact, cone, point, narrow;
+  exact.position = cone.position = point.position = narrow.position = g.position();
   exact.tangent = cone.tangent = off;
   cone.cone = 70.0 * M_PI / 180.0;
   point.cone = M_PI;
-  const ReachTarget targets[3] = {exact, cone, point};
-  ReachOutcome out[3];
-  reach.reach(targets, 3, out);
+  narrow.tangent = back;
+  narrow.cone = 10.0 * M_PI / 180.0;
+  const ReachTarget targets[4] = {exact, cone, point, narrow};
+  ReachOutcome out[4];
+  reach.reach(targets, 4, out);
   EXPECT_FALSE(out[0].reached);
   ASSERT_TRUE(out[1].reached);
   ASSERT_TRUE(out[2].reached);
+  EXPECT_FALSE(out[3].reached);
+  EXPECT_LE(out[3].position_error, s.position_tolerance);
+  EXPECT_GT(out[3].angle_error, narrow.cone);
   for (int k = 1; k < 3; ++k) {
     const FKResult& c = fk.solve(out[k].q);
     EXPECT_TRUE(c.stable);

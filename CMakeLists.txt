@@ -88,6 +88,7 @@ add_library(ctrkit
   src/inverse_kinematics.cpp
   src/exact_ik.cpp
   src/task_reach.cpp
+  src/anatomy.cpp
   src/control/pid.cpp
   src/control/telemetry.cpp
   src/control/trajectory.cpp

@@ -89,6 +89,7 @@ add_library(ctrkit
   src/exact_ik.cpp
   src/task_reach.cpp
   src/anatomy.cpp
+  src/clearance.cpp
   src/control/pid.cpp
   src/control/telemetry.cpp
   src/control/trajectory.cpp

@@ -155,6 +155,15 @@ struct LoadedForwardKinematics::Work {
   // directions), and the index of each tube's first section among all sections.
   LoadedParams dP[L];
   int section_base[kMaxTubes + 1];
+  // backbone_jacobians: the segments with breaks at the points, and what the pass
+  // records there (G and its variation eta per column).
+  SegmentTable point_table;
+  int point_count = 0;
+  const double* point_s = nullptr;
+  bool point_found[kMaxBackbonePoints] = {};
+  Transform point_G[kMaxBackbonePoints];
+  double point_eta[kMaxBackbonePoints][6][L];
+  explicit Work(const Robot& robot) : point_table(robot, kMaxBackbonePoints) {}
 };
 
 namespace {
@@ -343,7 +352,7 @@ void check_load_scale(const Robot& robot, const TipWrench& load, double ei, doub
 }  // namespace
 
 LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
-    : robot_(&robot), settings_(settings), table_(robot), work_(new Work) {
+    : robot_(&robot), settings_(settings), table_(robot), work_(new Work(robot)) {
   if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
     throw std::invalid_argument("loaded FK tolerance must be in (0, 1) rad");
   if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
@@ -359,7 +368,7 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
   for (int i = 0; i < n; ++i)
     W.section_base[i + 1] = W.section_base[i] + static_cast<int>(robot.tube(i).sections.size());
   W.breaks.resize(static_cast<size_t>(n));
-  size_t nbreaks = 2;
+  size_t nbreaks = 2 + kMaxBackbonePoints;
   for (int i = 0; i < n; ++i) nbreaks += robot.tube(i).sections.size() + 1;
   W.above_s0.assign(nbreaks * L, 0.0);
   W.below_s1.assign(nbreaks * L, 0.0);
@@ -753,6 +762,14 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
     }
     scatter(W, seg.tube, m, ncol);
     if (recorder != nullptr && seg.bending) recorder->record(seg.s0, G, W.theta);
+    if (W.point_count > 0 && seg.bending)
+      for (int p = 0; p < W.point_count; ++p)
+        if (!W.point_found[p] && std::fabs(W.point_s[p] - seg.s0) <= kBreakMatch) {
+          W.point_found[p] = true;
+          W.point_G[p] = G;
+          for (int r = 0; r < 6; ++r)
+            for (int col = 0; col < ncol; ++col) W.point_eta[p][r][col] = W.Seta[r][col];
+        }
   }
   if (moving) open_stretch(0);
   if (stability) {
@@ -966,6 +983,44 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   return last_;
 }
 
+// The implicit-function theorem's system at the last pass: the residual's
+// derivative per column (its first n + 3 columns, psi and the tip rotation,
+// factored) and the direct change of the tip per column.
+struct LoadedForwardKinematics::Implicit {
+  ParamMatrix dres;
+  Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, L> dtip;
+  Eigen::PartialPivLU<UnknownMatrix> lu;
+};
+
+void LoadedForwardKinematics::implicit_system(const Columns& cols, Implicit& sys) const {
+  const int n = robot_->num_tubes(), u = n + 3;
+  const PassOutput& o = work_->out;
+  const Mat3 bishop = last_.tip_bishop;
+  const Mat3 A = o.G0.R;
+  const Vec3 phi = log_so3(bishop * A.transpose());
+  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
+  sys.dres.resize(u, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    for (int i = 0; i < n; ++i) sys.dres(i, col) = o.dproximal[i][col];
+    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
+    const Vec3 r = JR * (rot - A.transpose() * eta);
+    for (int k = 0; k < 3; ++k) sys.dres(n + k, col) = r[k];
+  }
+  // Tip change for every column: position eta_w x p + eta_v, rotation
+  // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
+  const int tip = table_.tip_tube();
+  const Vec3 p = o.G0.p, t = A.col(2);
+  sys.dtip.resize(6, cols.count);
+  for (int col = 0; col < cols.count; ++col) {
+    const Vec3 ew(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
+    const Vec3 ev(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]);
+    sys.dtip.block<3, 1>(0, col) = ew.cross(p) + ev;
+    sys.dtip.block<3, 1>(3, col) = ew + t * cols.dpsi[col][tip];
+  }
+  sys.lu.compute(sys.dres.leftCols(u));
+}
+
 // Total derivatives of the tip for the parameter columns [first, first + count) of
 // the last pass (whose first n + 3 columns are psi and the tip rotation), by the
 // implicit-function theorem: dtip/dp = e - dtip_x J_x^-1 b, with b = dr/dp and e
@@ -973,41 +1028,60 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
 // emit(-1, 0, total) through which the caller can solve for its own b and e.
 template <class Emit>
 void LoadedForwardKinematics::implicit(const Columns& cols, int first, int count, Emit emit) {
-  const int n = robot_->num_tubes(), u = n + 3;
-  const PassOutput& o = work_->out;
-  const Mat3 bishop = last_.tip_bishop;
-  const Mat3 A = o.G0.R;
-  const Vec3 phi = log_so3(bishop * A.transpose());
-  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
-  ParamMatrix dres(u, cols.count);
-  for (int col = 0; col < cols.count; ++col) {
-    for (int i = 0; i < n; ++i) dres(i, col) = o.dproximal[i][col];
-    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
-    const Vec3 r = JR * (rot - A.transpose() * eta);
-    for (int k = 0; k < 3; ++k) dres(n + k, col) = r[k];
-  }
-  // Tip change for every column: position eta_w x p + eta_v, rotation
-  // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
-  const int tip = table_.tip_tube();
-  const Vec3 p = o.G0.p, t = A.col(2);
-  Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, L> dtip(6, cols.count);
-  for (int col = 0; col < cols.count; ++col) {
-    const Vec3 ew(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 ev(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]);
-    dtip.block<3, 1>(0, col) = ew.cross(p) + ev;
-    dtip.block<3, 1>(3, col) = ew + t * cols.dpsi[col][tip];
-  }
-  const Eigen::PartialPivLU<UnknownMatrix> lu(dres.leftCols(u));
+  const int u = robot_->num_tubes() + 3;
+  Implicit sys;
+  implicit_system(cols, sys);
   auto total = [&](const UnknownVector& b, const Eigen::Matrix<double, 6, 1>& direct) {
-    const UnknownVector x = lu.solve(b);
-    return Eigen::Matrix<double, 6, 1>(direct - dtip.leftCols(u) * x);
+    const UnknownVector x = sys.lu.solve(b);
+    return Eigen::Matrix<double, 6, 1>(direct - sys.dtip.leftCols(u) * x);
   };
   emit(-1, Eigen::Matrix<double, 6, 1>::Zero(), total);  // for derivatives of the caller's own
   for (int k = 0; k < count; ++k) {
     const int col = first + k;
-    emit(k, total(dres.col(col), dtip.col(col)), total);
+    emit(k, total(sys.dres.col(col), sys.dtip.col(col)), total);
   }
+}
+
+// The translation columns of a derivative pass, from column `first` (after psi and
+// the tip rotation): the tube offsets each translation moves, from place(), which
+// is affine in q; and d(l1)/dq of each translation into dl1.
+void LoadedForwardKinematics::joint_columns(Columns& cols, int first, double* dl1) const {
+  const Robot& rb = *robot_;
+  const int n = rb.num_tubes(), nj = rb.num_joints(), nt = nj - n;
+  double q0[kMaxJoints] = {}, q1[kMaxJoints] = {};
+  TubePlacement p0, p1;
+  rb.place(q0, p0);
+  for (int j = 0; j < nj; ++j) dl1[j] = 0.0;
+  for (int t = 0; t < nt; ++t) {
+    for (int j = 0; j < nj; ++j) q1[j] = 0.0;
+    q1[n + t] = 1.0;
+    rb.place(q1, p1);
+    dl1[n + t] = p1.l1 - p0.l1;
+    for (int i = 0; i < n; ++i) {
+      cols.doffset[first + t][i] = p1.offset[i] - p0.offset[i];
+      cols.offsets |= cols.doffset[first + t][i] != 0.0;
+    }
+  }
+}
+
+// The tip's joint Jacobian from the joint columns (from `first`) of the last pass.
+void LoadedForwardKinematics::emit_joint_jacobian(const Columns& cols, int first, const double* dl1,
+                                                  LoadedDerivatives& d) {
+  const int n = robot_->num_tubes(), u = n + 3, nj = robot_->num_joints();
+  implicit(cols, first, nj - n, [&](int k, Eigen::Matrix<double, 6, 1> c, auto& total) {
+    if (k < 0) {
+      // Joint rotations enter only the residual: theta_i(d_i) - q_i.
+      for (int j = 0; j < n; ++j) {
+        UnknownVector b = UnknownVector::Zero(u);
+        b[j] = -1.0;
+        const Eigen::Matrix<double, 6, 1> cr = total(b, Eigen::Matrix<double, 6, 1>::Zero());
+        for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + j] = cr[r];
+      }
+      return;
+    }
+    c[2] += dl1[n + k];  // l_1 without a front plate translates the tip along z
+    for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + n + k] = c[r];
+  });
 }
 
 void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
@@ -1028,23 +1102,8 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
       cols.dforce[c_load + j][j] = 1.0;
       cols.dmoment[c_load + 3 + j][j] = 1.0;
     }
-  // d(offset)/d(q) and d(l1)/d(q) of the translations: place() is affine.
   double dl1[kMaxJoints] = {};
-  if (want_joints) {
-    double q0[kMaxJoints] = {}, q1[kMaxJoints] = {};
-    TubePlacement p0, p1;
-    rb.place(q0, p0);
-    for (int t = 0; t < nt; ++t) {
-      for (int j = 0; j < nj; ++j) q1[j] = 0.0;
-      q1[n + t] = 1.0;
-      rb.place(q1, p1);
-      dl1[n + t] = p1.l1 - p0.l1;
-      for (int i = 0; i < n; ++i) {
-        cols.doffset[c_trans + t][i] = p1.offset[i] - p0.offset[i];
-        cols.offsets |= cols.doffset[c_trans + t][i] != 0.0;
-      }
-    }
-  }
+  if (want_joints) joint_columns(cols, c_trans, dl1);
   pass(table_, psi_, last_.tip_bishop, last_.load, false, &cols, W.out, nullptr,
        what & kStability);
   d.stability = W.out.stability;
@@ -1055,21 +1114,84 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
       if (k >= 0)
         for (int r = 0; r < 6; ++r) d.compliance[r * 6 + k] = c[r];
     });
-  if (want_joints)
-    implicit(cols, c_trans, nt, [&](int k, Eigen::Matrix<double, 6, 1> c, auto& total) {
-      if (k < 0) {
-        // Joint rotations enter only the residual: theta_i(d_i) - q_i.
-        for (int j = 0; j < n; ++j) {
-          UnknownVector b = UnknownVector::Zero(u);
-          b[j] = -1.0;
-          const Eigen::Matrix<double, 6, 1> cr = total(b, Eigen::Matrix<double, 6, 1>::Zero());
-          for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + j] = cr[r];
-        }
-        return;
+  if (want_joints) emit_joint_jacobian(cols, c_trans, dl1, d);
+}
+
+void LoadedForwardKinematics::backbone_jacobians(const double* s, int count, double* jacobian,
+                                                 LoadedDerivatives* tip) {
+  if (!built_) throw std::logic_error("LoadedForwardKinematics::backbone_jacobians before solve");
+  if (count < 0 || count > kMaxBackbonePoints)
+    throw std::invalid_argument("backbone_jacobians: at most " + std::to_string(kMaxBackbonePoints) +
+                                " arc lengths, got " + std::to_string(count));
+  const double s_max = table_.s_max(), tol = 1e-12 * (1.0 + s_max);
+  for (int k = 0; k < count; ++k)
+    if (!(s[k] >= -tol && s[k] <= s_max + tol))
+      throw std::invalid_argument("backbone_jacobians: arc length " + detail::format_g(s[k], 10) +
+                                  " m is outside [0, " + detail::format_g(s_max, 10) + "] m");
+  const Robot& rb = *robot_;
+  const int n = rb.num_tubes(), u = n + 3, nj = rb.num_joints(), nt = nj - n;
+  Work& W = *work_;
+  Columns& cols = W.derivative_columns;
+  cols.clear(u + nt);
+  for (int i = 0; i < n; ++i) cols.dpsi[i][i] = 1.0;
+  for (int j = 0; j < 3; ++j) cols.drot[n + j][j] = 1.0;
+  double dl1[kMaxJoints] = {};
+  joint_columns(cols, u, dl1);
+  // The same pass with a break at every point, where it records G and eta. A point
+  // at the tip needs none: G = I there and eta = 0.
+  double at[kMaxBackbonePoints];
+  for (int k = 0; k < count; ++k) at[k] = std::min(std::max(s[k], 0.0), s_max);
+  W.point_table.build(offset_, settings_.integration, at, count);
+  W.point_count = count;
+  W.point_s = at;
+  for (int k = 0; k < count; ++k) {
+    W.point_found[k] = at[k] >= s_max - tol;
+    W.point_G[k] = Transform{};
+    for (int r = 0; r < 6; ++r)
+      for (int col = 0; col < L; ++col) W.point_eta[k][r][col] = 0.0;
+  }
+  pass(W.point_table, psi_, last_.tip_bishop, last_.load, false, &cols, W.out);
+  W.point_count = 0;
+  for (int k = 0; k < count; ++k)
+    if (!W.point_found[k]) throw std::logic_error("backbone_jacobians: a point's break was not passed");
+  Implicit sys;
+  implicit_system(cols, sys);
+  // The unknowns' change per joint: x_j = J_x^-1 b_j (b_j: the residual's change;
+  // a joint rotation enters only the residual theta_i(d_i) - q_i).
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxTubes + 3, kMaxJoints> x(u, nj);
+  for (int j = 0; j < nj; ++j) {
+    UnknownVector b = UnknownVector::Zero(u);
+    if (j < n)
+      b[j] = -1.0;
+    else
+      b = sys.dres.col(u + j - n);
+    x.col(j) = sys.lu.solve(b);
+  }
+  const PassOutput& o = W.out;
+  for (int k = 0; k < count; ++k) {
+    // g(s) = G0 G(s)^-1; its left variation per column is eta0 - Ad_g eta(s), and
+    // the point moves by zeta_w x p + zeta_v.
+    const Transform g = o.G0 * W.point_G[k].inverse();
+    Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::ColMajor, 3, L> dp(3, cols.count);
+    for (int col = 0; col < cols.count; ++col) {
+      const Vec3 ew(W.point_eta[k][0][col], W.point_eta[k][1][col], W.point_eta[k][2][col]);
+      const Vec3 ev(W.point_eta[k][3][col], W.point_eta[k][4][col], W.point_eta[k][5][col]);
+      const Vec3 Rw = g.R * ew;
+      const Vec3 zw = Vec3(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]) - Rw;
+      const Vec3 zv = Vec3(o.eta0[3][col], o.eta0[4][col], o.eta0[5][col]) - (g.R * ev + g.p.cross(Rw));
+      dp.col(col) = zw.cross(g.p) + zv;
+    }
+    double* J = jacobian + 3 * nj * k;
+    for (int j = 0; j < nj; ++j) {
+      Vec3 d = -(dp.leftCols(u) * x.col(j));
+      if (j >= n) {
+        d += dp.col(u + j - n);
+        d[2] += dl1[j];  // l_1 without a front plate translates the robot along z
       }
-      c[2] += dl1[n + k];  // l_1 without a front plate translates the tip along z
-      for (int r = 0; r < 6; ++r) d.joint_jacobian[r * nj + n + k] = c[r];
-    });
+      for (int r = 0; r < 3; ++r) J[r * nj + j] = d[r];
+    }
+  }
+  if (tip != nullptr) emit_joint_jacobian(cols, u, dl1, *tip);
 }
 
 void LoadedForwardKinematics::adopt_unloaded(const double* q, const double* psi, const Mat3& tip_bishop,

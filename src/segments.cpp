@@ -13,8 +13,8 @@ namespace {
 constexpr double kBreakTolerance = 1e-12;
 }  // namespace
 
-SegmentTable::SegmentTable(const Robot& robot) : robot_(&robot) {
-  size_t nbreaks = 1;
+SegmentTable::SegmentTable(const Robot& robot, int extra_breaks) : robot_(&robot) {
+  size_t nbreaks = 1 + static_cast<size_t>(std::max(extra_breaks, 0));
   for (int i = 0; i < robot.num_tubes(); ++i) nbreaks += robot.tube(i).sections.size() + 1;
   breaks_.reserve(nbreaks);
   segments_.reserve(nbreaks);

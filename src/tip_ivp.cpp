@@ -108,17 +108,46 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
             note(jacobi_det(out, seg, sy, n, t), seg.s1 - t);
           }
       if (kShape && seg.bending) {
-        if (seg.curved >= 0) {
-          int cc = 0;
+        int cc = 0;
+        if (seg.curved >= 0)
           while (seg.tube[cc] != seg.curved) ++cc;
+        // G at distance l below the segment's top: a helix (one curved tube) or a
+        // translation along z (straight).
+        auto below_top = [&](double l, const Transform& top) {
+          if (seg.curved < 0) {
+            Transform t;
+            t.p = Vec3(0.0, 0.0, l);
+            return t * top;
+          }
           const double tau = y.moment[cc] * seg.inv_kz[cc];
           const double theta_b = y.theta[cc];
-          G = helix_segment(seg.kk_over_K[cc], tau, theta_b - tau * len, theta_b, len) * G;
-        } else {  // straight: a pure translation along z
-          Transform t;
-          t.p = Vec3(0.0, 0.0, len);
-          G = t * G;
+          return helix_segment(seg.kk_over_K[cc], tau, theta_b - tau * l, theta_b, l) * top;
+        };
+        const double spacing = recorder != nullptr ? recorder->node_spacing() : 0.0;
+        if (spacing > 0.0) {
+          // Nodes every len / pieces: in the curved tube's material frame each piece
+          // is the same exp(step xi), so G(l) = Rz(theta(l)) exp(step xi)^k Rz(-theta_b) G.
+          const int pieces = static_cast<int>(std::ceil(len / spacing));
+          const double step = len / pieces;
+          double theta_now[kMaxTubes];
+          for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
+          const double kappa = seg.curved >= 0 ? seg.kk_over_K[cc] : 0.0;
+          const double tau = seg.curved >= 0 ? y.moment[cc] * seg.inv_kz[cc] : 0.0;
+          const double theta_b = seg.curved >= 0 ? y.theta[cc] : 0.0;
+          const Transform E = exp_se3(Vec3(0.0, kappa * step, tau * step), Vec3(0.0, 0.0, step));
+          const Transform T = rot_z_transform(-theta_b) * G;
+          Transform M = E;
+          for (int q = 1; q < pieces; ++q, M = M * E) {
+            const double l = step * q;
+            for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c] - y.moment[c] * seg.inv_kz[c] * l;
+            double sn, cs;
+            fast_sincos(theta_b - tau * l, sn, cs);
+            Transform R;
+            R.R << cs, -sn, 0.0, sn, cs, 0.0, 0.0, 0.0, 1.0;
+            recorder->record(seg.s1 - l, R * (M * T), theta_now);
+          }
         }
+        G = below_top(len, G);
       }
       for (int c = 0; c < m; ++c) {
         y.theta[c] -= y.moment[c] * seg.inv_kz[c] * len;
@@ -193,6 +222,12 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
           G = magnus_step(u_bot, u_mid, u_top, h) * G;
           u_top[0] = u_bot[0];
           u_top[1] = u_bot[1];
+          if (recorder != nullptr && step + 1 < seg.steps && recorder->node_spacing() > 0.0) {
+            double theta_now[kMaxTubes];
+            for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
+            for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c];
+            recorder->record(seg.s1 - (step + 1) * h, G, theta_now);
+          }
         }
       }
     }

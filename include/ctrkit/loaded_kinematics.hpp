@@ -31,6 +31,9 @@
 
 namespace ctrkit {
 
+/// Most arc lengths LoadedForwardKinematics::backbone_jacobians takes in one call.
+inline constexpr int kMaxBackbonePoints = 8;
+
 /// A wrench at the tip: force (N) and moment about the tip point (N m), base frame.
 struct TipWrench {
   Vec3 force = Vec3::Zero();
@@ -162,6 +165,17 @@ class LoadedForwardKinematics {
   /// is not meant for a control loop.
   void parameter_derivatives(const SectionChange* directions, int count, double* dtip);
 
+  /// Joint Jacobians of backbone points at arc lengths s[0..count) (each in
+  /// [0, s_max], count <= kMaxBackbonePoints) of the last solution: dp(s_k)/dq, the
+  /// point in the base frame at a fixed arc length, 3 x num_joints row-major each,
+  /// consecutive in `jacobian`. The joint Jacobian's pass (derivatives) on the
+  /// segments with a break at each point, where the backbone's variation is read:
+  /// g(s) = g(tip) G(s)^-1 moves by eta(0) - Ad_g(s) eta(s); then the
+  /// implicit-function theorem as for the tip. A point on a moving tube end (a tube
+  /// end or section boundary) moves with it. `tip` (may be null) receives the tip's
+  /// joint Jacobian from the same pass. Allocates nothing.
+  void backbone_jacobians(const double* s, int count, double* jacobian, LoadedDerivatives* tip = nullptr);
+
   /// Backbone frames at arc lengths s (each in [0, s_max]) of the last solution,
   /// rerun with breaks there (exact samples of the model, not interpolations).
   std::vector<BackboneFrame> shape(const std::vector<double>& s);
@@ -174,6 +188,10 @@ class LoadedForwardKinematics {
  private:
   struct Columns;
   struct PassOutput;
+  struct Implicit;
+  void implicit_system(const Columns& cols, Implicit& sys) const;
+  void joint_columns(Columns& cols, int first, double* dl1) const;
+  void emit_joint_jacobian(const Columns& cols, int first, const double* dl1, LoadedDerivatives& d);
   void set_offsets(const double* offset);
   void boundary_motion(const SegmentTable& table, const Columns& columns);
   void pass(const SegmentTable& table, const double* psi, const Mat3& tip_bishop,

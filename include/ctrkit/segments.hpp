@@ -47,10 +47,11 @@ struct Segment {
 
 /// The segments of one tube placement, from s_min (lowest proximal end) to
 /// s_max (the tip). Capacity is reserved once per robot; rebuilding for new
-/// offsets allocates nothing unless extra breaks are requested.
+/// offsets allocates nothing unless more extra breaks are requested than reserved.
 class SegmentTable {
  public:
-  explicit SegmentTable(const Robot& robot);
+  /// Capacity for `extra_breaks` extra breaks is reserved too.
+  explicit SegmentTable(const Robot& robot, int extra_breaks = 0);
 
   /// Rebuilds for offsets d (num_tubes values). `extra` adds breaks (e.g. where
   /// shape samples are wanted); they are clipped to [s_min, s_max].

@@ -66,6 +66,10 @@ inline TubeMatrix angle_map_jacobian(const TipSolution& s, int num_tubes) {
 struct ShapeRecorder {
   virtual ~ShapeRecorder() = default;
   virtual void record(double s, const Transform& G, const double* theta) = 0;
+  /// > 0: also record after every integration step of a coupled segment and every
+  /// node_spacing() (m) inside a closed-form segment (nodes for interpolating the
+  /// backbone between them: clearance.hpp).
+  virtual double node_spacing() const { return 0.0; }
 };
 
 /// Reusable solver for one robot: owns the segment table and all work memory.

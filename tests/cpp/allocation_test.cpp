@@ -8,6 +8,7 @@
 #include <chrono>
 #include <thread>
 
+#include "ctrkit/clearance.hpp"
 #include "ctrkit/control.hpp"
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/forward_kinematics.hpp"
@@ -15,6 +16,7 @@
 #include "ctrkit/stability.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 #include "ctrkit/tip_model.hpp"
+#include "test_meshes.hpp"
 #include "test_robots.hpp"
 
 namespace {
@@ -125,6 +127,44 @@ TEST(Allocation, LoadedSolvesAndDerivativesAllocateNothing) {
     fk.parameter_derivatives(dirs.data(), 8, dtip);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(Allocation, ClearanceAndItsGradientAllocateNothing) {
+  // The grid (the loop's) and the exact distances, with the joint gradient.
+  Robot r(shipped_robot("niti6"));
+  auto anatomy = std::make_shared<Anatomy>();
+  anatomy->add(ctrkit::testing::lumen_mesh(0.012, -0.01, 0.2, 32, 30).build(AnatomySide::kInside));
+  const double c[3] = {0.004, 0.0, 0.1};
+  anatomy->add(ctrkit::testing::sphere_mesh(0.003, c, 2).build(AnatomySide::kOutside));
+  AnatomyFieldSettings fs;
+  fs.threads = 1;
+  anatomy->build_field(fs);
+  ClearanceSettings exact;
+  exact.exact = true;
+  BackboneClearance grid(r, anatomy), brute(r, anatomy, exact);
+  ForwardKinematics fk(r);
+  LoadedForwardKinematics lfk(r);
+  double q[6] = {0.1, 0.5, -1.0, -0.15, -0.18, -0.21};
+  fk.solve(q);
+  grid.evaluate(fk, q, INFINITY);
+  brute.evaluate(fk, q, INFINITY);
+  lfk.solve(q, TipWrench{});
+  double g[kMaxClearanceMinima * kMaxJoints];
+  LoadedDerivatives tip;
+  grid.gradients(lfk, g, &tip);
+  const long before = g_allocations.load();
+  int minima = 0;
+  for (int k = 0; k < 30; ++k) {
+    q[1] = 0.5 + 0.03 * k;
+    q[5] = -0.21 + 0.0005 * k;
+    fk.solve_warm(q);
+    minima += grid.evaluate(fk, q, 0.004).num_minima;
+    brute.evaluate(fk, q, INFINITY);
+    lfk.solve(q, TipWrench{});
+    grid.gradients(lfk, g, &tip);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(minima, 0);  // the gradient pass ran with points
 }
 
 TEST(Allocation, ExactIKAllocatesNothing) {

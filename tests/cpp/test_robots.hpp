@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -81,6 +82,21 @@ inline std::vector<double> home_joints(const Robot& r) {
   for (int j = n; j < nj; ++j) {
     const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
     q[static_cast<size_t>(j)] = 0.5 * (t.lower + t.upper);
+  }
+  r.project_joints(q.data());
+  return q;
+}
+
+/// Joints uniform in the rotations (-pi, pi) and the translation limits, projected
+/// onto the coupled limits.
+inline std::vector<double> random_feasible_joints(const Robot& r, std::mt19937& rng) {
+  const int n = r.num_tubes(), nj = r.num_joints();
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> q(static_cast<size_t>(nj));
+  for (int i = 0; i < n; ++i) q[static_cast<size_t>(i)] = 3.14159265358979323846 * (2.0 * u(rng) - 1.0);
+  for (int j = n; j < nj; ++j) {
+    const TranslationJoint& t = r.description().translations[static_cast<size_t>(j - n)];
+    q[static_cast<size_t>(j)] = t.lower + (t.upper - t.lower) * u(rng);
   }
   r.project_joints(q.data());
   return q;

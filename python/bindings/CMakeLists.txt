@@ -14,6 +14,7 @@ nanobind_add_module(_core NB_STATIC
   control_bindings.cpp
   file_bindings.cpp
   design_bindings.cpp
+  anatomy_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

@@ -1,4 +1,4 @@
-// Plant and bead scene files: read and checked in C++ (src/plant_file.cpp,
+// Plant and scene files: read and checked in C++ (src/plant_file.cpp,
 // src/scene_file.cpp); the Python package wraps the errors in its own classes.
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/string.h>
@@ -22,11 +22,21 @@ void bind_files(nb::module_& m) {
       .def_ro("rotation", &SceneDie::rotation, "row-major 3x3")
       .def_ro("post_top", &SceneDie::post_top)
       .def_ro("beads", &SceneDie::beads);
+  nb::class_<SceneAnatomy>(m, "SceneAnatomy")
+      .def_ro("mesh", &SceneAnatomy::mesh)
+      .def_ro("path", &SceneAnatomy::path, "the mesh file, resolved against the scene file's folder")
+      .def_ro("units", &SceneAnatomy::units)
+      .def_ro("scale", &SceneAnatomy::scale, "m per mesh unit")
+      .def_ro("inside", &SceneAnatomy::inside)
+      .def_ro("position", &SceneAnatomy::position)
+      .def_ro("rotation", &SceneAnatomy::rotation, "row-major 3x3");
   nb::class_<BeadScene>(m, "BeadScene")
       .def_ro("name", &BeadScene::name)
       .def_ro("robot", &BeadScene::robot)
       .def_ro("bead_diameter", &BeadScene::bead_diameter)
-      .def_ro("dice", &BeadScene::dice);
+      .def_ro("dice", &BeadScene::dice)
+      .def_ro("anatomy", &BeadScene::anatomy)
+      .def_ro("clearance", &BeadScene::clearance);
   m.def("load_scene_file", &load_scene_file, nb::arg("path"), "Reads and checks a bead scene YAML file.");
   m.def("parse_scene_yaml", &parse_scene_yaml, nb::arg("text"), nb::arg("source_name"));
 }

@@ -12,6 +12,7 @@ void bind_ik(nb::module_& m);
 void bind_control(nb::module_& m);
 void bind_files(nb::module_& m);
 void bind_design(nb::module_& m);
+void bind_anatomy(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
@@ -24,4 +25,5 @@ NB_MODULE(_core, m) {
   ctrkit::py::bind_control(m);
   ctrkit::py::bind_files(m);
   ctrkit::py::bind_design(m);
+  ctrkit::py::bind_anatomy(m);
 }

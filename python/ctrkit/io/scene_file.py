@@ -1,18 +1,24 @@
-"""Bead scene files: the scene of the paper's bead task (Section IV, Fig. 7),
+"""Scene files: the scene of the paper's bead task (Section IV, Fig. 7),
 dodecahedral dice on posts with 2 mm beads set in their faces, touched with the
-tip along each face's normal.
+tip along each face's normal; and the anatomy the robot works in.
 
 Scene files (YAML, SI units; see docs/scene-format.md; read and checked in C++)::
 
     name: beads
     robot: dupont2010          # the robot the scene was laid out for
     bead_diameter: 0.002
-    dice:
+    dice:                      # optional when there is anatomy
       - center: [x, y, z]      # m, base frame
         inradius: 0.005        # m, centre to face
         rotation: [[...], [...], [...]]   # die frame in the base frame
         post_top: 0.25       # m: the die hangs from a vertical post reaching up to this z
         beads: [0, 4, 7]       # face numbers (0..11) holding a bead
+    anatomy:                   # meshes: io/anatomy.py reads them
+      - mesh: vessel.stl       # STL, OBJ or PLY, relative to the scene file
+        units: mm              # m or mm
+        side: inside           # inside: a lumen the robot works in; outside: an obstacle
+        pose: {position: [0, 0, 0], rotation: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}   # optional
+    clearance: 0.0003          # m: the smallest distance allowed from any tube's surface
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import yaml
 
 from .. import _core
 from ..errors import SceneError
+from .anatomy import AnatomyEntry
 
 __all__ = ["APPROACH_DISTANCE", "Bead", "Die", "Scene", "SceneError", "builtin_scene_path", "dodecahedron_normals", "load_scene"]
 
@@ -79,11 +86,16 @@ class Die:
 
 @dataclass(frozen=True)
 class Scene:
-    """A bead scene (docs/scene-format.md): the dice and their beads."""
+    """A scene (docs/scene-format.md): the dice and their beads, the anatomy's meshes
+    (:class:`~ctrkit.io.anatomy.AnatomyEntry`; ``io.anatomy.load_anatomy`` reads
+    them) and the clearance the tubes must keep from it (m)."""
     name: str
     robot: str
     bead_diameter: float
     dice: tuple
+    anatomy: tuple = ()
+    clearance: float = 0.0
+    source: str = ""  #: the file read ("" for a scene made in code)
 
     @property
     def beads(self) -> list[Bead]:
@@ -97,16 +109,21 @@ class Scene:
 
     def to_yaml(self) -> str:
         """The scene as scene-file YAML text."""
-        data = {"name": self.name, "robot": self.robot, "bead_diameter": self.bead_diameter,
-                "dice": [{"center": [float(v) for v in d.center], "inradius": float(d.inradius),
-                          "rotation": [[float(v) for v in row] for row in d.rotation],
-                          "post_top": float(d.post_top), "beads": [int(f) for f in d.faces]}
-                         for d in self.dice]}
+        data = {"name": self.name, "robot": self.robot, "bead_diameter": self.bead_diameter}
+        if self.dice:
+            data["dice"] = [{"center": [float(v) for v in d.center], "inradius": float(d.inradius),
+                             "rotation": [[float(v) for v in row] for row in d.rotation],
+                             "post_top": float(d.post_top), "beads": [int(f) for f in d.faces]}
+                            for d in self.dice]
+        if self.anatomy:
+            data["anatomy"] = [a.to_dict() for a in self.anatomy]
+            data["clearance"] = float(self.clearance)
         return yaml.safe_dump(data, sort_keys=False)
 
 
 def load_scene(path) -> Scene:
-    """Reads a bead scene file; reading and checks are in C++ (``ctrkit::load_scene_file``)."""
+    """Reads a scene file; reading and checks are in C++ (``ctrkit::load_scene_file``);
+    its meshes are read by ``ctrkit.io.anatomy.load_anatomy``."""
     try:
         core = _core.load_scene_file(str(path))
     except _core.SceneFileError as exc:
@@ -114,7 +131,10 @@ def load_scene(path) -> Scene:
     dice = tuple(Die(np.array(d.center, dtype=float), float(d.inradius),
                      np.array(d.rotation, dtype=float).reshape(3, 3), float(d.post_top), tuple(d.beads))
                  for d in core.dice)
-    return Scene(core.name, core.robot, float(core.bead_diameter), dice)
+    anatomy = tuple(AnatomyEntry(a.mesh, Path(a.path), a.units, float(a.scale), "inside" if a.inside else "outside",
+                                 np.array(a.position, dtype=float), np.array(a.rotation, dtype=float).reshape(3, 3))
+                    for a in core.anatomy)
+    return Scene(core.name, core.robot, float(core.bead_diameter), dice, anatomy, float(core.clearance), str(path))
 
 
 def builtin_scene_path(name: str = "beads_dupont2010") -> Optional[Path]:

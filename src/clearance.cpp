@@ -21,6 +21,8 @@ constexpr double kNodeSpacing = 8e-3;
 constexpr double kLipschitzExact = 1.01;
 constexpr double kLipschitzGrid = 1.75;
 
+static_assert(kMaxClearanceMinima <= kMaxBackbonePoints, "one derivative pass takes every minimum");
+
 }  // namespace
 
 struct BackboneClearance::Work final : ShapeRecorder {
@@ -310,15 +312,21 @@ const ClearanceResult& BackboneClearance::evaluate(const ForwardKinematics& fk, 
 }
 
 void BackboneClearance::gradients(LoadedForwardKinematics& lfk, double* gradient, LoadedDerivatives* tip) {
-  const ClearanceResult& res = result_;
+  gradients_of(lfk, result_.minima, result_.num_minima, gradient, tip);
+}
+
+void BackboneClearance::gradients_of(LoadedForwardKinematics& lfk, const ClearancePoint* points, int count,
+                                     double* gradient, LoadedDerivatives* tip) const {
   const int nj = robot_->num_joints();
-  if (res.num_minima == 0 && tip == nullptr) return;
-  double s[kMaxClearanceMinima];
-  for (int r = 0; r < res.num_minima; ++r) s[r] = res.minima[r].s;
+  if (count < 0 || count > kMaxClearanceMinima)
+    throw std::invalid_argument("clearance gradients: at most " + std::to_string(kMaxClearanceMinima) + " points");
+  if (count == 0 && tip == nullptr) return;
+  double s[kMaxClearanceMinima] = {};
+  for (int r = 0; r < count; ++r) s[r] = points[r].s;
   double J[kMaxClearanceMinima * 3 * kMaxJoints];
-  lfk.backbone_jacobians(s, res.num_minima, J, tip);
-  for (int r = 0; r < res.num_minima; ++r) {
-    const Vec3& n = res.minima[r].normal;
+  lfk.backbone_jacobians(s, count, J, tip);
+  for (int r = 0; r < count; ++r) {
+    const Vec3& n = points[r].normal;
     for (int j = 0; j < nj; ++j) {
       double g = 0.0;
       for (int k = 0; k < 3; ++k) g += n[k] * J[(3 * r + k) * nj + j];

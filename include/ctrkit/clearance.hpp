@@ -93,6 +93,10 @@ class BackboneClearance {
   /// (LoadedForwardKinematics::adopt_unloaded). With `tip` non-null, the tip's
   /// joint Jacobian of the same pass goes there (as LoadedForwardKinematics::derivatives).
   void gradients(LoadedForwardKinematics& lfk, double* gradient, LoadedDerivatives* tip = nullptr);
+  /// The same for `count` (<= kMaxClearanceMinima) points of an earlier result
+  /// whose solution `lfk` holds (the exact IK keeps its points' minima).
+  void gradients_of(LoadedForwardKinematics& lfk, const ClearancePoint* points, int count, double* gradient,
+                    LoadedDerivatives* tip = nullptr) const;
 
   /// The backbone of the last evaluation at arc length s (its Hermite
   /// interpolation), for tests: position and unit tangent.

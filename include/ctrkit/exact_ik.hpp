@@ -22,6 +22,20 @@
 // error, so no accepted iterate (hence no commanded configuration) lies below the
 // margin. A different measure plugs in at ExactIK::stability_of (one place).
 //
+// Anatomy (set_anatomy, docs/clearance.md): every accepted iterate keeps the
+// backbone's clearance from the anatomy at or above `clearance` (a trial below it
+// is rejected like one below the stability margin), and the clearance's local
+// minima near the margin enter the step's QP as rows, as the coupled limits do:
+// c_k + g_k . dq >= clearance, with g_k the minimum's joint gradient from the
+// derivative pass. A start below the margin is first moved clear (the smallest
+// joint step that raises the minima above it, repeated).
+//
+// Redundancy (NullSpaceSettings): once the task is reached, a robot with more
+// joints than the task has dimensions (5 for a position and tangent, 3 for a
+// position alone: set_position_only) moves in the task's null space to lower a
+// secondary objective: clearance first, then the stability measure, then the
+// distance from the joint limits (weights in NullSpaceSettings).
+//
 // Budget: counted in FK evaluations (each trial point is one exact FK solve plus
 // its derivative pass), not in outer iterations, and optionally in wall-clock
 // microseconds. solve() allocates nothing.
@@ -30,11 +44,51 @@
 #include <limits>
 #include <memory>
 
+#include "ctrkit/clearance.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 
 namespace ctrkit {
+
+/// Secondary goals of a redundant robot, served in the task's null space once the
+/// task is reached (docs/clearance.md, "Redundancy"). The objective, lowered step
+/// by step with the task kept, is
+///
+///   h(q) = w_c sum_k u_k^2 / 2 + w_s v^2 / 2 + w_l sum_j ((q_j - mid_j) / half_j)^2 / 2
+///
+/// u_k = max(0, 1 - (c_k - clearance) / comfort_clearance) over the clearance's
+/// local minima c_k (1 at the margin, 0 from comfort_clearance above it);
+/// v = max(0, 1 - stability / comfort_stability); the last sum over the joints
+/// with finite limits (mid-range and half-range). Each term is 0 where it does
+/// not matter and of order 1 where it does, so the weights state the priority.
+struct NullSpaceSettings {
+  /// Null-space steps (each: a step that lowers h with the task held to first
+  /// order, then the task restored by the IK); 0: none.
+  int max_steps = 0;
+  /// Evaluations all the steps may spend together.
+  int max_evaluations = 400;
+  double clearance_weight = 1.0;
+  /// m above the scene's clearance: no preference beyond it (at most the IK's
+  /// clearance_activation: only minima below that are known).
+  double comfort_clearance = 2e-3;
+  double stability_weight = 1e-2;
+  /// The stability measure above which there is no preference (0.5: the margin
+  /// the fitted model's domain is snap-free by).
+  double comfort_stability = 0.5;
+  double limits_weight = 1e-4;
+};
+
+/// What the null-space steps of the last solve did.
+struct NullSpaceReport {
+  int steps = 0;        ///< accepted steps
+  int evaluations = 0;  ///< spent on them (included in IKResult::evaluations)
+  /// h and its three terms (before the weights) before the first step and after the last.
+  double objective_before = 0.0, objective_after = 0.0;
+  double clearance_term_before = 0.0, clearance_term_after = 0.0;
+  double stability_term_before = 0.0, stability_term_after = 0.0;
+  double limits_term_before = 0.0, limits_term_after = 0.0;
+};
 
 /// The exact IK's settings: LMSettings (gamma, tolerances, damping, trust
 /// region, time budget; here with tolerances 1e-7 m and 1e-7 rad) and its
@@ -58,9 +112,17 @@ struct ExactIKSettings : LMSettings {
   double min_stability = std::numeric_limits<double>::quiet_NaN();
   /// The exact model's integration settings and the shooting tolerance.
   LoadedFKSettings fk;
+  /// With an anatomy (ExactIK::set_anatomy): the clearance every accepted iterate
+  /// keeps, m (the scene's `clearance`).
+  double clearance = 0.0;
+  /// Minima of the clearance below clearance + clearance_activation (m) become
+  /// rows of the step.
+  double clearance_activation = 2e-3;
+  NullSpaceSettings null_space;
 };
 
 class ExactIK;
+struct SmallQP;
 
 /// What a warm ExactIK::solve continues from (the current point with its exact
 /// solution and Jacobian, the last result): ExactIK::save / restore, so
@@ -120,6 +182,20 @@ class ExactIK {
   /// Stability measure at last().q (NaN when not known).
   double last_stability() const { return stability_; }
 
+  /// The anatomy the backbone keeps clear of (nullptr: none), its distances from
+  /// the grid or exact (`clearance`'s `exact`; the grid must be built then).
+  /// Throws std::invalid_argument as BackboneClearance does.
+  void set_anatomy(std::shared_ptr<const Anatomy> anatomy, const ClearanceSettings& clearance = {});
+  bool has_anatomy() const { return clearance_ != nullptr; }
+  /// The clearance at last().q (clearance = +infinity without anatomy): its
+  /// smallest value found and where.
+  const ClearancePoint& last_clearance() const { return last_clearance_; }
+  /// True: the task is the tip position alone (the tangent given to solve is
+  /// ignored; three more joints are free for the null space).
+  void set_position_only(bool position_only) { position_only_ = position_only; }
+  bool position_only() const { return position_only_; }
+  const NullSpaceReport& last_null_space() const { return null_report_; }
+
  private:
   struct Point;
   struct Problem;
@@ -131,6 +207,18 @@ class ExactIK {
   double secant_update(const Point& from, Point& to) const;
   void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
            IKResult& res, double start_us, bool secant);
+  // The current point moved clear of the anatomy (at least clearance + a quarter
+  // of the activation), within `max_evaluations`; false if it cannot be.
+  bool move_clear(double* x, int max_evaluations, IKResult& res, double start_us);
+  // Clearance rows of point `pt` on the step (at most `room`).
+  void add_clearance_rows(SmallQP& qp, const Point& pt, int room) const;
+  // The secondary objective h at a point (its three terms into `terms`), and its
+  // gradient (the point differentiated; the stability's by differences).
+  double objective(const Point& pt, double* terms) const;
+  bool objective_gradient(Point& pt, double* grad, int& evaluations);
+  void null_space(const Vec3& pd, const Vec3& td, double* x, IKResult& res, double start_us);
+  double task_gamma() const { return position_only_ ? 0.0 : gamma_; }
+  int task_dimension() const { return position_only_ ? 3 : 5; }
   // The stability measure of a solve: the FK result's (min over s of det X(s),
   // docs/stability.md; the same quantity as LoadedDerivatives::stability at zero load).
   static double stability_of(const FKResult& r) { return r.stability; }
@@ -141,8 +229,13 @@ class ExactIK {
   LoadedForwardKinematics fk_;   // the derivative pass (zero load)
   ForwardKinematics shooting_;   // cold solves (unloaded shooting, faster; with the branch search)
   ForwardKinematics tracking_;   // warm solves: Newton on the guess's branch, no search
-  std::unique_ptr<Point> current_, trial_;
+  std::unique_ptr<Point> current_, trial_, saved_;
   bool have_warm_ = false;  // current_ holds the last solution: its twists start the next solve
+  std::unique_ptr<BackboneClearance> clearance_;
+  ClearancePoint last_clearance_;
+  ClearancePoint run_clearance_;  // of the last run()'s final point
+  bool position_only_ = false;
+  NullSpaceReport null_report_;
   IKResult result_;
   double stability_ = 0.0;
   double lo_[kMaxJoints], hi_[kMaxJoints];

@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "arrays.hpp"
+#include "clearance_dict.hpp"
 #include "ctrkit/clearance.hpp"
 
 namespace ctrkit::py {
@@ -55,25 +56,6 @@ nb::dict surface_points(InMatrix x, Query query) {
   return out;
 }
 
-nb::dict point_dict(const ClearancePoint& c) {
-  OutArray point = new_array({3}), normal = new_array({3}), anatomy = new_array({3}), surface = new_array({3});
-  put3(point.data(), c.point);
-  put3(normal.data(), c.normal);
-  put3(anatomy.data(), c.anatomy_point);
-  put3(surface.data(), c.surface_point);
-  nb::dict d;
-  d["clearance"] = c.clearance;
-  d["arc_length"] = c.s;
-  d["tube"] = c.tube;
-  d["radius"] = c.radius;
-  d["point"] = point;
-  d["normal"] = normal;
-  d["anatomy_point"] = anatomy;
-  d["surface_point"] = surface;
-  d["mesh"] = c.mesh;
-  return d;
-}
-
 // The clearance of one robot: its exact FK (to solve the joints), the loaded
 // solver (for the gradient) and the measure.
 struct ClearanceEvaluator {
@@ -110,9 +92,9 @@ nb::dict evaluate(ClearanceEvaluator& e, InVector q, double threshold, bool grad
   }
   const ClearanceResult& r = e.clearance.last();
   d["valid"] = r.valid;
-  d["closest"] = point_dict(r.closest);
+  d["closest"] = clearance_point_dict(r.closest);
   nb::list minima;
-  for (int k = 0; k < r.num_minima; ++k) minima.append(point_dict(r.minima[k]));
+  for (int k = 0; k < r.num_minima; ++k) minima.append(clearance_point_dict(r.minima[k]));
   d["minima"] = minima;
   d["samples"] = r.samples;
   if (gradient) {

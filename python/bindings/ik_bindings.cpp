@@ -1,8 +1,10 @@
+#include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 
 #include <cmath>
 
 #include "arrays.hpp"
+#include "clearance_dict.hpp"
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 
@@ -196,7 +198,22 @@ void bind_ik(nb::module_& m) {
       .def_rw("max_translation_step", &ExactIKSettings::max_translation_step, "m per iteration")
       .def_rw("min_stability", &ExactIKSettings::min_stability,
               "reject iterates whose stability measure is below this (NaN: no check)")
-      .def_rw("fk", &ExactIKSettings::fk, "settings of the exact model (LoadedFKSettings)");
+      .def_rw("fk", &ExactIKSettings::fk, "settings of the exact model (LoadedFKSettings)")
+      .def_rw("clearance", &ExactIKSettings::clearance,
+              "with an anatomy: the clearance every accepted iterate keeps, m")
+      .def_rw("clearance_activation", &ExactIKSettings::clearance_activation,
+              "clearance minima below clearance + this (m) are rows of the step")
+      .def_rw("null_space", &ExactIKSettings::null_space, "secondary goals of a redundant robot (NullSpaceSettings)");
+
+  nb::class_<NullSpaceSettings>(m, "NullSpaceSettings")
+      .def(nb::init<>())
+      .def_rw("max_steps", &NullSpaceSettings::max_steps, "null-space steps after convergence (0: none)")
+      .def_rw("max_evaluations", &NullSpaceSettings::max_evaluations)
+      .def_rw("clearance_weight", &NullSpaceSettings::clearance_weight)
+      .def_rw("comfort_clearance", &NullSpaceSettings::comfort_clearance, "m above the scene's clearance")
+      .def_rw("stability_weight", &NullSpaceSettings::stability_weight)
+      .def_rw("comfort_stability", &NullSpaceSettings::comfort_stability)
+      .def_rw("limits_weight", &NullSpaceSettings::limits_weight);
 
   nb::class_<ExactIK>(m, "ExactIK")
       .def(nb::init<const Robot&, ExactIKSettings>(), nb::arg("robot"), nb::arg("settings") = ExactIKSettings(),
@@ -215,9 +232,38 @@ void bind_ik(nb::module_& m) {
             }
             nb::dict d = result_dict(robot, r);
             d["stability"] = ik.last_stability();
+            if (ik.has_anatomy()) d["clearance"] = clearance_point_dict(ik.last_clearance());
+            const NullSpaceReport& ns = ik.last_null_space();
+            nb::dict n;
+            n["steps"] = ns.steps;
+            n["evaluations"] = ns.evaluations;
+            n["objective_before"] = ns.objective_before;
+            n["objective_after"] = ns.objective_after;
+            n["clearance_term_before"] = ns.clearance_term_before;
+            n["clearance_term_after"] = ns.clearance_term_after;
+            n["stability_term_before"] = ns.stability_term_before;
+            n["stability_term_after"] = ns.stability_term_after;
+            n["limits_term_before"] = ns.limits_term_before;
+            n["limits_term_after"] = ns.limits_term_after;
+            d["null_space"] = n;
             return d;
           },
-          nb::arg("position"), nb::arg("tangent"), nb::arg("seed"), nb::arg("cold") = false);
+          nb::arg("position"), nb::arg("tangent"), nb::arg("seed"), nb::arg("cold") = false)
+      .def(
+          "set_anatomy",
+          [](ExactIK& ik, std::shared_ptr<Anatomy> anatomy, bool exact, double coarse_spacing, double sample_spacing) {
+            ClearanceSettings s;
+            s.exact = exact;
+            s.coarse_spacing = coarse_spacing;
+            s.sample_spacing = sample_spacing;
+            ik.set_anatomy(std::move(anatomy), s);
+          },
+          nb::arg("anatomy").none(), nb::arg("exact") = true,
+          nb::arg("coarse_spacing") = ClearanceSettings().coarse_spacing,
+          nb::arg("sample_spacing") = ClearanceSettings().sample_spacing,
+          "The anatomy the backbone keeps clear of (None: none); exact distances or the built grid.")
+      .def_prop_rw("position_only", &ExactIK::position_only, &ExactIK::set_position_only,
+                   "the task is the tip position alone (the tangent is ignored)");
 
   m.def("exact_ik_batch", &exact_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("targets"),
         nb::arg("seed"), nb::arg("cold_first") = false, nb::arg("cold_each") = false,

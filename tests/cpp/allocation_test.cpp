@@ -212,6 +212,48 @@ TEST(Allocation, ExactIKAllocatesNothing) {
   }
 }
 
+TEST(Allocation, ExactIKWithAnatomyAndNullSpaceAllocatesNothing) {
+  // The loop's distances (the grid), the clearance rows, moving a start clear, the
+  // null space (clearance, stability by differences, limits), position only.
+  Robot r(shipped_robot("niti6"));
+  const double q0[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
+  auto anatomy = std::make_shared<Anatomy>();
+  anatomy->add(ctrkit::testing::robot_lumen(r, q0, 0.004));
+  AnatomyFieldSettings fs;
+  fs.threads = 1;
+  anatomy->build_field(fs);
+  ExactIKSettings s;
+  s.clearance = 3e-4;
+  s.null_space.max_steps = 5;
+  s.null_space.comfort_stability = 2.0;  // the stability term active: its differences run
+  ExactIK ik(r, s);
+  ik.set_anatomy(anatomy);
+  ForwardKinematics fk(r);
+  double q1[6];
+  for (int j = 0; j < 6; ++j) q1[j] = q0[j];
+  q1[1] += 0.2;  // 0.7 mm through the wall
+  const Vec3 p1 = fk.solve(q1).position(), t1 = fk.last().tangent();
+  ik.solve(p1, t1, q0);
+  ik.solve(p1, t1, q1);
+  ik.solve_cold(p1, t1, q0);
+  ik.set_position_only(true);
+  ik.solve(p1, t1, q0);
+  ik.set_position_only(false);
+  const long before = g_allocations.load();
+  int steps = 0;
+  for (int k = 0; k < 10; ++k) {
+    double g[6];
+    for (int j = 0; j < 6; ++j) g[j] = q0[j] + (j < 3 ? 0.01 * k : 0.0002 * k);
+    const Vec3 p = fk.solve(g).position(), t = fk.last().tangent();
+    ik.solve(p, t, k % 2 == 0 ? q0 : q1);
+    steps += ik.last_null_space().steps;
+    if (k % 5 == 0) ik.solve_cold(p, t, q0);
+    ik.set_position_only(k % 3 == 0);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(steps, 0);
+}
+
 TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   Robot r = dupont2010();
   TranslationBasis spline;

@@ -47,23 +47,8 @@ std::shared_ptr<Anatomy> posts(bool chamber, bool grid) {
 }
 std::shared_ptr<Anatomy> chamber(bool grid) { return posts(true, grid); }
 
-// The clearance by brute force: the exact backbone every `ds` (backbone_shape),
-// every triangle of every mesh, the outermost present tube's radius.
 double brute_force(const Robot& r, const Anatomy& a, const ForwardKinematics& fk, const double* q, double ds) {
-  const double s_max = fk.tip_solver().segments().s_max();
-  std::vector<double> s;
-  for (int k = 0; k * ds < s_max; ++k) s.push_back(k * ds);
-  s.push_back(s_max);
-  double best = INFINITY;
-  for (const BackboneFrame& f : backbone_shape(fk, q, s)) {
-    double radius = 0.0;
-    for (int i = 0; i < r.num_tubes(); ++i)
-      if (f.present & (1u << i)) radius = std::max(radius, 0.5 * r.tube(i).outer_diameter);
-    double d = INFINITY;
-    for (int m = 0; m < a.num_meshes(); ++m) d = std::min(d, a.mesh(m).closest_brute_force(f.frame.p).distance);
-    best = std::min(best, d - radius);
-  }
-  return best;
+  return brute_force_clearance(r, a, fk, q, ds);
 }
 
 }  // namespace

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
+#include "test_meshes.hpp"
 #include "test_robots.hpp"
 #include "ticking_clock.hpp"
 
@@ -311,4 +313,237 @@ TEST(ExactIK, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
   clock.step = 0.0;  // a clock that stands still: the evaluation budget alone
   const IKResult& more = ik.solve(g.position(), g.tangent(), seed.data());
   EXPECT_EQ(more.status, IKStatus::kConverged);
+}
+
+namespace {
+
+// niti6 with its tubes turned against each other: the lumen (radius 4 mm) follows
+// that backbone, whose tip the robot also reaches with other joints whose
+// backbones leave the lumen.
+const double kLumenJoints[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
+constexpr double kMargin = 3e-4;
+
+std::shared_ptr<Anatomy> niti6_lumen(const Robot& r) {
+  auto a = std::make_shared<Anatomy>();
+  a->add(robot_lumen(r, kLumenJoints, 0.004));
+  return a;
+}
+
+ExactIKSettings anatomy_settings(int max_evaluations = 1000) {
+  ExactIKSettings s;
+  s.max_evaluations = max_evaluations;
+  s.clearance = kMargin;
+  return s;
+}
+
+ClearanceSettings exact_distances() {
+  ClearanceSettings c;
+  c.exact = true;
+  return c;
+}
+
+}  // namespace
+
+TEST(ExactIKAnatomy, ThePlainAnswerGoesThroughTheWallTheClearOneKeepsTheClearance) {
+  const Robot r(shipped_robot("niti6"));
+  const auto lumen = niti6_lumen(r);
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(kLumenJoints);
+  const std::vector<double> home = home_joints(r);
+  ExactIK plain(r, anatomy_settings());
+  const IKResult p = plain.solve_cold(g.position(), g.tangent(), home.data());
+  ASSERT_EQ(p.status, IKStatus::kConverged);
+  ASSERT_TRUE(fk.solve(p.q).converged);
+  EXPECT_LT(brute_force_clearance(r, *lumen, fk, p.q, 2e-4), -1e-3);  // through the wall
+  // Cold from the home (34 mm through the wall), and warm from the plain answer:
+  // the start is moved clear first.
+  for (const bool cold : {true, false}) {
+    ExactIK ik(r, anatomy_settings());
+    ik.set_anatomy(lumen, exact_distances());
+    const IKResult res = cold ? ik.solve_cold(g.position(), g.tangent(), home.data())
+                              : ik.solve(g.position(), g.tangent(), p.q);
+    ASSERT_EQ(res.status, IKStatus::kConverged) << cold;
+    EXPECT_LE(res.position_error, 1e-7);
+    EXPECT_LE(res.angle_error, 1e-7);
+    ASSERT_TRUE(fk.solve(res.q).converged);
+    const double brute = brute_force_clearance(r, *lumen, fk, res.q, 2e-4);
+    EXPECT_GE(brute, kMargin - 2e-6) << cold;
+    EXPECT_NEAR(ik.last_clearance().clearance, brute, 2e-5);
+    EXPECT_TRUE(r.check_joints(res.q, 6).empty());
+  }
+}
+
+TEST(ExactIKAnatomy, EveryIterateKeepsTheClearance) {
+  // The answer after every budget is the last accepted iterate: each is clear. Two
+  // targets from the lumen's joints: one reached clear, one whose own joints are
+  // 0.7 mm through the wall (the IK slides along it and stops 1 mm short).
+  const Robot r(shipped_robot("niti6"));
+  const auto lumen = niti6_lumen(r);
+  ForwardKinematics fk(r);
+  int converged = 0, stopped = 0;
+  for (const double turn : {0.1, 0.2}) {
+    double q1[6];
+    for (int j = 0; j < 6; ++j) q1[j] = kLumenJoints[j];
+    q1[1] += turn;
+    q1[5] += turn == 0.1 ? 0.002 : 0.0;
+    const FKResult g = fk.solve(q1);
+    for (int budget = 1; budget <= 30; ++budget) {
+      ExactIK ik(r, anatomy_settings(budget));
+      ik.set_anatomy(lumen, exact_distances());
+      const IKResult res = ik.solve(g.position(), g.tangent(), kLumenJoints);
+      ASSERT_TRUE(fk.solve(res.q).converged);
+      EXPECT_GE(brute_force_clearance(r, *lumen, fk, res.q, 1e-3), kMargin - 2e-6) << turn << " " << budget;
+      converged += res.status == IKStatus::kConverged;
+      stopped += res.status == IKStatus::kUnreachable && res.position_error > 5e-4;
+    }
+  }
+  EXPECT_GT(converged, 0);
+  EXPECT_GT(stopped, 0);
+}
+
+TEST(ExactIKAnatomy, ATargetOnlyReachedThroughTheWallEndsClearAndClosest) {
+  const Robot r(shipped_robot("niti6"));
+  const auto lumen = niti6_lumen(r);
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(kLumenJoints);
+  // The robot turned about z by 0.5 rad: a tip 14 mm beside the lumen's end.
+  double turned[6];
+  for (int j = 0; j < 6; ++j) turned[j] = kLumenJoints[j] + (j < 3 ? 0.5 : 0.0);
+  const FKResult t = fk.solve(turned);
+  const Vec3 target = t.position();
+  ASSERT_LT(lumen->exact(target).distance, -5e-3);
+  ExactIK plain(r, anatomy_settings());
+  ASSERT_EQ(plain.solve(target, t.tangent(), kLumenJoints).status, IKStatus::kConverged);
+  ExactIK ik(r, anatomy_settings(400));
+  ik.set_anatomy(lumen, exact_distances());
+  const IKResult res = ik.solve(target, t.tangent(), kLumenJoints);
+  EXPECT_NE(res.status, IKStatus::kConverged);
+  EXPECT_GT(res.position_error, 4e-3);  // the tip stays in the lumen
+  ASSERT_TRUE(fk.solve(res.q).converged);
+  EXPECT_GE(brute_force_clearance(r, *lumen, fk, res.q, 2e-4), kMargin - 2e-6);
+  EXPECT_GE(ik.last_clearance().clearance, kMargin);
+}
+
+TEST(ExactIKNullSpace, TheClearanceWeightRaisesTheClearanceWithTheTaskKept) {
+  const Robot r(shipped_robot("niti6"));
+  const auto lumen = niti6_lumen(r);
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(kLumenJoints);
+  const std::vector<double> home = home_joints(r);
+  double before = 0.0, after = 0.0;
+  for (const int steps : {0, 20}) {
+    ExactIKSettings s = anatomy_settings();
+    s.null_space.max_steps = steps;
+    s.null_space.stability_weight = s.null_space.limits_weight = 0.0;
+    ExactIK ik(r, s);
+    ik.set_anatomy(lumen, exact_distances());
+    const IKResult res = ik.solve_cold(g.position(), g.tangent(), home.data());
+    ASSERT_EQ(res.status, IKStatus::kConverged);
+    EXPECT_LE(res.position_error, 1e-7);
+    EXPECT_LE(res.angle_error, 1e-7);
+    ASSERT_TRUE(fk.solve(res.q).converged);
+    (steps == 0 ? before : after) = brute_force_clearance(r, *lumen, fk, res.q, 2e-4);
+    if (steps > 0) {
+      EXPECT_GT(ik.last_null_space().steps, 0);
+      EXPECT_LT(ik.last_null_space().clearance_term_after, ik.last_null_space().clearance_term_before);
+    }
+  }
+  // The plain anatomy IK stops near the margin; the null space takes the backbone
+  // toward the comfort distance (2 mm above the margin; the lumen allows 3.3 mm).
+  EXPECT_LT(before, kMargin + 5e-4);
+  EXPECT_GT(after, before + 1e-3);
+}
+
+TEST(ExactIKNullSpace, TheStabilityWeightRaisesTheStabilityMeasure) {
+  // twotube, position only (4 joints, 3 task dimensions): near the relative angle
+  // pi the measure is below its comfort 0.5; the null space raises it.
+  const Robot r = twotube();
+  const double q[4] = {0.0, 3.1, 0.02, -0.02};
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(q);
+  ASSERT_LT(g.stability, 0.49);
+  ExactIKSettings s;
+  s.null_space.max_steps = 30;
+  s.null_space.clearance_weight = s.null_space.limits_weight = 0.0;
+  ExactIK ik(r, s);
+  ik.set_position_only(true);
+  const IKResult& res = ik.solve(g.position(), Vec3::UnitZ(), q);
+  ASSERT_EQ(res.status, IKStatus::kConverged);
+  EXPECT_LE(res.position_error, 1e-7);
+  EXPECT_GE(ik.last_stability(), 0.5 - 1e-3);
+  EXPECT_NEAR(fk.solve(res.q).stability, ik.last_stability(), 1e-12);
+  EXPECT_LE((fk.solve(res.q).position() - g.position()).norm(), 1e-7);
+  // With the default weights the joint-limit term gives way to it.
+  ExactIKSettings d;
+  d.null_space.max_steps = 30;
+  ExactIK both(r, d);
+  both.set_position_only(true);
+  both.solve(g.position(), Vec3::UnitZ(), q);
+  EXPECT_GT(both.last_stability(), g.stability + 5e-3);
+  EXPECT_GT(both.last_null_space().limits_term_after, both.last_null_space().limits_term_before);
+}
+
+TEST(ExactIKNullSpace, TheLimitsWeightMovesTheJointsTowardMidRange) {
+  const Robot r(shipped_robot("niti6"));
+  // Translations 10, 30 and 50 mm below mid-range, off the coupled limits (where the
+  // null space would be blocked: its direction is mostly rotations).
+  const double q[6] = {0.0, 2.0, -1.0, -0.19, -0.23, -0.27};
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(q);
+  ASSERT_TRUE(g.converged);
+  ExactIKSettings s;
+  s.null_space.max_steps = 40;
+  ExactIK ik(r, s);
+  const IKResult& res = ik.solve(g.position(), g.tangent(), q);
+  ASSERT_EQ(res.status, IKStatus::kConverged);
+  EXPECT_LE(res.position_error, 1e-7);
+  EXPECT_LE(res.angle_error, 1e-7);
+  const NullSpaceReport& n = ik.last_null_space();
+  EXPECT_LT(n.limits_term_after, 0.5 * n.limits_term_before);
+  EXPECT_TRUE(r.check_joints(res.q, 6).empty());
+}
+
+TEST(ExactIKNullSpace, APositionOnlyTargetFreesTheTangent) {
+  const Robot r(shipped_robot("niti6"));
+  const auto lumen = niti6_lumen(r);
+  ForwardKinematics fk(r);
+  const FKResult g = fk.solve(kLumenJoints);
+  ExactIKSettings s = anatomy_settings();
+  s.null_space.max_steps = 30;
+  ExactIK ik(r, s);
+  ik.set_anatomy(lumen, exact_distances());
+  ik.set_position_only(true);
+  const Vec3 any_tangent(1.0, 0.0, 0.0);  // ignored
+  const IKResult& res = ik.solve(g.position(), any_tangent, kLumenJoints);
+  ASSERT_EQ(res.status, IKStatus::kConverged);
+  EXPECT_LE(res.position_error, 1e-7);
+  EXPECT_GT(res.angle_error, 0.1);  // the tangent was not asked for
+  ASSERT_TRUE(fk.solve(res.q).converged);
+  EXPECT_GE(brute_force_clearance(r, *lumen, fk, res.q, 2e-4), kMargin + 1e-3);
+  // Five joints and a position and tangent: nothing to spare, no step.
+  ExactIKSettings d;
+  d.null_space.max_steps = 30;
+  const Robot rd = dupont2010();
+  ExactIK pose(rd, d);
+  ForwardKinematics fd(rd);
+  const std::vector<double> hd = home_joints(rd);
+  const FKResult gd = fd.solve(hd.data());
+  ASSERT_EQ(pose.solve(gd.position(), gd.tangent(), hd.data()).status, IKStatus::kConverged);
+  EXPECT_EQ(pose.last_null_space().steps, 0);
+  EXPECT_EQ(pose.last_null_space().evaluations, 0);
+}
+
+TEST(ExactIKNullSpace, BadSettingsAreRefused) {
+  const Robot r(shipped_robot("niti6"));
+  ExactIKSettings s;
+  s.null_space.comfort_clearance = 2 * s.clearance_activation;
+  EXPECT_THROW(ExactIK(r, s), std::invalid_argument);
+  s = ExactIKSettings();
+  s.null_space.stability_weight = -1.0;
+  EXPECT_THROW(ExactIK(r, s), std::invalid_argument);
+  s = ExactIKSettings();
+  s.clearance = -1e-3;
+  EXPECT_THROW(ExactIK(r, s), std::invalid_argument);
+  ExactIK ik(r);
+  EXPECT_THROW(ik.set_anatomy(niti6_lumen(r)), std::invalid_argument);  // no grid built, exact not asked
 }

@@ -1,7 +1,9 @@
-// Meshes for the anatomy and clearance tests: a box, a sphere and a straight
-// lumen (a closed cylinder along z), as vertex and triangle arrays.
+// Meshes for the anatomy and clearance tests: a box, a sphere, a straight lumen
+// (a closed cylinder along z), a tube around a polyline and a lumen around a
+// robot's backbone, as vertex and triangle arrays; the clearance by brute force.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
@@ -9,6 +11,8 @@
 #include <vector>
 
 #include "ctrkit/anatomy.hpp"
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/shape.hpp"
 
 namespace ctrkit::testing {
 
@@ -102,6 +106,76 @@ inline MeshData sphere_mesh(double r, const double c[3], int level) {
   for (const auto& x : v) m.add(c[0] + r * x[0], c[1] + r * x[1], c[2] + r * x[2]);
   for (const auto& t : f) m.tri(t[0], t[1], t[2]);
   return m;
+}
+
+/// A closed tube of radius r around a polyline (its frames by parallel transport),
+/// `segments` around, capped by fans (outward winding).
+inline MeshData tube_mesh(const std::vector<Vec3>& centre, double r, int segments) {
+  MeshData m;
+  const size_t nc = centre.size();
+  Vec3 normal = Vec3::Zero();
+  for (size_t k = 0; k < nc; ++k) {
+    const Vec3 t = (centre[std::min(k + 1, nc - 1)] - centre[k == 0 ? 0 : k - 1]).normalized();
+    if (k == 0) normal = (std::fabs(t.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(t).normalized();
+    normal = (normal - normal.dot(t) * t).normalized();
+    const Vec3 binormal = t.cross(normal);
+    for (int j = 0; j < segments; ++j) {
+      const double a = 2 * 3.14159265358979323846 * j / segments;
+      const Vec3 p = centre[k] + r * (std::cos(a) * normal + std::sin(a) * binormal);
+      m.add(p.x(), p.y(), p.z());
+    }
+  }
+  for (size_t k = 0; k + 1 < nc; ++k)
+    for (int j = 0; j < segments; ++j) {
+      const long a = static_cast<long>(k) * segments + j, b = static_cast<long>(k) * segments + (j + 1) % segments;
+      m.tri(a, b + segments, b);
+      m.tri(a, a + segments, b + segments);
+    }
+  const long c0 = m.add(centre.front().x(), centre.front().y(), centre.front().z());
+  const long c1 = m.add(centre.back().x(), centre.back().y(), centre.back().z());
+  const long last = static_cast<long>(nc - 1) * segments;
+  for (int j = 0; j < segments; ++j) {
+    m.tri(c0, j, (j + 1) % segments);
+    m.tri(c1, last + (j + 1) % segments, last + j);
+  }
+  return m;
+}
+
+/// A lumen of radius r around the robot's backbone at joints q (from 10 mm before
+/// its first point to 10 mm past the tip, along the end tangents): the robot fits
+/// in it at q.
+inline std::shared_ptr<AnatomyMesh> robot_lumen(const Robot& robot, const double* q, double r) {
+  ForwardKinematics fk(robot);
+  fk.solve(q);
+  const double s_max = fk.tip_solver().segments().s_max();
+  std::vector<double> s;
+  for (int k = 0; k <= 100; ++k) s.push_back(s_max * k / 100);
+  const std::vector<BackboneFrame> f = backbone_shape(fk, q, s);
+  std::vector<Vec3> centre;
+  for (int k = 5; k >= 1; --k) centre.push_back(f.front().frame.p - 2e-3 * k * f.front().frame.R.col(2));
+  for (const BackboneFrame& b : f) centre.push_back(b.frame.p);
+  for (int k = 1; k <= 5; ++k) centre.push_back(f.back().frame.p + 2e-3 * k * f.back().frame.R.col(2));
+  return tube_mesh(centre, r, 48).build(AnatomySide::kInside, "lumen");
+}
+
+/// The clearance by brute force: the exact backbone every `ds` (backbone_shape),
+/// every triangle of every mesh, the outermost present tube's radius.
+inline double brute_force_clearance(const Robot& r, const Anatomy& a, const ForwardKinematics& fk, const double* q,
+                                    double ds) {
+  const double s_max = fk.tip_solver().segments().s_max();
+  std::vector<double> s;
+  for (int k = 0; k * ds < s_max; ++k) s.push_back(k * ds);
+  s.push_back(s_max);
+  double best = INFINITY;
+  for (const BackboneFrame& f : backbone_shape(fk, q, s)) {
+    double radius = 0.0;
+    for (int i = 0; i < r.num_tubes(); ++i)
+      if (f.present & (1u << i)) radius = std::max(radius, 0.5 * r.tube(i).outer_diameter);
+    double d = INFINITY;
+    for (int m = 0; m < a.num_meshes(); ++m) d = std::min(d, a.mesh(m).closest_brute_force(f.frame.p).distance);
+    best = std::min(best, d - radius);
+  }
+  return best;
 }
 
 }  // namespace ctrkit::testing

@@ -12,7 +12,7 @@ or lower ones, and modules never import each other in a cycle:
     0  _core, _version, errors
     1  io
     2  robot, model, ik            (the core API; the package's __init__ too)
-    3  fitting, calibration, control, protocol, stability, design
+    3  fitting, calibration, control, protocol, stability, design, clearance, phantoms
     4  apps
     5  cli
 """
@@ -29,7 +29,8 @@ DESIGN = ROOT / "docs" / "design.md"
 BEGIN, END = "<!-- import graph: tools/import_graph.py --write -->", "<!-- end of import graph -->"
 
 LAYERS = {"_core": 0, "_version": 0, "errors": 0, "io": 1, "robot": 2, "model": 2, "ik": 2, "__init__": 2,
-          "fitting": 3, "calibration": 3, "stability": 3, "design": 3, "control": 3, "protocol": 3, "apps": 4, "cli": 5}
+          "fitting": 3, "calibration": 3, "stability": 3, "design": 3, "control": 3, "protocol": 3, "clearance": 3,
+          "phantoms": 3, "apps": 4, "cli": 5}
 
 
 def modules() -> dict[str, Path]:

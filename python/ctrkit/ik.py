@@ -20,7 +20,7 @@ from .errors import InputError
 from .model import Model
 
 __all__ = ["ExactIKSettings", "ExactIKSolver", "ExactKinematics", "IKBatch", "IKResult", "IKSettings", "IKSolver",
-           "IK_MODES", "exact_ik_settings", "ik_settings", "ik_solver_for", "select_kinematics"]
+           "IK_MODES", "NullSpaceSettings", "exact_ik_settings", "ik_settings", "ik_solver_for", "select_kinematics"]
 
 IKSettings = _core.IKSettings
 IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``, which shares ``LMSettings`` with
@@ -69,6 +69,10 @@ class IKResult:
     angle_error: float  #: rad
     microseconds: float
     evaluations: int = 0  #: model or exact-FK evaluations (the cost; with restarts: over all starts)
+    #: with an anatomy (:class:`ExactIKSolver`): the clearance at the joints, m (the IK's own measure)
+    clearance: Optional[float] = None
+    #: what the null-space steps did (:class:`ExactIKSolver` with ``null_space_steps``), or None
+    null_space: Optional[dict] = None
 
     def to_json(self) -> dict:
         """JSON-ready dict (what ``ctrkit ik --json`` prints)."""
@@ -232,8 +236,21 @@ max_rotation_step           0.5       largest rotation change per iteration, rad
 max_translation_step        0.01      largest translation change per iteration, m
 min_stability               nan       reject iterates whose stability measure is below it (nan: off)
 fk                                    the exact model's settings (``LoadedFKSettings``)
+clearance                   0.0       with an anatomy: the clearance every accepted iterate keeps, m
+clearance_activation        0.002     clearance minima below clearance + this are rows of the step, m
+null_space                            secondary goals of a redundant robot (``NullSpaceSettings``:
+                                      max_steps 0, max_evaluations 400, clearance_weight 1,
+                                      comfort_clearance 0.002 m, stability_weight 0.01,
+                                      comfort_stability 0.5, limits_weight 1e-4; docs/clearance.md)
 ==========================  ========  ===========================================
 """
+
+
+NullSpaceSettings = _core.NullSpaceSettings
+NullSpaceSettings.__doc__ = """Secondary goals of a redundant robot once the task is reached (C++
+``ctrkit::NullSpaceSettings``; docs/clearance.md, "Redundancy"): ``max_steps`` (0: off),
+``max_evaluations``, and the weights and comfort levels of the objective
+``w_c sum u_k^2 / 2 + w_s v^2 / 2 + w_l sum z_j^2 / 2`` (clearance, stability, joint limits)."""
 
 
 def exact_ik_settings(**fields) -> ExactIKSettings:
@@ -256,12 +273,21 @@ class ExactIKSolver:
     Args:
         robot: the :class:`~ctrkit.robot.Robot`.
         settings: an :class:`ExactIKSettings` (default: its defaults, table above).
+        anatomy: a ``_core.Anatomy`` (``io.anatomy.load_anatomy``) the backbone keeps
+            ``settings.clearance`` from (docs/clearance.md, "IK with anatomy"); exact
+            mesh distances, or with ``grid`` the anatomy's built distance grid.
     """
 
-    def __init__(self, robot, settings: Optional[ExactIKSettings] = None):
+    def __init__(self, robot, settings: Optional[ExactIKSettings] = None, *, anatomy=None, grid: bool = False):
         self.robot = robot
         self.settings = settings or ExactIKSettings()
-        self._ik = _core.ExactIK(robot.core, self.settings)
+        try:
+            self._ik = _core.ExactIK(robot.core, self.settings)
+            if anatomy is not None:
+                self._ik.set_anatomy(anatomy, not grid)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        self.anatomy = anatomy
 
     @property
     def gamma(self) -> float:
@@ -276,14 +302,25 @@ class ExactIKSolver:
 
         Args:
             position: target tip position, 3 values, m, base frame.
-            tangent: target tip tangent, 3 values (normalised here).
+            tangent: target tip tangent, 3 values (normalised here); None: the
+                position alone (the tangent is free, and so are three more joints
+                for the null space).
             seed: start joints (the previous cycle's); None: the robot's home, with restarts.
             exact: accepted for the same call as :meth:`IKSolver.solve` (always exact here).
+
+        With ``settings.null_space.max_steps`` > 0 the answer's ``null_space`` says
+        what the secondary goals gained; with an anatomy ``clearance`` is the
+        clearance at the answer (m).
         """
-        p, t = _checked_target(position, tangent)
+        position_only = tangent is None
+        p, t = _checked_target(position, (0.0, 0.0, 1.0) if position_only else tangent)
+        self._ik.position_only = position_only
         out = self._ik.solve(p, t, self._seed(seed), seed is None)
+        angle = math.nan if position_only else out["angle_error"]
+        clearance = float(out["clearance"]["clearance"]) if "clearance" in out else None
+        null = dict(out["null_space"]) if self.settings.null_space.max_steps > 0 else None
         return IKResult(out["joints"], out["position"], out["tangent"], out["status"], out["iterations"],
-                        out["position_error"], out["angle_error"], out["microseconds"], out["evaluations"])
+                        out["position_error"], angle, out["microseconds"], out["evaluations"], clearance, null)
 
     def solve_batch(self, targets, seed=None, *, exact: bool = True, cold_each: bool = False) -> IKBatch:
         """Targets (N x 6: position, tangent) in order, each warm-started from the last

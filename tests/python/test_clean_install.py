@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import ctrkit
+from ctrkit import phantoms
 from ctrkit.calibration import synthetic_measurements
 from ctrkit.cli.main import COMMANDS
 from ctrkit.io.measurement_file import write_measurements
@@ -61,10 +62,15 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     study = write_study(tmp_path, NARROW)  # every design niti6-like: feasible; a one-worker local cluster
+    home = ",".join(map(str, robot.home()))
+    phantoms.write_stl(tmp_path / "lumen.stl", *phantoms.robot_lumen(robot, robot.home(), 0.005))
+    lumen = tmp_path / "lumen.yaml"  # a 5 mm lumen around the home's backbone: clear there
+    lumen.write_text("anatomy:\n  - {mesh: lumen.stl, units: mm, side: inside}\nclearance: 0.0003\n")
     commands = {
         "robots": ["robots"],
         "fk": ["fk", "dupont2010", "--joints", "0,1,2,0.01,-0.05"],
         "shape": ["shape", "dupont2010", "--joints", "0,1,2,0.01,-0.05", "-o", str(tmp_path / "shape.csv")],
+        "clearance": ["clearance", "dupont2010", "--joints", home, "--scene", str(lumen)],
         "workspace": ["workspace", "twotube", "-o", str(tmp_path / "workspace.png")],
         "stability": ["stability", "twotube", "-o", str(tmp_path / "map.png")],
         "fit": ["fit", "dupont2010", "--paper", "--threads", "1", "-o", str(model)],

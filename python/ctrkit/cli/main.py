@@ -25,8 +25,8 @@ from .._version import __version__
 from ..errors import Error, InputError
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
-COMMANDS = ("robots", "fk", "shape", "workspace", "stability", "design", "demo", "fit", "eval", "plot_fit", "ik", "calibrate", "teleop",
-            "replay")
+COMMANDS = ("robots", "fk", "shape", "clearance", "workspace", "stability", "design", "demo", "fit", "eval", "plot_fit", "ik",
+            "calibrate", "teleop", "replay")
 
 # Options whose values may start with '-' (negative numbers): argparse would take
 # "-0.5,0,0" for an option, so such values are glued to their option first.

@@ -188,6 +188,14 @@ void bind_anatomy(nb::module_& m) {
       .def(nb::init<>())
       .def("add", &Anatomy::add, nb::arg("mesh"))
       .def_prop_ro("num_meshes", &Anatomy::num_meshes)
+      .def(
+          "mesh",
+          [](const Anatomy& a, int k) -> const AnatomyMesh& {
+            if (k < 0 || k >= a.num_meshes())
+              throw nb::index_error(("mesh " + std::to_string(k) + " of " + std::to_string(a.num_meshes())).c_str());
+            return a.mesh(k);
+          },
+          nb::arg("k"), nb::rv_policy::reference_internal, "The k-th mesh (0-based).")
       .def_prop_ro("num_triangles", &Anatomy::num_triangles)
       .def("exact", [](const Anatomy& a, InMatrix x) { return surface_points(x, [&](const Vec3& p) { return a.exact(p); }); })
       .def("build_field",

@@ -47,11 +47,37 @@ def test_shape_csv_has_units_in_its_columns(tmp_path, dupont):
 @pytest.mark.parametrize("args, message", [
     (["--num", "1"], "--num must be in [2, 100000], got 1"),
     (["--num", "99999999999"], "--num must be in [2, 100000], got 99999999999"),
-    (["-o", "shape.txt"], "-o shape.txt: the file name must end in .csv or .json"),
+    (["-o", "shape.txt"], "-o shape.txt: the file name must end in .csv, .json, .png, .pdf or .svg"),
 ])
 def test_shape_refuses_bad_options(args, message):
     out = run("shape", "dupont2010", "--joints", Q, *args)
     assert out.returncode == 2 and out.stderr.strip() == f"ctrkit: error: {message}"
+
+
+def test_shape_figures_with_and_without_a_scene(tmp_path):
+    import yaml
+
+    import ctrkit
+    from ctrkit import phantoms
+
+    robot = ctrkit.load_robot("niti6")
+    lumen_q = np.array([0.0, 2.0, -1.0, -0.16, -0.2, -0.25])
+    phantoms.write_stl(tmp_path / "lumen.stl", *phantoms.robot_lumen(robot, lumen_q, 0.004))
+    scene = tmp_path / "lumen.yaml"
+    scene.write_text(yaml.safe_dump({"clearance": 3e-4,
+                                     "anatomy": [{"mesh": "lumen.stl", "units": "mm", "side": "inside"}]}))
+    magic = {".png": b"\x89PNG", ".pdf": b"%PDF", ".svg": b"<?xml"}
+    for suffix, extra in [(".png", ["--scene", str(scene)]), (".pdf", ["--scene", str(scene)]), (".svg", [])]:
+        path = tmp_path / f"shape{suffix}"
+        out = run("shape", "niti6", "--joints", ",".join(map(str, lumen_q)), "-o", str(path), *extra)
+        assert out.returncode == 0, out.stderr
+        assert path.read_bytes().startswith(magic[suffix]) and f"wrote {path}" in out.stdout
+        assert ("clearance 3.2" in out.stdout) == bool(extra)  # the lumen's 4 mm less tube 1's 0.7 mm
+    data = json.loads(run("shape", "niti6", "--joints", ",".join(map(str, robot.home())), "--scene", str(scene),
+                          "--json").stdout)
+    assert data["clearance"]["clearance"] < 0 and data["clearance"]["meets"] is False  # the home leaves the lumen
+    bad = run("shape", "niti6", "--joints", ",".join(map(str, lumen_q)), "--scene", str(tmp_path / "no.yaml"))
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
 
 
 def test_workspace_png_and_json(tmp_path):

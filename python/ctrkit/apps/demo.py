@@ -46,6 +46,7 @@ def run_demo(args: argparse.Namespace) -> int:
         model = select_kinematics(args.robot, mode, args.model, say=console.print, loop=True)
     if args.scene:
         scene = load_scene(Path(args.scene))
+        scene.check_bead_task("ctrkit demo")
     else:
         from ..ik import ik_solver_for
 

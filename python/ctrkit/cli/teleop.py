@@ -52,7 +52,11 @@ def _scene_for(model, scene_arg=None):
     from ..io.scene_file import load_scene
 
     if scene_arg is not None:
-        return None if scene_arg == "none" else load_scene(Path(scene_arg))
+        if scene_arg == "none":
+            return None
+        scene = load_scene(Path(scene_arg))
+        scene.check_bead_task("ctrkit teleop")
+        return scene
     try:
         from ..ik import ik_solver_for
 

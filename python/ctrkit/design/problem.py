@@ -191,6 +191,7 @@ def _targets(study: Study) -> tuple[np.ndarray, np.ndarray, tuple]:
             raise InputError(f"{study.source}: task.scene: no file {study.scene}")
         try:
             scene = load_scene(study.scene)
+            scene.check_bead_task("a design study")
         except SceneError as exc:
             raise SceneError(f"{study.source}: task.scene: {exc}") from None
         radius = scene.bead_diameter / 2

@@ -502,11 +502,32 @@ class Walker {
   explicit Walker(const std::vector<std::shared_ptr<const AnatomyMesh>>& meshes) : meshes_(meshes) {
     last_.assign(meshes.size(), kInf);
     hint_.assign(meshes.size(), -1);
+    active_.assign(meshes.size(), 1);
+  }
+  // Only the meshes that can attain the minimum in a ball of radius r about c: one
+  // whose distance at c less r exceeds the smallest distance at c plus r never does
+  // (each distance is 1-Lipschitz), so a brick far from some meshes skips them.
+  void restrict_to_ball(const Vec3& c, double r) {
+    double d[64];
+    const size_t n = std::min<size_t>(meshes_.size(), 64);
+    double lowest = kInf;
+    for (size_t k = 0; k < n; ++k) {
+      SurfacePoint sp;
+      meshes_[k]->closest(c, sp);
+      d[k] = sp.distance;
+      lowest = std::min(lowest, d[k]);
+    }
+    for (size_t k = 0; k < n; ++k) {
+      const char on = d[k] - r <= lowest + r;
+      if (!on) last_[k] = kInf;  // its next query is unbounded
+      active_[k] = on;
+    }
   }
   double at(const Vec3& x) {
     const double step = have_ ? (x - prev_).norm() : kInf;
     double best = kInf;
     for (size_t k = 0; k < meshes_.size(); ++k) {
+      if (!active_[k]) continue;
       SurfacePoint sp;
       const double bound = last_[k] + step;
       if (!meshes_[k]->closest_near(x, hint_[k], sp, bound * (1.0 + 1e-12) + 1e-15)) meshes_[k]->closest(x, sp);
@@ -523,6 +544,7 @@ class Walker {
   const std::vector<std::shared_ptr<const AnatomyMesh>>& meshes_;
   std::vector<double> last_;
   std::vector<long> hint_;  // each mesh's closest triangle at the last point
+  std::vector<char> active_;
   Vec3 prev_ = Vec3::Zero();
   bool have_ = false;
 };
@@ -607,6 +629,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
       const long bi = b / (static_cast<long>(n1) * n2), bj = (b / n2) % n1, bk = b % n2;
       const Vec3 base = g->origin + g->H * Vec3(static_cast<double>(bi), static_cast<double>(bj), static_cast<double>(bk));
       float* v = &g->fine[static_cast<size_t>(f) * kBrickNodes];
+      w.restrict_to_ball(base + Vec3::Constant(0.5 * g->H), r);
       for (int i = 0; i < kBrickSide; ++i)
         for (int j = 0; j < kBrickSide; ++j)
           for (int k = 0; k < kBrickSide; ++k) {

@@ -242,6 +242,36 @@ TEST(Anatomy, GridIsWithinItsBoundOfTheExactDistance) {
   EXPECT_TRUE(std::isnan(a.field(Vec3(0, NAN, 0))));
 }
 
+TEST(Anatomy, GridNodesHoldTheExactDistanceWithFarMeshesSkipped) {
+  // At a fine node the grid is the exact distance (to float rounding). A brick skips
+  // the meshes that cannot be nearest anywhere in it: here the lumen's bricks skip the
+  // far sphere and the sphere's skip the lumen's far wall; the nodes must not notice.
+  Anatomy a;
+  a.add(lumen_mesh(0.005, -0.01, 0.06, 24, 20).build(AnatomySide::kInside, "lumen"));
+  const double c[3] = {0.0, 0.002, 0.03}, far[3] = {0.03, 0.0, 0.03};
+  a.add(sphere_mesh(0.0015, c, 2).build(AnatomySide::kOutside, "post"));
+  a.add(sphere_mesh(0.004, far, 2).build(AnatomySide::kOutside, "far post"));
+  AnatomyFieldSettings s;
+  s.threads = 2;
+  a.build_field(s);
+  const AnatomyFieldInfo& info = a.field_info();
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> ui(0, 1000000);
+  int checked = 0;
+  for (int k = 0; k < 20000; ++k) {
+    Vec3 x;
+    for (int d = 0; d < 3; ++d) {
+      const int cells = static_cast<int>(std::floor((info.upper[d] - info.lower[d]) / info.spacing + 1e-9));
+      x[d] = info.lower[d] + info.spacing * (ui(rng) % cells);
+    }
+    const double e = a.exact(x).distance;
+    if (!(std::fabs(e) < 0.5 * info.band)) continue;  // surely in a fine brick
+    EXPECT_NEAR(a.field(x), e, 1e-9 + 1e-7 * std::fabs(e)) << x.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 1000);
+}
+
 TEST(Anatomy, GridGradientIsTheInterpolantsDerivative) {
   Anatomy a;
   const double c[3] = {0.0, 0.0, 0.0};

@@ -107,31 +107,31 @@ ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
       saved_(new Point),
       clock_(&steady_ik_clock()) {
   const ExactIKSettings& s = settings_;
-  if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw std::invalid_argument("exact IK gamma must be >= 0");
+  if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw InputError("exact IK gamma must be >= 0");
   if (!(s.position_tolerance > 0.0) || !(s.angle_tolerance > 0.0))
-    throw std::invalid_argument("exact IK tolerances must be > 0");
+    throw InputError("exact IK tolerances must be > 0");
   if (s.max_evaluations < 1 || s.max_evaluations > 100000)
-    throw std::invalid_argument("exact IK max_evaluations must be in [1, 100000]");
-  if (!(s.max_microseconds >= 0.0)) throw std::invalid_argument("exact IK max_microseconds must be >= 0");
+    throw InputError("exact IK max_evaluations must be in [1, 100000]");
+  if (!(s.max_microseconds >= 0.0)) throw InputError("exact IK max_microseconds must be >= 0");
   if (!(s.initial_damping > 0.0 && s.initial_damping < 1e6))
-    throw std::invalid_argument("exact IK initial_damping must be in (0, 1e6)");
+    throw InputError("exact IK initial_damping must be in (0, 1e6)");
   if (!(s.max_rotation_step > 0.0 && s.max_translation_step > 0.0))
-    throw std::invalid_argument("exact IK step limits must be > 0");
-  if (robot.num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the exact IK");
+    throw InputError("exact IK step limits must be > 0");
+  if (robot.num_joints() > kMaxJoints) throw InputError("too many joints for the exact IK");
   if (!(s.clearance >= 0.0 && s.clearance <= 0.05))
-    throw std::invalid_argument("exact IK clearance must be in [0, 0.05] m");
+    throw InputError("exact IK clearance must be in [0, 0.05] m");
   if (!(s.clearance_activation > 0.0 && s.clearance_activation <= 0.05))
-    throw std::invalid_argument("exact IK clearance_activation must be in (0, 0.05] m");
+    throw InputError("exact IK clearance_activation must be in (0, 0.05] m");
   const NullSpaceSettings& ns = s.null_space;
   if (ns.max_steps < 0 || ns.max_steps > 10000 || ns.max_evaluations < 0 || ns.max_evaluations > 1000000)
-    throw std::invalid_argument("exact IK null_space: max_steps must be in [0, 10000], max_evaluations in [0, 1e6]");
+    throw InputError("exact IK null_space: max_steps must be in [0, 10000], max_evaluations in [0, 1e6]");
   if (!(ns.clearance_weight >= 0.0 && ns.stability_weight >= 0.0 && ns.limits_weight >= 0.0) ||
       !std::isfinite(ns.clearance_weight + ns.stability_weight + ns.limits_weight))
-    throw std::invalid_argument("exact IK null_space weights must be finite and >= 0");
+    throw InputError("exact IK null_space weights must be finite and >= 0");
   if (!(ns.comfort_clearance > 0.0 && ns.comfort_clearance <= s.clearance_activation))
-    throw std::invalid_argument("exact IK null_space comfort_clearance must be in (0, clearance_activation]");
+    throw InputError("exact IK null_space comfort_clearance must be in (0, clearance_activation]");
   if (!(ns.comfort_stability > 0.0 && std::isfinite(ns.comfort_stability)))
-    throw std::invalid_argument("exact IK null_space comfort_stability must be > 0");
+    throw InputError("exact IK null_space comfort_stability must be > 0");
   last_clearance_.clearance = run_clearance_.clearance = kInf;
   const int n = robot.num_tubes();
   for (int i = 0; i < n; ++i) {

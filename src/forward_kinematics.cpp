@@ -31,11 +31,11 @@ double norm2(const double* v, int n) {
 ForwardKinematics::ForwardKinematics(const Robot& robot, FKSettings settings)
     : settings_(settings), tips_(robot, settings.integration) {
   if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
-    throw std::invalid_argument("FK tolerance must be in (0, 1) rad");
+    throw InputError("FK tolerance must be in (0, 1) rad");
   if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
-    throw std::invalid_argument("FK max_iterations must be in [1, 10000]");
+    throw InputError("FK max_iterations must be in [1, 10000]");
   if (!(settings_.fd_step > 0.0 && settings_.fd_step < 0.1))
-    throw std::invalid_argument("FK fd_step must be in (0, 0.1) rad");
+    throw InputError("FK fd_step must be in (0, 0.1) rad");
 }
 
 // residual[k-1] = alpha_k(psi) - target_k for k = 1..n-1 (0-based tubes);
@@ -138,7 +138,7 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
   const Robot& rb = robot();
   const int n = rb.num_tubes();
   const std::string problem = rb.check_joints(q, rb.num_joints(), /*enforce_limits=*/false);
-  if (!problem.empty()) throw std::invalid_argument(problem);
+  if (!problem.empty()) throw InputError(problem);
   TubePlacement place;
   rb.place(q, place);
   tips_.set_offsets(place.offset);

@@ -179,14 +179,14 @@ void domain_rows(const TipModel& m, const double* lo, const double* hi, Rows& ro
 }
 
 void validate(const IKSettings& s) {
-  if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw std::invalid_argument("IK gamma must be >= 0");
+  if (!(s.gamma >= 0.0 && std::isfinite(s.gamma))) throw InputError("IK gamma must be >= 0");
   if (!(s.position_tolerance > 0.0) || !(s.angle_tolerance > 0.0))
-    throw std::invalid_argument("IK tolerances must be > 0");
+    throw InputError("IK tolerances must be > 0");
   if (s.max_iterations < 0 || s.max_iterations > 100000)
-    throw std::invalid_argument("IK max_iterations must be in [0, 100000]");
-  if (!(s.max_microseconds >= 0.0)) throw std::invalid_argument("IK max_microseconds must be >= 0");
+    throw InputError("IK max_iterations must be in [0, 100000]");
+  if (!(s.max_microseconds >= 0.0)) throw InputError("IK max_microseconds must be >= 0");
   if (!(s.initial_damping > 0.0 && s.initial_damping < 1e6))
-    throw std::invalid_argument("IK initial_damping must be in (0, 1e6)");
+    throw InputError("IK initial_damping must be in (0, 1e6)");
 }
 
 }  // namespace
@@ -209,7 +209,7 @@ const char* to_string(IKStatus s) {
 InverseKinematics::InverseKinematics(const TipModel& model, IKSettings settings)
     : eval_(model), settings_(settings), gamma_(detail::ik_gamma(settings, model.robot())), clock_(&steady_ik_clock()) {
   validate(settings_);
-  if (model.robot().num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
+  if (model.robot().num_joints() > kMaxJoints) throw InputError("too many joints for the IK");
   model_bounds(model, lo_, hi_);
   domain_rows(model, lo_, hi_, rows_);
 }
@@ -291,7 +291,7 @@ ExactRefinement::ExactRefinement(const Robot& robot, IKSettings settings, Integr
       gamma_(detail::ik_gamma(settings, robot)),
       clock_(&steady_ik_clock()) {
   validate(settings_);
-  if (robot.num_joints() > kMaxJoints) throw std::invalid_argument("too many joints for the IK");
+  if (robot.num_joints() > kMaxJoints) throw InputError("too many joints for the IK");
 }
 
 const IKResult& ExactRefinement::solve(const Vec3& position, const Vec3& tangent, const double* seed) {

@@ -71,7 +71,7 @@ void append_json(const Json& v, std::string& out) {
     case Json::value_t::number_unsigned: out += std::to_string(v.get<std::uint64_t>()); break;
     case Json::value_t::number_float: {
       const double x = v.get<double>();
-      if (!std::isfinite(x)) throw InputError("canonical JSON cannot hold " + python_repr(x));
+      if (!std::isfinite(x)) throw ReaderError("canonical JSON cannot hold " + python_repr(x));
       out += python_repr(x);
       break;
     }
@@ -100,7 +100,7 @@ void append_json(const Json& v, std::string& out) {
       out += '}';
       break;
     }
-    default: throw InputError("canonical JSON cannot hold this value");
+    default: throw ReaderError("canonical JSON cannot hold this value");
   }
 }
 
@@ -110,13 +110,13 @@ Json parse_json(const std::string& text) {
   // Refuse deep nesting while parsing, before any of it is built.
   const Json::parser_callback_t limit_depth = [](int depth, Json::parse_event_t, Json&) {
     if (depth >= kMaxJsonDepth)  // depth counts from 0 at the outermost value
-      throw InputError("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      throw ReaderError("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     return true;
   };
   try {
     return Json::parse(text, limit_depth, /*allow_exceptions=*/true, /*ignore_comments=*/false);
   } catch (const Json::exception& e) {
-    throw InputError(plain_message(e.what()));
+    throw ReaderError(plain_message(e.what()));
   }
 }
 
@@ -127,7 +127,7 @@ std::string python_json_text(const Json& value) {
 }
 
 void JsonReader::fail(const std::string& where, const std::string& what) {
-  throw InputError(where.empty() ? what : where + ": " + what);
+  throw ReaderError(where.empty() ? what : where + ": " + what);
 }
 
 std::string JsonReader::show(const Json& v) {

@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "input_error.hpp"
+#include "reader_error.hpp"
 
 namespace ctrkit::detail {
 
@@ -22,13 +22,13 @@ using Json = nlohmann::json;
 
 inline constexpr int kMaxJsonDepth = 64;
 
-/// Parses one JSON document; throws InputError naming the position of a fault.
+/// Parses one JSON document; throws ReaderError naming the position of a fault.
 Json parse_json(const std::string& text);
 
 /// The compact sorted text (as Python writes it, ASCII only); floats must be finite.
 std::string python_json_text(const Json& value);
 
-/// Typed access to parsed JSON; failures throw InputError "where: what, got VALUE".
+/// Typed access to parsed JSON; failures throw ReaderError "where: what, got VALUE".
 struct JsonReader {
   [[noreturn]] static void fail(const std::string& where, const std::string& what);
   /// At most 60 characters of the value's JSON text.

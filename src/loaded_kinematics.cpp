@@ -338,7 +338,7 @@ void check_load_scale(const Robot& robot, const TipWrench& load, double ei, doub
   const double f = load.force.norm() * length * length / ei, m = load.moment.norm() * length / ei;
   if (f <= kMaxLoadScale && m <= kMaxLoadScale) return;
   const bool by_force = f > kMaxLoadScale;
-  throw std::invalid_argument(
+  throw InputError(
       "robot '" + robot.name() + "': the tip " + (by_force ? "force " : "moment ") +
       detail::format_g(by_force ? load.force.norm() : load.moment.norm(), 6) +
       (by_force ? " N is " : " N m is ") + detail::format_g(by_force ? f : m, 3) +
@@ -354,13 +354,13 @@ void check_load_scale(const Robot& robot, const TipWrench& load, double ei, doub
 LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
     : robot_(&robot), settings_(settings), table_(robot), work_(new Work(robot)) {
   if (!(settings_.tolerance > 0.0 && settings_.tolerance < 1.0))
-    throw std::invalid_argument("loaded FK tolerance must be in (0, 1) rad");
+    throw InputError("loaded FK tolerance must be in (0, 1) rad");
   if (settings_.max_iterations < 1 || settings_.max_iterations > 10000)
-    throw std::invalid_argument("loaded FK max_iterations must be in [1, 10000]");
+    throw InputError("loaded FK max_iterations must be in [1, 10000]");
   if (settings_.max_load_levels < 1 || settings_.max_load_levels > 10000)
-    throw std::invalid_argument("loaded FK max_load_levels must be in [1, 10000]");
+    throw InputError("loaded FK max_load_levels must be in [1, 10000]");
   if (settings_.max_passes < 10 || settings_.max_passes > 10000000)
-    throw std::invalid_argument("loaded FK max_passes must be in [10, 10000000]");
+    throw InputError("loaded FK max_passes must be in [10, 10000000]");
   bending_scale(robot, scale_ei_, scale_length_);
   const int n = robot.num_tubes();
   Work& W = *work_;
@@ -790,7 +790,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
 
 namespace {
 [[noreturn]] void throw_relative(const Robot& robot) {
-  throw std::invalid_argument(
+  throw InputError(
       "robot '" + robot.name() +
       "' gives relative stiffnesses (relative_EI): a load needs the bending stiffness in "
       "N m^2 (EI, or E with the tube diameters)");
@@ -881,9 +881,9 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   const Robot& rb = *robot_;
   const int n = rb.num_tubes();
   const std::string problem = rb.check_joints(q, rb.num_joints(), /*enforce_limits=*/false);
-  if (!problem.empty()) throw std::invalid_argument(problem);
+  if (!problem.empty()) throw InputError(problem);
   if (!load.force.allFinite() || !load.moment.allFinite())
-    throw std::invalid_argument("the tip force and moment must be finite");
+    throw InputError("the tip force and moment must be finite");
   if (!load.is_zero() && rb.description().relative_stiffness) throw_relative(rb);
   if (!load.is_zero()) check_load_scale(rb, load, scale_ei_, scale_length_);
   // The start may be last_ itself: take what it says before overwriting.
@@ -1220,7 +1220,7 @@ void LoadedForwardKinematics::adopt_unloaded(const double* q, const double* psi,
 void LoadedForwardKinematics::parameter_derivatives(const SectionChange* directions, int count,
                                                     double* dtip) {
   if (!built_) throw std::logic_error("LoadedForwardKinematics::parameter_derivatives before solve");
-  if (count < 0) throw std::invalid_argument("parameter_derivatives: negative count");
+  if (count < 0) throw InputError("parameter_derivatives: negative count");
   const int n = robot_->num_tubes(), u = n + 3;
   const int sections = work_->section_base[n];
   Columns& cols = work_->derivative_columns;

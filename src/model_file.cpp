@@ -11,7 +11,7 @@
 namespace ctrkit {
 namespace {
 
-using detail::InputError;
+using detail::ReaderError;
 using detail::Json;
 using detail::JsonReader;
 
@@ -208,8 +208,10 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
     robot = detail::robot_from_canonical(JsonReader::member(header, "robot", "header"), "robot");
     const std::string recorded = JsonReader::string(JsonReader::member(header, "robot_hash", "header"), "robot_hash");
     if (recorded != robot.hash) throw fail("the embedded robot does not match its recorded hash");
-  } catch (const InputError& e) {
+  } catch (const ReaderError& e) {
     throw fail(std::string("bad header: ") + e.what());
+  } catch (const ModelFileError&) {
+    throw;  // already names the file (an InputError too, so before the next clause)
   } catch (const std::invalid_argument& e) {
     throw fail(std::string("inconsistent model: ") + e.what());
   }
@@ -240,8 +242,10 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
         throw fail("header lists an angle basis of " + JsonReader::show(*size) + " functions, the basis has " +
                    std::to_string(model.angle_basis_size()));
     return LoadedModel{std::move(model), std::move(robot), std::move(header_text)};
-  } catch (const InputError& e) {
+  } catch (const ReaderError& e) {
     throw fail(std::string("bad header: ") + e.what());
+  } catch (const ModelFileError&) {
+    throw;  // already names the file (an InputError too, so before the next clause)
   } catch (const std::invalid_argument& e) {
     throw fail(std::string("inconsistent model: ") + e.what());
   }

@@ -105,7 +105,7 @@ PlantSettings parse_plant_yaml(const std::string& text, const std::string& sourc
     read_group(y, y.member(top, "rotation"), "rotation", plant.rotation);
     read_group(y, y.member(top, "translation"), "translation", plant.translation);
     read_load(y, y.member(top, "load"), plant.load);
-  } catch (const detail::InputError& e) {
+  } catch (const detail::ReaderError& e) {
     throw PlantFileError(prefix + e.what());
   }
   return plant;

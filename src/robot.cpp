@@ -16,7 +16,7 @@ namespace {
 std::string num(double v) { return detail::format_g(v, 10); }  // %.10g, in any locale
 
 [[noreturn]] void fail(const std::string& where, const std::string& what) {
-  throw std::invalid_argument(where + ": " + what);
+  throw InputError(where + ": " + what);
 }
 
 void require_positive(const std::string& where, const char* field, double v) {

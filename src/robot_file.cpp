@@ -14,7 +14,7 @@ namespace ctrkit {
 namespace {
 
 using detail::format_g;
-using detail::InputError;
+using detail::ReaderError;
 using detail::YamlReader;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -272,7 +272,7 @@ RobotFile parse_robot_yaml(const std::string& text, const std::string& source_na
   RobotFile out;
   try {
     out = RobotReader(source_name).read(detail::parse_yaml_document(text));
-  } catch (const InputError& e) {
+  } catch (const ReaderError& e) {
     throw RobotFileError(prefix(source_name) + e.what());
   }
   try {

@@ -152,7 +152,7 @@ RobotFile robot_from_canonical(const Json& c, const std::string& where) {
     if (const Json* v = JsonReader::find(*coupled, "distal_extension"))
       d.coupled.distal_extension = JsonReader::number(*v, w + ".distal_extension");
   }
-  d = Robot(std::move(d)).description();  // std::invalid_argument for a robot that cannot exist
+  d = Robot(std::move(d)).description();  // InputError for a robot that cannot exist
   out.canonical_json = canonical_robot_json(d, out.description_text, out.poisson_ratio);
   out.hash = sha256_hex(out.canonical_json);
   return out;
@@ -166,7 +166,7 @@ RobotFile robot_from_canonical_json(const std::string& json_text, const std::str
     RobotFile out = detail::robot_from_canonical(detail::parse_json(json_text), "robot");
     out.source = source;
     return out;
-  } catch (const detail::InputError& e) {
+  } catch (const detail::ReaderError& e) {
     throw RobotFileError(prefix + e.what());
   } catch (const std::invalid_argument& e) {
     throw RobotFileError(prefix + e.what());

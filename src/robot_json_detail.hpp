@@ -9,7 +9,7 @@
 namespace ctrkit::detail {
 
 /// Reads a canonical description (`where` names it in messages, e.g. "robot").
-/// Throws InputError for a malformed one and std::invalid_argument (from Robot)
+/// Throws ReaderError for a malformed one and InputError (from Robot)
 /// for one that describes no valid robot. `source` of the result is left empty.
 RobotFile robot_from_canonical(const Json& canonical, const std::string& where);
 

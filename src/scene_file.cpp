@@ -186,7 +186,7 @@ BeadScene parse_scene_yaml(const std::string& text, const std::string& source_na
                                           YamlReader::show(clearance));
       if (scene.anatomy.empty()) YamlReader::fail("clearance", "is given but the scene has no anatomy");
     }
-  } catch (const detail::InputError& e) {
+  } catch (const detail::ReaderError& e) {
     throw SceneFileError(prefix + e.what());
   }
   return scene;

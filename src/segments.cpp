@@ -29,11 +29,11 @@ int SegmentTable::total_steps() const {
 void SegmentTable::build(const double* offset, const IntegrationSettings& settings,
                          const double* extra, int num_extra) {
   if (!(settings.max_step >= 1e-6 && settings.max_step <= 1.0))
-    throw std::invalid_argument("max_step must be in [1e-6, 1] m, got " +
-                                detail::format_g(settings.max_step, 10));
+    throw InputError("max_step must be in [1e-6, 1] m, got " +
+                     detail::format_g(settings.max_step, 10));
   if (!(settings.max_turn >= 1e-4 && settings.max_turn <= 2.0))
-    throw std::invalid_argument("max_turn must be in [1e-4, 2] rad, got " +
-                                detail::format_g(settings.max_turn, 10));
+    throw InputError("max_turn must be in [1e-4, 2] rad, got " +
+                     detail::format_g(settings.max_turn, 10));
   const Robot& robot = *robot_;
   const int n = robot.num_tubes();
   breaks_.clear();

@@ -16,8 +16,8 @@ std::vector<double> shape_arc_lengths(const std::vector<double>& s, double s_max
   std::vector<double> at(s);
   for (double& v : at) {
     if (!(v >= -tol && v <= s_max + tol))
-      throw std::invalid_argument("shape arc length " + format_g(v, 10) + " m is outside [0, " +
-                                  format_g(s_max, 10) + "] m");
+      throw InputError("shape arc length " + format_g(v, 10) + " m is outside [0, " +
+                       format_g(s_max, 10) + "] m");
     v = std::min(std::max(v, 0.0), s_max);
   }
   return at;

@@ -13,7 +13,7 @@ namespace ctrkit::detail {
 
 /// The requested arc lengths, each checked to lie in [0, s_max] (within rounding
 /// of the ends, e.g. a tip length summed in another order, which is clamped onto
-/// the end); throws std::invalid_argument naming the value otherwise.
+/// the end); throws InputError naming the value otherwise.
 std::vector<double> shape_arc_lengths(const std::vector<double>& s, double s_max);
 
 /// Collects the backbone at every segment boundary of a shaped pass, then turns

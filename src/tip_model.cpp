@@ -209,7 +209,7 @@ int TranslationBasis::max_active() const {
 }
 
 std::vector<double> TranslationBasis::nodes() const {
-  if (!interpolatory()) throw std::invalid_argument("a Fourier translation basis has no nodes");
+  if (!interpolatory()) throw InputError("a Fourier translation basis has no nodes");
   std::vector<double> out;
   for (size_t p = 0; p < pieces.size(); ++p)
     out.insert(out.end(), pieces[p].begin() + (p == 0 ? 0 : 1), pieces[p].end());
@@ -239,30 +239,30 @@ std::vector<double> TranslationBasis::node_operator() const {
 
 void TranslationBasis::validate(const std::string& where) const {
   if (kind == Kind::kFourier) {
-    if (order < 0 || order > 64) throw std::invalid_argument(where + ": Fourier order must be in [0, 64]");
+    if (order < 0 || order > 64) throw InputError(where + ": Fourier order must be in [0, 64]");
     if (!(std::isfinite(wavelength) && wavelength > 0.0))
-      throw std::invalid_argument(where + ": wavelength must be a finite number > 0");
-    if (!std::isfinite(origin)) throw std::invalid_argument(where + ": origin must be finite");
+      throw InputError(where + ": wavelength must be a finite number > 0");
+    if (!std::isfinite(origin)) throw InputError(where + ": origin must be finite");
     return;
   }
-  if (pieces.empty()) throw std::invalid_argument(where + ": a spline needs at least one piece");
+  if (pieces.empty()) throw InputError(where + ": a spline needs at least one piece");
   const char* what = kind == Kind::kLinear ? "linear" : "spline";
   std::int64_t nodes_total = 0;
   for (const auto& nodes : pieces) nodes_total += static_cast<std::int64_t>(nodes.size());
   if (nodes_total > kMaxModelCoefficients / 2)
-    throw std::invalid_argument(where + ": a " + what + " basis with more than " +
-                                std::to_string(kMaxModelCoefficients / 2) + " nodes");
+    throw InputError(where + ": a " + what + " basis with more than " +
+                     std::to_string(kMaxModelCoefficients / 2) + " nodes");
   for (size_t p = 0; p < pieces.size(); ++p) {
     const auto& nodes = pieces[p];
     if (nodes.size() < 2)
-      throw std::invalid_argument(where + ": every " + what + " piece needs at least 2 nodes");
+      throw InputError(where + ": every " + what + " piece needs at least 2 nodes");
     for (size_t k = 0; k < nodes.size(); ++k) {
-      if (!std::isfinite(nodes[k])) throw std::invalid_argument(where + ": " + what + " nodes must be finite");
+      if (!std::isfinite(nodes[k])) throw InputError(where + ": " + what + " nodes must be finite");
       if (k > 0 && !(nodes[k] > nodes[k - 1]))
-        throw std::invalid_argument(where + ": " + what + " nodes must increase");
+        throw InputError(where + ": " + what + " nodes must increase");
     }
     if (p > 0 && pieces[p - 1].back() != nodes.front())
-      throw std::invalid_argument(where + ": consecutive " + what + " pieces must share their boundary node");
+      throw InputError(where + ": consecutive " + what + " pieces must share their boundary node");
   }
 }
 
@@ -331,22 +331,22 @@ TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficie
     : robot_(std::move(robot)), spec_(std::move(spec)), coef_(std::move(coefficients)) {
   const int n = robot_.num_tubes();
   if (static_cast<int>(spec_.angle_orders.size()) != n - 1)
-    throw std::invalid_argument("model has " + std::to_string(spec_.angle_orders.size()) +
-                                " angle orders, the robot needs " + std::to_string(n - 1));
+    throw InputError("model has " + std::to_string(spec_.angle_orders.size()) +
+                     " angle orders, the robot needs " + std::to_string(n - 1));
   if (static_cast<int>(spec_.translations.size()) != robot_.num_free_translations())
-    throw std::invalid_argument("model has " + std::to_string(spec_.translations.size()) +
-                                " translation bases, the robot needs " +
-                                std::to_string(robot_.num_free_translations()));
+    throw InputError("model has " + std::to_string(spec_.translations.size()) +
+                     " translation bases, the robot needs " +
+                     std::to_string(robot_.num_free_translations()));
   // Sizes in 64 bits against the caps: a crafted file must not wrap a product
   // (65536 x 65536 blocks would be 0 in int) and pass the size check.
   std::int64_t angle_size = 1, blocks = 1;
   for (size_t i = 0; i < spec_.angle_orders.size(); ++i) {
     const int q = spec_.angle_orders[i];
-    if (q < 0 || q > 64) throw std::invalid_argument("angle order must be in [0, 64]");
+    if (q < 0 || q > 64) throw InputError("angle order must be in [0, 64]");
     angle_size *= 2 * q + 1;
     if (angle_size > kMaxAngleBasisSize)
-      throw std::invalid_argument("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
-                                  " functions (lower the angle orders)");
+      throw InputError("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
+                       " functions (lower the angle orders)");
   }
   block_stride_.assign(spec_.translations.size(), 1);
   for (size_t t = spec_.translations.size(); t-- > 0;) {
@@ -354,27 +354,27 @@ TipModel::TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficie
     block_stride_[t] = static_cast<int>(blocks);
     blocks *= spec_.translations[t].num_blocks();  // <= 2^28 * 2^28 here: no overflow
     if (blocks > kMaxModelCoefficients / (angle_size * kModelOutputs))
-      throw std::invalid_argument("the model would have more than " + std::to_string(kMaxModelCoefficients) +
-                                  " coefficients (lower the orders or the translation nodes)");
+      throw InputError("the model would have more than " + std::to_string(kMaxModelCoefficients) +
+                       " coefficients (lower the orders or the translation nodes)");
   }
   angle_size_ = static_cast<int>(angle_size);
   num_blocks_ = static_cast<int>(blocks);
   const size_t expected = static_cast<size_t>(blocks * angle_size * kModelOutputs);
   if (coef_.size() != expected)
-    throw std::invalid_argument("model needs " + std::to_string(expected) + " coefficients, got " +
-                                std::to_string(coef_.size()));
+    throw InputError("model needs " + std::to_string(expected) + " coefficients, got " +
+                     std::to_string(coef_.size()));
   for (double c : coef_)
-    if (!std::isfinite(c)) throw std::invalid_argument("model coefficients must be finite");
+    if (!std::isfinite(c)) throw InputError("model coefficients must be finite");
   const size_t nt = spec_.translations.size();
   if (!spec_.domain_lower.empty() || !spec_.domain_upper.empty()) {
     if (spec_.domain_lower.size() != nt || spec_.domain_upper.size() != nt)
-      throw std::invalid_argument("the domain needs a lower and an upper bound for each of the " +
-                                  std::to_string(nt) + " free translations");
+      throw InputError("the domain needs a lower and an upper bound for each of the " +
+                       std::to_string(nt) + " free translations");
     for (size_t t = 0; t < nt; ++t)
       if (!(std::isfinite(spec_.domain_lower[t]) && std::isfinite(spec_.domain_upper[t]) &&
             spec_.domain_lower[t] <= spec_.domain_upper[t]))
-        throw std::invalid_argument("domain of translation basis " + std::to_string(t + 1) +
-                                    ": bounds must be finite and ordered");
+        throw InputError("domain of translation basis " + std::to_string(t + 1) +
+                         ": bounds must be finite and ordered");
     domain_lo_ = spec_.domain_lower;
     domain_hi_ = spec_.domain_upper;
   } else {
@@ -455,41 +455,41 @@ bool has_translation_map(const TipModelSpec& spec) {
 void validate_translation_map(const TipModelSpec& spec, size_t nt) {
   if (!spec.translation_matrix.empty()) {
     if (spec.translation_matrix.size() != nt * nt)
-      throw std::invalid_argument("translation map: the matrix needs " + std::to_string(nt) + " x " +
-                                  std::to_string(nt) + " values (one row per translation input), got " +
-                                  std::to_string(spec.translation_matrix.size()));
+      throw InputError("translation map: the matrix needs " + std::to_string(nt) + " x " +
+                       std::to_string(nt) + " values (one row per translation input), got " +
+                       std::to_string(spec.translation_matrix.size()));
     Eigen::MatrixXd a(static_cast<Eigen::Index>(nt), static_cast<Eigen::Index>(nt));
     for (size_t r = 0; r < nt; ++r)
       for (size_t c = 0; c < nt; ++c) {
         const double v = spec.translation_matrix[r * nt + c];
-        if (!std::isfinite(v)) throw std::invalid_argument("translation map: the matrix must be finite");
+        if (!std::isfinite(v)) throw InputError("translation map: the matrix must be finite");
         a(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = v;
       }
     const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a);
     const auto& sv = svd.singularValues();
     if (nt > 0 && !(sv(sv.size() - 1) > 1e-9 * sv(0)))
-      throw std::invalid_argument("translation map: the matrix is singular (condition number over 1e9)");
+      throw InputError("translation map: the matrix is singular (condition number over 1e9)");
   }
   if (!spec.translation_origin.empty()) {
     if (spec.translation_origin.size() != nt)
-      throw std::invalid_argument("translation map: the origin needs " + std::to_string(nt) + " values, got " +
-                                  std::to_string(spec.translation_origin.size()));
+      throw InputError("translation map: the origin needs " + std::to_string(nt) + " values, got " +
+                       std::to_string(spec.translation_origin.size()));
     for (double v : spec.translation_origin)
-      if (!std::isfinite(v)) throw std::invalid_argument("translation map: the origin must be finite");
+      if (!std::isfinite(v)) throw InputError("translation map: the origin must be finite");
   }
   if (!spec.translation_rigid.empty() && spec.translation_rigid.size() != nt)
-    throw std::invalid_argument("translation map: rigid needs " + std::to_string(nt) + " flags, got " +
-                                std::to_string(spec.translation_rigid.size()));
+    throw InputError("translation map: rigid needs " + std::to_string(nt) + " flags, got " +
+                     std::to_string(spec.translation_rigid.size()));
 }
 
 TipBasis::TipBasis(TipModelSpec spec) : spec_(std::move(spec)) {
   std::int64_t size = 1, blocks = 1;
   for (int q : spec_.angle_orders) {
-    if (q < 0 || q > 64) throw std::invalid_argument("angle order must be in [0, 64]");
+    if (q < 0 || q > 64) throw InputError("angle order must be in [0, 64]");
     size *= 2 * q + 1;
     if (size > kMaxAngleBasisSize)
-      throw std::invalid_argument("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
-                                  " functions (lower the angle orders)");
+      throw InputError("the angle basis has more than " + std::to_string(kMaxAngleBasisSize) +
+                       " functions (lower the angle orders)");
   }
   block_stride_.assign(spec_.translations.size(), 1);
   int act = 0;
@@ -498,8 +498,8 @@ TipBasis::TipBasis(TipModelSpec spec) : spec_(std::move(spec)) {
     block_stride_[t] = static_cast<int>(blocks);
     blocks *= spec_.translations[t].num_blocks();
     if (blocks > kMaxModelCoefficients / (size * kModelOutputs))
-      throw std::invalid_argument("the model would have more than " + std::to_string(kMaxModelCoefficients) +
-                                  " coefficients (lower the orders or the translation nodes)");
+      throw InputError("the model would have more than " + std::to_string(kMaxModelCoefficients) +
+                       " coefficients (lower the orders or the translation nodes)");
     act += spec_.translations[t].max_active();
   }
   angle_size_ = static_cast<int>(size);

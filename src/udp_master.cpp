@@ -13,6 +13,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "ctrkit/input_error.hpp"
 #include "ctrkit/teleop_protocol.hpp"
 
 namespace ctrkit {
@@ -37,15 +38,15 @@ UdpMaster::UdpMaster(ControlLoop& loop, const std::string& address, int port, bo
                      double session_timeout_s)
     : loop_(loop), sessions_filter_(session_timeout_s) {
   if (!(session_timeout_s > 0) || !std::isfinite(session_timeout_s))
-    throw std::invalid_argument("session timeout must be finite and > 0 s");
+    throw InputError("session timeout must be finite and > 0 s");
   in_addr addr{};
   if (inet_pton(AF_INET, address.c_str(), &addr) != 1)
-    throw std::invalid_argument("not an IPv4 address: '" + address + "'");
+    throw InputError("not an IPv4 address: '" + address + "'");
   const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
   if (!loopback && !allow_remote)
-    throw std::invalid_argument("refusing to listen on " + address +
-                                ": only loopback unless remote listening is allowed explicitly");
-  if (port < 0 || port > 65535) throw std::invalid_argument("port must be in [0, 65535]");
+    throw InputError("refusing to listen on " + address +
+                     ": only loopback unless remote listening is allowed explicitly");
+  if (port < 0 || port > 65535) throw InputError("port must be in [0, 65535]");
   fd_ = socket(AF_INET, SOCK_DGRAM, 0);
   if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
   sockaddr_in sa{};

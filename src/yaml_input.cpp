@@ -247,30 +247,30 @@ int count_documents(const std::string& text) {
 
 YAML::Node parse_yaml_document(const std::string& text) {
   const size_t bad = first_invalid_utf8(text);
-  if (bad != std::string::npos) throw InputError("not UTF-8 text (byte " + std::to_string(bad) + ")");
+  if (bad != std::string::npos) throw ReaderError("not UTF-8 text (byte " + std::to_string(bad) + ")");
   const auto [at, cp] = first_forbidden_character(text);
   if (at != std::string::npos)
-    throw InputError("invalid YAML: " + location(text, at) + ": control character " + hex_code_point(cp) +
+    throw ReaderError("invalid YAML: " + location(text, at) + ": control character " + hex_code_point(cp) +
                      " is not allowed");
   YAML::Node doc;
   try {
     const int documents = count_documents(text);
     if (documents > 1)
-      throw InputError("invalid YAML: expected a single document, found " +
+      throw ReaderError("invalid YAML: expected a single document, found " +
                        std::string(documents > kDocumentsCounted ? "more" : std::to_string(documents)));
     doc = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     std::string where;
     if (e.mark.line >= 0 && e.mark.column >= 0)
       where = "line " + std::to_string(e.mark.line + 1) + ", column " + std::to_string(e.mark.column + 1) + ": ";
-    throw InputError("invalid YAML: " + where + e.msg);
+    throw ReaderError("invalid YAML: " + where + e.msg);
   }
-  if (doc.IsNull()) throw InputError("the file is empty");
+  if (doc.IsNull()) throw ReaderError("the file is empty");
   return doc;
 }
 
 void YamlReader::fail(const std::string& where, const std::string& what) {
-  throw InputError(where.empty() ? what : where + ": " + what);
+  throw ReaderError(where.empty() ? what : where + ": " + what);
 }
 
 ScalarKind YamlReader::kind(const YAML::Node& v) {

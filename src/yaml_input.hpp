@@ -20,7 +20,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "input_error.hpp"
+#include "reader_error.hpp"
 
 namespace ctrkit::detail {
 
@@ -32,7 +32,7 @@ inline constexpr long kMaxYamlValues = 100000;
 /// What a scalar means.
 enum class ScalarKind { kNull, kBool, kInt, kFloat, kString };
 
-/// Parses one YAML document. Throws InputError: "not UTF-8 text (byte N)",
+/// Parses one YAML document. Throws ReaderError: "not UTF-8 text (byte N)",
 /// "invalid YAML: line L, column C: ...", "the file is empty" (nothing but
 /// comments), "expected a single document".
 YAML::Node parse_yaml_document(const std::string& text);

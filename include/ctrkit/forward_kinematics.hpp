@@ -84,7 +84,7 @@ class ForwardKinematics {
   /// the guess; when Newton fails there, e.g. past the end of the branch, the
   /// cold search runs); nullptr is a cold start, which searches for the stable
   /// solution (FKSettings::cold_search). Allocates nothing. Either way the result
-  /// carries the stability measure and a status. Throws std::invalid_argument for
+  /// carries the stability measure and a status. Throws InputError for
   /// non-finite joints.
   const FKResult& solve(const double* q, const double* twist_guess = nullptr);
   /// Solves starting from the last solution's twists.

@@ -135,7 +135,7 @@ class LoadedForwardKinematics {
   /// Solves for joints q (num_joints values) under `load`. `start` (a previous
   /// result, e.g. last()) warm-starts Newton from its twists and tip orientation;
   /// nullptr starts from the unloaded solution. When Newton from the start fails,
-  /// the load is applied in levels (continuation). Throws std::invalid_argument
+  /// the load is applied in levels (continuation). Throws InputError
   /// for non-finite joints or load. Allocates nothing.
   const LoadedFKResult& solve(const double* q, const TipWrench& load,
                               const LoadedFKResult* start = nullptr);

@@ -7,9 +7,9 @@
 #pragma once
 
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 
+#include "ctrkit/input_error.hpp"
 #include "ctrkit/robot_file.hpp"
 #include "ctrkit/tip_model.hpp"
 
@@ -26,9 +26,9 @@ inline constexpr std::uint32_t kOldestModelFormatVersion = 1;
 inline constexpr std::uint64_t kMaxModelHeaderBytes = std::uint64_t{16} << 20;
 
 /// A model file that cannot be used; the message starts with the file name.
-class ModelFileError : public std::runtime_error {
+class ModelFileError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// CRC-32 (IEEE 802.3, as zlib computes it).

@@ -2,17 +2,17 @@
 // read and checked here (the Python package calls this reader).
 #pragma once
 
-#include <stdexcept>
 #include <string>
 
+#include "ctrkit/input_error.hpp"
 #include "ctrkit/control/simulated_plant.hpp"
 
 namespace ctrkit {
 
 /// A plant file that cannot be used; the message names the file, the key and the value.
-class PlantFileError : public std::runtime_error {
+class PlantFileError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// Reads a plant file: keys missing from it keep PlantSettings' defaults. Refuses

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "ctrkit/input_error.hpp"
+
 namespace ctrkit {
 
 /// Largest number of tubes a robot may have. The solvers keep per-tube state in
@@ -135,7 +137,7 @@ struct CoupledConstraint {
 /// translation joints in the order of the description).
 class Robot {
  public:
-  /// Validates the description; throws std::invalid_argument naming the field.
+  /// Validates the description; throws InputError naming the field.
   explicit Robot(RobotDescription description);
 
   const RobotDescription& description() const { return desc_; }

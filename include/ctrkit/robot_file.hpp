@@ -4,18 +4,18 @@
 // the Python package calls it too.
 #pragma once
 
-#include <stdexcept>
 #include <string>
 
+#include "ctrkit/input_error.hpp"
 #include "ctrkit/robot.hpp"
 
 namespace ctrkit {
 
 /// A robot file that cannot be used; the message names the file, the place in
 /// it and the value: "robot.yaml: tube 2, section 1 length: must be > 0, got -0.01".
-class RobotFileError : public std::runtime_error {
+class RobotFileError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// Poisson ratio assumed when a file gives none: k_z = k_xy / (1 + nu).

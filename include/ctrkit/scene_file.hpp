@@ -5,16 +5,17 @@
 #pragma once
 
 #include <array>
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "ctrkit/input_error.hpp"
 
 namespace ctrkit {
 
 /// A scene file that cannot be used; the message names the file, the field and the value.
-class SceneFileError : public std::runtime_error {
+class SceneFileError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// One die: a regular dodecahedron hanging from a vertical post.

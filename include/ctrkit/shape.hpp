@@ -18,7 +18,7 @@ struct BackboneFrame {
   unsigned present = 0;
 };
 
-/// Frames at arc lengths `s` (each in [0, s_max]; throws std::invalid_argument
+/// Frames at arc lengths `s` (each in [0, s_max]; throws InputError
 /// otherwise) for the configuration `fk` solved last. The integration is rerun
 /// with breaks at the requested arc lengths, so the frames are exact samples of
 /// the model, not interpolations.

@@ -55,7 +55,7 @@ struct TranslationBasis {
   int max_active() const;
   /// Blocks active at x with their weights and d(weight)/dx; returns the count.
   int active(double x, int* block, double* weight, double* dweight) const;
-  /// Throws std::invalid_argument when the basis is malformed.
+  /// Throws InputError when the basis is malformed.
   void validate(const std::string& where) const;
   /// Whether the basis interpolates values at nodes (spline, linear): then a fit
   /// splits into one problem per node.
@@ -87,7 +87,7 @@ struct TipModelSpec {
 
 /// Whether a spec changes the translation coordinates (a matrix, an origin or rigid inputs).
 bool has_translation_map(const TipModelSpec& spec);
-/// Throws std::invalid_argument when the spec's translation map does not fit nt
+/// Throws InputError when the spec's translation map does not fit nt
 /// translations (sizes, non-finite values, a singular matrix).
 void validate_translation_map(const TipModelSpec& spec, std::size_t nt);
 
@@ -96,7 +96,7 @@ void validate_translation_map(const TipModelSpec& spec, std::size_t nt);
 /// evaluation cannot disagree). Not for the real-time path (it allocates once).
 class TipBasis {
  public:
-  /// Throws std::invalid_argument when the spec is malformed or too large.
+  /// Throws InputError when the spec is malformed or too large.
   explicit TipBasis(TipModelSpec spec);
   const TipModelSpec& spec() const { return spec_; }
   int num_angles() const { return static_cast<int>(spec_.angle_orders.size()); }
@@ -123,7 +123,7 @@ class TipBasis {
 class TipModel {
  public:
   /// `coefficients`: num_blocks x angle_basis_size x kModelOutputs values.
-  /// Throws std::invalid_argument when sizes or the spec do not fit the robot.
+  /// Throws InputError when sizes or the spec do not fit the robot.
   TipModel(Robot robot, TipModelSpec spec, std::vector<double> coefficients);
 
   const Robot& robot() const { return robot_; }

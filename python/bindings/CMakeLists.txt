@@ -15,6 +15,7 @@ nanobind_add_module(_core NB_STATIC
   file_bindings.cpp
   design_bindings.cpp
   anatomy_bindings.cpp
+  error_bindings.cpp
 )
 target_link_libraries(_core PRIVATE ctrkit)
 install(TARGETS _core LIBRARY DESTINATION ctrkit)

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ctrkit/input_error.hpp"
+
 namespace ctrkit::py {
 
 namespace nb = nanobind;
@@ -38,8 +40,8 @@ inline nb::ndarray<nb::numpy, T> new_array_of(std::initializer_list<size_t> shap
 
 inline void require_columns(const InMatrix& a, size_t cols, const char* what) {
   if (a.shape(1) != cols)
-    throw std::invalid_argument(std::string(what) + " must have " + std::to_string(cols) +
-                                " columns, got " + std::to_string(a.shape(1)));
+    throw InputError(std::string(what) + " must have " + std::to_string(cols) +
+                     " columns, got " + std::to_string(a.shape(1)));
 }
 
 }  // namespace ctrkit::py

@@ -19,14 +19,14 @@ inline size_t check_tip_inputs(const Robot& robot, const InMatrix& psi, const In
   require_columns(translations, nf, "translation array");
   const size_t rows = psi.shape(0);
   if (translations.shape(0) != rows)
-    throw std::invalid_argument("distal angle and translation arrays must have the same rows");
+    throw InputError("distal angle and translation arrays must have the same rows");
   for (size_t k = 0; k < rows * (n - 1); ++k)
     if (!std::isfinite(psi.data()[k]))
-      throw std::invalid_argument("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
+      throw InputError("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
   for (size_t k = 0; k < rows * nf; ++k)
     if (!(std::fabs(translations.data()[k]) <= kMaxTranslation))
-      throw std::invalid_argument("row " + std::to_string(k / nf) +
-                                  ": translations must be finite and within 1000 m");
+      throw InputError("row " + std::to_string(k / nf) +
+                       ": translations must be finite and within 1000 m");
   return rows;
 }
 

@@ -1,5 +1,5 @@
 // Plant and scene files: read and checked in C++ (src/plant_file.cpp,
-// src/scene_file.cpp); the Python package wraps the errors in its own classes.
+// src/scene_file.cpp); their errors are ctrkit.errors' (error_bindings.cpp).
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
@@ -11,11 +11,9 @@
 namespace ctrkit::py {
 
 void bind_files(nb::module_& m) {
-  nb::exception<PlantFileError>(m, "PlantFileError", PyExc_ValueError);
   m.def("load_plant_file", &load_plant_file, nb::arg("path"), "Reads and checks a plant YAML file.");
   m.def("parse_plant_yaml", &parse_plant_yaml, nb::arg("text"), nb::arg("source_name"));
 
-  nb::exception<SceneFileError>(m, "SceneFileError", PyExc_ValueError);
   nb::class_<SceneDie>(m, "SceneDie")
       .def_ro("center", &SceneDie::center)
       .def_ro("inradius", &SceneDie::inradius)

@@ -33,13 +33,13 @@ nb::dict result_dict(const Robot& robot, const IKResult& r) {
 }
 
 Vec3 vec3(InVector v, const char* what) {
-  if (v.shape(0) != 3) throw std::invalid_argument(std::string(what) + " must have 3 values");
+  if (v.shape(0) != 3) throw InputError(std::string(what) + " must have 3 values");
   return Vec3(v.data()[0], v.data()[1], v.data()[2]);
 }
 
 const double* seed_of(const Robot& robot, InVector seed) {
   if (static_cast<int>(seed.shape(0)) != robot.num_joints())
-    throw std::invalid_argument("seed must have " + std::to_string(robot.num_joints()) + " joint values");
+    throw InputError("seed must have " + std::to_string(robot.num_joints()) + " joint values");
   return seed.data();
 }
 

@@ -46,9 +46,9 @@ nb::dict fk_to_dict(const Robot& robot, const FKResult& res) {
 const double* optional_twist(const std::optional<InVector>& twist, const Robot& robot) {
   if (!twist) return nullptr;
   if (static_cast<int>(twist->shape(0)) != robot.num_tubes())
-    throw std::invalid_argument("twist guess must have " + std::to_string(robot.num_tubes()) +
-                                " values (one per tube), got " +
-                                std::to_string(twist->shape(0)));
+    throw InputError("twist guess must have " + std::to_string(robot.num_tubes()) +
+                     " values (one per tube), got " +
+                     std::to_string(twist->shape(0)));
   return twist->data();
 }
 
@@ -57,7 +57,7 @@ void check_rows(const Robot& robot, const InMatrix& q, bool enforce_limits) {
   const int nj = robot.num_joints();
   for (size_t row = 0; row < q.shape(0); ++row) {
     const std::string err = robot.check_joints(q.data() + row * nj, nj, enforce_limits);
-    if (!err.empty()) throw std::invalid_argument("row " + std::to_string(row) + ": " + err);
+    if (!err.empty()) throw InputError("row " + std::to_string(row) + ": " + err);
   }
 }
 
@@ -119,10 +119,10 @@ nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& sett
   require_columns(psi, n - 1, "distal angle array");
   const size_t rows = q.shape(0);
   if (psi.shape(0) != rows)
-    throw std::invalid_argument("joint and distal angle arrays must have the same rows");
+    throw InputError("joint and distal angle arrays must have the same rows");
   for (size_t k = 0; k < rows * (n - 1); ++k)
     if (!std::isfinite(psi.data()[k]))
-      throw std::invalid_argument("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
+      throw InputError("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
   const int nj = robot.num_joints();
   OutArray alpha = new_array({rows, n - 1}), stability = new_array({rows}), where = new_array({rows});
   {
@@ -185,7 +185,7 @@ nb::dict shape(const Robot& robot, const FKSettings& settings, InVector q, InVec
                std::optional<InVector> twist_guess) {
   const std::string err =
       robot.check_joints(q.data(), static_cast<int>(q.shape(0)), /*enforce_limits=*/false);
-  if (!err.empty()) throw std::invalid_argument(err);
+  if (!err.empty()) throw InputError(err);
   ForwardKinematics fk(robot, settings);
   const FKResult& res = fk.solve(q.data(), optional_twist(twist_guess, robot));
   std::vector<double> samples(s.data(), s.data() + s.shape(0));
@@ -237,7 +237,7 @@ void bind_kinematics(nb::module_& m) {
           [](ForwardKinematics& fk, InVector q, std::optional<InVector> twist_guess) {
             const Robot& r = fk.robot();
             const std::string err = r.check_joints(q.data(), static_cast<int>(q.shape(0)), false);
-            if (!err.empty()) throw std::invalid_argument(err);
+            if (!err.empty()) throw InputError(err);
             return fk_to_dict(r, fk.solve(q.data(), optional_twist(twist_guess, r)));
           },
           nb::arg("q"), nb::arg("twist_guess") = nb::none())
@@ -246,7 +246,7 @@ void bind_kinematics(nb::module_& m) {
           [](ForwardKinematics& fk, InVector q) {
             const Robot& r = fk.robot();
             const std::string err = r.check_joints(q.data(), static_cast<int>(q.shape(0)), false);
-            if (!err.empty()) throw std::invalid_argument(err);
+            if (!err.empty()) throw InputError(err);
             return fk_to_dict(r, fk.solve_warm(q.data()));
           },
           nb::arg("q"));

@@ -21,21 +21,21 @@ TipWrench wrench(const double* force, const double* moment) {
   TipWrench w;
   w.force = Vec3(force[0], force[1], force[2]);
   w.moment = Vec3(moment[0], moment[1], moment[2]);
-  if (!w.force.allFinite()) throw std::invalid_argument("the tip force must be finite");
-  if (!w.moment.allFinite()) throw std::invalid_argument("the tip moment must be finite");
+  if (!w.force.allFinite()) throw InputError("the tip force must be finite");
+  if (!w.moment.allFinite()) throw InputError("the tip moment must be finite");
   return w;
 }
 
 void require_three(const InVector& v, const char* what) {
   if (v.shape(0) != 3)
-    throw std::invalid_argument(std::string(what) + " must have 3 components (x, y, z), got " +
-                                std::to_string(v.shape(0)));
+    throw InputError(std::string(what) + " must have 3 components (x, y, z), got " +
+                     std::to_string(v.shape(0)));
 }
 
 void check_q(const Robot& robot, const double* q, size_t count, bool enforce_limits,
              const std::string& where = "") {
   const std::string err = robot.check_joints(q, static_cast<int>(count), enforce_limits);
-  if (!err.empty()) throw std::invalid_argument(where + err);
+  if (!err.empty()) throw InputError(where + err);
 }
 
 nb::dict result_to_dict(const Robot& robot, const LoadedFKResult& res) {
@@ -102,9 +102,9 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
   const size_t rows = q.shape(0), n = static_cast<size_t>(robot.num_tubes());
   const size_t nj = static_cast<size_t>(robot.num_joints());
   if (force.shape(0) != rows || moment.shape(0) != rows)
-    throw std::invalid_argument("joint, force and moment arrays must have the same rows, got " +
-                                std::to_string(rows) + ", " + std::to_string(force.shape(0)) +
-                                ", " + std::to_string(moment.shape(0)));
+    throw InputError("joint, force and moment arrays must have the same rows, got " +
+                     std::to_string(rows) + ", " + std::to_string(force.shape(0)) +
+                     ", " + std::to_string(moment.shape(0)));
   std::vector<TipWrench> loads(rows);
   for (size_t r = 0; r < rows; ++r) {
     const std::string where = "row " + std::to_string(r) + ": ";
@@ -112,7 +112,7 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
     try {
       loads[r] = wrench(force.data() + 3 * r, moment.data() + 3 * r);
     } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(where + e.what());
+      throw InputError(where + e.what());
     }
   }
   OutArray position = new_array({rows, 3}), rotation = new_array({rows, 3, 3});
@@ -194,16 +194,16 @@ void bind_loaded(nb::module_& m) {
             require_three(moment, "moment");
             const TipWrench w = wrench(force.data(), moment.data());
             if (start_twist.has_value() != start_tip_bishop.has_value())
-              throw std::invalid_argument("a start needs both the twist and the tip orientation");
+              throw InputError("a start needs both the twist and the tip orientation");
             if (start_twist) {
               // A start from a previous result's twists and tip orientation.
               LoadedFKResult start;
               const int n = r.num_tubes();
               if (static_cast<int>(start_twist->shape(0)) != n)
-                throw std::invalid_argument("start twist must have " + std::to_string(n) +
-                                            " values (one per tube)");
+                throw InputError("start twist must have " + std::to_string(n) +
+                                 " values (one per tube)");
               if (start_tip_bishop->shape(0) != 3 || start_tip_bishop->shape(1) != 3)
-                throw std::invalid_argument("start tip orientation must be 3 x 3");
+                throw InputError("start tip orientation must be 3 x 3");
               for (int i = 0; i < n; ++i) start.twist[i] = start_twist->data()[i];
               for (int a = 0; a < 3; ++a)
                 for (int b = 0; b < 3; ++b) start.tip_bishop(a, b) = start_tip_bishop->data()[3 * a + b];
@@ -237,9 +237,9 @@ void bind_loaded(nb::module_& m) {
             for (const Tube& t : fk.robot().description().tubes)
               sections += static_cast<int>(t.sections.size());
             if (directions.shape(1) != static_cast<size_t>(sections) || directions.shape(2) != 3)
-              throw std::invalid_argument("directions must have shape (count, " +
-                                          std::to_string(sections) + ", 3): (EI, GJ, curvature) "
-                                          "per section");
+              throw InputError("directions must have shape (count, " +
+                               std::to_string(sections) + ", 3): (EI, GJ, curvature) "
+                               "per section");
             const size_t count = directions.shape(0);
             std::vector<SectionChange> dirs(count * static_cast<size_t>(sections));
             for (size_t k = 0; k < dirs.size(); ++k) {

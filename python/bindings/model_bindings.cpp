@@ -46,7 +46,7 @@ TranslationBasis basis_from_dict(const nb::dict& d) {
     b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
     b.pieces = nb::cast<std::vector<std::vector<double>>>(d["pieces"]);
   } else {
-    throw std::invalid_argument("unknown translation basis '" + kind + "'");
+    throw InputError("unknown translation basis '" + kind + "'");
   }
   return b;
 }
@@ -74,12 +74,12 @@ nb::ndarray<nb::numpy, double> design(TipBasis& basis, InMatrix alpha, const InM
   const size_t rows = alpha.shape(0);
   if (translations != nullptr) {
     require_columns(*translations, static_cast<size_t>(basis.num_translations()), "translation array");
-    if (translations->shape(0) != rows) throw std::invalid_argument("angle and translation arrays must have the same rows");
+    if (translations->shape(0) != rows) throw InputError("angle and translation arrays must have the same rows");
   }
   const size_t width = static_cast<size_t>(basis.angle_basis_size()) *
                        (translations != nullptr ? static_cast<size_t>(basis.num_blocks()) : 1);
   if (rows * width > (size_t{1} << 28))
-    throw std::invalid_argument("the design matrix would have more than 2^28 entries: ask for fewer rows");
+    throw InputError("the design matrix would have more than 2^28 entries: ask for fewer rows");
   OutArray out = new_array({rows, width});
   {
     nb::gil_scoped_release release;
@@ -101,7 +101,7 @@ TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb:
   TipModelSpec spec = spec_from(std::move(orders), bases, std::move(lower), std::move(upper), std::move(matrix),
                                 std::move(origin), rigid);
   if (coefficients.shape(2) != kModelOutputs)
-    throw std::invalid_argument("coefficients must have 6 outputs in the last axis");
+    throw InputError("coefficients must have 6 outputs in the last axis");
   const size_t blocks = coefficients.shape(0), size = coefficients.shape(1);
   const double* data = coefficients.data();
   return TipModel(robot, std::move(spec), std::vector<double>(data, data + blocks * size * kModelOutputs));
@@ -122,12 +122,12 @@ nb::dict evaluate(const TipModel& m, InMatrix x, InMatrix y, bool joints, bool j
   } else {
     require_columns(x, static_cast<size_t>(m.num_angles()), "angle array");
     require_columns(y, static_cast<size_t>(m.num_translations()), "translation array");
-    if (y.shape(0) != rows) throw std::invalid_argument("angle and translation arrays must have the same rows");
+    if (y.shape(0) != rows) throw InputError("angle and translation arrays must have the same rows");
   }
   for (size_t k = 0; k < x.size(); ++k)
-    if (!std::isfinite(x.data()[k])) throw std::invalid_argument("inputs must be finite");
+    if (!std::isfinite(x.data()[k])) throw InputError("inputs must be finite");
   for (size_t k = 0; k < y.size(); ++k)
-    if (!std::isfinite(y.data()[k])) throw std::invalid_argument("inputs must be finite");
+    if (!std::isfinite(y.data()[k])) throw InputError("inputs must be finite");
   OutArray out = new_array({rows, 6});
   OutArray jac = new_array({jacobian ? rows : 0, 6, ni});
   double seconds = 0.0;
@@ -273,13 +273,6 @@ void bind_model(nb::module_& m) {
       nb::arg("path"), "Reads, checks and loads a model file (regular files only, sizes capped).");
   m.def("crc32", [](nb::bytes data) {
     return crc32(reinterpret_cast<const unsigned char*>(data.c_str()), data.size());
-  });
-  nb::register_exception_translator([](const std::exception_ptr& p, void*) {
-    try {
-      std::rethrow_exception(p);
-    } catch (const ModelFileError& e) {
-      PyErr_SetString(PyExc_ValueError, e.what());
-    }
   });
 }
 

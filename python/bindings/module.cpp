@@ -13,6 +13,7 @@ void bind_control(nb::module_& m);
 void bind_files(nb::module_& m);
 void bind_design(nb::module_& m);
 void bind_anatomy(nb::module_& m);
+void bind_errors(nb::module_& m);
 }  // namespace ctrkit::py
 
 NB_MODULE(_core, m) {
@@ -26,4 +27,5 @@ NB_MODULE(_core, m) {
   ctrkit::py::bind_files(m);
   ctrkit::py::bind_design(m);
   ctrkit::py::bind_anatomy(m);
+  ctrkit::py::bind_errors(m);
 }

@@ -59,8 +59,7 @@ void bind_robot(nb::module_& m) {
       .def_rw("relative_stiffness", &RobotDescription::relative_stiffness,
               "stiffnesses are ratios to tube 1's (relative_EI): no loads");
 
-  // Robot files: the one reader (src/robot_file.cpp); Python wraps the error in ctrkit.RobotFileError.
-  nb::exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
+  // Robot files: the one reader (src/robot_file.cpp); its error is ctrkit.RobotFileError (error_bindings.cpp).
   nb::class_<RobotFile>(m, "RobotFile")
       .def_ro("description", &RobotFile::description)
       .def_ro("description_text", &RobotFile::description_text)
@@ -107,12 +106,12 @@ void bind_robot(nb::module_& m) {
           "project_joints",
           [](const Robot& r, InVector q) {
             if (static_cast<int>(q.shape(0)) != r.num_joints())
-              throw std::invalid_argument("expected " + std::to_string(r.num_joints()) +
-                                          " joint values");
+              throw InputError("expected " + std::to_string(r.num_joints()) +
+                               " joint values");
             OutArray out = new_array({q.shape(0)});
             for (size_t j = 0; j < q.shape(0); ++j) out.data()[j] = q.data()[j];
             if (!r.project_joints(out.data()))
-              throw std::invalid_argument("the robot's joint limits admit no joint vector");
+              throw InputError("the robot's joint limits admit no joint vector");
             return out;
           },
           nb::arg("q"), "The nearest joints inside the joint limits and the coupled limits.")
@@ -128,8 +127,8 @@ void bind_robot(nb::module_& m) {
           "place",
           [](const Robot& r, InVector q) {
             if (static_cast<int>(q.shape(0)) != r.num_joints())
-              throw std::invalid_argument("expected " + std::to_string(r.num_joints()) +
-                                          " joint values");
+              throw InputError("expected " + std::to_string(r.num_joints()) +
+                               " joint values");
             TubePlacement p;
             r.place(q.data(), p);
             const size_t n = static_cast<size_t>(r.num_tubes());

@@ -4,6 +4,9 @@
   trajectory file, a joint vector, a command-line option, a fit that cannot be
   made as asked). The message names the file, field and value. The command line
   exits with status 2 on these, and only on these.
+* The C++ core's one input error (``ctrkit::InputError``, and the file errors
+  derived from it) arrives in Python as these classes: the bindings translate
+  it once (python/bindings/error_bindings.cpp).
 * Any other :class:`Error` (and any other exception) is a failure of ctrkit
   itself or of the machine: the command line exits with status 1.
 

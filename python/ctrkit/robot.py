@@ -450,17 +450,13 @@ class Robot:
         f = _vector3(force, "force")
         m = _vector3(moment, "moment")
         solver = self._loaded_solver(settings)
-        # The loaded solver refuses bad input with std::invalid_argument (ValueError
-        # here): joints, a non-finite load, a load beyond any tube (a unit mistake).
-        try:
-            if start is not None:
-                out = solver.solve(q, f, m, False, np.ascontiguousarray(start.twist, dtype=float),
-                                   np.ascontiguousarray(start.tip_bishop, dtype=float),
-                                   float(start.theta1))
-            else:
-                out = solver.solve(q, f, m)
-        except ValueError as e:
-            raise InputError(str(e)) from e
+        # The loaded solver refuses bad input with an InputError: joints, a non-finite load,
+        # a load beyond any tube (a unit mistake).
+        if start is not None:
+            out = solver.solve(q, f, m, False, np.ascontiguousarray(start.twist, dtype=float),
+                               np.ascontiguousarray(start.tip_bishop, dtype=float), float(start.theta1))
+        else:
+            out = solver.solve(q, f, m)
         der = {}
         if compliance or joint_jacobian or stability:
             der = solver.derivatives(joint_jacobian, compliance, stability)

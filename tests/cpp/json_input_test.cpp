@@ -12,7 +12,7 @@ namespace {
 std::string error_of(void (*f)()) {
   try {
     f();
-  } catch (const InputError& e) {
+  } catch (const ReaderError& e) {
     return e.what();
   }
   return "(no error)";
@@ -47,13 +47,13 @@ TEST(JsonInput, TypedAccess) {
               JsonReader::integer(w["f"], "f", 0, 64);
             }),
             "f: must be an integer in [0, 64], got 2.7");
-  EXPECT_THROW(JsonReader::integer(v["g"], "g", 0, 64), InputError);
-  EXPECT_THROW(JsonReader::integer(v["big"], "big", 0, 64), InputError);
-  EXPECT_THROW(JsonReader::integer(v["neg"], "neg", 0, 64), InputError);
+  EXPECT_THROW(JsonReader::integer(v["g"], "g", 0, 64), ReaderError);
+  EXPECT_THROW(JsonReader::integer(v["big"], "big", 0, 64), ReaderError);
+  EXPECT_THROW(JsonReader::integer(v["neg"], "neg", 0, 64), ReaderError);
   EXPECT_EQ(JsonReader::number(v["i"], "i"), 3.0);
   EXPECT_EQ(JsonReader::number(v["inf"], "inf", true), std::numeric_limits<double>::infinity());
-  EXPECT_THROW(JsonReader::number(v["inf"], "inf"), InputError);
-  EXPECT_THROW(JsonReader::string(v["i"], "i"), InputError);
+  EXPECT_THROW(JsonReader::number(v["inf"], "inf"), ReaderError);
+  EXPECT_THROW(JsonReader::string(v["i"], "i"), ReaderError);
   EXPECT_TRUE(JsonReader::boolean(v["b"], "b"));
   EXPECT_EQ(error_of([] { JsonReader::require_keys(parse_json(R"({"a": 1, "z": 2})"), {"a"}, {"b"}, "w"); }),
             "w: unknown key \"z\"");

@@ -165,6 +165,18 @@ TEST(ModelFile, EachDamageHasItsOwnError) {
   }
 }
 
+// Every file error is the core's input error, and names the file once: a refusal from
+// inside the loader's checks is not wrapped again as an "inconsistent model".
+TEST(ModelFile, ErrorsAreInputErrorsNamingTheFileOnce) {
+  try {
+    load_model_bytes(model_bytes(default_header(), 102), "m.ctrkmodel");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "m.ctrkmodel: header lists 108 coefficients, payload holds 102");
+  }
+  EXPECT_THROW(load_robot_file("/nonexistent/robot.yaml"), InputError);
+}
+
 // Random damage to a valid file never crashes the loader, and is always caught:
 // a file is accepted exactly when it is byte for byte the good one (every
 // byte is under the CRC-32 or the sizes), with an error naming the source.

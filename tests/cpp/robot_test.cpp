@@ -78,6 +78,13 @@ TEST(Robot, CheckJoints) {
   EXPECT_NE(r.check_joints(ok, 4).find("expected 5 joint values, got 4"), std::string::npos);
 }
 
+// A description the core cannot use is its one input error (ctrkit.InputError in Python).
+TEST(Robot, AnInvalidDescriptionIsAnInputError) {
+  RobotDescription d = dupont2010_description();
+  d.tubes[1].sections[0].length = -0.01;
+  EXPECT_THROW(Robot{d}, InputError);
+}
+
 TEST(Robot, ValidationNamesTheField) {
   RobotDescription d = dupont2010_description();
   d.tubes[1].sections[0].length = -0.01;

@@ -33,12 +33,12 @@ TEST(YamlInput, ReadsTypedValues) {
   YamlReader y;
   EXPECT_EQ(y.number(value_of("'150e-3'"), "v"), 0.15);
   EXPECT_EQ(y.number(value_of(" .inf"), "v", true), std::numeric_limits<double>::infinity());
-  EXPECT_THROW(y.number(value_of(".inf"), "v"), InputError);
-  EXPECT_THROW(y.number(value_of("true"), "v"), InputError);
+  EXPECT_THROW(y.number(value_of(".inf"), "v"), ReaderError);
+  EXPECT_THROW(y.number(value_of("true"), "v"), ReaderError);
   EXPECT_TRUE(y.boolean(value_of("On"), "v"));
   EXPECT_FALSE(y.boolean(value_of("no"), "v"));
   EXPECT_EQ(y.integer(value_of("3"), "v", 1, 3, "in range"), 3);
-  EXPECT_THROW(y.integer(value_of("3.0"), "v", 1, 3, "in range"), InputError);
+  EXPECT_THROW(y.integer(value_of("3.0"), "v", 1, 3, "in range"), ReaderError);
   EXPECT_EQ(y.string(value_of("'a b'"), "v"), "a b");
 }
 
@@ -71,7 +71,7 @@ TEST(YamlInput, TheValueBudgetStopsAliasExpansion) {
   try {
     walk(v);
     FAIL();
-  } catch (const InputError& e) {
+  } catch (const ReaderError& e) {
     EXPECT_EQ(std::string(e.what()), "more than 100000 YAML values: the file is too large or its aliases expand too far");
   }
 }

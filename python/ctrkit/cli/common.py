@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import UsageError
 
 __all__ = ["IK_CHOICES", "UsageError", "add_ik_argument", "fit_default_model", "kinematics_from_arg", "model_from_arg",
-           "parse_numbers"]
+           "parse_numbers", "random_generator"]
 
 
 def parse_numbers(text: str, what: str) -> list[float]:
@@ -25,6 +25,15 @@ def parse_numbers(text: str, what: str) -> list[float]:
             raise UsageError(f"{what}: {part!r} is not a finite number")
         values.append(v)
     return values
+
+
+def random_generator(seed: int):
+    """numpy's random Generator for ``--seed N``, N a whole number in [0, 2^64); a UsageError otherwise."""
+    import numpy as np
+
+    if not 0 <= seed < 2 ** 64:
+        raise UsageError(f"--seed must be a whole number in [0, 2^64), got {seed}")
+    return np.random.default_rng(seed)
 
 
 def model_from_arg(arg: str):

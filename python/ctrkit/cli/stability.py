@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..io import json_text
-from .common import UsageError
+from .common import UsageError, random_generator
 
 MAX_SAMPLES = 200_000
 
@@ -30,7 +30,6 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit stability``; returns its exit status (docs/cli.md)."""
-    import numpy as np
     from rich.console import Console
 
     from ..apps.progress import ProgressReport
@@ -43,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {args.output}: the file name must end in .png")
     robot = load_robot(args.robot)
     with ProgressReport(f"stability {robot.name}", bar=False if args.json else None) as report:
-        smap = stability_map(robot, args.samples, np.random.default_rng(args.seed),
+        smap = stability_map(robot, args.samples, random_generator(args.seed),
                              lambda done, total: report("stability map", done / max(total, 1)))
     summary = smap.to_json()
     if args.output:

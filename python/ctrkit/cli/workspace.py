@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..io import json_text
-from .common import UsageError
+from .common import UsageError, random_generator
 
 MAX_SAMPLES = 200_000
 
@@ -26,8 +26,6 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit workspace``; returns its exit status (docs/cli.md)."""
-    import numpy as np
-
     from ..apps.workspace import plot_workspace, sample_workspace
     from ..robot import load_robot
 
@@ -38,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None and Path(args.output).suffix.lower() != ".png":
         raise UsageError(f"-o {args.output}: the file name must end in .png")
     robot = load_robot(args.robot)
-    ws = sample_workspace(robot, args.samples, np.random.default_rng(args.seed))
+    ws = sample_workspace(robot, args.samples, random_generator(args.seed))
     summary = ws.summary(robot)
     if args.output:
         out = Path(args.output)

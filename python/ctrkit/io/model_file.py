@@ -84,10 +84,7 @@ def read_model_file(path: Union[str, Path]) -> tuple[object, dict, RobotSpec]:
     """(the C++ TipModel, the header, the embedded robot) of a model file. Every
     check is the C++ loader's (regular files only, sizes, checksum, header, the
     embedded robot and its recorded hash); Python only reads the header's JSON."""
-    try:
-        core, robot_file, header_text = _core.load_model_file(str(path))
-    except ValueError as exc:
-        raise ModelFileError(str(exc)) from None
+    core, robot_file, header_text = _core.load_model_file(str(path))  # ModelFileError from C++
     return core, _json_unsafe(json.loads(header_text)), spec_from_core(robot_file)
 
 

@@ -19,7 +19,4 @@ def load_plant(path: Optional[Union[str, Path]] = None):
     leaves out keep their defaults."""
     if path is None:
         path = Path(str(resources.files("ctrkit") / "plants" / "default.yaml"))
-    try:
-        return _core.load_plant_file(str(path))
-    except _core.PlantFileError as exc:
-        raise PlantFileError(str(exc)) from None
+    return _core.load_plant_file(str(path))  # PlantFileError from C++

@@ -65,18 +65,12 @@ def parse_robot(data: Any, source: str = "") -> RobotSpec:
     except (TypeError, ValueError) as exc:
         prefix = f"{source}: " if source else ""
         raise RobotFileError(f"{prefix}cannot be read as a robot: {exc}") from None
-    try:
-        return spec_from_core(_core.parse_robot_yaml(text, source))
-    except _core.RobotFileError as exc:
-        raise RobotFileError(str(exc)) from None
+    return spec_from_core(_core.parse_robot_yaml(text, source))  # RobotFileError from C++
 
 
 def read_robot_file(path: str | Path) -> RobotSpec:
     """Reads and validates a robot YAML file (regular files of at most 1 MiB)."""
-    try:
-        return spec_from_core(_core.load_robot_file(str(path)))
-    except _core.RobotFileError as exc:
-        raise RobotFileError(str(exc)) from None
+    return spec_from_core(_core.load_robot_file(str(path)))  # RobotFileError from C++
 
 
 def json_safe(v: Any) -> Any:

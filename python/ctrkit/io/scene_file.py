@@ -135,10 +135,7 @@ class Scene:
 def load_scene(path) -> Scene:
     """Reads a scene file; reading and checks are in C++ (``ctrkit::load_scene_file``);
     its meshes are read by ``ctrkit.io.anatomy.load_anatomy``."""
-    try:
-        core = _core.load_scene_file(str(path))
-    except _core.SceneFileError as exc:
-        raise SceneError(str(exc)) from None
+    core = _core.load_scene_file(str(path))  # SceneError from C++
     dice = tuple(Die(np.array(d.center, dtype=float), float(d.inradius),
                      np.array(d.rotation, dtype=float).reshape(3, 3), float(d.post_top), tuple(d.beads))
                  for d in core.dice)

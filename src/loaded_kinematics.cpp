@@ -335,12 +335,14 @@ void bending_scale(const Robot& robot, double& ei, double& length) {
 }
 
 void check_load_scale(const Robot& robot, const TipWrench& load, double ei, double length) {
-  const double f = load.force.norm() * length * length / ei, m = load.moment.norm() * length / ei;
+  // stableNorm: 1e300 N is named as such, not as the inf its squares overflow to.
+  const double fn = load.force.stableNorm(), mn = load.moment.stableNorm();
+  const double f = fn * length * length / ei, m = mn * length / ei;
   if (f <= kMaxLoadScale && m <= kMaxLoadScale) return;
   const bool by_force = f > kMaxLoadScale;
   throw InputError(
       "robot '" + robot.name() + "': the tip " + (by_force ? "force " : "moment ") +
-      detail::format_g(by_force ? load.force.norm() : load.moment.norm(), 6) +
+      detail::format_g(by_force ? fn : mn, 6) +
       (by_force ? " N is " : " N m is ") + detail::format_g(by_force ? f : m, 3) +
       " times the robot's bending scale (" + (by_force ? "EI / L^2 = " : "EI / L = ") +
       detail::format_g(by_force ? ei / (length * length) : ei / length, 3) +
@@ -350,6 +352,12 @@ void check_load_scale(const Robot& robot, const TipWrench& load, double ei, doub
 }
 
 }  // namespace
+
+void check_tip_load(const Robot& robot, const TipWrench& load) {
+  double ei = 0.0, length = 0.0;
+  bending_scale(robot, ei, length);
+  check_load_scale(robot, load, ei, length);
+}
 
 LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSettings settings)
     : robot_(&robot), settings_(settings), table_(robot), work_(new Work(robot)) {

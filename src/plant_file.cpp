@@ -108,6 +108,12 @@ PlantSettings parse_plant_yaml(const std::string& text, const std::string& sourc
   } catch (const detail::ReaderError& e) {
     throw PlantFileError(prefix + e.what());
   }
+  try {
+    validate(plant);  // the settings' own checks (simulated_plant.hpp): magnitudes the loop can use
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    throw PlantFileError(prefix + (what.rfind("plant: ", 0) == 0 ? what.substr(7) : what));
+  }
   return plant;
 }
 

@@ -41,6 +41,12 @@ struct TipWrench {
   bool is_zero() const { return force.isZero(0.0) && moment.isZero(0.0); }
 };
 
+/// Refuses (InputError, naming the robot and the units to check) a tip load that no
+/// elastic tube of the robot carries: F L^2 / EI or M L / EI beyond 1e4, EI summed
+/// over every tube's stiffest section, L the longest tube. LoadedForwardKinematics
+/// checks every load so; a plant's load is checked so when its model is built.
+void check_tip_load(const Robot& robot, const TipWrench& load);
+
 struct LoadedFKSettings {
   IntegrationSettings integration;
   /// Converged when every residual (rad: the joint angles, the base orientation)

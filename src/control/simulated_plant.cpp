@@ -22,6 +22,19 @@ void validate(const PlantSettings& s) {
         throw std::invalid_argument(std::string("plant: ") + g + "." + name + " must be a finite number >= 0" +
                                     (limit ? " (> 0 for limits)" : "") + ", got " + detail::format_g(v, 10));
     }
+    // What the loop can sample: at its 1 kHz (period h = 1 ms) the PID and the explicit
+    // integration of the stage stay stable only for kp h^2, kd h, ki h^3, viscous h <= 1
+    // (1e300 saturated every command and ran with no flag, the beads 16 mm off).
+    const struct {
+      const char* name;
+      double value, most;
+      const char* unit;
+    } sampled[] = {{"kp", a.kp, 1e6, "1/s^2"}, {"ki", a.ki, 1e9, "1/s^3"}, {"kd", a.kd, 1e3, "1/s"},
+                   {"viscous", a.viscous, 1e3, "1/s"}};
+    for (const auto& f : sampled)
+      if (f.value > f.most)
+        throw InputError(std::string("plant: ") + g + "." + f.name + " must be at most " + detail::format_g(f.most) +
+                         " " + f.unit + " (the loop samples it at 1 kHz), got " + detail::format_g(f.value, 10));
     // Below this a position / resolution ratio overflows for any joint value.
     if (a.encoder_resolution > 0 && a.encoder_resolution < 1e-12)
       throw std::invalid_argument(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +

@@ -75,7 +75,11 @@ RobotDescription loaded_description(const Robot& robot, const TipLoadSettings& s
 TipLoadModel::TipLoadModel(const Robot& robot, const TipLoadSettings& settings, LoadedFKSettings fk_settings)
     : settings_((validate(settings), settings)),
       robot_(std::make_unique<Robot>(loaded_description(robot, settings))),
-      fk_(*robot_, fk_settings) {}
+      fk_(*robot_, fk_settings) {
+  TipWrench constant;
+  constant.force = settings_.force;
+  check_tip_load(*robot_, constant);  // as every loaded solve checks its load: 1e300 N is a mistake
+}
 
 // The measure of the last loaded solve, when it is the converged answer: the loop
 // must not follow joints whose loaded equilibrium is unstable (it snaps).

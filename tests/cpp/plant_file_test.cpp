@@ -36,6 +36,21 @@ TEST(PlantFile, MissingKeysKeepTheDefaults) {
   EXPECT_EQ(p.translation.kp, PlantSettings().translation.kp);
 }
 
+// Gains the 1 kHz loop cannot sample are refused by the settings' one validation,
+// which the file reader applies (kp = 1e300 ran with flags 0, the beads 16 mm off).
+TEST(PlantFile, GainsBeyondWhatTheLoopSamplesAreRefused) {
+  EXPECT_EQ(error_of("rotation: {kp: 1e300}\n"),
+            "plant.yaml: rotation.kp must be at most 1e+06 1/s^2 (the loop samples it at 1 kHz), got 1e+300");
+  EXPECT_EQ(error_of("translation: {kd: 2000}\n"),
+            "plant.yaml: translation.kd must be at most 1000 1/s (the loop samples it at 1 kHz), got 2000");
+  EXPECT_EQ(error_of("rotation: {ki: 1e10}\n"),
+            "plant.yaml: rotation.ki must be at most 1e+09 1/s^3 (the loop samples it at 1 kHz), got 1e+10");
+  PlantSettings p;
+  p.translation.viscous = 1e300;
+  EXPECT_THROW(validate(p), InputError);
+  EXPECT_NO_THROW(parse_plant_yaml("rotation: {kp: 1e6, ki: 1e9, kd: 1000, viscous: 1000}\n", "p"));
+}
+
 TEST(PlantFile, ErrorsNameFileKeyAndValue) {
   EXPECT_EQ(error_of("rotation: {kp: -1}\n"), "plant.yaml: rotation.kp: must be a finite number >= 0 (> 0 for limits), got -1");
   EXPECT_EQ(error_of("translation: {max_velocity: 0}\n"),

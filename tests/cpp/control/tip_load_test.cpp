@@ -171,6 +171,13 @@ TEST(TipLoad, SettingsTheModelCannotUseAreRefusedByName) {
   s.plane_point = Vec3::Zero();
   s.feedback_scale = -1.0;
   EXPECT_EQ(error_of(niti4(), s), "plant: load.feedback_scale must be a finite number >= 0, got -1");
+  // A constant force no tube carries is refused as every loaded solve refuses it (it
+  // was accepted, and load_not_converged held the robot every cycle).
+  s = TipLoadSettings();
+  s.force = Vec3(1e300, 0, 0);
+  const std::string huge = error_of(niti4(), s);
+  EXPECT_NE(huge.find("robot 'niti4': the tip force 1e+300 N is"), std::string::npos) << huge;
+  EXPECT_NE(huge.find("that no elastic tube carries"), std::string::npos) << huge;
   // PlantSettings' validate checks its load too.
   PlantSettings p;
   p.load.force = Vec3(std::numeric_limits<double>::infinity(), 0, 0);

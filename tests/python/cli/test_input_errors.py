@@ -17,3 +17,16 @@ def one_error_line(capsys, *args):
 def test_a_negative_seed_is_bad_input(capsys, command, tmp_path):
     line = one_error_line(capsys, command, "twotube", "--seed=-1", "-o", str(tmp_path / "out.png"))
     assert "--seed must be a whole number in [0, 2^64), got -1" in line
+
+
+@pytest.mark.parametrize("text, message", [
+    ("load: {force: [1e300, 0, 0]}\n", "robot 'niti4': the tip force 1e+300 N is"),
+    ("rotation: {kp: 1e300}\n", "rotation.kp must be at most 1e+06 1/s^2 (the loop samples it at 1 kHz), got 1e+300"),
+])
+def test_plant_magnitudes_no_robot_can_use_are_bad_input(capsys, tmp_path, text, message):
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(text)
+    line = one_error_line(capsys, "demo", "niti4", "--ik", "exact", "--plant", str(plant),
+                          "--output", str(tmp_path / "report"))
+    assert str(plant) in line and message in line
+    assert not (tmp_path / "report").exists()  # refused before the run

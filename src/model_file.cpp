@@ -1,11 +1,16 @@
 #include "ctrkit/model_file.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "file_input.hpp"
 #include "json_input.hpp"
+#include "number_text.hpp"
 #include "robot_json_detail.hpp"
 
 namespace ctrkit {
@@ -153,6 +158,90 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t ve
   return spec;
 }
 
+// A model that cannot give a usable tip, whatever the joints. Evaluated through
+// the joints as every caller evaluates it, at two sets of angles: on the corners
+// and the centre of its domain, the tip and its Jacobian must be finite and the
+// tangent a unit vector; on the corners and the centre of the free translations'
+// joint limits (where a user evaluates, inside the domain or not), finite.
+// Coefficients, a translation map or an origin out of range (1e308), or an empty
+// payload, fail here. "" when it is usable.
+std::string unusable(const TipModel& model) {
+  const Robot& robot = model.robot();
+  const int nj = robot.num_joints(), n = robot.num_tubes();
+  const size_t nt = model.free_joints().size();
+  TipModelEvaluator eval(model);
+  std::vector<double> q(static_cast<size_t>(nj)), out(6), jac(static_cast<size_t>(6 * nj));
+  auto text = [](const char* name, const std::vector<double>& v) {
+    std::string s = std::string(name) + " = (";
+    for (size_t k = 0; k < v.size(); ++k) s += (k ? ", " : "") + detail::format_g(v[k]);
+    return s + ") m";
+  };
+  // Corners (bit k of c: upper side of coordinate k), then the centre; an unbounded
+  // side (a Fourier basis of a version 1 file, a joint without limits) is taken at 0.
+  auto points = [nt](const std::vector<double>& lo, const std::vector<double>& hi) {
+    auto side = [](double v) { return std::isfinite(v) ? v : 0.0; };
+    std::vector<std::vector<double>> p;
+    for (size_t c = 0; c <= (size_t{1} << nt); ++c) {
+      std::vector<double> x(nt);
+      for (size_t k = 0; k < nt; ++k)
+        x[k] = c == (size_t{1} << nt) ? 0.5 * (side(lo[k]) + side(hi[k])) : side((c >> k) & 1u ? hi[k] : lo[k]);
+      p.push_back(x);
+    }
+    return p;
+  };
+  // Evaluates at free translations d (the base translation at 0: the offsets are the joints).
+  auto evaluate = [&](const std::vector<double>& d, const std::string& at, bool unit) -> std::string {
+    std::fill(q.begin(), q.end(), 0.0);
+    for (size_t k = 0; k < nt; ++k) q[static_cast<size_t>(model.free_joints()[k])] = d[k];
+    for (int angles = 0; angles < 2; ++angles) {
+      for (int i = 0; i < n; ++i) q[static_cast<size_t>(i)] = angles * (i + 1.0);
+      eval.joints(q.data(), out.data(), jac.data());
+      bool finite = true;
+      for (double v : out) finite = finite && std::isfinite(v);
+      for (double v : jac) finite = finite && std::isfinite(v);
+      if (!finite)
+        return "it evaluates to a non-finite tip or Jacobian at " + at +
+               ": the coefficients, the translation map or its origin are out of range (it can only give NaN)";
+      const double t = std::sqrt(out[3] * out[3] + out[4] * out[4] + out[5] * out[5]);
+      if (unit && !(std::fabs(t - 1.0) < 1e-6))
+        return "its tangent at " + at + " has length " + detail::format_g(t) +
+               ", not 1 (the coefficients give no direction, e.g. all zero)";
+    }
+    return "";
+  };
+  // The domain is a box in the inputs u = A (d - d0): back to offsets d = d0 + A^-1 u
+  // (the map's matrix is checked invertible; the identity without a map).
+  Eigen::MatrixXd A(nt, nt);
+  for (size_t r = 0; r < nt; ++r)
+    for (size_t c = 0; c < nt; ++c) A(r, c) = model.translation_matrix()[r * nt + c];
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(A);
+  for (const std::vector<double>& u : points(model.domain_lower(), model.domain_upper())) {
+    Eigen::VectorXd rhs(nt);
+    for (size_t k = 0; k < nt; ++k) rhs[k] = u[k];
+    const Eigen::VectorXd step = nt > 0 ? Eigen::VectorXd(lu.solve(rhs)) : Eigen::VectorXd();
+    std::vector<double> d(nt);
+    for (size_t k = 0; k < nt; ++k) {
+      d[k] = model.translation_origin()[k] + step[k];
+      if (!(std::fabs(d[k]) <= kMaxTranslation))
+        return "its domain's point " + text("u", u) + " is at a translation of " + detail::format_g(d[k]) +
+               " m, beyond any robot (|value| <= 1000 m): the translation map or its origin is out of range";
+    }
+    const std::string problem = evaluate(d, "its domain's point " + text("u", u), true);
+    if (!problem.empty()) return problem;
+  }
+  std::vector<double> lo(nt), hi(nt);
+  for (size_t k = 0; k < nt; ++k) {
+    const TranslationJoint& j = robot.description().translations[static_cast<size_t>(model.free_joints()[k] - n)];
+    lo[k] = j.lower;
+    hi[k] = j.upper;
+  }
+  for (const std::vector<double>& d : points(lo, hi)) {
+    const std::string problem = evaluate(d, "the joint limits' point " + text("d", d), false);
+    if (!problem.empty()) return problem;
+  }
+  return "";
+}
+
 }  // namespace
 
 std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc) {
@@ -241,6 +330,8 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
           model.angle_basis_size())
         throw fail("header lists an angle basis of " + JsonReader::show(*size) + " functions, the basis has " +
                    std::to_string(model.angle_basis_size()));
+    const std::string problem = unusable(model);
+    if (!problem.empty()) throw fail("unusable model: " + problem);
     return LoadedModel{std::move(model), std::move(robot), std::move(header_text)};
   } catch (const ReaderError& e) {
     throw fail(std::string("bad header: ") + e.what());

@@ -73,9 +73,9 @@ void put(std::string& s, T v) {
 }
 
 // A model file as the Python writer lays it out (docs/model-format.md), with a valid CRC.
-std::string model_bytes(const std::string& header, int count = 108, std::uint32_t version = 1) {
+std::string file_bytes(const std::string& header, const std::vector<double>& coefficients, std::uint32_t version) {
   std::string payload;
-  for (int k = 0; k < count; ++k) put(payload, k % 6 == 5 ? 1.0 : 0.001 * k);
+  for (double c : coefficients) put(payload, c);
   std::string b("CTRKMODL", 8);
   put(b, version);
   put(b, std::uint32_t{0});
@@ -85,6 +85,27 @@ std::string model_bytes(const std::string& header, int count = 108, std::uint32_
   put(b, crc32(reinterpret_cast<const unsigned char*>(b.data()), b.size()));
   return b;
 }
+
+// ... with `count` coefficients: small, and t_z = 1 (a usable model).
+std::string model_bytes(const std::string& header, int count = 108, std::uint32_t version = 1) {
+  std::vector<double> c;
+  for (int k = 0; k < count; ++k) c.push_back(k % 6 == 5 ? 1.0 : 0.001 * k);
+  return file_bytes(header, c, version);
+}
+
+// kRobot3 (l2, l3 relative to tube 1) in u = (l2, l2 - l3) about d0 = (0, -0.04), version 3.
+std::string v3_header(const std::string& map) {
+  return R"({"format": "ctrkit-model", "version": 3, "robot": )" + std::string(kRobot3) + R"(, "robot_hash": ")" +
+         robot_hash(kRobot3) + R"(",
+ "angles": [{"joint": "theta2", "order": 0}, {"joint": "theta3", "order": 0}],
+ "translations": [{"joint": "l2", "basis": "linear", "pieces": [[-0.04, 0.0]]},
+                  {"joint": "l2 - l3", "basis": "linear", "pieces": [[0.0, 0.02, 0.04]]}],
+ "domain": [{"joint": "l2", "lower": -0.04, "upper": 0.0}, {"joint": "l2 - l3", "lower": 0.0, "upper": 0.04}],
+ "coefficients": {"count": 36}, "translation_map": )" + map + "}";
+}
+
+const char* kGoodMap = R"({"matrix": [[1, 0], [1, -1]], "origin": [0, -0.04], "rigid": [false, false],
+                            "inputs": ["l2", "l2 - l3"]})";
 
 std::string error_of(const std::string& bytes) {
   try {
@@ -489,18 +510,8 @@ TEST(ModelFile, VersionTwoCarriesTheLinearBasisAndTheDomain) {
 }
 
 TEST(ModelFile, VersionThreeCarriesTheTranslationMap) {
-  // kRobot3 (l2, l3 relative to tube 1) in u = (l2, l2 - l3) about d0 = (0, -0.04).
-  auto v3 = [](const std::string& map) {
-    return R"({"format": "ctrkit-model", "version": 3, "robot": )" + std::string(kRobot3) + R"(, "robot_hash": ")" +
-           robot_hash(kRobot3) + R"(",
- "angles": [{"joint": "theta2", "order": 0}, {"joint": "theta3", "order": 0}],
- "translations": [{"joint": "l2", "basis": "linear", "pieces": [[-0.04, 0.0]]},
-                  {"joint": "l2 - l3", "basis": "linear", "pieces": [[0.0, 0.02, 0.04]]}],
- "domain": [{"joint": "l2", "lower": -0.04, "upper": 0.0}, {"joint": "l2 - l3", "lower": 0.0, "upper": 0.04}],
- "coefficients": {"count": 36}, "translation_map": )" + map + "}";
-  };
-  const std::string good = R"({"matrix": [[1, 0], [1, -1]], "origin": [0, -0.04], "rigid": [false, false],
-                               "inputs": ["l2", "l2 - l3"]})";
+  auto v3 = v3_header;
+  const std::string good = kGoodMap;
   LoadedModel m = load_model_bytes(model_bytes(v3(good), 36, 3), "m.ctrkmodel");
   EXPECT_TRUE(m.model.mapped());
   EXPECT_EQ(m.model.translation_matrix(), (std::vector<double>{1, 0, 1, -1}));
@@ -536,4 +547,22 @@ TEST(ModelFile, VersionThreeCarriesTheTranslationMap) {
   const std::string as_v2 = replaced(v3(good), R"("version": 3)", R"("version": 2)");
   EXPECT_HAS(error_of(model_bytes(as_v2, 36, 2)),
              "bad header: translation_map: needs model format version 3, the file says 2");
+}
+
+// Defect: a model that can only give NaN (or no direction) loaded, and eval printed
+// [null, null, null] with exit 0. The loader evaluates every model on its domain's
+// corners and centre and refuses such a file, naming why.
+TEST(ModelFile, AModelThatCanOnlyGiveNaNIsRefused) {
+  std::vector<double> huge(108, 1e308), zero(108, 0.0);
+  EXPECT_HAS(error_of(file_bytes(default_header(), huge, 1)),
+             "m.ctrkmodel: unusable model: it evaluates to a non-finite tip or Jacobian at its domain's point "
+             "u = (-0.04) m");
+  EXPECT_HAS(error_of(file_bytes(default_header(), zero, 1)),
+             "m.ctrkmodel: unusable model: its tangent at its domain's point u = (-0.04) m has length 0, not 1");
+  const std::string big_matrix = replaced(kGoodMap, "[[1, 0], [1, -1]]", "[[1e308, 0], [0, 1e308]]");
+  EXPECT_HAS(error_of(model_bytes(v3_header(big_matrix), 36, 3)), "unusable model: it evaluates to a non-finite");
+  const std::string big_origin = replaced(kGoodMap, "[0, -0.04]", "[1e308, -0.04]");
+  EXPECT_HAS(error_of(model_bytes(v3_header(big_origin), 36, 3)),
+             "unusable model: its domain's point u = (-0.04, 0) m is at a translation of 1e+308 m, beyond any robot");
+  EXPECT_NO_THROW(load_model_bytes(model_bytes(v3_header(kGoodMap), 36, 3), "m.ctrkmodel"));
 }

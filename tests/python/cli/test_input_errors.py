@@ -30,3 +30,24 @@ def test_plant_magnitudes_no_robot_can_use_are_bad_input(capsys, tmp_path, text,
                           "--output", str(tmp_path / "report"))
     assert str(plant) in line and message in line
     assert not (tmp_path / "report").exists()  # refused before the run
+
+
+def test_eval_of_a_model_that_can_only_give_nan_exits_2(capsys, tmp_path, twotube):
+    """Coefficients of 1e308 pass every structural check; eval printed [null, null, null], exit 0."""
+    import struct
+    import zlib
+
+    from ctrkit.fitting import fit_model
+
+    good = fit_model(twotube).model.save(tmp_path / "good.ctrkmodel")
+    data = bytearray(good.read_bytes())
+    header, payload = struct.unpack_from("<QQ", data, 16)
+    data[32 + header:32 + header + payload] = struct.pack(f"<{payload // 8}d", *([1e308] * (payload // 8)))
+    data[-4:] = struct.pack("<I", zlib.crc32(bytes(data[:-4])) & 0xFFFFFFFF)
+    bad = tmp_path / "huge.ctrkmodel"
+    bad.write_bytes(bytes(data))
+    joints = ",".join(str(float(v)) for v in twotube.home())
+    assert main(["eval", str(good), "--joints", joints, "--json"]) == 0
+    capsys.readouterr()
+    line = one_error_line(capsys, "eval", str(bad), "--joints", joints, "--json")
+    assert f"{bad}: unusable model: it evaluates to a non-finite tip or Jacobian" in line

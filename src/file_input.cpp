@@ -1,5 +1,7 @@
 #include "file_input.hpp"
 
+#include "ctrkit/input_file.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -73,3 +75,15 @@ std::string read_regular_file(const std::string& path, std::size_t max_bytes, co
 }
 
 }  // namespace ctrkit::detail
+
+namespace ctrkit {
+
+std::string read_input_file(const std::string& path, std::size_t max_bytes, const std::string& kind) {
+  try {
+    return detail::read_regular_file(path, max_bytes, kind.c_str());
+  } catch (const detail::FileInputError& e) {
+    throw InputError(path + ": " + e.what());
+  }
+}
+
+}  // namespace ctrkit

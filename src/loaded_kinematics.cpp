@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 
 #include "ctrkit/backbone_step.hpp"
+#include "ctrkit/forward_kinematics.hpp"
 #include "number_text.hpp"
 #include "shape_sampling.hpp"
 
@@ -370,6 +371,11 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
   if (settings_.max_passes < 10 || settings_.max_passes > 10000000)
     throw InputError("loaded FK max_passes must be in [10, 10000000]");
   bending_scale(robot, scale_ei_, scale_length_);
+  if (settings_.cold_search) {
+    FKSettings fk;
+    fk.integration = settings_.integration;
+    unloaded_ = std::make_unique<ForwardKinematics>(robot, fk);
+  }
   const int n = robot.num_tubes();
   Work& W = *work_;
   W.section_base[0] = 0;
@@ -930,12 +936,27 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
     last_.load_levels = 1;
   }
   if (!ok) {
-    // Cold: untwisted tubes, the tip orientation of that unloaded pass, Newton
+    // Cold: the unloaded solution, from ForwardKinematics' search (cold_search) or
+    // from the untwisted tubes and the tip orientation of their unloaded pass; Newton
     // without load, then the load in levels.
-    for (int i = 0; i < n; ++i) psi_[i] = target_[i];
-    pass(table_, psi_, Mat3::Identity(), none, false, nullptr, work_->out);
-    ++last_.passes;
-    bishop = work_->out.G0.R;
+    bool searched = false;
+    if (unloaded_ != nullptr) {
+      const FKResult& u = unloaded_->solve(q);
+      last_.passes += u.passes;
+      if (u.converged) {
+        // Its twists in this solver's terms: distal angles, and the tip's Bishop frame
+        // (the tip tube's material frame turned back by its distal angle).
+        for (int i = 0; i < n; ++i) psi_[i] = target_[i] - u.twist[i];
+        bishop = u.tip.R * rot_z(-psi_[table_.tip_tube()]);
+        searched = true;
+      }
+    }
+    if (!searched) {
+      for (int i = 0; i < n; ++i) psi_[i] = target_[i];
+      pass(table_, psi_, Mat3::Identity(), none, false, nullptr, work_->out);
+      ++last_.passes;
+      bishop = work_->out.G0.R;
+    }
     ok = newton(none, psi_, bishop);
     last_.load_levels = 0;
     if (ok && !load.is_zero()) {

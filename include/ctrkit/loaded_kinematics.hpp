@@ -31,6 +31,8 @@
 
 namespace ctrkit {
 
+class ForwardKinematics;
+
 /// Most arc lengths LoadedForwardKinematics::backbone_jacobians takes in one call.
 inline constexpr int kMaxBackbonePoints = 8;
 
@@ -62,6 +64,11 @@ struct LoadedFKSettings {
   /// scale, e.g. a unit mistake, would otherwise run levels x iterations x line
   /// search, minutes). A solve that reaches it ends not converged.
   int max_passes = 4000;
+  /// A start without a previous solution (cold) takes the unloaded solution from
+  /// ForwardKinematics' cold solve (its branch search: the solution `ctrkit fk`
+  /// gives), then applies the load in levels. Off: the untwisted tubes and Newton,
+  /// cheaper, but it may miss a solution the search finds (calibration turns it on).
+  bool cold_search = false;
 };
 
 struct LoadedFKResult {
@@ -223,6 +230,7 @@ class LoadedForwardKinematics {
   double scale_ei_ = 0.0, scale_length_ = 0.0;
   LoadedFKResult last_;
   std::unique_ptr<Work> work_;
+  std::unique_ptr<ForwardKinematics> unloaded_;  // settings_.cold_search only
 };
 
 }  // namespace ctrkit

@@ -1,16 +1,30 @@
 // Plant and scene files: read and checked in C++ (src/plant_file.cpp,
-// src/scene_file.cpp); their errors are ctrkit.errors' (error_bindings.cpp).
+// src/scene_file.cpp), and any input file read without trusting it (read_input_file);
+// their errors are ctrkit.errors' (error_bindings.cpp).
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
 #include "arrays.hpp"
+#include "ctrkit/input_file.hpp"
 #include "ctrkit/plant_file.hpp"
 #include "ctrkit/scene_file.hpp"
 
 namespace ctrkit::py {
 
 void bind_files(nb::module_& m) {
+  m.def(
+      "read_input_file",
+      [](const std::string& path, std::size_t max_bytes, const std::string& kind) {
+        std::string bytes;
+        {
+          nb::gil_scoped_release release;
+          bytes = read_input_file(path, max_bytes, kind);
+        }
+        return nb::bytes(bytes.data(), bytes.size());
+      },
+      nb::arg("path"), nb::arg("max_bytes"), nb::arg("kind"),
+      "The bytes of a regular file of at most max_bytes (InputError naming the file otherwise).");
   m.def("load_plant_file", &load_plant_file, nb::arg("path"), "Reads and checks a plant YAML file.");
   m.def("parse_plant_yaml", &parse_plant_yaml, nb::arg("text"), nb::arg("source_name"));
 

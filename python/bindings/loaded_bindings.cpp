@@ -178,7 +178,9 @@ void bind_loaded(nb::module_& m) {
       .def_rw("max_load_levels", &LoadedFKSettings::max_load_levels,
               "load levels of the continuation")
       .def_rw("max_passes", &LoadedFKSettings::max_passes,
-              "integration passes one solve may spend (a bound on its time); reached: not converged");
+              "integration passes one solve may spend (a bound on its time); reached: not converged")
+      .def_rw("cold_search", &LoadedFKSettings::cold_search,
+              "a cold start takes the unloaded solution from ForwardKinematics' branch search (ctrkit fk's)");
 
   nb::class_<LoadedForwardKinematics>(m, "LoadedForwardKinematics")
       .def(nb::init<const Robot&, LoadedFKSettings>(), nb::arg("robot"),

@@ -242,7 +242,11 @@ class _Model:
             core = _core.Robot(desc)
         except ValueError as exc:
             raise InputError(f"the calibration left the robot's range: {exc}") from None
-        return core, _core.LoadedForwardKinematics(core)
+        # A row's first solve (no start yet) finds the unloaded solution as ctrkit fk does
+        # (ForwardKinematics' branch search): a row fk solves is never refused here.
+        settings = _core.LoadedFKSettings()
+        settings.cold_search = True
+        return core, _core.LoadedForwardKinematics(core, settings)
 
     def directions(self, vals, scale) -> np.ndarray:
         """Changes of (EI, GJ, kappa) per section for each parameter the pass sees."""
@@ -361,6 +365,24 @@ def _weak_groups(J: np.ndarray, scale: np.ndarray, names: list[str]) -> list[lis
     return groups
 
 
+#: How far a measured tip may lie beyond the robot's reach (m): the base offset the
+#: calibration can fit, and a tracker's registration error.
+REACH_MARGIN = 0.1
+
+
+def _check_reach(robot, q: np.ndarray, position: np.ndarray, where: str) -> None:
+    """A measured tip farther from the base than the robot reaches at joints q (the tip's arc
+    length plus tube 1's translation) by more than REACH_MARGIN: not a measurement of this robot
+    (often millimetres given for metres)."""
+    _, _, l1 = robot.core.place(np.ascontiguousarray(q))
+    reach = robot.tip_arc_length(q) + abs(float(l1))
+    distance = math.hypot(*(float(v) for v in position))  # no overflow warning at 1e308
+    if not distance <= reach + REACH_MARGIN:
+        raise InputError(f"{where}: the measured tip (x, y, z) is {distance:.6g} m from the base, beyond the "
+                         f"{reach:.4g} m the robot reaches at these joints (+ {REACH_MARGIN:g} m); positions are "
+                         "in metres")
+
+
 def calibrate(robot, data: Measurements, parameters: Optional[Sequence[str]] = None, *,
               position_sigma: float = DEFAULT_POSITION_SIGMA,
               angle_sigma: float = DEFAULT_ANGLE_SIGMA, max_evaluations: int = 100) -> CalibrationResult:
@@ -374,9 +396,11 @@ def calibrate(robot, data: Measurements, parameters: Optional[Sequence[str]] = N
     if data.joints.shape[1] != robot.num_joints:
         raise InputError(f"measurements have {data.joints.shape[1]} joints, {robot.name} has {robot.num_joints}")
     for r, q in enumerate(data.joints):
-        err = robot.core.check_joints(np.ascontiguousarray(q), False)
+        # Within the limits (and coupled limits): the robot cannot be measured beyond them.
+        err = robot.core.check_joints(np.ascontiguousarray(q), True)
         if err:
             raise InputError(f"{data.source}: line {r + 2}: {err}")
+        _check_reach(robot, q, data.position[r], f"{data.source}: line {r + 2}")
     params = select_parameters(robot, parameters)
     model = _Model(robot, params, data, position_sigma, angle_sigma)
     x0 = model.initial()

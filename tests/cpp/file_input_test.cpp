@@ -1,5 +1,7 @@
 #include "file_input.hpp"
 
+#include "ctrkit/input_file.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -46,4 +48,15 @@ TEST(FileInput, SizeText) {
   EXPECT_EQ(byte_size_text(std::size_t{1} << 20), "1 MiB");
   EXPECT_EQ(byte_size_text(std::size_t{2} << 30), "2 GiB");
   EXPECT_EQ(byte_size_text(1000), "1000 bytes");
+}
+
+// The public reader (CSV files of the Python package use it): the same checks, as the
+// core's InputError naming the file.
+TEST(FileInput, PublicReaderNamesTheFile) {
+  try {
+    ctrkit::read_input_file("/dev/zero", 100, "trajectory file");
+    FAIL() << "read /dev/zero";
+  } catch (const ctrkit::InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "/dev/zero: cannot read: a character device, not a regular file");
+  }
 }

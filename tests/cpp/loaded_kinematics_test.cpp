@@ -245,6 +245,28 @@ TEST(LoadedKinematics, ZeroLoadReproducesTheUnloadedSolution) {
   }
 }
 
+// lab3 (examples/my_robot) at joints ForwardKinematics solves (its cold start searches
+// the branches) where the plain cold start, from untwisted tubes, does not converge:
+// with cold_search the loaded solver starts from the unloaded FK and gives its tip.
+TEST(LoadedKinematics, ColdSearchStartsFromTheForwardKinematicsSolution) {
+  const Robot robot(load_robot_file(std::string(CTRKIT_ROBOTS_DIR) + "/../../../examples/my_robot/lab3.yaml")
+                        .description);
+  const double q[5] = {1.857110815419598, 0.5562771109674762, -2.3211779325769144, -0.1933007740882577,
+                       -0.2580030198962437};
+  ForwardKinematics fk(robot);
+  const FKResult& u = fk.solve(q);
+  ASSERT_TRUE(u.converged && u.stable);
+  LoadedForwardKinematics plain(robot);
+  EXPECT_FALSE(plain.solve(q, TipWrench{}).converged);
+  LoadedFKSettings settings;
+  settings.cold_search = true;
+  LoadedForwardKinematics searched(robot, settings);
+  const LoadedFKResult& r = searched.solve(q, TipWrench{});
+  ASSERT_TRUE(r.converged);
+  EXPECT_LT((r.tip.p - u.tip.p).norm(), 1e-12);
+  EXPECT_LT((r.tip.R - u.tip.R).norm(), 1e-11);
+}
+
 // A straight cantilever with a small tip force: Euler-Bernoulli, deflection
 // F L^3 / (3 EI) and slope F L^2 / (2 EI) (relative corrections O((F L^2/EI)^2)).
 TEST(LoadedKinematics, SmallForceOnAStraightTubeIsTheCantilever) {

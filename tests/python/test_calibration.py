@@ -3,6 +3,7 @@ differ from its file by 5-20 %, with 0.05 mm and 0.05 degree noise."""
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -165,6 +166,34 @@ def test_measurement_files_round_trip_and_refuse_bad_input(dupont, tmp_path):
         with pytest.raises(ctrkit.InputError, match=re.escape(message)) as info:
             read_measurements(bad, dupont.joint_names)
         assert str(bad) in str(info.value)
+
+
+LAB3 = Path(__file__).resolve().parents[2] / "examples" / "my_robot" / "lab3.yaml"
+# lab3 joints that ctrkit fk solves (converged, stable) but the loaded solver's plain cold start
+# (untwisted tubes, then Newton) did not: calibration called such a file "does not converge".
+LAB3_ROWS = [[1.857110815419598, 0.5562771109674762, -2.3211779325769144, -0.1933007740882577, -0.2580030198962437],
+             [-1.8407932656094133, 0.691838454683741, -3.0532568163497635, -0.19106017477575646, -0.2790429837761353]]
+
+
+def test_a_row_that_fk_solves_is_calibrated(tmp_path):
+    robot = ctrkit.load_robot(LAB3)
+    joints = np.array(LAB3_ROWS + list(robot.random_joints(6, np.random.default_rng(4))))
+    for q in LAB3_ROWS:
+        assert robot.fk(q).status == "stable"
+    tips = [robot.fk(q) for q in joints]
+    data = Measurements(joints, np.array([t.position for t in tips]), np.array([t.tangent for t in tips]))
+    result = calibrate(robot, data, ["curvature"])
+    assert result.rows_not_converged == 0
+    # The data are the robot's own tips: nothing to change, and the residual is round-off.
+    assert result.rms_position(False) < 1e-9 and result.rms_position(True) < 1e-9
+
+
+def test_joints_beyond_the_limits_are_refused(dupont, tmp_path):
+    q = dupont.home()
+    q[4] = 0.154  # l3 far beyond its limits [-0.075, -0.018]: a lying encoder, a wrong column
+    data = Measurements(np.array([dupont.home(), q]), np.array([[0.0, 0.0, 0.1]] * 2), None, "m.csv")
+    with pytest.raises(ctrkit.InputError, match=r"m.csv: line 3: joint l3 = 0.154 is outside its limits \[-0.075, -0.018\]"):
+        calibrate(dupont, data)
 
 
 def test_unknown_parameter_names_are_refused(dupont):

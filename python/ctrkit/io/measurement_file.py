@@ -9,7 +9,6 @@ file, the line and the column, and is an :class:`InputError`.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,12 +18,16 @@ import numpy as np
 
 from ..errors import InputError
 from .atomic import atomic_write_bytes
+from .csv_input import read_csv_input
 
 __all__ = ["Measurements", "read_measurements"]
 
 POSITION_COLUMNS = ("x", "y", "z")
 TANGENT_COLUMNS = ("tx", "ty", "tz")
-MAX_ROWS = 1_000_000
+#: Most measurements (rows) and bytes a file may have. Each least-squares evaluation of the
+#: calibration solves every row (about 1 ms a row on one core), so the row cap bounds a fit's time.
+MAX_ROWS = 10_000
+MAX_BYTES = 8 << 20
 
 
 @dataclass(frozen=True)
@@ -47,21 +50,12 @@ class Measurements:
 
 
 def read_measurements(path, joint_names: list[str]) -> Measurements:
-    """Reads a measurement CSV for a robot with these joint names."""
+    """Reads a measurement CSV for a robot with these joint names: a regular file of at most
+    MAX_BYTES and MAX_ROWS rows (io/csv_input.py: checked before anything is parsed)."""
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read: {exc.strerror or exc}") from None
-    rows = list(csv.reader(text.splitlines()))
-    while rows and not any(c.strip() for c in rows[-1]):
-        rows.pop()
-    if not rows:
-        raise InputError(f"{source}: the file is empty (expected a header row)")
-    header = [c.strip() for c in rows[0]]
+    table = read_csv_input(path, "measurement file", MAX_BYTES, MAX_ROWS)
+    header = table.header
     seen = set()
     for name in header:
         if name in seen:
@@ -83,15 +77,11 @@ def read_measurements(path, joint_names: list[str]) -> Measurements:
             f"{source}: line 1: unknown column(s) {', '.join(repr(u) for u in unknown)} "
             f"(allowed: {', '.join(joint_names)}, x, y, z, tx, ty, tz)"
         )
-    data = rows[1:]
-    if not data:
+    if table.rows == 0:
         raise InputError(f"{source}: no measurements after the header")
-    if len(data) > MAX_ROWS:
-        raise InputError(f"{source}: {len(data)} rows, more than {MAX_ROWS}")
     index = {name: k for k, name in enumerate(header)}
-    values = np.empty((len(data), len(header)))
-    for r, row in enumerate(data):
-        line = r + 2
+    values = np.empty((table.rows, len(header)))
+    for line, row in table:
         if len(row) != len(header):
             raise InputError(f"{source}: line {line}: {len(row)} values, the header has {len(header)}")
         for c, cell in enumerate(row):
@@ -101,7 +91,7 @@ def read_measurements(path, joint_names: list[str]) -> Measurements:
                 raise InputError(f"{source}: line {line}, column {header[c]}: {cell.strip()!r} is not a number") from None
             if not math.isfinite(v):
                 raise InputError(f"{source}: line {line}, column {header[c]}: {cell.strip()!r} is not finite")
-            values[r, c] = v
+            values[line - 2, c] = v
     joints = values[:, [index[n] for n in joint_names]]
     position = values[:, [index[n] for n in POSITION_COLUMNS]]
     tangent = None

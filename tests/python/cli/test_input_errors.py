@@ -1,9 +1,14 @@
 """Bad input found anywhere (an option, a data file, a check in the C++ core) exits 2 with one
 line naming it, never 1 'internal error'."""
 
+import dataclasses
+
+import numpy as np
 import pytest
 
+from ctrkit.calibration import synthetic_measurements
 from ctrkit.cli.main import main
+from ctrkit.io.measurement_file import write_measurements
 
 
 def one_error_line(capsys, *args):
@@ -17,6 +22,18 @@ def one_error_line(capsys, *args):
 def test_a_negative_seed_is_bad_input(capsys, command, tmp_path):
     line = one_error_line(capsys, command, "twotube", "--seed=-1", "-o", str(tmp_path / "out.png"))
     assert "--seed must be a whole number in [0, 2^64), got -1" in line
+
+
+def test_calibration_positions_beyond_the_robot_are_bad_input(capsys, tmp_path, dupont):
+    rng = np.random.default_rng(2)
+    m = synthetic_measurements(dupont, dupont.random_joints(6, rng), truth={}, rng=rng)
+    position = m.position.copy()
+    position[3, 0] = 1e308
+    path = tmp_path / "far.csv"
+    write_measurements(path, dupont.joint_names, dataclasses.replace(m, position=position))
+    line = one_error_line(capsys, "calibrate", "dupont2010", str(path), "-o", str(tmp_path / "c.yaml"))
+    assert f"{path}: line 5: the measured tip (x, y, z) is 1e+308 m from the base" in line
+
 
 
 @pytest.mark.parametrize("text, message", [

@@ -15,24 +15,31 @@ from .. import _core
 
 from ..errors import TrajectoryFileError
 from .atomic import atomic_write
+from .csv_input import read_csv_input
 
 __all__ = ["CSV_COLUMNS", "TrajectoryFileError", "read_trajectory_csv", "write_master_csv"]
 
 CSV_COLUMNS = ("time_s", "x", "y", "z", "tx", "ty", "tz")
 
 
+#: Longest trajectory (s): a day. Replay runs in real time, so a time beyond this is a broken
+#: file, not a session.
+MAX_DURATION_S = 86400.0
+#: Most samples (half an hour at the loop's 1 kHz) and bytes a trajectory file may have.
+MAX_SAMPLES = 2_000_000
+MAX_BYTES = 256 << 20
+
+
 def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(times from 0, positions (N, 3) m, tangents (N, 3)) of a trajectory file."""
+    """(times from 0, positions (N, 3) m, tangents (N, 3)) of a trajectory file: a regular file
+    of at most MAX_BYTES and MAX_SAMPLES rows lasting at most MAX_DURATION_S."""
     path = Path(path)
-    try:
-        with path.open(newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as exc:
-        raise TrajectoryFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not rows or [c.strip() for c in rows[0]] != list(CSV_COLUMNS):
+    table = read_csv_input(path, "trajectory file", MAX_BYTES, MAX_SAMPLES, TrajectoryFileError)
+    if table.header != list(CSV_COLUMNS):
         raise TrajectoryFileError(f"{path}: the first line must be {','.join(CSV_COLUMNS)}")
-    values = []
-    for k, row in enumerate(rows[1:], start=2):
+    a = np.empty((table.rows, 7))
+    n = 0
+    for k, row in table:
         if len(row) != 7:
             raise TrajectoryFileError(f"{path}: line {k}: expected 7 values, got {len(row)}")
         try:
@@ -41,14 +48,18 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             raise TrajectoryFileError(f"{path}: line {k}: not a number") from None
         if not all(math.isfinite(x) for x in v):
             raise TrajectoryFileError(f"{path}: line {k}: values must be finite")
-        if values and not v[0] > values[-1][0]:
+        if n and not v[0] > a[n - 1, 0]:
             raise TrajectoryFileError(f"{path}: line {k}: time {v[0]} does not increase")
-        if not np.linalg.norm(v[4:]) > 0:
+        if n and not v[0] - a[0, 0] <= MAX_DURATION_S:
+            raise TrajectoryFileError(f"{path}: line {k}: time {v[0]:g} s is {v[0] - a[0, 0]:.6g} s after the "
+                                      f"first sample; a trajectory lasts at most {MAX_DURATION_S:g} s")
+        if not math.hypot(*v[4:]) > 0:
             raise TrajectoryFileError(f"{path}: line {k}: zero tangent")
-        values.append(v)
-    if len(values) < 2:
+        a[n] = v
+        n += 1
+    if n < 2:
         raise TrajectoryFileError(f"{path}: needs at least two samples")
-    a = np.array(values)
+    a = a[:n]
     return a[:, 0] - a[0, 0], a[:, 1:4].copy(), a[:, 4:7].copy()
 
 

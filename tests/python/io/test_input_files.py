@@ -1,17 +1,29 @@
-"""CSV input files (measurements for calibration) read without trusting them: regular files only,
-refused at once otherwise; size and row caps checked before anything is parsed; binary data refused
-in one line (exit 2)."""
+"""CSV input files (trajectories for replay, measurements for calibration) read without trusting
+them: regular files only, refused at once otherwise; size and row caps checked before anything is
+parsed; binary data, absurd times and joints beyond the limits refused in one line (exit 2)."""
 
 import os
 import threading
 
+import numpy as np
 import pytest
 
-from ctrkit.errors import InputError
-from ctrkit.io import measurement_file
+from ctrkit.cli.main import main
+from ctrkit.errors import InputError, TrajectoryFileError
+from ctrkit.io import measurement_file, trajectory_file
 from ctrkit.io.measurement_file import read_measurements
+from ctrkit.io.trajectory_file import read_trajectory_csv
 
-READERS = [(lambda p: read_measurements(p, ["theta1", "l1"]), "measurement file")]
+HEADER = "time_s,x,y,z,tx,ty,tz\n"
+READERS = [(lambda p: read_trajectory_csv(p), "trajectory file"),
+           (lambda p: read_measurements(p, ["theta1", "l1"]), "measurement file")]
+
+
+def one_error_line(capsys, *args):
+    status = main(list(args))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and err[0].startswith("ctrkit: error: "), (status, err)
+    return err[0]
 
 
 @pytest.mark.parametrize("read, kind", READERS)
@@ -54,3 +66,33 @@ def test_caps_are_checked_before_parsing(tmp_path, monkeypatch):
     rows.write_text("theta1,l1,x,y,z\n" + "0,0,0,0,0.1\n" * 10_001)
     with pytest.raises(InputError, match="10001 rows after the header, more than the 10000 a measurement file"):
         read_measurements(rows, ["theta1", "l1"])
+
+
+def test_trajectory_caps_are_checked_before_parsing(tmp_path, monkeypatch):
+    path = tmp_path / "long.csv"
+    path.write_text(HEADER + "0,0,0,0,0,0,1\n" * 11 + "\n\n")
+    monkeypatch.setattr(trajectory_file, "MAX_SAMPLES", 10)
+    with pytest.raises(TrajectoryFileError, match="11 rows after the header, more than the 10 a trajectory file"):
+        read_trajectory_csv(path)
+    monkeypatch.setattr(trajectory_file, "MAX_BYTES", 100)
+    with pytest.raises(TrajectoryFileError, match="is 178 bytes; a trajectory file is at most 100 bytes"):
+        read_trajectory_csv(path)
+
+
+def test_replay_of_absurd_times_or_binary_input_exits_2(tmp_path, capsys):
+    path = tmp_path / "far.csv"
+    path.write_text(HEADER + "0,0,0,0.1,0,0,1\n1e308,0,0,0.1,0,0,1\n")
+    line = one_error_line(capsys, "replay", str(path), "--model", "dupont2010", "--ik", "exact")
+    assert f"{path}: line 3: time 1e+308 s is 1e+308 s after the first sample; a trajectory lasts at most 86400 s" \
+        in line
+    binary = tmp_path / "binary.csv"
+    binary.write_bytes(os.urandom(4096).replace(b"\n", b"x"))
+    line = one_error_line(capsys, "replay", str(binary), "--model", "dupont2010", "--ik", "exact")
+    assert str(binary) in line
+
+
+def test_a_day_long_trajectory_is_still_read(tmp_path):
+    path = tmp_path / "day.csv"
+    path.write_text(HEADER + "0,0,0,0.1,0,0,1\n86400,0,0,0.1,0,0,1\n")
+    times, _, _ = read_trajectory_csv(path)
+    assert np.array_equal(times, [0.0, 86400.0])

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -132,6 +133,9 @@ struct LoadedForwardKinematics::PassOutput {
   double eta0[6][L];                   // left variation of G0: dG0 = eta^ G0
   Vec3 force0, moment0;                // internal force and moment at s = 0, Bishop frame
   double stability = 1.0, stability_s = 0.0, base_det = 1.0;
+  // The largest bending strain of the pass (strain passes only), its tube and arc length.
+  double max_strain = 0.0, strain_s = 0.0;
+  int strain_tube = -1;
 };
 
 struct LoadedForwardKinematics::Work {
@@ -370,7 +374,15 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     throw InputError("loaded FK max_load_levels must be in [1, 10000]");
   if (settings_.max_passes < 10 || settings_.max_passes > 10000000)
     throw InputError("loaded FK max_passes must be in [10, 10000000]");
+  if (!(settings_.max_steps >= 1000 && settings_.max_steps <= 1e12))
+    throw InputError("loaded FK max_steps must be in [1000, 1e12]");
   bending_scale(robot, scale_ei_, scale_length_);
+  if (!(settings_.max_strain >= 0.0 && settings_.max_strain <= 1.0))
+    throw InputError("loaded FK max_strain must be in [0, 1] (0: no limit)");
+  for (int i = 0; i < robot.num_tubes(); ++i) {
+    radius_[i] = 0.5 * robot.tube(i).outer_diameter;
+    strain_known_ = strain_known_ || radius_[i] > 0.0;
+  }
   if (settings_.cold_search) {
     FKSettings fk;
     fk.integration = settings_.integration;
@@ -457,7 +469,7 @@ void LoadedForwardKinematics::boundary_motion(const SegmentTable& table, const C
 void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
                                    const Mat3& tip_bishop, const TipWrench& load,
                                    bool closed_form, const Columns* columns, PassOutput& out,
-                                   ShapeRecorder* recorder, bool stability) {
+                                   ShapeRecorder* recorder, bool stability, bool strain) {
   Work& W = *work_;
   const int n = robot_->num_tubes();
   const std::vector<Segment>& segs = table.segments();
@@ -507,6 +519,27 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
     }
   };
   if (recorder != nullptr) recorder->record(s_max, G, W.theta);
+  // Bending strain at a node of a bending segment: every tube there bends with the
+  // backbone (curvature u, Bishop frame), its precurvature kappa (-sin theta, cos theta);
+  // the strain at its outer surface is OD / 2 |u - that| (tubes without a diameter: none).
+  out.max_strain = 0.0;
+  out.strain_tube = -1;
+  out.strain_s = s_max;
+  auto note_strain = [&](const Segment& seg, const double* theta, const double* u, double s) {
+    for (int c = 0; c < seg.count; ++c) {
+      const int i = seg.tube[c];
+      if (!(radius_[i] > 0.0)) continue;
+      const double kappa = seg.section[c]->curvature;
+      double sn = 0.0, cs = 1.0;
+      if (kappa != 0.0) fast_sincos(theta[c], sn, cs);
+      const double e = radius_[i] * std::hypot(u[0] + kappa * sn, u[1] - kappa * cs);
+      if (e > out.max_strain || out.strain_tube < 0) {
+        out.max_strain = e;
+        out.strain_tube = i;
+        out.strain_s = s;
+      }
+    }
+  };
 
   // A boundary that splits (a moving tube's break leaving another break behind)
   // opens a stretch of length |w| dq on the side it moves to, in which the moving
@@ -626,6 +659,21 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
       if (seg.curved >= 0) {
         int cc = 0;
         while (seg.tube[cc] != seg.curved) ++cc;
+        if (strain) {
+          // |u| = |kk / K| along the helix: the curved tube straightened by (1 - k / K) of its
+          // precurvature, the others bent by |u| (they have none).
+          const double u = std::fabs(P.kk_over_K[cc]);
+          for (int c = 0; c < m; ++c) {
+            const int i = seg.tube[c];
+            if (!(radius_[i] > 0.0)) continue;
+            const double e = radius_[i] * (c == cc ? std::fabs(std::fabs(seg.section[c]->curvature) - u) : u);
+            if (e > out.max_strain || out.strain_tube < 0) {
+              out.max_strain = e;
+              out.strain_tube = i;
+              out.strain_s = seg.s1;
+            }
+          }
+        }
         const double tau = W.y[m + cc] * P.inv_kz[cc];
         const double theta_b = W.y[cc];
         G = helix_segment(P.kk_over_K[cc], tau, theta_b - tau * len, theta_b, len) * G;
@@ -637,6 +685,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
       for (int c = 0; c < m; ++c) W.y[c] -= W.y[m + c] * P.inv_kz[c] * len;
     } else {
       const int steps = loaded_steps(seg, P, fmag, mmag, s_max, integration);
+      last_.steps += steps;
       const double h = len / steps, hs = -h, w6 = hs / 6.0;
       for (int col = 0; col < ncol; ++col) {
         dh[col] = dlen[col] / steps;
@@ -675,6 +724,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
             for (int col = 0; col < ncol; ++col) W.T[r * L + col] += frac * dhs[col] * dy[r];
       };
       rhs(W.y, W.k1, u_top, W.S, W.K1);
+      if (strain) note_strain(seg, W.y, u_top, seg.s1);
       if (ncol > 0) {
         loaded_curvature_variation(P, W.y, W.S, W.S + iW * L, ncol, du_top[0], du_top[1]);
         add_explicit_du(W.y, W.y + iW, du_top);
@@ -713,6 +763,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
           }
         // Derivative at the new point: next step's first stage, and the lower node.
         rhs(W.y, W.k1, u_bot, W.S, W.K1);
+        if (strain) note_strain(seg, W.y, u_bot, seg.s1 - (step + 1) * h);
         // Middle node from the cubic Hermite interpolants of the step.
         double theta_mid[kMaxTubes], w_mid[3];
         for (int c = 0; c < m; ++c)
@@ -920,11 +971,21 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   for (int i = 0; i < n; ++i) target_[i] = std::remainder(place.theta[i], kTwoPi);
 
   last_.passes = 0;
+  last_.steps = 0;
   last_.iterations = 0;
   last_.load_levels = 0;
   last_.converged = false;
+  last_.overstrained = false;
   const TipWrench none;
   bool ok = false;
+  // The strain limit applies to loads (the unloaded robot is what its files say).
+  const bool limit = strain_known_ && settings_.max_strain > 0.0 && !load.is_zero();
+  // The part of the load solved last, and its strain (a solve that ends short of the
+  // whole load reports that: the whole load strains more).
+  double done = 0.0;
+  bool level_known = false;
+  double level_strain = 0.0, level_strain_s = 0.0;
+  int level_strain_tube = -1;
   if (warm) {
     // Turning tube 1 turns the guess with it (exact for the unloaded robot): the
     // Bishop frame turns by conjugation, every angle shifts by the same amount.
@@ -960,7 +1021,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
     ok = newton(none, psi_, bishop);
     last_.load_levels = 0;
     if (ok && !load.is_zero()) {
-      double done = 0.0, step = 1.0;
+      double step = 1.0;
       double psi_ok[kMaxTubes];
       ok = false;
       while (last_.load_levels < settings_.max_load_levels) {
@@ -977,6 +1038,18 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
             ok = true;
             break;
           }
+          if (strain_known_) {
+            pass(table_, psi_, bishop, partial, false, nullptr, work_->out, nullptr, false, true);
+            ++last_.passes;
+            level_known = true;
+            level_strain = work_->out.max_strain;
+            level_strain_s = work_->out.strain_s;
+            level_strain_tube = work_->out.strain_tube;
+            // A part of the load already strains a tube beyond what it recovers: the
+            // whole load strains it further, so the rest of the continuation is not
+            // physical (and a load 100 times too large would spend minutes on it).
+            if (limit && level_strain > settings_.max_strain) break;
+          }
           step = std::min(2.0 * step, 1.0);
         } else {
           for (int i = 0; i < n; ++i) psi_[i] = psi_ok[i];
@@ -992,10 +1065,26 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
 
   // The tip from a final pass at the solution: with no load the unloaded closed
   // forms, so that the unloaded solution is reproduced to rounding.
-  pass(table_, psi_, bishop, load, load.is_zero(), nullptr, work_->out);
+  pass(table_, psi_, bishop, load, load.is_zero(), nullptr, work_->out, nullptr, false, strain_known_ && ok);
   ++last_.passes;
   const PassOutput& o = work_->out;
   last_.converged = ok;
+  // The strain of the solution, or of the part of the load solved last.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  last_.load_fraction = ok ? 1.0 : done;
+  last_.max_strain = nan;
+  last_.strain_s = nan;
+  last_.strain_tube = -1;
+  if (strain_known_ && ok) {
+    last_.max_strain = o.max_strain;
+    last_.strain_s = o.strain_s;
+    last_.strain_tube = o.strain_tube;
+  } else if (level_known) {
+    last_.max_strain = level_strain;
+    last_.strain_s = level_strain_s;
+    last_.strain_tube = level_strain_tube;
+  }
+  last_.overstrained = limit && last_.max_strain > settings_.max_strain;
   last_.tip.R = o.G0.R * rot_z(psi_[table_.tip_tube()]);
   last_.tip.p = o.G0.p + Vec3(0.0, 0.0, l1_);
   last_.tip_bishop = bishop;
@@ -1236,8 +1325,13 @@ void LoadedForwardKinematics::adopt_unloaded(const double* q, const double* psi,
     psi_[i] = psi[i];
   }
   last_.converged = true;
+  last_.overstrained = false;
+  last_.max_strain = std::numeric_limits<double>::quiet_NaN();  // not measured here
+  last_.strain_tube = -1;
+  last_.load_fraction = 1.0;
   last_.iterations = 0;
   last_.passes = 0;
+  last_.steps = 0;
   last_.load_levels = 0;
   last_.residual = 0.0;
   last_.tip = tip;

@@ -49,6 +49,9 @@ struct TipWrench {
 /// checks every load so; a plant's load is checked so when its model is built.
 void check_tip_load(const Robot& robot, const TipWrench& load);
 
+/// The bending strain superelastic NiTi recovers (8 %): LoadedFKSettings::max_strain.
+inline constexpr double kNiTiRecoverableStrain = 0.08;
+
 struct LoadedFKSettings {
   IntegrationSettings integration;
   /// Converged when every residual (rad: the joint angles, the base orientation)
@@ -64,11 +67,22 @@ struct LoadedFKSettings {
   /// scale, e.g. a unit mistake, would otherwise run levels x iterations x line
   /// search, minutes). A solve that reaches it ends not converged.
   int max_passes = 4000;
+  /// Integration steps one solve may spend, all passes together: the bound on its
+  /// time that max_passes is not, since a pass's steps grow with the load (the
+  /// load's curvature sets the step). A solve that reaches it ends not converged.
+  double max_steps = 2e6;
   /// A start without a previous solution (cold) takes the unloaded solution from
   /// ForwardKinematics' cold solve (its branch search: the solution `ctrkit fk`
   /// gives), then applies the load in levels. Off: the untwisted tubes and Newton,
   /// cheaper, but it may miss a solution the search finds (calibration turns it on).
   bool cold_search = false;
+  /// Largest bending strain a loaded solution may have at a tube's outer surface
+  /// (OD / 2 x the change of its curvature from its precurvature), in [0, 1]; 0: no
+  /// limit. The default is the strain superelastic NiTi recovers, kNiTiRecoverableStrain:
+  /// beyond it the tube deforms for good, so the model's solution is not physical. A
+  /// continuation level beyond it ends the solve (overstrained, not converged): the
+  /// whole load strains further. Tubes without an outer diameter have no strain.
+  double max_strain = kNiTiRecoverableStrain;
 };
 
 struct LoadedFKResult {
@@ -77,6 +91,7 @@ struct LoadedFKResult {
   bool converged = false;
   int iterations = 0;   ///< Newton steps, all load levels
   int passes = 0;       ///< integration passes (cost measure)
+  double steps = 0;     ///< integration steps of those passes (cost measure)
   int load_levels = 0;  ///< load levels solved (1: the load directly)
   double residual = 0;  ///< max residual at the end, rad
   /// Twist of each tube, theta_i(d_i) - theta_i(distal end), rad (warm-start state).
@@ -91,6 +106,20 @@ struct LoadedFKResult {
   /// guess with it).
   TipWrench load;
   double theta1 = 0.0;
+  /// The largest bending strain of the solution, OD / 2 x |curvature - precurvature| at a
+  /// tube's outer surface, with the 0-based tube and the arc length (m) where it is. A
+  /// solve that ends short of the whole load gives that of the part of the load solved
+  /// last (the whole load strains more). NaN (tube -1) when no tube gives its outer
+  /// diameter, or when no part of the load was solved.
+  double max_strain = 0.0;
+  int strain_tube = -1;
+  double strain_s = 0.0;
+  /// A load (not the unloaded robot) strains a tube beyond LoadedFKSettings::max_strain:
+  /// the solution is not physical (with converged false when it stopped the continuation).
+  bool overstrained = false;
+  /// The part of the load solved: 1 when converged, else the continuation's last level
+  /// (0: not even a part of it).
+  double load_fraction = 0.0;
   Vec3 position() const { return tip.p; }
   Vec3 tangent() const { return tip.R.col(2); }
 };
@@ -209,11 +238,13 @@ class LoadedForwardKinematics {
   void boundary_motion(const SegmentTable& table, const Columns& columns);
   void pass(const SegmentTable& table, const double* psi, const Mat3& tip_bishop,
             const TipWrench& load, bool closed_form, const Columns* columns, PassOutput& out,
-            ShapeRecorder* recorder = nullptr, bool stability = false);
+            ShapeRecorder* recorder = nullptr, bool stability = false, bool strain = false);
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
                 double* residual, double* jacobian);
   bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop);
-  bool out_of_passes() const { return last_.passes >= settings_.max_passes; }
+  bool out_of_passes() const {
+    return last_.passes >= settings_.max_passes || last_.steps >= settings_.max_steps;
+  }
   template <class Emit>
   void implicit(const Columns& cols, int first, int count, Emit emit);
 
@@ -228,6 +259,9 @@ class LoadedForwardKinematics {
   // The load check's bending scale (robot constants, set once): EI summed over
   // every tube's stiffest section, N m^2, and the longest tube, m.
   double scale_ei_ = 0.0, scale_length_ = 0.0;
+  // Outer radius of each tube (0: not given) and whether any tube has one: the strain.
+  double radius_[kMaxTubes] = {};
+  bool strain_known_ = false;
   LoadedFKResult last_;
   std::unique_ptr<Work> work_;
   std::unique_ptr<ForwardKinematics> unloaded_;  // settings_.cold_search only

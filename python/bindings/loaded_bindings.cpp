@@ -58,12 +58,18 @@ nb::dict result_to_dict(const Robot& robot, const LoadedFKResult& res) {
   d["converged"] = res.converged;
   d["iterations"] = res.iterations;
   d["passes"] = res.passes;
+  d["steps"] = res.steps;
   d["load_levels"] = res.load_levels;
   d["residual"] = res.residual;
   d["twist"] = twist;
   d["distal_angle"] = distal;
   d["tip_bishop"] = bishop;
   d["base_moment"] = base_moment;
+  d["max_strain"] = res.max_strain;
+  d["strain_tube"] = res.strain_tube;
+  d["strain_s"] = res.strain_s;
+  d["overstrained"] = res.overstrained;
+  d["load_fraction"] = res.load_fraction;
   return d;
 }
 
@@ -121,6 +127,8 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
   auto converged = new_array_of<bool>({rows});
   auto iterations = new_array_of<int>({rows});
   auto levels = new_array_of<int>({rows});
+  OutArray strain = new_array({rows});
+  auto overstrained = new_array_of<bool>({rows});
   OutArray jac = new_array({joint_jacobian ? rows : 0, 6, nj});
   OutArray comp = new_array({compliance ? rows : 0, 6, 6});
   OutArray stab = new_array({stability ? rows : 0});
@@ -139,6 +147,8 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
       converged.data()[r] = res.converged;
       iterations.data()[r] = res.iterations;
       levels.data()[r] = res.load_levels;
+      strain.data()[r] = res.max_strain;
+      overstrained.data()[r] = res.overstrained;
       for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
       for (int k = 0; k < 3; ++k) base_moment.data()[3 * r + k] = res.base_moment[k];
       if (what == 0) continue;
@@ -160,6 +170,8 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
   d["residual"] = residual;
   d["twist"] = twist;
   d["base_moment"] = base_moment;
+  d["max_strain"] = strain;
+  d["overstrained"] = overstrained;
   if (joint_jacobian) d["joint_jacobian"] = jac;
   if (compliance) d["compliance"] = comp;
   if (stability) d["stability"] = stab;
@@ -179,8 +191,12 @@ void bind_loaded(nb::module_& m) {
               "load levels of the continuation")
       .def_rw("max_passes", &LoadedFKSettings::max_passes,
               "integration passes one solve may spend (a bound on its time); reached: not converged")
+      .def_rw("max_steps", &LoadedFKSettings::max_steps,
+              "integration steps one solve may spend (its time, whatever the load); reached: not converged")
       .def_rw("cold_search", &LoadedFKSettings::cold_search,
-              "a cold start takes the unloaded solution from ForwardKinematics' branch search (ctrkit fk's)");
+              "a cold start takes the unloaded solution from ForwardKinematics' branch search (ctrkit fk's)")
+      .def_rw("max_strain", &LoadedFKSettings::max_strain,
+              "largest bending strain a loaded solution may have (0: no limit); default NiTi's 8 %");
 
   nb::class_<LoadedForwardKinematics>(m, "LoadedForwardKinematics")
       .def(nb::init<const Robot&, LoadedFKSettings>(), nb::arg("robot"),

@@ -125,16 +125,36 @@ class LoadedFKResult(FKResult):
     compliance: Optional[np.ndarray] = None
     #: d(tip)/d(q) (6, num_joints), same rows; None unless asked for
     joint_jacobian: Optional[np.ndarray] = None
+    #: the largest bending strain (OD / 2 x |curvature - precurvature| at a tube's outer
+    #: surface), the tube's name and the arc length (m) where it is; a solve that ended short
+    #: of the whole load gives that of the part solved last (load_fraction; the whole load
+    #: strains more). None when no tube gives its outer diameter or no part was solved.
+    max_strain: Optional[float] = None
+    strain_tube: Optional[str] = None
+    strain_s: Optional[float] = None
+    #: the load strains a tube beyond LoadedFKSettings.max_strain (NiTi's 8 % by default):
+    #: not a physical solution (status "overstrained")
+    overstrained: bool = False
+    #: the part of the load solved: 1 when converged, else the continuation's last level
+    load_fraction: float = 1.0
     # stability (min over s of the Jacobi determinant, > 0 stable) is inherited;
     # here None unless asked for.
 
     def to_json(self) -> dict:
-        """JSON-ready dict: the unloaded keys plus force, moment, load_levels, base_moment (and stability)."""
+        """JSON-ready dict: the unloaded keys plus force, moment, load_levels, base_moment, max_strain
+        (null when unknown; else with strain_tube and strain_s), overstrained, load_fraction (and
+        stability)."""
         out = super().to_json()
         out["force"] = [float(v) for v in self.force]
         out["moment"] = [float(v) for v in self.moment]
         out["load_levels"] = int(self.load_levels)
         out["base_moment"] = [float(v) for v in self.base_moment]
+        out["max_strain"] = self.max_strain
+        if self.max_strain is not None:
+            out["strain_tube"] = self.strain_tube
+            out["strain_s"] = self.strain_s
+        out["overstrained"] = bool(self.overstrained)
+        out["load_fraction"] = float(self.load_fraction)
         if self.compliance is not None:
             out["compliance"] = [[float(v) for v in row] for row in self.compliance]
         if self.joint_jacobian is not None:
@@ -154,6 +174,8 @@ class LoadedFKBatch:
     residual: np.ndarray  #: (N,), rad
     twist: np.ndarray  #: (N, n_tubes), rad
     base_moment: np.ndarray  #: (N, 3), N m
+    max_strain: np.ndarray  #: (N,) largest bending strain (NaN: no tube gives its diameter)
+    overstrained: np.ndarray  #: (N,) bool: a tube strained beyond the limit (not physical)
     compliance: Optional[np.ndarray] = None  #: (N, 6, 6) when asked for
     joint_jacobian: Optional[np.ndarray] = None  #: (N, 6, num_joints) when asked for
     stability: Optional[np.ndarray] = None  #: (N,) when asked for
@@ -476,8 +498,19 @@ class Robot:
             compliance=der.get("compliance"),
             joint_jacobian=der.get("joint_jacobian"),
             stability=der.get("stability"),
-            status=_loaded_status(bool(out["converged"]), der.get("stability")),
+            status=_loaded_status(bool(out["converged"]), der.get("stability"), bool(out["overstrained"])),
+            **self._strain(out),
         )
+
+    def _strain(self, out: dict) -> dict:
+        """The strain fields of a LoadedFKResult from the solver's dict."""
+        known = math.isfinite(out["max_strain"])
+        return {"max_strain": float(out["max_strain"]) if known else None,
+                "strain_tube": (self.core.description.tubes[int(out["strain_tube"])].name
+                                if known and out["strain_tube"] >= 0 else None),
+                "strain_s": float(out["strain_s"]) if known else None,
+                "overstrained": bool(out["overstrained"]),
+                "load_fraction": float(out["load_fraction"])}
 
     def fk_batch(
         self,
@@ -591,13 +624,18 @@ class Robot:
             iterations=int(res["iterations"]), residual=float(res["residual"]), twist=res["twist"],
             force=f, moment=m, load_levels=int(res["load_levels"]), base_moment=res["base_moment"],
             tip_bishop=res["tip_bishop"], theta1=float(q[0]),
+            status=_loaded_status(bool(res["converged"]), None, bool(res["overstrained"])), **self._strain(res),
         )
         return Shape(s=s, position=out["position"], rotation=out["rotation"], theta=out["theta"],
                      present=out["present"], offsets=offsets, fk=fk)
 
 
-def _loaded_status(converged: bool, stability: Optional[float]) -> Optional[str]:
-    """A loaded solve's status: not_converged, or stable / unstable when the measure is known."""
+def _loaded_status(converged: bool, stability: Optional[float], overstrained: bool = False) -> Optional[str]:
+    """A loaded solve's status: overstrained (the load strains a tube beyond its limit: not
+    physical, whether or not it converged), not_converged, or stable / unstable when the
+    measure is known."""
+    if overstrained:
+        return "overstrained"
     if not converged:
         return "not_converged"
     if stability is None:

@@ -17,14 +17,14 @@ using namespace ctrkit::testing;
 namespace {
 
 /// One tube of a single section (curvature kappa), fixed: q = (theta1).
-Robot single_tube(double length, double kappa, double ei, double gj) {
+Robot single_tube(double length, double kappa, double ei, double gj, double od = 0.0) {
   RobotDescription d;
   Section s;
   s.length = length;
   s.curvature = kappa;
   s.bending_stiffness = ei;
   s.torsional_stiffness = gj;
-  d.tubes = {tube({s})};
+  d.tubes = {tube({s}, od)};
   return Robot(d);
 }
 
@@ -426,6 +426,131 @@ TEST(LoadedKinematics, EverySolveEndsWithinItsPassBudget) {
   }
   EXPECT_GT(cut, 0) << "no solve needed more than 10 passes: the budget was not exercised";
   EXPECT_LT(most, LoadedFKSettings().max_passes / 10) << "cold solves of real loads spend " << most;
+}
+
+// The strain of a solution is the bending strain at the tubes' outer surface,
+// OD / 2 |curvature - precurvature|: a moment M about a curved tube's bending axis
+// changes its curvature by M / EI everywhere; a small force on a straight
+// cantilever bends its base by F L / EI; a tube alone unloaded keeps its own shape.
+TEST(LoadedKinematics, StrainIsTheBendingStrainAtTheOuterSurface) {
+  const double L = 0.1, kappa = 5.0, ei = 0.02, gj = ei / 1.3, od = 2e-3;
+  Robot arc = single_tube(L, kappa, ei, gj, od);
+  LoadedForwardKinematics fk(arc);
+  const double q[1] = {0.4};
+  for (double M : {0.3 * ei * kappa, -0.5 * ei * kappa}) {
+    TipWrench w;
+    w.moment = Vec3(0.0, M, 0.0);
+    const LoadedFKResult& res = fk.solve(q, w);
+    ASSERT_TRUE(res.converged);
+    EXPECT_NEAR(res.max_strain, 0.5 * od * std::fabs(M) / ei, 1e-7 * res.max_strain) << M;
+    EXPECT_EQ(res.strain_tube, 0);
+    EXPECT_FALSE(res.overstrained);
+  }
+  EXPECT_NEAR(fk.solve(q, TipWrench{}).max_strain, 0.0, 1e-15);
+  Robot straight = single_tube(L, 0.0, ei, gj, od);
+  LoadedForwardKinematics fs(straight);
+  TipWrench w;
+  w.force = Vec3(1e-4 * ei / (L * L), 0.0, 0.0);
+  const LoadedFKResult& res = fs.solve(q, w);
+  ASSERT_TRUE(res.converged);
+  EXPECT_NEAR(res.max_strain, 0.5 * od * w.force.x() * L / ei, 1e-4 * res.max_strain);
+  EXPECT_NEAR(res.strain_s, 0.0, 1e-12);  // the base carries the largest moment
+  // Without diameters the strain is unknown.
+  Robot bare = single_tube(L, kappa, ei, gj);
+  LoadedForwardKinematics fb(bare);
+  EXPECT_TRUE(std::isnan(fb.solve(q, TipWrench{}).max_strain));
+}
+
+// Two tubes unloaded: the closed form's strain (constant along each helix) is the
+// integrated one's, which a load too small to move the tip switches to.
+TEST(LoadedKinematics, UnloadedStrainIsTheIntegratedOne) {
+  Robot r = twotube();
+  LoadedForwardKinematics fk(r);
+  std::mt19937 rng(3);
+  for (int k = 0; k < 5; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    const LoadedFKResult& closed = fk.solve(q.data(), TipWrench{});
+    ASSERT_TRUE(closed.converged);
+    const double e = closed.max_strain;
+    EXPECT_GT(e, 0.0);
+    TipWrench tiny;
+    tiny.force = Vec3(1e-12, 0.0, 0.0);
+    const LoadedFKResult& integrated = fk.solve(q.data(), tiny);
+    ASSERT_TRUE(integrated.converged);
+    EXPECT_NEAR(integrated.max_strain, e, 1e-9 * e) << k;
+  }
+}
+
+// A load that strains NiTi beyond what it recovers is flagged (overstrained): a
+// solution beyond the limit, and a continuation that reaches a level beyond it,
+// which stops there (not converged) with the strain of that level: the whole load
+// strains more. max_strain = 0 turns the limit off.
+TEST(LoadedKinematics, ALoadBeyondTheRecoverableStrainIsOverstrained) {
+  const double L = 0.2, ei = 0.01, od = 2e-3;
+  Robot r = single_tube(L, 0.0, ei, ei / 1.3, od);
+  const double q[1] = {0.0};
+  LoadedForwardKinematics fk(r);
+  LoadedFKSettings off;
+  off.max_strain = 0.0;
+  LoadedForwardKinematics free(r, off);
+  // A force on the straight cantilever: 2 % at its base, then 12.6 % (the elastica).
+  const double f0 = 0.04 * ei / (0.5 * od * L);
+  TipWrench inside, beyond;
+  inside.force = Vec3(f0, 0.0, 0.0);
+  beyond.force = Vec3(20 * f0, 0.0, 0.0);
+  const LoadedFKResult& ok = fk.solve(q, inside);
+  EXPECT_TRUE(ok.converged);
+  EXPECT_FALSE(ok.overstrained);
+  EXPECT_GT(ok.max_strain, 0.01);
+  EXPECT_EQ(ok.load_fraction, 1.0);
+  const LoadedFKResult& flagged = fk.solve(q, beyond);
+  ASSERT_TRUE(flagged.converged);
+  EXPECT_TRUE(flagged.overstrained);
+  EXPECT_GT(flagged.max_strain, kNiTiRecoverableStrain);
+  EXPECT_FALSE(free.solve(q, beyond).overstrained);
+  // 100 N across twotube's bending plane: the continuation reaches the whole load at 9.1 %,
+  // unless the limit stops it at the first level beyond 8 %.
+  Robot two = twotube();
+  const double home[4] = {0.0, 0.0, 0.025, -0.02};
+  TipWrench across;
+  across.force = Vec3(0.0, 100.0, 0.0);
+  LoadedForwardKinematics two_free(two, off), two_fk(two);
+  const LoadedFKResult& all = two_free.solve(home, across);
+  ASSERT_TRUE(all.converged);
+  EXPECT_GT(all.load_levels, 2);
+  EXPECT_GT(all.max_strain, kNiTiRecoverableStrain);
+  EXPECT_FALSE(all.overstrained);
+  const LoadedFKResult& stopped = two_fk.solve(home, across);
+  EXPECT_TRUE(stopped.overstrained);
+  EXPECT_FALSE(stopped.converged);
+  EXPECT_LT(stopped.load_fraction, 1.0);
+  EXPECT_GT(stopped.max_strain, kNiTiRecoverableStrain);  // that level's strain
+  EXPECT_LT(stopped.max_strain, all.max_strain);          // the whole load strains more
+  EXPECT_LT(stopped.steps, all.steps);
+  LoadedFKSettings bad_limit;
+  bad_limit.max_strain = -0.1;
+  EXPECT_THROW(LoadedForwardKinematics(r, bad_limit), InputError);
+}
+
+// One solve spends at most about max_steps integration steps, whatever the load:
+// max_passes alone is no bound on time, since a pass's steps grow with the load.
+TEST(LoadedKinematics, EverySolveEndsWithinItsStepBudget) {
+  Robot r = twotube();
+  std::mt19937 rng(11);
+  LoadedFKSettings tight;
+  tight.max_steps = 2e4;
+  tight.max_strain = 0.0;
+  LoadedForwardKinematics fk(r, tight);
+  int cut = 0;
+  for (int k = 0; k < 5; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    TipWrench w;
+    w.force = Vec3(50, 50, 50);
+    const LoadedFKResult& res = fk.solve(q.data(), w);
+    EXPECT_LT(res.steps, 2 * tight.max_steps) << k;
+    if (!res.converged) ++cut;
+  }
+  EXPECT_GT(cut, 0) << "no solve needed more than 2e4 steps: the budget was not exercised";
 }
 
 // Compliance and joint Jacobians are derivatives of the solver's own map: they

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--joints: {exc}") from None
     # Success is a converged, stable solution: one on an unstable branch (no stable
     # one found) exits 1 with its status.
-    ok = bool(res.converged and res.stable)
+    ok = bool(res.converged and res.stable and not getattr(res, "overstrained", False))
     if args.json:
         print(json_text.dumps(res.to_json()))
         return 0 if ok else 1
@@ -85,6 +85,21 @@ def run(args: argparse.Namespace) -> int:
                   "Mx My Mz per N m):")
         for r in range(6):
             con.print("  " + " ".join(f"{1e3 * c[r, k]:11.4g}" for k in range(6)))
+    if loaded:
+        from ..robot import LoadedFKSettings
+
+        limit = LoadedFKSettings().max_strain
+        part = "" if res.converged else f" of the {100 * res.load_fraction:.3g} % of the load solved"
+        if res.max_strain is None:
+            con.print("max strain        : unknown (" + ("no part of the load was solved)" if not res.converged and
+                      robot.core.description.tubes[0].outer_diameter > 0 else "the robot file gives no tube diameters)"))
+        else:
+            con.print(f"max strain        : {100 * res.max_strain:.3g} %{part} ({res.strain_tube}, s = "
+                      f"{res.strain_s * 1e3:.1f} mm; limit {100 * limit:.3g} %)")
+        if res.overstrained:
+            con.print(f"[red]OVERSTRAINED: the load strains {res.strain_tube} beyond the {100 * limit:.3g} % "
+                      "NiTi recovers (the tube would deform for good): not a physical solution"
+                      f"{'' if res.converged else '; the load was not applied further'}[/red]")
     state = "stable" if res.stable else "[red]UNSTABLE (the robot snaps away from it)[/red]"
     if not res.converged:
         # No equilibrium was found: its stability is unknown (the measure of an unconverged iterate means nothing).

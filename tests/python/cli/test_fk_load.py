@@ -95,3 +95,39 @@ joints:
   rotations: [{name: theta1}, {name: theta2}]
   translations: [{name: l2, tubes: [2], limits: [-0.15, 0.0]}]
 """
+
+
+def test_every_loaded_solution_reports_its_strain():
+    out = run("fk", "niti4", "--joints", JOINTS, "--force", "0.05,-0.02,0.01", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert 0 < data["max_strain"] < 0.08 and data["overstrained"] is False and data["load_fraction"] == 1.0
+    assert data["strain_tube"] in [t.name for t in ctrkit.load_robot("niti4").core.description.tubes]
+    text = run("fk", "niti4", "--joints", JOINTS, "--force", "0.05,-0.02,0.01")
+    assert f"max strain        : {100 * data['max_strain']:.3g} %" in text.stdout
+
+
+def test_a_load_beyond_the_recoverable_strain_is_flagged_and_exits_1():
+    """100 N across twotube's bending plane strains its outer tube beyond NiTi's 8 %."""
+    args = ("fk", "twotube", "--joints", "0,0,0.025,-0.02", "--force", "0,100,0")
+    out = run(*args, "--json")
+    assert out.returncode == 1, out.stderr
+    data = json.loads(out.stdout)
+    assert data["status"] == "overstrained" and data["overstrained"] is True and data["max_strain"] > 0.08
+    assert data["load_fraction"] < 1.0 and data["converged"] is False  # the continuation stopped there
+    text = run(*args)
+    assert text.returncode == 1 and "OVERSTRAINED: the load strains outer beyond the 8 %" in text.stdout
+
+
+def test_an_absurd_load_ends_within_the_step_budget():
+    """fk --force 50,50,50 on niti6 ran 124 s: the solve's steps are bounded, not only its passes."""
+    out = run("fk", "niti6", "--joints", "0,0,0,-0.16,-0.2,-0.25", "--force", "50,50,50", "--json")
+    assert out.returncode == 1, out.stderr
+    data = json.loads(out.stdout)
+    assert data["converged"] is False and data["load_fraction"] < 1.0
+    robot = ctrkit.load_robot("niti6")
+    from ctrkit import _core
+
+    solver = _core.LoadedForwardKinematics(robot.core, _core.LoadedFKSettings())
+    res = solver.solve(robot.home(), np.array([50.0, 50.0, 50.0]), np.zeros(3))
+    assert res["steps"] <= _core.LoadedFKSettings().max_steps + 1e6  # the budget and the last pass

@@ -81,7 +81,6 @@ add_library(ctrkit
   src/yaml_input.cpp
   src/robot_json.cpp
   src/robot_file.cpp
-  src/plant_file.cpp
   src/scene_file.cpp
   src/tip_model.cpp
   src/model_file.cpp
@@ -90,18 +89,22 @@ add_library(ctrkit
   src/task_reach.cpp
   src/anatomy.cpp
   src/clearance.cpp
+  src/control/loop_settings.cpp
+  src/control/plant_file.cpp
   src/control/pid.cpp
   src/control/telemetry.cpp
   src/control/trajectory.cpp
   src/control/safety.cpp
   src/control/tip_load.cpp
   src/control/cycle_ik.cpp
+  src/control/command_follower.cpp
+  src/control/plant_checks.cpp
   src/control/simulated_plant.cpp
   src/control/external_plant.cpp
   src/control/cycle.cpp
   src/control/realtime_thread.cpp
   src/control/control_loop.cpp
-  src/udp_master.cpp
+  src/control/udp_master.cpp
 )
 find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)

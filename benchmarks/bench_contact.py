@@ -23,6 +23,7 @@ import numpy as np
 
 import ctrkit
 from ctrkit.apps.bead_task import run_bead_task
+from ctrkit.control import Loop
 from ctrkit.fitting import cached_model
 from ctrkit.io.plant_file import load_plant
 from ctrkit.io.scene_file import builtin_scene_path, load_scene
@@ -32,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run(model, scene, plant, label):
     with tempfile.TemporaryDirectory() as d:
-        summary = run_bead_task(model, scene, Path(d), None, plant)
+        summary = run_bead_task(Loop(model, plant), scene, Path(d))
         import csv
 
         with (Path(d) / "telemetry.csv").open() as f:

@@ -27,6 +27,7 @@
 #include "test_robots.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 namespace {
 

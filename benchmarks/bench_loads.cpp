@@ -19,6 +19,7 @@
 #include "test_robots.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 int main() {
   Robot robot = ctrkit::testing::niti4();

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 import ctrkit
-from ctrkit import _core
+from ctrkit.control import Loop, sinusoid
 from ctrkit.fitting import cached_model
 from ctrkit.model import load_model
 
@@ -22,15 +22,15 @@ Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])  # mid-workspace
 
 
 def run(model, freq, amplitude, seconds):
-    loop = _core.ControlLoop(model.core)
+    loop = Loop(model)
     out = model.evaluate(Q0)
     p0, t0 = out.position[0], out.tangent[0]
     direction = np.array([1.0, 0.0, 0.0])
-    loop.set_sinusoid(p0, t0, direction, amplitude, freq, seconds)
-    loop.start(model.core, Q0)
+    loop.set_trajectory(sinusoid(p0, t0, direction, amplitude, freq, seconds))
+    loop.start(Q0)
     time.sleep(seconds + 0.05)
     loop.stop()
-    d = loop.drain(model.core)
+    d = loop.drain()
     sel = (d["time"] > 1.0) & (d["time"] < seconds - 0.01)
     t = d["time"][sel]
     basis = np.column_stack([np.sin(2 * math.pi * freq * t), np.cos(2 * math.pi * freq * t), np.ones_like(t)])

@@ -13,6 +13,7 @@
 #include "ctrkit/control/trajectory.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {

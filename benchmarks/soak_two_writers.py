@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from ctrkit import _core
+from ctrkit.control import Loop
 from ctrkit.cli.common import model_from_arg
 from ctrkit.io.plant_file import load_plant
 from ctrkit.protocol.teleop import encode_pose, new_session
@@ -27,9 +28,9 @@ Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 
 
 def one_run(model, seconds, tip, tangent):
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    master = _core.UdpMaster(loop)
-    loop.start(model.core, Q0)
+    loop = Loop(model, load_plant())
+    master = loop.udp_master()
+    loop.start(Q0)
     master.start()
     stop = threading.Event()
     counts = {"udp": 0, "command": 0, "records": 0, "torn": 0, "feedback": 0}
@@ -55,7 +56,7 @@ def one_run(model, seconds, tip, tangent):
 
     def display():  # GUI updates: drain, check, read feedback at 30 Hz
         while not stop.is_set():
-            d = loop.drain(model.core)
+            d = loop.drain()
             live = (d["safety"] & _core.SAFETY_FLAGS["stopped"]) == 0
             a = d["master_position"][live, 0] - tip[0]
             err_y = np.abs(d["master_position"][live, 1] - tip[1] - 1000 * a)
@@ -84,7 +85,7 @@ def one_run(model, seconds, tip, tangent):
     if not done.wait(5.0):
         hangs += 1
     counts.update(hangs=hangs, cycles=int(loop.cycles), busy=int(loop.mailbox_busy), udp_accepted=int(
-        master.stats()["accepted"]))
+        master.stats().accepted))
     return counts
 
 

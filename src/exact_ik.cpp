@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "ctrkit/detail/levenberg_marquardt.hpp"
+#include "detail/levenberg_marquardt.hpp"
 
 namespace ctrkit {
 namespace {

@@ -193,4 +193,31 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
   return last_;
 }
 
+void solve_along_path(const Robot& robot, const double* q, std::size_t rows, const double* twist0, PathTip* out) {
+  FKSettings branch_only;
+  branch_only.cold_search = false;
+  ForwardKinematics track(robot, branch_only), cold(robot);
+  const int nt = robot.num_tubes(), nj = robot.num_joints();
+  double prev[kMaxTubes] = {};
+  bool have = twist0 != nullptr;
+  if (have)
+    for (int i = 0; i < nt; ++i) prev[i] = twist0[i];
+  for (std::size_t r = 0; r < rows; ++r) {
+    const double* qr = q + r * static_cast<std::size_t>(nj);
+    const FKResult& res = have ? track.solve(qr, prev) : cold.solve(qr);
+    PathTip& o = out[r];
+    o.converged = res.converged;
+    o.stability = res.stability;
+    for (int k = 0; k < 3; ++k) {
+      o.position[k] = res.tip.p[k];
+      o.tangent[k] = res.tip.R(k, 2);
+    }
+    for (int i = 0; i < nt; ++i) o.twist[i] = res.twist[i];
+    have = res.converged;
+    if (have)
+      for (int i = 0; i < nt; ++i) prev[i] = res.twist[i];
+  }
+}
+
 }  // namespace ctrkit
+

@@ -9,7 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "ctrkit/forward_kinematics.hpp"
-#include "ctrkit/detail/levenberg_marquardt.hpp"
+#include "detail/levenberg_marquardt.hpp"
 
 namespace ctrkit {
 namespace {

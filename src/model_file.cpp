@@ -8,6 +8,7 @@
 
 #include <Eigen/LU>
 
+#include "ctrkit/crc32.hpp"
 #include "file_input.hpp"
 #include "json_input.hpp"
 #include "number_text.hpp"
@@ -243,21 +244,6 @@ std::string unusable(const TipModel& model) {
 }
 
 }  // namespace
-
-std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xFFu] ^ (crc >> 8);
-  return ~crc;
-}
 
 LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
   auto fail = [&](const std::string& what) -> ModelFileError { return ModelFileError(name + ": " + what); };

@@ -1,18 +1,26 @@
 // The control core, one concept a header under ctrkit/control/ (this umbrella
-// includes them all).
+// includes them all), in namespace ctrkit::control.
 #pragma once
 
+#include "ctrkit/control/actuator_protocol.hpp"
+#include "ctrkit/control/command_follower.hpp"
 #include "ctrkit/control/control_loop.hpp"
 #include "ctrkit/control/cycle.hpp"
 #include "ctrkit/control/cycle_ik.hpp"
 #include "ctrkit/control/external_plant.hpp"
+#include "ctrkit/control/loop_settings.hpp"
 #include "ctrkit/control/mailbox.hpp"
+#include "ctrkit/control/packet_bytes.hpp"
 #include "ctrkit/control/pid.hpp"
 #include "ctrkit/control/plant.hpp"
+#include "ctrkit/control/plant_checks.hpp"
+#include "ctrkit/control/plant_file.hpp"
 #include "ctrkit/control/realtime_thread.hpp"
 #include "ctrkit/control/safety.hpp"
 #include "ctrkit/control/safety_flags.hpp"
 #include "ctrkit/control/simulated_plant.hpp"
-#include "ctrkit/control/tip_load.hpp"
+#include "ctrkit/control/teleop_protocol.hpp"
 #include "ctrkit/control/telemetry.hpp"
+#include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/control/trajectory.hpp"
+#include "ctrkit/control/udp_master.hpp"

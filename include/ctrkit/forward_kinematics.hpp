@@ -110,4 +110,21 @@ class ForwardKinematics {
   double target_[kMaxTubes] = {};
 };
 
+/// One row of solve_along_path.
+struct PathTip {
+  double position[3] = {}, tangent[3] = {0, 0, 1};
+  double twist[kMaxTubes] = {};  ///< the branch there (FKResult::twist)
+  double stability = 0.0;        ///< FKResult::stability
+  bool converged = false;
+};
+
+/// The exact tips along a joint path (rows x num_joints values) on one branch,
+/// as the loop's IK follows a path: row 0 by Newton from `twist0` (num_tubes
+/// values; nullptr: a cold solve, with the branch search), each next row by
+/// Newton from the previous row's solution with no branch search, so that where
+/// the robot is bistable the tips stay on the branch the path starts on. After a
+/// row that does not converge the next starts cold. Throws std::invalid_argument
+/// for non-finite joints.
+void solve_along_path(const Robot& robot, const double* q, std::size_t rows, const double* twist0, PathTip* out);
+
 }  // namespace ctrkit

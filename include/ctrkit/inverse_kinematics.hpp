@@ -41,7 +41,7 @@ IKClock& steady_ik_clock();
 
 /// What both IKs (the model's and the exact one) share: the error of paper eq.
 /// 9-10, the Levenberg-Marquardt damping, the trust region and the time budget
-/// (one LM core: ctrkit/detail/levenberg_marquardt.hpp).
+/// (one LM core, internal: src/detail/levenberg_marquardt.hpp).
 struct LMSettings {
   /// Tangent-error scale (m/rad, eq. 10); 0: the robot's ik_gamma, else 180 mm / pi.
   double gamma = 0.0;

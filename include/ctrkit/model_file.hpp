@@ -31,9 +31,6 @@ class ModelFileError : public InputError {
   using InputError::InputError;
 };
 
-/// CRC-32 (IEEE 802.3, as zlib computes it).
-std::uint32_t crc32(const unsigned char* data, std::size_t size, std::uint32_t crc = 0);
-
 struct LoadedModel {
   TipModel model;
   /// The embedded robot, checked like a robot file; its hash equals the header's robot_hash.

@@ -1,4 +1,4 @@
-// Plant and scene files: read and checked in C++ (src/plant_file.cpp,
+// Plant and scene files: read and checked in C++ (src/control/plant_file.cpp,
 // src/scene_file.cpp), and any input file read without trusting it (read_input_file);
 // their errors are ctrkit.errors' (error_bindings.cpp).
 #include <nanobind/stl/array.h>
@@ -6,11 +6,12 @@
 #include <nanobind/stl/vector.h>
 
 #include "arrays.hpp"
+#include "ctrkit/control/plant_file.hpp"
 #include "ctrkit/input_file.hpp"
-#include "ctrkit/plant_file.hpp"
 #include "ctrkit/scene_file.hpp"
 
 namespace ctrkit::py {
+using namespace ctrkit::control;
 
 void bind_files(nb::module_& m) {
   m.def(

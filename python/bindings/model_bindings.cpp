@@ -8,6 +8,7 @@
 #include "arrays.hpp"
 #include "checks.hpp"
 #include "ctrkit/tip_model.hpp"
+#include "ctrkit/crc32.hpp"
 #include "ctrkit/model_file.hpp"
 #include "ctrkit/tip_grid.hpp"
 

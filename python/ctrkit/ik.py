@@ -20,7 +20,7 @@ from .errors import InputError
 from .model import Model
 
 __all__ = ["ExactIKSettings", "ExactIKSolver", "ExactKinematics", "IKBatch", "IKResult", "IKSettings", "IKSolver",
-           "IK_MODES", "NullSpaceSettings", "exact_ik_settings", "ik_settings", "ik_solver_for", "select_kinematics"]
+           "NullSpaceSettings", "exact_ik_settings", "ik_settings", "ik_solver_for"]
 
 IKSettings = _core.IKSettings
 IKSettings.__doc__ = """Settings of the IK (C++ ``ctrkit::IKSettings``, which shares ``LMSettings`` with
@@ -335,14 +335,40 @@ class ExactIKSolver:
 
 class ExactKinematics:
     """The exact model in the place of a fitted :class:`~ctrkit.model.Model`, for the
-    loop and the apps (``--ik exact``): ``core`` is the robot's, so a control loop
-    built on it runs the exact IK (``ExactCycleIK``); ``evaluate`` is the exact FK."""
+    loop and the apps (``--ik exact``; the Kinematics protocol, kinematics.py): the
+    loop's IK is the exact IK (``ExactCycleIK``), ``evaluate`` the exact FK."""
 
-    kind = "exact"
+    #: What the IK runs on, for reports.
+    label = "exact model"
 
     def __init__(self, robot):
         self.robot = robot
         self.core = robot.core
+
+    def cycle_ik(self):
+        """A new loop IK strategy on the exact model (``_core.ExactCycleIK``, with the
+        loop's stability margin)."""
+        return _core.ExactCycleIK(self.robot.core)
+
+    def follower_simulation(self, settings, q0):
+        """The loop's IK stage on the exact model without a clock, from desired joints q0
+        (``_core.FollowerSimulation``; its first cycle cold, as the loop's)."""
+        return _core.FollowerSimulation(self.robot.core, settings, np.ascontiguousarray(q0, dtype=float))
+
+    def path_tips(self, q, twist=None):
+        """The tips along joint rows q (N, num_joints) on one branch, as the loop's IK
+        follows them: row 0 from the branch of `twist` (None: a cold solve), each next
+        row by Newton from the previous (``_core.solve_along_path``). Returns
+        (positions, tangents, the branch's twists at the last row), or None when the
+        branch ends on the way (no solution on it, or one below the loop's stability
+        margin: a fold the robot would snap at)."""
+        from .records import path_tip_dtype, records
+
+        rows = records(_core.solve_along_path(self.robot.core, np.ascontiguousarray(q, dtype=float), twist),
+                       path_tip_dtype(self.robot))
+        if not np.all(rows["converged"]) or not np.all(rows["stability"] >= _core.EXACT_LOOP_STABILITY_MARGIN):
+            return None
+        return rows["position"].copy(), rows["tangent"].copy(), rows["twist"][-1].copy()
 
     def __repr__(self) -> str:
         return f"ExactKinematics({self.robot.name!r})"
@@ -369,71 +395,3 @@ def ik_solver_for(source):
     if isinstance(source, ExactKinematics):
         return ExactIKSolver(source.robot, exact_ik_settings(max_evaluations=400))
     return IKSolver(source)
-
-
-IK_MODES = ("auto", "exact", "model")
-
-
-def select_kinematics(arg: str, mode: str, model_file: Optional[str] = None, say=None, fit=None,
-                      loop: bool = False):
-    """What the IK runs on for ``--ik MODE``: a fitted :class:`~ctrkit.model.Model`, or
-    :class:`ExactKinematics`.
-
-    `arg` is a robot (built-in name or YAML file) or a model file; `model_file` an
-    explicit model file (``ctrkit demo --model``). ``model``: that model, or the
-    robot's cached default model (fitted once if missing). ``exact``: the exact
-    model (no model file, no fit). ``auto``: a model file given, else the robot's
-    cached default model if one exists and loads for this robot, else the exact
-    model; ``say(text)`` is told which. ``fit(robot, say)`` returns the robot's cached
-    default model for ``model`` (``fitting.cached_model``; this layer cannot fit).
-    ``loop``: for the 1 kHz loop, which holds rather than command joints outside a model's
-    domain and does not switch solvers mid-run: ``auto`` then passes over a cached model
-    whose domain is only the snap-free part of the robot's joint space (a fit that found
-    a fold, ``fit.stable_domain`` in its header) and takes the exact model."""
-    from pathlib import Path
-
-    from .errors import ModelFileError
-    from .io.model_file import cached_model_path
-    from .model import load_model
-    from .robot import load_robot
-
-    if mode not in IK_MODES:
-        raise InputError(f"the IK mode must be one of {', '.join(IK_MODES)}, got {mode!r}")
-    say = say or (lambda text: None)
-    path = Path(arg)
-    given = Path(model_file) if model_file else (path if path.is_file() and path.suffix not in (".yaml", ".yml")
-                                                 else None)
-    if given is not None:
-        model = load_model(given, load_robot(arg) if model_file else None)
-        if mode == "exact":
-            return ExactKinematics(model.robot)
-        if mode == "auto":
-            say(f"--ik auto: the fitted model {given}")
-        return model
-    robot = load_robot(arg)
-    if mode == "exact":
-        return ExactKinematics(robot)
-    if mode == "model":
-        if fit is None:
-            raise InputError(f"--ik model: no model file given for {robot.name}")
-        return fit(robot, say)
-    cached = cached_model_path(robot)
-    if cached.exists():
-        try:
-            model = load_model(cached, robot)
-        except ModelFileError as exc:
-            say(f"--ik auto: the cached model of {robot.name} is not usable ({exc}): the exact model's IK")
-            return ExactKinematics(robot)
-        partial = (model.header.get("fit") or {}).get("stable_domain")
-        if loop and partial:
-            share = (model.header.get("fit") or {}).get("domain_fraction")
-            held = f"{100 * share:.0f} % of " if isinstance(share, (int, float)) else "part of "
-            say(f"--ik auto: the fitted model of {robot.name} ({cached}) covers only {held}its stable joint space "
-                "(the snap-free part; the loop would hold outside it): the exact model's IK (--ik model uses the "
-                "model)")
-            return ExactKinematics(robot)
-        say(f"--ik auto: the fitted model of {robot.name} ({cached})")
-        return model
-    say(f"--ik auto: no fitted model of {robot.name} (none cached; `ctrkit fit {robot.argument}` makes one): "
-        f"the exact model's IK")
-    return ExactKinematics(robot)

@@ -98,6 +98,25 @@ class Model:
         return (f"Model({self.robot.name!r}, angle orders {self.angle_orders}, "
                 f"{self.num_coefficients} coefficients per output)")
 
+    # --- the Kinematics protocol (kinematics.py) ---------------------------------
+    #: What the IK runs on, for reports.
+    label = "fitted model"
+
+    def cycle_ik(self):
+        """A new loop IK strategy on this model (``_core.ModelCycleIK``)."""
+        return _core.ModelCycleIK(self.core)
+
+    def follower_simulation(self, settings, q0):
+        """The loop's IK stage on this model without a clock, from desired joints q0
+        (``_core.FollowerSimulation``)."""
+        return _core.FollowerSimulation(self.core, settings, np.ascontiguousarray(q0, dtype=float))
+
+    def path_tips(self, q, twist=None):
+        """The tips along joint rows q (N, num_joints) as the loop's IK follows them:
+        (positions, tangents, None). A fitted model has one branch; `twist` is ignored."""
+        out = self.evaluate(q)
+        return out.position, out.tangent, None
+
     # --- evaluation ------------------------------------------------------
     def evaluate(self, q, *, jacobian: bool = False) -> ModelOutput:
         """Approximate tip (base frame, eq. 6) for joints q: one row or (N, num_joints)."""

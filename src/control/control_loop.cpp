@@ -5,7 +5,7 @@
 #include <exception>
 #include <stdexcept>
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 RealtimeSettings realtime_settings(const LoopSettings& s) {
@@ -22,23 +22,18 @@ const LoopSettings& validated(const LoopSettings& s) {
 
 }  // namespace
 
-ControlLoop::ControlLoop(const Robot& robot, std::unique_ptr<CycleIK> ik, std::unique_ptr<Plant> plant,
-                         LoopSettings settings, PlantSettings gains)
+ControlLoop::ControlLoop(const Robot& robot, CycleIK& ik, Plant& plant, LoopSettings settings,
+                         PlantSettings plant_settings)
     : robot_(robot),
-      ik_(std::move(ik)),
-      plant_(std::move(plant)),
+      ik_(ik),
+      plant_(plant),
       settings_(validated(settings)),
-      cycle_(robot, *ik_, settings, gains),
+      cycle_(robot, ik, settings, plant_settings),
       thread_(realtime_settings(settings)) {
-  if (!ik_ || !plant_) throw std::invalid_argument("the loop needs an IK and a plant");
-  if (plant_->num_joints() != robot.num_joints())
-    throw std::invalid_argument("the plant has " + std::to_string(plant_->num_joints()) + " joints, the robot " +
+  if (plant_.num_joints() != robot.num_joints())
+    throw std::invalid_argument("the plant has " + std::to_string(plant_.num_joints()) + " joints, the robot " +
                                 std::to_string(robot.num_joints()));
 }
-
-ControlLoop::ControlLoop(const TipModel& model, const Robot& robot, LoopSettings settings, PlantSettings plant)
-    : ControlLoop(robot, std::make_unique<ModelCycleIK>(model), std::make_unique<SimulatedPlant>(robot, plant),
-                  settings, plant) {}
 
 ControlLoop::~ControlLoop() { stop(); }
 
@@ -77,13 +72,13 @@ std::string ControlLoop::fault_message() const {
   return std::string(fault_message_);
 }
 
-void ControlLoop::start(const double* q0, double plant_timeout_s) {
+void ControlLoop::start(const double* q0, double plant_wait_s) {
   if (running()) throw std::logic_error("the loop is already running");
   thread_.stop();  // collect a thread that stopped by itself
   const std::string problem = robot_.check_joints(q0, robot_.num_joints(), true);
   if (!problem.empty()) throw std::invalid_argument(problem);
   double q_now[kMaxJoints] = {};
-  plant_->prepare(q0, plant_timeout_s, q_now);
+  plant_.prepare(q0, plant_wait_s, q_now);
   // Start where the plant is (an external plant's driver decides), within the limits.
   const std::string where = robot_.check_joints(q_now, robot_.num_joints(), true);
   if (!where.empty()) throw std::runtime_error("the plant is outside the robot's limits: " + where);
@@ -117,7 +112,7 @@ void ControlLoop::fail(const char* what) noexcept {
     ActuatorCommand hold;
     hold.hold = true;
     hold.safety = kSafetyException;
-    plant_->write(0.0, 1.0 / settings_.rate_hz, hold);
+    plant_.write(0.0, 1.0 / settings_.rate_hz, hold);
   } catch (...) {
   }
 }
@@ -141,9 +136,9 @@ bool ControlLoop::cycle(const Tick& tick) noexcept {
       }
       in_.command.time = (c.clock_ns - start_ns_) * 1e-9;
     }
-    plant_->read(tick.time, in_.plant);
+    plant_.read(tick.time, in_.plant);
     const CycleOutputs& out = cycle_.step(in_);
-    plant_->write(tick.time, 1.0 / settings_.rate_hz, out.actuator);
+    plant_.write(tick.time, 1.0 / settings_.rate_hz, out.actuator);
 
     Feedback fb;
     for (int k = 0; k < 3; ++k) {
@@ -152,7 +147,7 @@ bool ControlLoop::cycle(const Tick& tick) noexcept {
     }
     fb.safety = out.safety;
     feedback_.store(fb);
-    if (out.record.ik_us > settings_.ik_budget_us) ik_over_.fetch_add(1, std::memory_order_relaxed);
+    if (out.record.ik_us > settings_.ik_budget.max_microseconds) ik_over_.fetch_add(1, std::memory_order_relaxed);
     if (out.trajectory_done) trajectory_done_.store(true, std::memory_order_release);
     Telemetry rec = out.record;
     rec.cycle = cycles_.load(std::memory_order_relaxed);
@@ -173,4 +168,4 @@ bool ControlLoop::cycle(const Tick& tick) noexcept {
   return false;
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

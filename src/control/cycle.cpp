@@ -7,7 +7,7 @@
 #include "ctrkit/control/safety.hpp"
 #include "../number_text.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 FKSettings fk_settings(const LoopSettings& s) {
@@ -26,11 +26,6 @@ void copy3(const double* from, double* to) {
   for (int k = 0; k < 3; ++k) to[k] = from[k];
 }
 
-// Flags that stop the desired joints from following the master.
-constexpr std::uint32_t kHoldsBeforeIk = kSafetyNoCommand | kSafetyPlantLost | kSafetyNotFinite |
-                                         kSafetyFkNotConverged | kSafetyException | kSafetyLoadNotConverged |
-                                         kSafetyUnstable;
-
 LoadedFKSettings loaded_settings(const LoopSettings& s) {
   LoadedFKSettings f;
   f.max_iterations = s.fk_max_iterations;
@@ -39,107 +34,16 @@ LoadedFKSettings loaded_settings(const LoopSettings& s) {
 
 }  // namespace
 
-void validate(const LoopSettings& s) {
-  auto positive = [](const char* name, double v) {
-    if (!std::isfinite(v) || !(v > 0))
-      throw std::invalid_argument(std::string("loop settings: ") + name + " must be finite and > 0, got " +
-                                  detail::format_g(v, 10));
-  };
-  if (!(s.rate_hz >= 10.0 && s.rate_hz <= 20000.0))
-    throw std::invalid_argument("loop settings: loop rate must be in [10, 20000] Hz, got " + detail::format_g(s.rate_hz, 10));
-  if (!(s.watchdog_s > 0.0) || !std::isfinite(s.watchdog_s))
-    throw std::invalid_argument("loop settings: watchdog must be > 0 s, got " + detail::format_g(s.watchdog_s, 10));
-  positive("max_tip_speed", s.max_tip_speed);
-  positive("max_tangent_rate", s.max_tangent_rate);
-  positive("workspace_tolerance", s.workspace_tolerance);
-  positive("max_command_distance", s.max_command_distance);
-  positive("force_limit", s.force_limit);
-  positive("plant_timeout_s", s.plant_timeout_s);
-  if (!std::isfinite(s.force_gain) || s.force_gain < 0)
-    throw std::invalid_argument("loop settings: force_gain must be finite and >= 0, got " + detail::format_g(s.force_gain, 10));
-  if (!std::isfinite(s.ik_budget_us) || s.ik_budget_us < 0)
-    throw std::invalid_argument("loop settings: ik_budget_us must be finite and >= 0");
-  if (s.ik_max_iterations < 1 || s.ik_max_iterations > 1000)
-    throw std::invalid_argument("loop settings: ik_max_iterations must be in [1, 1000], got " +
-                                std::to_string(s.ik_max_iterations));
-  if (s.fk_max_iterations < 1 || s.fk_max_iterations > 1000)
-    throw std::invalid_argument("loop settings: fk_max_iterations must be in [1, 1000], got " +
-                                std::to_string(s.fk_max_iterations));
-}
-
-void CommandFollower::reset(const double* q) {
-  for (int j = 0; j < robot_.num_joints(); ++j) q_des_[j] = q[j];
-  have_target_ = false;
-}
-
-void CommandFollower::copy_state_from(const CommandFollower& other) {
-  for (int j = 0; j < kMaxJoints; ++j) q_des_[j] = other.q_des_[j];
-  copy3(other.target_p_, target_p_);
-  copy3(other.target_t_, target_t_);
-  have_target_ = other.have_target_;
-}
-
-std::uint32_t CommandFollower::follow(const double* mp, const double* mt, const IKBudget& budget,
-                                      const IKResult*& result) {
-  const int nj = robot_.num_joints();
-  const double dt = 1.0 / settings_.rate_hz;
-  std::uint32_t safety = 0;
-  Vec3 want(mp[0], mp[1], mp[2]), want_t = Vec3(mt[0], mt[1], mt[2]).normalized();
-  if (have_target_) {
-    const Vec3 cur(target_p_[0], target_p_[1], target_p_[2]), cur_t(target_t_[0], target_t_[1], target_t_[2]);
-    safety |= rate_limit(cur, cur_t, settings_.max_tip_speed * dt, settings_.max_tangent_rate * dt, want, want_t);
-  }
-  const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
-  result = &res;
-  if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
-    safety |= kSafetyIkFailed;
-  } else if (res.position_error > settings_.workspace_tolerance) {
-    safety |= kSafetyWorkspace;  // hold the last reachable target
-  } else if (!ik_.in_domain(res.q)) {
-    safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
-  } else {
-    for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
-    for (int k = 0; k < 3; ++k) {
-      target_p_[k] = want[k];
-      target_t_[k] = want_t[k];
-    }
-    have_target_ = true;
-  }
-  return safety;
-}
-
-void simulate_following(const Robot& robot, CycleIK& ik, const LoopSettings& settings, const int* max_evaluations,
-                        const double* commands, std::size_t count, const double* q0, FollowRecord* out) {
-  validate(settings);
-  CommandFollower f(robot, ik, settings);
-  f.reset(q0);
-  const int nj = robot.num_joints();
-  for (std::size_t r = 0; r < count; ++r) {
-    const IKBudget budget{max_evaluations[r], 0.0};
-    const IKResult* res = nullptr;
-    FollowRecord& rec = out[r];
-    rec.safety = f.follow(commands + 6 * r, commands + 6 * r + 3, budget, res);
-    for (int j = 0; j < nj; ++j) rec.q_desired[j] = f.q_desired()[j];
-    copy3(f.target_position(), rec.target_p);
-    copy3(f.target_tangent(), rec.target_t);
-    rec.position_error = res->position_error;
-    rec.angle_error = res->angle_error;
-    rec.evaluations = res->evaluations;
-    rec.iterations = res->iterations;
-    rec.status = static_cast<int>(res->status);
-  }
-}
-
-ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings settings, PlantSettings gains)
-    : robot_(robot), ik_(ik), settings_(settings), gains_(gains), fk_(robot, fk_settings(settings)),
-      follower_(robot, ik, settings) {
+ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings settings, PlantSettings plant_settings)
+    : robot_(robot), ik_(ik), settings_(settings), plant_settings_(plant_settings), fk_(robot, fk_settings(settings)),
+      checks_(robot, settings, plant_settings), follower_(robot, ik, settings) {
   validate(settings_);
-  validate(gains_);
+  validate(plant_settings_);
   for (int j = 0; j < robot.num_joints(); ++j) {
-    const ActuatorSettings& a = gains_.joint(robot, j);
+    const ActuatorSettings& a = plant_settings_.joint(robot, j);
     pid_[j].configure(a.kp, a.ki, a.kd, a.max_acceleration);
   }
-  if (gains_.load.active()) load_ = std::make_unique<TipLoadModel>(robot, gains_.load, loaded_settings(settings_));
+  if (plant_settings_.load.active()) load_ = std::make_unique<TipLoadModel>(robot, plant_settings_.load, loaded_settings(settings_));
 }
 
 ControlCycle::~ControlCycle() = default;
@@ -154,6 +58,7 @@ void ControlCycle::reset(const double* q) {
   const std::string problem = robot_.check_joints(q, robot_.num_joints(), true);
   if (!problem.empty()) throw std::invalid_argument(problem);
   follower_.reset(q);
+  checks_.reset();
   for (int j = 0; j < robot_.num_joints(); ++j) pid_[j].reset();
   fk_warm_ = false;
   cursor_ = 0;
@@ -244,7 +149,16 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     safety |= kSafetyPlantLost;
   } else if (!all_finite(ps.q, nj) || !all_finite(ps.v, nj)) {
     safety |= kSafetyNotFinite;
+  } else if (const std::uint32_t lies = checks_.check(t, ps, follower_.q_desired()); lies != 0) {
+    // A measurement the loop does not believe: its tip is not computed (the last
+    // known one is reported), the robot holds.
+    safety |= lies;
+    for (int j = 0; j < nj; ++j) {
+      rec.q_measured[j] = ps.q[j];
+      rec.v_measured[j] = ps.v[j];
+    }
   } else {
+    for (int j = 0; j < nj; ++j) rec.v_measured[j] = ps.v[j];
     for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j] = ps.q[j];
     if (load_) {
       const TipLoadModel::Result& r = load_->solve(ps.q, fk_warm_);
@@ -291,10 +205,9 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   }
 
   // 4. Follow: rate limits, then the IK; a failed or unreachable IK holds.
-  if ((safety & kHoldsBeforeIk) == 0) {
-    const IKBudget budget{settings_.ik_max_iterations, settings_.ik_budget_us};
+  if ((safety & kSafetyHolds) == 0) {  // steps 1-3 raised no hold
     const IKResult* res = nullptr;
-    safety |= follower_.follow(mp, mt, budget, res);
+    safety |= follower_.follow(mp, mt, settings_.ik_budget, res);
     rec.ik_us = res->microseconds;
     rec.ik_iterations = res->iterations;
     rec.ik_status = static_cast<int>(res->status);
@@ -305,7 +218,9 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
 
   // 5. Joint PIDs toward the desired joints (on the measured ones).
   ActuatorCommand& act = out_.actuator;
-  const bool measured = ps.valid && all_finite(ps.q, nj) && all_finite(ps.v, nj);
+  // No PID on a measurement that is not believed: zero acceleration (the driver brakes on the hold bit).
+  const bool measured =
+      ps.valid && all_finite(ps.q, nj) && all_finite(ps.v, nj) && (safety & kSafetyPlantFaults) == 0;
   for (int j = 0; j < nj; ++j) {
     act.q_desired[j] = q_des[j];
     act.acceleration[j] = measured ? pid_[j].update(q_des[j] - ps.q[j], ps.v[j], dt) : 0.0;
@@ -314,9 +229,9 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
 
   // 6. Force feedback, only while following (any hold: zero).
   Vec3 force = Vec3::Zero();
-  if (tip_ok && (safety & ~kSafetyRateLimited) == 0) {
-    if (!loop_feedback_force(gains_.load.feedback, sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, tip_force,
-                             gains_.load.feedback_scale, settings_.force_limit, force))
+  if (tip_ok && (safety & kSafetyHolds) == 0) {
+    if (!loop_feedback_force(plant_settings_.load.feedback, sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, tip_force,
+                             plant_settings_.load.feedback_scale, settings_.force_limit, force))
       safety |= kSafetyNotFinite;
   }
   if (!all_finite(act.acceleration, nj)) {  // belt and braces: nothing non-finite leaves the loop
@@ -329,10 +244,10 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     out_.slave_t[k] = rec.slave_t[k] = st[k];
     rec.tip_force[k] = tip_force[k];
   }
-  act.hold = (safety & ~kSafetyRateLimited) != 0;
+  act.hold = (safety & kSafetyHolds) != 0;
   act.safety = safety;
   rec.safety = safety;
   out_.trajectory_done = trajectory_done_;
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

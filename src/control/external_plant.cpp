@@ -8,18 +8,24 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <random>
 #include <stdexcept>
 
 #include "ctrkit/control/realtime_thread.hpp"
 #include "../number_text.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 ExternalPlant::ExternalPlant(const Robot& robot, ExternalPlantSettings settings)
     : n_(robot.num_joints()), settings_(std::move(settings)) {
   if (n_ > actuator::kMaxJointsInPacket) throw std::invalid_argument("the actuator protocol carries at most 16 joints");
-  if (!(settings_.timeout_s > 0) || !std::isfinite(settings_.timeout_s))
-    throw std::invalid_argument("external plant: timeout must be finite and > 0 s");
+  if (!(settings_.lost_after_s > 0) || !std::isfinite(settings_.lost_after_s))
+    throw std::invalid_argument("external plant: lost_after_s must be finite and > 0 s, got " +
+                                detail::format_g(settings_.lost_after_s, 10));
+  while (settings_.secret == 0) {  // 64 bits from the system's entropy source
+    std::random_device rd;
+    settings_.secret = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+  }
   in_addr addr{};
   if (inet_pton(AF_INET, settings_.address.c_str(), &addr) != 1)
     throw std::invalid_argument("external plant: not an IPv4 address: '" + settings_.address + "'");
@@ -58,6 +64,7 @@ ExternalPlantStats ExternalPlant::stats() const {
   s.not_finite = not_finite_.load();
   s.stale = stale_.load();
   s.foreign_session = foreign_.load();
+  s.unauthenticated = unauthenticated_.load();
   s.faults = faults_.load();
   s.commands_sent = sent_.load();
   s.lost = lost_count_.load();
@@ -82,6 +89,10 @@ ExternalPlant::Received ExternalPlant::receive_one(bool adopt) {
   }
   if (s.session == 0) {
     malformed_.fetch_add(1, std::memory_order_relaxed);
+    return Received::kRefused;
+  }
+  if (s.key != settings_.secret) {  // before anything is adopted from it
+    unauthenticated_.fetch_add(1, std::memory_order_relaxed);
     return Received::kRefused;
   }
   if (adopt && !have_driver_) {
@@ -142,7 +153,7 @@ void ExternalPlant::read(double time, PlantState& out) {
     }
   }
   const double age = time - last_rx_time_;
-  if (!lost_ && (age > settings_.timeout_s || (latest_.flags & actuator::kStateFault))) {
+  if (!lost_ && (age > settings_.lost_after_s || (latest_.flags & actuator::kStateFault))) {
     lost_ = true;  // latched until the next start
     lost_count_.fetch_add(1, std::memory_order_relaxed);
   }
@@ -152,6 +163,9 @@ void ExternalPlant::read(double time, PlantState& out) {
   }
   out.valid = have_driver_ && !lost_;
   out.age_s = age;
+  out.sample_time_s = static_cast<double>(latest_.timestamp_ns) * 1e-9;
+  out.fresh = fresh_;
+  fresh_ = false;
 }
 
 void ExternalPlant::write(double, double dt, const ActuatorCommand& command) {
@@ -175,4 +189,4 @@ void ExternalPlant::write(double, double dt, const ActuatorCommand& command) {
     sent_.fetch_add(1, std::memory_order_relaxed);
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 void JointPid::configure(double kp, double ki, double kd, double limit) {
   kp_ = kp;
@@ -19,4 +19,4 @@ double JointPid::update(double error, double velocity, double dt) noexcept {
   return out;
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

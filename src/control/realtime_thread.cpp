@@ -11,7 +11,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 void sleep_until_ns(long long t) {
@@ -120,4 +120,4 @@ void RealtimeThread::run(Body body, void* context) {
   running_.store(false, std::memory_order_release);
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -4,7 +4,7 @@
 
 #include "ctrkit/control/safety_flags.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 bool plausible_command(const double* p, const double* t, double max_distance) noexcept {
   for (int k = 0; k < 3; ++k)
@@ -52,4 +52,4 @@ bool feedback_force(const Vec3& slave, const Vec3& master, double gain, double l
   return force.allFinite();
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

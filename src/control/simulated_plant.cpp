@@ -6,7 +6,7 @@
 #include <string>
 #include "../number_text.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 void validate(const PlantSettings& s) {
   for (int group = 0; group < 2; ++group) {
@@ -91,15 +91,17 @@ void SimulatedPlant::prepare(const double* q0, double, double* q_now) {
   joints_.measured(q_now);
 }
 
-void SimulatedPlant::read(double, PlantState& out) {
+void SimulatedPlant::read(double time, PlantState& out) {
   joints_.measured(out.q);
   for (int j = 0; j < joints_.num_joints(); ++j) out.v[j] = joints_.velocity()[j];
   out.valid = true;
   out.age_s = 0.0;
+  out.sample_time_s = time;
+  out.fresh = true;
 }
 
 void SimulatedPlant::write(double, double dt, const ActuatorCommand& command) {
   joints_.step(command.acceleration, dt);
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 TelemetryRing::TelemetryRing(std::size_t capacity) {
   std::size_t c = 1;
@@ -32,4 +32,4 @@ std::size_t TelemetryRing::pop(Telemetry* out, std::size_t max) {
   return n;
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

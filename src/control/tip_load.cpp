@@ -9,7 +9,7 @@
 #include "ctrkit/control/safety.hpp"
 #include "../number_text.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 std::string show(double v) { return detail::format_g(v); }
@@ -195,4 +195,13 @@ const char* force_feedback_name(ForceFeedback mode) noexcept {
   }
 }
 
-}  // namespace ctrkit
+bool force_feedback_from_name(const std::string& name, ForceFeedback& mode) noexcept {
+  for (ForceFeedback f : {ForceFeedback::kPositionError, ForceFeedback::kTipLoad, ForceFeedback::kBoth})
+    if (name == force_feedback_name(f)) {
+      mode = f;
+      return true;
+    }
+  return false;
+}
+
+}  // namespace ctrkit::control

@@ -8,7 +8,7 @@
 #include "ctrkit/lie_group.hpp"
 #include "../number_text.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 // Minimum-jerk blend s(u) = 10u^3 - 15u^4 + 6u^5 for u in [0, 1].
@@ -128,4 +128,4 @@ bool MasterTrajectory::sample(double t, std::size_t& cursor, double* p, double* 
   return true;
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -32,6 +32,7 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 TEST(Allocation, HotPathsAllocateNothing) {
@@ -266,7 +267,9 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   TipModel model(r, TipModelSpec{{2, 2}, {spline}}, coef);
   LoopSettings settings;
   settings.request_realtime = false;
-  ControlLoop loop(model, r, settings);
+  ModelCycleIK ik(model);
+  SimulatedPlant plant(r, PlantSettings());
+  ControlLoop loop(r, ik, plant, settings);
   const double q0[5] = {0.0, 1.5, 2.5, 0.02, -0.05};
   loop.start(q0);
   const double p[3] = {0.0, 0.0, 0.15}, t[3] = {0.0, 0.0, 1.0};
@@ -284,9 +287,7 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   EXPECT_EQ(during, 0);
 
   // The pure cycle with the model's IK and the simulated plant, stepped by hand.
-  ModelCycleIK ik(model);
   ControlCycle cycle(r, ik, settings, PlantSettings());
-  SimulatedPlant plant(r, PlantSettings());
   double q_now[5];
   plant.prepare(q0, 0.0, q_now);
   cycle.reset(q_now);

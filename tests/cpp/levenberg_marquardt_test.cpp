@@ -1,9 +1,9 @@
-// The one LM core of both IKs (ctrkit/detail/levenberg_marquardt.hpp), driven by
+// The one LM core of both IKs (src/detail/levenberg_marquardt.hpp), driven by
 // a fake problem and a fake clock: the time budget is checked before every
 // evaluation (issue 9: it used to be checked once per outer iteration, while one
 // iteration may evaluate up to 12 trial points), and the rules for accepting,
 // refreshing and stopping hold on a problem whose answer is known in closed form.
-#include "ctrkit/detail/levenberg_marquardt.hpp"
+#include "detail/levenberg_marquardt.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,5 @@
 #include "ctrkit/model_file.hpp"
+#include "ctrkit/crc32.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>

@@ -139,7 +139,8 @@ def test_auto_passes_over_a_cached_model_of_the_snap_free_part_for_the_loop(tmp_
     would hold outside it, takes the exact IK and says why."""
     import ctrkit
     from ctrkit.fitting import FitOptions, fit_model
-    from ctrkit.ik import ExactKinematics, select_kinematics
+    from ctrkit.cli.common import kinematics_from_arg
+    from ctrkit.ik import ExactKinematics
     from ctrkit.io.model_file import cached_model_path
 
     monkeypatch.setenv("CTRKIT_CACHE", str(tmp_path / "cache"))
@@ -151,8 +152,8 @@ def test_auto_passes_over_a_cached_model_of_the_snap_free_part_for_the_loop(tmp_
     assert res.model.header["fit"]["stable_domain"]
     res.model.save(cached_model_path(robot))
     said = []
-    kin = select_kinematics(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append, loop=True)
+    kin = kinematics_from_arg(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append)
     assert isinstance(kin, ExactKinematics)
     assert "covers only" in said[-1] and "the exact model's IK" in said[-1]
-    kin = select_kinematics(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append)
+    kin = kinematics_from_arg(str(tmp_path / "halfsnap.yaml"), "auto", say=said.append, loop=False)
     assert not isinstance(kin, ExactKinematics) and kin.header["fit"]["stable_domain"]

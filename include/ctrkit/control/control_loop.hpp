@@ -24,26 +24,29 @@
 #include "ctrkit/control/realtime_thread.hpp"
 #include "ctrkit/control/telemetry.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 class ControlLoop {
  public:
-  /// Drives `plant` with `ik`; keeps a reference to `robot` (it must outlive
-  /// the loop). Throws std::invalid_argument for bad settings.
-  ControlLoop(const Robot& robot, std::unique_ptr<CycleIK> ik, std::unique_ptr<Plant> plant,
-              LoopSettings settings = {}, PlantSettings gains = {});
-  /// The real-time model's IK on the simulated robot. `model` and `robot` must
-  /// outlive the loop.
-  ControlLoop(const TipModel& model, const Robot& robot, LoopSettings settings = {}, PlantSettings plant = {});
+  /// Drives `plant` with `ik` (ModelCycleIK on a fitted model, ExactCycleIK on
+  /// the exact one; a SimulatedPlant or an ExternalPlant); `plant_settings` are
+  /// the joint PIDs' gains and the tip load the exact model of the measured
+  /// joints carries (a plant file's). Keeps references to `robot` (the robot as
+  /// its file gives it), `ik` and `plant`: the caller owns them, and they must
+  /// outlive the loop (as for ControlCycle: a controller keeps them beside it,
+  /// nothing is allocated for them). Throws std::invalid_argument for bad
+  /// settings or a plant of another joint count.
+  ControlLoop(const Robot& robot, CycleIK& ik, Plant& plant, LoopSettings settings = {},
+              PlantSettings plant_settings = {});
   ~ControlLoop();
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
 
   /// Prepares the plant (a simulated one starts at q0; an external one waits up
-  /// to `plant_timeout_s` for its driver and the loop starts where the driver
+  /// to `plant_wait_s` for its driver and the loop starts where the driver
   /// is), then starts the loop thread. Throws std::invalid_argument for bad q0,
   /// std::runtime_error when the plant cannot be prepared.
-  void start(const double* q0, double plant_timeout_s = 5.0);
+  void start(const double* q0, double plant_wait_s = 5.0);
   /// Stops and joins; safe to call twice.
   void stop();
   /// False once stopped, and also once the loop stopped itself on a fault
@@ -76,8 +79,10 @@ class ControlLoop {
   /// Seconds since the loop's time 0.
   double time() const { return thread_.now(); }
   const Robot& robot() const { return robot_; }
-  Plant& plant() { return *plant_; }
-  const char* ik_name() const { return ik_->name(); }
+  Plant& plant() { return plant_; }
+  /// What the measurement checks tripped on (the loop thread's: read it while stopped).
+  const PlantChecks& plant_checks() const { return cycle_.plant_checks(); }
+  const char* ik_name() const { return ik_.name(); }
 
  private:
   static bool body(void* self, const Tick& tick);
@@ -97,8 +102,8 @@ class ControlLoop {
   };
 
   const Robot& robot_;
-  std::unique_ptr<CycleIK> ik_;
-  std::unique_ptr<Plant> plant_;
+  CycleIK& ik_;
+  Plant& plant_;
   LoopSettings settings_;
   ControlCycle cycle_;
   TelemetryRing ring_;
@@ -114,4 +119,4 @@ class ControlLoop {
   long long start_ns_ = 0;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -12,15 +12,9 @@
 
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
+#include "ctrkit/control/loop_settings.hpp"
 
-namespace ctrkit {
-
-/// Per-cycle limits of an IK call. The model IK counts iterations; the exact IK
-/// counts FK evaluations (each trial point one exact solve) against the same number.
-struct IKBudget {
-  int max_iterations = 8;
-  double max_microseconds = 300.0;  ///< 0: none
-};
+namespace ctrkit::control {
 
 class CycleIK {
  public:
@@ -53,8 +47,8 @@ class ModelCycleIK final : public CycleIK {
 };
 
 /// The exact model's IK: every cycle warm-started LM on the exact forward
-/// kinematics (ExactIK), with the budget's max_iterations as its number of FK
-/// evaluations, and by default the stability margin kLoopStabilityMargin (no
+/// kinematics (ExactIK) within the budget's evaluations (FK solves and analytic
+/// Jacobian passes), and by default the stability margin kLoopStabilityMargin (no
 /// joint vector below it is ever commanded). Keeps a reference to `robot`: it
 /// must outlive this.
 class ExactCycleIK final : public CycleIK {
@@ -84,4 +78,4 @@ class ExactCycleIK final : public CycleIK {
   ExactIK ik_;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -2,8 +2,10 @@
 // (docs/actuator-protocol.md) over UDP. The loop binds a socket; the driver
 // sends state packets to it, the loop answers each cycle with a command packet
 // to the driver's address. Packets are checked (size, magic, version, type,
-// joint count, CRC, finite values, session, increasing sequence); bad ones are
-// dropped and counted. A driver silent for longer than the timeout, or
+// joint count, CRC, finite values, the run's key, session, increasing
+// sequence); bad ones are dropped and counted. The key is this run's secret:
+// a process that does not have it cannot take the session at start, nor feed
+// measurements later. A driver silent for longer than the timeout, or
 // reporting a fault, makes the plant lost: latched until the next start, the
 // loop holds and flags plant_lost.
 #pragma once
@@ -18,13 +20,16 @@
 #include "ctrkit/control/plant.hpp"
 #include "ctrkit/robot.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 struct ExternalPlantSettings {
   std::string address = "127.0.0.1";
   int port = 0;                 ///< 0: any free port (see ExternalPlant::port())
   bool allow_remote = false;    ///< listening off the loopback must be asked for
-  double timeout_s = 0.02;      ///< silence after which the plant is lost
+  double lost_after_s = 0.02;   ///< silence after which the plant is lost
+  /// The run's secret the driver must send in every state packet; 0: a random
+  /// one (ExternalPlant::secret() says which), to hand to the driver.
+  std::uint64_t secret = 0;
 };
 
 struct ExternalPlantStats {
@@ -35,6 +40,7 @@ struct ExternalPlantStats {
   std::uint64_t not_finite = 0;       ///< NaN or infinite values
   std::uint64_t stale = 0;            ///< sequence not above the last accepted
   std::uint64_t foreign_session = 0;  ///< not the session adopted at start
+  std::uint64_t unauthenticated = 0;  ///< without the run's key
   std::uint64_t faults = 0;           ///< state packets with the driver's fault bit
   std::uint64_t commands_sent = 0;
   std::uint64_t lost = 0;             ///< times the plant was declared lost
@@ -50,8 +56,10 @@ class ExternalPlant final : public Plant {
   ExternalPlant& operator=(const ExternalPlant&) = delete;
 
   int port() const { return port_; }
+  /// The run's secret (ExternalPlantSettings::secret), for the driver.
+  std::uint64_t secret() const { return settings_.secret; }
   int num_joints() const override { return n_; }
-  /// Waits up to timeout_s for the driver's first valid state packet, adopts
+  /// Waits up to `timeout_s` for the driver's first valid state packet, adopts
   /// its session and address; q_now: where the driver is. Throws
   /// std::runtime_error naming the address when no driver answers.
   void prepare(const double* q0, double timeout_s, double* q_now) override;
@@ -73,7 +81,7 @@ class ExternalPlant final : public Plant {
   double last_rx_time_ = 0.0;
   actuator::StatePacket latest_;
   std::atomic<std::uint64_t> received_{0}, accepted_{0}, malformed_{0}, corrupted_{0}, not_finite_{0}, stale_{0},
-      foreign_{0}, faults_{0}, sent_{0}, lost_count_{0};
+      foreign_{0}, unauthenticated_{0}, faults_{0}, sent_{0}, lost_count_{0};
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -17,7 +17,7 @@
 #include <thread>
 #include <type_traits>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 template <class T>
 class Mailbox {
@@ -69,4 +69,4 @@ class Mailbox {
   std::atomic<std::uint64_t> words_[kWords] = {};
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -2,7 +2,7 @@
 // the target jumps), output saturation and integral anti-windup.
 #pragma once
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 class JointPid {
  public:
@@ -17,4 +17,4 @@ class JointPid {
   double kp_ = 0, ki_ = 0, kd_ = 0, limit_ = 0, integral_ = 0;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

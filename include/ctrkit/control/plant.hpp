@@ -9,7 +9,7 @@
 
 #include "ctrkit/small_matrix.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 struct PlantState {
   double q[kMaxJoints] = {};  ///< measured joint positions, rad and m
@@ -18,6 +18,11 @@ struct PlantState {
   /// when the plant is lost (or its driver reports a fault): the loop holds.
   bool valid = false;
   double age_s = 0.0;  ///< how old the measurement is, s (0: taken this cycle)
+  /// When it was taken on the plant's own clock (the one its motors run by), s:
+  /// the time base of the check that velocities agree with positions. A
+  /// simulated plant gives the loop's time, an external one its driver's stamp.
+  double sample_time_s = 0.0;
+  bool fresh = true;  ///< a new measurement since the last read (false: the same one again)
 };
 
 struct ActuatorCommand {
@@ -42,4 +47,4 @@ class Plant {
   virtual void write(double time, double dt, const ActuatorCommand& command) = 0;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <thread>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// The thread's time source. The default is CLOCK_MONOTONIC and clock_nanosleep;
 /// tests pass a fake one so that deadlines, lateness and misses are deterministic.
@@ -76,4 +76,4 @@ class RealtimeThread {
   std::atomic<long long> start_ns_{0};
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -7,7 +7,7 @@
 
 #include "ctrkit/lie_group.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// A command the loop may follow: finite, tangent of length > 1e-9, position
 /// within `max_distance` (m) of the base.
@@ -24,4 +24,4 @@ std::uint32_t rate_limit(const Vec3& current, const Vec3& current_tangent, doubl
 /// NaN); false, and zero force, when an input is not finite.
 bool feedback_force(const Vec3& slave, const Vec3& master, double gain, double limit, Vec3& force) noexcept;
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

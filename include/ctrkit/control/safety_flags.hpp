@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// Why a cycle did not follow the master command as given. Every flag except
 /// kSafetyRateLimited means the robot is held (the desired joints do not move).
@@ -31,6 +31,17 @@ enum SafetyFlag : std::uint32_t {
   /// The IK's answer lies outside the fitted model's domain (CycleIK::in_domain):
   /// the model only extrapolates there, so its answer is not commanded.
   kSafetyOutOfDomain = 1u << 13,
+  /// The plant reports joints outside the robot's limits (or coupled limits) by
+  /// more than LoopSettings::joint_range_tolerance: a lying or miscalibrated
+  /// driver. Latched until the next start.
+  kSafetyJointRange = 1u << 14,
+  /// The plant reports a velocity beyond the actuator's (PlantSettings) by the
+  /// margin, or one the change of the measured position contradicts. Latched.
+  kSafetyVelocity = 1u << 15,
+  /// The measured joints stayed farther from the commanded ones than the
+  /// following-error bound for longer than its window: a driver that does not
+  /// move as commanded (stuck, disconnected motor). Latched.
+  kSafetyFollowingError = 1u << 16,
 };
 
 struct SafetyFlagInfo {
@@ -55,6 +66,11 @@ inline constexpr SafetyFlagInfo kSafetyFlags[] = {
     {kSafetyUnstable, "unstable", "measured joints on an unstable branch of the exact model (snap): holding"},
     {kSafetyOutOfDomain, "out_of_domain",
      "target needs joints outside the fitted model's domain: holding (the exact IK works there)"},
+    {kSafetyJointRange, "joint_range", "plant reports joints outside the robot's limits: holding until restarted"},
+    {kSafetyVelocity, "velocity",
+     "plant reports velocities beyond the actuators' or contradicting its positions: holding until restarted"},
+    {kSafetyFollowingError, "following_error",
+     "measured joints do not follow the commanded ones: holding until restarted"},
 };
 inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSafetyFlags[0]);
 
@@ -62,9 +78,19 @@ inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSa
 /// counted in tracking errors).
 inline constexpr std::uint32_t kSafetyNoCommand =
     kSafetyWatchdog | kSafetyBadCommand | kSafetyStopped | kSafetyMailboxBusy;
+/// The plant's measurement is not believed: the driver's checks (latched until
+/// the next start, as a lost plant is).
+inline constexpr std::uint32_t kSafetyPlantFaults =
+    kSafetyPlantLost | kSafetyJointRange | kSafetyVelocity | kSafetyFollowingError;
 /// Faults: something inside the loop or the plant failed (not the master's doing).
-inline constexpr std::uint32_t kSafetyFaults =
-    kSafetyIkFailed | kSafetyFkNotConverged | kSafetyPlantLost | kSafetyNotFinite | kSafetyException |
-    kSafetyLoadNotConverged | kSafetyUnstable;
+inline constexpr std::uint32_t kSafetyFaults = kSafetyIkFailed | kSafetyFkNotConverged | kSafetyNotFinite |
+                                               kSafetyException | kSafetyLoadNotConverged | kSafetyUnstable |
+                                               kSafetyPlantFaults;
+/// What the IK stage raises when it holds (command_follower.hpp): its answer is
+/// not commanded.
+inline constexpr std::uint32_t kSafetyFollowerHolds = kSafetyIkFailed | kSafetyWorkspace | kSafetyOutOfDomain;
+/// Every flag that holds the robot (the desired joints stay, the actuator
+/// command's hold bit, zero force feedback): all but rate_limited.
+inline constexpr std::uint32_t kSafetyHolds = ~kSafetyRateLimited;
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

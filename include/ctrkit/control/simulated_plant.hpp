@@ -8,7 +8,7 @@
 #include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/robot.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 struct ActuatorSettings {
   double max_velocity = 10.0;       ///< rad/s or m/s
@@ -71,4 +71,4 @@ class SimulatedPlant final : public Plant {
   SimulatedJoints joints_;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -9,7 +9,7 @@
 
 #include "ctrkit/small_matrix.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// One cycle's record.
 struct Telemetry {
@@ -25,6 +25,7 @@ struct Telemetry {
   double master_p[3] = {}, master_t[3] = {};   ///< the command received
   double target_p[3] = {}, target_t[3] = {};   ///< what the IK was asked for after the safety checks
   double q_desired[kMaxJoints] = {}, q_measured[kMaxJoints] = {};
+  double v_measured[kMaxJoints] = {};          ///< the plant's measured velocities (as reported)
   double slave_p[3] = {}, slave_t[3] = {};     ///< exact tip of the measured joints
   double force[3] = {};                        ///< to the master, N
   double tip_force[3] = {};                    ///< the plant's modelled load on the tip (constant + contact), N
@@ -63,4 +64,4 @@ class TelemetryRing {
   std::mutex consumers_;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

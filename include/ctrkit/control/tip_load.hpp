@@ -11,13 +11,15 @@
 // that deflects; the force feedback may reflect F_tip (ForceFeedback).
 #pragma once
 
+#include <string>
+
 #include <limits>
 
 #include <memory>
 
 #include "ctrkit/loaded_kinematics.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// What the loop sends to the master as force feedback.
 enum class ForceFeedback {
@@ -108,5 +110,7 @@ bool loop_feedback_force(ForceFeedback mode, const Vec3& slave, const Vec3& mast
 
 /// "position_error", "tip_load", "both".
 const char* force_feedback_name(ForceFeedback mode) noexcept;
+/// The mode named `name` (force_feedback_name's); false for any other name.
+bool force_feedback_from_name(const std::string& name, ForceFeedback& mode) noexcept;
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

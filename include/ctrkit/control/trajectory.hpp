@@ -8,7 +8,7 @@
 #include <cstddef>
 #include <vector>
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 class MasterTrajectory {
  public:
@@ -43,4 +43,4 @@ class MasterTrajectory {
   double amplitude_ = 0.0, frequency_ = 0.0, duration_ = 0.0;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

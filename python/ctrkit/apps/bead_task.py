@@ -18,18 +18,16 @@ from typing import Callable, Optional
 import numpy as np
 
 from .. import _core
-
-from ..control.scripted import run_scripted
+from ..control.loop import Loop, LoopSettings
 from ..control.trajectory import MasterTrajectory
 from ..errors import SceneError
 from ..ik import ik_solver_for
 from ..io import json_text
-from ..io.plant_file import load_plant
 from ..io.scene_file import APPROACH_DISTANCE, Scene
 from ..io.atomic import atomic_directory, atomic_savefig
 from ..io.telemetry_file import write_telemetry_csv
 from ..io.trajectory_file import write_master_csv
-from ..model import Model
+from ..records import follow_record_dtype, records
 
 APPROACH = APPROACH_DISTANCE  # m, out along the normal (the scene format's)
 TOUCH_S, DWELL_S, RETRACT_S = 0.8, 1.5, 0.6
@@ -67,68 +65,56 @@ class PlanError(SceneError):
         self.bead = bead
 
 
-def _holds() -> int:
-    f = _core.SAFETY_FLAGS
-    return f["ik_failed"] | f["workspace"] | f["out_of_domain"]
-
-
-def _budgets(count: int, seed: int) -> list:
-    """The per-cycle evaluation budgets a move is simulated with: the loop's ik_max_iterations,
-    each count down to PLAN_IK_EVALUATIONS, and a fixed pseudo-random mix of them (the loop's
-    clock cuts cycles differently from one to the next)."""
-    hi = _core.LoopSettings().ik_max_iterations
+def _budgets(count: int, seed: int, settings: LoopSettings) -> list:
+    """The per-cycle evaluation budgets a move is simulated with: the loop's
+    ``ik_budget.max_evaluations``, each count down to PLAN_IK_EVALUATIONS, and a fixed
+    pseudo-random mix of them (the loop's clock cuts cycles differently from one to the next)."""
+    hi = settings.ik_budget.max_evaluations
     out = [np.full(count, e, dtype=np.int32) for e in range(hi, PLAN_IK_EVALUATIONS - 1, -1)]
     out.append(np.random.default_rng(seed).integers(PLAN_IK_EVALUATIONS, hi + 1, count).astype(np.int32))
     return out
 
 
-def simulate_loop_ik(model, commands: np.ndarray, q0: np.ndarray, twist=None, budget=None) -> dict:
+def simulate_loop_ik(kinematics, commands: np.ndarray, q0: np.ndarray, twist=None, budget=None,
+                     settings: Optional[LoopSettings] = None) -> np.ndarray:
     """The loop's IK stage over `commands` (N x 6: position, tangent; one a 1 ms cycle) from
     desired joints `q0`: the same C++ code as the loop's cycle (CommandFollower: the rate limits,
-    the IK from the last desired joints, the holds), with the loop's IK strategy (the exact IK
-    with its stability margin, or the fitted model's), `budget` evaluations a cycle (a number,
-    or one a command; None: the loop's ik_max_iterations) and no clock, so the result is
-    repeatable. On the exact model the IK starts on the branch
-    of `twist` (the twists the loop's IK had at q0, as the loop carries them from cycle to cycle;
-    None: cold, the loop's first cycle). Returns the arrays of ``_core.simulate_following``
-    (q_desired, target_position, position_error, angle_error, evaluations, status, safety, and
-    on the exact model ``twist``, the IK's branch at the end)."""
+    the IK from the last desired joints, the holds), with the loop's IK strategy on `kinematics`,
+    `budget` evaluations a cycle (a number, or one a command; None: the loop's
+    ``ik_budget.max_evaluations``) and no clock, so the result is repeatable. On the exact model
+    the IK starts on the branch of `twist` (the twists the loop's IK had at q0, as the loop
+    carries them from cycle to cycle; None: cold, the loop's first cycle). Returns the records
+    (q_desired, target_position, position_error, angle_error, evaluations, status, safety)."""
+    settings = settings if settings is not None else LoopSettings()
+    sim = kinematics.follower_simulation(settings, q0)
+    if twist is not None and not sim.warm_start(np.ascontiguousarray(twist, dtype=float)):
+        raise SceneError("no exact solution at q0 on the branch of the given twists")
     c = np.ascontiguousarray(commands, dtype=float)
-    q0 = np.ascontiguousarray(q0, dtype=float)
-    settings = _core.LoopSettings()
-    ev = np.ascontiguousarray(np.broadcast_to(settings.ik_max_iterations if budget is None else budget, len(c)),
-                              dtype=np.int32)
-    if getattr(model, "kind", "model") == "exact":
-        return _core.simulate_following(model.core, settings, ev, c, q0, twist)
-    return _core.simulate_following(model.core, settings, ev, c, q0)
+    ev = np.broadcast_to(settings.ik_budget.max_evaluations if budget is None else budget, len(c))
+    return records(sim.run(np.ascontiguousarray(ev, dtype=np.int32), c), follow_record_dtype(kinematics.robot))
 
 
-def _joint_path(model, q0: np.ndarray, q1: np.ndarray, speed: float = 1.0, twist=None):
+def _joint_path(kinematics, q0: np.ndarray, q1: np.ndarray, speed: float = 1.0, twist=None):
     """Waypoints (durations, positions, tangents) of the tips along the straight joint-space
     path q0 -> q1 (at most speed * 1.5 rad/s on rotations, speed * 20 mm/s on translations, on
-    average), and the exact model's branch at q1 (``twist``: None for a fitted model). On the exact
-    model the tips are those of the branch the loop's IK is on at q0 (`twist`; None: a cold solve
-    at q0, as the loop's first cycle), followed by Newton from row to row, as the loop's IK follows
-    them: where the robot is bistable a cold solve at each waypoint may land on the other branch,
-    tips the loop's IK cannot reach without a snap. None for the tips when the branch ends
-    between q0 and q1 (a fold: the exact model has no solution there on it)."""
-    n = model.robot.num_tubes
+    average), and the branch at q1 (twists; None for a fitted model), the tips those the loop's IK
+    follows (``path_tips``: on the exact model, those of the branch the loop's IK is on at q0, the
+    branch of `twist`, followed by Newton from row to row; where the robot is bistable a cold
+    solve at each waypoint may land on the other branch, tips the loop's IK cannot reach without
+    a snap). None when the branch ends between q0 and q1."""
+    n = kinematics.robot.num_tubes
     dq = q1 - q0
     span = max(np.abs(dq[:n]).max() / 1.5, np.abs(dq[n:]).max() / 0.02 if dq.size > n else 0.0, 0.6) / speed
     steps = max(2, int(math.ceil(span / 0.25)))
-    qs = q0 + dq * (np.arange(0, steps + 1)[:, None] / steps)
-    if getattr(model, "kind", "model") != "exact":
-        out = model.evaluate(qs[1:])
-        return [span / steps] * steps, list(out.position), list(out.tangent), None
     # The branch between waypoints too: Newton steps of about 0.02 rad / 0.3 mm.
     fine = max(1, int(math.ceil(max(np.abs(dq[:n]).max() / 0.02,
                                     np.abs(dq[n:]).max() / 3e-4 if dq.size > n else 0.0) / steps)))
     qf = q0 + dq * (np.arange(0, steps * fine + 1)[:, None] / (steps * fine))
-    out = _core.exact_path_tips(model.robot.core, np.ascontiguousarray(qf), twist)
-    if not np.all(out["converged"]) or not np.all(out["stability"] >= _core.EXACT_LOOP_STABILITY_MARGIN):
+    tips = kinematics.path_tips(qf, twist)
+    if tips is None:
         return None
-    return ([span / steps] * steps, list(out["position"][fine::fine]), list(out["tangent"][fine::fine]),
-            out["twist"][-1].copy())
+    p, t, tw = tips
+    return [span / steps] * steps, list(p[fine::fine]), list(t[fine::fine]), tw
 
 
 def _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home):
@@ -156,9 +142,9 @@ def _candidate_paths(solver, p_touch, t_touch, p_app, q, q_loop, home):
 SPEEDS = (1.0, 0.4, 0.15)
 
 
-def _simulate_move(sims, kinds, move, p_touch, holds, score=(0, 0.0, 0.0)):
+def _simulate_move(sims, kinds, move, p_touch, holds, dtype, score=(0, 0.0, 0.0)):
     """The loop's IK stage over a planned move (its commands), continued from each of `sims`
-    (``_core.LoopIKSimulation``, forked: they stay as they were) with the budgets `kinds` (one
+    (``_core.FollowerSimulation``, forked: they stay as they were) with the budgets `kinds` (one
     array each), until one misses the bead while dwelling. Returns the worst (held cycles,
     distance from the bead while dwelling, lag behind a command) over them and `score`, the
     forked simulations, and the first one's records."""
@@ -166,7 +152,7 @@ def _simulate_move(sims, kinds, move, p_touch, holds, score=(0, 0.0, 0.0)):
     forks, first = [], None
     for sim, ev in zip(sims, kinds):
         f = sim.fork()
-        rec = f.run(ev, commands)
+        rec = records(f.run(ev, commands), dtype)
         forks.append(f)
         first = first or rec
         # The loop's IK on the bead during the dwell, the target it follows the bead itself.
@@ -179,12 +165,14 @@ def _simulate_move(sims, kinds, move, p_touch, holds, score=(0, 0.0, 0.0)):
     return score, forks, first
 
 
-def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
-    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring).
+def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[LoopSettings] = None) -> Plan:
+    """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring), for
+    the loop with `settings` (its ``Loop.settings``; default: the defaults) on `model` (a
+    fitted model or the exact kinematics: the Kinematics protocol).
 
     Each visit's move is checked before it is kept by running the loop's IK stage over
     it as the loop will (every 1 ms command, rate-limited, solved from the last desired
-    joints, held where the loop holds: ``_core.LoopIKSimulation``, the cycle's own code,
+    joints, held where the loop holds: ``_core.FollowerSimulation``, the cycle's own code,
     its state carried from move to move as the loop carries it), once for each budget of
     ``_budgets`` (the loop's 8 evaluations a cycle down to PLAN_IK_EVALUATIONS): a move is kept at once when, with every
     budget, no cycle holds, the IK stays within TRACK_TOLERANCE of every command and within
@@ -198,7 +186,9 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
     the demo is not run on a plan it knows to fail."""
     solver = ik_solver_for(model)
     robot = model.robot
-    holds = _holds()
+    settings = settings if settings is not None else LoopSettings()
+    holds = _core.SAFETY_FOLLOWER_HOLDS
+    dtype = follow_record_dtype(robot)
     radius = scene.bead_diameter / 2
     out = model.evaluate(q_start)
     times, pos, tan, touches = [0.0], [out.position[0]], [out.tangent[0]], []
@@ -206,8 +196,7 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
     q_loop = q.copy()  # joints the loop's IK will have (simulated)
     branch = None  # the exact model's branch there (the IK's twists; None: the loop's first cycle, cold)
     # The loop's IK stage, one simulation per budget kind (``_budgets``), carried from move to move.
-    sims = [_core.LoopIKSimulation(model.core, _core.LoopSettings(), np.ascontiguousarray(q_start, dtype=float))
-            for _ in _budgets(1, 0)]
+    sims = [model.follower_simulation(settings, q_start) for _ in _budgets(1, 0, settings)]
     t = 0.0
     home = robot.home()
     for k, bead in enumerate(scene.beads):
@@ -245,11 +234,11 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
             mp, mt = traj.sample(at)
             dwell = (at > seg_t[-3]) & (at <= seg_t[-2])
             move = (dts, ps, ts, np.hstack([mp, mt]), dwell, path[-1])
-            kinds = _budgets(len(at), k)
+            kinds = _budgets(len(at), k, settings)
             clean = lambda sc: sc[0] == 0 and sc[1] <= TOUCH_TOLERANCE and sc[2] <= TRACK_TOLERANCE  # noqa: E731
-            score, forks, rec = _simulate_move(sims[:1], kinds[:1], move, p_touch, holds)
+            score, forks, rec = _simulate_move(sims[:1], kinds[:1], move, p_touch, holds, dtype)
             if clean(score):
-                score, rest, _ = _simulate_move(sims[1:], kinds[1:], move, p_touch, holds, score)
+                score, rest, _ = _simulate_move(sims[1:], kinds[1:], move, p_touch, holds, dtype, score)
                 if clean(score):
                     kept = (move, forks + rest, rec)
                     break
@@ -260,7 +249,7 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
         # No move followed cleanly with every budget: the least held (then least behind) of those
         # that touch the bead with every budget.
         for _, _, _, move, kinds in (sorted(deferred, key=lambda d: d[:3]) if kept is None else ()):
-            score, forks, rec = _simulate_move(sims, kinds, move, p_touch, holds)
+            score, forks, rec = _simulate_move(sims, kinds, move, p_touch, holds, dtype)
             if score[1] <= TOUCH_TOLERANCE and len(forks) == len(sims):
                 kept = (move, forks, rec)
                 break
@@ -289,29 +278,35 @@ def plan_visits(scene: Scene, model: Model, q_start: np.ndarray) -> Plan:
     return Plan(np.array(times), np.array(pos), np.array(tan), touches)
 
 
-def run_bead_task(model: Model, scene: Scene, output: Path,
-                  progress: Optional[Callable[[float, float], None]] = None, plant=None, actuator_port=None,
-                  on_waiting=None) -> dict:
-    """Runs the bead task in real time, writes `output` (summary.json, telemetry.csv, master.csv,
-    tip_path.png) and returns the summary. ``progress(t, total)`` is called at 30 Hz. With
-    `actuator_port` the loop drives an external actuator driver (see control.run_scripted).
-    A plant with a tip load (docs/plant-format.md) puts the modelled force on the tip in each
-    bead's ``tip_force_n`` and the summary's ``load``."""
-    robot = model.robot
-    plant = plant or load_plant()
+def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Callable[[float, float], None]] = None,
+                  on_waiting: Optional[Callable] = None) -> dict:
+    """Plans the bead task for `loop` (its kinematics and settings), runs it in real time, writes
+    `output` (summary.json, telemetry.csv, master.csv, tip_path.png) and returns the summary.
+    ``progress(t, total)`` is called at 30 Hz; ``on_waiting(loop)`` before the loop waits for an
+    external actuator driver. A plant with a tip load (docs/plant-format.md) puts the modelled
+    force on the tip in each bead's ``tip_force_n`` and the summary's ``load``. A fault that
+    holds the robot for good (the plant's measurement not believed, ``faults``) ends the run
+    early; beads after it have no errors (None)."""
+    robot = loop.robot
+    plant = loop.plant_settings
     q_start = robot.home()
-    plan = plan_visits(scene, model, q_start)
-    loop, tel = run_scripted(model, MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, plant,
-                             progress, actuator_port=actuator_port, on_waiting=on_waiting)
+    plan = plan_visits(scene, loop.kinematics, q_start, loop.settings)
+    tel = loop.run_scripted(MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, progress,
+                            on_waiting=on_waiting)
+    faults = fault_report(tel)
 
     beads = []
     for k, start, end, p_touch, t_touch in plan.touches:
         sel = (tel["time"] > end - MEASURE_S) & (tel["time"] <= end)
+        if not np.any(sel):  # the run ended before (a fault held the robot)
+            beads.append({"bead": k + 1, "die": scene.beads[k].die + 1, "position_error_mm": None,
+                          "angle_error_deg": None, "time_s": float(end), "tip_force_n": None})
+            continue
         p = tel["slave_position"][sel].mean(axis=0)
         tt = tel["slave_tangent"][sel].mean(axis=0)
         tt /= np.linalg.norm(tt)
         ang = math.degrees(math.atan2(np.linalg.norm(np.cross(tt, t_touch)), float(tt @ t_touch)))
-        tip_force = tel["tip_force"][sel].mean(axis=0) if "tip_force" in tel else np.zeros(3)
+        tip_force = tel["tip_force"][sel].mean(axis=0)
         beads.append({"bead": k + 1, "die": scene.beads[k].die + 1,
                       "position_error_mm": float(np.linalg.norm(p - p_touch) * 1e3),
                       "angle_error_deg": ang, "time_s": float(end),
@@ -320,7 +315,9 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
     live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command
     summary = {
         "robot": robot.name,
+        "ik": loop.kinematics.label,
         "beads": beads,
+        "faults": faults,
         "loop": {"cycles": int(loop.cycles), "lateness_mean_us": float(np.mean(lat)),
                  "lateness_median_us": float(np.median(lat)),
                  "lateness_p99_us": float(np.percentile(lat, 99)), "lateness_max_us": float(lat.max()),
@@ -343,7 +340,21 @@ def run_bead_task(model: Model, scene: Scene, output: Path,
     return summary
 
 
-def _load_summary(plant, tel: dict) -> Optional[dict]:
+def fault_report(tel: np.ndarray) -> list:
+    """The faults the telemetry shows (``_core.SAFETY_FAULTS``), in the order they first
+    appeared: ``[{"flag", "meaning", "first_time_s", "cycles"}]``."""
+    out = []
+    for name, bit in _core.SAFETY_FLAGS.items():
+        if not bit & _core.SAFETY_FAULTS:
+            continue
+        hit = np.flatnonzero(tel["safety"] & bit)
+        if hit.size:
+            out.append({"flag": name, "meaning": _core.SAFETY_MEANINGS[name],
+                        "first_time_s": float(tel["time"][hit[0]]), "cycles": int(hit.size)})
+    return sorted(out, key=lambda f: f["first_time_s"])
+
+
+def _load_summary(plant, tel) -> Optional[dict]:
     """The plant's tip load (docs/plant-format.md) and the largest modelled tip force; None without a load."""
     load = getattr(plant, "load", None)
     if load is None or not load.active:
@@ -357,7 +368,7 @@ def _load_summary(plant, tel: dict) -> Optional[dict]:
     return out
 
 
-def _plot(path: Path, scene: Scene, tel: dict, plan: Plan) -> None:
+def _plot(path: Path, scene: Scene, tel, plan: Plan) -> None:
     import matplotlib
 
     matplotlib.use("Agg")

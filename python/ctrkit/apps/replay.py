@@ -7,19 +7,19 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
-
-from ..control.scripted import run_scripted
+from ..control.loop import Loop
 from ..control.trajectory import MasterTrajectory
 from ..io.telemetry_file import write_telemetry_csv
 
 __all__ = ["replay"]
 
 
-def replay(model, trajectory: MasterTrajectory, q0, output: Path) -> dict:
-    """Runs `trajectory` from joints q0 in real time, writes output/telemetry.csv and
-    returns the summary (tracking error, loop lateness, deadline misses)."""
-    robot = model.robot
-    loop, tel = run_scripted(model, trajectory, q0)
+def replay(loop: Loop, trajectory: MasterTrajectory, q0, output: Path) -> dict:
+    """Runs `trajectory` through `loop` from joints q0 in real time, writes
+    output/telemetry.csv and returns the summary (tracking error, loop lateness,
+    deadline misses)."""
+    robot = loop.robot
+    tel = loop.run_scripted(trajectory, q0)
     output.mkdir(parents=True, exist_ok=True)
     write_telemetry_csv(output / "telemetry.csv", tel, robot)
     live = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # cycles that had a master command

@@ -27,6 +27,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
+from ..control.loop import Loop
 from ..io.plant_file import load_plant
 from ..io.scene_file import Scene
 from ..model import Model
@@ -67,10 +68,9 @@ class TeleopApp:
         self.model = model
         self.robot = model.robot
         self.scene = scene
-        self.loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
+        self.loop = Loop(model, load_plant())
         # An address or port it cannot listen on: RuntimeError "cannot bind ..." (cli/teleop.py: one line).
-        self.udp = (_core.UdpMaster(self.loop, udp_address, udp_port, allow_remote)
-                    if udp_port is not None else None)
+        self.udp = self.loop.udp_master(udp_address, udp_port, allow_remote) if udp_port is not None else None
         self.guard = WebGuard(token)
         # viser prints a banner with its own URL, which lacks the token (a page
         # opened from it is refused): keep it off the terminal; run_teleop prints
@@ -206,7 +206,7 @@ class TeleopApp:
         from .bead_task import plan_visits
 
         try:
-            plan = plan_visits(self.scene, self.model, self.latest_joints())
+            plan = plan_visits(self.scene, self.model, self.latest_joints(), self.loop.settings)
         except SceneError as exc:  # e.g. a bead the loop's IK would lose: said, and the app goes on
             print(f"ctrkit teleop: no bead task: {exc}", flush=True)
             return
@@ -242,7 +242,7 @@ class TeleopApp:
         self._last = None
         if self.record:
             self._recorder = Recorder(Path(self.record), self.robot)
-        self.loop.start(self.model.core, self.q_home)
+        self.loop.start(self.q_home)
         if self.udp is not None:
             self.udp.start()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -261,7 +261,7 @@ class TeleopApp:
         self.loop.stop()
         self.server.stop()
         if self._recorder is not None:
-            self._recorder.write(self.loop.drain(self.model.core))  # the last cycles
+            self._recorder.write(self.loop.drain())  # the last cycles
             self._recorder.close()
 
     def _command(self) -> None:
@@ -284,11 +284,11 @@ class TeleopApp:
         while not self._stop.is_set():
             t0 = time.time()
             try:
-                d = self.loop.drain(self.model.core)
+                d = self.loop.drain()
                 if self._recorder is not None:
                     self._recorder.write(d)
                 if len(d["time"]):
-                    self._last = {k: v[-1] for k, v in d.items()}
+                    self._last = d[-1]
                     self._draw(d)
             except Exception as exc:  # noqa: BLE001 - the display must outlive any bad value
                 self.display_errors += 1

@@ -41,9 +41,8 @@ def model_from_arg(arg: str):
     from ..model import load_model
     from ..robot import load_robot
 
-    path = Path(arg)
-    if path.is_file() and path.suffix not in (".yaml", ".yml"):
-        return load_model(path)
+    if _is_model_file(Path(arg)):
+        return load_model(arg)
     robot = load_robot(arg)
     return fit_default_model(robot, lambda text: print(f"ctrkit: {text}", file=sys.stderr))
 
@@ -59,7 +58,11 @@ def fit_default_model(robot, say):
                                                         f"(cached in {p})"), progress=report)
 
 
-IK_CHOICES = ("auto", "exact", "model")  # ik.IK_MODES
+IK_CHOICES = ("auto", "exact", "model")
+
+
+def _is_model_file(path: Path) -> bool:
+    return path.is_file() and path.suffix not in (".yaml", ".yml")
 
 
 def add_ik_argument(parser) -> None:
@@ -70,12 +73,61 @@ def add_ik_argument(parser) -> None:
                              "(default: a fitted model where one exists and is valid, else exact; says which)")
 
 
-def kinematics_from_arg(arg: str, mode: str, model_file: str = None, loop: bool = True):
-    """What the IK runs on for ``--ik MODE`` (``ik.select_kinematics``; ``loop``: for the
-    1 kHz loop, ``ctrkit ik`` passes False), saying which on stderr (stdout stays clean for --json)."""
-    from ..ik import IK_MODES, select_kinematics
+def kinematics_from_arg(arg: str, mode: str, model_file: str = None, say=None, loop: bool = True):
+    """What the IK runs on for ``--ik MODE`` (the Kinematics protocol): a fitted
+    :class:`~ctrkit.model.Model` or :class:`~ctrkit.ik.ExactKinematics`.
 
-    if mode not in IK_MODES:
-        raise UsageError(f"--ik must be one of {', '.join(IK_MODES)}, got {mode!r}")
-    return select_kinematics(arg, mode, model_file, say=lambda text: print(f"ctrkit: {text}", file=sys.stderr),
-                             fit=fit_default_model, loop=loop)
+    `arg` is a robot (built-in name or YAML file) or a model file; `model_file` an
+    explicit model file (``ctrkit demo --model``). ``model``: that model, or the robot's
+    cached default model (fitted once if missing). ``exact``: the exact model (no model
+    file, no fit). ``auto``: a model file given, else the robot's cached default model if
+    one exists and loads for this robot, else the exact model. ``loop``: for the 1 kHz
+    loop (``ctrkit ik`` passes False), which holds rather than command joints outside a
+    model's domain and does not switch solvers mid-run: ``auto`` then passes over a
+    cached model whose domain is only the snap-free part of the robot's joint space (a
+    fit that found a fold, ``fit.stable_domain`` in its header) and takes the exact
+    model. Which one is said through ``say`` (default: stderr, so that stdout stays
+    clean for --json)."""
+    from ..errors import ModelFileError
+    from ..ik import ExactKinematics
+    from ..io.model_file import cached_model_path
+    from ..model import load_model
+    from ..robot import load_robot
+
+    if mode not in IK_CHOICES:
+        raise UsageError(f"--ik must be one of {', '.join(IK_CHOICES)}, got {mode!r}")
+    say = say or (lambda text: print(f"ctrkit: {text}", file=sys.stderr))
+    path = Path(arg)
+    given = Path(model_file) if model_file else (path if _is_model_file(path) else None)
+    if given is not None:
+        model = load_model(given, load_robot(arg) if model_file else None)
+        if mode == "exact":
+            return ExactKinematics(model.robot)
+        if mode == "auto":
+            say(f"--ik auto: the fitted model {given}")
+        return model
+    robot = load_robot(arg)
+    if mode == "exact":
+        return ExactKinematics(robot)
+    if mode == "model":
+        return fit_default_model(robot, say)
+    cached = cached_model_path(robot)
+    if cached.exists():
+        try:
+            model = load_model(cached, robot)
+        except ModelFileError as exc:
+            say(f"--ik auto: the cached model of {robot.name} is not usable ({exc}): the exact model's IK")
+            return ExactKinematics(robot)
+        fit = model.header.get("fit") or {}
+        if loop and fit.get("stable_domain"):
+            share = fit.get("domain_fraction")
+            held = f"{100 * share:.0f} % of " if isinstance(share, (int, float)) else "part of "
+            say(f"--ik auto: the fitted model of {robot.name} ({cached}) covers only {held}its stable joint space "
+                "(the snap-free part; the loop would hold outside it): the exact model's IK (--ik model uses the "
+                "model)")
+            return ExactKinematics(robot)
+        say(f"--ik auto: the fitted model of {robot.name} ({cached})")
+        return model
+    say(f"--ik auto: no fitted model of {robot.name} (none cached; `ctrkit fit {robot.argument}` makes one): "
+        f"the exact model's IK")
+    return ExactKinematics(robot)

@@ -28,13 +28,38 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit demo``; returns its exit status (docs/cli.md)."""
+    from pathlib import Path
+
+    from rich.console import Console
+
+    from .. import _core
+    from ..apps.bead_scene import default_scene
     from ..apps.demo import run_demo
-    from ..errors import UsageError
+    from ..errors import PlantFileError, UsageError
+    from ..ik import ik_solver_for
+    from ..io.plant_file import load_plant
+    from ..io.scene_file import load_scene
+    from .common import kinematics_from_arg
 
     if not 0 <= args.actuator_port <= 65535:
         raise UsageError("--actuator-port must be in [0, 65535]")
     if args.robot_name and args.robot and args.robot_name != args.robot:
         raise UsageError(f"two robots given: {args.robot_name} and --robot {args.robot}")
-    args.robot = args.robot_name or args.robot or "dupont2010"
-
-    return run_demo(args)
+    robot_arg = args.robot_name or args.robot or "dupont2010"
+    console = Console()
+    kinematics = kinematics_from_arg(robot_arg, args.ik, args.model, say=console.print)
+    robot = kinematics.robot
+    if args.scene:
+        scene = load_scene(Path(args.scene))
+        scene.check_bead_task("ctrkit demo")
+    else:
+        scene, _ = default_scene(robot, kinematics, solver=ik_solver_for(kinematics), on_make=lambda p: console.print(
+            f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
+    external = args.plant == "external"
+    plant = load_plant(None if external else args.plant)
+    if plant.load.active:  # a tip load the robot cannot carry is bad input, named before the run
+        try:
+            _core.TipLoadModel(robot.core, plant.load)
+        except ValueError as exc:
+            raise PlantFileError(f"{args.plant}: {exc}") from None
+    return run_demo(kinematics, scene, plant, Path(args.output), args.actuator_port if external else None, console)

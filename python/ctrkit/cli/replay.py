@@ -26,6 +26,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..apps.replay import replay
+    from ..control.loop import Loop
     from ..control.trajectory import from_csv
 
     model = kinematics_from_arg(args.model, args.ik)
@@ -40,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         if err:
             raise UsageError(f"--seed: {err}")
     out = Path(args.output)
-    summary = replay(model, traj, q0, out)
+    summary = replay(Loop(model), traj, q0, out)
     if args.json:
         print(json_text.dumps(summary))
     else:

@@ -1,8 +1,8 @@
-"""The control loop from Python: scripted master trajectories and running them
-through the 1 kHz loop (the loop itself is C++: ``ctrkit._core.ControlLoop``)."""
+"""The control loop from Python: :class:`Loop` (the C++ 1 kHz loop with its
+settings, kinematics and plant) and scripted master trajectories for it."""
 
-from .scripted import concat_telemetry, run_scripted
+from .loop import DEFAULT_DRIVER_LOST_AFTER_S, ExternalActuators, Loop, LoopSettings, loop_settings
 from .trajectory import MasterTrajectory, TrajectoryFileError, from_csv, point_to_point, sinusoid
 
-__all__ = ["MasterTrajectory", "TrajectoryFileError", "concat_telemetry", "from_csv", "point_to_point",
-           "run_scripted", "sinusoid"]
+__all__ = ["DEFAULT_DRIVER_LOST_AFTER_S", "ExternalActuators", "Loop", "LoopSettings", "MasterTrajectory",
+           "TrajectoryFileError", "from_csv", "loop_settings", "point_to_point", "sinusoid"]

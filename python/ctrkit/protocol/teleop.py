@@ -11,16 +11,20 @@ import secrets
 import struct
 import zlib
 
+from .. import _core
 from ..errors import PacketError
 
 __all__ = ["FEEDBACK_SIZE", "POSE_SIZE", "decode_feedback", "encode_pose", "new_session"]
 
-MAGIC = 0x50525443
-VERSION = 2
+# The protocol's constants, from the C++ definition (control/teleop_protocol.hpp).
+_P = _core.TELEOP_PROTOCOL
+MAGIC = _P["magic"]
+VERSION = _P["version"]
 POSE, FEEDBACK = 1, 2
-POSE_SIZE, FEEDBACK_SIZE = 80, 88
+POSE_SIZE, FEEDBACK_SIZE = _P["pose_size"], _P["feedback_size"]
 _POSE = struct.Struct("<IBBHIIQ3d3dI")       # ... then the CRC
 _FEEDBACK = struct.Struct("<IBBHIIQ3d3dII4x")  # ... then the CRC
+assert _POSE.size + 4 == POSE_SIZE and _FEEDBACK.size + 4 == FEEDBACK_SIZE
 
 
 def new_session() -> int:

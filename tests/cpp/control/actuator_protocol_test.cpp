@@ -6,7 +6,7 @@
 #include <limits>
 #include <random>
 
-using namespace ctrkit::actuator;
+using namespace ctrkit::control::actuator;
 
 TEST(ActuatorProtocol, RoundTrips) {
   StatePacket s;
@@ -18,6 +18,7 @@ TEST(ActuatorProtocol, RoundTrips) {
   s.timestamp_ns = 123456789012345ull;
   s.position[4] = -0.05;
   s.velocity[0] = 0.25;
+  s.key = 0x0123456789ABCDEFull;
   unsigned char buf[kPacketSize];
   encode(s, buf);
   StatePacket r;
@@ -29,6 +30,7 @@ TEST(ActuatorProtocol, RoundTrips) {
   EXPECT_EQ(r.timestamp_ns, s.timestamp_ns);
   EXPECT_EQ(r.position[4], -0.05);
   EXPECT_EQ(r.velocity[0], 0.25);
+  EXPECT_EQ(r.key, s.key);
   CommandPacket c;
   c.num_joints = 5;
   c.session = 3;
@@ -61,7 +63,7 @@ TEST(ActuatorProtocol, EachBadPacketHasItsReason) {
     return decode(bad, kPacketSize, r, 5);
   };
   EXPECT_EQ(with(0, 0), DecodeResult::kBadMagic);
-  EXPECT_EQ(with(4, 2), DecodeResult::kBadVersion);
+  EXPECT_EQ(with(4, 1), DecodeResult::kBadVersion);  // version 1 had no key
   EXPECT_EQ(with(5, kTypeCommand), DecodeResult::kBadType);
   EXPECT_EQ(with(6, 4), DecodeResult::kBadJoints);  // not the robot's 5
   EXPECT_EQ(with(6, 17), DecodeResult::kBadJoints);
@@ -96,7 +98,7 @@ TEST(ActuatorProtocol, FuzzedDatagramsAreRefusedOrFinite) {
       std::memcpy(buf, good, kPacketSize);
       for (int m = 0; m < 1 + static_cast<int>(rng() % 4); ++m) buf[rng() % kPacketSize] ^= static_cast<unsigned char>(rng() | 1);
       if (k % 3 == 2) {  // re-sign so the CRC passes and the field checks are reached
-        const std::uint32_t crc = ctrkit::packet_crc32(buf, kPacketSize - 4);
+        const std::uint32_t crc = ctrkit::crc32(buf, kPacketSize - 4);
         std::memcpy(buf + kPacketSize - 4, &crc, 4);
       }
     }

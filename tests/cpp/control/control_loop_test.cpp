@@ -12,6 +12,7 @@
 #include "fakes.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 using namespace std::chrono_literals;
 
@@ -32,9 +33,10 @@ Vec3 home_tip(const Robot& r) {
 // silently with running() still true. Now the loop flags it, holds and stops.
 TEST(ControlLoop, AnExceptionStopsTheLoopVisibly) {
   Robot robot = dupont2010();
-  auto plant = std::make_unique<FakePlant>(5);
-  FakePlant* fake = plant.get();
-  ControlLoop loop(robot, std::make_unique<FakeIK>(), std::move(plant), quiet());
+  FakeIK ik;
+  FakePlant plant(5);
+  FakePlant* fake = &plant;
+  ControlLoop loop(robot, ik, plant, quiet());
   loop.start(kQ0);
   EXPECT_TRUE(loop.running());
   while (loop.cycles() < 5) std::this_thread::sleep_for(1ms);
@@ -62,7 +64,9 @@ TEST(ControlLoop, AnExceptionStopsTheLoopVisibly) {
 // with its own signature). A ThreadSanitizer target.
 TEST(ControlLoop, TwoWritersAndTwoDrainersNeitherHangNorTear) {
   Robot robot = dupont2010();
-  ControlLoop loop(robot, std::make_unique<FakeIK>(), std::make_unique<FakePlant>(5), quiet());
+  FakeIK ik;
+  FakePlant plant(5);
+  ControlLoop loop(robot, ik, plant, quiet());
   const Vec3 tip = home_tip(robot);
   loop.start(kQ0);
   std::atomic<bool> stop{false};
@@ -113,7 +117,9 @@ TEST(ControlLoop, TwoWritersAndTwoDrainersNeitherHangNorTear) {
 
 TEST(ControlLoop, StartsAndStopsRepeatedlyAndRefusesChangesWhileRunning) {
   Robot robot = dupont2010();
-  ControlLoop loop(robot, std::make_unique<FakeIK>(), std::make_unique<FakePlant>(5), quiet());
+  FakeIK ik;
+  FakePlant plant(5);
+  ControlLoop loop(robot, ik, plant, quiet());
   for (int k = 0; k < 20; ++k) {
     loop.start(kQ0);
     EXPECT_TRUE(loop.running());

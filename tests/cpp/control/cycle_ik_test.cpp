@@ -18,6 +18,7 @@
 #include "../ticking_clock.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {
@@ -43,7 +44,7 @@ TEST(ModelCycleIK, ReachesTheModelsOwnTipsWithinTheCycleBudget) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> U(0, 1);
   IKBudget budget;
-  budget.max_iterations = 50;
+  budget.max_evaluations = 50;
   budget.max_microseconds = 0.0;  // no time budget: the result is deterministic
   int converged = 0;
   for (int k = 0; k < 50; ++k) {
@@ -72,14 +73,14 @@ TEST(ModelCycleIK, ThePerCycleBudgetBoundsEachCallAndIsNotSticky) {
   const Target goal = tip_of(m, q);
   const double far[5] = {0.6, 0.7, 2.4, 0.025, -0.045};
   IKBudget one;
-  one.max_iterations = 1;
+  one.max_evaluations = 1;
   one.max_microseconds = 0.0;
   const IKResult& a = ik.solve(goal.p, goal.t, far, one);
   EXPECT_EQ(a.status, IKStatus::kBudget);
   EXPECT_LE(a.iterations, 1);
   const double after_one = a.position_error;
   IKBudget many = one;
-  many.max_iterations = 100;
+  many.max_evaluations = 100;
   const IKResult& b = ik.solve(goal.p, goal.t, far, many);
   EXPECT_EQ(&a, &b);  // one result object, valid until the next call
   EXPECT_EQ(b.status, IKStatus::kConverged);
@@ -95,19 +96,19 @@ TEST(ModelCycleIK, OutOfRangeBudgetsAreClamped) {
   const Target goal = tip_of(m, q);
   const double seed[5] = {0.35, 0.95, 2.05, 0.021, -0.049};
   IKBudget none;
-  none.max_iterations = -5;  // as 0: the seed is evaluated, no step is taken
+  none.max_evaluations = -5;  // as 0: the seed is evaluated, no step is taken
   none.max_microseconds = 0.0;
   const IKResult& z = ik.solve(goal.p, goal.t, seed, none);
   EXPECT_EQ(z.status, IKStatus::kBudget);
   EXPECT_EQ(z.iterations, 0);
   for (int j = 0; j < 5; ++j) EXPECT_DOUBLE_EQ(z.q[j], seed[j]) << j;
   IKBudget negative_time;
-  negative_time.max_iterations = 50;
+  negative_time.max_evaluations = 50;
   negative_time.max_microseconds = -1.0;  // as 0: no time budget (not an exception in the loop)
   const IKResult& t = ik.solve(goal.p, goal.t, seed, negative_time);
   EXPECT_EQ(t.status, IKStatus::kConverged);
   IKBudget huge;
-  huge.max_iterations = std::numeric_limits<int>::max();
+  huge.max_evaluations = std::numeric_limits<int>::max();
   huge.max_microseconds = 0.0;
   EXPECT_EQ(ik.solve(goal.p, goal.t, seed, huge).status, IKStatus::kConverged);
 }
@@ -251,7 +252,7 @@ TEST(ExactCycleIK, TheCycleTimeBudgetIsCheckedBeforeEveryEvaluationOnAFakeClock)
   const FKResult& g = fk.solve(goal.data());
   ASSERT_TRUE(g.converged);
   IKBudget tight;
-  tight.max_iterations = 100;
+  tight.max_evaluations = 100;
   tight.max_microseconds = 1500.0;
   const IKResult& a = ik.solve(g.position(), g.tangent(), seed.data(), tight);
   EXPECT_EQ(a.status, IKStatus::kBudget);
@@ -264,7 +265,7 @@ TEST(ExactCycleIK, TheCycleTimeBudgetIsCheckedBeforeEveryEvaluationOnAFakeClock)
   EXPECT_EQ(b.status, IKStatus::kConverged);
   // And an evaluation budget of 1 with the clock standing: one evaluation, no more.
   IKBudget one;
-  one.max_iterations = 1;
+  one.max_evaluations = 1;
   one.max_microseconds = 0.0;
   const IKResult& c = ik.solve(g.position(), g.tangent(), seed.data(), one);
   EXPECT_LE(c.evaluations, 1);

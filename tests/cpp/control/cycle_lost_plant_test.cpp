@@ -13,6 +13,7 @@
 #include "fakes.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {

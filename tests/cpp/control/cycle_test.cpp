@@ -19,6 +19,7 @@
 #include "fakes.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {
@@ -87,7 +88,7 @@ TEST(ControlCycle, HoldsUntilTheFirstCommandThenFollows) {
   EXPECT_EQ(o2.safety, kSafetyOk);
   EXPECT_FALSE(o2.actuator.hold);
   EXPECT_EQ(b.ik.calls, 1);
-  EXPECT_EQ(b.ik.last_budget.max_iterations, 8);
+  EXPECT_EQ(b.ik.last_budget.max_evaluations, 8);
   EXPECT_NEAR((Vec3(o2.slave_p[0], o2.slave_p[1], o2.slave_p[2]) - b.tip0).norm(), 0.0, 1e-9);
   EXPECT_NEAR(o2.force[0], 200.0 * -1e-5, 1e-7);  // gain * (slave - master); FK to 1e-10 rad
 }
@@ -361,66 +362,4 @@ TEST(ControlCycle, AnAnswerOutsideTheFittedDomainIsHeldWithItsFlag) {
   EXPECT_EQ(p.safety & kSafetyOutOfDomain, 0u);
   EXPECT_FALSE(p.actuator.hold);
   for (int j = 0; j < 5; ++j) EXPECT_EQ(p.actuator.q_desired[j], kQ0[j] + 0.01) << j;
-}
-
-// The bead task's planner simulates the loop's IK stage with simulate_following
-// (CommandFollower, the same code as step 4 of the cycle): without a clock it must
-// give the loop's desired joints and targets exactly, cycle by cycle, through rate
-// limits (a 20 mm jump), holds (a command 300 mm aside, approached at the tip speed
-// limit until the IK falls 2 mm behind) and plain following, with the exact IK.
-// The plant is measured where the loop commanded it.
-TEST(ControlCycle, SimulateFollowingIsTheCyclesIkStage) {
-  const Robot robot = dupont2010();
-  LoopSettings s;
-  s.ik_budget_us = 0.0;  // no clock: the loop's IK stops at its evaluation budget only
-  ExactCycleIK loop_ik(robot);
-  ControlCycle cycle(robot, loop_ik, s, PlantSettings());
-  cycle.reset(kQ0);
-  ForwardKinematics fk(robot);
-  const FKResult& r0 = fk.solve(kQ0);
-  const Vec3 tip0 = r0.position(), tan0 = r0.tangent();
-  const int n = 900;
-  std::vector<double> commands(6 * static_cast<size_t>(n));
-  for (int k = 0; k < n; ++k) {
-    const double t = 1e-3 * k;
-    Vec3 p = tip0 + Vec3(2e-3 * std::sin(2 * M_PI * 2 * t), 1e-3 * t, 0);
-    if (k >= 100 && k < 250) p += Vec3(0.02, 0, 0);   // a jump: rate-limited
-    if (k >= 300 && k < 800) p += Vec3(0.3, 0, 0);    // beyond the tip's reach: held
-    for (int c = 0; c < 3; ++c) {
-      commands[6 * static_cast<size_t>(k) + c] = p[c];
-      commands[6 * static_cast<size_t>(k) + 3 + c] = tan0[c];
-    }
-  }
-  CycleInputs in;
-  in.plant.valid = true;
-  for (int j = 0; j < 5; ++j) in.plant.q[j] = kQ0[j];
-  std::vector<Telemetry> loop(static_cast<size_t>(n));
-  std::uint32_t seen = 0;
-  for (int k = 0; k < n; ++k) {
-    in.time = 1e-3 * k;
-    in.command.present = true;
-    in.command.time = in.time;
-    for (int c = 0; c < 3; ++c) {
-      in.command.p[c] = commands[6 * static_cast<size_t>(k) + c];
-      in.command.t[c] = commands[6 * static_cast<size_t>(k) + 3 + c];
-    }
-    const CycleOutputs& o = cycle.step(in);
-    loop[static_cast<size_t>(k)] = o.record;
-    seen |= o.safety;
-    for (int j = 0; j < 5; ++j) in.plant.q[j] = o.actuator.q_desired[j];
-  }
-  EXPECT_TRUE(seen & kSafetyRateLimited);
-  EXPECT_TRUE(seen & kSafetyWorkspace);
-  ExactCycleIK sim_ik(robot);
-  std::vector<FollowRecord> sim(static_cast<size_t>(n));
-  const std::vector<int> budget(static_cast<size_t>(n), s.ik_max_iterations);
-  simulate_following(robot, sim_ik, s, budget.data(), commands.data(), static_cast<size_t>(n), kQ0, sim.data());
-  for (int k = 0; k < n; ++k) {
-    const Telemetry& a = loop[static_cast<size_t>(k)];
-    const FollowRecord& b = sim[static_cast<size_t>(k)];
-    for (int j = 0; j < 5; ++j) ASSERT_EQ(a.q_desired[j], b.q_desired[j]) << "cycle " << k << " joint " << j;
-    for (int c = 0; c < 3; ++c) ASSERT_EQ(a.target_p[c], b.target_p[c]) << "cycle " << k;
-    ASSERT_EQ(a.safety & (kSafetyRateLimited | kSafetyWorkspace | kSafetyIkFailed), b.safety) << "cycle " << k;
-    ASSERT_EQ(a.ik_iterations, b.iterations) << "cycle " << k;
-  }
 }

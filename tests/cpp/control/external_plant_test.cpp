@@ -11,19 +11,25 @@
 #include "../loopback_socket.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {
 
+constexpr std::uint64_t kSecret = 0x5EC2E7C0FFEE1234ull;
+
 class Driver {
  public:
-  explicit Driver(int port) : socket_(port) {}
-  void send(std::uint32_t session, std::uint32_t seq, const double* q, std::uint32_t flags = 0, int corrupt = -1) {
+  explicit Driver(int port, std::uint64_t key = kSecret) : socket_(port), key_(key) {}
+  void send(std::uint32_t session, std::uint32_t seq, const double* q, std::uint32_t flags = 0, int corrupt = -1,
+            std::uint64_t timestamp_ns = 0) {
     actuator::StatePacket s;
     s.num_joints = 5;
     s.session = session;
     s.sequence = seq;
     s.flags = flags;
+    s.key = key_;
+    s.timestamp_ns = timestamp_ns;
     for (int j = 0; j < 5; ++j) s.position[j] = q[j];
     unsigned char buf[actuator::kPacketSize];
     actuator::encode(s, buf);
@@ -39,6 +45,7 @@ class Driver {
 
  private:
   LoopbackSocket socket_;
+  std::uint64_t key_;
 };
 
 // prepare() drops what queued before it (an old driver's packets): announce after it began.
@@ -54,7 +61,8 @@ void prepare_with(ExternalPlant& plant, Driver& driver, std::uint32_t session) {
 
 ExternalPlantSettings loopback() {
   ExternalPlantSettings s;
-  s.timeout_s = 0.02;
+  s.lost_after_s = 0.02;
+  s.secret = kSecret;
   return s;
 }
 
@@ -159,4 +167,55 @@ TEST(ExternalPlant, NoDriverIsAClearErrorAndRemoteNeedsAsking) {
   EXPECT_THROW(ExternalPlant(robot, remote), std::invalid_argument);
   remote.address = "not-an-address";
   EXPECT_THROW(ExternalPlant(robot, remote), std::invalid_argument);
+}
+
+TEST(ExternalPlant, OnlyADriverWithTheRunsSecretTakesTheSession) {
+  Robot robot = dupont2010();
+  ExternalPlant plant(robot, loopback());
+  Driver stranger(plant.port(), kSecret ^ 1), driver(plant.port());
+  // The stranger announces itself first, from joints of its own: refused, not adopted.
+  const double elsewhere[5] = {2.0, 0.0, 0.0, 0.01, -0.05};
+  std::thread announcer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    stranger.send(99, 1, elsewhere);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    driver.send(77, 1, kQ0);
+  });
+  double q_now[5];
+  plant.prepare(kQ0, 5.0, q_now);
+  announcer.join();
+  EXPECT_EQ(q_now[0], kQ0[0]);  // the loop starts where the real driver is
+  EXPECT_EQ(plant.stats().unauthenticated, 1u);
+  // Later packets without the secret feed nothing either.
+  stranger.send(77, 2, elsewhere);
+  driver.settle();
+  PlantState st;
+  plant.read(0.001, st);
+  EXPECT_EQ(st.q[0], kQ0[0]);
+  EXPECT_EQ(plant.stats().unauthenticated, 2u);
+}
+
+TEST(ExternalPlant, AGeneratedSecretIsNonZeroAndDiffersBetweenPlants) {
+  Robot robot = dupont2010();
+  ExternalPlantSettings s;
+  ExternalPlant a(robot, s), b(robot, s);
+  EXPECT_NE(a.secret(), 0u);
+  EXPECT_NE(a.secret(), b.secret());
+}
+
+TEST(ExternalPlant, MeasurementsCarryTheDriversSampleTimeAndFreshness) {
+  Robot robot = dupont2010();
+  ExternalPlant plant(robot, loopback());
+  Driver driver(plant.port());
+  prepare_with(plant, driver, 5);
+  PlantState st;
+  plant.read(0.0, st);
+  EXPECT_TRUE(st.fresh);  // the announcing packet
+  plant.read(0.001, st);
+  EXPECT_FALSE(st.fresh);  // nothing new: the same measurement again
+  driver.send(5, 2, kQ0, 0, -1, 2500000000ull);
+  driver.settle();
+  plant.read(0.002, st);
+  EXPECT_TRUE(st.fresh);
+  EXPECT_DOUBLE_EQ(st.sample_time_s, 2.5);
 }

@@ -11,6 +11,7 @@
 #include "../test_robots.hpp"
 
 namespace ctrkit::testing {
+using namespace ctrkit::control;
 
 /// Mid-workspace joints of dupont2010 (+-5 mm moves reachable).
 inline constexpr double kQ0[5] = {0.0, 1.5, 2.5, 0.02, -0.05};

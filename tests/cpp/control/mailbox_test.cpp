@@ -10,6 +10,7 @@
 #include <vector>
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 namespace {
 struct Payload {  // every field equal to the same stamp unless a write was torn

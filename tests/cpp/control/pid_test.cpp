@@ -10,6 +10,7 @@
 #include "ctrkit/control/simulated_plant.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 TEST(JointPid, ProportionalAndDerivativeOnTheMeasurementOnly) {
   JointPid pid;

@@ -16,6 +16,7 @@
 #include <vector>
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 namespace {
 

@@ -9,6 +9,7 @@
 #include "ctrkit/control/safety_flags.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 // Regression of issue 9 defect 4: a master at (1e307, 0, 0) gave force -inf,
 // the saturation multiplied it by 0 and NaN went to the master.

@@ -16,6 +16,7 @@
 #include "../test_robots.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {

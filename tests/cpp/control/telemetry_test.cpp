@@ -8,6 +8,7 @@
 #include <vector>
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 // Regression of issue 9 defect 7: head, tail and the drop counter shared a
 // cache line. Each now has its own.

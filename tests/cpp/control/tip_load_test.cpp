@@ -13,10 +13,11 @@
 
 #include "ctrkit/control/safety.hpp"
 #include "ctrkit/forward_kinematics.hpp"
-#include "ctrkit/plant_file.hpp"
+#include "ctrkit/control/plant_file.hpp"
 #include "../test_robots.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
 namespace {

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 namespace {
 MasterTrajectory line(std::size_t n, double dt) {  // x = time, tangent +z

@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 import ctrkit
+from ctrkit import _core
+from ctrkit.control import Loop
 from ctrkit.apps import bead_task
 from ctrkit.apps.bead_scene import default_scene
 from ctrkit.control.trajectory import MasterTrajectory
@@ -45,7 +47,7 @@ def test_the_whole_plan_is_followed_by_the_loops_ik_stage_at_every_budget(name):
     traj = MasterTrajectory(plan.times, plan.positions, plan.tangents)
     at = np.arange(1, int(plan.times[-1] * 1000)) * 1e-3  # the loop's cycle grid
     mp, mt = traj.sample(at)
-    holds = bead_task._holds()
+    holds = _core.SAFETY_FOLLOWER_HOLDS
     for budget in range(bead_task.PLAN_IK_EVALUATIONS, 9):
         sim = bead_task.simulate_loop_ik(kin, np.hstack([mp, mt]), robot.home(), None, budget)
         assert np.count_nonzero(sim["safety"] & holds) < 0.001 * len(at), budget  # at most brief holds on the way
@@ -80,6 +82,6 @@ def test_the_demo_on_a_short_scene_reaches_the_goal_with_the_exact_ik(tmp_path, 
                                                                 for b in beads)))
                         for i, d in enumerate(scene.dice) if i in dice))
     assert len(short.beads) == 2
-    summary = bead_task.run_bead_task(ExactKinematics(robot), short, tmp_path / "report")
+    summary = bead_task.run_bead_task(Loop(ExactKinematics(robot)), short, tmp_path / "report")
     for b in summary["beads"]:
         assert b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5, summary["beads"]

@@ -6,86 +6,126 @@ plant timeout and flags plant_lost."""
 
 import json
 import os
+import shlex
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ctrkit import _core
-from ctrkit.io.plant_file import load_plant
+from ctrkit.control import ExternalActuators, Loop, sinusoid
 
 DRIVER = Path(__file__).parents[3] / "examples" / "actuator_driver" / "emulate_motors.py"
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 LOST = _core.SAFETY_FLAGS["plant_lost"]
 
 
-def _free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+def _driver(loop, *extra):
+    return subprocess.Popen([sys.executable, str(DRIVER), "--port", str(loop.port), "--secret", f"{loop.secret:x}",
+                             *extra], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def _driver(port, *extra):
-    return subprocess.Popen([sys.executable, str(DRIVER), "--port", str(port), *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-
-
-def test_demo_on_an_external_driver_touches_every_bead(model_file, tmp_path):
-    port = _free_udp_port()
+def _demo(model_file, tmp_path, *extra):
+    """`ctrkit demo --plant external`, and the driver started as its `driver: ` line says."""
     demo = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "demo", "--model", str(model_file), "--plant",
-                             "external", "--actuator-port", str(port), "--output", str(tmp_path / "report")],
+                             "external", "--output", str(tmp_path / "report")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "COLUMNS": "200"})
-    time.sleep(1.0)
-    driver = _driver(port)
+                            env={**os.environ, "COLUMNS": "400"})
+    lines = []
+    for line in demo.stdout:
+        lines.append(line)
+        if line.startswith("driver: "):
+            break
+    else:
+        raise AssertionError("no 'driver: ' line: " + "".join(lines) + demo.stderr.read())
+    driver = subprocess.Popen(shlex.split(line[len("driver: "):]) + list(extra), stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
     try:
         out, err = demo.communicate(timeout=300)
     finally:
         driver.send_signal(signal.SIGINT)
         driver.wait(timeout=30)
-    assert demo.returncode == 0, out + err  # all beads within 1 mm and 5 deg, as on the simulated plant
+    return demo.returncode, "".join(lines) + out, err
+
+
+def test_demo_on_an_external_driver_touches_every_bead(model_file, tmp_path):
+    code, out, err = _demo(model_file, tmp_path)
+    assert code == 0, out + err  # all beads within 1 mm and 5 deg, as on the simulated plant
     summary = json.loads((tmp_path / "report" / "summary.json").read_text())
     worst = max(b["position_error_mm"] for b in summary["beads"])
     print(f"external plant: worst bead {worst:.3f} mm, tracking RMS {summary['tracking_error_rms_mm']:.3f} mm")
-    assert len(summary["beads"]) == 9 and worst <= 1.0
+    assert len(summary["beads"]) == 9 and worst <= 1.0 and summary["faults"] == []
+
+
+@pytest.mark.parametrize("lie, flag", [("limits", "joint_range"), ("stuck", "following_error"),
+                                       ("velocity", "velocity")])
+def test_a_lying_driver_stops_the_demo_naming_the_flag(model_file, tmp_path, lie, flag):
+    code, out, err = _demo(model_file, tmp_path, "--misbehave", lie)
+    assert code == 1, out + err
+    last = [line for line in out.splitlines() if line.strip()][-1]
+    assert last.startswith(f"fault: {flag} "), out
+    summary = json.loads((tmp_path / "report" / "summary.json").read_text())
+    assert summary["faults"][0]["flag"] == flag
+    assert summary["faults"][0]["first_time_s"] > 0.9  # the driver lies from 1 s after its first command
+
+
+def test_a_stranger_cannot_take_the_session(default_fit):
+    """Without the run's secret a process is refused at start; the loop starts where the real driver is."""
+    model = default_fit.model
+    loop = Loop(model, actuators=ExternalActuators(lost_after_s=0.02))
+    q_stranger = Q0 + np.array([0.5, 0, 0, 0, 0])
+    stranger = subprocess.Popen([sys.executable, str(DRIVER), "--port", str(loop.port), "--secret",
+                                 f"{loop.secret ^ 1:x}", "--joints", ",".join(str(v) for v in q_stranger)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    driver = _driver(loop, "--joints", ",".join(str(v) for v in Q0))
+    try:
+        loop.start(Q0, 30.0)
+        time.sleep(0.2)
+    finally:
+        loop.stop()
+        for p in (stranger, driver):
+            p.kill()
+            p.wait(timeout=10)
+    d = loop.drain()
+    assert np.abs(d["q_measured"][0] - Q0).max() < 1e-3
+    assert loop.driver_stats().unauthenticated > 0
 
 
 def test_killing_the_driver_holds_and_flags_within_the_plant_timeout(default_fit):
     model = default_fit.model
-    settings = _core.LoopSettings()
-    loop = _core.ControlLoop.with_external_plant(model.core, settings, load_plant(), "127.0.0.1", 0)
-    driver = _driver(loop.plant_port, "--joints", ",".join(str(v) for v in Q0))
+    loop = Loop(model, actuators=ExternalActuators(lost_after_s=0.02))
+    driver = _driver(loop, "--joints", ",".join(str(v) for v in Q0))
     out = model.evaluate(Q0)
-    loop.set_sinusoid(out.position[0], out.tangent[0], np.array([1.0, 0, 0]), 0.002, 1.0, 30.0)
+    loop.set_trajectory(sinusoid(out.position[0], out.tangent[0], [1.0, 0, 0], 0.002, 1.0, 30.0))
     chunks = []
     try:
-        loop.start(model.core, Q0, 30.0)
+        loop.start(Q0, 30.0)
         time.sleep(1.5)
         driver.kill()  # SIGKILL: no goodbye
         driver.wait(timeout=10)
         time.sleep(0.5)
         assert loop.running  # the loop holds; it does not die
-        chunks.append(loop.drain(model.core))
-        stats = loop.external_stats()
+        chunks.append(loop.drain())
+        stats = loop.driver_stats()
     finally:
         loop.stop()
         if driver.poll() is None:
             driver.kill()
-    d = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    d = np.concatenate(chunks)
     lost = (d["safety"] & LOST) != 0
     assert lost.any() and not lost[:500].any()
     first = int(np.argmax(lost))
     assert lost[first:].all()  # latched
     age = d["plant_age_s"][first]
-    print(f"driver killed: flagged plant_lost {age * 1e3:.1f} ms after its last state packet; stats {stats}")
-    assert age <= settings.plant_timeout_s + 2.5e-3 <= 0.05  # held within 50 ms of the last measurement
+    print(f"driver killed: flagged plant_lost {age * 1e3:.1f} ms after its last state packet; "
+          f"accepted {stats.accepted}")
+    assert age <= 0.02 + 2.5e-3 <= 0.05  # held within 50 ms of the last measurement
     held = d["q_desired"][first:]
     assert np.abs(held - held[0]).max() == 0.0  # the desired joints hold
     assert np.all(d["force"][first:] == 0.0)
-    assert stats["lost"] == 1 and stats["accepted"] > 500
+    assert stats.lost == 1 and stats.accepted > 500

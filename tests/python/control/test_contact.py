@@ -11,6 +11,7 @@ import pytest
 
 import ctrkit
 from ctrkit import _core
+from ctrkit.control import Loop
 from ctrkit.errors import PlantFileError
 from ctrkit.io.plant_file import load_plant
 
@@ -82,17 +83,17 @@ def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(defaul
     plant.load.stiffness = 500.0
     plant.load.stiffness_unit = 0.049
     plant.load.feedback = "tip_load"
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), plant, dupont.core)
+    loop = Loop(model, plant)
     try:
-        loop.start(model.core, Q0)
+        loop.start(Q0)
         target = p0 + 4e-3 * t0  # 3 mm behind the wall
         for _ in range(800):  # about 0.8 s of a streaming master
             loop.command(target, t0)
             time.sleep(0.001)
     finally:
         loop.stop()
-    d = loop.drain(model.core)
-    followed = (d["safety"] & (0xFFFFFFFF ^ _core.SAFETY_FLAGS["rate_limited"])) == 0
+    d = loop.drain()
+    followed = (d["safety"] & _core.SAFETY_HOLDS) == 0
     assert followed.sum() > 100
     assert not (d["safety"] & _core.SAFETY_FLAGS["load_not_converged"]).any()
     f = np.linalg.norm(d["tip_force"], axis=1)
@@ -109,12 +110,13 @@ def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(defaul
 
 
 def test_the_loop_takes_the_file_robots_stiffness_kind(default_fit, dupont):
-    """The loop's exact model is the robot as its file gives it (run_scripted passes it): a model's
+    """The loop's exact model is the kinematics' robot, the robot as its file gives it: a model's
     embedded robot need not say that dupont2010's stiffness is relative."""
     plant = load_plant()
     plant.load.force = [0.0, 0.01, 0.0]
     with pytest.raises(ValueError, match="needs load.stiffness_unit"):
-        _core.ControlLoop(default_fit.model.core, _core.LoopSettings(), plant, dupont.core)
+        Loop(default_fit.model, plant)
     plant.load.stiffness_unit = 0.049
-    loop = _core.ControlLoop(default_fit.model.core, _core.LoopSettings(), plant, dupont.core)
+    loop = Loop(default_fit.model, plant)
+    assert loop.robot.spec.hash == dupont.spec.hash
     loop.stop()

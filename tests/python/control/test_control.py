@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ctrkit import _core
+from ctrkit.control import Loop, loop_settings, sinusoid
 
 F = _core.SAFETY_FLAGS  # the one definition (control/safety_flags.hpp)
 WATCHDOG, NOT_FINITE, RATE_LIMITED, WORKSPACE, STOPPED = (F[n] for n in ("watchdog", "bad_command", "rate_limited",
@@ -16,7 +17,7 @@ Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])  # mid-workspace: +-5 mm moves reach
 
 @pytest.fixture()
 def loop(default_fit):
-    lp = _core.ControlLoop(default_fit.model.core)
+    lp = Loop(default_fit.model)
     yield lp
     lp.stop()
 
@@ -29,16 +30,16 @@ def _tip(model, q):
 def test_holding_without_commands_then_following_them(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     time.sleep(0.1)
-    d = loop.drain(model.core)
+    d = loop.drain()
     assert (d["safety"] & STOPPED).all()  # nothing commanded yet: holding
     assert np.abs(d["q_measured"] - Q0).max() < 1e-3
     for _ in range(600):  # a master streaming 1 mm away, about 1 kHz for 0.6 s
         loop.command(p0 + [0.001, 0, 0], t0)
         time.sleep(0.001)
     loop.stop()
-    d = loop.drain(model.core)
+    d = loop.drain()
     followed = d["safety"] == 0
     assert followed.sum() > 100
     assert np.linalg.norm(d["slave_position"][-1] - (p0 + [0.001, 0, 0])) < 1e-4  # from 1 mm
@@ -48,10 +49,10 @@ def test_holding_without_commands_then_following_them(loop, default_fit):
 def test_watchdog_trips_and_holds(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     loop.command(p0, t0)
     time.sleep(0.2)  # no fresh command for 200 ms > 50 ms
-    d = loop.drain(model.core)
+    d = loop.drain()
     tripped = (d["safety"] & WATCHDOG) != 0
     assert tripped.any()
     first = int(np.argmax(tripped))
@@ -63,7 +64,7 @@ def test_watchdog_trips_and_holds(loop, default_fit):
 def test_nan_and_out_of_workspace_commands_never_reach_the_actuators(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     for _ in range(50):
         loop.command(p0, t0)
         time.sleep(0.001)
@@ -72,7 +73,7 @@ def test_nan_and_out_of_workspace_commands_never_reach_the_actuators(loop, defau
             loop.command(np.array(bad), t0)
             time.sleep(0.001)
     loop.stop()
-    d = loop.drain(model.core)
+    d = loop.drain()
     nan = (d["safety"] & NOT_FINITE) != 0
     assert nan.sum() > 50
     assert np.all(np.isfinite(d["q_desired"])) and np.all(np.isfinite(d["q_measured"]))
@@ -86,29 +87,29 @@ def test_nan_and_out_of_workspace_commands_never_reach_the_actuators(loop, defau
 
 def test_starts_and_stops_cleanly_100_times(default_fit):
     model = default_fit.model
-    lp = _core.ControlLoop(model.core)
+    lp = Loop(model)
     for _ in range(100):
-        lp.start(model.core, Q0)
+        lp.start(Q0)
         assert lp.running
         time.sleep(0.002)
         lp.stop()
         assert not lp.running
-        lp.drain(model.core)
+        lp.drain()
     lp.stop()  # a second stop is harmless
 
 
 def test_telemetry_loses_nothing_when_drained_at_30_hz(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
-    loop.set_sinusoid(p0, t0, np.array([1.0, 0, 0]), 0.002, 2.0, 1.0)
-    loop.start(model.core, Q0)
+    loop.set_trajectory(sinusoid(p0, t0, [1.0, 0, 0], 0.002, 2.0, 1.0))
+    loop.start(Q0)
     cycles = []
     t_end = time.time() + 1.0
     while time.time() < t_end:
         time.sleep(1 / 30)
-        cycles.append(loop.drain(model.core)["cycle"])
+        cycles.append(loop.drain()["cycle"])
     loop.stop()
-    cycles.append(loop.drain(model.core)["cycle"])
+    cycles.append(loop.drain()["cycle"])
     allc = np.concatenate(cycles)
     assert loop.dropped == 0
     assert np.array_equal(allc, np.arange(len(allc)))  # every cycle, once, in order
@@ -117,12 +118,12 @@ def test_telemetry_loses_nothing_when_drained_at_30_hz(loop, default_fit):
 
 def test_bad_setup_is_refused(default_fit):
     model = default_fit.model
+    with pytest.raises(ValueError, match="rate"):
+        loop_settings(rate_hz=1.0)
     s = _core.LoopSettings()
     s.rate_hz = 1.0
     with pytest.raises(ValueError, match="rate"):
-        _core.ControlLoop(model.core, s)
-    lp = _core.ControlLoop(model.core)
+        Loop(model, settings=s)
+    lp = Loop(model)
     with pytest.raises(ValueError, match="outside its limits"):
-        lp.start(model.core, np.array([0, 0, 0, 0.5, -0.05]))
-    with pytest.raises(ValueError, match="increasing"):
-        lp.set_waypoints(np.array([0.0, 0.0]), np.zeros((2, 3)), np.tile([0, 0, 1.0], (2, 1)))
+        lp.start(np.array([0, 0, 0, 0.5, -0.05]))

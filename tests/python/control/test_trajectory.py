@@ -7,19 +7,19 @@ import numpy as np
 import pytest
 
 from ctrkit import _core
-from ctrkit.control import TrajectoryFileError, from_csv, point_to_point, sinusoid
+from ctrkit.control import Loop, TrajectoryFileError, from_csv, point_to_point, sinusoid
 from ctrkit.io.plant_file import PlantFileError, load_plant
 
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 
 
 def _run(model, trajectory, extra=0.1):
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    trajectory.apply(loop)
-    loop.start(model.core, Q0)
+    loop = Loop(model, load_plant())
+    loop.set_trajectory(trajectory)
+    loop.start(Q0)
     time.sleep(trajectory.duration + extra)
     loop.stop()
-    return loop.drain(model.core)
+    return loop.drain()
 
 
 def test_recorded_csv_trajectory_is_followed(tmp_path, default_fit):

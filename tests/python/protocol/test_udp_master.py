@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from ctrkit import _core
+from ctrkit.control import Loop
 from ctrkit.io.plant_file import load_plant
 from ctrkit.protocol.teleop import decode_feedback, encode_pose, new_session
 
@@ -21,17 +22,17 @@ spec.loader.exec_module(example)
 
 
 def _session(model, corrupt=None, seconds=2.5):
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    master = _core.UdpMaster(loop)
+    loop = Loop(model, load_plant())
+    master = loop.udp_master()
     out = model.evaluate(Q0)
     p0, t0 = out.position[0], out.tangent[0]
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     master.start()
     sent, answers, fmax = example.stream(master.port, p0, t0, amplitude=0.002, frequency=2.0, seconds=seconds,
                                          corrupt=corrupt)
     master.stop()
     loop.stop()
-    d = loop.drain(model.core)
+    d = loop.drain()
     sel = (d["time"] > 1.0) & (d["time"] < seconds - 0.05)
     err = np.linalg.norm(d["slave_position"][sel] - d["master_position"][sel], axis=1)
     return master.stats(), float(np.sqrt(np.mean(err ** 2))), answers, d
@@ -40,8 +41,8 @@ def _session(model, corrupt=None, seconds=2.5):
 def test_clean_and_damaged_streams_track_alike(default_fit):
     model = default_fit.model
     clean, rms_clean, answers, d = _session(model)
-    assert clean["accepted"] == clean["received"] > 2000
-    assert answers > 0.9 * clean["accepted"]
+    assert clean.accepted == clean.received > 2000
+    assert answers > 0.9 * clean.accepted
     assert ((d["safety"][d["time"] > 0.2] & 1) == 0).mean() > 0.99  # the watchdog stays quiet
 
     counts = {"drop": 0, "corrupt": 0, "reorder": 0, "oversize": 0}
@@ -67,20 +68,20 @@ def test_clean_and_damaged_streams_track_alike(default_fit):
         return [packet + b"\0" * 16]
 
     bad, rms_bad, _, _ = _session(model, damage)
-    assert bad["corrupted"] == counts["corrupt"]
-    assert bad["malformed"] == counts["oversize"]
-    assert bad["stale"] == counts["reorder"]
-    assert bad["accepted"] == bad["received"] - counts["corrupt"] - counts["oversize"] - counts["reorder"]
+    assert bad.corrupted == counts["corrupt"]
+    assert bad.malformed == counts["oversize"]
+    assert bad.stale == counts["reorder"]
+    assert bad.accepted == bad.received - counts["corrupt"] - counts["oversize"] - counts["reorder"]
     print(f"tracking RMS clean {rms_clean * 1e3:.3f} mm, with 10 % bad packets {rms_bad * 1e3:.3f} mm; {bad}")
     assert rms_bad <= 1.1 * rms_clean
 
 
 def test_watchdog_holds_when_the_stream_stops(default_fit):
     model = default_fit.model
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    master = _core.UdpMaster(loop)
+    loop = Loop(model, load_plant())
+    master = loop.udp_master()
     out = model.evaluate(Q0)
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     master.start()
     example.stream(master.port, out.position[0], out.tangent[0], amplitude=0.001, frequency=1.0, seconds=0.3)
     import time
@@ -88,16 +89,16 @@ def test_watchdog_holds_when_the_stream_stops(default_fit):
     time.sleep(0.2)
     master.stop()
     loop.stop()
-    d = loop.drain(model.core)
+    d = loop.drain()
     assert (d["safety"][-50:] & 1).all()  # watchdog: holding after the stream ended
 
 
 def test_binding_is_loopback_only_unless_asked(default_fit):
-    loop = _core.ControlLoop(default_fit.model.core)
+    loop = Loop(default_fit.model)
     with pytest.raises(ValueError, match="only loopback"):
-        _core.UdpMaster(loop, "0.0.0.0")
+        loop.udp_master("0.0.0.0")
     with pytest.raises(ValueError, match="not an IPv4 address"):
-        _core.UdpMaster(loop, "localhost:80")
+        loop.udp_master("localhost:80")
 
 
 def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_fit):
@@ -107,11 +108,11 @@ def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_
     import time
 
     model = default_fit.model
-    loop = _core.ControlLoop(model.core, _core.LoopSettings(), load_plant())
-    master = _core.UdpMaster(loop)
+    loop = Loop(model, load_plant())
+    master = loop.udp_master()
     out = model.evaluate(Q0)
     p0, t0 = out.position[0], out.tangent[0]
-    loop.start(model.core, Q0)
+    loop.start(Q0)
     master.start()
     try:
         first = new_session()
@@ -132,10 +133,10 @@ def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_
     finally:
         master.stop()
         loop.stop()
-    assert before["foreign_session"] >= 1 and before["stale"] >= 1  # both spoofed packets refused
-    assert mid["accepted"] - before["accepted"] > 200 and answers > 200  # not locked out
-    assert after["sessions"] == 2  # the first master, then its restart
-    assert after["accepted"] - mid["accepted"] > 400 and answers2 > 400  # the restarted master is followed
+    assert before.foreign_session >= 1 and before.stale >= 1  # both spoofed packets refused
+    assert mid.accepted - before.accepted > 200 and answers > 200  # not locked out
+    assert after.sessions == 2  # the first master, then its restart
+    assert after.accepted - mid.accepted > 400 and answers2 > 400  # the restarted master is followed
 
 
 def test_python_protocol_round_trip():

@@ -1,11 +1,11 @@
-#include "ctrkit/plant_file.hpp"
+#include "ctrkit/control/plant_file.hpp"
 
 #include <cmath>
 
-#include "file_input.hpp"
-#include "yaml_input.hpp"
+#include "../file_input.hpp"
+#include "../yaml_input.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 namespace {
 
 using detail::YamlReader;
@@ -72,10 +72,8 @@ void read_load(YamlReader& y, const YAML::Node& node, TipLoadSettings& out) {
     out.stiffness_unit = y.positive(v, "load.stiffness_unit");
   if (const YAML::Node v = y.member(node, "feedback"); v.IsDefined()) {
     const std::string mode = y.string(v, "load.feedback");
-    if (mode == "position_error") out.feedback = ForceFeedback::kPositionError;
-    else if (mode == "tip_load") out.feedback = ForceFeedback::kTipLoad;
-    else if (mode == "both") out.feedback = ForceFeedback::kBoth;
-    else YamlReader::fail("load.feedback", "must be position_error, tip_load or both, got " + YamlReader::show(v));
+    if (!force_feedback_from_name(mode, out.feedback))
+      YamlReader::fail("load.feedback", "must be position_error, tip_load or both, got " + YamlReader::show(v));
   }
   if (const YAML::Node v = y.member(node, "feedback_scale"); v.IsDefined()) {
     out.feedback_scale = y.number(v, "load.feedback_scale");
@@ -127,4 +125,4 @@ PlantSettings load_plant_file(const std::string& path) {
   return parse_plant_yaml(text, path);
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

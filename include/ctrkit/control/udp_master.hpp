@@ -10,7 +10,7 @@
 
 #include "ctrkit/control/control_loop.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// Which pose packets the slave follows (docs/teleop-protocol.md, "Sessions").
 /// One session at a time: its sequence numbers must increase, by less than
@@ -71,4 +71,4 @@ class UdpMaster {
   SessionFilter sessions_filter_;
 };
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

@@ -7,7 +7,7 @@
 #include "ctrkit/input_error.hpp"
 #include "ctrkit/control/simulated_plant.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 /// A plant file that cannot be used; the message names the file, the key and the value.
 class PlantFileError : public InputError {
@@ -22,4 +22,4 @@ PlantSettings load_plant_file(const std::string& path);
 /// Same, from YAML text (`source_name` starts the messages).
 PlantSettings parse_plant_yaml(const std::string& text, const std::string& source_name);
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

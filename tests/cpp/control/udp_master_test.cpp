@@ -3,7 +3,7 @@
 // and one spoofed packet with a huge sequence locked the real master out), and
 // the receiver on loopback: each kind of bad datagram counted, never applied,
 // each good one answered with a feedback packet.
-#include "ctrkit/udp_master.hpp"
+#include "ctrkit/control/udp_master.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,11 +14,12 @@
 #include <thread>
 #include <vector>
 
-#include "control/fakes.hpp"
-#include "ctrkit/teleop_protocol.hpp"
-#include "loopback_socket.hpp"
+#include "fakes.hpp"
+#include "ctrkit/control/teleop_protocol.hpp"
+#include "../loopback_socket.hpp"
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 using namespace ctrkit::testing;
 using V = SessionFilter::Verdict;
 
@@ -99,7 +100,9 @@ TEST(UdpMaster, CountsEveryBadDatagramAndAnswersTheGoodOnes) {
   Robot robot = dupont2010();
   LoopSettings quiet;
   quiet.request_realtime = false;
-  ControlLoop loop(robot, std::make_unique<FakeIK>(), std::make_unique<FakePlant>(5), quiet);
+  FakeIK ik;
+  FakePlant plant(5);
+  ControlLoop loop(robot, ik, plant, quiet);
   // A long session timeout: a stranger stays foreign however slowly the packets come.
   UdpMaster master(loop, "127.0.0.1", 0, false, 30.0);
   ASSERT_GT(master.port(), 0);
@@ -151,7 +154,9 @@ TEST(UdpMaster, CountsEveryBadDatagramAndAnswersTheGoodOnes) {
 
 TEST(UdpMaster, ListensOnLoopbackOnlyUnlessToldOtherwise) {
   Robot robot = dupont2010();
-  ControlLoop loop(robot, std::make_unique<FakeIK>(), std::make_unique<FakePlant>(5));
+  FakeIK ik;
+  FakePlant plant(5);
+  ControlLoop loop(robot, ik, plant);
   EXPECT_THROW(UdpMaster(loop, "0.0.0.0", 0), std::invalid_argument);
   EXPECT_THROW(UdpMaster(loop, "192.168.1.10", 0), std::invalid_argument);
   EXPECT_THROW(UdpMaster(loop, "localhost", 0), std::invalid_argument);  // an IPv4 address, not a name

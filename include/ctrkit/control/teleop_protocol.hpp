@@ -1,7 +1,7 @@
 // The network master protocol (docs/teleop-protocol.md): fixed-size binary UDP
 // packets, little-endian, each ending in a CRC-32 of the bytes before it.
 // Header-only and dependency-free so that a master device driver can include it
-// alone (with crc32 from ctrkit, or its own copy of the standard CRC-32).
+// alone (with packet_bytes.hpp and crc32.hpp, or its own copy of the standard CRC-32).
 //
 //   PosePacket     master -> slave, 80 bytes: the master tip pose
 //   FeedbackPacket slave -> master, 88 bytes: force feedback and the slave tip
@@ -16,9 +16,9 @@
 #include <cstdint>
 #include <cstring>
 
-#include "ctrkit/packet_crc32.hpp"
+#include "ctrkit/control/packet_bytes.hpp"
 
-namespace ctrkit::teleop {
+namespace ctrkit::control::teleop {
 
 inline constexpr std::uint32_t kMagic = 0x50525443u;  // "CTRP" in little-endian bytes
 inline constexpr std::uint8_t kVersion = 2;  // 2: sessions
@@ -26,8 +26,6 @@ inline constexpr std::uint8_t kTypePose = 1;
 inline constexpr std::uint8_t kTypeFeedback = 2;
 inline constexpr std::size_t kPoseSize = 80;
 inline constexpr std::size_t kFeedbackSize = 88;
-
-using ctrkit::packet_crc32;  // CRC-32 (IEEE 802.3, as zlib), packet_crc32.hpp
 
 struct PosePacket {
   std::uint32_t session = 0;      ///< the master's random non-zero id, new at each master start
@@ -51,24 +49,12 @@ struct FeedbackPacket {
 enum class DecodeResult { kOk, kWrongSize, kBadMagic, kBadVersion, kBadType, kBadChecksum, kNotFinite, kNoSession };
 
 namespace detail {
-inline void put32(unsigned char* p, std::uint32_t v) { std::memcpy(p, &v, 4); }
-inline void put64(unsigned char* p, std::uint64_t v) { std::memcpy(p, &v, 8); }
-inline void putf(unsigned char* p, double v) { std::memcpy(p, &v, 8); }
-inline std::uint32_t get32(const unsigned char* p) {
-  std::uint32_t v;
-  std::memcpy(&v, p, 4);
-  return v;
-}
-inline std::uint64_t get64(const unsigned char* p) {
-  std::uint64_t v;
-  std::memcpy(&v, p, 8);
-  return v;
-}
-inline double getf(const unsigned char* p) {
-  double v;
-  std::memcpy(&v, p, 8);
-  return v;
-}
+using packet::get32;
+using packet::get64;
+using packet::getf;
+using packet::put32;
+using packet::put64;
+using packet::putf;
 inline void header(unsigned char* p, std::uint8_t type) {
   put32(p, kMagic);
   p[4] = kVersion;
@@ -80,7 +66,7 @@ inline DecodeResult check(const unsigned char* p, std::size_t n, std::size_t siz
   if (get32(p) != kMagic) return DecodeResult::kBadMagic;
   if (p[4] != kVersion) return DecodeResult::kBadVersion;
   if (p[5] != type) return DecodeResult::kBadType;
-  if (packet_crc32(p, size - 4) != get32(p + size - 4)) return DecodeResult::kBadChecksum;
+  if (packet::crc32(p, size - 4) != get32(p + size - 4)) return DecodeResult::kBadChecksum;
   return DecodeResult::kOk;
 }
 }  // namespace detail
@@ -99,7 +85,7 @@ inline void encode(const PosePacket& m, unsigned char out[kPoseSize]) {
     detail::putf(out + 48 + 8 * k, m.tangent[k]);
   }
   detail::put32(out + 72, m.session);
-  detail::put32(out + kPoseSize - 4, packet_crc32(out, kPoseSize - 4));
+  detail::put32(out + kPoseSize - 4, packet::crc32(out, kPoseSize - 4));
 }
 
 inline DecodeResult decode(const unsigned char* p, std::size_t n, PosePacket& m) {
@@ -130,7 +116,7 @@ inline void encode(const FeedbackPacket& f, unsigned char out[kFeedbackSize]) {
   }
   detail::put32(out + 72, f.cycles);
   detail::put32(out + 76, f.session);
-  detail::put32(out + kFeedbackSize - 4, packet_crc32(out, kFeedbackSize - 4));
+  detail::put32(out + kFeedbackSize - 4, packet::crc32(out, kFeedbackSize - 4));
 }
 
 inline DecodeResult decode(const unsigned char* p, std::size_t n, FeedbackPacket& f) {
@@ -148,4 +134,4 @@ inline DecodeResult decode(const unsigned char* p, std::size_t n, FeedbackPacket
   return DecodeResult::kOk;
 }
 
-}  // namespace ctrkit::teleop
+}  // namespace ctrkit::control::teleop

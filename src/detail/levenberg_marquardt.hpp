@@ -33,7 +33,7 @@
 
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/small_qp.hpp"
-#include "ctrkit/detail/task_error.hpp"
+#include "task_error.hpp"
 
 namespace ctrkit::detail {
 

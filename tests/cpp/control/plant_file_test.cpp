@@ -1,10 +1,11 @@
-#include "ctrkit/plant_file.hpp"
+#include "ctrkit/control/plant_file.hpp"
 
 #include <gtest/gtest.h>
 
 #include <string>
 
 using namespace ctrkit;
+using namespace ctrkit::control;
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "ctrkit/udp_master.hpp"
+#include "ctrkit/control/udp_master.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -13,10 +13,10 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "ctrkit/control/teleop_protocol.hpp"
 #include "ctrkit/input_error.hpp"
-#include "ctrkit/teleop_protocol.hpp"
 
-namespace ctrkit {
+namespace ctrkit::control {
 
 SessionFilter::Verdict SessionFilter::check(std::uint32_t session, std::uint32_t sequence, double now) {
   const bool silent = now - last_time_ > timeout_s_;
@@ -140,4 +140,4 @@ void UdpMaster::run() {
   }
 }
 
-}  // namespace ctrkit
+}  // namespace ctrkit::control

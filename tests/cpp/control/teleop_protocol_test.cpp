@@ -1,4 +1,4 @@
-#include "ctrkit/teleop_protocol.hpp"
+#include "ctrkit/control/teleop_protocol.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 
 #include "ctrkit/model_file.hpp"
 
-using namespace ctrkit::teleop;
+using namespace ctrkit::control::teleop;
 
 TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   PosePacket p;
@@ -29,7 +29,7 @@ TEST(TeleopProtocol, RoundTripsAndMatchesTheLibraryCrc) {
   EXPECT_EQ(q.timestamp_ns, p.timestamp_ns);
   EXPECT_EQ(q.position[0], 0.01);
   EXPECT_EQ(q.tangent[2], -1.0);
-  EXPECT_EQ(packet_crc32(buf, kPoseSize - 4), ctrkit::crc32(buf, kPoseSize - 4));
+  EXPECT_EQ(ctrkit::control::packet::get32(buf + kPoseSize - 4), ctrkit::crc32(buf, kPoseSize - 4));
   FeedbackPacket f;
   f.session = 9;
   f.force[1] = 2.5;

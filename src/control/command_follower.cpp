@@ -1,0 +1,147 @@
+#include "ctrkit/control/command_follower.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "ctrkit/control/safety.hpp"
+#include "ctrkit/control/safety_flags.hpp"
+
+namespace ctrkit::control {
+namespace {
+
+bool all_finite(const double* v, int n) {
+  for (int k = 0; k < n; ++k)
+    if (!std::isfinite(v[k])) return false;
+  return true;
+}
+
+void copy3(const double* from, double* to) {
+  for (int k = 0; k < 3; ++k) to[k] = from[k];
+}
+
+void record(const CommandFollower& f, const IKResult& res, std::uint32_t safety, int nj, FollowRecord& rec) {
+  for (int j = 0; j < nj; ++j) rec.q_desired[j] = f.q_desired()[j];
+  copy3(f.target_position(), rec.target_p);
+  copy3(f.target_tangent(), rec.target_t);
+  rec.position_error = res.position_error;
+  rec.angle_error = res.angle_error;
+  rec.evaluations = res.evaluations;
+  rec.iterations = res.iterations;
+  rec.status = static_cast<int>(res.status);
+  rec.safety = safety;
+}
+
+void check_budgets(const int* max_evaluations, std::size_t count) {
+  for (std::size_t r = 0; r < count; ++r)
+    if (max_evaluations[r] < 1 || max_evaluations[r] > 100000)
+      throw std::invalid_argument("max_evaluations must be in [1, 100000], got " +
+                                  std::to_string(max_evaluations[r]) + " for command " + std::to_string(r));
+}
+
+}  // namespace
+
+void CommandFollower::reset(const double* q) {
+  for (int j = 0; j < robot_.num_joints(); ++j) q_des_[j] = q[j];
+  have_target_ = false;
+}
+
+void CommandFollower::copy_state_from(const CommandFollower& other) {
+  for (int j = 0; j < kMaxJoints; ++j) q_des_[j] = other.q_des_[j];
+  copy3(other.target_p_, target_p_);
+  copy3(other.target_t_, target_t_);
+  have_target_ = other.have_target_;
+}
+
+std::uint32_t CommandFollower::follow(const double* mp, const double* mt, const IKBudget& budget,
+                                      const IKResult*& result) {
+  const int nj = robot_.num_joints();
+  const double dt = 1.0 / settings_.rate_hz;
+  std::uint32_t safety = 0;
+  Vec3 want(mp[0], mp[1], mp[2]), want_t = Vec3(mt[0], mt[1], mt[2]).normalized();
+  if (have_target_) {
+    const Vec3 cur(target_p_[0], target_p_[1], target_p_[2]), cur_t(target_t_[0], target_t_[1], target_t_[2]);
+    safety |= rate_limit(cur, cur_t, settings_.max_tip_speed * dt, settings_.max_tangent_rate * dt, want, want_t);
+  }
+  const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
+  result = &res;
+  if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
+    safety |= kSafetyIkFailed;
+  } else if (res.position_error > settings_.workspace_tolerance) {
+    safety |= kSafetyWorkspace;  // hold the last reachable target
+  } else if (!ik_.in_domain(res.q)) {
+    safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
+  } else {
+    for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
+    for (int k = 0; k < 3; ++k) {
+      target_p_[k] = want[k];
+      target_t_[k] = want_t[k];
+    }
+    have_target_ = true;
+  }
+  return safety;
+}
+
+FollowerSimulation::FollowerSimulation(const Robot& robot, const LoopSettings& settings, const double* q0)
+    : robot_(robot), settings_(settings), exact_(std::make_unique<ExactCycleIK>(robot)) {
+  validate(settings_);
+  follower_ = std::make_unique<CommandFollower>(robot_, *exact_, settings_);
+  follower_->reset(q0);
+}
+
+FollowerSimulation::FollowerSimulation(const TipModel& model, const LoopSettings& settings, const double* q0)
+    : robot_(model.robot()), model_(&model), settings_(settings), fitted_(std::make_unique<ModelCycleIK>(model)) {
+  validate(settings_);
+  follower_ = std::make_unique<CommandFollower>(robot_, *fitted_, settings_);
+  follower_->reset(q0);
+}
+
+FollowerSimulation::FollowerSimulation(const FollowerSimulation& other)
+    : robot_(other.robot_), model_(other.model_), settings_(other.settings_) {
+  if (other.exact_) {
+    exact_ = std::make_unique<ExactCycleIK>(robot_);
+    ExactIKState state;
+    other.exact_->save(state);
+    exact_->restore(state);
+    follower_ = std::make_unique<CommandFollower>(robot_, *exact_, settings_);
+  } else {
+    fitted_ = std::make_unique<ModelCycleIK>(*model_);  // the model IK carries nothing from cycle to cycle
+    follower_ = std::make_unique<CommandFollower>(robot_, *fitted_, settings_);
+  }
+  follower_->copy_state_from(*other.follower_);
+}
+
+FollowerSimulation::~FollowerSimulation() = default;
+
+bool FollowerSimulation::warm_start(const double* twist) {
+  return exact_ && exact_->warm_start(follower_->q_desired(), twist);
+}
+
+const double* FollowerSimulation::twist() const { return exact_ ? exact_->ik().current_twist() : nullptr; }
+
+void FollowerSimulation::run(const int* max_evaluations, const double* commands, std::size_t count,
+                             FollowRecord* out) {
+  check_budgets(max_evaluations, count);
+  const int nj = robot_.num_joints();
+  for (std::size_t r = 0; r < count; ++r) {
+    const IKResult* res = nullptr;
+    const double* c = commands + 6 * r;
+    const std::uint32_t safety = follower_->follow(c, c + 3, IKBudget{max_evaluations[r], 0.0}, res);
+    record(*follower_, *res, safety, nj, out[r]);
+  }
+}
+
+void simulate_following(const Robot& robot, CycleIK& ik, const LoopSettings& settings, const int* max_evaluations,
+                        const double* commands, std::size_t count, const double* q0, FollowRecord* out) {
+  validate(settings);
+  check_budgets(max_evaluations, count);
+  CommandFollower f(robot, ik, settings);
+  f.reset(q0);
+  const int nj = robot.num_joints();
+  for (std::size_t r = 0; r < count; ++r) {
+    const IKResult* res = nullptr;
+    const std::uint32_t safety = f.follow(commands + 6 * r, commands + 6 * r + 3, IKBudget{max_evaluations[r], 0.0}, res);
+    record(f, *res, safety, nj, out[r]);
+  }
+}
+
+}  // namespace ctrkit::control

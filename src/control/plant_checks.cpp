@@ -1,0 +1,134 @@
+#include "ctrkit/control/plant_checks.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ctrkit/control/safety_flags.hpp"
+
+namespace ctrkit::control {
+
+PlantChecks::PlantChecks(const Robot& robot, const LoopSettings& settings, const PlantSettings& plant_settings)
+    : robot_(robot), settings_(settings.plant_checks), n_(robot.num_joints()), num_tubes_(robot.num_tubes()) {
+  const double period = 1.0 / settings.rate_hz;
+  const RobotDescription& d = robot.description();
+  for (int j = 0; j < n_; ++j) {
+    const bool rotation = j < num_tubes_;
+    const double tol = rotation ? settings_.rotation_tolerance : settings_.translation_tolerance;
+    if (rotation) {
+      lo_[j] = d.rotations[static_cast<size_t>(j)].lower - tol;
+      hi_[j] = d.rotations[static_cast<size_t>(j)].upper + tol;
+    } else {
+      lo_[j] = d.translations[static_cast<size_t>(j - num_tubes_)].lower - tol;
+      hi_[j] = d.translations[static_cast<size_t>(j - num_tubes_)].upper + tol;
+    }
+    const ActuatorSettings& a = plant_settings.joint(robot, j);
+    v_max_[j] = a.max_velocity;
+    // The velocity check's allowance beside the relative one: two encoder counts
+    // (the positions are quantized) and two cycles at full speed (the velocities
+    // are sampled, the positions integrated between samples).
+    slack_[j] = 2.0 * a.encoder_resolution + 2.0 * period * a.max_velocity;
+    error_bound_[j] = rotation ? settings_.rotation_following_error : settings_.translation_following_error;
+    move_[j] = std::max(2.0 * a.encoder_resolution, 1e-9);
+  }
+}
+
+void PlantChecks::reset() {
+  latched_ = 0;
+  tripped_joint_ = -1;
+  tripped_value_ = 0.0;
+  window_open_ = false;
+  slot_count_ = current_ = 0;
+}
+
+void PlantChecks::open_slot(double time, const double* commanded, const double* measured) noexcept {
+  current_ = slot_count_ == 0 ? 0 : (current_ + 1) % kSlots;
+  slot_count_ = std::min(slot_count_ + 1, kSlots);
+  Slot& s = slots_[current_];
+  s.t0 = time;
+  for (int j = 0; j < n_; ++j) {
+    s.cmd_lo[j] = s.cmd_hi[j] = commanded[j];
+    s.meas_lo[j] = s.meas_hi[j] = measured[j];
+  }
+}
+
+void PlantChecks::trip(std::uint32_t flag, int joint, double value) noexcept {
+  if (latched_ == 0) {
+    tripped_joint_ = joint;
+    tripped_value_ = value;
+  }
+  latched_ |= flag;
+}
+
+std::uint32_t PlantChecks::check(double time, const PlantState& m, const double* q_commanded) noexcept {
+  // Range: the joint limits, then the coupled limits, each with its tolerance.
+  for (int j = 0; j < n_; ++j)
+    if (!(m.q[j] >= lo_[j] && m.q[j] <= hi_[j])) trip(kSafetyJointRange, j, m.q[j]);
+  const auto& coupled = robot_.coupled_constraints();
+  for (std::size_t k = 0; k < coupled.size(); ++k)
+    if (coupled[k].value(m.q) < coupled[k].bound - settings_.translation_tolerance)
+      trip(kSafetyJointRange, -1 - static_cast<int>(k), coupled[k].value(m.q));
+
+  // Velocity: bounded at once; consistent with the positions over a window.
+  for (int j = 0; j < n_; ++j)
+    if (!(std::fabs(m.v[j]) <= settings_.velocity_margin * v_max_[j])) trip(kSafetyVelocity, j, m.v[j]);
+  if (m.fresh && std::isfinite(m.sample_time_s)) {
+    if (!window_open_ || m.sample_time_s < prev_t_) {  // a clock that went back restarts the window
+      window_open_ = true;
+      w_t0_ = prev_t_ = m.sample_time_s;
+      for (int j = 0; j < n_; ++j) {
+        w_q0_[j] = m.q[j];
+        w_int_[j] = 0.0;
+        prev_v_[j] = m.v[j];
+      }
+    } else {
+      const double dt = m.sample_time_s - prev_t_;
+      for (int j = 0; j < n_; ++j) {
+        w_int_[j] += 0.5 * (prev_v_[j] + m.v[j]) * dt;
+        prev_v_[j] = m.v[j];
+      }
+      prev_t_ = m.sample_time_s;
+      if (prev_t_ - w_t0_ >= settings_.velocity_window_s) {
+        for (int j = 0; j < n_; ++j) {
+          const double moved = m.q[j] - w_q0_[j];
+          const double allowed =
+              settings_.velocity_agreement * std::max(std::fabs(moved), std::fabs(w_int_[j])) + slack_[j];
+          if (!(std::fabs(moved - w_int_[j]) <= allowed)) trip(kSafetyVelocity, j, m.v[j]);
+        }
+        window_open_ = false;  // the next sample starts the next window
+      }
+    }
+  }
+
+  // Following: the ranges of the last window, slot by slot.
+  const double slot_length = settings_.following_window_s / (kSlots - 1);
+  if (slot_count_ == 0 || time - slots_[current_].t0 >= slot_length || time < slots_[current_].t0) {
+    if (slot_count_ > 0 && time < slots_[current_].t0) slot_count_ = 0;  // the clock went back: start over
+    open_slot(time, q_commanded, m.q);
+  }
+  Slot& now = slots_[current_];
+  for (int j = 0; j < n_; ++j) {
+    now.cmd_lo[j] = std::min(now.cmd_lo[j], q_commanded[j]);
+    now.cmd_hi[j] = std::max(now.cmd_hi[j], q_commanded[j]);
+    now.meas_lo[j] = std::min(now.meas_lo[j], m.q[j]);
+    now.meas_hi[j] = std::max(now.meas_hi[j], m.q[j]);
+  }
+  if (slot_count_ == kSlots) {  // the slots span at least a window
+    for (int j = 0; j < n_; ++j) {
+      double cmd_lo = now.cmd_lo[j], cmd_hi = now.cmd_hi[j], meas_lo = now.meas_lo[j], meas_hi = now.meas_hi[j];
+      for (const Slot& sl : slots_) {
+        cmd_lo = std::min(cmd_lo, sl.cmd_lo[j]);
+        cmd_hi = std::max(cmd_hi, sl.cmd_hi[j]);
+        meas_lo = std::min(meas_lo, sl.meas_lo[j]);
+        meas_hi = std::max(meas_hi, sl.meas_hi[j]);
+      }
+      const double error = std::fabs(q_commanded[j] - m.q[j]);
+      const bool still = meas_hi - meas_lo < move_[j];
+      const bool commanded_away = cmd_hi - cmd_lo >= 10.0 * move_[j] && error > error_bound_[j];
+      if (still && (commanded_away || error > 20.0 * error_bound_[j]))
+        trip(kSafetyFollowingError, j, q_commanded[j] - m.q[j]);
+    }
+  }
+  return latched_;
+}
+
+}  // namespace ctrkit::control

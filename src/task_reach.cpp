@@ -7,7 +7,7 @@
 #include <string>
 #include <utility>
 
-#include "ctrkit/detail/levenberg_marquardt.hpp"
+#include "detail/levenberg_marquardt.hpp"
 
 namespace ctrkit {
 namespace {

@@ -48,6 +48,7 @@ void PlantChecks::open_slot(double time, const double* commanded, const double* 
   for (int j = 0; j < n_; ++j) {
     s.cmd_lo[j] = s.cmd_hi[j] = commanded[j];
     s.meas_lo[j] = s.meas_hi[j] = measured[j];
+    s.error_min[j] = std::fabs(commanded[j] - measured[j]);
   }
 }
 
@@ -111,17 +112,19 @@ std::uint32_t PlantChecks::check(double time, const PlantState& m, const double*
     now.cmd_hi[j] = std::max(now.cmd_hi[j], q_commanded[j]);
     now.meas_lo[j] = std::min(now.meas_lo[j], m.q[j]);
     now.meas_hi[j] = std::max(now.meas_hi[j], m.q[j]);
+    now.error_min[j] = std::min(now.error_min[j], std::fabs(q_commanded[j] - m.q[j]));
   }
   if (slot_count_ == kSlots) {  // the slots span at least a window
     for (int j = 0; j < n_; ++j) {
       double cmd_lo = now.cmd_lo[j], cmd_hi = now.cmd_hi[j], meas_lo = now.meas_lo[j], meas_hi = now.meas_hi[j];
+      double error = now.error_min[j];
       for (const Slot& sl : slots_) {
         cmd_lo = std::min(cmd_lo, sl.cmd_lo[j]);
         cmd_hi = std::max(cmd_hi, sl.cmd_hi[j]);
         meas_lo = std::min(meas_lo, sl.meas_lo[j]);
         meas_hi = std::max(meas_hi, sl.meas_hi[j]);
+        error = std::min(error, sl.error_min[j]);
       }
-      const double error = std::fabs(q_commanded[j] - m.q[j]);
       const bool still = meas_hi - meas_lo < move_[j];
       const bool commanded_away = cmd_hi - cmd_lo >= 10.0 * move_[j] && error > error_bound_[j];
       if (still && (commanded_away || error > 20.0 * error_bound_[j]))

@@ -8,9 +8,11 @@
 //                    (PlantSettings) times a margin (one cycle), or velocities
 //                    whose integral over a window disagrees with the change of
 //                    the measured positions;
-//   following_error  a joint commanded away from where it is measured that does
-//                    not move for a window (a stuck driver, a disabled
-//                    amplifier, a motor off its encoder).
+//   following_error  a joint whose following error (commanded - measured) stayed
+//                    beyond its bound for a whole window while the measured
+//                    joint did not move (a stuck driver, a disabled amplifier, a
+//                    motor off its encoder); a command that has just jumped away
+//                    is not a fault until the window has passed.
 #pragma once
 
 #include <cstdint>
@@ -50,12 +52,12 @@ class PlantChecks {
   bool window_open_ = false;
   double w_t0_ = 0.0, w_q0_[kMaxJoints] = {}, w_int_[kMaxJoints] = {}, prev_t_ = 0.0, prev_v_[kMaxJoints] = {};
   // The following check's history: the range (min, max) of the commanded and
-  // measured joints in consecutive slots of a window / (kSlots - 1) each; the
-  // window's range is that of the last kSlots.
+  // measured joints and the smallest following error, in consecutive slots of a
+  // window / (kSlots - 1) each; the window's are those of the last kSlots.
   static constexpr int kSlots = 9;
   struct Slot {
     double t0 = 0.0;
-    double cmd_lo[kMaxJoints], cmd_hi[kMaxJoints], meas_lo[kMaxJoints], meas_hi[kMaxJoints];
+    double cmd_lo[kMaxJoints], cmd_hi[kMaxJoints], meas_lo[kMaxJoints], meas_hi[kMaxJoints], error_min[kMaxJoints];
   };
   void open_slot(double time, const double* commanded, const double* measured) noexcept;
   Slot slots_[kSlots] = {};

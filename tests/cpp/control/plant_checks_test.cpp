@@ -67,6 +67,20 @@ TEST(PlantChecks, AnHonestPlantNeverTripsThem) {
   EXPECT_EQ(run(robot, 6.0, [](double, PlantState&, double*) {}), 0u);
 }
 
+TEST(PlantChecks, AnHonestPlantCommandedInStepsNeverTripsThem) {
+  // A command that jumps away (the IK's first step toward a new target) is followed
+  // within the window: not a stuck driver, though the measured joints are still at
+  // first while the error is far beyond its bound.
+  const Robot robot = dupont2010();
+  EXPECT_EQ(run(robot, 4.0, [](double t, PlantState&, double* target) {
+              const double step = std::floor(t / 0.5);
+              for (int j = 0; j < 5; ++j) target[j] = kQ0[j];
+              target[1] += 0.04 * std::fmod(step, 3.0);   // rad
+              target[4] += 0.002 * std::fmod(step, 2.0);  // m
+            }),
+            0u);
+}
+
 TEST(PlantChecks, JointsBeyondTheLimitsTripAtOnceAndStayLatched) {
   const Robot robot = dupont2010();
   int first = -1;

@@ -40,19 +40,21 @@ void PlantChecks::reset() {
   slot_count_ = current_ = 0;
 }
 
-void PlantChecks::open_slot(double time, const double* commanded, const double* measured) noexcept {
+void PlantChecks::open_slot(double time, const double* commanded, const PlantState& m) noexcept {
   current_ = slot_count_ == 0 ? 0 : (current_ + 1) % kSlots;
   slot_count_ = std::min(slot_count_ + 1, kSlots);
   Slot& s = slots_[current_];
   s.t0 = time;
   for (int j = 0; j < n_; ++j) {
     s.cmd_lo[j] = s.cmd_hi[j] = commanded[j];
-    s.meas_lo[j] = s.meas_hi[j] = measured[j];
-    s.error_min[j] = std::fabs(commanded[j] - measured[j]);
+    s.meas_lo[j] = s.meas_hi[j] = m.q[j];
+    s.error_min[j] = std::fabs(commanded[j] - m.q[j]);
+    s.speed_max[j] = std::fabs(m.v[j]);
   }
 }
 
 void PlantChecks::trip(std::uint32_t flag, int joint, double value) noexcept {
+  if (latched_before_ != 0) return;
   if (latched_ == 0) {
     tripped_joint_ = joint;
     tripped_value_ = value;
@@ -61,6 +63,7 @@ void PlantChecks::trip(std::uint32_t flag, int joint, double value) noexcept {
 }
 
 std::uint32_t PlantChecks::check(double time, const PlantState& m, const double* q_commanded) noexcept {
+  latched_before_ = latched_;
   // Range: the joint limits, then the coupled limits, each with its tolerance.
   for (int j = 0; j < n_; ++j)
     if (!(m.q[j] >= lo_[j] && m.q[j] <= hi_[j])) trip(kSafetyJointRange, j, m.q[j]);
@@ -104,7 +107,7 @@ std::uint32_t PlantChecks::check(double time, const PlantState& m, const double*
   const double slot_length = settings_.following_window_s / (kSlots - 1);
   if (slot_count_ == 0 || time - slots_[current_].t0 >= slot_length || time < slots_[current_].t0) {
     if (slot_count_ > 0 && time < slots_[current_].t0) slot_count_ = 0;  // the clock went back: start over
-    open_slot(time, q_commanded, m.q);
+    open_slot(time, q_commanded, m);
   }
   Slot& now = slots_[current_];
   for (int j = 0; j < n_; ++j) {
@@ -113,19 +116,24 @@ std::uint32_t PlantChecks::check(double time, const PlantState& m, const double*
     now.meas_lo[j] = std::min(now.meas_lo[j], m.q[j]);
     now.meas_hi[j] = std::max(now.meas_hi[j], m.q[j]);
     now.error_min[j] = std::min(now.error_min[j], std::fabs(q_commanded[j] - m.q[j]));
+    now.speed_max[j] = std::max(now.speed_max[j], std::fabs(m.v[j]));
   }
   if (slot_count_ == kSlots) {  // the slots span at least a window
     for (int j = 0; j < n_; ++j) {
       double cmd_lo = now.cmd_lo[j], cmd_hi = now.cmd_hi[j], meas_lo = now.meas_lo[j], meas_hi = now.meas_hi[j];
-      double error = now.error_min[j];
+      double error = now.error_min[j], speed = now.speed_max[j];
       for (const Slot& sl : slots_) {
         cmd_lo = std::min(cmd_lo, sl.cmd_lo[j]);
         cmd_hi = std::max(cmd_hi, sl.cmd_hi[j]);
         meas_lo = std::min(meas_lo, sl.meas_lo[j]);
         meas_hi = std::max(meas_hi, sl.meas_hi[j]);
         error = std::min(error, sl.error_min[j]);
+        speed = std::max(speed, sl.speed_max[j]);
       }
-      const bool still = meas_hi - meas_lo < move_[j];
+      // Still: moved less than two counts, and never reported the speed that would
+      // cover them in the window (a joint turning around passes through zero speed
+      // but reports more on either side).
+      const bool still = meas_hi - meas_lo < move_[j] && speed < move_[j] / settings_.following_window_s;
       const bool commanded_away = cmd_hi - cmd_lo >= 10.0 * move_[j] && error > error_bound_[j];
       if (still && (commanded_away || error > 20.0 * error_bound_[j]))
         trip(kSafetyFollowingError, j, q_commanded[j] - m.q[j]);

@@ -44,7 +44,8 @@ void validate(const PlantSettings& s) {
 }
 
 SimulatedJoints::SimulatedJoints(const Robot& robot, PlantSettings settings)
-    : n_(robot.num_joints()), num_tubes_(robot.num_tubes()), settings_(settings) {
+    : n_(robot.num_joints()), num_tubes_(robot.num_tubes()), settings_(settings),
+      coupled_(robot.coupled_constraints()) {
   validate(settings_);
   for (int j = 0; j < n_; ++j) {
     if (j < num_tubes_) {
@@ -75,6 +76,23 @@ void SimulatedJoints::step(const double* accel, double dt) noexcept {
     if (x_[j] < lo_[j] || x_[j] > hi_[j]) {  // hard stop
       x_[j] = std::min(std::max(x_[j], lo_[j]), hi_[j]);
       v_[j] = 0.0;
+    }
+  }
+  // Carriages meeting: back onto the limit along its normal, the closing velocity
+  // stopped (a plastic contact).
+  for (const CoupledConstraint& c : coupled_) {
+    const double gap = c.value(x_) - c.bound;
+    if (gap >= 0.0) continue;
+    double norm2 = 0.0, closing = 0.0;
+    for (int k = 0; k < c.count; ++k) {
+      norm2 += c.coef[k] * c.coef[k];
+      closing += c.coef[k] * v_[c.joint[k]];
+    }
+    if (norm2 <= 0.0) continue;
+    for (int k = 0; k < c.count; ++k) {
+      const int j = c.joint[k];
+      x_[j] = std::min(std::max(x_[j] - gap / norm2 * c.coef[k], lo_[j]), hi_[j]);
+      if (closing < 0.0) v_[j] -= closing / norm2 * c.coef[k];
     }
   }
 }

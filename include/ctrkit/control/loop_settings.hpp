@@ -26,11 +26,11 @@ struct PlantCheckSettings {
   double velocity_agreement = 0.5;
   /// A joint that does not follow its commands (a stuck driver): over the last
   /// following_window_s its measured position stayed within two encoder counts
-  /// while it is more than the error bound (rad, m) from the command and the
-  /// command moved by at least ten times those two counts, or while it is more
-  /// than twenty times the bound away. A servo of the loop's bandwidth (6 Hz)
-  /// that moves with its command never trips it: at its own turn-arounds it is
-  /// still for a moment, but its command has moved less than that meanwhile.
+  /// (and its measured speed below two counts a window) while its following error stayed above the bound (rad, m) all along, and
+  /// its command moved by at least ten times those two counts meanwhile or the
+  /// error is more than twenty times the bound. A servo of the loop's bandwidth
+  /// (6 Hz) never trips it: it is still only for a moment at its turn-arounds,
+  /// and after a command jumps away it moves well within the window.
   double rotation_following_error = 0.005;
   double translation_following_error = 1e-4;
   double following_window_s = 0.04;

@@ -10,9 +10,12 @@
 //                    the measured positions;
 //   following_error  a joint whose following error (commanded - measured) stayed
 //                    beyond its bound for a whole window while the measured
-//                    joint did not move (a stuck driver, a disabled amplifier, a
-//                    motor off its encoder); a command that has just jumped away
-//                    is not a fault until the window has passed.
+//                    joint did not move and reported no speed (a stuck driver, a
+//                    disabled amplifier, a motor off its encoder); a command that
+//                    has just jumped away is not a fault until the window has
+//                    passed, nor is a joint turning around (it reports speed).
+// The first cycle that trips a check latches its flags; later ones add none: once
+// the robot holds, what its joints do next (coasting, say) is not a new cause.
 #pragma once
 
 #include <cstdint>
@@ -57,13 +60,14 @@ class PlantChecks {
   static constexpr int kSlots = 9;
   struct Slot {
     double t0 = 0.0;
-    double cmd_lo[kMaxJoints], cmd_hi[kMaxJoints], meas_lo[kMaxJoints], meas_hi[kMaxJoints], error_min[kMaxJoints];
+    double cmd_lo[kMaxJoints], cmd_hi[kMaxJoints], meas_lo[kMaxJoints], meas_hi[kMaxJoints], error_min[kMaxJoints],
+        speed_max[kMaxJoints];
   };
-  void open_slot(double time, const double* commanded, const double* measured) noexcept;
+  void open_slot(double time, const double* commanded, const PlantState& m) noexcept;
   Slot slots_[kSlots] = {};
   int slot_count_ = 0, current_ = 0;
   double error_bound_[kMaxJoints] = {}, move_[kMaxJoints] = {};
-  std::uint32_t latched_ = 0;
+  std::uint32_t latched_ = 0, latched_before_ = 0;
   int tripped_joint_ = -1;
   double tripped_value_ = 0.0;
 };

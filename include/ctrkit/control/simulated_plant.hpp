@@ -4,6 +4,8 @@
 // each joint's PID (plant files, docs/plant-format.md).
 #pragma once
 
+#include <vector>
+
 #include "ctrkit/control/plant.hpp"
 #include "ctrkit/control/tip_load.hpp"
 #include "ctrkit/robot.hpp"
@@ -56,6 +58,9 @@ class SimulatedJoints {
   int n_, num_tubes_;
   PlantSettings settings_;
   double x_[kMaxJoints] = {}, v_[kMaxJoints] = {}, lo_[kMaxJoints] = {}, hi_[kMaxJoints] = {};
+  // The robot's coupled limits (carriage spacing, distal extension): stops between
+  // carriages, as the joint limits are stops of each.
+  std::vector<CoupledConstraint> coupled_;
 };
 
 class SimulatedPlant final : public Plant {

@@ -154,7 +154,7 @@ def _simulate_move(sims, kinds, move, p_touch, holds, dtype, score=(0, 0.0, 0.0)
         f = sim.fork()
         rec = records(f.run(ev, commands), dtype)
         forks.append(f)
-        first = first or rec
+        first = rec if first is None else first
         # The loop's IK on the bead during the dwell, the target it follows the bead itself.
         on_bead = max(float(np.max(rec["position_error"][dwell])),
                       float(np.max(np.linalg.norm(rec["target_position"][dwell] - p_touch, axis=1))))

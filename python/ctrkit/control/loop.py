@@ -131,6 +131,7 @@ class Loop:
             raise Error(str(exc)) from None
 
     def stop(self) -> None:
+        """Stops the loop (a last hold command to the plant) and joins its thread; idempotent."""
         self._loop.stop()
 
     def command(self, position, tangent) -> None:
@@ -150,8 +151,10 @@ class Loop:
                      on_waiting: Optional[Callable] = None, plant_wait_s: float = 60.0) -> np.ndarray:
         """Runs `trajectory` from joints q0 in real time, draining at 30 Hz
         (``progress(t, total)`` after each drain; ``on_waiting(loop)`` before waiting
-        for an external driver); returns the whole telemetry once it ends or the loop
-        stops on a fault."""
+        for an external driver); returns the whole telemetry once it ends, the loop
+        stops itself on a fault, or a plant fault (``_core.SAFETY_PLANT_FAULTS``: the
+        driver lost or caught lying) is latched: the robot then holds until the next
+        start, so the rest of the run would only hold."""
         self.set_trajectory(trajectory)
         if on_waiting is not None and self.actuators is not None:
             on_waiting(self)
@@ -161,6 +164,8 @@ class Loop:
             while not self._loop.trajectory_done and self._loop.running:
                 time.sleep(1 / 30)
                 chunks.append(self.drain())
+                if np.any(chunks[-1]["safety"] & _core.SAFETY_PLANT_FAULTS):
+                    break
                 if progress:
                     progress(min(self._loop.time, trajectory.duration), trajectory.duration)
         finally:

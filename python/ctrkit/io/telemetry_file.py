@@ -11,8 +11,8 @@ from .atomic import atomic_write
 __all__ = ["write_telemetry_csv"]
 
 
-def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
-    """Writes drained telemetry (dict of arrays) with the robot's joint names as column names; the last
+def write_telemetry_csv(path: Path, tel, robot) -> None:
+    """Writes drained telemetry (``Loop.drain``'s structured array, or a dict of arrays) with the robot's joint names as column names; the last
     three columns are the plant's modelled force on the tip (N, zero without a load)."""
     names = robot.joint_names
     with atomic_write(path, "w", newline="") as f:
@@ -21,7 +21,8 @@ def write_telemetry_csv(path: Path, tel: dict, robot) -> None:
                     "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
                     "force_x", "force_y", "force_z", *[f"q_{n}" for n in names],
                     "tip_force_x", "tip_force_y", "tip_force_z"])
-        tip_force = tel.get("tip_force")
+        fields = tel.dtype.names if hasattr(tel, "dtype") else tuple(tel)
+        tip_force = tel["tip_force"] if "tip_force" in fields else None
         for i in range(len(tel["time"])):
             w.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
                         int(tel["ik_iterations"][i]), int(tel["safety"][i]),

@@ -149,6 +149,48 @@ TEST(PlantChecks, AStuckDriverTripsTheFollowingErrorWithinFiftyMilliseconds) {
   EXPECT_LE(first, 1050);
 }
 
+TEST(PlantChecks, AJointTurningAroundFarFromItsCommandIsNotStuck) {
+  // An honest servo whose integrator has wound up turns around slowly, 25 mrad
+  // from its command: within two counts of one place for the whole window, yet
+  // reporting the speed it passes through. A driver reporting that place and
+  // no speed is stuck.
+  const Robot robot = dupont2010();
+  for (const bool lie : {false, true}) {
+    PlantChecks checks(robot, LoopSettings(), PlantSettings());
+    const double a = 0.4;  // rad/s^2
+    std::uint32_t flags = 0;
+    for (int k = 0; k <= 100; ++k) {
+      const double t = k * kDt, s = t - 0.05;
+      PlantState m;
+      for (int j = 0; j < 5; ++j) m.q[j] = kQ0[j];
+      m.q[2] += lie ? 0.0 : 0.5 * a * s * s;
+      m.v[2] = lie ? 0.0 : a * s;
+      m.valid = m.fresh = true;
+      m.sample_time_s = t;
+      double command[5];
+      for (int j = 0; j < 5; ++j) command[j] = m.q[j];
+      command[2] = kQ0[2] - 0.025 + 0.06 * t;
+      flags = checks.check(t, m, command);
+    }
+    EXPECT_EQ(flags, lie ? kSafetyFollowingError : 0u) << "lie " << lie;
+  }
+}
+
+TEST(PlantChecks, TheFirstCycleThatTripsLatchesItsFlagsAndLaterOnesAddNone) {
+  const Robot robot = dupont2010();
+  PlantChecks checks(robot, LoopSettings(), PlantSettings());
+  PlantState m;
+  for (int j = 0; j < 5; ++j) m.q[j] = kQ0[j];
+  m.valid = true;
+  m.q[4] = 0.154;  // out of range
+  EXPECT_EQ(checks.check(0.0, m, kQ0), kSafetyJointRange);
+  EXPECT_EQ(checks.tripped_joint(), 4);
+  m.q[4] = kQ0[4];
+  m.v[0] = 1e12;  // an absurd velocity after the robot holds: not a new cause
+  EXPECT_EQ(checks.check(1e-3, m, kQ0), kSafetyJointRange);
+  EXPECT_EQ(checks.tripped_joint(), 4);
+}
+
 TEST(PlantChecks, ACycleHoldsALieWithZeroAccelerationAndReportsIt) {
   const Robot robot = dupont2010();
   FakeIK ik;

@@ -1,7 +1,7 @@
 // The simulated robot (control/simulated_plant.hpp) against the closed forms of
 // its discrete dynamics: constant acceleration, viscous friction (the recursion
 // v_{k+1} = (1 - c dt) v_k + a dt), the velocity and acceleration limits, the
-// hard stops, the encoder's quantization, non-finite commands, and the checks
+// hard stops (of each joint, and between carriages), the encoder's quantization, non-finite commands, and the checks
 // of the settings naming the field.
 #include "ctrkit/control/simulated_plant.hpp"
 
@@ -120,6 +120,25 @@ TEST(SimulatedJoints, HardStopsAtTheJointLimits) {
   j.reset(outside);
   EXPECT_DOUBLE_EQ(j.position()[3], 0.0);
   EXPECT_DOUBLE_EQ(j.position()[4], -0.018);
+}
+
+TEST(SimulatedJoints, CarriagesStopAtTheCoupledLimits) {
+  // niti6: l1 - l2 >= 20 mm (carriage spacing). Driven toward each other, the two
+  // carriages meet at the limit and stay there, as the joint limits stop each.
+  const Robot robot(shipped_robot("niti6"));
+  SimulatedJoints j(robot, frictionless());
+  const double q0[6] = {0, 0, 0, -0.16, -0.20, -0.25};
+  j.reset(q0);
+  const double closing[6] = {0, 0, 0, -4.0, 4.0, 0};
+  double smallest = 1.0;
+  for (int k = 0; k < 1000; ++k) {
+    j.step(closing, kDt);
+    for (const CoupledConstraint& c : robot.coupled_constraints())
+      smallest = std::min(smallest, c.value(j.position()) - c.bound);
+  }
+  EXPECT_GE(smallest, -1e-12);
+  EXPECT_NEAR(j.position()[3] - j.position()[4], 0.02, 1e-12);
+  EXPECT_NEAR(j.velocity()[3] - j.velocity()[4], 0.0, 1e-12);
 }
 
 TEST(SimulatedJoints, TheEncoderQuantizes) {

@@ -43,3 +43,12 @@ def test_no_test_asserts_wall_clock_time():
             if is_check and compare.search(line):
                 offenders.append(f"{path.relative_to(ROOT)}:{k}: {line.strip()}")
     assert offenders == []
+
+
+def test_python_test_files_have_unique_names():
+    """pytest imports test files by their base name (no packages here): two
+    test_search.py in different folders stop the whole collection."""
+    names = {}
+    for path in sorted((ROOT / "tests" / "python").rglob("test_*.py")):
+        names.setdefault(path.name, []).append(str(path.relative_to(ROOT)))
+    assert {n: p for n, p in names.items() if len(p) > 1} == {}

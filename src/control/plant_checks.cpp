@@ -14,6 +14,7 @@ PlantChecks::PlantChecks(const Robot& robot, const LoopSettings& settings, const
   for (int j = 0; j < n_; ++j) {
     const bool rotation = j < num_tubes_;
     const double tol = rotation ? settings_.rotation_tolerance : settings_.translation_tolerance;
+    tolerance_[j] = tol;
     if (rotation) {
       lo_[j] = d.rotations[static_cast<size_t>(j)].lower - tol;
       hi_[j] = d.rotations[static_cast<size_t>(j)].upper + tol;
@@ -105,7 +106,7 @@ std::uint32_t PlantChecks::check(double time, const PlantState& m, const double*
 
   // Following: the ranges of the last window, slot by slot.
   const double slot_length = settings_.following_window_s / (kSlots - 1);
-  if (slot_count_ == 0 || time - slots_[current_].t0 >= slot_length || time < slots_[current_].t0) {
+  if (slot_count_ == 0 || time - slots_[current_].t0 >= slot_length * (1.0 - 1e-9) || time < slots_[current_].t0) {
     if (slot_count_ > 0 && time < slots_[current_].t0) slot_count_ = 0;  // the clock went back: start over
     open_slot(time, q_commanded, m);
   }
@@ -134,8 +135,14 @@ std::uint32_t PlantChecks::check(double time, const PlantState& m, const double*
       // cover them in the window (a joint turning around passes through zero speed
       // but reports more on either side).
       const bool still = meas_hi - meas_lo < move_[j] && speed < move_[j] / settings_.following_window_s;
-      const bool commanded_away = cmd_hi - cmd_lo >= 10.0 * move_[j] && error > error_bound_[j];
-      if (still && (commanded_away || error > 20.0 * error_bound_[j]))
+      // Commanded away: the command moved by ten counts and by the bound itself (a
+      // servo in stiction, its integrator winding up, is still for a while with an
+      // error beyond the bound, but its command is then nearly still too).
+      const bool commanded_away =
+          cmd_hi - cmd_lo >= std::max(10.0 * move_[j], error_bound_[j]) && error > error_bound_[j];
+      // At a stop (within two counts of a joint limit) the stop holds the joint.
+      const bool at_stop = m.q[j] <= lo_[j] + tolerance_[j] + move_[j] || m.q[j] >= hi_[j] - tolerance_[j] - move_[j];
+      if (still && !at_stop && (commanded_away || error > 20.0 * error_bound_[j]))
         trip(kSafetyFollowingError, j, q_commanded[j] - m.q[j]);
     }
   }

@@ -26,14 +26,16 @@ struct PlantCheckSettings {
   double velocity_agreement = 0.5;
   /// A joint that does not follow its commands (a stuck driver): over the last
   /// following_window_s its measured position stayed within two encoder counts
-  /// (and its measured speed below two counts a window) while its following error stayed above the bound (rad, m) all along, and
-  /// its command moved by at least ten times those two counts meanwhile or the
-  /// error is more than twenty times the bound. A servo of the loop's bandwidth
-  /// (6 Hz) never trips it: it is still only for a moment at its turn-arounds,
-  /// and after a command jumps away it moves well within the window.
+  /// and its measured speed below two counts a window, while its following
+  /// error stayed above the bound (rad, m) all along and its command moved by
+  /// at least the bound and ten counts (or the error is twenty times the bound).
+  /// An honest servo does not trip it: it is still only for a moment at its
+  /// turn-arounds (reporting speed on either side), moves well within the
+  /// window after a command jumps away, and when it sticks (stiction, its
+  /// integrator winding up) its command is nearly still.
   double rotation_following_error = 0.005;
   double translation_following_error = 1e-4;
-  double following_window_s = 0.04;
+  double following_window_s = 0.03;
 };
 
 struct LoopSettings {

@@ -13,7 +13,8 @@
 //                    joint did not move and reported no speed (a stuck driver, a
 //                    disabled amplifier, a motor off its encoder); a command that
 //                    has just jumped away is not a fault until the window has
-//                    passed, nor is a joint turning around (it reports speed).
+//                    passed, nor is a joint turning around (it reports speed) or
+//                    one held at its stop (a joint limit).
 // The first cycle that trips a check latches its flags; later ones add none: once
 // the robot holds, what its joints do next (coasting, say) is not a new cause.
 #pragma once
@@ -50,7 +51,8 @@ class PlantChecks {
   const Robot& robot_;
   PlantCheckSettings settings_;
   int n_, num_tubes_;
-  double lo_[kMaxJoints] = {}, hi_[kMaxJoints] = {}, v_max_[kMaxJoints] = {}, slack_[kMaxJoints] = {};
+  double lo_[kMaxJoints] = {}, hi_[kMaxJoints] = {}, tolerance_[kMaxJoints] = {}, v_max_[kMaxJoints] = {},
+         slack_[kMaxJoints] = {};
   // The velocity-consistency window: its start, and the velocities integrated since.
   bool window_open_ = false;
   double w_t0_ = 0.0, w_q0_[kMaxJoints] = {}, w_int_[kMaxJoints] = {}, prev_t_ = 0.0, prev_v_[kMaxJoints] = {};

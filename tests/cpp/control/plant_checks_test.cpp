@@ -150,14 +150,14 @@ TEST(PlantChecks, AStuckDriverTripsTheFollowingErrorWithinFiftyMilliseconds) {
 }
 
 TEST(PlantChecks, AJointTurningAroundFarFromItsCommandIsNotStuck) {
-  // An honest servo whose integrator has wound up turns around slowly, 25 mrad
+  // An honest servo whose integrator has wound up turns around slowly, 15-35 mrad
   // from its command: within two counts of one place for the whole window, yet
   // reporting the speed it passes through. A driver reporting that place and
   // no speed is stuck.
   const Robot robot = dupont2010();
   for (const bool lie : {false, true}) {
     PlantChecks checks(robot, LoopSettings(), PlantSettings());
-    const double a = 0.4;  // rad/s^2
+    const double a = 1.0;  // rad/s^2
     std::uint32_t flags = 0;
     for (int k = 0; k <= 100; ++k) {
       const double t = k * kDt, s = t - 0.05;
@@ -169,10 +169,34 @@ TEST(PlantChecks, AJointTurningAroundFarFromItsCommandIsNotStuck) {
       m.sample_time_s = t;
       double command[5];
       for (int j = 0; j < 5; ++j) command[j] = m.q[j];
-      command[2] = kQ0[2] - 0.025 + 0.06 * t;
+      command[2] = kQ0[2] - 0.035 + 0.2 * t;
       flags = checks.check(t, m, command);
     }
     EXPECT_EQ(flags, lie ? kSafetyFollowingError : 0u) << "lie " << lie;
+  }
+}
+
+TEST(PlantChecks, AJointHeldAtItsStopIsNotStuck) {
+  // l1 pinned at its lower stop (0) by a wound-up integrator while its command
+  // creeps away 0.4 mm inside: the stop holds it, not a stuck driver. The same
+  // joint held 1 mm inside the range is stuck.
+  const Robot robot = dupont2010();
+  for (const double at : {0.0, 0.001}) {
+    PlantChecks checks(robot, LoopSettings(), PlantSettings());
+    std::uint32_t flags = 0;
+    for (int k = 0; k <= 100; ++k) {
+      const double t = k * kDt;
+      PlantState m;
+      for (int j = 0; j < 5; ++j) m.q[j] = kQ0[j];
+      m.q[3] = at;
+      m.valid = m.fresh = true;
+      m.sample_time_s = t;
+      double command[5];
+      for (int j = 0; j < 5; ++j) command[j] = m.q[j];
+      command[3] = at + 0.0004 + 0.01 * t;
+      flags = checks.check(t, m, command);
+    }
+    EXPECT_EQ(flags, at == 0.0 ? 0u : kSafetyFollowingError) << "at " << at;
   }
 }
 

@@ -9,7 +9,7 @@
 
 #include "arrays.hpp"
 #include "ctrkit/model_file.hpp"
-#include "ctrkit/plant_file.hpp"
+#include "ctrkit/control/plant_file.hpp"
 #include "ctrkit/robot_file.hpp"
 #include "ctrkit/scene_file.hpp"
 
@@ -35,7 +35,7 @@ void bind_errors(nb::module_&) {
       raise("RobotFileError", e.what());
     } catch (const ModelFileError& e) {
       raise("ModelFileError", e.what());
-    } catch (const PlantFileError& e) {
+    } catch (const control::PlantFileError& e) {
       raise("PlantFileError", e.what());
     } catch (const SceneFileError& e) {
       raise("SceneError", e.what());

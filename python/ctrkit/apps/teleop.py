@@ -9,8 +9,10 @@ the master target, live readouts and every safety flag the loop raises.
 
 Only a page of the viewer's own origin that knows the run's secret token may
 connect (web_guard.py); slider values are clamped to the joint limits and
-non-finite ones refused. ``--record`` streams the session to disk as it runs
-(flushed each display period, complete after SIGTERM).
+non-finite ones refused. ``--record`` streams the session to disk as it runs:
+one thread drains the loop and is the only writer of the recording (flushed
+each drain, whole after SIGTERM); the drawing only reads what it drained, so a
+slow display loses no cycle, and a cycle the loop dropped is counted and printed.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from .web_guard import WebGuard, guarded
 TUBE_COLORS = [(0, 114, 230), (230, 60, 30), (20, 170, 60), (200, 30, 200), (240, 170, 0), (0, 190, 200)]
 DIAMETER_SCALE = 3.0  # the tubes are drawn at 3x their outer diameter so that a 1 mm tube is visible
 GRID_CELL_M = 0.01    # 1 cm grid cells
+DRAIN_RATE = 50.0     # Hz: the recording thread drains the loop's telemetry this often
 
 
 def _wxyz_from_tangent(t: np.ndarray) -> tuple:
@@ -91,6 +94,10 @@ class TeleopApp:
         self.record = record
         self._recorder = None
         self._last = None
+        self._recent = None  # the last drained chunk, for the display
+        self._loop_stopped = threading.Event()
+        self.recorded_rows = 0
+        self.lost_cycles = 0
         self._build()
 
     # --- scene and widgets ----------------------------------------------------
@@ -238,30 +245,61 @@ class TeleopApp:
         return self._last["q_measured"] if self._last is not None else self.q_home
 
     def start(self) -> None:
-        """Starts the loop, the UDP master input (if any) and the display thread."""
+        """Starts the loop, the UDP master input (if any), the drain (and recording) thread and the display."""
         self._last = None
+        self._recent = None
+        self._loop_stopped.clear()
         if self.record:
             self._recorder = Recorder(Path(self.record), self.robot)
         self.loop.start(self.q_home)
         if self.udp is not None:
             self.udp.start()
+        self._drainer = threading.Thread(target=self._drain_loop, name="ctrkit-recorder", daemon=True)
+        self._drainer.start()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
         self._commander = threading.Thread(target=self._command_loop, daemon=True)
         self._commander.start()
 
     def stop(self) -> None:
-        """Stops everything started, and writes the recording (``record``)."""
+        """Stops everything started; the recording (``record``) is closed whole, with every
+        cycle the loop ran (``lost_cycles``: those it dropped, counted, never hidden)."""
         self._stop.set()
         if hasattr(self, "_thread"):
-            self._thread.join(timeout=2)
+            self._thread.join(timeout=2)  # the display and the master write no file: not waited for
             self._commander.join(timeout=2)
         if self.udp is not None:
             self.udp.stop()
         self.loop.stop()
+        self._loop_stopped.set()
+        if hasattr(self, "_drainer"):
+            self._drainer.join()  # its last drain follows the loop's stop: every cycle
         self.server.stop()
+        self.lost_cycles = int(self.loop.dropped)
+
+    def _drain_loop(self) -> None:
+        """The one reader of the loop's telemetry and the one writer of the recording, at
+        DRAIN_RATE: the drawing, however slow, only reads what this drained."""
+        period = 1.0 / DRAIN_RATE
+        errors = 0
+        while True:
+            final = self._loop_stopped.is_set()  # read before the drain: the last one has every cycle
+            try:
+                d = self.loop.drain()
+                if self._recorder is not None:
+                    self._recorder.write(d)
+                    self.recorded_rows = self._recorder.rows
+                if len(d["time"]):
+                    self._last = d[-1]
+                    self._recent = d
+            except Exception as exc:  # noqa: BLE001 - a full disk must not stop the draining
+                errors += 1
+                if errors <= 3:
+                    print(f"ctrkit teleop: recording error (the loop is unaffected): {exc}", flush=True)
+            if final:
+                break
+            self._loop_stopped.wait(period)
         if self._recorder is not None:
-            self._recorder.write(self.loop.drain())  # the last cycles
             self._recorder.close()
 
     def _command(self) -> None:
@@ -281,14 +319,13 @@ class TeleopApp:
 
     def _run(self) -> None:
         period = 1.0 / self.display_rate
+        shown = None
         while not self._stop.is_set():
             t0 = time.time()
             try:
-                d = self.loop.drain()
-                if self._recorder is not None:
-                    self._recorder.write(d)
-                if len(d["time"]):
-                    self._last = d[-1]
+                d = self._recent  # drained by _drain_loop: the display never drains
+                if d is not None and d is not shown:
+                    shown = d
                     self._draw(d)
             except Exception as exc:  # noqa: BLE001 - the display must outlive any bad value
                 self.display_errors += 1
@@ -359,7 +396,8 @@ class Recorder:
     """``--record DIR``: DIR/telemetry.csv (every cycle) and DIR/master.csv (the
     commands the loop followed, replayable) written as the session runs, one
     drained chunk at a time and flushed each time: memory stays flat and a
-    killed session leaves complete rows up to its last display period."""
+    killed session leaves complete rows up to its last drain. One thread writes
+    it (TeleopApp._drain_loop)."""
 
     def __init__(self, out: Path, robot):
         out.mkdir(parents=True, exist_ok=True)
@@ -429,4 +467,11 @@ def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Option
     except KeyboardInterrupt:
         pass
     finally:
+        # A second Ctrl-C or SIGTERM must not cut the stop short: the recording closes whole.
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         app.stop()
+        if record:
+            lost = (f"{app.lost_cycles} cycles lost: the loop's telemetry buffer overflowed before they were "
+                    "drained" if app.lost_cycles else "none lost")
+            print(f"ctrkit teleop: recorded {app.recorded_rows} cycles in {record} ({lost})", flush=True)

@@ -81,7 +81,7 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
         "calibrate": ["calibrate", "dupont2010", str(measured), "-o", str(tmp_path / "calibrated.yaml")],
         "teleop": ["teleop", "dupont2010", "--ik", "exact", "--scene", "none", "--port", str(port),
                    "--duration", "2", "--record", str(tmp_path / "rec")],
-        "replay": ["replay", str(master), "--model", "dupont2010", "--ik", "exact",
+        "replay": ["replay", str(master), "--robot", "dupont2010", "--ik", "exact",
                    "--output", str(tmp_path / "replay")],
         "demo": ["demo", "dupont2010", "--ik", "exact", "--output", str(tmp_path / "demo")],
         "design": ["design", str(study), "-o", str(tmp_path / "design"), "--workers", "1", "--budget", "8"],

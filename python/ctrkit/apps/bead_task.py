@@ -26,6 +26,7 @@ from ..io import json_text
 from ..io.scene_file import APPROACH_DISTANCE, Scene
 from ..io.atomic import atomic_directory, atomic_savefig
 from ..io.telemetry_file import write_telemetry_csv
+from ..io.recording_file import write_recording_info
 from ..io.trajectory_file import write_master_csv
 from ..records import follow_record_dtype, records
 
@@ -281,7 +282,7 @@ def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[Loo
 def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Callable[[float, float], None]] = None,
                   on_waiting: Optional[Callable] = None) -> dict:
     """Plans the bead task for `loop` (its kinematics and settings), runs it in real time, writes
-    `output` (summary.json, telemetry.csv, master.csv, tip_path.png) and returns the summary.
+    `output` (summary.json, telemetry.csv, master.csv, recording.json, tip_path.png) and returns the summary.
     ``progress(t, total)`` is called at 30 Hz; ``on_waiting(loop)`` before the loop waits for an
     external actuator driver. A plant with a tip load (docs/plant-format.md) puts the modelled
     force on the tip in each bead's ``tip_force_n`` and the summary's ``load``. A fault that
@@ -336,6 +337,7 @@ def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Cal
         (folder / "summary.json").write_text(json_text.dumps(summary, indent=2))
         write_telemetry_csv(folder / "telemetry.csv", tel, robot)
         write_master_csv(folder / "master.csv", tel)
+        write_recording_info(folder, robot)  # which robot made master.csv: ctrkit replay uses it
         _plot(folder / "tip_path.png", scene, tel, plan)
     return summary
 

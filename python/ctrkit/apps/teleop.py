@@ -65,7 +65,7 @@ class TeleopApp:
 
     def __init__(self, model: Model, scene: Optional[Scene] = None, port: int = 8080, udp_port: Optional[int] = None,
                  host: str = "127.0.0.1", record: Optional[str] = None, udp_address: str = "127.0.0.1",
-                 allow_remote: bool = False, token: Optional[str] = None):
+                 allow_remote: bool = False, token: Optional[str] = None, source: Optional[str] = None):
         import viser
 
         self.model = model
@@ -92,6 +92,8 @@ class TeleopApp:
         self.display_errors = 0
         self.refused_values = 0
         self.record = record
+        #: how the command line named the robot or model (recorded with a session: replay uses it)
+        self.source = source
         self._recorder = None
         self._last = None
         self._recent = None  # the last drained chunk, for the display
@@ -250,7 +252,7 @@ class TeleopApp:
         self._recent = None
         self._loop_stopped.clear()
         if self.record:
-            self._recorder = Recorder(Path(self.record), self.robot)
+            self._recorder = Recorder(Path(self.record), self.robot, self.source)
         self.loop.start(self.q_home)
         if self.udp is not None:
             self.udp.start()
@@ -396,12 +398,16 @@ class Recorder:
     """``--record DIR``: DIR/telemetry.csv (every cycle) and DIR/master.csv (the
     commands the loop followed, replayable) written as the session runs, one
     drained chunk at a time and flushed each time: memory stays flat and a
-    killed session leaves complete rows up to its last drain. One thread writes
-    it (TeleopApp._drain_loop)."""
+    killed session leaves complete rows up to its last drain. DIR/recording.json
+    says which robot made it (io/recording_file.py: replay uses it). One thread
+    writes it (TeleopApp._drain_loop)."""
 
-    def __init__(self, out: Path, robot):
+    def __init__(self, out: Path, robot, source: Optional[str] = None):
         out.mkdir(parents=True, exist_ok=True)
+        from ..io.recording_file import write_recording_info
         from ..io.trajectory_file import CSV_COLUMNS
+
+        write_recording_info(out, robot, source)
 
         self._tel_f = (out / "telemetry.csv").open("w", newline="")
         self._master_f = (out / "master.csv").open("w", newline="")
@@ -444,13 +450,13 @@ class Recorder:
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
                record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False,
-               duration: Optional[float] = None) -> None:
+               duration: Optional[float] = None, source: Optional[str] = None) -> None:
     """``ctrkit teleop``: runs the app until Ctrl-C or SIGTERM, or for `duration` seconds (then stops as on
     SIGTERM: the recording closed whole)."""
     import signal
 
     app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
-                    allow_remote=allow_remote)
+                    allow_remote=allow_remote, source=source)
 
     def terminate(_signum, _frame):  # SIGTERM stops as Ctrl-C does: the recording is closed whole
         raise KeyboardInterrupt

@@ -22,8 +22,8 @@ def add_parser(sub) -> None:
     p.add_argument("--udp-address", default="127.0.0.1", metavar="ADDR",
                    help="address of the network master input (default loopback; others need --allow-remote)")
     p.add_argument("--allow-remote", action="store_true", help="allow --udp-address off the loopback")
-    p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable) and "
-                                                    "DIR/telemetry.csv")
+    p.add_argument("--record", metavar="DIR", help="record the session: DIR/master.csv (replayable), "
+                                                    "DIR/telemetry.csv and DIR/recording.json (the robot)")
     p.add_argument("--scene", metavar="FILE|none",
                    help="bead scene of the bead task (docs/scene-format.md); default: the robot's built-in one, else "
                         "one laid out once and cached, as ctrkit demo does; 'none': no bead task")
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     scene = _scene_for(model, args.scene)
     try:
         run_teleop(model, scene, args.port, args.udp_port, args.record,
-                   args.udp_address, args.allow_remote, duration=args.duration)
+                   args.udp_address, args.allow_remote, duration=args.duration, source=args.model)
     except RuntimeError as exc:
         if str(exc).startswith("cannot bind"):  # the machine (a port in use), not a bug
             raise Error(f"--udp-port: {exc}") from None

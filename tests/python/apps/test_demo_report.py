@@ -50,7 +50,7 @@ def test_a_demo_killed_while_writing_leaves_the_previous_report_whole(tmp_path, 
     first = subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True)
     assert first.returncode == 0, first.stdout + first.stderr
     before = _snapshot(report)
-    assert sorted(before) == ["master.csv", "summary.json", "telemetry.csv", "tip_path.png"]
+    assert sorted(before) == ["master.csv", "recording.json", "summary.json", "telemetry.csv", "tip_path.png"]
     assert len(json.loads(before["summary.json"])["beads"]) == 1
 
     killed = subprocess.run([sys.executable, "-c", _KILLED_DEMO, *args], capture_output=True, text=True)

@@ -1,8 +1,9 @@
-"""``--record``: one thread writes the recording, and every cycle the loop ran is in it or counted as
-lost. A display slower than stop() waits for used to go on writing
+"""``--record``: one thread writes the recording, every cycle the loop ran is in it or counted as
+lost, and it says which robot made it. A display slower than stop() waits for used to go on writing
 telemetry.csv while stop() wrote it too (time going backwards, duplicated rows, raw bytes)."""
 
 import csv
+import json
 import socket
 import threading
 import time
@@ -43,7 +44,7 @@ def test_one_thread_writes_the_recording_and_every_cycle_is_in_it(slow_display, 
 
     robot = ctrkit.load_robot("twotube")
     out = tmp_path / "rec"
-    app = TeleopApp(ExactKinematics(robot), None, port=_free_port(), record=str(out))
+    app = TeleopApp(ExactKinematics(robot), None, port=_free_port(), record=str(out), source="twotube")
     app.start()
     time.sleep(1.5)
     app.stop()
@@ -55,3 +56,6 @@ def test_one_thread_writes_the_recording_and_every_cycle_is_in_it(slow_display, 
     assert all(b > a for a, b in zip(times, times[1:]))  # monotonic, no duplicates
     assert len(times) == app.recorded_rows == app.loop.cycles - app.lost_cycles
     assert app.lost_cycles == 0 and len(times) > 1000
+    info = json.loads((out / "recording.json").read_text())
+    assert info["robot"] == {"name": "twotube", "hash": robot.hash, "file": None, "builtin": "twotube"}
+    assert info["source"] == "twotube"

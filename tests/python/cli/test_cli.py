@@ -121,7 +121,7 @@ def test_replay_plays_a_recorded_trajectory_through_the_loop(tmp_path, model_fil
         rows.append(",".join(f"{v:.9f}" for v in (t, p0[0] + 0.001 * math.sin(2 * math.pi * t), p0[1], p0[2], *t0)))
     path = tmp_path / "master.csv"
     path.write_text("\n".join(rows) + "\n")
-    res = run("replay", str(path), "--model", str(model_file), "--seed", "0,1.5,2.5,0.02,-0.05",
+    res = run("replay", str(path), "--robot", str(model_file), "--seed", "0,1.5,2.5,0.02,-0.05",
               "--output", str(tmp_path / "r"), "--json")
     assert res.returncode == 0, res.stderr
     data = strict_json(res.stdout)
@@ -129,7 +129,7 @@ def test_replay_plays_a_recorded_trajectory_through_the_loop(tmp_path, model_fil
     assert (tmp_path / "r" / "telemetry.csv").exists()
     bad = tmp_path / "bad.csv"
     bad.write_text("nope\n")
-    res = run("replay", str(bad), "--model", str(model_file))
+    res = run("replay", str(bad), "--robot", str(model_file))
     assert res.returncode == 2 and "first line must be" in res.stderr
 
 

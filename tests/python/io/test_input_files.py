@@ -82,12 +82,12 @@ def test_trajectory_caps_are_checked_before_parsing(tmp_path, monkeypatch):
 def test_replay_of_absurd_times_or_binary_input_exits_2(tmp_path, capsys):
     path = tmp_path / "far.csv"
     path.write_text(HEADER + "0,0,0,0.1,0,0,1\n1e308,0,0,0.1,0,0,1\n")
-    line = one_error_line(capsys, "replay", str(path), "--model", "dupont2010", "--ik", "exact")
+    line = one_error_line(capsys, "replay", str(path), "--robot", "dupont2010", "--ik", "exact")
     assert f"{path}: line 3: time 1e+308 s is 1e+308 s after the first sample; a trajectory lasts at most 86400 s" \
         in line
     binary = tmp_path / "binary.csv"
     binary.write_bytes(os.urandom(4096).replace(b"\n", b"x"))
-    line = one_error_line(capsys, "replay", str(binary), "--model", "dupont2010", "--ik", "exact")
+    line = one_error_line(capsys, "replay", str(binary), "--robot", "dupont2010", "--ik", "exact")
     assert str(binary) in line
 
 

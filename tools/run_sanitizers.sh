@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# The C++ tests under the sanitizers (called by tools/run_tests.sh; run it alone
-# from an activated virtual environment too):
+# The C++ tests under the sanitizers (.ci/run runs it after tools/run_tests.sh; run it
+# from an activated virtual environment):
 #   AddressSanitizer + UndefinedBehaviorSanitizer: every C++ test, the fuzz tests
 #     of the model file, the robot checks and the packet decoders among them;
 #   ThreadSanitizer: the mailbox, telemetry-ring and loop stress tests.
 # Built at -O1 with line tables only (-g1: stack traces with file:line, a faster
-# build) in their own build trees (build/asan, build/tsan), with ccache when
+# build) in their own build trees (CMakePresets.json: build/asan, build/tsan), with ccache when
 # present; any report fails the run, and so does a test that did not run (0 skips).
 # CTRKIT_SANITIZERS=0 skips it; =asan or =tsan runs one half. Prints how long each
 # half took (docs/performance.md, "CI").
@@ -21,11 +21,9 @@ eigen_prefix=$(python -m cmeel cmake 2>/dev/null)
 launcher=()
 if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 
-configure() {  # build dir, sanitizer flags
-  cmake -S . -B "$1" -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=None \
-    -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer $2" \
-    -DCMAKE_EXE_LINKER_FLAGS="$2" -DCMAKE_SHARED_LINKER_FLAGS="$2" \
-    -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
+configure() {  # preset (CMakePresets.json: asan, tsan)
+  cmake --preset "$1" -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" \
+    "${launcher[@]}" >/dev/null
 }
 
 case "$which" in all|asan|tsan) ;; *) echo "CTRKIT_SANITIZERS must be 0, all, asan or tsan, got '$which'" >&2; exit 2;; esac
@@ -34,7 +32,7 @@ elapsed() { echo "$(( $(date +%s) - $1 )) s"; }
 if [[ "$which" != tsan ]]; then
   echo "== every C++ test under AddressSanitizer + UndefinedBehaviorSanitizer (-O1)"
   t0=$(date +%s)
-  configure build/asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
+  configure asan
   cmake --build build/asan --parallel "$jobs"
   t1=$(date +%s)
   log=build/asan/ctest.log
@@ -53,7 +51,7 @@ if [[ "$which" == asan ]]; then echo "sanitizers: clean"; exit 0; fi
 echo "== mailbox, ring and loop stress tests under ThreadSanitizer (-O1)"
 t0=$(date +%s)
 tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test control_udp_master_test)
-configure build/tsan "-fsanitize=thread"
+configure tsan
 cmake --build build/tsan --parallel "$jobs" --target "${tsan_tests[@]}"
 for t in "${tsan_tests[@]}"; do
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 "build/tsan/tests/cpp/$t" --gtest_brief=1

@@ -1,27 +1,27 @@
 #!/usr/bin/env bash
 # The whole test suite, as the README gives it. On a fresh machine it sets up
 # what it needs by itself:
-#   - system packages: a C++ compiler, GoogleTest, Chromium (the browser test) and
-#     python3-venv, installed with apt-get when run as root, else one line saying
-#     what to install;
-#   - a virtual environment (.venv) when not run from one;
-#   - ctrkit with its test and docs extras (pip install ".[test,docs]").
-# Then: the C++ tests (GoogleTest, ctest), the C++ package both ways (a CMake
-# install, and the wheel's through `ctrkit --cmake-dir`, the README's C++ steps)
-# with examples/cpp_fk built against it, the Python tests (pytest) and the API
-# reference (tools/build_docs.sh, so a broken docstring fails the run). The
-# C++ tests also run under the sanitizers (tools/run_sanitizers.sh): every C++
-# test under ASan+UBSan (0 skips), the mailbox, ring and loop stress tests under
-# ThreadSanitizer (docs/performance.md "Sanitizers"). CTRKIT_SANITIZERS=asan or
-# =tsan runs one half, =0 none.
-# CTRKIT_JOBS (default 2) sets the build parallelism.
+#   - system packages: a C++ compiler, GoogleTest, ccache, Chromium (the browser
+#     test) and python3-venv, installed with apt-get when run as root, else one
+#     line saying what to install;
+#   - a virtual environment (.venv) when not run from one, with ctrkit's build
+#     requirements.
+# The C++ is compiled once: the wheel is built in one CMake folder (build/release)
+# with the C++ tests in it, then installed with its test and docs extras, and the
+# same wheel is what the clean-install test puts in a fresh venv. Then: the C++
+# tests (ctest), the C++ package both ways (a CMake install, and the wheel's
+# through `ctrkit --cmake-dir`, the README's C++ steps) with examples/cpp_fk
+# built against it, the Python tests (pytest in two processes) and the API
+# reference (tools/build_docs.sh, so a broken docstring fails the run).
+# The sanitizer builds are a stage of their own (tools/run_sanitizers.sh, which
+# .ci/run runs after this). CTRKIT_JOBS sets the build's parallelism (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${CTRKIT_JOBS:-2}
-say() { echo "== $*"; }
+t_start=$(date +%s)
+say() { echo "== $* ($(( $(date +%s) - t_start )) s)"; }
 fail() { echo "tools/run_tests.sh: $*" >&2; exit 1; }
 
-# --- system packages ------------------------------------------------------------
 have_gtest() {
   [ -f /usr/include/gtest/gtest.h ] || [ -f /usr/local/include/gtest/gtest.h ] ||
     ls /usr/lib/*/cmake/GTest/GTestConfig.cmake /usr/lib/cmake/GTest/GTestConfig.cmake >/dev/null 2>&1
@@ -30,6 +30,7 @@ have_venv() { python3 -c "import ensurepip, venv" >/dev/null 2>&1; }
 missing=()
 command -v c++ >/dev/null 2>&1 || missing+=(g++)
 have_gtest || missing+=(libgtest-dev)
+command -v ccache >/dev/null 2>&1 || missing+=(ccache)
 command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || missing+=(chromium)
 [ -n "${VIRTUAL_ENV:-}" ] || have_venv || missing+=(python3-venv)
 if [ ${#missing[@]} -gt 0 ]; then
@@ -37,18 +38,16 @@ if [ ${#missing[@]} -gt 0 ]; then
     say "apt-get install ${missing[*]}"
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
-  else
+  elif [ "${missing[*]}" != ccache ]; then  # ccache only speeds up reruns
     fail "missing system packages: install them with: sudo apt-get install ${missing[*]}"
   fi
 fi
 
-# --- the Python environment -----------------------------------------------------
 if [ -z "${VIRTUAL_ENV:-}" ]; then
   if [ ! -x .venv/bin/python ]; then
     say "python3 -m venv .venv"
     python3 -m venv .venv
   fi
-  # shellcheck disable=SC1091
   . .venv/bin/activate
   python -m pip install --quiet --upgrade pip
 fi
@@ -57,24 +56,31 @@ if command -v ccache >/dev/null 2>&1; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
   export CMAKE_ARGS="${CMAKE_ARGS:-} -DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
 fi
+export CMAKE_BUILD_PARALLEL_LEVEL=$jobs
 
-say "pip install .[test,docs]"
-python -m pip install --quiet ".[test,docs]"
+say "the build requirements (pyproject.toml), for a build folder that is kept between runs"
+mapfile -t requires < <(python -c "
+import re
+text = open('pyproject.toml').read()
+block = re.search(r'\[build-system\]\s*requires\s*=\s*\[(.*?)\]', text, re.S).group(1)
+print('\n'.join(re.findall(r'\"([^\"]+)\"', block)))")
+python -m pip install --quiet "${requires[@]}" cmake ninja
+
+say "the wheel, with the C++ tests, in build/release (the one C++ build)"
+rm -rf build/dist
+python -m pip wheel --quiet --no-deps --no-build-isolation -w build/dist . \
+  -Cbuild-dir=build/release -Ccmake.define.CTRKIT_BUILD_TESTS=ON
+wheel=$(ls build/dist/ctrkit-*.whl)
+python -m pip install --quiet --force-reinstall --no-deps "$wheel"
+python -m pip install --quiet "$wheel[test,docs]"
 eigen_prefix=$(python -m cmeel cmake)
 
-# --- C++ ------------------------------------------------------------------------
 say "C++ tests"
-cmake -S . -B build/tests -G Ninja -DCTRKIT_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Release \
-  -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" "${launcher[@]}" >/dev/null
-cmake --build build/tests --parallel "$jobs"
-ctest --test-dir build/tests --output-on-failure --parallel "$jobs"
-
-say "C++ tests under ASan+UBSan, stress tests under TSan (tools/run_sanitizers.sh)"
-CTRKIT_SANITIZERS=${CTRKIT_SANITIZERS:-all} tools/run_sanitizers.sh
+ctest --test-dir build/release --output-on-failure --parallel "$jobs"
 
 say "C++ package from a CMake install: examples/cpp_fk against it"
 rm -rf build/install build/example build/example-wheel
-cmake --install build/tests --prefix build/install >/dev/null
+cmake --install build/release --prefix build/install >/dev/null
 cmake -S examples/cpp_fk -B build/example -G Ninja "${launcher[@]}" \
   -DCMAKE_PREFIX_PATH="$PWD/build/install;$eigen_prefix" >/dev/null
 cmake --build build/example
@@ -82,14 +88,13 @@ cmake --build build/example
 
 say "C++ package from the wheel (the README's C++ steps): examples/cpp_fk against \$(ctrkit --cmake-dir)"
 cmake -S examples/cpp_fk -B build/example-wheel -G Ninja "${launcher[@]}" \
-  -DCMAKE_PREFIX_PATH="$(ctrkit --cmake-dir);$(python -m cmeel cmake)" >/dev/null
+  -DCMAKE_PREFIX_PATH="$(ctrkit --cmake-dir);$eigen_prefix" >/dev/null
 cmake --build build/example-wheel
 ./build/example-wheel/cpp_fk >/dev/null
 
-# --- Python ---------------------------------------------------------------------
-say "Python tests (with the C++ example, for the model-file round trip)"
-CTRKIT_CPP_EXAMPLE="$PWD/build/example/cpp_fk" python -m pytest -q
+say "Python tests (with the C++ example for the model-file round trip, the wheel for the clean install)"
+CTRKIT_CPP_EXAMPLE="$PWD/build/example/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n 2
 
-# --- API reference ----------------------------------------------------------------
 say "API reference (tools/build_docs.sh: Sphinx, warnings are errors)"
 tools/build_docs.sh
+say "done"

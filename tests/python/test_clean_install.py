@@ -32,13 +32,15 @@ def pip(python, *args):
 
 @pytest.fixture(scope="module")
 def clean_ctrkit(tmp_path_factory):
-    """The ctrkit executable of a fresh venv holding the wheel built from this checkout."""
+    """The ctrkit executable of a fresh venv holding the wheel built from this checkout
+    (``CTRKIT_WHEEL``: that wheel, already built)."""
     base = tmp_path_factory.mktemp("clean")
-    wheels = base / "wheels"
-    # The wheel, built once with this environment's build tools (the same build folder as an
-    # editable install, so an unchanged core is not compiled again).
-    pip(sys.executable, "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(ROOT))
-    wheel = next(wheels.glob("ctrkit-*.whl"))
+    if os.environ.get("CTRKIT_WHEEL"):  # the wheel tools/run_tests.sh built and installed
+        wheel = Path(os.environ["CTRKIT_WHEEL"])
+    else:  # built once with this environment's build tools
+        wheels = base / "wheels"
+        pip(sys.executable, "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(ROOT))
+        wheel = next(wheels.glob("ctrkit-*.whl"))
     env_dir = base / "venv"
     venv.EnvBuilder(with_pip=True, system_site_packages=False, clear=True).create(env_dir)
     py = env_dir / "bin" / "python"

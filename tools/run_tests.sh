@@ -9,12 +9,12 @@
 # The C++ is compiled once: the wheel is built in one CMake folder (build/release)
 # with the C++ tests in it, then installed with its test and docs extras, and the
 # same wheel is what the clean-install test puts in a fresh venv. Then: the C++
-# tests (ctest), the C++ package both ways (a CMake install, and the wheel's
-# through `ctrkit --cmake-dir`, the README's C++ steps) with examples/cpp_fk
-# built against it, the Python tests (pytest in two processes) and the API
+# tests (ctest), the C++ package of the wheel (through `ctrkit --cmake-dir`, the
+# README's C++ steps) with examples/cpp_fk built against it, the Python tests (pytest in two processes) and the API
 # reference (tools/build_docs.sh, so a broken docstring fails the run).
-# The sanitizer builds are a stage of their own (tools/run_sanitizers.sh, which
-# .ci/run runs after this). CTRKIT_JOBS sets the build's parallelism (default 2).
+# The C++ package without Python (tools/check_cmake_install.sh) and the sanitizer
+# builds (tools/run_sanitizers.sh) are stages of their own, which .ci/run runs
+# after this. CTRKIT_JOBS sets the build's parallelism (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${CTRKIT_JOBS:-2}
@@ -78,22 +78,15 @@ eigen_prefix=$(python -m cmeel cmake)
 say "C++ tests"
 ctest --test-dir build/release --output-on-failure --parallel "$jobs"
 
-say "C++ package from a CMake install: examples/cpp_fk against it"
-rm -rf build/install build/example build/example-wheel
-cmake --install build/release --prefix build/install >/dev/null
-cmake -S examples/cpp_fk -B build/example -G Ninja "${launcher[@]}" \
-  -DCMAKE_PREFIX_PATH="$PWD/build/install;$eigen_prefix" >/dev/null
-cmake --build build/example
-./build/example/cpp_fk
-
+rm -rf build/example-wheel
 say "C++ package from the wheel (the README's C++ steps): examples/cpp_fk against \$(ctrkit --cmake-dir)"
 cmake -S examples/cpp_fk -B build/example-wheel -G Ninja "${launcher[@]}" \
   -DCMAKE_PREFIX_PATH="$(ctrkit --cmake-dir);$eigen_prefix" >/dev/null
 cmake --build build/example-wheel
-./build/example-wheel/cpp_fk >/dev/null
+./build/example-wheel/cpp_fk
 
 say "Python tests (with the C++ example for the model-file round trip, the wheel for the clean install)"
-CTRKIT_CPP_EXAMPLE="$PWD/build/example/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n 2
+CTRKIT_CPP_EXAMPLE="$PWD/build/example-wheel/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n 2
 
 say "API reference (tools/build_docs.sh: Sphinx, warnings are errors)"
 tools/build_docs.sh

@@ -125,7 +125,7 @@ class LoadedFKResult(FKResult):
     compliance: Optional[np.ndarray] = None
     #: d(tip)/d(q) (6, num_joints), same rows; None unless asked for
     joint_jacobian: Optional[np.ndarray] = None
-    #: the largest bending strain (OD / 2 x |curvature - precurvature| at a tube's outer
+    #: the largest bending strain (OD / 2 times the norm of curvature minus precurvature, at a tube's outer
     #: surface), the tube's name and the arc length (m) where it is; a solve that ended short
     #: of the whole load gives that of the part solved last (load_fraction; the whole load
     #: strains more). None when no tube gives its outer diameter or no part was solved.

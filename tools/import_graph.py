@@ -31,7 +31,7 @@ BEGIN, END = "<!-- import graph: tools/import_graph.py --write -->", "<!-- end o
 LAYERS = {"_core": 0, "_version": 0, "errors": 0, "io": 1, "records": 1, "robot": 2, "model": 2, "ik": 2,
           "kinematics": 2, "__init__": 2,
           "fitting": 3, "calibration": 3, "stability": 3, "design": 3, "control": 3, "protocol": 3, "clearance": 3,
-          "phantoms": 3, "apps": 4, "cli": 5}
+          "phantoms": 3, "apps": 4, "cli": 5, "__main__": 5}
 
 
 def modules() -> dict[str, Path]:

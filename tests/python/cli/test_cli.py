@@ -78,6 +78,13 @@ def test_bad_robot_file_exits_2(tmp_path):
     assert out.stderr.strip() == f"ctrkit: error: {bad}: tube 1, section 1 length: must be > 0, got -1"
 
 
+@pytest.mark.parametrize("module", ["ctrkit", "ctrkit.cli"])
+def test_python_dash_m_is_the_ctrkit_command(module):
+    res = subprocess.run([sys.executable, "-m", module, "robots"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "dupont2010" in res.stdout
+
+
 def test_robot_file_path_works(tmp_path):
     from importlib import resources
 

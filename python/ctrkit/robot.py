@@ -6,6 +6,7 @@ array with the GIL released.
 
 from __future__ import annotations
 
+import itertools
 import math
 import shlex
 from dataclasses import dataclass, field
@@ -418,6 +419,20 @@ class Robot:
         _, offsets, _ = self.core.place(self._joints(q, False))
         tubes = self.core.description.tubes
         return float(max(offsets[i] + tubes[i].length for i in range(self.num_tubes)))
+
+    def max_reach(self) -> float:
+        """The farthest any tip point can be from the base frame's origin, m: the tip's arc
+        length plus tube 1's translation, at its largest over the translation limits (it is
+        linear in them, so at a corner of their box; the coupled limits only shrink it). A
+        target beyond it is unreachable whatever the joints (often millimetres given for
+        metres)."""
+        lo, hi = self.joint_limits[self.num_tubes:, 0], self.joint_limits[self.num_tubes:, 1]
+        best = 0.0
+        for corner in itertools.product(*zip(lo, hi)):
+            q = np.concatenate([np.zeros(self.num_tubes), corner])
+            _, _, l1 = self.core.place(np.ascontiguousarray(q))
+            best = max(best, self.tip_arc_length(q) + abs(float(l1)))
+        return best
 
     # --- kinematics ------------------------------------------------------
     def fk(

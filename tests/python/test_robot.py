@@ -174,3 +174,14 @@ def test_plate_translations_are_measured_from_the_plate():
     # The tip is at s = max(l_i + L_i) from the plate.
     lengths = [t.length for t in robot.core.description.tubes]
     assert robot.tip_arc_length(q) == pytest.approx(max(q[3 + i] + lengths[i] for i in range(3)))
+
+
+@pytest.mark.parametrize("name", ["dupont2010", "niti6", "niti4"])
+def test_no_tip_lies_beyond_max_reach_and_some_come_near_it(name):
+    """Robot.max_reach bounds every tip (the IK refuses targets beyond it at once), and is not
+    loose by an order of magnitude."""
+    robot = ctrkit.load_robot(name)
+    batch = robot.fk_batch(robot.random_joints(300, np.random.default_rng(5)))
+    distance = np.linalg.norm(batch.position[batch.converged], axis=1)
+    assert distance.max() <= robot.max_reach()
+    assert distance.max() >= 0.3 * robot.max_reach()

@@ -37,6 +37,16 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _check_reach(robot, position) -> None:
+    """A target no joints can reach (beyond ``Robot.max_reach``) is refused at once, not
+    searched for: usually millimetres given for metres."""
+    distance = math.hypot(*position)
+    reach = robot.max_reach()
+    if not distance <= reach:
+        raise UsageError(f"--position is {distance:.6g} m from the base; {robot.name} reaches at most "
+                         f"{reach:.4g} m (positions are in metres)")
+
+
 def run(args: argparse.Namespace) -> int:
     """Runs ``ctrkit ik``; returns its exit status (docs/cli.md)."""
     import numpy as np
@@ -57,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_exact_task(args, position, tangent)
     model = kinematics_from_arg(args.model, args.ik, loop=False)  # auto falls back to exact per target
     robot = model.robot
+    _check_reach(robot, position)
     exact_ik = isinstance(model, ExactKinematics)
     seed = _seed(args, robot)
     if exact_ik:
@@ -140,6 +151,7 @@ def _run_exact_task(args, position, tangent) -> int:
 
     model = kinematics_from_arg(args.model, args.ik, loop=False)
     robot = model.robot
+    _check_reach(robot, position)
     seed = _seed(args, robot)
     how = "exact"
     if not isinstance(model, ExactKinematics) and tangent is not None:

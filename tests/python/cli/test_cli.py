@@ -60,6 +60,8 @@ def test_robots_lists_the_builtins():
         (["fk", "dupont2010", "--joints", "0,0,nan,0,-0.02"], "not a finite number"),
         (["fk", "dupont2010", "--joints", "0,0,0,0,-0.5"], "outside its limits"),
         (["fk", "dupont2010", "--joints", "0,0,0,0,1e400"], "not a finite number"),
+        (["ik", "dupont2010", "--ik", "exact", "--position", "88,0,0", "--tangent", "0,0,1"],
+         "dupont2010 reaches at most 0.275 m (positions are in metres)"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(args, message):

@@ -362,5 +362,7 @@ def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
                  f"(< 0, red: snaps; stable fraction {smap.stable_fraction:.3f})", fontsize=10)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), label="stability measure (min over s of det X)")
-    fig.savefig(path, dpi=110)
+    from .io.atomic import atomic_savefig
+
+    atomic_savefig(fig, path, dpi=110)  # the format from the suffix: .png, .pdf, .svg
     plt.close(fig)

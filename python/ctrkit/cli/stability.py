@@ -16,8 +16,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("stability", help="elastic stability map: stable fraction, snapping examples, "
                                          "the largest snap-free translation box (docs/stability.md)")
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("-o", "--output", metavar="PNG",
-                   help="write the map: relative angle vs translation, coloured by the stability measure")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="write the map: relative angle vs translation, coloured by the stability measure "
+                        "(.png, .pdf or .svg)")
     p.add_argument("--samples", type=int, default=2000, metavar="N",
                    help=f"random joint vectors (default 2000, at most {MAX_SAMPLES}); the translation "
                         "and distal-angle grids scale with it")
@@ -38,8 +39,10 @@ def run(args: argparse.Namespace) -> int:
 
     if not 10 <= args.samples <= MAX_SAMPLES:
         raise UsageError(f"--samples must be in [10, {MAX_SAMPLES}], got {args.samples}")
-    if args.output is not None and Path(args.output).suffix.lower() != ".png":
-        raise UsageError(f"-o {args.output}: the file name must end in .png")
+    from ..apps.shape_figure import FIGURE_SUFFIXES
+
+    if args.output is not None and Path(args.output).suffix.lower() not in FIGURE_SUFFIXES:
+        raise UsageError(f"-o {args.output}: the file name must end in .png, .pdf or .svg")
     robot = load_robot(args.robot)
     with ProgressReport(f"stability {robot.name}", bar=False if args.json else None) as report:
         smap = stability_map(robot, args.samples, random_generator(args.seed),

@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
     """Adds ``ctrkit workspace`` to the command parsers ``sub``."""
     p = sub.add_parser("workspace", help="the tips of random joint vectors, coloured by elastic stability (PNG)")
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("-o", "--output", metavar="PNG", help="write the plot (3D, top and side views)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write the plot (3D, top and side views): .png, .pdf or .svg")
     p.add_argument("--samples", type=int, default=5000, metavar="N",
                    help=f"random joint vectors (default 5000, at most {MAX_SAMPLES})")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
@@ -32,9 +32,11 @@ def run(args: argparse.Namespace) -> int:
     if not 10 <= args.samples <= MAX_SAMPLES:
         raise UsageError(f"--samples must be in [10, {MAX_SAMPLES}], got {args.samples}")
     if args.output is None and not args.json:
-        raise UsageError("give -o FILE.png, --json, or both")
-    if args.output is not None and Path(args.output).suffix.lower() != ".png":
-        raise UsageError(f"-o {args.output}: the file name must end in .png")
+        raise UsageError("give -o FILE (.png, .pdf or .svg), --json, or both")
+    from ..apps.shape_figure import FIGURE_SUFFIXES
+
+    if args.output is not None and Path(args.output).suffix.lower() not in FIGURE_SUFFIXES:
+        raise UsageError(f"-o {args.output}: the file name must end in .png, .pdf or .svg")
     robot = load_robot(args.robot)
     ws = sample_workspace(robot, args.samples, random_generator(args.seed))
     summary = ws.summary(robot)

@@ -94,5 +94,16 @@ def test_workspace_png_and_json(tmp_path):
 
 def test_workspace_needs_an_output():
     out = run("workspace", "dupont2010")
-    assert out.returncode == 2 and out.stderr.strip() == "ctrkit: error: give -o FILE.png, --json, or both"
+    assert out.returncode == 2 and out.stderr.strip() == "ctrkit: error: give -o FILE (.png, .pdf or .svg), --json, or both"
 
+
+
+@pytest.mark.parametrize("command", ["workspace", "stability"])
+@pytest.mark.parametrize("suffix, magic", [(".pdf", b"%PDF"), (".svg", b"<?xml")])
+def test_workspace_and_stability_figures_for_a_paper(tmp_path, command, suffix, magic):
+    out = tmp_path / f"figure{suffix}"
+    res = run(command, "twotube", "--samples", "50", "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    assert out.read_bytes().startswith(magic)
+    bad = run(command, "twotube", "--samples", "50", "-o", str(tmp_path / "figure.jpg"))
+    assert bad.returncode == 2 and "must end in .png, .pdf or .svg" in bad.stderr

@@ -24,6 +24,7 @@ __all__ = [
     "PacketError",
     "PlantFileError",
     "RobotFileError",
+    "RobotFileWarning",
     "SceneError",
     "TrajectoryFileError",
     "UsageError",
@@ -68,3 +69,9 @@ class PacketError(InputError):
 
 class FitError(InputError):
     """The model cannot be fitted as asked (fold, accuracy targets, bad options), and why."""
+
+
+class RobotFileWarning(UserWarning):
+    """A robot file's value that is valid but implausible for a concentric tube robot
+    (``Robot.implausible_values``: usually a unit slip); the CLI prints it as one
+    ``ctrkit: warning:`` line."""

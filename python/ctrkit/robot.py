@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import math
 import shlex
+import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from .errors import InputError, RobotFileError
+from .errors import InputError, RobotFileError, RobotFileWarning
 from .io.robot_file import RobotSpec, read_robot_file
 
 __all__ = [
@@ -252,7 +253,10 @@ def load_robot(name_or_path: Union[str, Path]) -> "Robot":
     text = str(name_or_path)
     path = Path(text)
     if path.suffix in (".yaml", ".yml") or path.exists() or "/" in text:
-        return Robot(read_robot_file(path))
+        robot = Robot(read_robot_file(path))
+        for why in robot.implausible_values():
+            warnings.warn(f"{path}: {why}", RobotFileWarning, stacklevel=2)
+        return robot
     names = builtin_robots()
     if text in names:
         with resources.as_file(_builtin_dir() / f"{text}.yaml") as p:
@@ -261,6 +265,13 @@ def load_robot(name_or_path: Union[str, Path]) -> "Robot":
     raise RobotFileError(
         f"unknown robot {text!r}: not a file, and not a built-in ({', '.join(names)})"
     )
+
+
+#: Beyond these a value is legal but unlike any concentric tube robot: usually a unit slip.
+PLAUSIBLE_MAX_DIAMETER = 0.020  # m
+PLAUSIBLE_MIN_YOUNGS_MODULUS = 1e9  # Pa (NiTi 60-80 GPa, polymers a few GPa)
+PLAUSIBLE_MAX_ROTATION_RANGE = 100.0  # rad
+PLAUSIBLE_MAX_TRANSLATION = 1.0  # m
 
 
 class Robot:
@@ -433,6 +444,36 @@ class Robot:
             _, _, l1 = self.core.place(np.ascontiguousarray(q))
             best = max(best, self.tip_arc_length(q) + abs(float(l1)))
         return best
+
+    def implausible_values(self) -> list:
+        """Values that load but are unlike any concentric tube robot, each a sentence naming
+        the tube or joint, the value and the unit it suggests: a diameter over 20 mm, a
+        Young's modulus (EI / I of an absolute-stiffness robot) under 1 GPa, a rotation range
+        over 100 rad, a translation limit beyond 1 m. Empty for a plausible robot."""
+        out = []
+        d = self.core.description
+        for t in d.tubes:
+            if t.outer_diameter > PLAUSIBLE_MAX_DIAMETER:
+                out.append(f"tube {t.name}: outer_diameter {t.outer_diameter:g} m is over "
+                           f"{PLAUSIBLE_MAX_DIAMETER * 1e3:g} mm (millimetres given for metres?)")
+            second_moment = math.pi / 64 * (t.outer_diameter ** 4 - t.inner_diameter ** 4)
+            if d.relative_stiffness or not second_moment > 0:
+                continue
+            for k, sec in enumerate(t.sections):
+                youngs = sec.bending_stiffness / second_moment
+                if youngs < PLAUSIBLE_MIN_YOUNGS_MODULUS:
+                    out.append(f"tube {t.name} section {k + 1}: E = EI / I = {youngs:.3g} Pa is under "
+                               f"{PLAUSIBLE_MIN_YOUNGS_MODULUS / 1e9:g} GPa (GPa given for Pa?)")
+                    break
+        for name, lim in zip(self.joint_names[:self.num_tubes], d.rotations):
+            if lim.upper - lim.lower > PLAUSIBLE_MAX_ROTATION_RANGE and math.isfinite(lim.upper - lim.lower):
+                out.append(f"joint {name}: a range of {lim.upper - lim.lower:g} rad is over "
+                           f"{PLAUSIBLE_MAX_ROTATION_RANGE:g} rad (degrees given for radians?)")
+        for name, lim in zip(self.joint_names[self.num_tubes:], d.translations):
+            if max(abs(lim.lower), abs(lim.upper)) > PLAUSIBLE_MAX_TRANSLATION:
+                out.append(f"joint {name}: limits [{lim.lower:g}, {lim.upper:g}] m reach beyond "
+                           f"{PLAUSIBLE_MAX_TRANSLATION:g} m (millimetres given for metres?)")
+        return out
 
     # --- kinematics ------------------------------------------------------
     def fk(

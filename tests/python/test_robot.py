@@ -1,6 +1,7 @@
 """The Python API: shapes, dtypes, batch = single, warm starts, input errors."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -185,3 +186,41 @@ def test_no_tip_lies_beyond_max_reach_and_some_come_near_it(name):
     distance = np.linalg.norm(batch.position[batch.converged], axis=1)
     assert distance.max() <= robot.max_reach()
     assert distance.max() >= 0.3 * robot.max_reach()
+
+
+def test_shipped_robots_have_no_implausible_values():
+    import yaml
+
+    root = Path(__file__).resolve().parents[2]
+    for name in ctrkit.robot.builtin_robots():
+        assert ctrkit.load_robot(name).implausible_values() == [], name
+    robot_files = [p for p in sorted((root / "examples").rglob("*.yaml"))
+                   if isinstance(doc := yaml.safe_load(p.read_text()), dict) and "tubes" in doc and "robot" not in doc]
+    assert robot_files  # the lab's example robot at least
+    for path in robot_files:
+        assert ctrkit.load_robot(path).implausible_values() == [], path
+
+
+@pytest.mark.parametrize("old, new, says", [
+    ("outer_diameter: 1.40e-3", "outer_diameter: 40.0e-3", "millimetres given for metres"),
+    ("E: 60.0e9", "E: 60.0", "GPa given for Pa"),
+])
+def test_a_unit_slip_in_a_robot_file_is_warned_once_in_one_line(tmp_path, old, new, says):
+    import subprocess
+    import sys
+    import warnings
+    from ctrkit.errors import RobotFileWarning
+
+    text = (Path(ctrkit.__file__).parent / "robots" / "niti6.yaml").read_text()
+    assert old in text
+    path = tmp_path / "slip.yaml"
+    path.write_text(text.replace(old, new, 1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ctrkit.load_robot(path)
+    assert [w.category for w in caught] == [RobotFileWarning] and says in str(caught[0].message)
+    res = subprocess.run([sys.executable, "-m", "ctrkit", "fk", str(path), "--joints", "0,0,0,-0.16,-0.2,-0.25"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0
+    assert [line for line in res.stderr.splitlines() if line.startswith("ctrkit: warning: ")] == \
+        [line for line in res.stderr.splitlines()] and len(res.stderr.splitlines()) == 1 and says in res.stderr

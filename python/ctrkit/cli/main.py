@@ -18,11 +18,12 @@ import argparse
 import importlib
 import sys
 import traceback
+import warnings
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 from .._version import __version__
-from ..errors import Error, InputError
+from ..errors import Error, InputError, RobotFileWarning
 
 #: The command modules, in the order ``ctrkit --help`` lists them.
 COMMANDS = ("robots", "fk", "shape", "clearance", "workspace", "stability", "design", "demo", "fit", "eval", "plot_fit", "ik",
@@ -89,6 +90,14 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _show_robot_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A robot file's implausible value as one line on stderr; other warnings as Python shows them."""
+    if issubclass(category, RobotFileWarning):
+        print(f"ctrkit: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Runs one command; returns its exit status (see the module docstring)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -98,7 +107,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(_glue_negative_values(argv))  # usage errors: SystemExit(2)
     func: Callable[[argparse.Namespace], int] = args.func
     try:
-        return func(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("once", RobotFileWarning)
+            warnings.showwarning = _show_robot_warning
+            return func(args)
     except KeyboardInterrupt:
         print("ctrkit: interrupted", file=sys.stderr)
         return 130

@@ -79,7 +79,7 @@ def test_ik_json_and_errors(model_file):
                          "status", "ik"}
     assert data["ik"] == "model"
     assert data["status"] == "converged" and data["position_error"] < 1e-6
-    far = run("ik", str(model_file), "--position", "0.3,0,0", "--tangent", "0,0,1", "--json")
+    far = run("ik", str(model_file), "--position", "0,0,-0.1", "--tangent", "0,0,1", "--json")  # behind the base
     assert far.returncode == 1 and json.loads(far.stdout)["status"] == "unreachable"
     for args, message in [(["--position", "0,0", "--tangent", "0,0,1"], "take 3 values"),
                           (["--position", "0,0,0.1", "--tangent", "0,0,0"], "must not be zero"),

@@ -86,16 +86,17 @@ def test_ik_auto_leaves_a_fitted_model_outside_its_domain(tmp_path):
 
 
 def test_ik_exact_out_of_reach_counts_every_restart(tmp_path):
-    # 0.5 m straight ahead is beyond niti6's reach: the solve tries start after start
+    # 0.1 m behind the base is out of niti6's reach (though within Robot.max_reach, so it is
+    # searched): the solve tries start after start
     # until its budget (8 x 5 = 40 exact FK solves) is spent. What it reports must be
     # that whole search, not the steps of the best start alone (which may be 0).
-    out = run("ik", "niti6", "--ik", "exact", "--position", "0,0,0.5", "--tangent", "0,0,1",
+    out = run("ik", "niti6", "--ik", "exact", "--position", "0,0,-0.1", "--tangent", "0,0,1",
               "--max-iterations", "5", "--json", cache=tmp_path)
     assert out.returncode == 1, out.stderr
     data = json.loads(out.stdout)
     assert data["status"] in ("unreachable", "budget")
     assert data["evaluations"] >= 40 - 1  # the budget, spent (a start's last solve may be the one refused)
     assert data["iterations"] > 0
-    text = run("ik", "niti6", "--ik", "exact", "--position", "0,0,0.5", "--tangent", "0,0,1",
+    text = run("ik", "niti6", "--ik", "exact", "--position", "0,0,-0.1", "--tangent", "0,0,1",
                "--max-iterations", "5", cache=tmp_path)
     assert f"after {data['iterations']} iterations, {data['evaluations']} exact FK solves" in text.stdout

@@ -80,7 +80,10 @@ def test_nan_and_out_of_workspace_commands_never_reach_the_actuators(loop, defau
     lim = model.robot.joint_limits
     assert np.all(d["q_desired"][:, 3:] >= lim[3:, 0] - 1e-12) and np.all(d["q_desired"][:, 3:] <= lim[3:, 1] + 1e-12)
     # The far target (1 m away) is approached at bounded speed and then refused as out of reach.
-    speed = np.linalg.norm(np.diff(d["target_position"], axis=0), axis=1) * 1000
+    # (From the first command on: before it the loop holds with no target, and a loaded
+    # machine may run cycles before the first command arrives.)
+    commanded = d[np.argmax((d["safety"] & STOPPED) == 0):]
+    speed = np.linalg.norm(np.diff(commanded["target_position"], axis=0), axis=1) * 1000
     assert speed.max() <= 0.2 + 1e-9
     assert ((d["safety"] & (WORKSPACE | RATE_LIMITED)) != 0).any()
 

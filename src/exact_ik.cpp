@@ -153,6 +153,12 @@ void ExactIK::set_budget(int max_evaluations, double max_microseconds) {
 
 const double* ExactIK::current_twist() const { return have_warm_ ? current_->twist : nullptr; }
 
+void ExactIK::set_clearance(double clearance) {
+  if (!(clearance >= 0.0 && clearance <= 0.05))
+    throw std::invalid_argument("exact IK clearance must be in [0, 0.05] m");
+  settings_.clearance = clearance;
+}
+
 void ExactIK::set_anatomy(std::shared_ptr<const Anatomy> anatomy, const ClearanceSettings& clearance) {
   if (anatomy == nullptr) {
     clearance_.reset();

@@ -187,6 +187,8 @@ class ExactIK {
   /// Throws std::invalid_argument as BackboneClearance does.
   void set_anatomy(std::shared_ptr<const Anatomy> anatomy, const ClearanceSettings& clearance = {});
   bool has_anatomy() const { return clearance_ != nullptr; }
+  /// Changes ExactIKSettings::clearance (m, in [0, 0.05]; std::invalid_argument else).
+  void set_clearance(double clearance);
   /// The clearance at last().q (clearance = +infinity without anatomy): its
   /// smallest value found and where.
   const ClearancePoint& last_clearance() const { return last_clearance_; }

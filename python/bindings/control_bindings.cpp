@@ -3,6 +3,7 @@
 // records as byte arrays with a declared layout (records.hpp). No logic here:
 // each binding checks array shapes and calls one C++ function.
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
@@ -76,6 +77,8 @@ nb::dict telemetry_layout() {
       CTRKIT_FIELD(T, slave_t, "slave_tangent", "<f8", kThree),
       CTRKIT_FIELD(T, force, "force", "<f8", kThree),
       CTRKIT_FIELD(T, tip_force, "tip_force", "<f8", kThree),
+      CTRKIT_FIELD(T, clearance, "clearance", "<f8", kScalar),
+      CTRKIT_FIELD(T, wall_force, "wall_force", "<f8", kThree),
   });
 }
 
@@ -91,6 +94,7 @@ nb::dict follow_record_layout() {
       CTRKIT_FIELD(T, iterations, "iterations", "<i4", kScalar),
       CTRKIT_FIELD(T, status, "status", "<i4", kScalar),
       CTRKIT_FIELD(T, safety, "safety", "<u4", kScalar),
+      CTRKIT_FIELD(T, clearance, "clearance", "<f8", kScalar),
   });
 }
 
@@ -150,6 +154,20 @@ void bind_settings(nb::module_& m) {
       .def_rw("rotation_following_error", &PlantCheckSettings::rotation_following_error)
       .def_rw("translation_following_error", &PlantCheckSettings::translation_following_error)
       .def_rw("following_window_s", &PlantCheckSettings::following_window_s);
+  nb::class_<AnatomySettings>(m, "AnatomySettings",
+                              "The anatomy the loop works in (control/loop_settings.hpp): the measured joints' clearance, "
+                              "the IK's, the virtual fixture.")
+      .def(nb::init<>())
+      .def_prop_rw(
+          "anatomy",
+          [](const AnatomySettings& a) { return std::const_pointer_cast<Anatomy>(a.anatomy); },
+          [](AnatomySettings& a, std::shared_ptr<Anatomy> v) { a.anatomy = std::move(v); }, nb::arg("anatomy").none(),
+          "the meshes with their grid built (None: no anatomy)")
+      .def_rw("clearance", &AnatomySettings::clearance, "m: the scene's")
+      .def_rw("command_margin", &AnatomySettings::command_margin, "m: the commanded joints kept this much clearer")
+      .def_rw("sample_spacing", &AnatomySettings::sample_spacing, "m along the backbone")
+      .def_rw("fixture_range", &AnatomySettings::fixture_range, "m above the margin where the wall force fades out")
+      .def_rw("fixture_stiffness", &AnatomySettings::fixture_stiffness, "N/m");
   nb::class_<LoopSettings>(m, "LoopSettings", "The loop's settings (control/loop_settings.hpp).")
       .def(nb::init<>())
       .def_rw("rate_hz", &LoopSettings::rate_hz)
@@ -164,6 +182,7 @@ void bind_settings(nb::module_& m) {
       .def_rw("fk_max_iterations", &LoopSettings::fk_max_iterations)
       .def_rw("plant_checks", &LoopSettings::plant_checks)
       .def_rw("request_realtime", &LoopSettings::request_realtime)
+      .def_rw("anatomy", &LoopSettings::anatomy)
       .def("validate", [](const LoopSettings& s) { validate(s); });
 
   nb::class_<ActuatorSettings>(m, "ActuatorSettings")

@@ -1,6 +1,8 @@
 #include "ctrkit/control/command_follower.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "ctrkit/control/safety.hpp"
@@ -20,6 +22,8 @@ void copy3(const double* from, double* to) {
 }
 
 void record(const CommandFollower& f, const IKResult& res, std::uint32_t safety, int nj, FollowRecord& rec) {
+  const ClearancePoint* c = const_cast<CommandFollower&>(f).ik().answer_clearance();
+  rec.clearance = c != nullptr ? c->clearance : std::numeric_limits<double>::quiet_NaN();
   for (int j = 0; j < nj; ++j) rec.q_desired[j] = f.q_desired()[j];
   copy3(f.target_position(), rec.target_p);
   copy3(f.target_tangent(), rec.target_t);
@@ -64,13 +68,23 @@ std::uint32_t CommandFollower::follow(const double* mp, const double* mt, const 
   }
   const IKResult& res = ik_.solve(want, want_t, q_des_, budget);
   result = &res;
+  // With an anatomy: an answer the IK could not move clear is not commanded; one at
+  // the wall (within the fixture range of the IK's margin) that does not reach the
+  // target is the virtual fixture's: commanded however far the target lies beyond.
+  const AnatomySettings& a = settings_.anatomy;
+  const ClearancePoint* c = ik_.answer_clearance();
+  const bool unclear = c != nullptr && !(c->clearance >= a.clearance);
+  const bool at_wall = c != nullptr && c->clearance < a.clearance + a.command_margin + a.fixture_range;
   if (res.status == IKStatus::kInvalid || !all_finite(res.q, nj) || !std::isfinite(res.position_error)) {
     safety |= kSafetyIkFailed;
-  } else if (res.position_error > settings_.workspace_tolerance) {
+  } else if (unclear) {
+    safety |= kSafetyClearance;
+  } else if (res.position_error > settings_.workspace_tolerance && !at_wall) {
     safety |= kSafetyWorkspace;  // hold the last reachable target
   } else if (!ik_.in_domain(res.q)) {
     safety |= kSafetyOutOfDomain;  // a fitted model's extrapolation: never commanded
   } else {
+    if (at_wall && res.status != IKStatus::kConverged) safety |= kSafetyFixture;
     for (int j = 0; j < nj; ++j) q_des_[j] = res.q[j];
     for (int k = 0; k < 3; ++k) {
       target_p_[k] = want[k];
@@ -81,9 +95,19 @@ std::uint32_t CommandFollower::follow(const double* mp, const double* mt, const 
   return safety;
 }
 
+void apply_anatomy(CycleIK& ik, const LoopSettings& s) {
+  const AnatomySettings& a = s.anatomy;
+  if (a.anatomy == nullptr) return;
+  ClearanceSettings cs;
+  cs.sample_spacing = a.sample_spacing;
+  cs.coarse_spacing = std::max(cs.coarse_spacing, a.sample_spacing);
+  ik.set_anatomy(a.anatomy, a.clearance + a.command_margin, cs);
+}
+
 FollowerSimulation::FollowerSimulation(const Robot& robot, const LoopSettings& settings, const double* q0)
     : robot_(robot), settings_(settings), exact_(std::make_unique<ExactCycleIK>(robot)) {
   validate(settings_);
+  apply_anatomy(*exact_, settings_);
   follower_ = std::make_unique<CommandFollower>(robot_, *exact_, settings_);
   follower_->reset(q0);
 }
@@ -91,6 +115,7 @@ FollowerSimulation::FollowerSimulation(const Robot& robot, const LoopSettings& s
 FollowerSimulation::FollowerSimulation(const TipModel& model, const LoopSettings& settings, const double* q0)
     : robot_(model.robot()), model_(&model), settings_(settings), fitted_(std::make_unique<ModelCycleIK>(model)) {
   validate(settings_);
+  apply_anatomy(*fitted_, settings_);  // refused: the fitted model has no backbone
   follower_ = std::make_unique<CommandFollower>(robot_, *fitted_, settings_);
   follower_->reset(q0);
 }
@@ -99,6 +124,7 @@ FollowerSimulation::FollowerSimulation(const FollowerSimulation& other)
     : robot_(other.robot_), model_(other.model_), settings_(other.settings_) {
   if (other.exact_) {
     exact_ = std::make_unique<ExactCycleIK>(robot_);
+    apply_anatomy(*exact_, settings_);
     ExactIKState state;
     other.exact_->save(state);
     exact_->restore(state);

@@ -1,6 +1,8 @@
 #include "ctrkit/control/cycle.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -44,6 +46,14 @@ ControlCycle::ControlCycle(const Robot& robot, CycleIK& ik, LoopSettings setting
     pid_[j].configure(a.kp, a.ki, a.kd, a.max_acceleration);
   }
   if (plant_settings_.load.active()) load_ = std::make_unique<TipLoadModel>(robot, plant_settings_.load, loaded_settings(settings_));
+  const AnatomySettings& a = settings_.anatomy;
+  if (a.anatomy != nullptr) {
+    apply_anatomy(ik, settings_);  // the IK keeps the commanded joints clear
+    ClearanceSettings cs;
+    cs.sample_spacing = a.sample_spacing;
+    cs.coarse_spacing = std::max(cs.coarse_spacing, a.sample_spacing);
+    clearance_ = std::make_unique<BackboneClearance>(robot, a.anatomy, cs);
+  }
 }
 
 ControlCycle::~ControlCycle() = default;
@@ -60,7 +70,7 @@ void ControlCycle::reset(const double* q) {
   follower_.reset(q);
   checks_.reset();
   for (int j = 0; j < robot_.num_joints(); ++j) pid_[j].reset();
-  fk_warm_ = false;
+  fk_warm_ = clear_fk_warm_ = false;
   cursor_ = 0;
   trajectory_done_ = trajectory_.empty();
   out_ = CycleOutputs();
@@ -145,6 +155,7 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   Vec3 tip_force = Vec3::Zero();
   for (int j = 0; j < nj; ++j) rec.q_measured[j] = last_q_[j];
   bool tip_ok = false;
+  rec.clearance = std::numeric_limits<double>::quiet_NaN();
   if (!ps.valid) {
     safety |= kSafetyPlantLost;
   } else if (!all_finite(ps.q, nj) || !all_finite(ps.v, nj)) {
@@ -203,6 +214,25 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
       if (!(tip.stability > 0.0)) safety |= kSafetyUnstable;
     }
   }
+  // The measured backbone's clearance: resolved up to the fixture range above the
+  // margin (beyond it, the screening's bound suffices), on the unloaded model (the
+  // load's tip came from the loaded one: its own unloaded solve, warm).
+  if (clearance_ && tip_ok) {
+    bool solved = !load_;
+    if (load_) {
+      solved = (clear_fk_warm_ ? fk_.solve_warm(ps.q) : fk_.solve(ps.q)).converged;
+      clear_fk_warm_ = solved;
+    }
+    const AnatomySettings& a = settings_.anatomy;
+    const ClearanceResult& c =
+        solved ? clearance_->evaluate(fk_, ps.q, a.clearance + a.fixture_range) : clearance_->last();
+    if (!solved || !c.valid) {
+      safety |= kSafetyFkNotConverged;
+    } else {
+      rec.clearance = c.closest.clearance;
+      if (!(c.closest.clearance >= a.clearance)) safety |= kSafetyClearance;
+    }
+  }
 
   // 4. Follow: rate limits, then the IK; a failed or unreachable IK holds.
   if ((safety & kSafetyHolds) == 0) {  // steps 1-3 raised no hold
@@ -228,11 +258,21 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
   }
 
   // 6. Force feedback, only while following (any hold: zero).
-  Vec3 force = Vec3::Zero();
+  Vec3 force = Vec3::Zero(), wall = Vec3::Zero();
   if (tip_ok && (safety & kSafetyHolds) == 0) {
-    if (!loop_feedback_force(plant_settings_.load.feedback, sp, Vec3(mp[0], mp[1], mp[2]), settings_.force_gain, tip_force,
+    const Vec3 master(mp[0], mp[1], mp[2]);
+    if (!loop_feedback_force(plant_settings_.load.feedback, sp, master, settings_.force_gain, tip_force,
                              plant_settings_.load.feedback_scale, settings_.force_limit, force))
       safety |= kSafetyNotFinite;
+    // The virtual fixture: the wall at the commanded backbone's closest point.
+    const ClearancePoint* c = clearance_ ? ik_.answer_clearance() : nullptr;
+    const AnatomySettings& a = settings_.anatomy;
+    if (c != nullptr && !wall_force(sp, master, c->normal, c->clearance, a.clearance + a.command_margin,
+                                    a.fixture_range, a.fixture_stiffness, settings_.force_limit, wall))
+      safety |= kSafetyNotFinite;
+    const Vec3 total = force + wall;
+    const double n = total.norm();
+    force = n > settings_.force_limit ? Vec3(total * (settings_.force_limit / n)) : total;
   }
   if (!all_finite(act.acceleration, nj)) {  // belt and braces: nothing non-finite leaves the loop
     for (int j = 0; j < nj; ++j) act.acceleration[j] = 0.0;
@@ -243,6 +283,7 @@ void ControlCycle::step_unguarded(const CycleInputs& in) {
     out_.slave_p[k] = rec.slave_p[k] = sp[k];
     out_.slave_t[k] = rec.slave_t[k] = st[k];
     rec.tip_force[k] = tip_force[k];
+    rec.wall_force[k] = wall[k];
   }
   act.hold = (safety & kSafetyHolds) != 0;
   act.safety = safety;

@@ -1,8 +1,23 @@
 #include "ctrkit/control/cycle_ik.hpp"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 namespace ctrkit::control {
+
+void CycleIK::set_anatomy(std::shared_ptr<const Anatomy> anatomy, double, const ClearanceSettings&) {
+  if (anatomy != nullptr)
+    throw std::invalid_argument(std::string("the ") + name() +
+                                " IK cannot keep a clearance from an anatomy (it knows the tip, not the backbone): "
+                                "use the exact model's IK");
+}
+
+void ExactCycleIK::set_anatomy(std::shared_ptr<const Anatomy> anatomy, double clearance,
+                               const ClearanceSettings& settings) {
+  ik_.set_clearance(clearance);
+  ik_.set_anatomy(std::move(anatomy), settings);
+}
 
 const IKResult& ModelCycleIK::solve(const Vec3& position, const Vec3& tangent, const double* seed,
                                     const IKBudget& budget) {

@@ -42,6 +42,24 @@ void validate(const LoopSettings& s) {
   if (!std::isfinite(c.velocity_margin) || !(c.velocity_margin >= 1.0))
     throw std::invalid_argument("loop settings: plant_checks.velocity_margin must be finite and >= 1, got " +
                                 detail::format_g(c.velocity_margin, 10));
+  const AnatomySettings& a = s.anatomy;
+  if (a.anatomy != nullptr) {
+    if (!a.anatomy->field_info().built)
+      throw std::invalid_argument("loop settings: anatomy: its distance grid is not built (Anatomy::build_field)");
+    if (!(a.clearance >= 0.0 && a.clearance + a.command_margin <= 0.05))
+      throw std::invalid_argument("loop settings: anatomy.clearance must be in [0, 0.05] m with its command margin, got " +
+                                  detail::format_g(a.clearance, 10));
+    if (!(a.command_margin >= 0.0 && a.command_margin <= 0.01))
+      throw std::invalid_argument("loop settings: anatomy.command_margin must be in [0, 0.01] m, got " +
+                                  detail::format_g(a.command_margin, 10));
+    if (!(a.sample_spacing >= 1e-4 && a.sample_spacing <= 4e-3))
+      throw std::invalid_argument("loop settings: anatomy.sample_spacing must be in [0.1, 4] mm, got " +
+                                  detail::format_g(a.sample_spacing * 1e3, 10) + " mm");
+    positive("anatomy.fixture_range", a.fixture_range);
+    if (!std::isfinite(a.fixture_stiffness) || a.fixture_stiffness < 0)
+      throw std::invalid_argument("loop settings: anatomy.fixture_stiffness must be finite and >= 0, got " +
+                                  detail::format_g(a.fixture_stiffness, 10));
+  }
   if (s.fk_max_iterations < 1 || s.fk_max_iterations > 1000)
     throw std::invalid_argument("loop settings: fk_max_iterations must be in [1, 1000], got " +
                                 std::to_string(s.fk_max_iterations));

@@ -1,5 +1,6 @@
 #include "ctrkit/control/safety.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "ctrkit/control/safety_flags.hpp"
@@ -49,6 +50,25 @@ bool feedback_force(const Vec3& slave, const Vec3& master, double gain, double l
   } else {
     force = (limit / n) * unit;
   }
+  return force.allFinite();
+}
+
+bool wall_force(const Vec3& slave, const Vec3& master, const Vec3& normal, double c, double clearance, double range,
+                double stiffness, double limit, Vec3& force) noexcept {
+  force.setZero();
+  if (!slave.allFinite() || !master.allFinite() || !normal.allFinite() || !std::isfinite(c) ||
+      !std::isfinite(clearance) || !std::isfinite(range) || !std::isfinite(stiffness) || !std::isfinite(limit))
+    return false;
+  const double len = normal.norm();
+  if (!(len > 0.0) || !(range > 0.0)) return true;
+  const Vec3 n = normal / len;
+  const double w = std::min(std::max(1.0 - (c - clearance) / range, 0.0), 1.0);
+  // The push into the wall, with the difference halved first as feedback_force does
+  // (finite for any finite input).
+  const double depth = 0.5 * slave.dot(n) - 0.5 * master.dot(n);
+  if (!(w > 0.0) || !(depth > 0.0) || !std::isfinite(depth)) return true;
+  const double magnitude = stiffness * w <= 0.5 * limit / depth ? 2.0 * stiffness * w * depth : limit;
+  force = magnitude * n;
   return force.allFinite();
 }
 

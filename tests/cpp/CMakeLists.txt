@@ -29,8 +29,9 @@ foreach(name mailbox telemetry trajectory safety cycle control_loop external_pla
   gtest_discover_tests(control_${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
 
-# The plant's tip load (src/control/tip_load.cpp) and the cycle under it.
-foreach(name tip_load contact_cycle)
+# The plant's tip load (src/control/tip_load.cpp) and the cycle under it; the cycle
+# inside an anatomy.
+foreach(name tip_load contact_cycle anatomy_cycle)
   add_executable(control_${name}_test control/${name}_test.cpp)
   target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
   target_compile_definitions(control_${name}_test PRIVATE CTRKIT_ROBOTS_DIR="${CTRKIT_ROBOTS_DIR}")

@@ -307,6 +307,51 @@ TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   EXPECT_EQ(g_allocations.load() - before_cycle, 0);
 }
 
+TEST(Allocation, CyclesInsideAnAnatomyAllocateNothing) {
+  // The measured joints' clearance, the IK's clearance rows and the virtual fixture:
+  // niti6 in a 4 mm lumen, the master pushed sideways into its wall.
+  Robot r(shipped_robot("niti6"));
+  const double q0[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
+  auto anatomy = std::make_shared<Anatomy>();
+  anatomy->add(ctrkit::testing::robot_lumen(r, q0, 0.004));
+  AnatomyFieldSettings fs;
+  fs.threads = 1;
+  anatomy->build_field(fs);
+  LoopSettings settings;
+  settings.request_realtime = false;
+  settings.ik_budget.max_microseconds = 0.0;
+  settings.anatomy.anatomy = anatomy;
+  settings.anatomy.clearance = 3e-4;
+  ExactCycleIK ik(r);
+  PlantSettings ps;
+  SimulatedPlant plant(r, ps);
+  ControlCycle cycle(r, ik, settings, ps);
+  double q_now[6];
+  plant.prepare(q0, 0.0, q_now);
+  cycle.reset(q_now);
+  ForwardKinematics fk(r);
+  const FKResult tip = fk.solve(q0);
+  const Vec3 side = tip.tangent().cross(Vec3::UnitZ()).normalized();
+  CycleInputs in;
+  in.command.present = true;
+  std::uint32_t seen = 0;
+  const long before = g_allocations.load();
+  for (int k = 0; k < 600; ++k) {
+    in.time = in.command.time = k * 1e-3;
+    const Vec3 m = tip.position() + side * (1e-5 * k);  // 6 mm in 0.6 s: through the wall
+    for (int c = 0; c < 3; ++c) {
+      in.command.p[c] = m[c];
+      in.command.t[c] = tip.tangent()[c];
+    }
+    plant.read(in.time, in.plant);
+    const CycleOutputs& out = cycle.step(in);
+    seen |= out.safety;
+    plant.write(in.time, 1e-3, out.actuator);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(seen & kSafetyFixture) << seen;  // the fixture's path ran
+}
+
 TEST(Allocation, CyclesUnderAContactLoadAllocateNothing) {
   // The plant's contact plane (control/tip_load.hpp): every cycle solves the
   // loaded tip warm and iterates the contact force with the compliance.

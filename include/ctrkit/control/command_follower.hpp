@@ -19,9 +19,12 @@ namespace ctrkit::control {
 
 /// The master command (mp, mt) rate-limited from the last target
 /// (max_tip_speed, max_tangent_rate), the IK from the desired joints, and the
-/// holds: a failed IK (ik_failed), an answer more than workspace_tolerance off
-/// (workspace), one outside the strategy's domain (out_of_domain) leave the
-/// desired joints and the target as they were. Allocates nothing.
+/// holds: a failed IK (ik_failed), an answer not clear of the anatomy (clearance),
+/// one more than workspace_tolerance off (workspace) unless it is at the anatomy's
+/// wall (then it is commanded: the virtual fixture, flag fixture), one outside the
+/// strategy's domain (out_of_domain) leave the desired joints and the target as
+/// they were. With LoopSettings::anatomy the strategy must keep the clearance
+/// (CycleIK::set_anatomy: FollowerSimulation and ControlCycle set it). Allocates nothing.
 class CommandFollower {
  public:
   /// Keeps references to `robot` and `ik`: they must outlive this.
@@ -48,6 +51,11 @@ class CommandFollower {
   bool have_target_ = false;
 };
 
+/// Makes `ik` keep settings.anatomy's clearance plus its command margin
+/// (CycleIK::set_anatomy; nothing without an anatomy). Throws std::invalid_argument
+/// for a strategy that cannot.
+void apply_anatomy(CycleIK& ik, const LoopSettings& settings);
+
 /// One simulated cycle of the IK stage.
 struct FollowRecord {
   double q_desired[kMaxJoints] = {};
@@ -58,6 +66,7 @@ struct FollowRecord {
   int iterations = 0;
   int status = 0;               ///< IKStatus
   std::uint32_t safety = 0;     ///< CommandFollower::follow's flags
+  double clearance = 0.0;       ///< the IK answer's clearance from the anatomy, m (NaN without one)
 };
 
 /// The loop's IK stage with the loop's own strategy (ExactCycleIK with its

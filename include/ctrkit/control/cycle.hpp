@@ -21,8 +21,14 @@
 //     out-of-workspace or out-of-domain answer holds;
 //  5. joint PIDs on the measured joints toward the desired joints;
 //  6. the force feedback gain * (slave - master) (the paper's law), or the
-//     modelled tip load, or both (PlantSettings::load.feedback), saturated, only
-//     while following; zero in any hold.
+//     modelled tip load, or both (PlantSettings::load.feedback), plus with an
+//     anatomy the virtual fixture's wall force (safety.hpp: wall_force),
+//     saturated together, only while following; zero in any hold.
+//
+// With an anatomy (LoopSettings::anatomy) step 3 also measures the clearance of
+// the measured joints' backbone (the unloaded exact model; under a tip load too)
+// and holds below the scene's (kSafetyClearance), and the IK keeps the commanded
+// joints clear (apply_anatomy; the virtual fixture: command_follower.hpp).
 #pragma once
 
 #include <cstdint>
@@ -38,6 +44,7 @@
 #include "ctrkit/control/simulated_plant.hpp"
 #include "ctrkit/control/telemetry.hpp"
 #include "ctrkit/control/trajectory.hpp"
+#include "ctrkit/clearance.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 
 namespace ctrkit::control {
@@ -94,6 +101,7 @@ class ControlCycle {
   PlantSettings plant_settings_;  ///< the PID gains and the tip load
   ForwardKinematics fk_;
   std::unique_ptr<TipLoadModel> load_;  ///< the plant's tip load; null without one
+  std::unique_ptr<BackboneClearance> clearance_;  ///< the measured joints'; null without an anatomy
   JointPid pid_[kMaxJoints];
   PlantChecks checks_;  ///< of every measurement (plant_checks.hpp)
   MasterTrajectory trajectory_;
@@ -101,7 +109,7 @@ class ControlCycle {
   CycleOutputs out_;
   // State carried from cycle to cycle (the IK stage's in follower_).
   CommandFollower follower_;
-  bool trajectory_done_ = true, fk_warm_ = false;
+  bool trajectory_done_ = true, fk_warm_ = false, clear_fk_warm_ = false;
   // The last slave tip and measured joints known (reported while the plant is lost).
   double last_p_[3] = {}, last_t_[3] = {0, 0, 1}, last_q_[kMaxJoints] = {};
 };

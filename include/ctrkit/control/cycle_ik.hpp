@@ -10,6 +10,9 @@
 // The loop needs no TipModel of its own.
 #pragma once
 
+#include <memory>
+
+#include "ctrkit/clearance.hpp"
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/control/loop_settings.hpp"
@@ -29,6 +32,12 @@ class CycleIK {
   /// the exact model everywhere. The cycle holds an answer outside it
   /// (kSafetyOutOfDomain) rather than command what the model merely extrapolates.
   virtual bool in_domain(const double* /*q*/) const { return true; }
+  /// Keep the backbone `clearance` (m) from `anatomy` (nullptr: none) in every answer
+  /// (docs/clearance.md). The default refuses (std::invalid_argument): only a strategy
+  /// that knows the backbone can (the fitted model has the tip alone).
+  virtual void set_anatomy(std::shared_ptr<const Anatomy> anatomy, double clearance, const ClearanceSettings& settings);
+  /// The clearance at the last answer, or nullptr without an anatomy.
+  virtual const ClearancePoint* answer_clearance() const { return nullptr; }
 };
 
 /// The real-time model's IK. Keeps a reference to `model`: it must outlive this.
@@ -65,6 +74,10 @@ class ExactCycleIK final : public CycleIK {
   const IKResult& solve(const Vec3& position, const Vec3& tangent, const double* seed,
                         const IKBudget& budget) override;
   const char* name() const override { return "exact"; }
+  void set_anatomy(std::shared_ptr<const Anatomy> anatomy, double clearance, const ClearanceSettings& settings) override;
+  const ClearancePoint* answer_clearance() const override {
+    return ik_.has_anatomy() ? &ik_.last_clearance() : nullptr;
+  }
   const ExactIK& ik() const { return ik_; }
   /// ExactIK::warm_start: the next cycle from q starts on the branch of `twist`.
   bool warm_start(const double* q, const double* twist) { return ik_.warm_start(q, twist); }

@@ -3,7 +3,33 @@
 // the loop (command_follower.hpp), so that they cannot disagree.
 #pragma once
 
+#include <memory>
+
+#include "ctrkit/anatomy.hpp"
+
 namespace ctrkit::control {
+
+/// The anatomy the robot works in (a scene's meshes, docs/clearance.md): every
+/// cycle the measured joints' clearance (kSafetyClearance below `clearance`), the
+/// IK keeping the commanded joints `clearance + command_margin` clear, and the
+/// virtual fixture: where the target lies beyond the anatomy the IK's answer slides
+/// along the wall (kSafetyFixture) and the wall pushes the master back,
+///
+///   F_wall = fixture_stiffness * w * max(0, (slave - master) . n) n,
+///   w = clamp(1 - (c - clearance) / fixture_range, 0, 1),
+///
+/// n the wall's normal at the commanded backbone's closest point (toward free
+/// space), c its clearance: zero from fixture_range above the margin, added to the
+/// feedback and saturated with it at force_limit.
+struct AnatomySettings {
+  /// The meshes, their distance grid built (Anatomy::build_field); nullptr: no anatomy.
+  std::shared_ptr<const Anatomy> anatomy;
+  double clearance = 0.0;          ///< m: the scene's
+  double command_margin = 1e-4;    ///< m: the commanded joints kept this much clearer (the measured ones lag)
+  double sample_spacing = 2e-3;    ///< m along the backbone (docs/performance.md: the cost per cycle)
+  double fixture_range = 1e-3;     ///< m above the margin over which the wall's force fades out
+  double fixture_stiffness = 500.0;  ///< N/m
+};
 
 /// Per-cycle limits of an IK call: at most `max_evaluations` evaluations (the
 /// model IK: model evaluations, one an iteration; the exact IK: exact FK solves
@@ -51,6 +77,7 @@ struct LoopSettings {
   int fk_max_iterations = 30;         ///< Newton steps of the slave tip (exact model)
   PlantCheckSettings plant_checks;    ///< what a measurement must satisfy to be believed
   bool request_realtime = true;       ///< ask for SCHED_FIFO and locked memory
+  AnatomySettings anatomy;            ///< none by default
 };
 
 /// Throws std::invalid_argument naming the field.

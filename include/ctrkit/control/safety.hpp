@@ -24,4 +24,13 @@ std::uint32_t rate_limit(const Vec3& current, const Vec3& current_tangent, doubl
 /// NaN); false, and zero force, when an input is not finite.
 bool feedback_force(const Vec3& slave, const Vec3& master, double gain, double limit, Vec3& force) noexcept;
 
+/// The virtual fixture's force on the master (LoopSettings::anatomy, loop_settings.hpp):
+/// stiffness * w * max(0, (slave - master) . n) n with w = clamp(1 - (c - clearance) /
+/// range, 0, 1), c the commanded backbone's clearance at its closest point and n the
+/// wall's unit normal there (toward free space), saturated at `limit` (N). Zero from
+/// `range` above the margin and for a master on the free side of the slave; false,
+/// and zero, when an input is not finite.
+bool wall_force(const Vec3& slave, const Vec3& master, const Vec3& normal, double c, double clearance, double range,
+                double stiffness, double limit, Vec3& force) noexcept;
+
 }  // namespace ctrkit::control

@@ -42,6 +42,13 @@ enum SafetyFlag : std::uint32_t {
   /// following-error bound for longer than its window: a driver that does not
   /// move as commanded (stuck, disconnected motor). Latched.
   kSafetyFollowingError = 1u << 16,
+  /// The measured joints' backbone is closer to the anatomy than its clearance
+  /// (LoopSettings::anatomy): hold, as the other flags do.
+  kSafetyClearance = 1u << 17,
+  /// The target lies beyond the anatomy: the IK's answer keeps the clearance and
+  /// the tip slides along the wall or stops there (a virtual fixture). Not a hold:
+  /// the answer is commanded, and the wall's force is fed back.
+  kSafetyFixture = 1u << 18,
 };
 
 struct SafetyFlagInfo {
@@ -71,6 +78,8 @@ inline constexpr SafetyFlagInfo kSafetyFlags[] = {
      "plant reports velocities beyond the actuators' or contradicting its positions: holding until restarted"},
     {kSafetyFollowingError, "following_error",
      "measured joints do not follow the commanded ones: holding until restarted"},
+    {kSafetyClearance, "clearance", "measured joints closer to the anatomy than its clearance: holding"},
+    {kSafetyFixture, "fixture", "target beyond the anatomy: the tip slides along it (virtual fixture)"},
 };
 inline constexpr std::size_t kNumSafetyFlags = sizeof(kSafetyFlags) / sizeof(kSafetyFlags[0]);
 
@@ -90,7 +99,7 @@ inline constexpr std::uint32_t kSafetyFaults = kSafetyIkFailed | kSafetyFkNotCon
 /// not commanded.
 inline constexpr std::uint32_t kSafetyFollowerHolds = kSafetyIkFailed | kSafetyWorkspace | kSafetyOutOfDomain;
 /// Every flag that holds the robot (the desired joints stay, the actuator
-/// command's hold bit, zero force feedback): all but rate_limited.
-inline constexpr std::uint32_t kSafetyHolds = ~kSafetyRateLimited;
+/// command's hold bit, zero force feedback): all but rate_limited and fixture.
+inline constexpr std::uint32_t kSafetyHolds = ~(kSafetyRateLimited | kSafetyFixture);
 
 }  // namespace ctrkit::control

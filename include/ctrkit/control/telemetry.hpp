@@ -29,6 +29,11 @@ struct Telemetry {
   double slave_p[3] = {}, slave_t[3] = {};     ///< exact tip of the measured joints
   double force[3] = {};                        ///< to the master, N
   double tip_force[3] = {};                    ///< the plant's modelled load on the tip (constant + contact), N
+  /// With an anatomy (LoopSettings::anatomy): the measured joints' clearance, m
+  /// (NaN while no tip of them is known, or without an anatomy), and the virtual
+  /// fixture's share of `force` (before the common saturation), N.
+  double clearance = 0.0;
+  double wall_force[3] = {};
 };
 
 /// Lock-free for its one producer; consumers take a mutex among themselves.

@@ -415,7 +415,8 @@ class Recorder:
         self._master = csv.writer(self._master_f)
         self._tel.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
                             "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
-                            "force_x", "force_y", "force_z", *[f"q_{n}" for n in robot.joint_names]])
+                            "force_x", "force_y", "force_z", *[f"q_{n}" for n in robot.joint_names],
+                            "clearance_m", "wall_force_x", "wall_force_y", "wall_force_z"])
         self._master.writerow(list(CSV_COLUMNS))
         self.rows = 0
         self._last_master_time = -math.inf
@@ -431,7 +432,9 @@ class Recorder:
                                 *[f"{v:.7f}" for v in tel["master_position"][i]],
                                 *[f"{v:.7f}" for v in tel["slave_position"][i]],
                                 *[f"{v:.4f}" for v in tel["force"][i]],
-                                *[f"{v:.7f}" for v in tel["q_measured"][i]]])
+                                *[f"{v:.7f}" for v in tel["q_measured"][i]],
+                                f"{tel['clearance'][i]:.7f}" if math.isfinite(tel["clearance"][i]) else "",
+                                *[f"{v:.5f}" for v in tel["wall_force"][i]]])
             t = round(float(tel["time"][i]), 4)
             if ok[i] and t > self._last_master_time:  # strictly increasing times: replayable
                 self._master.writerow([f"{t:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],

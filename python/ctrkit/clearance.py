@@ -18,7 +18,7 @@ import numpy as np
 from . import _core
 from .errors import InputError
 
-__all__ = ["Clearance", "ClearanceReport"]
+__all__ = ["CHECKED_LOWEST", "CHECKED_SAMPLE", "Clearance", "ClearanceReport", "loop_anatomy", "measured_clearance"]
 
 
 @dataclass(frozen=True)
@@ -113,3 +113,57 @@ class Clearance:
         if err:
             raise InputError(f"joints: {err}")
         return arr
+
+
+def loop_anatomy(scene, anatomy=None, *, threads: int = 0, **fields) -> "_core.AnatomySettings":
+    """The 1 kHz loop's anatomy settings of `scene` (``LoopSettings.anatomy``;
+    docs/clearance.md, "In the loop"): its meshes (`anatomy`: already read, else read
+    here) with their distance grid built (0.5 mm, 3 mm band; seconds for a lumen, on
+    `threads` threads, 0: all) and its clearance; `fields` set the others
+    (``command_margin``, ``sample_spacing``, ``fixture_range``, ``fixture_stiffness``)."""
+    from .io.anatomy import load_anatomy
+
+    a = anatomy if anatomy is not None else load_anatomy(scene)
+    if not a.field_info()["built"]:
+        try:
+            a.build_field(threads=threads)
+        except ValueError as exc:
+            raise InputError(f"{scene.source or scene.name}: anatomy: {exc}") from None
+    s = _core.AnatomySettings()
+    s.anatomy = a
+    s.clearance = float(scene.clearance)
+    for name, value in fields.items():
+        if name.startswith("_") or not hasattr(s, name):
+            raise TypeError(f"AnatomySettings has no field {name!r}")
+        setattr(s, name, value)
+    return s
+
+
+#: The cycles of a run whose measured clearance is checked with exact mesh distances:
+#: the loop's own lowest ones (its grid's, every cycle) and an even sample.
+CHECKED_LOWEST, CHECKED_SAMPLE = 200, 200
+
+
+def measured_clearance(robot, scene, anatomy, tel) -> dict:
+    """The clearance a run kept, from its telemetry (``Loop.drain``): the loop's own
+    measurement of every cycle (the grid, on the exact model of the measured joints)
+    and, at its CHECKED_LOWEST lowest cycles and CHECKED_SAMPLE evenly spread ones, the
+    exact distance of the exact model of the measured joints (:class:`Clearance`):
+    ``{min_clearance_m, min_clearance_grid_m, cycles_checked, clearance_holds, fixture_cycles,
+    max_wall_force_n}`` (min_clearance_m the exact one; None without cycles)."""
+    grid = np.asarray(tel["clearance"], dtype=float)
+    finite = np.flatnonzero(np.isfinite(grid))
+    bits = _core.SAFETY_FLAGS
+    out = {"margin_m": float(scene.clearance), "min_clearance_m": None, "min_clearance_grid_m": None,
+           "cycles_checked": 0, "clearance_holds": int(np.count_nonzero(tel["safety"] & bits["clearance"])),
+           "fixture_cycles": int(np.count_nonzero(tel["safety"] & bits["fixture"])),
+           "max_wall_force_n": float(np.linalg.norm(tel["wall_force"], axis=1).max()) if len(tel) else 0.0}
+    if finite.size == 0:
+        return out
+    lowest = finite[np.argsort(grid[finite])[:CHECKED_LOWEST]]
+    spread = finite[np.linspace(0, finite.size - 1, min(CHECKED_SAMPLE, finite.size)).astype(int)]
+    rows = np.unique(np.concatenate([lowest, spread]))
+    exact = Clearance(robot, scene, anatomy=anatomy).batch(np.asarray(tel["q_measured"])[rows])
+    out.update(min_clearance_m=float(np.nanmin(exact)), min_clearance_grid_m=float(grid[finite].min()),
+               cycles_checked=int(rows.size))
+    return out

@@ -3,7 +3,9 @@ triangles as vertex indices) of simple shapes a robot can work in or around.
 
 - :func:`lumen_mesh`: a tube of given radius around a centreline (a lumen: ``side: inside``),
   closed by flat caps; :func:`robot_lumen` takes the centreline from a robot's own
-  backbone at some joints, so that the robot fits in it there.
+  backbone at some joints, so that the robot fits in it there; :func:`motion_lumen` around
+  one backbone wide enough for a motion, opening past the tip into a sac (where a die
+  hangs: beads at the lumen's end).
 - :func:`box_mesh` (a chamber, or a block) and :func:`cylinder_mesh` (a post), closed.
 
 ``tools/make_phantom.py`` writes them as STL files with a scene file around them.
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["box_mesh", "cylinder_mesh", "lumen_mesh", "robot_lumen", "write_stl"]
+__all__ = ["backbone_points", "box_mesh", "cylinder_mesh", "lumen_mesh", "motion_lumen", "robot_lumen", "write_stl"]
 
 
 def _frames(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -71,6 +73,55 @@ def robot_lumen(robot, joints, radius, *, start: float = -0.01, beyond: float = 
     after = [p[-1] + t1 * x for x in np.arange(spacing, beyond + 1e-12, spacing)] if beyond > 0 else []
     centre = np.vstack([np.array(before).reshape(-1, 3), p, np.array(after).reshape(-1, 3)])
     return lumen_mesh(centre, radius, segments)
+
+
+def backbone_points(robot, joints, spacing: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+    """Points of `robot`'s backbone at `joints` every `spacing` m, and the outer radius of
+    the outermost tube at each (m)."""
+    s_max = float(robot.shape(joints, num=2).s[-1])
+    shape = robot.shape(joints, num=max(2, int(np.ceil(s_max / spacing)) + 1))
+    radii = np.array([0.5 * t.outer_diameter for t in robot.spec.description.tubes])
+    present = np.asarray(shape.present)
+    return np.asarray(shape.position), np.array([radii[row].max() if row.any() else 0.0 for row in present])
+
+
+def motion_lumen(robot, centre_joints, motion, *, pad: float = 0.002, min_radius: float = 0.003,
+                 sac=None, start: float = -0.01, spacing: float = 0.002, segments: int = 48):
+    """A lumen of varying radius around `robot`'s backbone at `centre_joints` that holds
+    the robot's backbone at every joint vector of `motion` (rows): at each centreline
+    point the radius is the farthest any of their tube surfaces comes (nearest centreline
+    point, plus its tube's radius) plus `pad`, at least `min_radius`, smoothed over 10 mm.
+    `sac` = (radius, offset): past the tip the lumen opens into a sac of that radius
+    centred `offset` m along the tip's tangent (where a die hangs). Returns (vertices,
+    triangles, the sac's centre or the tip)."""
+    p, _ = backbone_points(robot, centre_joints, spacing)
+    need = np.zeros(len(p))
+    for q in np.atleast_2d(motion):
+        b, r = backbone_points(robot, q, spacing / 2)
+        d = np.linalg.norm(b[:, None, :] - p[None, :, :], axis=2)
+        i = d.argmin(axis=1)
+        np.maximum.at(need, i, d[np.arange(len(b)), i] + r)
+    width = max(1, int(round(0.005 / spacing)))
+    smooth = np.array([need[max(0, k - width):k + width + 1].max() for k in range(len(need))])
+    radius = np.maximum(smooth + pad, min_radius)
+    t0 = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
+    t1 = np.asarray(robot.fk(centre_joints).tangent, dtype=float)  # the tip's own: a die placed along it fits
+    before = np.array([p[0] + t0 * x for x in np.arange(start, 0.0, spacing)]).reshape(-1, 3)
+    if sac is None:
+        x = np.arange(spacing, 0.01 + 1e-12, spacing)
+        r_after = np.full(len(x), radius[-1])
+        end = p[-1]
+    else:
+        sac_radius, offset = sac
+        far = offset + sac_radius
+        x = np.arange(spacing, far - 0.05 * sac_radius, spacing)
+        sphere = np.sqrt(np.maximum(sac_radius ** 2 - (x - offset) ** 2, 0.0))
+        r_after = np.where(x < offset, np.maximum(radius[-1], sphere), np.maximum(sphere, 0.1 * sac_radius))
+        end = p[-1] + t1 * offset
+    centre = np.vstack([before, p, p[-1] + t1 * x[:, None]])
+    radii = np.concatenate([np.full(len(before), radius[0]), radius, r_after])
+    v, t = lumen_mesh(centre, radii, segments)
+    return v, t, end
 
 
 def box_mesh(lower, upper) -> tuple[np.ndarray, np.ndarray]:

@@ -184,11 +184,37 @@ def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[Loo
     the bead while dwelling with every budget (a brief hold on the way, e.g. one cycle 2.004
     mm behind a fast command, is recovered from). A :class:`PlanError` (a SceneError)
     names the bead when no move touches it with every budget: the loop would lose it, and
-    the demo is not run on a plan it knows to fail."""
-    solver = ik_solver_for(model)
+    the demo is not run on a plan it knows to fail.
+
+    With an anatomy (``settings.anatomy``) every cycle of a kept move keeps the clearance:
+    the simulated IK is the loop's, which keeps the commanded joints clear, and a cycle at
+    the wall (``fixture``) or held for clearance counts as held, so a move that would scrape
+    along the wall is planned again; the visits' joints come from the anatomy-aware IK, and
+    start joints that are not clear are a SceneError."""
     robot = model.robot
     settings = settings if settings is not None else LoopSettings()
     holds = _core.SAFETY_FOLLOWER_HOLDS
+    anatomy = settings.anatomy.anatomy
+    if anatomy is None:
+        solver = ik_solver_for(model)
+    else:
+        # Inside an anatomy: the visits' joints are the anatomy-aware IK's, and a move that
+        # touches the wall (the loop's IK at the fixture or held clear) is not kept.
+        from ..clearance import Clearance
+        from ..ik import ExactIKSolver, exact_ik_settings
+
+        margin = settings.anatomy.clearance + settings.anatomy.command_margin
+        # No null-space steps: where the plain IK's visit joints are clear they are kept, and
+        # the moves between them stay the ones the loop's IK follows (the null space would
+        # move them, and the robot with them, toward other walls).
+        solver = ExactIKSolver(robot, exact_ik_settings(max_evaluations=2000, clearance=margin), anatomy=anatomy,
+                               grid=True)
+        holds |= _core.SAFETY_FLAGS["fixture"] | _core.SAFETY_FLAGS["clearance"]
+        start = Clearance(robot, anatomy, margin=margin)(q_start)
+        if not start.meets:
+            raise SceneError(f"{scene.source or scene.name}: the robot's start joints (its home) are not clear of the "
+                             f"anatomy: clearance {start.clearance * 1e3:.3f} mm at s = {start.arc_length * 1e3:.1f} mm "
+                             f"on {start.tube}, {margin * 1e3:.3f} mm needed")
     dtype = follow_record_dtype(robot)
     radius = scene.bead_diameter / 2
     out = model.evaluate(q_start)
@@ -292,6 +318,7 @@ def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Cal
     plant = loop.plant_settings
     q_start = robot.home()
     plan = plan_visits(scene, loop.kinematics, q_start, loop.settings)
+    anatomy = loop.settings.anatomy.anatomy
     tel = loop.run_scripted(MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, progress,
                             on_waiting=on_waiting)
     faults = fault_report(tel)
@@ -328,6 +355,7 @@ def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Cal
                  "ik_us_median": float(np.median(tel["ik_us"])), "ik_us_p99": float(np.percentile(tel["ik_us"], 99)),
                  "telemetry_dropped": int(loop.dropped)},
         "load": _load_summary(plant, tel),
+        "anatomy": _anatomy_summary(robot, scene, anatomy, tel) if anatomy is not None else None,
         "tracking_error_rms_mm": float(np.sqrt(np.mean(np.sum(
             (tel["slave_position"][live] - tel["master_position"][live]) ** 2, axis=1))) * 1e3),
     }
@@ -338,7 +366,7 @@ def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Cal
         write_telemetry_csv(folder / "telemetry.csv", tel, robot)
         write_master_csv(folder / "master.csv", tel)
         write_recording_info(folder, robot)  # which robot made master.csv: ctrkit replay uses it
-        _plot(folder / "tip_path.png", scene, tel, plan)
+        _plot(folder / "tip_path.png", scene, tel, plan, anatomy)
     return summary
 
 
@@ -356,6 +384,14 @@ def fault_report(tel: np.ndarray) -> list:
     return sorted(out, key=lambda f: f["first_time_s"])
 
 
+def _anatomy_summary(robot, scene, anatomy, tel) -> dict:
+    """The clearance the run kept (``clearance.measured_clearance``): on the exact model of
+    the measured joints."""
+    from ..clearance import measured_clearance
+
+    return measured_clearance(robot, scene, anatomy, tel)
+
+
 def _load_summary(plant, tel) -> Optional[dict]:
     """The plant's tip load (docs/plant-format.md) and the largest modelled tip force; None without a load."""
     load = getattr(plant, "load", None)
@@ -370,7 +406,7 @@ def _load_summary(plant, tel) -> Optional[dict]:
     return out
 
 
-def _plot(path: Path, scene: Scene, tel, plan: Plan) -> None:
+def _plot(path: Path, scene: Scene, tel, plan: Plan, anatomy=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -378,6 +414,15 @@ def _plot(path: Path, scene: Scene, tel, plan: Plan) -> None:
 
     fig = plt.figure(figsize=(9, 8))
     ax = fig.add_subplot(projection="3d")
+    if anatomy is not None:  # the meshes, semi-transparent (at most 4000 triangles each)
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        for k in range(anatomy.num_meshes):
+            m = anatomy.mesh(k)
+            v, tri = np.asarray(m.vertices()) * 1e3, np.asarray(m.triangles())
+            step = max(1, len(tri) // 4000)
+            ax.add_collection3d(Poly3DCollection(v[tri[::step]], alpha=0.12, edgecolor="none",
+                                                 facecolor="#d98880" if m.side == "inside" else "#7f8c8d"))
     sp = tel["slave_position"] * 1e3
     ax.plot(sp[:, 0], sp[:, 1], sp[:, 2], lw=1.0, color="tab:blue", label="slave tip (exact model of measured joints)")
     mp = plan.positions * 1e3
@@ -393,7 +438,7 @@ def _plot(path: Path, scene: Scene, tel, plan: Plan) -> None:
         e = c + 8 * b.normal
         ax.plot([c[0], e[0]], [c[1], e[1]], [c[2], e[2]], color="tab:red", lw=1,
                 label="face normal (8 mm): approach direction" if k == 0 else None)
-    pts = np.vstack([sp, mp, [d.center * 1e3 for d in scene.dice]])
+    pts = np.vstack([sp, mp, *([[d.center * 1e3 for d in scene.dice]] if scene.dice else [])])
     ax.set_box_aspect(np.maximum(np.ptp(pts, axis=0), 1.0))  # equal scale on the three axes
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")

@@ -28,11 +28,14 @@ def driver_command(loop) -> str:
                                               "--robot", robot_arg, "--secret", f"{loop.secret:016x}"))
 
 
-def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Optional[int] = None, console=None) -> int:
+def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Optional[int] = None, console=None,
+             settings=None) -> int:
     """The bead task on `kinematics` (a fitted model or the exact kinematics) with `scene`
     and a plant file's settings; the simulated robot, or with `actuator_port` (0: any free
-    port) a motor-driver process. Prints the table; returns 0 when every bead passes and
-    no fault held the robot, else 1."""
+    port) a motor-driver process; `settings`: the loop's (``LoopSettings``; with the
+    scene's anatomy: ``clearance.loop_anatomy``). Prints the table; returns 0 when every bead
+    passes and no fault held the robot (inside an anatomy: and the measured joints kept the
+    clearance on every cycle), else 1."""
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
@@ -43,7 +46,7 @@ def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Opt
     console = console or Console()
     robot = kinematics.robot
     actuators = ExternalActuators(port=actuator_port) if actuator_port is not None else None
-    loop = Loop(kinematics, plant_settings, actuators=actuators)
+    loop = Loop(kinematics, plant_settings, settings, actuators=actuators)
     out = Path(output)
     with Progress(TextColumn("bead task, 1 kHz loop"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f} s"),
                   TimeRemainingColumn(), console=console, transient=True) as progress:
@@ -85,7 +88,20 @@ def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Opt
     goal = ok and all(b["position_error_mm"] <= 0.3 and b["angle_error_deg"] <= 0.5 for b in reached)
     console.print(f"all beads within 1 mm and 5 deg: {ok} (within 0.3 mm and 0.5 deg: {goal}); "
                   f"wrote {out}/ (tip_path.png, telemetry.csv, summary.json)")
+    an = summary.get("anatomy")
+    clear = True
+    if an is not None:
+        low = an["min_clearance_m"]
+        clear = low is not None and low >= an["margin_m"] and an["clearance_holds"] == 0
+
+        def mm(v):
+            return "-" if v is None else f"{v * 1e3:.3f}"
+
+        console.print(f"anatomy: smallest clearance of the measured joints {mm(low)} mm (exact distances at "
+                      f"{an['cycles_checked']} cycles: the loop's lowest, {mm(an['min_clearance_grid_m'])} mm, and a "
+                      f"sample; margin {mm(an['margin_m'])} mm); clearance holds {an['clearance_holds']}; kept on "
+                      f"every cycle: {clear}", highlight=False)
     for f in summary["faults"]:  # last: why the robot was held
         console.print(f"fault: {f['flag']} from t = {f['first_time_s']:.3f} s ({f['cycles']} cycles): {f['meaning']}",
                       highlight=False, markup=False)
-    return 0 if ok and not summary["faults"] else 1
+    return 0 if ok and clear and not summary["faults"] else 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..io import json_text
-from .common import UsageError, parse_numbers
+from .common import UsageError, parse_numbers, scene_path
 
 
 def add_parser(sub) -> None:
@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     if len(q) != robot.num_joints:
         raise UsageError(f"--joints: {robot.name} has {robot.num_joints} joints "
                          f"({', '.join(robot.joint_names)}), got {len(q)} values")
-    scene = load_scene(Path(args.scene))
+    scene = load_scene(scene_path(args.scene))
     if not scene.anatomy:
         raise SceneError(f"{args.scene}: the scene has no anatomy (an 'anatomy:' list of meshes)")
     measure = Clearance(robot, scene)  # reads and checks the meshes: a SceneError names the mesh

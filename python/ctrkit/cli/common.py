@@ -36,6 +36,19 @@ def random_generator(seed: int):
     return np.random.default_rng(seed)
 
 
+def scene_path(arg: str) -> Path:
+    """A scene named on the command line: a file, else a shipped scene of that name
+    (``lumen_niti6``, ``chamber_dupont2010``, ...: python/ctrkit/scenes/), else the file
+    as given (whose reader then says it does not exist)."""
+    from ..io.scene_file import builtin_scene_path
+
+    path = Path(arg)
+    if path.exists() or "/" in arg or path.suffix:
+        return path
+    shipped = builtin_scene_path(arg)
+    return shipped if shipped is not None else path
+
+
 def model_from_arg(arg: str):
     """A model file, or a robot (built-in name or YAML file): its cached default model."""
     from ..model import load_model

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from ..ik import ik_solver_for
     from ..io.plant_file import load_plant
     from ..io.scene_file import load_scene
-    from .common import kinematics_from_arg
+    from .common import kinematics_from_arg, scene_path
 
     if not 0 <= args.actuator_port <= 65535:
         raise UsageError("--actuator-port must be in [0, 65535]")
@@ -47,11 +47,18 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"two robots given: {args.robot_name} and --robot {args.robot}")
     robot_arg = args.robot_name or args.robot or "dupont2010"
     console = Console()
+    scene = load_scene(scene_path(args.scene)) if args.scene else None
+    if scene is not None:
+        scene.check_bead_task("ctrkit demo", anatomy=True)
+        if scene.anatomy and args.ik == "model":  # before a fit is started for nothing
+            raise UsageError(f"{scene.source}: a scene with anatomy needs the exact model's IK (--ik exact or auto): "
+                             "the fitted model knows the tip, not the backbone it keeps clear")
     kinematics = kinematics_from_arg(robot_arg, args.ik, args.model, say=console.print)
     robot = kinematics.robot
-    if args.scene:
-        scene = load_scene(Path(args.scene))
-        scene.check_bead_task("ctrkit demo")
+    settings = None
+    if scene is not None:
+        if scene.anatomy:
+            kinematics, settings = _inside_anatomy(kinematics, scene, console)
     else:
         scene, _ = default_scene(robot, kinematics, solver=ik_solver_for(kinematics), on_make=lambda p: console.print(
             f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
@@ -62,4 +69,27 @@ def run(args: argparse.Namespace) -> int:
             _core.TipLoadModel(robot.core, plant.load)
         except ValueError as exc:
             raise PlantFileError(f"{args.plant}: {exc}") from None
-    return run_demo(kinematics, scene, plant, Path(args.output), args.actuator_port if external else None, console)
+    return run_demo(kinematics, scene, plant, Path(args.output), args.actuator_port if external else None, console,
+                    settings=settings)
+
+
+def _inside_anatomy(kinematics, scene, console):
+    """The exact kinematics (the fitted model has no backbone to keep clear) and the loop's
+    settings with the scene's anatomy, its distance grid built."""
+    import time
+
+    from ..clearance import loop_anatomy
+    from ..control.loop import LoopSettings
+    from ..ik import ExactKinematics
+
+    if not isinstance(kinematics, ExactKinematics):
+        console.print("--ik auto: the scene has anatomy: the exact model's IK (it keeps the backbone clear)")
+        kinematics = ExactKinematics(kinematics.robot)
+    started = time.perf_counter()
+    settings = LoopSettings()
+    settings.anatomy = loop_anatomy(scene)
+    info = settings.anatomy.anatomy.field_info()
+    console.print(f"anatomy: {settings.anatomy.anatomy.num_triangles} triangles, distance grid "
+                  f"{info['bytes'] / 1e6:.1f} MB in {time.perf_counter() - started:.1f} s; clearance "
+                  f"{scene.clearance * 1e3:.2f} mm")
+    return kinematics, settings

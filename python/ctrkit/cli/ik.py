@@ -7,7 +7,7 @@ import math
 import sys
 
 from ..io import json_text
-from .common import UsageError, add_ik_argument, kinematics_from_arg, parse_numbers
+from .common import UsageError, add_ik_argument, kinematics_from_arg, parse_numbers, scene_path
 
 
 def add_parser(sub) -> None:
@@ -167,7 +167,7 @@ def _run_exact_task(args, position, tangent) -> int:
     settings = exact_ik_settings(max_evaluations=(40 if args.scene is not None else 8) * args.max_iterations,
                                  null_space=_null_space(args, robot, True))
     if args.scene is not None:
-        scene = load_scene(Path(args.scene))
+        scene = load_scene(scene_path(args.scene))
         if not scene.anatomy:
             raise SceneError(f"{args.scene}: the scene has no anatomy (an 'anatomy:' list of meshes)")
         anatomy = load_anatomy(scene)

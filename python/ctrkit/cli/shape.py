@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import json_text
-from .common import UsageError, parse_numbers
+from .common import UsageError, parse_numbers, scene_path
 
 MAX_POINTS = 100_000
 
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         from ..io.anatomy import load_anatomy
         from ..io.scene_file import load_scene
 
-        scene = load_scene(Path(args.scene))
+        scene = load_scene(scene_path(args.scene))
         if not scene.anatomy:
             raise SceneError(f"{args.scene}: the scene has no anatomy (an 'anatomy:' list of meshes)")
         anatomy = load_anatomy(scene)

@@ -54,7 +54,9 @@ def _scene_for(model, scene_arg=None):
     if scene_arg is not None:
         if scene_arg == "none":
             return None
-        scene = load_scene(Path(scene_arg))
+        from .common import scene_path
+
+        scene = load_scene(scene_path(scene_arg))
         scene.check_bead_task("ctrkit teleop")
         return scene
     try:

@@ -107,14 +107,14 @@ class Scene:
                 out.append(Bead(k, f, d.center + d.inradius * n[f], n[f]))
         return out
 
-    def check_bead_task(self, user: str) -> None:
+    def check_bead_task(self, user: str, anatomy: bool = False) -> None:
         """Raises a SceneError unless this scene is one for the bead task as `user` (the
-        command or study that runs it) runs it: beads to touch, and no anatomy, whose
-        clearance that task's planner does not check."""
+        command or study that runs it) runs it: beads to touch, and (unless `anatomy`: it
+        plans inside one) no anatomy, whose clearance that task's planner does not check."""
         where = self.source or self.name
         if not self.beads:
             raise SceneError(f"{where}: no beads for {user} (the scene has no dice: the bead task needs beads)")
-        if self.anatomy:
+        if self.anatomy and not anatomy:
             raise SceneError(f"{where}: {user} does not plan around anatomy (its moves would not be checked for "
                              "clearance): give a scene without 'anatomy'")
 

@@ -109,12 +109,13 @@ def test_a_target_no_clear_backbone_reaches_is_no_clear_solution(tmp_path):
     assert d["status"] == "no_clear_solution" and d["clearance"] >= 3e-4 and d["position_error"] > 4e-3
 
 
-def test_the_bead_task_refuses_a_scene_without_beads_or_with_anatomy(tmp_path):
+def test_the_bead_task_refuses_a_scene_without_beads_or_whose_start_is_not_clear(tmp_path):
     robot = ctrkit.load_robot("niti6")
     lumen = lumen_scene(tmp_path, robot)
     out = run("demo", "niti6", "--ik", "exact", "--scene", str(lumen), "--output", str(tmp_path / "d"), cache=tmp_path)
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "no beads for ctrkit demo" in out.stderr
-    both = tmp_path / "both.yaml"
+    both = tmp_path / "both.yaml"  # the lumen of other joints: the home's backbone leaves it
     both.write_text(lumen.read_text() + "dice:\n  - {center: [0.03, 0, 0.18], beads: [0]}\n")
     out = run("demo", "niti6", "--ik", "exact", "--scene", str(both), "--output", str(tmp_path / "d"), cache=tmp_path)
-    assert out.returncode == 2 and "does not plan around anatomy" in out.stderr
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "start joints (its home) are not clear of the anatomy" in out.stderr

@@ -25,7 +25,7 @@ struct AnatomySettings {
   /// The meshes, their distance grid built (Anatomy::build_field); nullptr: no anatomy.
   std::shared_ptr<const Anatomy> anatomy;
   double clearance = 0.0;          ///< m: the scene's
-  double command_margin = 1e-4;    ///< m: the commanded joints kept this much clearer (the measured ones lag)
+  double command_margin = 2.5e-4;  ///< m: the commanded joints kept this much clearer (the measured ones lag)
   double sample_spacing = 2e-3;    ///< m along the backbone (docs/performance.md: the cost per cycle)
   double fixture_range = 1e-3;     ///< m above the margin over which the wall's force fades out
   double fixture_stiffness = 500.0;  ///< N/m

@@ -5,7 +5,10 @@ at display rate (30 Hz) and sends master commands: the pose of a draggable
 transform gizmo (the virtual master), or the model tip of the joint sliders.
 The page shows the tubes (their diameters exaggerated DIAMETER_SCALE times, one
 saturated colour each), the base, a 1 cm grid, the tip frame, the bead scene,
-the master target, live readouts and every safety flag the loop raises.
+the master target, live readouts and every safety flag the loop raises; with a
+scene's anatomy (the loop keeping the tubes clear of it, docs/clearance.md) the
+meshes semi-transparent, the closest approach between the tubes and them (a line,
+green when clear of the scene's clearance, red when not) and the clearance.
 
 Only a page of the viewer's own origin that knows the run's secret token may
 connect (web_guard.py); slider values are clamped to the joint limits and
@@ -65,13 +68,19 @@ class TeleopApp:
 
     def __init__(self, model: Model, scene: Optional[Scene] = None, port: int = 8080, udp_port: Optional[int] = None,
                  host: str = "127.0.0.1", record: Optional[str] = None, udp_address: str = "127.0.0.1",
-                 allow_remote: bool = False, token: Optional[str] = None, source: Optional[str] = None):
+                 allow_remote: bool = False, token: Optional[str] = None, source: Optional[str] = None,
+                 settings=None):
         import viser
 
         self.model = model
         self.robot = model.robot
         self.scene = scene
-        self.loop = Loop(model, load_plant())
+        # `settings`: the loop's (with a scene's anatomy: clearance.loop_anatomy).
+        self.loop = Loop(model, load_plant(), settings)
+        self.anatomy = self.loop.settings.anatomy.anatomy
+        # The closest approach drawn at display rate: the grid's clearance of the measured joints.
+        self._approach = (_core.BackboneClearance(self.robot.core, self.anatomy, False) if self.anatomy is not None
+                          else None)
         # An address or port it cannot listen on: RuntimeError "cannot bind ..." (cli/teleop.py: one line).
         self.udp = self.loop.udp_master(udp_address, udp_port, allow_remote) if udp_port is not None else None
         self.guard = WebGuard(token)
@@ -117,7 +126,7 @@ class TeleopApp:
             b_home = gui.add_button("Home")
             b_hold = gui.add_button("Hold")
             b_clutch = gui.add_button("Clutch (re-register)")
-            b_beads = gui.add_button("Start bead task") if self.scene is not None else None
+            b_beads = gui.add_button("Start bead task") if self.scene is not None and self.scene.beads else None
         with gui.add_folder("Joints"):
             self.sliders = []
             self._slider_limits = []
@@ -153,6 +162,16 @@ class TeleopApp:
             for j, b in enumerate(self.scene.beads):
                 sc.add_icosphere(f"/scene/bead{j}", radius=self.scene.bead_diameter / 2, color=(200, 200, 210),
                                  position=tuple(b.center))
+        if self.anatomy is not None:  # the meshes, semi-transparent: lumens reddish, obstacles grey
+            for k in range(self.anatomy.num_meshes):
+                m = self.anatomy.mesh(k)
+                sc.add_mesh_simple(f"/anatomy/mesh{k}", vertices=np.asarray(m.vertices(), dtype=np.float32),
+                                   faces=np.asarray(m.triangles(), dtype=np.uint32),
+                                   color=(220, 120, 110) if m.side == "inside" else (140, 140, 150), opacity=0.25,
+                                   side="double")
+            self.approach_line = sc.add_spline_catmull_rom("/anatomy/closest", points=np.zeros((2, 3)),
+                                                           thickness=0.0006, thickness_units="world",
+                                                           color=(20, 160, 40))
         out = self.model.evaluate(self.q_home)
         p0, t0 = out.position[0], out.tangent[0]
         self.gizmo = sc.add_transform_controls("/master", scale=0.02, position=tuple(p0), wxyz=_wxyz_from_tangent(t0))
@@ -348,6 +367,22 @@ class TeleopApp:
                     print(f"ctrkit teleop: master command error (the loop holds): {exc}")
             time.sleep(0.01)
 
+    def _draw_approach(self, last) -> str:
+        """The closest approach of the measured joints' tubes to the anatomy as a line, and
+        the readout: the loop's own clearance of the cycle (telemetry) and the wall's force."""
+        margin = self.loop.settings.anatomy.clearance
+        out = self._approach.evaluate(np.ascontiguousarray(last["q_measured"], dtype=float))
+        if out["converged"] and out["valid"]:
+            c = out["closest"]
+            ok = c["clearance"] >= margin
+            self.approach_line = self.server.scene.add_spline_catmull_rom(
+                "/anatomy/closest", points=np.vstack([c["surface_point"], c["anatomy_point"]]), thickness=0.0006,
+                thickness_units="world", color=(20, 160, 40) if ok else (220, 30, 30))
+        measured = float(last["clearance"])
+        wall = float(np.linalg.norm(last["wall_force"]))
+        shown = f"{measured * 1e3:.2f} mm" if math.isfinite(measured) else "-"
+        return (f"**clearance** {shown} (the scene's {margin * 1e3:.2f} mm), wall force {wall:.2f} N  \n")
+
     def _draw_tubes(self, q) -> None:
         try:
             shape = self.robot.shape(q, num=60, check_limits=False)
@@ -383,7 +418,10 @@ class TeleopApp:
         if not self.loop.running and self.loop.fault:
             flags.append(f"LOOP STOPPED: {self.loop.fault_message}")
         lat = d["lateness_us"]
-        self.status.content = (
+        clearance = ""
+        if self._approach is not None:
+            clearance = self._draw_approach(last)
+        self.status.content = clearance + (
             f"**tip error** {err:.2f} mm  \n**force** ({f[0]:.2f}, {f[1]:.2f}, {f[2]:.2f}) N  \n"
             f"**loop** {int(self.loop.cycles)} cycles, lateness median {np.median(lat):.0f} us, "
             f"max {lat.max():.0f} us, SCHED_FIFO {'yes' if self.loop.realtime_granted else 'no'}  \n"
@@ -453,13 +491,13 @@ class Recorder:
 
 def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Optional[int],
                record: Optional[str] = None, udp_address: str = "127.0.0.1", allow_remote: bool = False,
-               duration: Optional[float] = None, source: Optional[str] = None) -> None:
+               duration: Optional[float] = None, source: Optional[str] = None, settings=None) -> None:
     """``ctrkit teleop``: runs the app until Ctrl-C or SIGTERM, or for `duration` seconds (then stops as on
-    SIGTERM: the recording closed whole)."""
+    SIGTERM: the recording closed whole). `settings`: the loop's (a scene's anatomy)."""
     import signal
 
     app = TeleopApp(model, scene, port, udp_port, record=record, udp_address=udp_address,
-                    allow_remote=allow_remote, source=source)
+                    allow_remote=allow_remote, source=source, settings=settings)
 
     def terminate(_signum, _frame):  # SIGTERM stops as Ctrl-C does: the recording is closed whole
         raise KeyboardInterrupt

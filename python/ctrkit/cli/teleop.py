@@ -57,7 +57,8 @@ def _scene_for(model, scene_arg=None):
         from .common import scene_path
 
         scene = load_scene(scene_path(scene_arg))
-        scene.check_bead_task("ctrkit teleop")
+        if scene.dice:  # a scene of anatomy alone is for teleoperation inside it, without the bead task
+            scene.check_bead_task("ctrkit teleop", anatomy=True)
         return scene
     try:
         from ..ik import ik_solver_for
@@ -67,6 +68,16 @@ def _scene_for(model, scene_arg=None):
     except SceneError as exc:
         print(f"no bead task: {exc}", file=sys.stderr)
         return None
+
+
+class _Say:
+    """A console that says on stderr (teleop's stdout carries the URL line)."""
+
+    @staticmethod
+    def print(text: str) -> None:
+        import sys
+
+        print(f"ctrkit: {text}", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -81,11 +92,24 @@ def run(args: argparse.Namespace) -> int:
         _check_udp_address(args.udp_address, args.allow_remote)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f"--duration must be a number of seconds > 0, got {args.duration}")
+    settings = None
+    if args.scene not in (None, "none") and args.ik == "model":
+        from ..io.scene_file import load_scene
+        from .common import scene_path
+
+        if load_scene(scene_path(args.scene)).anatomy:  # refused before a fit is started for nothing
+            raise UsageError(f"{args.scene}: a scene with anatomy needs the exact model's IK (--ik exact or auto): "
+                             "the fitted model knows the tip, not the backbone it keeps clear")
     model = kinematics_from_arg(args.model, args.ik)
     scene = _scene_for(model, args.scene)
+    if scene is not None and scene.anatomy:
+        from .demo import _inside_anatomy
+
+        model, settings = _inside_anatomy(model, scene, _Say())
     try:
         run_teleop(model, scene, args.port, args.udp_port, args.record,
-                   args.udp_address, args.allow_remote, duration=args.duration, source=args.model)
+                   args.udp_address, args.allow_remote, duration=args.duration, source=args.model,
+                   settings=settings)
     except RuntimeError as exc:
         if str(exc).startswith("cannot bind"):  # the machine (a port in use), not a bug
             raise Error(f"--udp-port: {exc}") from None

@@ -70,3 +70,63 @@ def test_make_phantom_writes_a_lumen_scene_the_planner_does(tmp_path):
     # The shipped one is this generator's output for the same robot.
     shipped = yaml.safe_load(builtin_scene_path("lumen_niti6").read_text())
     assert np.allclose(shipped["dice"][0]["center"], scene["dice"][0]["center"], atol=1e-9)
+
+
+def test_teleop_inside_the_lumen_pushed_into_the_wall_keeps_the_clearance_and_pushes_back(tmp_path):
+    """A scripted network master pushes 6 mm sideways through the lumen's wall for 3 s:
+    the recording's clearance (every cycle) stays above the margin, the tip is held at
+    the wall (fixture) and the force fed back points against the push."""
+    import socket
+    import time
+
+    import ctrkit
+    from ctrkit import _core
+    from ctrkit.protocol.teleop import encode_pose, new_session
+
+    def free(kind):
+        with socket.socket(socket.AF_INET, kind) as s:
+            s.bind(("127.0.0.1", 0))
+            return s.getsockname()[1]
+
+    robot = ctrkit.load_robot("niti6")
+    home = robot.fk(robot.home())
+    p0, t0 = np.asarray(home.position), np.asarray(home.tangent)
+    side = np.cross(t0, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    udp = free(socket.SOCK_DGRAM)
+    env = dict(os.environ, CTRKIT_CACHE=str(tmp_path), MPLBACKEND="Agg")
+    proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", "niti6", "--scene", "lumen_niti6",
+                             "--port", str(free(socket.SOCK_STREAM)), "--udp-port", str(udp), "--record",
+                             str(tmp_path / "rec"), "--duration", "6"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = ""
+        while "ctrkit teleop: open" not in line:
+            line = proc.stdout.readline()
+            assert line, proc.stderr.read()
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        session, start, seq = new_session(), time.monotonic(), 0
+        while time.monotonic() - start < 4.5:
+            t = time.monotonic() - start
+            master = p0 + side * 0.006 * min(max(t - 0.5, 0.0), 1.0)
+            seq += 1
+            sock.sendto(encode_pose(seq, master, t0, session=session), ("127.0.0.1", udp))
+            time.sleep(0.01)
+        assert proc.wait(timeout=60) == 0, proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "the exact model's IK" in proc.stderr.read()
+    with open(tmp_path / "rec" / "telemetry.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    safety = np.array([int(r["safety"]) for r in rows])
+    clear = np.array([float(r["clearance_m"]) for r in rows if r["clearance_m"]])
+    assert len(clear) > 0.9 * len(rows) and clear.min() >= 3e-4
+    assert np.count_nonzero(safety & _core.SAFETY_FLAGS["clearance"]) == 0
+    pushed = np.array([float(r["time_s"]) > 2.0 and int(r["safety"]) & _core.SAFETY_FLAGS["fixture"] != 0
+                       for r in rows])
+    assert np.count_nonzero(pushed) > 500
+    force = np.array([[float(r[f"force_{a}"]) for a in "xyz"] for r in rows])[pushed]
+    wall = np.array([[float(r[f"wall_force_{a}"]) for a in "xyz"] for r in rows])[pushed]
+    assert np.all(force @ side < 0) and np.median(np.linalg.norm(wall, axis=1)) > 0.2
+    assert np.linalg.norm(force, axis=1).max() <= 3.0 + 1e-9

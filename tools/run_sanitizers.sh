@@ -40,7 +40,8 @@ if [[ "$which" != tsan ]]; then
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build/asan --output-on-failure --parallel "$jobs" --timeout 900 | tee "$log"
   # Every test ran: a skipped one (a missing locale, say) is reported as a failure here.
-  if grep -q "Skipped\|\*\*\*Not Run" "$log"; then
+  # ctest's own markers only: a test's name may contain "Skipped".
+  if grep -qE '\*\*\*(Skipped|Not Run)|  Skipped +[0-9.]+ sec' "$log"; then
     echo "sanitizers: some C++ tests did not run under ASan+UBSan (see above)" >&2
     exit 1
   fi

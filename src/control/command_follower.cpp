@@ -1,4 +1,5 @@
 #include "ctrkit/control/command_follower.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -38,7 +39,7 @@ void record(const CommandFollower& f, const IKResult& res, std::uint32_t safety,
 void check_budgets(const int* max_evaluations, std::size_t count) {
   for (std::size_t r = 0; r < count; ++r)
     if (max_evaluations[r] < 1 || max_evaluations[r] > 100000)
-      throw std::invalid_argument("max_evaluations must be in [1, 100000], got " +
+      throw InputError("max_evaluations must be in [1, 100000], got " +
                                   std::to_string(max_evaluations[r]) + " for command " + std::to_string(r));
 }
 

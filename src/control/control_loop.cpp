@@ -1,4 +1,5 @@
 #include "ctrkit/control/control_loop.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <chrono>
 #include <cstring>
@@ -31,7 +32,7 @@ ControlLoop::ControlLoop(const Robot& robot, CycleIK& ik, Plant& plant, LoopSett
       cycle_(robot, ik, settings, plant_settings),
       thread_(realtime_settings(settings)) {
   if (plant_.num_joints() != robot.num_joints())
-    throw std::invalid_argument("the plant has " + std::to_string(plant_.num_joints()) + " joints, the robot " +
+    throw InputError("the plant has " + std::to_string(plant_.num_joints()) + " joints, the robot " +
                                 std::to_string(robot.num_joints()));
 }
 
@@ -76,7 +77,7 @@ void ControlLoop::start(const double* q0, double plant_wait_s) {
   if (running()) throw std::logic_error("the loop is already running");
   thread_.stop();  // collect a thread that stopped by itself
   const std::string problem = robot_.check_joints(q0, robot_.num_joints(), true);
-  if (!problem.empty()) throw std::invalid_argument(problem);
+  if (!problem.empty()) throw InputError(problem);
   double q_now[kMaxJoints] = {};
   plant_.prepare(q0, plant_wait_s, q_now);
   // Start where the plant is (an external plant's driver decides), within the limits.

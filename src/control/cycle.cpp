@@ -1,4 +1,5 @@
 #include "ctrkit/control/cycle.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -66,7 +67,7 @@ void ControlCycle::set_trajectory(MasterTrajectory trajectory) {
 
 void ControlCycle::reset(const double* q) {
   const std::string problem = robot_.check_joints(q, robot_.num_joints(), true);
-  if (!problem.empty()) throw std::invalid_argument(problem);
+  if (!problem.empty()) throw InputError(problem);
   follower_.reset(q);
   checks_.reset();
   for (int j = 0; j < robot_.num_joints(); ++j) pid_[j].reset();

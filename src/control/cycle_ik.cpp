@@ -1,4 +1,5 @@
 #include "ctrkit/control/cycle_ik.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -8,7 +9,7 @@ namespace ctrkit::control {
 
 void CycleIK::set_anatomy(std::shared_ptr<const Anatomy> anatomy, double, const ClearanceSettings&) {
   if (anatomy != nullptr)
-    throw std::invalid_argument(std::string("the ") + name() +
+    throw InputError(std::string("the ") + name() +
                                 " IK cannot keep a clearance from an anatomy (it knows the tip, not the backbone): "
                                 "use the exact model's IK");
 }

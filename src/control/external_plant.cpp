@@ -1,4 +1,5 @@
 #include "ctrkit/control/external_plant.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <arpa/inet.h>
 #include <poll.h>
@@ -18,9 +19,9 @@ namespace ctrkit::control {
 
 ExternalPlant::ExternalPlant(const Robot& robot, ExternalPlantSettings settings)
     : n_(robot.num_joints()), settings_(std::move(settings)) {
-  if (n_ > actuator::kMaxJointsInPacket) throw std::invalid_argument("the actuator protocol carries at most 16 joints");
+  if (n_ > actuator::kMaxJointsInPacket) throw InputError("the actuator protocol carries at most 16 joints");
   if (!(settings_.lost_after_s > 0) || !std::isfinite(settings_.lost_after_s))
-    throw std::invalid_argument("external plant: lost_after_s must be finite and > 0 s, got " +
+    throw InputError("external plant: lost_after_s must be finite and > 0 s, got " +
                                 detail::format_g(settings_.lost_after_s, 10));
   while (settings_.secret == 0) {  // 64 bits from the system's entropy source
     std::random_device rd;
@@ -28,12 +29,12 @@ ExternalPlant::ExternalPlant(const Robot& robot, ExternalPlantSettings settings)
   }
   in_addr addr{};
   if (inet_pton(AF_INET, settings_.address.c_str(), &addr) != 1)
-    throw std::invalid_argument("external plant: not an IPv4 address: '" + settings_.address + "'");
+    throw InputError("external plant: not an IPv4 address: '" + settings_.address + "'");
   if ((ntohl(addr.s_addr) >> 24) != 127 && !settings_.allow_remote)
-    throw std::invalid_argument("external plant: refusing to listen on " + settings_.address +
+    throw InputError("external plant: refusing to listen on " + settings_.address +
                                 ": only loopback unless remote listening is allowed explicitly");
   if (settings_.port < 0 || settings_.port > 65535)
-    throw std::invalid_argument("external plant: port must be in [0, 65535]");
+    throw InputError("external plant: port must be in [0, 65535]");
   fd_ = socket(AF_INET, SOCK_DGRAM, 0);
   if (fd_ < 0) throw std::runtime_error(std::string("external plant: socket: ") + std::strerror(errno));
   sockaddr_in sa{};

@@ -1,4 +1,5 @@
 #include "ctrkit/control/realtime_thread.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -41,7 +42,7 @@ long long RealtimeThread::clock_ns() {
 
 RealtimeThread::RealtimeThread(RealtimeSettings settings) : settings_(settings) {
   if (!(settings_.rate_hz >= 10.0 && settings_.rate_hz <= 20000.0))
-    throw std::invalid_argument("loop rate must be in [10, 20000] Hz");
+    throw InputError("loop rate must be in [10, 20000] Hz");
 }
 
 RealtimeThread::~RealtimeThread() { stop(); }

@@ -1,4 +1,5 @@
 #include "ctrkit/control/simulated_plant.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -19,7 +20,7 @@ void validate(const PlantSettings& s) {
     for (const auto& [name, v] : fields) {
       const bool limit = std::string(name) == "max_velocity" || std::string(name) == "max_acceleration";
       if (!std::isfinite(v) || v < 0 || (limit && v == 0))
-        throw std::invalid_argument(std::string("plant: ") + g + "." + name + " must be a finite number >= 0" +
+        throw InputError(std::string("plant: ") + g + "." + name + " must be a finite number >= 0" +
                                     (limit ? " (> 0 for limits)" : "") + ", got " + detail::format_g(v, 10));
     }
     // What the loop can sample: at its 1 kHz (period h = 1 ms) the PID and the explicit
@@ -37,7 +38,7 @@ void validate(const PlantSettings& s) {
                          " " + f.unit + " (the loop samples it at 1 kHz), got " + detail::format_g(f.value, 10));
     // Below this a position / resolution ratio overflows for any joint value.
     if (a.encoder_resolution > 0 && a.encoder_resolution < 1e-12)
-      throw std::invalid_argument(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +
+      throw InputError(std::string("plant: ") + g + ".encoder_resolution must be 0 or >= 1e-12, got " +
                                   detail::format_g(a.encoder_resolution, 10));
   }
   validate(s.load);

@@ -1,4 +1,5 @@
 #include "ctrkit/control/tip_load.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -16,7 +17,7 @@ std::string show(double v) { return detail::format_g(v); }
 
 void finite3(const Vec3& v, const char* name) {
   if (!v.allFinite())
-    throw std::invalid_argument(std::string("plant: ") + name + " must be three finite numbers");
+    throw InputError(std::string("plant: ") + name + " must be three finite numbers");
 }
 
 // |v| <= limit along v's direction (v finite).
@@ -33,33 +34,33 @@ void validate(const TipLoadSettings& s) {
     finite3(s.plane_point, "load.contact.point");
     finite3(s.plane_normal, "load.contact.normal");
     if (!(std::fabs(s.plane_normal.norm() - 1.0) <= 1e-9))
-      throw std::invalid_argument("plant: load.contact.normal must be a unit vector, got length " +
+      throw InputError("plant: load.contact.normal must be a unit vector, got length " +
                                   show(s.plane_normal.norm()));
     if (!std::isfinite(s.stiffness) || !(s.stiffness > 0.0))
-      throw std::invalid_argument("plant: load.contact.stiffness must be a finite number > 0 (N/m), got " +
+      throw InputError("plant: load.contact.stiffness must be a finite number > 0 (N/m), got " +
                                   show(s.stiffness));
   }
   if (!std::isfinite(s.stiffness_unit) || s.stiffness_unit < 0.0)
-    throw std::invalid_argument("plant: load.stiffness_unit must be a finite number >= 0 (N m^2), got " +
+    throw InputError("plant: load.stiffness_unit must be a finite number >= 0 (N m^2), got " +
                                 show(s.stiffness_unit));
   if (!std::isfinite(s.feedback_scale) || s.feedback_scale < 0.0)
-    throw std::invalid_argument("plant: load.feedback_scale must be a finite number >= 0, got " +
+    throw InputError("plant: load.feedback_scale must be a finite number >= 0, got " +
                                 show(s.feedback_scale));
   if (s.feedback != ForceFeedback::kPositionError && s.feedback != ForceFeedback::kTipLoad &&
       s.feedback != ForceFeedback::kBoth)
-    throw std::invalid_argument("plant: load.feedback must be position_error, tip_load or both");
+    throw InputError("plant: load.feedback must be position_error, tip_load or both");
 }
 
 RobotDescription loaded_description(const Robot& robot, const TipLoadSettings& s) {
   RobotDescription d = robot.description();
   if (!d.relative_stiffness) {
     if (s.stiffness_unit != 0.0)
-      throw std::invalid_argument("plant: load.stiffness_unit is only for robots with relative stiffness; " +
+      throw InputError("plant: load.stiffness_unit is only for robots with relative stiffness; " +
                                   robot.name() + " gives its stiffness in N m^2 (remove the key)");
     return d;
   }
   if (!(s.stiffness_unit > 0.0))
-    throw std::invalid_argument(
+    throw InputError(
         "plant: a tip load on " + robot.name() +
         " needs load.stiffness_unit (N m^2 per unit of relative stiffness, e.g. tube 1's E I): its robot file "
         "gives the stiffnesses as ratios (relative_EI), and the deflection under a force depends on them in N m^2");

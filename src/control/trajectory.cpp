@@ -1,4 +1,5 @@
 #include "ctrkit/control/trajectory.hpp"
+#include "ctrkit/input_error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -25,22 +26,22 @@ double norm3(const double* v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2
 MasterTrajectory MasterTrajectory::waypoints(std::vector<double> times, std::vector<double> positions,
                                              std::vector<double> tangents, bool linear) {
   const std::size_t n = times.size();
-  if (n == 0) throw std::invalid_argument("trajectory: needs at least one waypoint");
+  if (n == 0) throw InputError("trajectory: needs at least one waypoint");
   if (positions.size() != 3 * n || tangents.size() != 3 * n)
-    throw std::invalid_argument("trajectory: needs 3 position and 3 tangent values per waypoint (" +
+    throw InputError("trajectory: needs 3 position and 3 tangent values per waypoint (" +
                                 std::to_string(n) + " times, " + std::to_string(positions.size()) +
                                 " position values, " + std::to_string(tangents.size()) + " tangent values)");
   for (std::size_t k = 0; k < n; ++k) {
     const std::string at = "trajectory: waypoint " + std::to_string(k) + ": ";
     if (!std::isfinite(times[k]) || times[k] < 0.0)
-      throw std::invalid_argument(at + "time must be finite and >= 0, got " + detail::format_g(times[k], 10));
+      throw InputError(at + "time must be finite and >= 0, got " + detail::format_g(times[k], 10));
     if (k > 0 && !(times[k] > times[k - 1]))
-      throw std::invalid_argument(at + "times must be increasing (" + detail::format_g(times[k - 1], 10) + " then " +
+      throw InputError(at + "times must be increasing (" + detail::format_g(times[k - 1], 10) + " then " +
                                   detail::format_g(times[k], 10) + ")");
-    if (!finite3(&positions[3 * k])) throw std::invalid_argument(at + "position must be finite");
+    if (!finite3(&positions[3 * k])) throw InputError(at + "position must be finite");
     double* t = &tangents[3 * k];
     const double len = norm3(t);
-    if (!finite3(t) || !(len > 1e-9)) throw std::invalid_argument(at + "tangent must be finite and non-zero");
+    if (!finite3(t) || !(len > 1e-9)) throw InputError(at + "tangent must be finite and non-zero");
     for (int c = 0; c < 3; ++c) t[c] /= len;
   }
   MasterTrajectory m;
@@ -54,17 +55,17 @@ MasterTrajectory MasterTrajectory::waypoints(std::vector<double> times, std::vec
 
 MasterTrajectory MasterTrajectory::sinusoid(const double* center, const double* tangent, const double* direction,
                                             double amplitude, double frequency, double duration) {
-  if (!finite3(center)) throw std::invalid_argument("sinusoid: center must be finite");
+  if (!finite3(center)) throw InputError("sinusoid: center must be finite");
   if (!finite3(tangent) || !(norm3(tangent) > 1e-9))
-    throw std::invalid_argument("sinusoid: tangent must be finite and non-zero");
+    throw InputError("sinusoid: tangent must be finite and non-zero");
   if (!finite3(direction) || !(norm3(direction) > 1e-9))
-    throw std::invalid_argument("sinusoid: direction must be finite and non-zero");
+    throw InputError("sinusoid: direction must be finite and non-zero");
   if (!std::isfinite(amplitude) || !(amplitude > 0))
-    throw std::invalid_argument("sinusoid: amplitude must be finite and > 0, got " + detail::format_g(amplitude, 10));
+    throw InputError("sinusoid: amplitude must be finite and > 0, got " + detail::format_g(amplitude, 10));
   if (!std::isfinite(frequency) || !(frequency > 0))
-    throw std::invalid_argument("sinusoid: frequency must be finite and > 0, got " + detail::format_g(frequency, 10));
+    throw InputError("sinusoid: frequency must be finite and > 0, got " + detail::format_g(frequency, 10));
   if (!std::isfinite(duration) || !(duration > 0))
-    throw std::invalid_argument("sinusoid: duration must be finite and > 0, got " + detail::format_g(duration, 10));
+    throw InputError("sinusoid: duration must be finite and > 0, got " + detail::format_g(duration, 10));
   MasterTrajectory m;
   m.kind_ = Kind::kSinusoid;
   const double lt = norm3(tangent), ld = norm3(direction);

@@ -69,7 +69,13 @@ def test_a_unit_mistake_under_load_is_refused_at_once(tmp_path):
     out = run("fk", str(robot), "--joints", "0,0,-0.05", "--force", "0.05,0,0")
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and "check the robot file's units" in lines[0] and "E in Pa" in lines[0], out.stderr
+    # The file's implausible E is warned about when it is read; the load is then
+    # refused in one error line that says what to check.
+    errors = [line for line in lines if line.startswith("ctrkit: error: ")]
+    warnings = [line for line in lines if line.startswith("ctrkit: warning: ")]
+    assert len(errors) == 1 and len(errors) + len(warnings) == len(lines), out.stderr
+    assert "check the robot file's units" in errors[0] and "E in Pa" in errors[0], out.stderr
+    assert warnings and all("GPa given for Pa?" in w for w in warnings), out.stderr
     # The same robot with E in Pa carries the load.
     robot.write_text(SOFT_ROBOT.replace("E: 70\n", "E: 70.0e9\n"))
     out = run("fk", str(robot), "--joints", "0,0,-0.05", "--force", "0.05,0,0", "--json")

@@ -44,6 +44,25 @@ void ForwardKinematics::cold_start() {
     last_.stable_branches = 1;
     return;
   }
+  // Where the energy is convex whatever the rotations (TipSolver::has_unique_solution)
+  // the solution is unique and stable: one Newton solve from untwisted tubes finds
+  // it, and the search below would only find it again. The measure depends only on
+  // the offsets, so it is decided once per translation.
+  bool same_offsets = unique_known_;
+  for (int i = 0; i < n && same_offsets; ++i) same_offsets = unique_offsets_[i] == tips_.offsets()[i];
+  if (!same_offsets) {
+    unique_ = tips_.has_unique_solution();
+    unique_known_ = true;
+    for (int i = 0; i < n; ++i) unique_offsets_[i] = tips_.offsets()[i];
+  }
+  if (unique_) {
+    for (int i = 0; i < n; ++i) psi_[i] = target_[i];
+    if (newton(psi_, &last_.residual)) {
+      last_.converged = true;
+      last_.stable_branches = 1;
+      return;
+    }
+  }
   struct Root {
     double psi[kMaxTubes];
     double residual;

@@ -1,7 +1,9 @@
 #include "ctrkit/tip_ivp.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/LU>
@@ -30,13 +32,13 @@ constexpr int kStabilitySamples = 8;
 // their rate -dmoment / k_z (t = 0 inside a coupled segment).
 double jacobi_det(const TipSolution& out, const Segment& seg, const TorsionSensitivity& sy,
                   int n, double t) {
-  TubeMatrix X(n, n);
+  double X[kMaxTubes][kMaxTubes];
   for (int i = 0; i < n; ++i)
-    for (int col = 0; col < n; ++col) X(i, col) = out.dproximal[i][col];
+    for (int col = 0; col < n; ++col) X[i][col] = out.dproximal[i][col];
   for (int c = 0; c < seg.count; ++c)
     for (int col = 0; col < n; ++col)
-      X(seg.tube[c], col) = sy.theta[c][col] - t * sy.moment[c][col] * seg.inv_kz[c];
-  return Eigen::PartialPivLU<TubeMatrix>(X).determinant();
+      X[seg.tube[c]][col] = sy.theta[c][col] - t * sy.moment[c][col] * seg.inv_kz[c];
+  return small_determinant(X, n);
 }
 
 template <bool kShape, bool kSens>
@@ -258,6 +260,133 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
 }
 
 }  // namespace
+
+double TipSolver::convexity_measure() const {
+  if (!built_) throw std::logic_error("TipSolver::convexity_measure called before set_offsets");
+  const int n = robot_->num_tubes();
+  const std::vector<Segment>& segs = table_.segments();
+  // X (theta rows) and its moment rows, per tube, columns = the tubes' distal angles.
+  double xt[kMaxTubes][kMaxTubes], xm[kMaxTubes][kMaxTubes];
+  TipSolution frozen;  // dproximal: the rows of the tubes already passed
+  for (int i = 0; i < n; ++i)
+    for (int col = 0; col < n; ++col) {
+      xt[i][col] = frozen.dproximal[i][col] = col == i ? 1.0 : 0.0;
+      xm[i][col] = 0.0;
+    }
+  double worst = 1.0;
+  auto note = [&](double det) { worst = std::isfinite(det) ? std::min(worst, det) : -1.0; };
+  TorsionSensitivity sy, k1, k2, k3, k4, tmp;
+  for (size_t k = segs.size(); k-- > 0;) {
+    const Segment& seg = segs[k];
+    const int m = seg.count;
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      if (seg.distal_ends & (1u << i))
+        for (int col = 0; col < n; ++col) {
+          xt[i][col] = col == i ? 1.0 : 0.0;
+          xm[i][col] = 0.0;
+        }
+      for (int col = 0; col < n; ++col) {
+        sy.theta[c][col] = xt[i][col];
+        sy.moment[c][col] = xm[i][col];
+      }
+    }
+    const double len = seg.s1 - seg.s0;
+    if (seg.steps == 0) {
+      // No coupling: the moments are constant and det X a polynomial in s.
+      for (int q = 1; q <= kStabilitySamples; ++q)
+        note(jacobi_det(frozen, seg, sy, n, len * q / kStabilitySamples));
+      for (int c = 0; c < m; ++c)
+        for (int col = 0; col < n; ++col) sy.theta[c][col] -= sy.moment[c][col] * seg.inv_kz[c] * len;
+    } else {
+      // d(moment)/ds = A X with A = -sum over pairs |c_ij| (e_i - e_j)(e_i - e_j)^T,
+      // c_ij = kk_i kk_j / K: the lower bound of the coupling energy's Hessian
+      // c_ij cos(theta_i - theta_j) (e_i - e_j)(e_i - e_j)^T.
+      double a[kMaxTubes][kMaxTubes];
+      for (int c = 0; c < m; ++c) {
+        a[c][c] = 0.0;
+        for (int d = 0; d < m; ++d)
+          if (d != c) {
+            a[c][d] = std::fabs(seg.kk[c] * seg.kk_over_K[d]);
+            a[c][c] -= a[c][d];
+          }
+      }
+      auto rhs = [&](const TorsionSensitivity& x, TorsionSensitivity& dx) {
+        for (int c = 0; c < m; ++c)
+          for (int col = 0; col < n; ++col) {
+            double sum = 0.0;
+            for (int d = 0; d < m; ++d) sum += a[c][d] * x.theta[d][col];
+            dx.theta[c][col] = x.moment[c][col] * seg.inv_kz[c];
+            dx.moment[c][col] = sum;
+          }
+      };
+      const double hs = -len / seg.steps;  // toward smaller s
+      auto stage = [&](const TorsionSensitivity& d, double f) {
+        for (int c = 0; c < m; ++c)
+          for (int col = 0; col < n; ++col) {
+            tmp.theta[c][col] = sy.theta[c][col] + f * hs * d.theta[c][col];
+            tmp.moment[c][col] = sy.moment[c][col] + f * hs * d.moment[c][col];
+          }
+      };
+      for (int step = 0; step < seg.steps; ++step) {
+        rhs(sy, k1);
+        stage(k1, 0.5);
+        rhs(tmp, k2);
+        stage(k2, 0.5);
+        rhs(tmp, k3);
+        stage(k3, 1.0);
+        rhs(tmp, k4);
+        const double w = hs / 6.0;
+        for (int c = 0; c < m; ++c)
+          for (int col = 0; col < n; ++col) {
+            sy.theta[c][col] += w * (k1.theta[c][col] + 2.0 * (k2.theta[c][col] + k3.theta[c][col]) + k4.theta[c][col]);
+            sy.moment[c][col] += w * (k1.moment[c][col] + 2.0 * (k2.moment[c][col] + k3.moment[c][col]) + k4.moment[c][col]);
+          }
+        note(jacobi_det(frozen, seg, sy, n, 0.0));
+      }
+    }
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      for (int col = 0; col < n; ++col) {
+        xt[i][col] = sy.theta[c][col];
+        xm[i][col] = sy.moment[c][col];
+        if (seg.proximal_ends & (1u << i)) frozen.dproximal[i][col] = sy.theta[c][col];
+      }
+    }
+  }
+  return worst;
+}
+
+bool TipSolver::has_unique_solution() const {
+  if (!built_) throw std::logic_error("TipSolver::has_unique_solution called before set_offsets");
+  // With eta the angle variations (eta_i = 0 at tube i's proximal end d_i), the
+  // worst-case second variation is Q = sum_i int k_z,i eta_i'^2 - sum_{i<j} int
+  // |c_ij| (eta_i - eta_j)^2. Using (a - b)^2 <= 2 (a^2 + b^2) and eta_i(s)^2 <=
+  // (s - d_i) int eta_i'^2, Q >= sum_i (min k_z,i - 2 int sum_j |c_ij| (s - d_i) ds)
+  // int eta_i'^2: positive when every bracket is. For two equal tubes on one
+  // overlap this asks lambda < 1.41 (the exact limit is pi / 2).
+  const int n = robot_->num_tubes();
+  double stiffness[kMaxTubes], coupling[kMaxTubes];
+  for (int i = 0; i < n; ++i) {
+    stiffness[i] = std::numeric_limits<double>::infinity();
+    coupling[i] = 0.0;
+  }
+  for (const Segment& seg : table_.segments()) {
+    for (int c = 0; c < seg.count; ++c) {
+      const int i = seg.tube[c];
+      stiffness[i] = std::min(stiffness[i], 1.0 / seg.inv_kz[c]);
+      if (seg.steps == 0) continue;  // no coupling here
+      double sum = 0.0;
+      for (int d = 0; d < seg.count; ++d)
+        if (d != c) sum += std::fabs(seg.kk[c] * seg.kk_over_K[d]);
+      const double a = seg.s0 - offset_[i], b = seg.s1 - offset_[i];
+      coupling[i] += sum * (b * b - a * a);  // 2 * sum * int (s - d_i) ds
+    }
+  }
+  bool bound = true;
+  for (int i = 0; i < n && bound; ++i) bound = coupling[i] < stiffness[i];
+  return bound || convexity_measure() > 1e-3;
+}
 
 TipSolver::TipSolver(const Robot& robot, IntegrationSettings settings)
     : robot_(&robot), settings_(settings), table_(robot) {

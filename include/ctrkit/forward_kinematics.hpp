@@ -25,6 +25,9 @@ struct FKSettings {
   /// A cold start (no twist guess) searches for the stable solution: a
   /// continuation from the aligned, untwisted robot, then Newton from the best
   /// points of a grid over the distal angles (stability.hpp, docs/stability.md).
+  /// Where the energy is provably convex at the joints' translations
+  /// (TipSolver::has_unique_solution: the solution is unique and stable for every
+  /// rotation) the search is that one Newton solve, unless it fails to converge.
   /// false: one Newton solve from untwisted tubes (cheaper; the result is still
   /// classified stable or unstable).
   bool cold_search = true;
@@ -108,6 +111,9 @@ class ForwardKinematics {
   TipSolution sol_;
   double psi_[kMaxTubes] = {};
   double target_[kMaxTubes] = {};
+  /// TipSolver::has_unique_solution at unique_offsets_, once unique_known_.
+  bool unique_ = false, unique_known_ = false;
+  double unique_offsets_[kMaxTubes] = {};
 };
 
 /// One row of solve_along_path.

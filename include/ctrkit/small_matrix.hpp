@@ -3,6 +3,9 @@
 // so the solvers' hot paths never allocate.
 #pragma once
 
+#include <cmath>
+#include <utility>
+
 #include <Eigen/Core>
 
 #include "ctrkit/robot.hpp"
@@ -16,5 +19,30 @@ using TubeMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::
 using TubeVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxTubes, 1>;
 using JointMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kMaxJoints>;
 using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxJoints, 1>;
+
+/// Determinant of the n x n matrix a (row-major, rows kMaxTubes apart), which it
+/// overwrites: Gaussian elimination with partial pivoting. For the Jacobi tests,
+/// which take one after every integration step: an Eigen LU of a run-time-sized
+/// matrix costs several times more at these sizes.
+inline double small_determinant(double (*a)[kMaxTubes], int n) {
+  double det = 1.0;
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    for (int i = k + 1; i < n; ++i)
+      if (std::fabs(a[i][k]) > std::fabs(a[p][k])) p = i;
+    if (a[p][k] == 0.0) return 0.0;
+    if (p != k) {
+      for (int j = k; j < n; ++j) std::swap(a[k][j], a[p][j]);
+      det = -det;
+    }
+    det *= a[k][k];
+    const double inv = 1.0 / a[k][k];
+    for (int i = k + 1; i < n; ++i) {
+      const double f = a[i][k] * inv;
+      for (int j = k + 1; j < n; ++j) a[i][j] -= f * a[k][j];
+    }
+  }
+  return det;
+}
 
 }  // namespace ctrkit

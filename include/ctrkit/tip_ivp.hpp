@@ -91,6 +91,24 @@ class TipSolver {
   void solve(const double* psi, unsigned outputs, TipSolution& out,
              ShapeRecorder* recorder = nullptr) const;
 
+  /// The Jacobi test of the worst case of the second variation at the current
+  /// offsets: every pair of curved tubes coupled as if at its most destabilising
+  /// relative angle (the Hessian of the coupling energy bounded below, segment by
+  /// segment). Returns min over s of det X(s) of those Jacobi fields. When it is
+  /// > 0 the elastic energy is strictly convex for these translations whatever
+  /// the rotations, so the torsion problem has exactly one solution and it is
+  /// stable: no branch search is needed (docs/stability.md). For two tubes on one
+  /// curved overlap it is > 0 exactly when lambda < pi / 2. Depends only on the
+  /// offsets and allocates nothing.
+  double convexity_measure() const;
+  /// True when the torsion problem at the current offsets provably has exactly one
+  /// solution, stable, whatever the rotations: first a closed-form energy bound
+  /// (each tube's torsional stiffness against twice its coupling, weighted by the
+  /// distance from its proximal end: a few operations a segment), then, when that
+  /// bound is not enough, convexity_measure() > 1e-3 (room for the integrator's
+  /// error). Allocates nothing.
+  bool has_unique_solution() const;
+
   /// Rebuilds the segments with extra breaks (for shape sampling).
   void set_offsets_with_breaks(const double* offset, const double* breaks, int num_breaks);
 

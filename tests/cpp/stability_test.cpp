@@ -303,3 +303,87 @@ TEST(Stability, RotationSweepJumpsWhereTheMeasureChangesSign) {
   EXPECT_NEAR(unstable.twist[1] - unstable.twist[0], twist[1], 1e-8);
   EXPECT_EQ(unstable.status, FKStatus::kUnstable);
 }
+
+// The convexity measure bounds the coupling's Hessian below by its anti-aligned
+// value, which two tubes curved along one overlap reach: there it equals the
+// anti-aligned measure cos(lambda), with and without a transmission, and it is
+// positive exactly while the pair cannot snap (lambda < pi / 2).
+TEST(Convexity, TwoArcsMatchTheAntiAlignedClosedForm) {
+  FKSettings settings = fine();
+  for (double lambda : {0.3, 1.2, 1.55, 1.59, 2.0}) {
+    Robot r = equal_arcs(lambda);
+    TipSolver tips(r, settings.integration);
+    const double offset[2] = {0.0, 0.0};
+    tips.set_offsets(offset);
+    EXPECT_NEAR(tips.convexity_measure(), std::cos(lambda), 2e-8) << "lambda " << lambda;
+  }
+  const double L = 0.1, kz1 = 1.0 / (1 + kNu), kz2 = 0.6 / (1 + kNu);
+  const double keff = 1.0 / (1.0 / kz1 + 1.0 / kz2);
+  for (double beta : {0.02, 0.1}) {
+    for (double lambda : {0.5, 1.0}) {
+      Robot r = arcs_with_transmission(lambda, beta, L);
+      TipSolver tips(r, settings.integration);
+      const double offset[2] = {0.0, -beta};
+      tips.set_offsets(offset);
+      const double expected = std::cos(lambda) - beta * keff / kz2 * lambda / L * std::sin(lambda);
+      EXPECT_NEAR(tips.convexity_measure(), std::min(expected, std::cos(lambda)), 2e-8)
+          << "beta " << beta << " lambda " << lambda;
+    }
+  }
+}
+
+// Where the measure is positive the solution is unique: Newton from many twists
+// finds one solution, and the cold start (then a single Newton solve) returns it
+// as stable with one branch. Three tubes, where the bound is not reached (no three
+// tubes are pairwise anti-aligned), on the built-in robots and random joints.
+TEST(Convexity, PositiveMeansOneSolutionWhateverTheStart) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int certified = 0;
+  for (const Robot& r : {dupont2010(), niti4(), equal_arcs(1.2), equal_arcs(2.0)}) {
+    ForwardKinematics cold(r), warm(r, no_search());
+    for (int k = 0; k < 20; ++k) {
+      std::vector<double> q(static_cast<size_t>(r.num_joints()), 0.0);
+      for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
+      for (size_t j = 0; j < r.description().translations.size(); ++j) {
+        const TranslationJoint& t = r.description().translations[j];
+        q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
+      }
+      const FKResult res = cold.solve(q.data());
+      if (!cold.tip_solver().has_unique_solution()) continue;
+      ++certified;
+      ASSERT_EQ(res.status, FKStatus::kStable) << r.name();
+      EXPECT_EQ(res.stable_branches, 1);
+      for (int start = 0; start < 12; ++start) {
+        double twist[kMaxTubes] = {};
+        for (int i = 0; i < r.num_tubes(); ++i) twist[i] = (2 * U(rng) - 1) * 3.0;
+        const FKResult& other = warm.solve(q.data(), twist);
+        if (!other.converged) continue;
+        EXPECT_NEAR((other.tip.p - res.tip.p).norm(), 0.0, 1e-9) << r.name() << " start " << start;
+      }
+    }
+  }
+  EXPECT_GT(certified, 40);  // the test saw the shortcut taken
+}
+
+// The closed-form bound certifies two equal arcs up to lambda = sqrt(2), the
+// Jacobi measure the rest of the way to pi / 2; beyond, nothing.
+TEST(Convexity, UniqueUpToTheBifurcation) {
+  const double offset[2] = {0.0, 0.0};
+  for (double lambda : {0.5, 1.4, 1.45, 1.56, 1.58, 1.7}) {
+    Robot r = equal_arcs(lambda);
+    TipSolver tips(r);
+    tips.set_offsets(offset);
+    EXPECT_EQ(tips.has_unique_solution(), lambda < M_PI / 2) << "lambda " << lambda;
+  }
+}
+
+// A robot that can snap is never certified where it can: at lambda = 2 the
+// anti-aligned pair is bistable and the measure is negative at every rotation.
+TEST(Convexity, BistableOverlapIsNotCertified) {
+  Robot r = equal_arcs(2.0);
+  ForwardKinematics fk(r);
+  const double q[2] = {0.0, 0.1};
+  fk.solve(q);
+  EXPECT_LT(fk.tip_solver().convexity_measure(), 0.0);
+}

@@ -4,7 +4,9 @@
 
 The batch functions report the time of their C++ loop; the overhead is the
 rest of the call (argument checks, numpy conversion, result arrays), per
-configuration.
+configuration. Each batch on one thread and on every core (``threads``: the
+cold rows are shared among threads; "C++" is then wall time of the loop over
+the configurations, so it drops with the cores).
 """
 
 import time
@@ -35,8 +37,10 @@ def main():
         q = robot.random_joints(n, rng)
         psi = rng.uniform(-np.pi, np.pi, (n, 2))
         l3 = rng.uniform(-0.075, -0.018, (n, 1))
-        measure("tip_ivp batch", lambda: robot.tip_ivp(psi, l3), n)
-        measure("fk_batch (cold)", lambda: robot.fk_batch(q), n)
+        for threads in (1, None):
+            label = "1 thread" if threads == 1 else "all cores"
+            measure(f"tip_ivp batch, {label}", lambda: robot.tip_ivp(psi, l3, threads=threads), n)
+            measure(f"fk_batch (cold), {label}", lambda: robot.fk_batch(q, threads=threads), n)
     t = np.linspace(0, 1, 100000)
     traj = np.column_stack([0.3 * t, 2 * t, -3 * t, 0.02 * t, -0.075 + 0.05 * t])
     measure("fk_batch warm-started trajectory", lambda: robot.fk_batch(traj, warm_start=True), len(t))

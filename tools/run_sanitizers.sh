@@ -51,7 +51,7 @@ if [[ "$which" == asan ]]; then echo "sanitizers: clean"; exit 0; fi
 
 echo "== mailbox, ring and loop stress tests under ThreadSanitizer (-O1)"
 t0=$(date +%s)
-tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test control_udp_master_test)
+tsan_tests=(control_mailbox_test control_telemetry_test control_control_loop_test control_udp_master_test batch_test)
 configure tsan
 cmake --build build/tsan --parallel "$jobs" --target "${tsan_tests[@]}"
 for t in "${tsan_tests[@]}"; do

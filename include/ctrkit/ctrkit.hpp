@@ -5,6 +5,7 @@
 
 #include "ctrkit/control.hpp"
 #include "ctrkit/crc32.hpp"
+#include "ctrkit/batch.hpp"
 #include "ctrkit/exact_ik.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/inverse_kinematics.hpp"

@@ -9,6 +9,7 @@
 #include "arrays.hpp"
 #include "checks.hpp"
 #include "frames.hpp"
+#include "ctrkit/batch.hpp"
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/shape.hpp"
 #include "ctrkit/stability.hpp"
@@ -62,7 +63,7 @@ void check_rows(const Robot& robot, const InMatrix& q, bool enforce_limits) {
 }
 
 nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bool warm_start,
-                  bool enforce_limits) {
+                  bool enforce_limits, int threads) {
   check_rows(robot, q, enforce_limits);
   const size_t rows = q.shape(0), n = static_cast<size_t>(robot.num_tubes());
   const int nj = robot.num_joints();
@@ -78,10 +79,12 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
+    // Warm-started rows depend on the row before: one thread.
+    parallel_rows(rows, warm_start ? 1 : threads, [&](size_t begin, size_t end) {
     ForwardKinematics fk(robot, settings);
-    for (size_t r = 0; r < rows; ++r) {
+    for (size_t r = begin; r < end; ++r) {
       const FKResult& res =
-          fk.solve(q.data() + r * nj, warm_start && r > 0 ? fk.last().twist : nullptr);
+          fk.solve(q.data() + r * nj, warm_start && r > begin ? fk.last().twist : nullptr);
       copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
       residual.data()[r] = res.residual;
       converged.data()[r] = res.converged;
@@ -92,6 +95,7 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
       branches.data()[r] = res.stable_branches;
       for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
     }
+    });
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   nb::dict d;
@@ -113,7 +117,7 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
 // values relative to tube 1) at the translations of joint rows q (their rotations
 // are ignored): for stability maps, one tip pass a row, no root finding.
 nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& settings, InMatrix q,
-                             InMatrix psi) {
+                             InMatrix psi, int threads) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
   check_rows(robot, q, false);
   require_columns(psi, n - 1, "distal angle array");
@@ -127,12 +131,13 @@ nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& sett
   OutArray alpha = new_array({rows, n - 1}), stability = new_array({rows}), where = new_array({rows});
   {
     nb::gil_scoped_release release;
+    parallel_rows(rows, threads, [&](size_t begin, size_t end) {
     TipSolver solver(robot, settings);
     TipSolution sol;
     TubePlacement place;
     double full[kMaxTubes];
     full[0] = 0.0;
-    for (size_t r = 0; r < rows; ++r) {
+    for (size_t r = begin; r < end; ++r) {
       robot.place(q.data() + r * nj, place);
       solver.set_offsets(place.offset);
       for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
@@ -141,6 +146,7 @@ nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& sett
       stability.data()[r] = m.value;
       where.data()[r] = m.arc_length;
     }
+    });
   }
   nb::dict d;
   d["alpha"] = alpha;
@@ -150,7 +156,7 @@ nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& sett
 }
 
 nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, InMatrix psi,
-                       InMatrix free_translations) {
+                       InMatrix free_translations, int threads) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
   const size_t nf = static_cast<size_t>(robot.num_free_translations());
   const size_t rows = check_tip_inputs(robot, psi, free_translations);
@@ -160,17 +166,19 @@ nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, 
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
+    parallel_rows(rows, threads, [&](size_t begin, size_t end) {
     TipSolver solver(robot, settings);
     TipSolution sol;
     double full[kMaxTubes];
     full[0] = 0.0;
-    for (size_t r = 0; r < rows; ++r) {
+    for (size_t r = begin; r < end; ++r) {
       solver.set_free_translations(free_translations.data() + r * nf);
       for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
       solver.solve(full, kTipShape, sol);
       for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
       copy_transform(sol.tip, position.data() + 3 * r, rotation.data() + 9 * r);
     }
+    });
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   nb::dict d;
@@ -252,14 +260,15 @@ void bind_kinematics(nb::module_& m) {
           nb::arg("q"));
 
   m.def("fk_batch", &fk_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("q"),
-        nb::arg("warm_start"), nb::arg("enforce_limits"),
-        "Forward kinematics for every row of q (N x num_joints), in C++ without the GIL.");
+        nb::arg("warm_start"), nb::arg("enforce_limits"), nb::arg("threads") = 0,
+        "Forward kinematics for every row of q (N x num_joints), in C++ without the GIL, over "
+        "`threads` threads (0: one per core; warm-started rows: one).");
   m.def("tip_stability_batch", &tip_stability_batch, nb::arg("robot"), nb::arg("settings"),
-        nb::arg("q"), nb::arg("psi"),
+        nb::arg("q"), nb::arg("psi"), nb::arg("threads") = 0,
         "Input angles and stability measure of the equilibria with distal angles psi (rows) at the "
         "translations of joint rows q.");
   m.def("tip_ivp_batch", &tip_ivp_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("psi"),
-        nb::arg("free_translations"),
+        nb::arg("free_translations"), nb::arg("threads") = 0,
         "Tip initial-value solves: rows of distal angles psi_2..n and free translations.");
   m.def("shape", &shape, nb::arg("robot"), nb::arg("settings"), nb::arg("q"), nb::arg("s"),
         nb::arg("twist_guess") = nb::none(), "Backbone frames at arc lengths s.");

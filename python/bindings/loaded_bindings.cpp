@@ -12,6 +12,7 @@
 
 #include "arrays.hpp"
 #include "frames.hpp"
+#include "ctrkit/batch.hpp"
 #include "ctrkit/loaded_kinematics.hpp"
 
 namespace ctrkit::py {
@@ -101,7 +102,7 @@ unsigned flags(bool joint_jacobian, bool compliance, bool stability) {
 
 nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, InMatrix q,
                          InMatrix force, InMatrix moment, bool warm_start, bool enforce_limits,
-                         bool joint_jacobian, bool compliance, bool stability) {
+                         bool joint_jacobian, bool compliance, bool stability, int threads) {
   require_columns(q, static_cast<size_t>(robot.num_joints()), "joint array");
   require_columns(force, 3, "force array");
   require_columns(moment, 3, "moment array");
@@ -137,11 +138,13 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
+    // Warm-started rows depend on the row before: one thread.
+    parallel_rows(rows, warm_start ? 1 : threads, [&](size_t begin, size_t end) {
     LoadedForwardKinematics fk(robot, settings);
     LoadedDerivatives der;
-    for (size_t r = 0; r < rows; ++r) {
+    for (size_t r = begin; r < end; ++r) {
       const LoadedFKResult& res = fk.solve(q.data() + r * nj, loads[r],
-                                           warm_start && r > 0 ? &fk.last() : nullptr);
+                                           warm_start && r > begin ? &fk.last() : nullptr);
       copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
       residual.data()[r] = res.residual;
       converged.data()[r] = res.converged;
@@ -159,6 +162,7 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
         for (size_t k = 0; k < 36; ++k) comp.data()[r * 36 + k] = der.compliance[k];
       if (stability) stab.data()[r] = der.stability;
     }
+    });
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   nb::dict d;
@@ -283,8 +287,9 @@ void bind_loaded(nb::module_& m) {
   m.def("loaded_fk_batch", &loaded_fk_batch, nb::arg("robot"), nb::arg("settings"), nb::arg("q"),
         nb::arg("force"), nb::arg("moment"), nb::arg("warm_start"), nb::arg("enforce_limits"),
         nb::arg("joint_jacobian") = false, nb::arg("compliance") = false,
-        nb::arg("stability") = false,
-        "Loaded forward kinematics for every row (joints, force, moment), in C++ without the GIL.");
+        nb::arg("stability") = false, nb::arg("threads") = 0,
+        "Loaded forward kinematics for every row (joints, force, moment), in C++ without the GIL, "
+        "over `threads` threads (0: one per core; warm-started rows: one).");
 }
 
 }  // namespace ctrkit::py

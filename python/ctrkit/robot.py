@@ -274,6 +274,15 @@ PLAUSIBLE_MAX_ROTATION_RANGE = 100.0  # rad
 PLAUSIBLE_MAX_TRANSLATION = 1.0  # m
 
 
+
+def _threads(threads) -> int:
+    """A batch call's thread count for the core: 0 (one per core) for None."""
+    if threads is None:
+        return 0
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= 1024:
+        raise InputError(f"threads must be an integer in [1, 1024] or None (one per core), got {threads!r}")
+    return int(threads)
+
 class Robot:
     """A validated robot with its solvers."""
 
@@ -581,17 +590,22 @@ class Robot:
         joint_jacobian: bool = False,
         stability: bool = False,
         loaded_settings: Optional[LoadedFKSettings] = None,
+        threads: Optional[int] = None,
     ):
         """Forward kinematics for every row of q (N x num_joints).
 
         With ``warm_start`` each row starts from the previous row's solution
-        (for trajectories); otherwise every row starts cold. With ``force`` and/or
-        ``moment`` (shape (3,) for all rows, or (N, 3)) the loaded model is solved
-        and a :class:`LoadedFKBatch` returned.
+        (for trajectories, in one thread); otherwise every row starts cold, and
+        the rows are shared among ``threads`` threads (None: one per core; the
+        results do not depend on it). With ``force`` and/or ``moment`` (shape (3,)
+        for all rows, or (N, 3)) the loaded model is solved and a
+        :class:`LoadedFKBatch` returned.
         """
         arr = self._matrix(q, self.num_joints, "joint array")
+        nthreads = _threads(threads)
         if force is None and moment is None:
-            out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits)
+            out = _core.fk_batch(self.core, settings or FKSettings(), arr, warm_start, check_limits,
+                                 nthreads)
             out["status"] = np.array(_core.FK_STATUS)[out["status"]]
             return FKBatch(**out)
         rows = arr.shape[0]
@@ -600,7 +614,7 @@ class Robot:
         solver_settings = loaded_settings or LoadedFKSettings()
         self._loaded_solver(solver_settings)  # the relative-stiffness check
         out = _core.loaded_fk_batch(self.core, solver_settings, arr, f, m, warm_start, check_limits,
-                                    joint_jacobian, compliance, stability)
+                                    joint_jacobian, compliance, stability, nthreads)
         return LoadedFKBatch(**out)
 
     def tip_ivp(
@@ -609,13 +623,16 @@ class Robot:
         translations: Optional[ArrayLike] = None,
         *,
         settings: Optional[IntegrationSettings] = None,
+        threads: Optional[int] = None,
     ) -> TipBatch:
         """Tip initial-value solves of the reduced model (paper III.A).
 
         ``psi``: distal-end angles psi_2..psi_n relative to tube 1, shape (N, n-1)
         (or one row). ``translations``: the free translation joints' offsets d
-        (relative to tube 1), shape (N, n_free); default zeros.
+        (relative to tube 1), shape (N, n_free); default zeros. ``threads``: as
+        in :meth:`fk_batch`.
         """
+        nthreads = _threads(threads)
         u = self.num_tubes - 1
         nf = self.core.num_free_translations
         psi_arr = np.asarray(psi, dtype=float)
@@ -629,7 +646,7 @@ class Robot:
             if tr.ndim <= 1:
                 tr = tr.reshape(1, nf) if tr.size == nf else tr
             tr = self._matrix(tr, nf, "translation array")
-        out = _core.tip_ivp_batch(self.core, settings or IntegrationSettings(), psi_arr, tr)
+        out = _core.tip_ivp_batch(self.core, settings or IntegrationSettings(), psi_arr, tr, nthreads)
         return TipBatch(**out)
 
     def shape(

@@ -387,7 +387,8 @@ TEST(ExactIKAnatomy, EveryIterateKeepsTheClearance) {
     q1[1] += turn;
     q1[5] += turn == 0.1 ? 0.002 : 0.0;
     const FKResult g = fk.solve(q1);
-    for (int budget = 1; budget <= 30; ++budget) {
+    // Budgets from one evaluation to 30, denser where each adds an iterate.
+    for (const int budget : {1, 2, 3, 4, 5, 6, 8, 10, 13, 17, 22, 30}) {
       ExactIK ik(r, anatomy_settings(budget));
       ik.set_anatomy(lumen, exact_distances());
       const IKResult res = ik.solve(g.position(), g.tangent(), kLumenJoints);

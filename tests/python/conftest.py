@@ -32,11 +32,30 @@ def twotube():
 
 
 @pytest.fixture(scope="session")
-def default_fit(dupont):
-    """The default model of dupont2010 (searched orders), fitted once per session."""
-    from ctrkit.fitting import fit_model
+def default_fit(dupont, tmp_path_factory):
+    """The default model of dupont2010 (searched orders), fitted once per run. Under
+    pytest-xdist every worker is its own session: the first to need the model fits it and
+    saves it (the model file and its validation) in the run's shared temporary folder, the
+    others wait on a lock and read it back, so the suite pays for one fit, not one a worker."""
+    import dataclasses
+    import fcntl
+    import json
 
-    return fit_model(dupont)
+    from ctrkit.fitting import FitResult, fit_model
+    from ctrkit.model import load_model
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    model_path, info_path = shared / "dupont2010-default.ctrkmodel", shared / "dupont2010-default.json"
+    with open(shared / "dupont2010-default.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if info_path.exists():
+            return FitResult(model=load_model(model_path, dupont), **json.loads(info_path.read_text()))
+        fit = fit_model(dupont)
+        fit.model.save(model_path)
+        info = {f.name: getattr(fit, f.name) for f in dataclasses.fields(fit) if f.name != "model"}
+        info_path.write_text(json.dumps(info, default=lambda v: v.tolist() if hasattr(v, "tolist") else float(v)))
+        return fit
 
 
 @pytest.fixture(scope="session")

@@ -224,3 +224,27 @@ def test_a_unit_slip_in_a_robot_file_is_warned_once_in_one_line(tmp_path, old, n
     assert res.returncode == 0
     assert [line for line in res.stderr.splitlines() if line.startswith("ctrkit: warning: ")] == \
         [line for line in res.stderr.splitlines()] and len(res.stderr.splitlines()) == 1 and says in res.stderr
+
+
+def test_batches_over_threads_give_the_bits_of_one_thread():
+    robot = ctrkit.load_robot("niti6")
+    rng = np.random.default_rng(4)
+    q = robot.random_joints(400, rng)
+    one, two = robot.fk_batch(q, threads=1), robot.fk_batch(q, threads=2)
+    np.testing.assert_array_equal(one.position, two.position)
+    np.testing.assert_array_equal(one.twist, two.twist)
+    np.testing.assert_array_equal(one.status, two.status)
+    psi = rng.uniform(-np.pi, np.pi, (400, 2))
+    tr = rng.uniform(-0.01, 0.0, (400, robot.core.num_free_translations))
+    np.testing.assert_array_equal(robot.tip_ivp(psi, tr, threads=1).position,
+                                  robot.tip_ivp(psi, tr, threads=3).position)
+    loaded1 = robot.fk_batch(q[:200], force=[0.02, 0, 0], threads=1)
+    loaded2 = robot.fk_batch(q[:200], force=[0.02, 0, 0], threads=2)
+    np.testing.assert_array_equal(loaded1.position, loaded2.position)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_a_bad_thread_count_is_refused(threads):
+    robot = ctrkit.load_robot("niti6")
+    with pytest.raises(ctrkit.InputError, match="threads must be an integer"):
+        robot.fk_batch(robot.random_joints(3, np.random.default_rng(0)), threads=threads)

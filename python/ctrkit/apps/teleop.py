@@ -21,7 +21,6 @@ slow display loses no cycle, and a cycle the loop dropped is counted and printed
 from __future__ import annotations
 
 import contextlib
-import csv
 import io
 import math
 import threading
@@ -443,42 +442,22 @@ class Recorder:
     def __init__(self, out: Path, robot, source: Optional[str] = None):
         out.mkdir(parents=True, exist_ok=True)
         from ..io.recording_file import write_recording_info
-        from ..io.trajectory_file import CSV_COLUMNS
+        from ..io.telemetry_file import TelemetryWriter
+        from ..io.trajectory_file import MasterWriter
 
         write_recording_info(out, robot, source)
-
         self._tel_f = (out / "telemetry.csv").open("w", newline="")
         self._master_f = (out / "master.csv").open("w", newline="")
-        self._tel = csv.writer(self._tel_f)
-        self._master = csv.writer(self._master_f)
-        self._tel.writerow(["time_s", "lateness_us", "ik_us", "ik_iterations", "safety",
-                            "master_x", "master_y", "master_z", "slave_x", "slave_y", "slave_z",
-                            "force_x", "force_y", "force_z", *[f"q_{n}" for n in robot.joint_names],
-                            "clearance_m", "wall_force_x", "wall_force_y", "wall_force_z"])
-        self._master.writerow(list(CSV_COLUMNS))
+        self._tel = TelemetryWriter(self._tel_f, robot)
+        self._master = MasterWriter(self._master_f)
         self.rows = 0
-        self._last_master_time = -math.inf
 
     def write(self, tel: dict) -> None:
         """Append a drained telemetry batch to telemetry.csv and its commanded master poses to master.csv; flushed, so a killed run keeps every row written."""
         if self._tel_f.closed:
             return
-        ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0
-        for i in range(len(tel["time"])):
-            self._tel.writerow([f"{tel['time'][i]:.4f}", f"{tel['lateness_us'][i]:.1f}", f"{tel['ik_us'][i]:.2f}",
-                                int(tel["ik_iterations"][i]), int(tel["safety"][i]),
-                                *[f"{v:.7f}" for v in tel["master_position"][i]],
-                                *[f"{v:.7f}" for v in tel["slave_position"][i]],
-                                *[f"{v:.4f}" for v in tel["force"][i]],
-                                *[f"{v:.7f}" for v in tel["q_measured"][i]],
-                                f"{tel['clearance'][i]:.7f}" if math.isfinite(tel["clearance"][i]) else "",
-                                *[f"{v:.5f}" for v in tel["wall_force"][i]]])
-            t = round(float(tel["time"][i]), 4)
-            if ok[i] and t > self._last_master_time:  # strictly increasing times: replayable
-                self._master.writerow([f"{t:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
-                                       *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
-                self._last_master_time = t
-        self.rows += len(tel["time"])
+        self.rows += self._tel.write(tel)
+        self._master.write(tel)
         self._tel_f.flush()
         self._master_f.flush()
 

@@ -17,7 +17,7 @@ from ..errors import TrajectoryFileError
 from .atomic import atomic_write
 from .csv_input import read_csv_input
 
-__all__ = ["CSV_COLUMNS", "TrajectoryFileError", "read_trajectory_csv", "write_master_csv"]
+__all__ = ["CSV_COLUMNS", "MasterWriter", "TrajectoryFileError", "read_trajectory_csv", "write_master_csv"]
 
 CSV_COLUMNS = ("time_s", "x", "y", "z", "tx", "ty", "tz")
 
@@ -63,14 +63,34 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return a[:, 0] - a[0, 0], a[:, 1:4].copy(), a[:, 4:7].copy()
 
 
-def write_master_csv(path: Path, tel: dict) -> int:
-    """The master commands the loop received, one row per cycle that had one: a
-    recorded trajectory that `ctrkit replay` (or control.from_csv) plays back."""
-    ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0  # not watchdog, not refused, not before the first command
-    with atomic_write(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(list(CSV_COLUMNS))
+class MasterWriter:
+    """The master commands the loop received, one row per cycle that had one (not held by the
+    watchdog, not refused, not before the first command: at the loop's rate, 1 kHz), times
+    strictly increasing at the file's 0.1 ms resolution so that `ctrkit replay` (or
+    control.from_csv) plays it back; to an open text file, the header first. The whole-file
+    writer below and teleop's streaming recording share it."""
+
+    def __init__(self, f):
+        self._w = csv.writer(f)
+        self._w.writerow(list(CSV_COLUMNS))
+        self._last = -math.inf
+
+    def write(self, tel) -> int:
+        """Appends the commanded cycles of `tel`; returns how many rows it wrote."""
+        ok = (tel["safety"] & _core.SAFETY_NO_COMMAND) == 0
+        rows = 0
         for i in np.flatnonzero(ok):
-            w.writerow([f"{tel['time'][i]:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
-                        *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
-    return int(ok.sum())
+            t = round(float(tel["time"][i]), 4)
+            if t <= self._last:
+                continue
+            self._w.writerow([f"{t:.4f}", *[f"{v:.9f}" for v in tel["master_position"][i]],
+                              *[f"{v:.9f}" for v in tel["master_tangent"][i]]])
+            self._last = t
+            rows += 1
+        return rows
+
+
+def write_master_csv(path: Path, tel: dict) -> int:
+    """Writes MasterWriter's rows of `tel` to `path`, atomically; returns how many."""
+    with atomic_write(path, "w", newline="") as f:
+        return MasterWriter(f).write(tel)

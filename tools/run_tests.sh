@@ -86,7 +86,7 @@ cmake --build build/example-wheel
 ./build/example-wheel/cpp_fk
 
 say "Python tests (with the C++ example for the model-file round trip, the wheel for the clean install)"
-CTRKIT_CPP_EXAMPLE="$PWD/build/example-wheel/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n 2
+CTRKIT_CPP_EXAMPLE="$PWD/build/example-wheel/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n 2 --dist worksteal
 
 say "API reference (tools/build_docs.sh: Sphinx, warnings are errors)"
 tools/build_docs.sh

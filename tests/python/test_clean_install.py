@@ -11,6 +11,7 @@ import venv
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pytest
 
 import ctrkit
@@ -68,6 +69,14 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
     phantoms.write_stl(tmp_path / "lumen.stl", *phantoms.robot_lumen(robot, robot.home(), 0.005))
     lumen = tmp_path / "lumen.yaml"  # a 5 mm lumen around the home's backbone: clear there
     lumen.write_text("anatomy:\n  - {mesh: lumen.stl, units: mm, side: inside}\nclearance: 0.0003\n")
+    # The demo on its first die's first bead: the whole task runs in the demo's own tests; here
+    # the command needs only to run from this install.
+    from ctrkit.io.scene_file import builtin_scene_path
+
+    short = yaml.safe_load(builtin_scene_path().read_text())
+    short["dice"] = [dict(short["dice"][0], beads=short["dice"][0]["beads"][:1])]
+    short_scene = tmp_path / "one_bead.yaml"
+    short_scene.write_text(yaml.safe_dump(short))
     commands = {
         "robots": ["robots"],
         "fk": ["fk", "dupont2010", "--joints", "0,1,2,0.01,-0.05"],
@@ -85,7 +94,7 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
                    "--duration", "2", "--record", str(tmp_path / "rec")],
         "replay": ["replay", str(master), "--robot", "dupont2010", "--ik", "exact",
                    "--output", str(tmp_path / "replay")],
-        "demo": ["demo", "dupont2010", "--ik", "exact", "--output", str(tmp_path / "demo")],
+        "demo": ["demo", "dupont2010", "--ik", "exact", "--scene", str(short_scene), "--output", str(tmp_path / "demo")],
         "design": ["design", str(study), "-o", str(tmp_path / "design"), "--workers", "1", "--budget", "8"],
     }
     assert set(commands) == set(COMMANDS), "every command of the CLI runs here once"

@@ -62,6 +62,57 @@ def _tangent_from_wxyz(wxyz) -> np.ndarray:
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
 
+class SessionSummary:
+    """What a session did, accumulated from every drained telemetry batch by the one drain
+    thread (the only writer; read once that thread has ended): printed when teleop stops,
+    so a headless run (`--duration`, no browser) says how it went."""
+
+    _BINS = 20_000  # lateness histogram, 1 us bins; later cycles count in the last
+
+    def __init__(self):
+        self.cycles = 0
+        self.lateness = np.zeros(self._BINS, dtype=np.int64)
+        self.lateness_max = 0.0
+        self.tip_error_max = 0.0
+        self.flag_cycles = {}
+        self.clearance_min = math.inf
+
+    def add(self, d) -> None:
+        n = len(d["time"])
+        if n == 0:
+            return
+        self.cycles += n
+        lat = np.nan_to_num(np.asarray(d["lateness_us"], dtype=float), nan=0.0)
+        self.lateness += np.bincount(np.clip(lat, 0, self._BINS - 1).astype(np.int64), minlength=self._BINS)
+        self.lateness_max = max(self.lateness_max, float(lat.max()))
+        err = np.linalg.norm(np.asarray(d["slave_position"]) - np.asarray(d["master_position"]), axis=1)
+        commanded = (np.asarray(d["safety"]) & _core.SAFETY_NO_COMMAND) == 0
+        if commanded.any():
+            self.tip_error_max = max(self.tip_error_max, float(np.nanmax(err[commanded])))
+        for name, bit in _core.SAFETY_FLAGS.items():
+            k = int(np.count_nonzero(np.asarray(d["safety"]) & bit))
+            if k:
+                self.flag_cycles[name] = self.flag_cycles.get(name, 0) + k
+        c = np.asarray(d["clearance"], dtype=float) if "clearance" in d.dtype.names else np.empty(0)
+        c = c[np.isfinite(c)]
+        if c.size:
+            self.clearance_min = min(self.clearance_min, float(c.min()))
+
+    def _percentile(self, q: float) -> float:
+        cum = np.cumsum(self.lateness)
+        return float(np.searchsorted(cum, q * cum[-1]))
+
+    def text(self, seconds: float) -> str:
+        if self.cycles == 0:
+            return f"ctrkit teleop: session {seconds:.1f} s, no cycles ran"
+        flags = ", ".join(f"{name} in {k} cycles" for name, k in sorted(self.flag_cycles.items())) or "none"
+        clear = (f"; clearance min {self.clearance_min * 1e3:.2f} mm" if math.isfinite(self.clearance_min) else "")
+        return (f"ctrkit teleop: session {seconds:.1f} s, {self.cycles} cycles; lateness median "
+                f"{self._percentile(0.5):.0f} us, p99 {self._percentile(0.99):.0f} us, max {self.lateness_max:.0f} us; "
+                f"tip error max {self.tip_error_max * 1e3:.2f} mm (master to slave, while commanded); "
+                f"safety flags: {flags}{clear}")
+
+
 class TeleopApp:
     """The loop, an optional UDP master input, and the browser view."""
 
@@ -108,6 +159,7 @@ class TeleopApp:
         self._loop_stopped = threading.Event()
         self.recorded_rows = 0
         self.lost_cycles = 0
+        self.summary = SessionSummary()  # written by the drain thread only
         self._build()
 
     # --- scene and widgets ----------------------------------------------------
@@ -306,6 +358,7 @@ class TeleopApp:
             final = self._loop_stopped.is_set()  # read before the drain: the last one has every cycle
             try:
                 d = self.loop.drain()
+                self.summary.add(d)
                 if self._recorder is not None:
                     self._recorder.write(d)
                     self.recorded_rows = self._recorder.rows
@@ -483,6 +536,7 @@ def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Option
 
     signal.signal(signal.SIGTERM, terminate)
     app.start()
+    started = time.monotonic()
     print(f"ctrkit teleop: open {app.url} ("
           + (f"stops after {duration:g} s; " if duration is not None else "") + "Ctrl-C to stop)"
           + (f"; UDP master input on {udp_address}:{app.udp.port}" if app.udp is not None else ""), flush=True)
@@ -497,6 +551,7 @@ def run_teleop(model: Model, scene: Optional[Scene], port: int, udp_port: Option
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         app.stop()
+        print(app.summary.text(time.monotonic() - started), flush=True)
         if record:
             lost = (f"{app.lost_cycles} cycles lost: the loop's telemetry buffer overflowed before they were "
                     "drained" if app.lost_cycles else "none lost")

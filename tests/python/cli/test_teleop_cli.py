@@ -81,6 +81,11 @@ def test_a_headless_run_on_a_robot_file_stops_after_duration_with_a_recording(tm
         rows = list(csv.reader(f))
     assert [c for c in rows[0] if c.startswith("q_")] == ["q_theta1", "q_theta2", "q_theta3", "q_l2", "q_l3"]
     assert len(rows) - 1 > 500 and all(len(r) == len(rows[0]) for r in rows)
+    # With no browser to read, the session's summary is printed when it stops: the cycle count
+    # is the recording's.
+    summary = [line for line in res.stdout.splitlines() if line.startswith("ctrkit teleop: session ")]
+    assert len(summary) == 1, res.stdout
+    assert f" {len(rows) - 1} cycles; lateness median " in summary[0] and "safety flags: " in summary[0], summary
 
 
 def test_duration_and_scene_are_checked(tmp_path):

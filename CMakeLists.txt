@@ -105,6 +105,7 @@ add_library(ctrkit
   src/control/realtime_thread.cpp
   src/control/control_loop.cpp
   src/control/udp_master.cpp
+  src/control/udp_socket.cpp
 )
 find_package(Threads REQUIRED)
 target_link_libraries(ctrkit PUBLIC Threads::Threads)

@@ -22,22 +22,6 @@
 
 using namespace ctrkit;
 
-namespace {
-
-std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  std::vector<double> q(static_cast<size_t>(r.num_joints()));
-  do {
-    for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
-    for (size_t j = 0; j < r.description().translations.size(); ++j) {
-      const TranslationJoint& t = r.description().translations[j];
-      q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
-    }
-  } while (!r.check_joints(q.data(), r.num_joints()).empty());
-  return q;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   const int count = argc > 1 ? std::atoi(argv[1]) : 2000;
@@ -52,7 +36,7 @@ int main(int argc, char** argv) {
     const Robot r(load_robot_file(file).description);
     std::mt19937 rng(3);
     std::vector<std::vector<double>> qs;
-    for (int k = 0; k < count; ++k) qs.push_back(random_joints(r, rng));
+    for (int k = 0; k < count; ++k) qs.push_back(bench::random_joints(r, rng));
     FKSettings plain_settings;
     plain_settings.cold_search = false;
     ForwardKinematics fk(r), plain(r, plain_settings);

@@ -3,8 +3,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <random>
 #include <vector>
+
+#include "ctrkit/robot.hpp"
 
 namespace ctrkit::bench {
 
@@ -36,6 +40,21 @@ Stats time_calls(int count, int inner, F&& fn) {
 inline void print(const char* name, const Stats& s) {
   std::printf("%-44s median %8.3f us   p99 %8.3f us   mean %8.3f us\n", name, s.median_us, s.p99_us,
               s.mean_us);
+}
+
+/// Joint vectors uniform in the limits (rotations in [-pi, pi]) and, by rejection,
+/// inside the coupled limits.
+inline std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<double> q(static_cast<size_t>(r.num_joints()));
+  do {
+    for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
+    for (size_t j = 0; j < r.description().translations.size(); ++j) {
+      const TranslationJoint& t = r.description().translations[j];
+      q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
+    }
+  } while (!r.check_joints(q.data(), r.num_joints()).empty());
+  return q;
 }
 
 }  // namespace ctrkit::bench

@@ -26,20 +26,6 @@ using namespace ctrkit;
 
 namespace {
 
-// Uniform in the limits and, by rejection, inside the coupled limits.
-std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  std::vector<double> q(static_cast<size_t>(r.num_joints()));
-  do {
-    for (int i = 0; i < r.num_tubes(); ++i) q[static_cast<size_t>(i)] = (2 * U(rng) - 1) * M_PI;
-    for (size_t j = 0; j < r.description().translations.size(); ++j) {
-      const TranslationJoint& t = r.description().translations[j];
-      q[static_cast<size_t>(r.num_tubes()) + j] = t.lower + (t.upper - t.lower) * U(rng);
-    }
-  } while (!r.check_joints(q.data(), r.num_joints()).empty());
-  return q;
-}
-
 struct Counts {
   int solves = 0, converged = 0, stable = 0, bistable = 0, unstable = 0, not_converged = 0;
   int success_but_unstable = 0;  // must be 0
@@ -97,7 +83,7 @@ int main(int argc, char** argv) {
     std::vector<double> prev_twist(static_cast<size_t>(r.num_tubes()), 0.0);
     const auto t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < count; ++k) {
-      const std::vector<double> q = random_joints(r, rng);
+      const std::vector<double> q = bench::random_joints(r, rng);
       const FKResult& c = fk.solve(q.data());
       check(r, c, q.data(), loaded, cold_counts);
       const FKResult& w = warm.solve(q.data(), prev_twist.data());
@@ -118,7 +104,7 @@ int main(int argc, char** argv) {
     const Robot r(load_robot_file(file).description);
     std::mt19937 rng(7);
     std::vector<std::vector<double>> qs;
-    for (int k = 0; k < 2000; ++k) qs.push_back(random_joints(r, rng));
+    for (int k = 0; k < 2000; ++k) qs.push_back(bench::random_joints(r, rng));
     ForwardKinematics fk(r);
     FKSettings single;
     single.cold_search = false;

@@ -14,18 +14,6 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 
-double max_abs(const double* v, int n) {
-  double m = 0.0;
-  for (int i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
-  return m;
-}
-
-double norm2(const double* v, int n) {
-  double s = 0.0;
-  for (int i = 0; i < n; ++i) s += v[i] * v[i];
-  return s;
-}
-
 }  // namespace
 
 ForwardKinematics::ForwardKinematics(const Robot& robot, FKSettings settings)

@@ -34,18 +34,6 @@ using UnknownVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, 
 using ParamMatrix =
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxUnknowns, L>;
 
-double max_abs(const double* v, int n) {
-  double m = 0.0;
-  for (int i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
-  return m;
-}
-
-double norm2(const double* v, int n) {
-  double s = 0.0;
-  for (int i = 0; i < n; ++i) s += v[i] * v[i];
-  return s;
-}
-
 // A magnitude rounded up to a power of two (0 stays 0). The step counts depend on
 // the load only through these, so the discrete map is smooth in the load except
 // where a magnitude crosses a power of two (finite differences and Newton see a

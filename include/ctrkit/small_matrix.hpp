@@ -3,6 +3,7 @@
 // so the solvers' hot paths never allocate.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -19,6 +20,20 @@ using TubeMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::
 using TubeVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxTubes, 1>;
 using JointMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kMaxJoints, kMaxJoints>;
 using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxJoints, 1>;
+
+/// max_i |v_i| over n values (0 for none).
+inline double max_abs(const double* v, int n) {
+  double m = 0.0;
+  for (int i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
+  return m;
+}
+
+/// sum_i v_i^2 over n values.
+inline double norm2(const double* v, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += v[i] * v[i];
+  return s;
+}
 
 /// Determinant of the n x n matrix a (row-major, rows kMaxTubes apart), which it
 /// overwrites: Gaussian elimination with partial pivoting. For the Jacobi tests,

@@ -14,6 +14,7 @@
 
 #include "ctrkit/control/realtime_thread.hpp"
 #include "../number_text.hpp"
+#include "udp_socket.hpp"
 
 namespace ctrkit::control {
 
@@ -27,29 +28,8 @@ ExternalPlant::ExternalPlant(const Robot& robot, ExternalPlantSettings settings)
     std::random_device rd;
     settings_.secret = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
   }
-  in_addr addr{};
-  if (inet_pton(AF_INET, settings_.address.c_str(), &addr) != 1)
-    throw InputError("external plant: not an IPv4 address: '" + settings_.address + "'");
-  if ((ntohl(addr.s_addr) >> 24) != 127 && !settings_.allow_remote)
-    throw InputError("external plant: refusing to listen on " + settings_.address +
-                                ": only loopback unless remote listening is allowed explicitly");
-  if (settings_.port < 0 || settings_.port > 65535)
-    throw InputError("external plant: port must be in [0, 65535]");
-  fd_ = socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd_ < 0) throw std::runtime_error(std::string("external plant: socket: ") + std::strerror(errno));
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_addr = addr;
-  sa.sin_port = htons(static_cast<uint16_t>(settings_.port));
-  if (bind(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
-    const std::string err = std::strerror(errno);
-    close(fd_);
-    throw std::runtime_error("external plant: cannot bind " + settings_.address + ":" +
-                             std::to_string(settings_.port) + ": " + err);
-  }
-  socklen_t len = sizeof sa;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&sa), &len);
-  port_ = ntohs(sa.sin_port);
+  fd_ = bind_udp_socket("external plant: ", settings_.address, settings_.port, settings_.allow_remote,
+                                port_);
 }
 
 ExternalPlant::~ExternalPlant() {

@@ -15,6 +15,7 @@
 
 #include "ctrkit/control/teleop_protocol.hpp"
 #include "ctrkit/input_error.hpp"
+#include "udp_socket.hpp"
 
 namespace ctrkit::control {
 
@@ -39,28 +40,7 @@ UdpMaster::UdpMaster(ControlLoop& loop, const std::string& address, int port, bo
     : loop_(loop), sessions_filter_(session_timeout_s) {
   if (!(session_timeout_s > 0) || !std::isfinite(session_timeout_s))
     throw InputError("session timeout must be finite and > 0 s");
-  in_addr addr{};
-  if (inet_pton(AF_INET, address.c_str(), &addr) != 1)
-    throw InputError("not an IPv4 address: '" + address + "'");
-  const bool loopback = (ntohl(addr.s_addr) >> 24) == 127;
-  if (!loopback && !allow_remote)
-    throw InputError("refusing to listen on " + address +
-                     ": only loopback unless remote listening is allowed explicitly");
-  if (port < 0 || port > 65535) throw InputError("port must be in [0, 65535]");
-  fd_ = socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
-  sockaddr_in sa{};
-  sa.sin_family = AF_INET;
-  sa.sin_addr = addr;
-  sa.sin_port = htons(static_cast<uint16_t>(port));
-  if (bind(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) {
-    const std::string err = std::strerror(errno);
-    close(fd_);
-    throw std::runtime_error("cannot bind " + address + ":" + std::to_string(port) + ": " + err);
-  }
-  socklen_t len = sizeof sa;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&sa), &len);
-  port_ = ntohs(sa.sin_port);
+  fd_ = bind_udp_socket("", address, port, allow_remote, port_);
 }
 
 UdpMaster::~UdpMaster() {

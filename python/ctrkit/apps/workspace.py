@@ -30,6 +30,17 @@ class Workspace:
     converged: np.ndarray  #: (N,) bool: Newton converged
     measure: np.ndarray  #: (N,) the colour: stability, or det(d alpha / d psi)
     measure_name: str  #: "stability" or "det_dalpha_dpsi"
+    #: (N,) the FK's status ("stable", "bistable", "unstable", "not_converged"): a cold start
+    #: reports a stable solution where the robot is bistable, and says so here
+    status: Optional[np.ndarray] = None
+
+    @property
+    def bistable(self) -> np.ndarray:
+        """(N,) bool: stable solutions with another stable one for the same joints (a rotation
+        through them can snap): what ``ctrkit stability`` counts against its stable fraction."""
+        if self.status is None:
+            return np.zeros(len(self.joints), dtype=bool)
+        return np.asarray(self.status) == "bistable"
 
     @property
     def unstable(self) -> np.ndarray:
@@ -42,7 +53,9 @@ class Workspace:
         p = self.position[ok] * 1e3
         return {"robot": robot.name, "samples": int(len(self.joints)), "converged": int(ok.sum()),
                 "colour": self.measure_name, "unstable": int(self.unstable.sum()),
-                "stable_fraction": float((ok & (self.measure > 0)).sum() / max(1, ok.sum())),
+                "bistable": int(self.bistable.sum()),
+                # unique and stable, as ctrkit stability's stable_fraction
+                "stable_fraction": float((ok & (self.measure > 0) & ~self.bistable).sum() / max(1, ok.sum())),
                 "min_mm": p.min(axis=0).tolist() if len(p) else None,
                 "max_mm": p.max(axis=0).tolist() if len(p) else None,
                 "reach_mm": float(np.linalg.norm(p, axis=1).max()) if len(p) else None}
@@ -83,7 +96,8 @@ def sample_workspace(robot, samples: int, rng: Optional[np.random.Generator] = N
         measure, name = np.asarray(stability, dtype=float), "stability"
     else:
         measure, name = _det_dalpha_dpsi(robot, q, batch.twist), "det_dalpha_dpsi"
-    return Workspace(q, batch.position, np.asarray(batch.converged, dtype=bool), measure, name)
+    return Workspace(q, batch.position, np.asarray(batch.converged, dtype=bool), measure, name,
+                     np.asarray(batch.status))
 
 
 def plot_workspace(path, robot, ws: Workspace) -> None:
@@ -99,7 +113,8 @@ def plot_workspace(path, robot, ws: Workspace) -> None:
 
     label = ("stability measure (> 0: stable)" if ws.measure_name == "stability"
              else "det(d alpha / d psi) at the solution\n(<= 0: unstable branch, drawn red)")
-    ok = ws.converged & (ws.measure > 0)
+    two = ws.bistable
+    ok = ws.converged & (ws.measure > 0) & ~two
     bad = ws.unstable
     failed = ~ws.converged
     p = ws.position * 1e3
@@ -111,6 +126,9 @@ def plot_workspace(path, robot, ws: Workspace) -> None:
     views = [(fig.add_subplot(1, 3, 2), 0, 1, "top view"), (fig.add_subplot(1, 3, 3), 0, 2, "side view")]
     sc = ax3.scatter(p[ok, 0], p[ok, 1], p[ok, 2], c=ws.measure[ok], cmap="viridis", norm=norm, s=3,
                      label=f"tip, converged ({ok.sum()})")
+    if two.any():
+        ax3.scatter(p[two, 0], p[two, 1], p[two, 2], color="darkorange", marker="+", s=14,
+                    label=f"bistable: another stable solution, can snap ({two.sum()})")
     if bad.any():
         ax3.scatter(p[bad, 0], p[bad, 1], p[bad, 2], color="red", marker="x", s=12,
                     label=f"unstable solution ({bad.sum()})")
@@ -130,6 +148,8 @@ def plot_workspace(path, robot, ws: Workspace) -> None:
     names = "xyz"
     for ax, a, b, title in views:
         ax.scatter(p[ok, a], p[ok, b], c=ws.measure[ok], cmap="viridis", norm=norm, s=2, label="tip, converged")
+        if two.any():
+            ax.scatter(p[two, a], p[two, b], color="darkorange", marker="+", s=12, label="bistable")
         if bad.any():
             ax.scatter(p[bad, a], p[bad, b], color="red", marker="x", s=10, label="unstable solution")
         if failed.any():

@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                    help=f"random joint vectors (default 5000, at most {MAX_SAMPLES})")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--json", action="store_true",
-                   help="print {robot, samples, converged, colour, unstable, stable_fraction, min_mm, max_mm, reach_mm}")
+                   help="print {robot, samples, converged, colour, unstable, bistable, stable_fraction, min_mm, max_mm, reach_mm}")
     p.set_defaults(func=run)
 
 
@@ -49,5 +49,7 @@ def run(args: argparse.Namespace) -> int:
         print(json_text.dumps(summary))
     else:
         print(f"{robot.name}: {summary['converged']} of {summary['samples']} solutions converged, "
-              f"{summary['unstable']} unstable ({summary['colour']} <= 0); wrote {summary['file']}")
+              f"{summary['unstable']} unstable ({summary['colour']} <= 0), {summary['bistable']} bistable "
+              f"(stable, but another stable solution exists: a rotation can snap); stable fraction "
+              f"{summary['stable_fraction']:.4f}; wrote {summary['file']}")
     return 0

@@ -87,9 +87,25 @@ def test_workspace_png_and_json(tmp_path):
     data = json.loads(out.stdout)
     assert data["samples"] == 300 and data["converged"] == 300
     assert data["colour"] in ("stability", "det_dalpha_dpsi")
-    assert data["unstable"] == 0 and data["stable_fraction"] == 1.0  # dupont2010 cannot snap
+    assert data["unstable"] == 0 and data["bistable"] == 0 and data["stable_fraction"] == 1.0  # cannot snap
     assert all(lo < hi for lo, hi in zip(data["min_mm"], data["max_mm"]))
     assert png.stat().st_size > 20000
+
+
+def test_workspace_counts_the_bistable_joint_vectors_stability_counts(tmp_path):
+    """A cold start reports a stable solution where the robot is bistable: the workspace said
+    '0 unstable' on a robot ctrkit stability finds bistable (examples/my_robot's lab3, about
+    18 % of its joint vectors); it now counts them, and its stable fraction is stability's."""
+    from pathlib import Path
+
+    lab3 = Path(__file__).resolve().parents[3] / "examples" / "my_robot" / "lab3.yaml"
+    out = run("workspace", str(lab3), "--samples", "400", "-o", str(tmp_path / "ws.png"), "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["unstable"] == 0 and 0.05 * 400 < data["bistable"] < 0.4 * 400, data
+    assert data["stable_fraction"] == pytest.approx(1.0 - data["bistable"] / data["converged"])
+    text = run("workspace", str(lab3), "--samples", "400", "-o", str(tmp_path / "ws2.png"))
+    assert f"{data['bistable']} bistable" in text.stdout, text.stdout
 
 
 def test_workspace_needs_an_output():

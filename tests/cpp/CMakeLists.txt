@@ -21,7 +21,7 @@ endforeach()
 # The control core, mirroring src/control/ (fakes.hpp: an IK and a plant set by the test).
 foreach(name mailbox telemetry trajectory safety cycle control_loop external_plant actuator_protocol
              pid simulated_plant cycle_ik realtime_thread cycle_lost_plant
-             teleop_protocol udp_master plant_file command_follower plant_checks loop_settings)
+             teleop_protocol udp_master plant_file command_follower plant_checks loop_settings udp_socket)
   add_executable(control_${name}_test control/${name}_test.cpp)
   target_link_libraries(control_${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
   target_include_directories(control_${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/src)

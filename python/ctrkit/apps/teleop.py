@@ -78,6 +78,7 @@ class SessionSummary:
         self.clearance_min = math.inf
 
     def add(self, d) -> None:
+        """Counts one drained telemetry batch (``Loop.drain``'s structured array)."""
         n = len(d["time"])
         if n == 0:
             return
@@ -99,10 +100,12 @@ class SessionSummary:
             self.clearance_min = min(self.clearance_min, float(c.min()))
 
     def _percentile(self, q: float) -> float:
+        """The lateness below which a share q of the cycles fell, us (1 us bins)."""
         cum = np.cumsum(self.lateness)
         return float(np.searchsorted(cum, q * cum[-1]))
 
     def text(self, seconds: float) -> str:
+        """The one summary line, for a session of `seconds`."""
         if self.cycles == 0:
             return f"ctrkit teleop: session {seconds:.1f} s, no cycles ran"
         flags = ", ".join(f"{name} in {k} cycles" for name, k in sorted(self.flag_cycles.items())) or "none"

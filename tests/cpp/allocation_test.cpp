@@ -217,12 +217,8 @@ TEST(Allocation, ExactIKWithAnatomyAndNullSpaceAllocatesNothing) {
   // The loop's distances (the grid), the clearance rows, moving a start clear, the
   // null space (clearance, stability by differences, limits), position only.
   Robot r(shipped_robot("niti6"));
-  const double q0[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
-  auto anatomy = std::make_shared<Anatomy>();
-  anatomy->add(ctrkit::testing::robot_lumen(r, q0, 0.004));
-  AnatomyFieldSettings fs;
-  fs.threads = 1;
-  anatomy->build_field(fs);
+  const double* q0 = ctrkit::testing::kNiti6LumenJoints;
+  const auto anatomy = ctrkit::testing::niti6_lumen(r, true);
   ExactIKSettings s;
   s.clearance = 3e-4;
   s.null_space.max_steps = 5;
@@ -311,12 +307,8 @@ TEST(Allocation, CyclesInsideAnAnatomyAllocateNothing) {
   // The measured joints' clearance, the IK's clearance rows and the virtual fixture:
   // niti6 in a 4 mm lumen, the master pushed sideways into its wall.
   Robot r(shipped_robot("niti6"));
-  const double q0[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
-  auto anatomy = std::make_shared<Anatomy>();
-  anatomy->add(ctrkit::testing::robot_lumen(r, q0, 0.004));
-  AnatomyFieldSettings fs;
-  fs.threads = 1;
-  anatomy->build_field(fs);
+  const double* q0 = ctrkit::testing::kNiti6LumenJoints;
+  const auto anatomy = ctrkit::testing::niti6_lumen(r, true);
   LoopSettings settings;
   settings.request_realtime = false;
   settings.ik_budget.max_microseconds = 0.0;

@@ -317,17 +317,9 @@ TEST(ExactIK, TheTimeBudgetIsCheckedBeforeEveryEvaluationOnTheInjectedClock) {
 
 namespace {
 
-// niti6 with its tubes turned against each other: the lumen (radius 4 mm) follows
-// that backbone, whose tip the robot also reaches with other joints whose
-// backbones leave the lumen.
-const double kLumenJoints[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
+// The clearance kept in the tests' niti6 lumen (test_meshes.hpp), here with its exact
+// distances (no grid).
 constexpr double kMargin = 3e-4;
-
-std::shared_ptr<Anatomy> niti6_lumen(const Robot& r) {
-  auto a = std::make_shared<Anatomy>();
-  a->add(robot_lumen(r, kLumenJoints, 0.004));
-  return a;
-}
 
 ExactIKSettings anatomy_settings(int max_evaluations = 1000) {
   ExactIKSettings s;
@@ -346,9 +338,9 @@ ClearanceSettings exact_distances() {
 
 TEST(ExactIKAnatomy, ThePlainAnswerGoesThroughTheWallTheClearOneKeepsTheClearance) {
   const Robot r(shipped_robot("niti6"));
-  const auto lumen = niti6_lumen(r);
+  const auto lumen = niti6_lumen(r, false);
   ForwardKinematics fk(r);
-  const FKResult g = fk.solve(kLumenJoints);
+  const FKResult g = fk.solve(kNiti6LumenJoints);
   const std::vector<double> home = home_joints(r);
   ExactIK plain(r, anatomy_settings());
   const IKResult p = plain.solve_cold(g.position(), g.tangent(), home.data());
@@ -378,12 +370,12 @@ TEST(ExactIKAnatomy, EveryIterateKeepsTheClearance) {
   // targets from the lumen's joints: one reached clear, one whose own joints are
   // 0.7 mm through the wall (the IK slides along it and stops 1 mm short).
   const Robot r(shipped_robot("niti6"));
-  const auto lumen = niti6_lumen(r);
+  const auto lumen = niti6_lumen(r, false);
   ForwardKinematics fk(r);
   int converged = 0, stopped = 0;
   for (const double turn : {0.1, 0.2}) {
     double q1[6];
-    for (int j = 0; j < 6; ++j) q1[j] = kLumenJoints[j];
+    for (int j = 0; j < 6; ++j) q1[j] = kNiti6LumenJoints[j];
     q1[1] += turn;
     q1[5] += turn == 0.1 ? 0.002 : 0.0;
     const FKResult g = fk.solve(q1);
@@ -391,7 +383,7 @@ TEST(ExactIKAnatomy, EveryIterateKeepsTheClearance) {
     for (const int budget : {1, 2, 3, 4, 5, 6, 8, 10, 13, 17, 22, 30}) {
       ExactIK ik(r, anatomy_settings(budget));
       ik.set_anatomy(lumen, exact_distances());
-      const IKResult res = ik.solve(g.position(), g.tangent(), kLumenJoints);
+      const IKResult res = ik.solve(g.position(), g.tangent(), kNiti6LumenJoints);
       ASSERT_TRUE(fk.solve(res.q).converged);
       EXPECT_GE(brute_force_clearance(r, *lumen, fk, res.q, 1e-3), kMargin - 2e-6) << turn << " " << budget;
       converged += res.status == IKStatus::kConverged;
@@ -404,20 +396,20 @@ TEST(ExactIKAnatomy, EveryIterateKeepsTheClearance) {
 
 TEST(ExactIKAnatomy, ATargetOnlyReachedThroughTheWallEndsClearAndClosest) {
   const Robot r(shipped_robot("niti6"));
-  const auto lumen = niti6_lumen(r);
+  const auto lumen = niti6_lumen(r, false);
   ForwardKinematics fk(r);
-  const FKResult g = fk.solve(kLumenJoints);
+  const FKResult g = fk.solve(kNiti6LumenJoints);
   // The robot turned about z by 0.5 rad: a tip 14 mm beside the lumen's end.
   double turned[6];
-  for (int j = 0; j < 6; ++j) turned[j] = kLumenJoints[j] + (j < 3 ? 0.5 : 0.0);
+  for (int j = 0; j < 6; ++j) turned[j] = kNiti6LumenJoints[j] + (j < 3 ? 0.5 : 0.0);
   const FKResult t = fk.solve(turned);
   const Vec3 target = t.position();
   ASSERT_LT(lumen->exact(target).distance, -5e-3);
   ExactIK plain(r, anatomy_settings());
-  ASSERT_EQ(plain.solve(target, t.tangent(), kLumenJoints).status, IKStatus::kConverged);
+  ASSERT_EQ(plain.solve(target, t.tangent(), kNiti6LumenJoints).status, IKStatus::kConverged);
   ExactIK ik(r, anatomy_settings(400));
   ik.set_anatomy(lumen, exact_distances());
-  const IKResult res = ik.solve(target, t.tangent(), kLumenJoints);
+  const IKResult res = ik.solve(target, t.tangent(), kNiti6LumenJoints);
   EXPECT_NE(res.status, IKStatus::kConverged);
   EXPECT_GT(res.position_error, 4e-3);  // the tip stays in the lumen
   ASSERT_TRUE(fk.solve(res.q).converged);
@@ -427,9 +419,9 @@ TEST(ExactIKAnatomy, ATargetOnlyReachedThroughTheWallEndsClearAndClosest) {
 
 TEST(ExactIKNullSpace, TheClearanceWeightRaisesTheClearanceWithTheTaskKept) {
   const Robot r(shipped_robot("niti6"));
-  const auto lumen = niti6_lumen(r);
+  const auto lumen = niti6_lumen(r, false);
   ForwardKinematics fk(r);
-  const FKResult g = fk.solve(kLumenJoints);
+  const FKResult g = fk.solve(kNiti6LumenJoints);
   const std::vector<double> home = home_joints(r);
   double before = 0.0, after = 0.0;
   for (const int steps : {0, 20}) {
@@ -506,16 +498,16 @@ TEST(ExactIKNullSpace, TheLimitsWeightMovesTheJointsTowardMidRange) {
 
 TEST(ExactIKNullSpace, APositionOnlyTargetFreesTheTangent) {
   const Robot r(shipped_robot("niti6"));
-  const auto lumen = niti6_lumen(r);
+  const auto lumen = niti6_lumen(r, false);
   ForwardKinematics fk(r);
-  const FKResult g = fk.solve(kLumenJoints);
+  const FKResult g = fk.solve(kNiti6LumenJoints);
   ExactIKSettings s = anatomy_settings();
   s.null_space.max_steps = 30;
   ExactIK ik(r, s);
   ik.set_anatomy(lumen, exact_distances());
   ik.set_position_only(true);
   const Vec3 any_tangent(1.0, 0.0, 0.0);  // ignored
-  const IKResult& res = ik.solve(g.position(), any_tangent, kLumenJoints);
+  const IKResult& res = ik.solve(g.position(), any_tangent, kNiti6LumenJoints);
   ASSERT_EQ(res.status, IKStatus::kConverged);
   EXPECT_LE(res.position_error, 1e-7);
   EXPECT_GT(res.angle_error, 0.1);  // the tangent was not asked for
@@ -546,5 +538,5 @@ TEST(ExactIKNullSpace, BadSettingsAreRefused) {
   s.clearance = -1e-3;
   EXPECT_THROW(ExactIK(r, s), std::invalid_argument);
   ExactIK ik(r);
-  EXPECT_THROW(ik.set_anatomy(niti6_lumen(r)), std::invalid_argument);  // no grid built, exact not asked
+  EXPECT_THROW(ik.set_anatomy(niti6_lumen(r, false)), std::invalid_argument);  // no grid built, exact not asked
 }

@@ -158,6 +158,23 @@ inline std::shared_ptr<AnatomyMesh> robot_lumen(const Robot& robot, const double
   return tube_mesh(centre, r, 48).build(AnatomySide::kInside, "lumen");
 }
 
+/// niti6's joints with its tubes turned against each other: the backbone the tests'
+/// lumen follows, whose tip the robot also reaches with joints that leave the lumen.
+inline constexpr double kNiti6LumenJoints[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
+
+/// niti6 (`robot`) in a 4 mm lumen around its backbone at kNiti6LumenJoints; with
+/// `field`, its distance grid built (one thread), as the loop needs it.
+inline std::shared_ptr<Anatomy> niti6_lumen(const Robot& robot, bool field) {
+  auto a = std::make_shared<Anatomy>();
+  a->add(robot_lumen(robot, kNiti6LumenJoints, 0.004));
+  if (field) {
+    AnatomyFieldSettings fs;
+    fs.threads = 1;
+    a->build_field(fs);
+  }
+  return a;
+}
+
 /// The clearance by brute force: the exact backbone every `ds` (backbone_shape),
 /// every triangle of every mesh, the outermost present tube's radius.
 inline double brute_force_clearance(const Robot& r, const Anatomy& a, const ForwardKinematics& fk, const double* q,

@@ -24,17 +24,8 @@ using namespace ctrkit::testing;
 
 namespace {
 
-const double kLumenJoints[6] = {0.0, 2.0, -1.0, -0.16, -0.2, -0.25};
 constexpr double kMargin = 3e-4;
 
-std::shared_ptr<Anatomy> lumen(const Robot& r) {
-  auto a = std::make_shared<Anatomy>();
-  a->add(robot_lumen(r, kLumenJoints, 0.004));
-  AnatomyFieldSettings fs;
-  fs.threads = 1;
-  a->build_field(fs);
-  return a;
-}
 
 LoopSettings anatomy_settings(std::shared_ptr<const Anatomy> a) {
   LoopSettings s;
@@ -73,13 +64,12 @@ TEST(AnatomyCycle, AStrategyThatCannotKeepAClearanceIsRefusedWhenBuilt) {
   const Robot r(shipped_robot("niti6"));
   FakeIK fake;  // as the fitted model's IK: it knows the tip, not the backbone
   try {
-    ControlCycle cycle(r, fake, anatomy_settings(lumen(r)), PlantSettings());
+    ControlCycle cycle(r, fake, anatomy_settings(niti6_lumen(r, true)), PlantSettings());
     FAIL() << "built";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("cannot keep a clearance"), std::string::npos) << e.what();
   }
-  auto unbuilt = std::make_shared<Anatomy>();
-  unbuilt->add(robot_lumen(r, kLumenJoints, 0.004));
+  const auto unbuilt = niti6_lumen(r, false);
   ExactCycleIK exact(r);
   EXPECT_THROW(ControlCycle(r, exact, anatomy_settings(unbuilt), PlantSettings()), std::invalid_argument);
 }
@@ -87,10 +77,10 @@ TEST(AnatomyCycle, AStrategyThatCannotKeepAClearanceIsRefusedWhenBuilt) {
 TEST(AnatomyCycle, MeasuredJointsThroughTheWallHoldWithTheClearanceFlag) {
   const Robot r(shipped_robot("niti6"));
   ExactCycleIK ik(r);
-  ControlCycle cycle(r, ik, anatomy_settings(lumen(r)), PlantSettings());
-  cycle.reset(kLumenJoints);
+  ControlCycle cycle(r, ik, anatomy_settings(niti6_lumen(r, true)), PlantSettings());
+  cycle.reset(kNiti6LumenJoints);
   ForwardKinematics fk(r);
-  const FKResult tip = fk.solve(kLumenJoints);
+  const FKResult tip = fk.solve(kNiti6LumenJoints);
   CycleInputs in;
   in.plant.valid = true;
   in.command.present = true;
@@ -98,7 +88,7 @@ TEST(AnatomyCycle, MeasuredJointsThroughTheWallHoldWithTheClearanceFlag) {
     in.command.p[k] = tip.position()[k];
     in.command.t[k] = tip.tangent()[k];
   }
-  for (int j = 0; j < 6; ++j) in.plant.q[j] = kLumenJoints[j];
+  for (int j = 0; j < 6; ++j) in.plant.q[j] = kNiti6LumenJoints[j];
   const CycleOutputs& clear = cycle.step(in);
   EXPECT_EQ(clear.safety & kSafetyHolds, 0u) << clear.safety;
   // 3.3 mm: beyond the grid's 3 mm band, where it is the coarse grid's figure (docs/clearance.md).
@@ -106,7 +96,7 @@ TEST(AnatomyCycle, MeasuredJointsThroughTheWallHoldWithTheClearanceFlag) {
   // The robot turned 0.3 rad about z: its bent tip 3-4 mm into the wall.
   in.time = 1e-3;
   in.command.time = 1e-3;
-  for (int i = 0; i < 3; ++i) in.plant.q[i] = kLumenJoints[i] + 0.3;
+  for (int i = 0; i < 3; ++i) in.plant.q[i] = kNiti6LumenJoints[i] + 0.3;
   const CycleOutputs& through = cycle.step(in);
   EXPECT_TRUE(through.safety & kSafetyClearance) << through.safety;
   EXPECT_TRUE(through.actuator.hold);
@@ -121,17 +111,17 @@ TEST(AnatomyCycle, MeasuredJointsThroughTheWallHoldWithTheClearanceFlag) {
 
 TEST(AnatomyCycle, PushedIntoTheWallTheTipStaysClearAndTheWallPushesTheMasterBack) {
   const Robot r(shipped_robot("niti6"));
-  const auto a = lumen(r);
+  const auto a = niti6_lumen(r, true);
   LoopSettings s = anatomy_settings(a);
   ExactCycleIK ik(r);
   PlantSettings plant;
   ControlCycle cycle(r, ik, s, plant);
   SimulatedPlant sim(r, plant);
   double q_now[6];
-  sim.prepare(kLumenJoints, 1.0, q_now);
-  cycle.reset(kLumenJoints);
+  sim.prepare(kNiti6LumenJoints, 1.0, q_now);
+  cycle.reset(kNiti6LumenJoints);
   ForwardKinematics fk(r);
-  const FKResult tip = fk.solve(kLumenJoints);
+  const FKResult tip = fk.solve(kNiti6LumenJoints);
   // Sideways to the tip's tangent, 8 mm in 1.6 s (5 mm/s), then held there for 0.4 s:
   // the lumen (radius 4 mm, the tube 0.7 mm) is left after about 3 mm.
   const Vec3 side = tip.tangent().cross(Vec3::UnitZ()).normalized();
@@ -197,10 +187,10 @@ TEST(AnatomyCycle, PushedIntoTheWallTheTipStaysClearAndTheWallPushesTheMasterBac
 
 TEST(AnatomyCycle, ThePlannersSimulationKeepsTheClearanceAndRecordsIt) {
   const Robot r(shipped_robot("niti6"));
-  const LoopSettings s = anatomy_settings(lumen(r));
-  FollowerSimulation sim(r, s, kLumenJoints);
+  const LoopSettings s = anatomy_settings(niti6_lumen(r, true));
+  FollowerSimulation sim(r, s, kNiti6LumenJoints);
   ForwardKinematics fk(r);
-  const FKResult tip = fk.solve(kLumenJoints);
+  const FKResult tip = fk.solve(kNiti6LumenJoints);
   const Vec3 side = tip.tangent().cross(Vec3::UnitZ()).normalized();
   const int n = 600;
   std::vector<double> commands(6 * n);

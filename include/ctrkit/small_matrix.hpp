@@ -35,6 +35,18 @@ inline double norm2(const double* v, int n) {
   return s;
 }
 
+/// Whether all n values are finite.
+inline bool all_finite(const double* v, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(v[i])) return false;
+  return true;
+}
+
+/// Copies three values (a point, a vector) between plain arrays.
+inline void copy3(const double* from, double* to) {
+  for (int k = 0; k < 3; ++k) to[k] = from[k];
+}
+
 /// Determinant of the n x n matrix a (row-major, rows kMaxTubes apart), which it
 /// overwrites: Gaussian elimination with partial pivoting. For the Jacobi tests,
 /// which take one after every integration step: an Eigen LU of a run-time-sized

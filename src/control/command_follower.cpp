@@ -8,19 +8,10 @@
 
 #include "ctrkit/control/safety.hpp"
 #include "ctrkit/control/safety_flags.hpp"
+#include "ctrkit/small_matrix.hpp"
 
 namespace ctrkit::control {
 namespace {
-
-bool all_finite(const double* v, int n) {
-  for (int k = 0; k < n; ++k)
-    if (!std::isfinite(v[k])) return false;
-  return true;
-}
-
-void copy3(const double* from, double* to) {
-  for (int k = 0; k < 3; ++k) to[k] = from[k];
-}
 
 void record(const CommandFollower& f, const IKResult& res, std::uint32_t safety, int nj, FollowRecord& rec) {
   const ClearancePoint* c = const_cast<CommandFollower&>(f).ik().answer_clearance();

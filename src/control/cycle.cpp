@@ -8,6 +8,7 @@
 #include <string>
 
 #include "ctrkit/control/safety.hpp"
+#include "ctrkit/small_matrix.hpp"
 #include "../number_text.hpp"
 
 namespace ctrkit::control {
@@ -17,16 +18,6 @@ FKSettings fk_settings(const LoopSettings& s) {
   FKSettings f;
   f.max_iterations = s.fk_max_iterations;
   return f;
-}
-
-bool all_finite(const double* v, int n) {
-  for (int k = 0; k < n; ++k)
-    if (!std::isfinite(v[k])) return false;
-  return true;
-}
-
-void copy3(const double* from, double* to) {
-  for (int k = 0; k < 3; ++k) to[k] = from[k];
 }
 
 LoadedFKSettings loaded_settings(const LoopSettings& s) {

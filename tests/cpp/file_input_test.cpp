@@ -8,18 +8,14 @@
 
 #include <fstream>
 #include <string>
+#include "error_message.hpp"
 
 using namespace ctrkit::detail;
 
 namespace {
 
 std::string error_of(const std::string& path, std::size_t max = 100) {
-  try {
-    read_regular_file(path, max, "test file");
-  } catch (const FileInputError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<FileInputError>([&] { read_regular_file(path, max, "test file"); });
 }
 
 }  // namespace

@@ -4,18 +4,14 @@
 
 #include <limits>
 #include <string>
+#include "error_message.hpp"
 
 using namespace ctrkit::detail;
 
 namespace {
 
 std::string error_of(void (*f)()) {
-  try {
-    f();
-  } catch (const ReaderError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<ReaderError>([&] { f(); });
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 
 #include "comma_locale.hpp"
 #include "ctrkit/robot_json.hpp"
+#include "error_message.hpp"
 
 using namespace ctrkit;
 
@@ -41,21 +42,11 @@ std::string replaced(std::string s, const std::string& from, const std::string& 
 }
 
 std::string error_of(const std::string& text, const std::string& source = "robot.yaml") {
-  try {
-    parse_robot_yaml(text, source);
-  } catch (const RobotFileError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<RobotFileError>([&] { parse_robot_yaml(text, source); });
 }
 
 std::string file_error_of(const std::string& path) {
-  try {
-    load_robot_file(path);
-  } catch (const RobotFileError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<RobotFileError>([&] { load_robot_file(path); });
 }
 
 std::string temp_file(const std::string& name, const std::string& bytes) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <string>
+#include "error_message.hpp"
 
 using namespace ctrkit;
 
@@ -18,12 +19,7 @@ const char* kCanonical =
     R"("curvature":8.0,"length":0.15}]}]})";
 
 std::string error_of(const std::string& text) {
-  try {
-    robot_from_canonical_json(text, "m.ctrkmodel");
-  } catch (const RobotFileError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<RobotFileError>([&] { robot_from_canonical_json(text, "m.ctrkmodel"); });
 }
 
 }  // namespace

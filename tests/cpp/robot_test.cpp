@@ -8,6 +8,7 @@
 
 #include "comma_locale.hpp"
 #include "test_robots.hpp"
+#include "error_message.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::testing;
@@ -16,12 +17,7 @@ namespace {
 
 // The message of the std::invalid_argument thrown for description d.
 std::string error_of(const RobotDescription& d) {
-  try {
-    Robot r(d);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<std::invalid_argument>([&] { Robot r(d); }, "");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include "error_message.hpp"
 
 using namespace ctrkit;
 
@@ -13,12 +14,7 @@ namespace {
 const std::string kShipped = std::string(CTRKIT_ROBOTS_DIR) + "/../scenes/beads_dupont2010.yaml";
 
 std::string error_of(const std::string& text) {
-  try {
-    parse_scene_yaml(text, "scene.yaml");
-  } catch (const SceneFileError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<SceneFileError>([&] { parse_scene_yaml(text, "scene.yaml"); });
 }
 
 const char* kDie = "dice:\n  - {center: [0.01, 0.0, 0.2], inradius: 0.005, post_top: 0.25, beads: [0, 1, 2]}\n";

@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include "../error_message.hpp"
 
 using namespace ctrkit::control;
 
@@ -16,12 +17,7 @@ namespace {
 std::string refusal(const std::function<void(LoopSettings&)>& change) {
   LoopSettings s;
   change(s);
-  try {
-    validate(s);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<std::invalid_argument>([&] { validate(s); }, "");
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include "../error_message.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::control;
@@ -12,12 +13,7 @@ namespace {
 const std::string kDefault = std::string(CTRKIT_ROBOTS_DIR) + "/../plants/default.yaml";
 
 std::string error_of(const std::string& text) {
-  try {
-    parse_plant_yaml(text, "plant.yaml");
-  } catch (const PlantFileError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<PlantFileError>([&] { parse_plant_yaml(text, "plant.yaml"); });
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 
 #include "../comma_locale.hpp"
 #include "../test_robots.hpp"
+#include "../error_message.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::control;
@@ -199,12 +200,8 @@ TEST(SimulatedPlant, PreparesReadsAndWrites) {
 TEST(PlantSettings, BadValuesNameTheirField) {
   Robot robot = dupont2010();
   auto message = [&](PlantSettings s) -> std::string {
-    try {
-      SimulatedJoints j(robot, s);
-    } catch (const std::invalid_argument& e) {
-      return e.what();
-    }
-    return "(accepted)";
+    return ctrkit::testing::message_of<std::invalid_argument>(
+        [&] { SimulatedJoints j(robot, s); }, "(accepted)");
   };
   PlantSettings s;
   s.rotation.kp = -1.0;

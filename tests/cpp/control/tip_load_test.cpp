@@ -15,6 +15,7 @@
 #include "ctrkit/forward_kinematics.hpp"
 #include "ctrkit/control/plant_file.hpp"
 #include "../test_robots.hpp"
+#include "../error_message.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::control;
@@ -31,12 +32,7 @@ Robot straight_tube(double length, double ei) {
 }
 
 std::string error_of(const Robot& robot, const TipLoadSettings& s) {
-  try {
-    TipLoadModel m(robot, s);
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<std::invalid_argument>([&] { TipLoadModel m(robot, s); }, "");
 }
 
 }  // namespace
@@ -211,12 +207,7 @@ TEST(TipLoad, FeedbackLawsAndTheirSaturation) {
 
 namespace {
 std::string plant_error(const std::string& text) {
-  try {
-    parse_plant_yaml(text, "plant.yaml");
-  } catch (const PlantFileError& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<PlantFileError>([&] { parse_plant_yaml(text, "plant.yaml"); }, "");
 }
 }  // namespace
 

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "ctrkit/input_error.hpp"
+#include "../error_message.hpp"
 
 using namespace ctrkit;
 using namespace ctrkit::control;
@@ -17,13 +18,8 @@ namespace {
 
 std::string message_of(const std::string& address, int port, bool remote) {
   int bound = -1;
-  try {
-    const int fd = bind_udp_socket("plant: ", address, port, remote, bound);
-    close(fd);
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<std::exception>(
+      [&] { const int fd = bind_udp_socket("plant: ", address, port, remote, bound); close(fd); }, "");
 }
 
 }  // namespace

@@ -29,10 +29,12 @@ def _driver(loop, *extra):
                              *extra], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
-def _demo(model_file, tmp_path, *extra):
-    """`ctrkit demo --plant external`, and the driver started as its `driver: ` line says."""
+def _demo(model_file, tmp_path, *extra, scene=None):
+    """`ctrkit demo --plant external` (on `scene`, default the shipped one), and the driver
+    started as its `driver: ` line says, with `extra` arguments."""
     demo = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "demo", "--model", str(model_file), "--plant",
-                             "external", "--output", str(tmp_path / "report")],
+                             "external", "--output", str(tmp_path / "report"),
+                             *(["--scene", str(scene)] if scene else [])],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "COLUMNS": "400"})
     lines = []
@@ -53,12 +55,21 @@ def _demo(model_file, tmp_path, *extra):
 
 
 def test_demo_on_an_external_driver_touches_every_bead(model_file, tmp_path):
-    code, out, err = _demo(model_file, tmp_path)
+    # The shipped scene's first die (three beads): the whole task runs in real time, and the
+    # nine beads on the simulated plant are the CLI test's.
+    import yaml
+    from importlib import resources
+
+    scene = yaml.safe_load((resources.files("ctrkit") / "scenes" / "beads_dupont2010.yaml").read_text())
+    scene["dice"] = scene["dice"][:1]
+    path = tmp_path / "one_die.yaml"
+    path.write_text(yaml.safe_dump(scene))
+    code, out, err = _demo(model_file, tmp_path, scene=path)
     assert code == 0, out + err  # all beads within 1 mm and 5 deg, as on the simulated plant
     summary = json.loads((tmp_path / "report" / "summary.json").read_text())
     worst = max(b["position_error_mm"] for b in summary["beads"])
     print(f"external plant: worst bead {worst:.3f} mm, tracking RMS {summary['tracking_error_rms_mm']:.3f} mm")
-    assert len(summary["beads"]) == 9 and worst <= 1.0 and summary["faults"] == []
+    assert len(summary["beads"]) == 3 and worst <= 1.0 and summary["faults"] == []
 
 
 @pytest.mark.parametrize("lie, flag", [("limits", "joint_range"), ("stuck", "following_error"),
@@ -66,8 +77,10 @@ def test_demo_on_an_external_driver_touches_every_bead(model_file, tmp_path):
 def test_a_lying_driver_stops_the_demo_naming_the_flag(model_file, tmp_path, lie, flag):
     code, out, err = _demo(model_file, tmp_path, "--misbehave", lie)
     assert code == 1, out + err
-    last = [line for line in out.splitlines() if line.strip()][-1]
-    assert last.startswith(f"fault: {flag} "), out
+    # One fault line a flag, the first fault first: a driver that jumps out of its limits
+    # may contradict its own velocities in the same cycle, so a second flag can follow.
+    faults = [line for line in out.splitlines() if line.startswith("fault: ")]
+    assert faults and faults[0].startswith(f"fault: {flag} "), out
     summary = json.loads((tmp_path / "report" / "summary.json").read_text())
     assert summary["faults"][0]["flag"] == flag
     assert summary["faults"][0]["first_time_s"] > 0.9  # the driver lies from 1 s after its first command

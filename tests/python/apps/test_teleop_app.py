@@ -16,18 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ports import free_port
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (apt-get install chromium)")
 OUT = Path(os.environ.get("CTRKIT_TEST_OUTPUT", Path(__file__).parents[1] / "output"))
-
-
-def _free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +28,7 @@ def app(default_fit):
     from ctrkit.apps.teleop import TeleopApp
     from ctrkit.io.scene_file import builtin_scene_path, load_scene
 
-    a = TeleopApp(default_fit.model, load_scene(builtin_scene_path("beads_dupont2010")), port=_free_port())
+    a = TeleopApp(default_fit.model, load_scene(builtin_scene_path("beads_dupont2010")), port=free_port())
     a.start()
     yield a
     a.stop()

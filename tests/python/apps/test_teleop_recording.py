@@ -4,21 +4,13 @@ telemetry.csv while stop() wrote it too (time going backwards, duplicated rows, 
 
 import csv
 import json
-import socket
 import threading
 import time
 
 import pytest
 
 import ctrkit
-
-
-def _free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+from ports import free_port
 
 
 @pytest.fixture
@@ -44,7 +36,7 @@ def test_one_thread_writes_the_recording_and_every_cycle_is_in_it(slow_display, 
 
     robot = ctrkit.load_robot("twotube")
     out = tmp_path / "rec"
-    app = TeleopApp(ExactKinematics(robot), None, port=_free_port(), record=str(out), source="twotube")
+    app = TeleopApp(ExactKinematics(robot), None, port=free_port(), record=str(out), source="twotube")
     app.start()
     time.sleep(1.5)
     app.stop()

@@ -4,24 +4,16 @@ after SIGTERM (defect 8: it grew in memory and SIGTERM lost everything)."""
 
 import csv
 import signal
-import socket
 import subprocess
 import sys
 import time
 
 from ctrkit.control import from_csv
-
-
-def _free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+from ports import free_port
 
 
 def test_an_unroutable_udp_address_is_a_clear_error(model_file):
-    res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port", str(_free_port()),
+    res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port", str(free_port()),
                           "--udp-port", "0", "--udp-address", "10.255.255.1", "--allow-remote"],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 1, res.stderr  # the machine cannot listen there (not a malformed option): status 1
@@ -32,7 +24,7 @@ def test_an_unroutable_udp_address_is_a_clear_error(model_file):
 def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_path):
     out = tmp_path / "rec"
     proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port",
-                             str(_free_port()), "--record", str(out)], stdout=subprocess.PIPE,
+                             str(free_port()), "--record", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         before = []
@@ -73,7 +65,7 @@ def test_a_headless_run_on_a_robot_file_stops_after_duration_with_a_recording(tm
     out = tmp_path / "rec"
     res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", str(root / "examples/my_robot/lab3.yaml"),
                           "--ik", "exact", "--scene", str(root / "examples/my_robot/lab3_scene.yaml"),
-                          "--port", str(_free_port()), "--duration", "2", "--record", str(out)],
+                          "--port", str(free_port()), "--duration", "2", "--record", str(out)],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert "stops after 2 s" in res.stdout and "token=" in res.stdout
@@ -92,5 +84,5 @@ def test_duration_and_scene_are_checked(tmp_path):
     for extra, word in ((["--duration", "0"], "--duration"), (["--duration", "nan"], "--duration"),
                         (["--scene", str(tmp_path / "missing.yaml")], "missing.yaml")):
         res = subprocess.run([sys.executable, "-m", "ctrkit.cli", "teleop", "dupont2010", "--ik", "exact",
-                              "--port", str(_free_port()), *extra], capture_output=True, text=True, timeout=120)
+                              "--port", str(free_port()), *extra], capture_output=True, text=True, timeout=120)
         assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr, res.stderr

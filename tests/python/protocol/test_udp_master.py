@@ -21,13 +21,18 @@ example = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(example)
 
 
-def _session(model, corrupt=None, seconds=2.5):
+def _started(model):
+    """A loop started at Q0 with its UDP master listening, and the tip there (position, tangent)."""
     loop = Loop(model, load_plant())
     master = loop.udp_master()
     out = model.evaluate(Q0)
-    p0, t0 = out.position[0], out.tangent[0]
     loop.start(Q0)
     master.start()
+    return loop, master, out.position[0], out.tangent[0]
+
+
+def _session(model, corrupt=None, seconds=2.5):
+    loop, master, p0, t0 = _started(model)
     sent, answers, fmax = example.stream(master.port, p0, t0, amplitude=0.002, frequency=2.0, seconds=seconds,
                                          corrupt=corrupt)
     master.stop()
@@ -108,12 +113,7 @@ def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_
     import time
 
     model = default_fit.model
-    loop = Loop(model, load_plant())
-    master = loop.udp_master()
-    out = model.evaluate(Q0)
-    p0, t0 = out.position[0], out.tangent[0]
-    loop.start(Q0)
-    master.start()
+    loop, master, p0, t0 = _started(model)
     try:
         first = new_session()
         sent, _, _ = example.stream(master.port, p0, t0, amplitude=0.001, frequency=1.0, seconds=0.3,

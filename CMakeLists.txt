@@ -74,6 +74,7 @@ add_library(ctrkit
   src/loaded_kinematics.cpp
   src/shape.cpp
   src/tip_grid.cpp
+  src/batch.cpp
   src/number_text.cpp
   src/file_input.cpp
   src/sha256.cpp
@@ -86,6 +87,7 @@ add_library(ctrkit
   src/model_file.cpp
   src/inverse_kinematics.cpp
   src/exact_ik.cpp
+  src/ik_batch.cpp
   src/task_reach.cpp
   src/anatomy.cpp
   src/clearance.cpp

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "ctrkit/tip_grid.hpp"
+#include "ctrkit/parallel_rows.hpp"
 #include "number_text.hpp"
 
 namespace ctrkit {
@@ -588,7 +588,8 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
   g->coarse.assign(static_cast<size_t>(corners), 0.0f);
   std::vector<float> centre(static_cast<size_t>(bricks));
   // Corners and centres, slab by slab (x index) on all threads.
-  parallel_for(n0 + 1, s.threads, [&](long begin, long end) {
+  parallel_rows(static_cast<std::size_t>(n0 + 1), s.threads, [&](std::size_t first, std::size_t last) {
+    const long begin = static_cast<long>(first), end = static_cast<long>(last);
     Walker w(meshes_);
     for (long i = begin; i < end; ++i)
       for (int j = 0; j <= n1; ++j)
@@ -596,8 +597,9 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
           const Vec3 x = g->origin + g->H * Vec3(static_cast<double>(i), j, k);
           g->coarse[static_cast<size_t>((i * (n1 + 1) + j) * (n2 + 1) + k)] = static_cast<float>(w.at(x));
         }
-  });
-  parallel_for(n0, s.threads, [&](long begin, long end) {
+  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
+  parallel_rows(static_cast<std::size_t>(n0), s.threads, [&](std::size_t first, std::size_t last) {
+    const long begin = static_cast<long>(first), end = static_cast<long>(last);
     Walker w(meshes_);
     for (long i = begin; i < end; ++i)
       for (int j = 0; j < n1; ++j)
@@ -605,7 +607,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
           const Vec3 x = g->origin + g->H * Vec3(i + 0.5, j + 0.5, k + 0.5);
           centre[static_cast<size_t>((i * n1 + j) * n2 + k)] = static_cast<float>(w.at(x));
         }
-  });
+  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
   const double r = 0.5 * std::sqrt(3.0) * g->H;
   g->brick.assign(static_cast<size_t>(bricks), -1);
   std::vector<long> fine_bricks;
@@ -622,7 +624,8 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
                                 " GB (" + std::to_string(fine_bricks.size()) +
                                 " fine bricks): use a coarser spacing or a narrower band");
   g->fine.assign(fine_bricks.size() * kBrickNodes, 0.0f);
-  parallel_for(static_cast<long>(fine_bricks.size()), s.threads, [&](long begin, long end) {
+  parallel_rows(fine_bricks.size(), s.threads, [&](std::size_t first, std::size_t last) {
+    const long begin = static_cast<long>(first), end = static_cast<long>(last);
     Walker w(meshes_);
     for (long f = begin; f < end; ++f) {
       const long b = fine_bricks[static_cast<size_t>(f)];
@@ -637,7 +640,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
             v[(i * kBrickSide + j) * kBrickSide + kk] = static_cast<float>(w.at(base + g->h * Vec3(i, j, kk)));
           }
     }
-  });
+  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
   info_ = AnatomyFieldInfo();
   info_.built = true;
   info_.spacing = g->h;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -332,6 +333,24 @@ void BackboneClearance::gradients_of(LoadedForwardKinematics& lfk, const Clearan
       for (int k = 0; k < 3; ++k) g += n[k] * J[(3 * r + k) * nj + j];
       gradient[r * nj + j] = g;
     }
+  }
+}
+
+const ClearanceResult* JointClearance::at(const double* q, double threshold) {
+  if (!fk_.solve(q).converged) return nullptr;
+  return &clearance_.evaluate(fk_, q, threshold);
+}
+
+void JointClearance::gradients(const double* q, double* gradient) {
+  loaded_.solve(q, TipWrench{});
+  clearance_.gradients(loaded_, gradient);
+}
+
+void JointClearance::smallest(const double* q, std::size_t rows, double* out) {
+  const int nj = robot().num_joints();
+  for (std::size_t r = 0; r < rows; ++r) {
+    const ClearanceResult* c = at(q + r * nj, std::numeric_limits<double>::infinity());
+    out[r] = c != nullptr ? c->closest.clearance : std::numeric_limits<double>::quiet_NaN();
   }
 }
 

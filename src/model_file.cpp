@@ -35,6 +35,33 @@ T read_le(const std::string& b, std::size_t at) {
 
 std::string item(const char* list, size_t i) { return std::string(list) + "[" + std::to_string(i + 1) + "]"; }
 
+// One translation basis as a header entry gives it (`w` names the entry in errors).
+TranslationBasis basis_from_json(const Json& t, const std::string& w, std::int64_t version) {
+  TranslationBasis b;
+  const std::string kind = JsonReader::string(JsonReader::member(t, "basis", w), w + ".basis");
+  if (kind == "fourier") {
+    b.kind = TranslationBasis::Kind::kFourier;
+    b.order = static_cast<int>(JsonReader::integer(JsonReader::member(t, "order", w), w + ".order", 0, kMaxOrder));
+    b.wavelength = JsonReader::number(JsonReader::member(t, "wavelength", w), w + ".wavelength");
+    b.origin = JsonReader::number(JsonReader::member(t, "origin", w), w + ".origin");
+  } else if (kind == "spline" || kind == "linear") {
+    if (kind == "linear" && version < 2)
+      JsonReader::fail(w + ".basis", "the linear basis needs model format version 2, the file says " +
+                                         std::to_string(version));
+    b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
+    const Json& pieces = JsonReader::array(JsonReader::member(t, "pieces", w), w + ".pieces");
+    for (size_t p = 0; p < pieces.size(); ++p) {
+      const std::string wp = w + ".pieces[" + std::to_string(p + 1) + "]";
+      std::vector<double> nodes;
+      for (const Json& x : JsonReader::array(pieces[p], wp)) nodes.push_back(JsonReader::number(x, wp));
+      b.pieces.push_back(std::move(nodes));
+    }
+  } else {
+    JsonReader::fail(w + ".basis", "unknown translation basis '" + kind + "' (fourier, spline or linear)");
+  }
+  return b;
+}
+
 // The basis as the header gives it; every integer is checked as an integer in
 // range (a double cast to int is undefined beyond int's range, and 2.7 is no order).
 TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t version) {
@@ -111,28 +138,7 @@ TipModelSpec spec_from_header(const Json& h, const Robot& robot, std::int64_t ve
     if (joint != expected)
       JsonReader::fail(w, "is for " + std::string(version >= 3 ? "input '" : "joint '") + joint + "', the " +
                               (version >= 3 ? "translation map's is '" : "robot's is '") + expected + "'");
-    TranslationBasis b;
-    const std::string kind = JsonReader::string(JsonReader::member(t, "basis", w), w + ".basis");
-    if (kind == "fourier") {
-      b.kind = TranslationBasis::Kind::kFourier;
-      b.order = static_cast<int>(JsonReader::integer(JsonReader::member(t, "order", w), w + ".order", 0, kMaxOrder));
-      b.wavelength = JsonReader::number(JsonReader::member(t, "wavelength", w), w + ".wavelength");
-      b.origin = JsonReader::number(JsonReader::member(t, "origin", w), w + ".origin");
-    } else if (kind == "spline" || kind == "linear") {
-      if (kind == "linear" && version < 2)
-        JsonReader::fail(w + ".basis", "the linear basis needs model format version 2, the file says " +
-                                           std::to_string(version));
-      b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
-      const Json& pieces = JsonReader::array(JsonReader::member(t, "pieces", w), w + ".pieces");
-      for (size_t p = 0; p < pieces.size(); ++p) {
-        const std::string wp = w + ".pieces[" + std::to_string(p + 1) + "]";
-        std::vector<double> nodes;
-        for (const Json& x : JsonReader::array(pieces[p], wp)) nodes.push_back(JsonReader::number(x, wp));
-        b.pieces.push_back(std::move(nodes));
-      }
-    } else {
-      JsonReader::fail(w + ".basis", "unknown translation basis '" + kind + "' (fourier, spline or linear)");
-    }
+    TranslationBasis b = basis_from_json(t, w, version);
     spec.translations.push_back(std::move(b));
   }
   // Version 2: the box of translation offsets the model was fitted on (version 1:
@@ -271,26 +277,16 @@ LoadedModel load_model_bytes(const std::string& b, const std::string& name) {
                detail::byte_size_text(kMaxPayloadBytes) + " allowed");
   if (plen % 8 != 0) throw fail("payload is not a whole number of float64 values");
   std::string header_text = b.substr(kPrefix, hlen);
-  Json header;
-  RobotFile robot;
   try {
-    header = detail::parse_json(header_text);
+    const Json header = detail::parse_json(header_text);
     if (!header.is_object()) JsonReader::fail("", "must be a JSON object");
     if (JsonReader::string(JsonReader::member(header, "format", "header"), "format") != "ctrkit-model")
       throw fail("header format is not 'ctrkit-model'");
     if (JsonReader::integer(JsonReader::member(header, "version", "header"), "version", 0, 1 << 30) != version)
       throw fail("header version does not match the file version");
-    robot = detail::robot_from_canonical(JsonReader::member(header, "robot", "header"), "robot");
+    RobotFile robot = detail::robot_from_canonical(JsonReader::member(header, "robot", "header"), "robot");
     const std::string recorded = JsonReader::string(JsonReader::member(header, "robot_hash", "header"), "robot_hash");
     if (recorded != robot.hash) throw fail("the embedded robot does not match its recorded hash");
-  } catch (const ReaderError& e) {
-    throw fail(std::string("bad header: ") + e.what());
-  } catch (const ModelFileError&) {
-    throw;  // already names the file (an InputError too, so before the next clause)
-  } catch (const std::invalid_argument& e) {
-    throw fail(std::string("inconsistent model: ") + e.what());
-  }
-  try {
     Robot model_robot(robot.description);
     TipModelSpec spec = spec_from_header(header, model_robot, version);
     const std::uint64_t values = plen / 8;
@@ -336,6 +332,21 @@ LoadedModel load_model_file(const std::string& path) {
     throw ModelFileError(path + ": " + e.what());
   }
   return load_model_bytes(bytes, path);
+}
+
+TranslationBasis translation_basis_from_json(const std::string& json) {
+  Json t;
+  try {
+    t = detail::parse_json(json);
+  } catch (const std::exception& e) {
+    throw InputError(std::string("translation basis: ") + e.what());
+  }
+  try {
+    if (!t.is_object()) JsonReader::fail("translation basis", "must be a JSON object");
+    return basis_from_json(t, "translation basis", kModelFormatVersion);
+  } catch (const ReaderError& e) {
+    throw InputError(e.what());  // names the field: "translation basis.order ..."
+  }
 }
 
 }  // namespace ctrkit

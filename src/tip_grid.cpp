@@ -2,44 +2,19 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
-#include <mutex>
-#include <thread>
-#include <vector>
+#include <cstddef>
+
+#include "ctrkit/parallel_rows.hpp"
 
 #include <Eigen/LU>
 
 namespace ctrkit {
 
-void parallel_for(long count, int threads, const std::function<void(long, long)>& fn) {
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = static_cast<int>(std::min<long>(threads, std::max<long>(count, 1)));
-  if (threads <= 1) {
-    fn(0, count);
-    return;
-  }
-  std::vector<std::thread> pool;
-  std::exception_ptr error;
-  std::mutex mutex;
-  for (int t = 0; t < threads; ++t) {
-    const long begin = count * t / threads, end = count * (t + 1) / threads;
-    pool.emplace_back([&, begin, end] {
-      try {
-        fn(begin, end);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  if (error) std::rethrow_exception(error);
-}
-
 void solve_tip_grid(const Robot& robot, const IntegrationSettings& settings, const double* psi,
                     const double* translations, long rows, int threads, const TipGridOutput& out) {
   const int n = robot.num_tubes(), nf = robot.num_free_translations(), u = n - 1;
-  parallel_for(rows, threads, [&](long begin, long end) {
+  parallel_rows(static_cast<std::size_t>(std::max(rows, 0L)), threads, [&](std::size_t first, std::size_t last) {
+    const long begin = static_cast<long>(first), end = static_cast<long>(last);
     TipSolver solver(robot, settings);
     TipSolution sol;
     double full[kMaxTubes] = {};
@@ -57,6 +32,9 @@ void solve_tip_grid(const Robot& robot, const IntegrationSettings& settings, con
       if (out.det != nullptr) {
         out.det[r] = u > 0 ? angle_map_jacobian(sol, n).partialPivLu().determinant() : 1.0;
       }
+      if (out.rotation != nullptr)
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) out.rotation[r * 9 + 3 * a + b] = sol.tip.R(a, b);
     }
   });
 }

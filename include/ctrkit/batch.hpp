@@ -1,62 +1,72 @@
-// Many configurations per call, over threads: the batch calls (FK, tip solves,
-// stability maps) split their rows into contiguous chunks, one per thread, each
-// chunk with its own solver, so a row's result does not depend on the thread count.
+// Many configurations per call, over threads (parallel_rows.hpp): the FK, loaded FK
+// and stability batches (src/batch.cpp), which the bindings and C++ studies call.
 #pragma once
 
-#include <algorithm>
 #include <cstddef>
-#include <exception>
-#include <thread>
-#include <vector>
+
+#include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/loaded_kinematics.hpp"
+#include "ctrkit/parallel_rows.hpp"
 
 namespace ctrkit {
 
-/// Rows below which a batch stays in the calling thread: starting a thread costs
-/// about as much as a few dozen FK solves.
-inline constexpr std::size_t kMinRowsPerThread = 64;
+/// Where fk_rows writes, row r at r x (the values per row); every pointer may be
+/// null (that output is not written).
+struct FKRowsOutput {
+  double* position = nullptr;   ///< rows x 3, m
+  double* rotation = nullptr;   ///< rows x 9, row-major
+  double* residual = nullptr;   ///< rows
+  double* twist = nullptr;      ///< rows x n, rad
+  bool* converged = nullptr;    ///< rows
+  int* iterations = nullptr;    ///< rows
+  double* stability = nullptr;  ///< rows
+  bool* stable = nullptr;       ///< rows
+  int* status = nullptr;        ///< rows: FKStatus values
+  int* stable_branches = nullptr;  ///< rows
+};
 
-/// Threads a batch of `rows` uses: `requested` > 0 as given, 0 one per hardware
-/// thread; at most one per kMinRowsPerThread rows, at least 1.
-inline int batch_threads(int requested, std::size_t rows) {
-  int t = requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t most = std::max<std::size_t>(1, rows / kMinRowsPerThread);
-  return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(t), most));
-}
+/// The exact FK of `rows` joint vectors (row-major, num_joints values each; the caller
+/// checks them, Robot::check_joints), on `threads` threads (<= 0: all cores). Cold, so
+/// that each row's result is the same whatever the threads; `warm_start`: each row
+/// from the previous row's twist, on one thread (the rows then depend on each other).
+void fk_rows(const Robot& robot, const FKSettings& settings, const double* q, std::size_t rows, bool warm_start,
+             int threads, const FKRowsOutput& out);
 
-/// Calls body(begin, end) on contiguous chunks that cover [0, rows) once, each in
-/// its own thread (the caller runs the first chunk). Each chunk must write only
-/// its own rows and make its own solver. The first exception a chunk throws is
-/// rethrown here once every chunk has finished.
-template <class Body>
-void parallel_rows(std::size_t rows, int threads, Body&& body) {
-  const int t = batch_threads(threads, rows);
-  if (t <= 1) {
-    body(std::size_t{0}, rows);
-    return;
-  }
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(t));
-  auto run = [&](int k) {
-    const std::size_t begin = rows * static_cast<std::size_t>(k) / static_cast<std::size_t>(t);
-    const std::size_t end = rows * static_cast<std::size_t>(k + 1) / static_cast<std::size_t>(t);
-    try {
-      body(begin, end);
-    } catch (...) {
-      errors[static_cast<std::size_t>(k)] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> workers;
-  int started = 1;
-  try {
-    workers.reserve(static_cast<std::size_t>(t - 1));
-    for (; started < t; ++started) workers.emplace_back(run, started);
-  } catch (...) {
-    // No more threads to be had (a resource limit): the caller takes the rest.
-  }
-  for (int k = started; k < t; ++k) run(k);
-  run(0);
-  for (std::thread& w : workers) w.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
-}
+/// Where loaded_fk_rows writes (each may be null).
+struct LoadedFKRowsOutput {
+  double* position = nullptr;        ///< rows x 3, m
+  double* rotation = nullptr;        ///< rows x 9, row-major
+  double* residual = nullptr;        ///< rows
+  double* twist = nullptr;           ///< rows x n, rad
+  double* base_moment = nullptr;     ///< rows x 3, N m
+  bool* converged = nullptr;         ///< rows
+  int* iterations = nullptr;         ///< rows
+  int* load_levels = nullptr;        ///< rows
+  double* max_strain = nullptr;      ///< rows
+  bool* overstrained = nullptr;      ///< rows
+  double* joint_jacobian = nullptr;  ///< rows x 6 x num_joints (asked for when not null)
+  double* compliance = nullptr;      ///< rows x 6 x 6 (asked for when not null)
+  double* stability = nullptr;       ///< rows (asked for when not null)
+};
+
+/// The exact FK under tip wrenches (`loads`, one a row) of `rows` joint vectors
+/// (checked by the caller), with the derivatives whose outputs are given (one
+/// LoadedForwardKinematics::derivatives pass a row). Threads and `warm_start` (each
+/// row from the previous row's solution) as fk_rows.
+void loaded_fk_rows(const Robot& robot, const LoadedFKSettings& settings, const double* q, const TipWrench* loads,
+                    std::size_t rows, bool warm_start, int threads, const LoadedFKRowsOutput& out);
+
+/// Where stability_rows writes (each may be null).
+struct StabilityRowsOutput {
+  double* alpha = nullptr;       ///< rows x (n-1): input angles alpha_2..n of the equilibrium
+  double* stability = nullptr;   ///< rows: its stability measure (min over s of det X)
+  double* arc_length = nullptr;  ///< rows: where the minimum is
+};
+
+/// The equilibria with distal angles psi (rows x (n-1), relative to tube 1) at the
+/// translations of the joint rows q (their rotations do not matter): one tip pass a
+/// row, no root finding (stability maps). Threads as fk_rows.
+void stability_rows(const Robot& robot, const IntegrationSettings& settings, const double* q, const double* psi,
+                    std::size_t rows, int threads, const StabilityRowsOutput& out);
 
 }  // namespace ctrkit

@@ -116,4 +116,29 @@ class BackboneClearance {
   ClearanceResult result_;
 };
 
+/// The clearance as a function of the joints, for scripts and studies (the loop and
+/// the exact IK keep their own solvers): the exact FK of q, then BackboneClearance on
+/// its solution; the gradient from a zero-load solve of the loaded model.
+class JointClearance {
+ public:
+  JointClearance(const Robot& robot, std::shared_ptr<const Anatomy> anatomy, ClearanceSettings settings = {})
+      : fk_(robot), loaded_(robot), clearance_(robot, std::move(anatomy), settings) {}
+  const BackboneClearance& clearance() const { return clearance_; }
+  const Robot& robot() const { return clearance_.robot(); }
+  /// The clearance at joints q (num_joints values, checked by the caller) below
+  /// `threshold` (BackboneClearance::evaluate), or nullptr when the FK does not converge.
+  const ClearanceResult* at(const double* q, double threshold);
+  /// d clearance / dq of the minima at(q) found last (num_minima x num_joints into
+  /// `gradient`); q must be the joints of that call.
+  void gradients(const double* q, double* gradient);
+  /// The smallest clearance of each of `rows` joint vectors (threshold +infinity),
+  /// NaN where the FK does not converge.
+  void smallest(const double* q, std::size_t rows, double* out);
+
+ private:
+  ForwardKinematics fk_;
+  LoadedForwardKinematics loaded_;
+  BackboneClearance clearance_;
+};
+
 }  // namespace ctrkit

@@ -47,4 +47,10 @@ LoadedModel load_model_file(const std::string& path);
 /// Same, from bytes already in memory (`name` is used in messages).
 LoadedModel load_model_bytes(const std::string& bytes, const std::string& name);
 
+/// One translation basis from its JSON object as in a model header's `translations`
+/// ({"basis": "fourier", "order", "wavelength", "origin"} or {"basis": "spline" |
+/// "linear", "pieces"}; other keys ignored), with the file's checks: InputError
+/// naming the field. For bases built outside a file (a fit in progress).
+TranslationBasis translation_basis_from_json(const std::string& json);
+
 }  // namespace ctrkit

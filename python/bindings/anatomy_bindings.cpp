@@ -47,24 +47,8 @@ nb::dict surface_points(InMatrix x, Query query) {
       mesh.data()[r] = sp.mesh;
     }
   }
-  nb::dict out;
-  out["distance"] = d;
-  out["point"] = p;
-  out["normal"] = n;
-  out["triangle"] = tri;
-  out["mesh"] = mesh;
-  return out;
+  return dict_of("distance", d, "point", p, "normal", n, "triangle", tri, "mesh", mesh);
 }
-
-// The clearance of one robot: its exact FK (to solve the joints), the loaded
-// solver (for the gradient) and the measure.
-struct ClearanceEvaluator {
-  ClearanceEvaluator(const Robot& robot, std::shared_ptr<const Anatomy> anatomy, const ClearanceSettings& s)
-      : fk(robot), lfk(robot), clearance(robot, std::move(anatomy), s) {}
-  ForwardKinematics fk;
-  LoadedForwardKinematics lfk;
-  BackboneClearance clearance;
-};
 
 void check_q(const Robot& robot, InVector q) {
   if (static_cast<int>(q.shape(0)) != robot.num_joints())
@@ -74,35 +58,25 @@ void check_q(const Robot& robot, InVector q) {
   if (!err.empty()) throw std::invalid_argument(err);
 }
 
-nb::dict evaluate(ClearanceEvaluator& e, InVector q, double threshold, bool gradient) {
-  const Robot& robot = e.clearance.robot();
+nb::dict evaluate(JointClearance& e, InVector q, double threshold, bool gradient) {
+  const Robot& robot = e.robot();
   check_q(robot, q);
   const size_t nj = static_cast<size_t>(robot.num_joints());
-  nb::dict d;
-  bool converged;
+  const ClearanceResult* r;
   {
     nb::gil_scoped_release release;
-    converged = e.fk.solve(q.data()).converged;
-    if (converged) e.clearance.evaluate(e.fk, q.data(), threshold);
+    r = e.at(q.data(), threshold);
   }
-  d["converged"] = converged;
-  if (!converged) {
-    d["valid"] = false;
-    return d;
-  }
-  const ClearanceResult& r = e.clearance.last();
-  d["valid"] = r.valid;
-  d["closest"] = clearance_point_dict(r.closest);
+  if (r == nullptr) return dict_of("converged", false, "valid", false);
   nb::list minima;
-  for (int k = 0; k < r.num_minima; ++k) minima.append(clearance_point_dict(r.minima[k]));
-  d["minima"] = minima;
-  d["samples"] = r.samples;
+  for (int k = 0; k < r->num_minima; ++k) minima.append(clearance_point_dict(r->minima[k]));
+  nb::dict d = dict_of("converged", true, "valid", r->valid, "closest", clearance_point_dict(r->closest),
+                       "minima", minima, "samples", r->samples);
   if (gradient) {
-    OutArray g = new_array({static_cast<size_t>(r.num_minima), nj});
+    OutArray g = new_array({static_cast<size_t>(r->num_minima), nj});
     {
       nb::gil_scoped_release release;
-      e.lfk.solve(q.data(), TipWrench{});
-      e.clearance.gradients(e.lfk, g.data());
+      e.gradients(q.data(), g.data());
     }
     d["gradient"] = g;
   }
@@ -111,8 +85,8 @@ nb::dict evaluate(ClearanceEvaluator& e, InVector q, double threshold, bool grad
 
 // Clearances of many joint vectors (N x nj), threshold +infinity: the smallest
 // clearance per row (NaN where the FK does not converge).
-OutArray evaluate_batch(ClearanceEvaluator& e, InMatrix q) {
-  const Robot& robot = e.clearance.robot();
+OutArray evaluate_batch(JointClearance& e, InMatrix q) {
+  const Robot& robot = e.robot();
   require_columns(q, static_cast<size_t>(robot.num_joints()), "joint array");
   const size_t rows = q.shape(0), nj = static_cast<size_t>(robot.num_joints());
   for (size_t r = 0; r < rows; ++r) {
@@ -122,11 +96,7 @@ OutArray evaluate_batch(ClearanceEvaluator& e, InMatrix q) {
   OutArray out = new_array({rows});
   {
     nb::gil_scoped_release release;
-    for (size_t r = 0; r < rows; ++r) {
-      const double* qr = q.data() + r * nj;
-      const bool ok = e.fk.solve(qr).converged;
-      out.data()[r] = ok ? e.clearance.evaluate(e.fk, qr, INFINITY).closest.clearance : NAN;
-    }
+    e.smallest(q.data(), rows, out.data());
   }
   return out;
 }
@@ -212,16 +182,9 @@ void bind_anatomy(nb::module_& m) {
       .def("field_info",
            [](const Anatomy& a) {
              const AnatomyFieldInfo& i = a.field_info();
-             nb::dict d;
-             d["built"] = i.built;
-             d["spacing"] = i.spacing;
-             d["band"] = i.band;
-             d["bricks"] = i.bricks;
-             d["fine_bricks"] = i.fine_bricks;
-             d["fine_nodes"] = i.fine_nodes;
-             d["bytes"] = i.bytes;
-             d["seconds"] = i.seconds;
-             return d;
+             return dict_of("built", i.built, "spacing", i.spacing, "band", i.band, "bricks", i.bricks,
+                            "fine_bricks", i.fine_bricks, "fine_nodes", i.fine_nodes, "bytes", i.bytes,
+                            "seconds", i.seconds);
            })
       .def("field", [](const Anatomy& a, InMatrix x) {
         require_columns(x, 3, "point array");
@@ -235,21 +198,18 @@ void bind_anatomy(nb::module_& m) {
             put3(g.data() + 3 * r, grad);
           }
         }
-        nb::dict out;
-        out["distance"] = d;
-        out["gradient"] = g;
-        return out;
+        return dict_of("distance", d, "gradient", g);
       });
 
-  nb::class_<ClearanceEvaluator>(m, "BackboneClearance")
+  nb::class_<JointClearance>(m, "BackboneClearance")
       .def("__init__",
-           [](ClearanceEvaluator* self, const Robot& robot, std::shared_ptr<Anatomy> anatomy, bool exact,
+           [](JointClearance* self, const Robot& robot, std::shared_ptr<Anatomy> anatomy, bool exact,
               double coarse_spacing, double sample_spacing) {
              ClearanceSettings s;
              s.exact = exact;
              s.coarse_spacing = coarse_spacing;
              s.sample_spacing = sample_spacing;
-             new (self) ClearanceEvaluator(robot, std::move(anatomy), s);
+             new (self) JointClearance(robot, std::move(anatomy), s);
            },
            nb::arg("robot"), nb::arg("anatomy"), nb::arg("exact") = true,
            nb::arg("coarse_spacing") = ClearanceSettings().coarse_spacing,
@@ -257,12 +217,12 @@ void bind_anatomy(nb::module_& m) {
       .def("evaluate", &evaluate, nb::arg("q"), nb::arg("threshold") = INFINITY, nb::arg("gradient") = false,
            "The clearance at joints q: {converged, valid, closest, minima, samples[, gradient]}.")
       .def("evaluate_batch", &evaluate_batch, nb::arg("q"), "The smallest clearance of each row of q (N x nj).")
-      .def("backbone", [](ClearanceEvaluator& e, InVector s) {
+      .def("backbone", [](JointClearance& e, InVector s) {
         const size_t rows = s.shape(0);
         OutArray p = new_array({rows, 3});
         for (size_t r = 0; r < rows; ++r) {
           Vec3 x, t;
-          e.clearance.backbone_at(s.data()[r], x, t);
+          e.clearance().backbone_at(s.data()[r], x, t);
           put3(p.data() + 3 * r, x);
         }
         return p;

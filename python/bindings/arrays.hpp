@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "ctrkit/input_error.hpp"
 
@@ -26,6 +27,22 @@ inline OutArray new_array(std::initializer_list<size_t> shape) {
   double* data = new double[count > 0 ? count : 1]();
   nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
   return OutArray(data, shape.size(), shape.begin(), owner);
+}
+
+/// A dict from key, value pairs: dict_of("position", p, "converged", true). One call for the
+/// result dicts the batch functions return, so each lists its fields once.
+inline void put_items(nb::dict&) {}
+template <class V, class... Rest>
+void put_items(nb::dict& d, const char* key, V&& value, Rest&&... rest) {
+  d[key] = std::forward<V>(value);
+  put_items(d, std::forward<Rest>(rest)...);
+}
+template <class... Items>
+nb::dict dict_of(Items&&... items) {
+  static_assert(sizeof...(Items) % 2 == 0, "dict_of takes key, value pairs");
+  nb::dict d;
+  put_items(d, std::forward<Items>(items)...);
+  return d;
 }
 
 /// Same, for integer-valued outputs.

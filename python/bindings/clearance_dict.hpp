@@ -14,17 +14,9 @@ inline nb::dict clearance_point_dict(const ClearancePoint& c) {
     anatomy.data()[k] = c.anatomy_point[k];
     surface.data()[k] = c.surface_point[k];
   }
-  nb::dict d;
-  d["clearance"] = c.clearance;
-  d["arc_length"] = c.s;
-  d["tube"] = c.tube;
-  d["radius"] = c.radius;
-  d["point"] = point;
-  d["normal"] = normal;
-  d["anatomy_point"] = anatomy;
-  d["surface_point"] = surface;
-  d["mesh"] = c.mesh;
-  return d;
+  return dict_of("clearance", c.clearance, "arc_length", c.s, "tube", c.tube, "radius", c.radius,
+                 "point", point, "normal", normal, "anatomy_point", anatomy, "surface_point", surface,
+                 "mesh", c.mesh);
 }
 
 }  // namespace ctrkit::py

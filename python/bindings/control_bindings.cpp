@@ -302,22 +302,15 @@ void bind_strategies(nb::module_& m) {
              const std::string err = t.robot().check_joints(qv, t.robot().num_joints(), false);
              if (!err.empty()) throw std::invalid_argument(err);
              const TipLoadModel::Result& r = t.solve(qv, warm);
-             nb::dict d;
              OutArray p = new_array({3}), tan = new_array({3}), f = new_array({3});
              for (int k = 0; k < 3; ++k) {
                p.data()[k] = r.tip ? r.tip->tip.p[k] : 0.0;
                tan.data()[k] = r.tip ? r.tip->tip.R(k, 2) : 0.0;
                f.data()[k] = r.force[k];
              }
-             d["position"] = p;
-             d["tangent"] = tan;
-             d["force"] = f;
-             d["contact_force"] = r.contact_force;
-             d["penetration"] = r.penetration;
-             d["converged"] = r.converged;
-             d["loaded_converged"] = r.loaded_converged;
-             d["solves"] = r.solves;
-             return d;
+             return dict_of("position", p, "tangent", tan, "force", f, "contact_force", r.contact_force,
+                            "penetration", r.penetration, "converged", r.converged,
+                            "loaded_converged", r.loaded_converged, "solves", r.solves);
            },
            nb::arg("q"), nb::arg("warm") = false);
 }
@@ -340,7 +333,7 @@ void bind_loop(nb::module_& m) {
             nb::gil_scoped_release release;  // an external plant may wait for its driver
             l.start(q0, plant_wait_s);
           },
-          nb::arg("q0"), nb::arg("plant_wait_s") = 5.0)
+          nb::arg("q0"), nb::arg("plant_wait_s") = ControlLoop::kDefaultPlantWait)
       .def("stop", &ControlLoop::stop, nb::call_guard<nb::gil_scoped_release>())
       .def("command", [](ControlLoop& l, InVector p, InVector t) { l.command(three(p, "position"), three(t, "tangent")); })
       .def(
@@ -492,10 +485,13 @@ void bind_constants(nb::module_& m) {
   m.attr("FOLLOW_RECORD_LAYOUT") = follow_record_layout();
   m.attr("PATH_TIP_LAYOUT") = path_tip_layout();
   m.attr("MAX_JOINTS") = kMaxJoints;
+  m.attr("DEFAULT_PLANT_WAIT_S") = ControlLoop::kDefaultPlantWait;
   m.attr("MAX_TUBES") = kMaxTubes;
   nb::dict actuator_protocol, teleop_protocol;
   actuator_protocol["magic"] = actuator::kMagic;
   actuator_protocol["version"] = actuator::kVersion;
+  actuator_protocol["type_state"] = actuator::kTypeState;
+  actuator_protocol["type_command"] = actuator::kTypeCommand;
   actuator_protocol["packet_size"] = actuator::kPacketSize;
   actuator_protocol["max_joints"] = actuator::kMaxJointsInPacket;
   actuator_protocol["state_fault"] = actuator::kStateFault;
@@ -503,6 +499,8 @@ void bind_constants(nb::module_& m) {
   m.attr("ACTUATOR_PROTOCOL") = actuator_protocol;
   teleop_protocol["magic"] = teleop::kMagic;
   teleop_protocol["version"] = teleop::kVersion;
+  teleop_protocol["type_pose"] = teleop::kTypePose;
+  teleop_protocol["type_feedback"] = teleop::kTypeFeedback;
   teleop_protocol["pose_size"] = teleop::kPoseSize;
   teleop_protocol["feedback_size"] = teleop::kFeedbackSize;
   m.attr("TELEOP_PROTOCOL") = teleop_protocol;

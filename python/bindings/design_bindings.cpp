@@ -22,12 +22,8 @@ nb::dict survey(TaskReach& reach, InMatrix translations, InMatrix psi) {
     s = reach.survey(translations.data(), static_cast<int>(translations.shape(0)), psi.data(),
                      static_cast<int>(psi.shape(0)));
   }
-  nb::dict d;
-  d["min_stability"] = s.min_stability;
-  d["equilibria"] = s.equilibria;
-  d["seeds"] = s.seeds;
-  d["microseconds"] = s.microseconds;
-  return d;
+  return dict_of("min_stability", s.min_stability, "equilibria", s.equilibria, "seeds", s.seeds,
+                 "microseconds", s.microseconds);
 }
 
 // targets: (T, 7) rows position, tangent, cone half-angle (NaN: the angle tolerance; >= pi: any tangent).
@@ -64,16 +60,8 @@ nb::dict reach_targets(TaskReach& reach, InMatrix targets) {
     evals.data()[k] = out[k].evaluations;
     us.data()[k] = out[k].microseconds;
   }
-  nb::dict d;
-  d["reached"] = reached;
-  d["joints"] = q;
-  d["position_error"] = perr;
-  d["angle_error"] = aerr;
-  d["stability"] = stab;
-  d["tries"] = tries;
-  d["evaluations"] = evals;
-  d["microseconds"] = us;
-  return d;
+  return dict_of("reached", reached, "joints", q, "position_error", perr, "angle_error", aerr,
+                 "stability", stab, "tries", tries, "evaluations", evals, "microseconds", us);
 }
 
 }  // namespace

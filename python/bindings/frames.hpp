@@ -30,12 +30,7 @@ inline nb::dict frames_to_dict(const std::vector<BackboneFrame>& frames, int num
       present.data()[k * n + i] = (frames[k].present >> i) & 1u;
     }
   }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["theta"] = theta;
-  d["present"] = present;
-  return d;
+  return dict_of("position", position, "rotation", rotation, "theta", theta, "present", present);
 }
 
 }  // namespace ctrkit::py

@@ -6,6 +6,7 @@
 #include "arrays.hpp"
 #include "clearance_dict.hpp"
 #include "ctrkit/exact_ik.hpp"
+#include "ctrkit/ik_batch.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 
 namespace ctrkit::py {
@@ -19,17 +20,9 @@ nb::dict result_dict(const Robot& robot, const IKResult& r) {
     p.data()[k] = r.position[k];
     t.data()[k] = r.tangent[k];
   }
-  nb::dict d;
-  d["joints"] = q;
-  d["position"] = p;
-  d["tangent"] = t;
-  d["status"] = std::string(to_string(r.status));
-  d["iterations"] = r.iterations;
-  d["evaluations"] = r.evaluations;
-  d["position_error"] = r.position_error;
-  d["angle_error"] = r.angle_error;
-  d["microseconds"] = r.microseconds;
-  return d;
+  return dict_of("joints", q, "position", p, "tangent", t, "status", std::string(to_string(r.status)),
+                 "iterations", r.iterations, "evaluations", r.evaluations, "position_error", r.position_error,
+                 "angle_error", r.angle_error, "microseconds", r.microseconds);
 }
 
 Vec3 vec3(InVector v, const char* what) {
@@ -55,43 +48,15 @@ nb::dict solve_batch(const TipModel& model, const IKSettings& settings, InMatrix
            us = new_array({rows}), exact_us = new_array({rows});
   auto iters = new_array_of<int>({rows});
   auto status = new_array_of<int>({rows});
+  // q, status, iterations, evaluations, position and angle errors, times, stability
+  const IKRowsOutput out{q.data(),  status.data(), iters.data(),    nullptr, perr.data(),
+                         aerr.data(), us.data(),   exact_us.data(), nullptr};
   {
     nb::gil_scoped_release release;
-    InverseKinematics ik(model, settings);
-    ExactRefinement refine(robot, settings, integration);
-    double prev[kMaxJoints];
-    for (size_t j = 0; j < nj; ++j) prev[j] = s0[j];
-    for (size_t r = 0; r < rows; ++r) {
-      const double* t = targets.data() + 6 * r;
-      const Vec3 p(t[0], t[1], t[2]), tan(t[3], t[4], t[5]);
-      IKResult res = (cold_first && r == 0) ? ik.solve_cold(p, tan, prev) : ik.solve(p, tan, prev);
-      us.data()[r] = res.microseconds;
-      if (exact && res.status != IKStatus::kInvalid) {
-        const IKResult& e = refine.solve(p, tan, res.q);
-        exact_us.data()[r] = e.microseconds;
-        const int approx_iters = res.iterations;
-        res = e;
-        res.iterations += approx_iters;
-      }
-      for (size_t j = 0; j < nj; ++j) {
-        q.data()[r * nj + j] = res.q[j];
-        if (res.status != IKStatus::kInvalid) prev[j] = res.q[j];
-      }
-      perr.data()[r] = res.position_error;
-      aerr.data()[r] = res.angle_error;
-      iters.data()[r] = res.iterations;
-      status.data()[r] = static_cast<int>(res.status);
-    }
+    model_ik_rows(model, settings, targets.data(), rows, s0, cold_first, exact, integration, out);
   }
-  nb::dict d;
-  d["joints"] = q;
-  d["status"] = status;
-  d["iterations"] = iters;
-  d["position_error"] = perr;
-  d["angle_error"] = aerr;
-  d["microseconds"] = us;
-  d["exact_microseconds"] = exact_us;
-  return d;
+  return dict_of("joints", q, "status", status, "iterations", iters, "position_error", perr,
+                 "angle_error", aerr, "microseconds", us, "exact_microseconds", exact_us);
 }
 
 // Exact IK over N targets: in order, each from the previous solution (the first
@@ -105,37 +70,14 @@ nb::dict exact_batch(const Robot& robot, const ExactIKSettings& settings, InMatr
            us = new_array({rows}), stab = new_array({rows});
   auto evals = new_array_of<int>({rows});
   auto status = new_array_of<int>({rows});
+  const IKRowsOutput out{q.data(), status.data(), nullptr, evals.data(), perr.data(),
+                         aerr.data(), us.data(), nullptr, stab.data()};
   {
     nb::gil_scoped_release release;
-    ExactIK ik(robot, settings);
-    double prev[kMaxJoints];
-    for (size_t j = 0; j < nj; ++j) prev[j] = s0[j];
-    for (size_t r = 0; r < rows; ++r) {
-      const double* t = targets.data() + 6 * r;
-      const Vec3 p(t[0], t[1], t[2]), tan(t[3], t[4], t[5]);
-      const bool cold = cold_each || (cold_first && r == 0);
-      const IKResult& res = cold ? ik.solve_cold(p, tan, cold_each ? s0 : prev) : ik.solve(p, tan, prev);
-      for (size_t j = 0; j < nj; ++j) {
-        q.data()[r * nj + j] = res.q[j];
-        if (res.status != IKStatus::kInvalid) prev[j] = res.q[j];
-      }
-      perr.data()[r] = res.position_error;
-      aerr.data()[r] = res.angle_error;
-      us.data()[r] = res.microseconds;
-      stab.data()[r] = ik.last_stability();
-      evals.data()[r] = res.evaluations;
-      status.data()[r] = static_cast<int>(res.status);
-    }
+    exact_ik_rows(robot, settings, targets.data(), rows, s0, cold_first, cold_each, out);
   }
-  nb::dict d;
-  d["joints"] = q;
-  d["status"] = status;
-  d["evaluations"] = evals;
-  d["position_error"] = perr;
-  d["angle_error"] = aerr;
-  d["microseconds"] = us;
-  d["stability"] = stab;
-  return d;
+  return dict_of("joints", q, "status", status, "evaluations", evals, "position_error", perr,
+                 "angle_error", aerr, "microseconds", us, "stability", stab);
 }
 
 }  // namespace

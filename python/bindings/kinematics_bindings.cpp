@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "arrays.hpp"
+#include "ctrkit/tip_grid.hpp"
 #include "checks.hpp"
 #include "frames.hpp"
 #include "ctrkit/batch.hpp"
@@ -27,21 +28,11 @@ nb::dict fk_to_dict(const Robot& robot, const FKResult& res) {
     twist.data()[i] = res.twist[i];
     distal.data()[i] = res.distal_angle[i];
   }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["converged"] = res.converged;
-  d["iterations"] = res.iterations;
-  d["passes"] = res.passes;
-  d["residual"] = res.residual;
-  d["twist"] = twist;
-  d["distal_angle"] = distal;
-  d["stability"] = res.stability;
-  d["stability_s"] = res.stability_s;
-  d["stable"] = res.stable;
-  d["status"] = to_string(res.status);
-  d["stable_branches"] = res.stable_branches;
-  return d;
+  return dict_of("position", position, "rotation", rotation, "converged", res.converged,
+                 "iterations", res.iterations, "passes", res.passes, "residual", res.residual, "twist", twist,
+                 "distal_angle", distal, "stability", res.stability, "stability_s", res.stability_s,
+                 "stable", res.stable, "status", to_string(res.status),
+                 "stable_branches", res.stable_branches);
 }
 
 const double* optional_twist(const std::optional<InVector>& twist, const Robot& robot) {
@@ -66,7 +57,6 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
                   bool enforce_limits, int threads) {
   check_rows(robot, q, enforce_limits);
   const size_t rows = q.shape(0), n = static_cast<size_t>(robot.num_tubes());
-  const int nj = robot.num_joints();
   OutArray position = new_array({rows, 3}), rotation = new_array({rows, 3, 3});
   OutArray residual = new_array({rows}), twist = new_array({rows, n});
   auto converged = new_array_of<bool>({rows});
@@ -79,38 +69,16 @@ nb::dict fk_batch(const Robot& robot, const FKSettings& settings, InMatrix q, bo
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
-    // Warm-started rows depend on the row before: one thread.
-    parallel_rows(rows, warm_start ? 1 : threads, [&](size_t begin, size_t end) {
-    ForwardKinematics fk(robot, settings);
-    for (size_t r = begin; r < end; ++r) {
-      const FKResult& res =
-          fk.solve(q.data() + r * nj, warm_start && r > begin ? fk.last().twist : nullptr);
-      copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
-      residual.data()[r] = res.residual;
-      converged.data()[r] = res.converged;
-      iterations.data()[r] = res.iterations;
-      stability.data()[r] = res.stability;
-      stable.data()[r] = res.stable;
-      status.data()[r] = static_cast<int>(res.status);
-      branches.data()[r] = res.stable_branches;
-      for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
-    }
-    });
+    fk_rows(robot, settings, q.data(), rows, warm_start, threads,
+            {position.data(), rotation.data(), residual.data(), twist.data(), converged.data(), iterations.data(),
+             stability.data(), stable.data(), status.data(), branches.data()});
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["converged"] = converged;
-  d["iterations"] = iterations;
-  d["residual"] = residual;
-  d["twist"] = twist;
-  d["stability"] = stability;
-  d["stable"] = stable;
-  d["status"] = status;  // FKStatus values: index into FK_STATUS
-  d["stable_branches"] = branches;
-  d["seconds"] = seconds;  // the C++ loop alone, for overhead measurements
-  return d;
+  // status: FKStatus values, an index into FK_STATUS; seconds: the C++ loop alone, for
+  // overhead measurements.
+  return dict_of("position", position, "rotation", rotation, "converged", converged, "iterations", iterations,
+                 "residual", residual, "twist", twist, "stability", stability, "stable", stable,
+                 "status", status, "stable_branches", branches, "seconds", seconds);
 }
 
 // The stability measure of the equilibria with distal angles psi (rows, n - 1
@@ -127,66 +95,30 @@ nb::dict tip_stability_batch(const Robot& robot, const IntegrationSettings& sett
   for (size_t k = 0; k < rows * (n - 1); ++k)
     if (!std::isfinite(psi.data()[k]))
       throw InputError("row " + std::to_string(k / (n - 1)) + ": distal angles must be finite");
-  const int nj = robot.num_joints();
   OutArray alpha = new_array({rows, n - 1}), stability = new_array({rows}), where = new_array({rows});
   {
     nb::gil_scoped_release release;
-    parallel_rows(rows, threads, [&](size_t begin, size_t end) {
-    TipSolver solver(robot, settings);
-    TipSolution sol;
-    TubePlacement place;
-    double full[kMaxTubes];
-    full[0] = 0.0;
-    for (size_t r = begin; r < end; ++r) {
-      robot.place(q.data() + r * nj, place);
-      solver.set_offsets(place.offset);
-      for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
-      const StabilityMeasure m = stability_measure(solver, full, sol);
-      for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
-      stability.data()[r] = m.value;
-      where.data()[r] = m.arc_length;
-    }
-    });
+    stability_rows(robot, settings, q.data(), psi.data(), rows, threads,
+                   {alpha.data(), stability.data(), where.data()});
   }
-  nb::dict d;
-  d["alpha"] = alpha;
-  d["stability"] = stability;
-  d["stability_s"] = where;
-  return d;
+  return dict_of("alpha", alpha, "stability", stability, "stability_s", where);
 }
 
 nb::dict tip_ivp_batch(const Robot& robot, const IntegrationSettings& settings, InMatrix psi,
                        InMatrix free_translations, int threads) {
   const size_t n = static_cast<size_t>(robot.num_tubes());
-  const size_t nf = static_cast<size_t>(robot.num_free_translations());
   const size_t rows = check_tip_inputs(robot, psi, free_translations);
-  OutArray alpha = new_array({rows, n - 1}), position = new_array({rows, 3}),
-           rotation = new_array({rows, 3, 3});
+  OutArray alpha = new_array({rows, n - 1}), tip = new_array({rows, 6}), rotation = new_array({rows, 3, 3});
   double seconds = 0.0;
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
-    parallel_rows(rows, threads, [&](size_t begin, size_t end) {
-    TipSolver solver(robot, settings);
-    TipSolution sol;
-    double full[kMaxTubes];
-    full[0] = 0.0;
-    for (size_t r = begin; r < end; ++r) {
-      solver.set_free_translations(free_translations.data() + r * nf);
-      for (size_t i = 1; i < n; ++i) full[i] = psi.data()[r * (n - 1) + i - 1];
-      solver.solve(full, kTipShape, sol);
-      for (size_t i = 1; i < n; ++i) alpha.data()[r * (n - 1) + i - 1] = sol.alpha[i];
-      copy_transform(sol.tip, position.data() + 3 * r, rotation.data() + 9 * r);
-    }
-    });
+    solve_tip_grid(robot, settings, psi.data(), free_translations.data(), static_cast<long>(rows), threads,
+                   {alpha.data(), tip.data(), nullptr, rotation.data()});
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  nb::dict d;
-  d["alpha"] = alpha;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["seconds"] = seconds;
-  return d;
+  // tip: position and tangent (the rotation's third column), as tip_ivp_grid gives them.
+  return dict_of("alpha", alpha, "tip", tip, "rotation", rotation, "seconds", seconds);
 }
 
 nb::dict shape(const Robot& robot, const FKSettings& settings, InVector q, InVector s,

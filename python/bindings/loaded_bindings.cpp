@@ -53,25 +53,12 @@ nb::dict result_to_dict(const Robot& robot, const LoadedFKResult& res) {
     base_moment.data()[r] = res.base_moment[r];
     for (int c = 0; c < 3; ++c) bishop.data()[3 * r + c] = res.tip_bishop(r, c);
   }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["converged"] = res.converged;
-  d["iterations"] = res.iterations;
-  d["passes"] = res.passes;
-  d["steps"] = res.steps;
-  d["load_levels"] = res.load_levels;
-  d["residual"] = res.residual;
-  d["twist"] = twist;
-  d["distal_angle"] = distal;
-  d["tip_bishop"] = bishop;
-  d["base_moment"] = base_moment;
-  d["max_strain"] = res.max_strain;
-  d["strain_tube"] = res.strain_tube;
-  d["strain_s"] = res.strain_s;
-  d["overstrained"] = res.overstrained;
-  d["load_fraction"] = res.load_fraction;
-  return d;
+  return dict_of("position", position, "rotation", rotation, "converged", res.converged,
+                 "iterations", res.iterations, "passes", res.passes, "steps", res.steps,
+                 "load_levels", res.load_levels, "residual", res.residual, "twist", twist,
+                 "distal_angle", distal, "tip_bishop", bishop, "base_moment", base_moment,
+                 "max_strain", res.max_strain, "strain_tube", res.strain_tube, "strain_s", res.strain_s,
+                 "overstrained", res.overstrained, "load_fraction", res.load_fraction);
 }
 
 nb::dict derivatives_to_dict(const Robot& robot, const LoadedDerivatives& der, unsigned what) {
@@ -133,49 +120,20 @@ nb::dict loaded_fk_batch(const Robot& robot, const LoadedFKSettings& settings, I
   OutArray jac = new_array({joint_jacobian ? rows : 0, 6, nj});
   OutArray comp = new_array({compliance ? rows : 0, 6, 6});
   OutArray stab = new_array({stability ? rows : 0});
-  const unsigned what = flags(joint_jacobian, compliance, stability);
+  LoadedFKRowsOutput out{position.data(), rotation.data(), residual.data(), twist.data(), base_moment.data(),
+                         converged.data(), iterations.data(), levels.data(), strain.data(), overstrained.data(),
+                         joint_jacobian ? jac.data() : nullptr, compliance ? comp.data() : nullptr,
+                         stability ? stab.data() : nullptr};
   double seconds = 0.0;
   {
     nb::gil_scoped_release release;
     const auto t0 = std::chrono::steady_clock::now();
-    // Warm-started rows depend on the row before: one thread.
-    parallel_rows(rows, warm_start ? 1 : threads, [&](size_t begin, size_t end) {
-    LoadedForwardKinematics fk(robot, settings);
-    LoadedDerivatives der;
-    for (size_t r = begin; r < end; ++r) {
-      const LoadedFKResult& res = fk.solve(q.data() + r * nj, loads[r],
-                                           warm_start && r > begin ? &fk.last() : nullptr);
-      copy_transform(res.tip, position.data() + 3 * r, rotation.data() + 9 * r);
-      residual.data()[r] = res.residual;
-      converged.data()[r] = res.converged;
-      iterations.data()[r] = res.iterations;
-      levels.data()[r] = res.load_levels;
-      strain.data()[r] = res.max_strain;
-      overstrained.data()[r] = res.overstrained;
-      for (size_t i = 0; i < n; ++i) twist.data()[r * n + i] = res.twist[i];
-      for (int k = 0; k < 3; ++k) base_moment.data()[3 * r + k] = res.base_moment[k];
-      if (what == 0) continue;
-      fk.derivatives(what, der);
-      if (joint_jacobian)
-        for (size_t k = 0; k < 6 * nj; ++k) jac.data()[r * 6 * nj + k] = der.joint_jacobian[k];
-      if (compliance)
-        for (size_t k = 0; k < 36; ++k) comp.data()[r * 36 + k] = der.compliance[k];
-      if (stability) stab.data()[r] = der.stability;
-    }
-    });
+    loaded_fk_rows(robot, settings, q.data(), loads.data(), rows, warm_start, threads, out);
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  nb::dict d;
-  d["position"] = position;
-  d["rotation"] = rotation;
-  d["converged"] = converged;
-  d["iterations"] = iterations;
-  d["load_levels"] = levels;
-  d["residual"] = residual;
-  d["twist"] = twist;
-  d["base_moment"] = base_moment;
-  d["max_strain"] = strain;
-  d["overstrained"] = overstrained;
+  nb::dict d = dict_of("position", position, "rotation", rotation, "converged", converged, "iterations", iterations,
+                       "load_levels", levels, "residual", residual, "twist", twist, "base_moment", base_moment,
+                       "max_strain", strain, "overstrained", overstrained);
   if (joint_jacobian) d["joint_jacobian"] = jac;
   if (compliance) d["compliance"] = comp;
   if (stability) d["stability"] = stab;

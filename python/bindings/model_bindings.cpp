@@ -35,32 +35,15 @@ nb::dict tip_ivp_grid(const Robot& robot, const IntegrationSettings& settings, I
   return d;
 }
 
-TranslationBasis basis_from_dict(const nb::dict& d) {
-  TranslationBasis b;
-  const std::string kind = nb::cast<std::string>(d["basis"]);
-  if (kind == "fourier") {
-    b.kind = TranslationBasis::Kind::kFourier;
-    b.order = nb::cast<int>(d["order"]);
-    b.wavelength = nb::cast<double>(d["wavelength"]);
-    b.origin = nb::cast<double>(d["origin"]);
-  } else if (kind == "spline" || kind == "linear") {
-    b.kind = kind == "linear" ? TranslationBasis::Kind::kLinear : TranslationBasis::Kind::kSpline;
-    b.pieces = nb::cast<std::vector<std::vector<double>>>(d["pieces"]);
-  } else {
-    throw InputError("unknown translation basis '" + kind + "'");
-  }
-  return b;
-}
-
-// The spec from Python: the orders, the bases' dicts (as in a model header) and
+// The spec from Python: the orders, the bases' JSON objects (as in a model header) and
 // optionally the domain's lower and upper bounds (empty: implied by the nodes).
 // With a translation map: A row-major (nt x nt), d0, and the rigid flags (all empty: none).
-TipModelSpec spec_from(std::vector<int> orders, const std::vector<nb::dict>& bases, std::vector<double> lower,
+TipModelSpec spec_from(std::vector<int> orders, const std::vector<std::string>& bases, std::vector<double> lower,
                        std::vector<double> upper, std::vector<double> matrix = {}, std::vector<double> origin = {},
                        const std::vector<bool>& rigid = {}) {
   TipModelSpec spec;
   spec.angle_orders = std::move(orders);
-  for (const nb::dict& d : bases) spec.translations.push_back(basis_from_dict(d));
+  for (const std::string& b : bases) spec.translations.push_back(translation_basis_from_json(b));
   spec.domain_lower = std::move(lower);
   spec.domain_upper = std::move(upper);
   spec.translation_matrix = std::move(matrix);
@@ -96,7 +79,7 @@ nb::ndarray<nb::numpy, double> design(TipBasis& basis, InMatrix alpha, const InM
   return out;
 }
 
-TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<nb::dict> bases,
+TipModel make_model(const Robot& robot, std::vector<int> orders, std::vector<std::string> bases,
                         In3 coefficients, std::vector<double> lower, std::vector<double> upper,
                         std::vector<double> matrix, std::vector<double> origin, const std::vector<bool>& rigid) {
   TipModelSpec spec = spec_from(std::move(orders), bases, std::move(lower), std::move(upper), std::move(matrix),
@@ -164,7 +147,7 @@ void bind_model(nb::module_& m) {
                        "The basis of a TipModel without coefficients: the rows of a fit's design matrix, "
                        "computed by the same C++ routines as the evaluation.")
       .def("__init__",
-           [](TipBasis* self, std::vector<int> orders, std::vector<nb::dict> bases, std::vector<double> lower,
+           [](TipBasis* self, std::vector<int> orders, std::vector<std::string> bases, std::vector<double> lower,
               std::vector<double> upper) {
              new (self) TipBasis(spec_from(std::move(orders), bases, std::move(lower), std::move(upper)));
            },
@@ -182,12 +165,14 @@ void bind_model(nb::module_& m) {
            "(N, num_blocks * angle_basis_size), block-major: row . coefficients[:, :, o] is output o "
            "(the tangent before normalisation).");
   m.def(
-      "translation_nodes", [](const nb::dict& d) { return basis_from_dict(d).nodes(); }, nb::arg("basis"),
-      "The nodes of an interpolatory translation basis (spline, linear), each shared node once.");
+      "translation_nodes", [](const std::string& basis) { return translation_basis_from_json(basis).nodes(); },
+      nb::arg("basis"),
+      "The nodes of an interpolatory translation basis (spline, linear; its JSON object, as in a model header), "
+      "each shared node once.");
   m.def(
       "translation_node_operator",
-      [](const nb::dict& d) {
-        TranslationBasis b = basis_from_dict(d);
+      [](const std::string& basis) {
+        TranslationBasis b = translation_basis_from_json(basis);
         b.validate("translation basis");
         const std::vector<double> op = b.node_operator();
         const size_t blocks = static_cast<size_t>(b.num_blocks()), n = op.size() / blocks;
@@ -201,7 +186,7 @@ void bind_model(nb::module_& m) {
   nb::class_<TipModel>(m, "TipModel")
       .def("__init__",
            [](TipModel* self, const Robot& robot, std::vector<int> orders,
-              std::vector<nb::dict> bases, In3 coefficients, std::vector<double> lower, std::vector<double> upper,
+              std::vector<std::string> bases, In3 coefficients, std::vector<double> lower, std::vector<double> upper,
               std::vector<double> matrix, std::vector<double> origin, std::vector<bool> rigid) {
              new (self) TipModel(make_model(robot, std::move(orders), std::move(bases), coefficients,
                                             std::move(lower), std::move(upper), std::move(matrix),

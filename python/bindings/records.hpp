@@ -35,10 +35,7 @@ inline nb::dict record_layout(std::size_t itemsize, const std::vector<RecordFiel
                                                        : "tubes";
     out.append(nb::make_tuple(f.name, f.offset, f.format, extent));
   }
-  nb::dict d;
-  d["itemsize"] = itemsize;
-  d["fields"] = out;
-  return d;
+  return dict_of("itemsize", itemsize, "fields", out);
 }
 
 /// n records as an (n, sizeof(T)) uint8 array (a copy).

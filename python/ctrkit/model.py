@@ -13,6 +13,7 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _core
+from .io import json_text
 from .errors import InputError, ModelFileError
 from .io.model_file import MODEL_FORMAT_VERSION, build_header, read_model_file, write_model_file
 from .robot import Robot
@@ -171,7 +172,8 @@ def make_model(robot: Robot, angle_orders, translations, coefficients: np.ndarra
         matrix = [float(v) for row in translation_map["matrix"] for v in row]
         origin = [float(v) for v in translation_map["origin"]]
         rigid = [bool(v) for v in translation_map["rigid"]]
-    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], translations, coefficients, lower, upper,
+    bases = [json_text.dumps(t) for t in translations]  # the C++ reads them as a model file's entries
+    core = _core.TipModel(robot.core, [int(q) for q in angle_orders], bases, coefficients, lower, upper,
                           matrix, origin, rigid)
     names = [t["joint"] for t in translations]
     domain = [{"joint": nm, "lower": float(lo), "upper": float(hi)}

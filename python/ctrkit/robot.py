@@ -647,7 +647,8 @@ class Robot:
                 tr = tr.reshape(1, nf) if tr.size == nf else tr
             tr = self._matrix(tr, nf, "translation array")
         out = _core.tip_ivp_batch(self.core, settings or IntegrationSettings(), psi_arr, tr, nthreads)
-        return TipBatch(**out)
+        tip = out.pop("tip")  # position, tangent: the position's three columns
+        return TipBatch(position=np.ascontiguousarray(tip[:, :3]), **out)
 
     def shape(
         self,

@@ -5,7 +5,7 @@ include(GoogleTest)
 foreach(name robot small_qp levenberg_marquardt exact_ik task_reach segments torsion_rhs lie_group tip_ivp forward_kinematics stability loaded_kinematics shape allocation
              tip_grid tip_model model_file inverse_kinematics
              number_text file_input sha256 json_input yaml_input robot_json robot_file
-             scene_file anatomy clearance batch)
+             scene_file anatomy clearance batch ik_batch)
   add_executable(${name}_test ${name}_test.cpp)
   target_link_libraries(${name}_test PRIVATE ctrkit GTest::gtest GTest::gtest_main)
   # The library's internal headers (src/) are tested too; the shipped robot files are read.

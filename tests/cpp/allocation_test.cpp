@@ -35,6 +35,23 @@ using namespace ctrkit;
 using namespace ctrkit::control;
 using namespace ctrkit::testing;
 
+namespace {
+
+// A model of dupont2010's layout whose tip stands still at z = 0.15 m, tangent +z: the loop
+// tests here count allocations, not where the tip goes.
+TipModel still_model(const Robot& r) {
+  TranslationBasis spline;
+  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
+  std::vector<double> coef(static_cast<size_t>(10 * 25 * kModelOutputs), 0.0);
+  for (size_t b = 0; b < 10; ++b) {
+    coef[b * 25 * kModelOutputs + 2] = 0.15;  // z
+    coef[b * 25 * kModelOutputs + 5] = 1.0;   // t_z
+  }
+  return TipModel(r, TipModelSpec{{2, 2}, {spline}}, coef);
+}
+
+}  // namespace
+
 TEST(Allocation, HotPathsAllocateNothing) {
   Robot r = dupont2010();
   TipSolver tips(r);
@@ -253,14 +270,7 @@ TEST(Allocation, ExactIKWithAnatomyAndNullSpaceAllocatesNothing) {
 
 TEST(Allocation, ControlLoopCyclesAllocateNothing) {
   Robot r = dupont2010();
-  TranslationBasis spline;
-  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
-  std::vector<double> coef(static_cast<size_t>(10 * 25 * kModelOutputs), 0.0);
-  for (size_t b = 0; b < 10; ++b) {
-    coef[b * 25 * kModelOutputs + 2] = 0.15;  // z
-    coef[b * 25 * kModelOutputs + 5] = 1.0;   // t_z
-  }
-  TipModel model(r, TipModelSpec{{2, 2}, {spline}}, coef);
+  TipModel model = still_model(r);
   LoopSettings settings;
   settings.request_realtime = false;
   ModelCycleIK ik(model);
@@ -348,14 +358,7 @@ TEST(Allocation, CyclesUnderAContactLoadAllocateNothing) {
   // The plant's contact plane (control/tip_load.hpp): every cycle solves the
   // loaded tip warm and iterates the contact force with the compliance.
   Robot r = dupont2010();
-  TranslationBasis spline;
-  spline.pieces = {{-0.075, -0.05, -0.036}, {-0.036, -0.018}};
-  std::vector<double> coef(static_cast<size_t>(10 * 25 * kModelOutputs), 0.0);
-  for (size_t b = 0; b < 10; ++b) {
-    coef[b * 25 * kModelOutputs + 2] = 0.15;  // z
-    coef[b * 25 * kModelOutputs + 5] = 1.0;   // t_z
-  }
-  TipModel model(r, TipModelSpec{{2, 2}, {spline}}, coef);
+  TipModel model = still_model(r);
   const double q0[5] = {0.0, 1.5, 2.5, 0.02, -0.05};
   ForwardKinematics fk(r);
   const Vec3 tip = fk.solve(q0).position(), tangent = fk.solve(q0).tangent();

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "test_meshes.hpp"
+#include "error_message.hpp"
 
 using namespace ctrkit;
 using ctrkit::testing::box_mesh;
@@ -29,12 +30,8 @@ double box_outward(const Vec3& x) {
 }
 
 std::string error_of(const MeshData& m, AnatomySide side, const MeshLimits& limits = {}) {
-  try {
-    AnatomyMesh mesh("vessel.stl", m.v.data(), m.nv(), m.t.data(), m.nt(), side, limits);
-  } catch (const AnatomyError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ctrkit::testing::message_of<AnatomyError>(
+      [&] { AnatomyMesh mesh("vessel.stl", m.v.data(), m.nv(), m.t.data(), m.nt(), side, limits); });
 }
 
 // An STL-like copy: three vertices of its own per triangle (welded on reading).

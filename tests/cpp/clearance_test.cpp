@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -246,6 +247,48 @@ TEST(Clearance, GradientIsTheMinimumsDerivative) {
     ++checked;
   }
   EXPECT_GE(checked, 2);
+}
+
+TEST(Clearance, JointClearanceIsTheFKThenTheMeasure) {
+  // The joints-in form (scripts, the Python package): the exact FK, then the measure
+  // on its solution, bit for bit; the gradient from the zero-load solve; a batch of
+  // rows their smallest clearances.
+  const Robot r(shipped_robot("dupont2010"));
+  const int nj = r.num_joints();
+  const auto anatomy = chamber(false);
+  ClearanceSettings s;
+  s.exact = true;
+  JointClearance joint(r, anatomy, s);
+  BackboneClearance c(r, anatomy, s);
+  ForwardKinematics fk(r);
+  LoadedForwardKinematics lfk(r);
+  std::mt19937 rng(29);
+  std::vector<double> rows;
+  for (int k = 0; k < 6; ++k) {
+    std::vector<double> q = random_feasible_joints(r, rng);
+    rows.insert(rows.end(), q.begin(), q.end());
+    ASSERT_TRUE(fk.solve(q.data()).converged);
+    const ClearanceResult& want = c.evaluate(fk, q.data(), 0.02);
+    const ClearanceResult* got = joint.at(q.data(), 0.02);
+    ASSERT_NE(got, nullptr);
+    EXPECT_EQ(got->closest.clearance, want.closest.clearance);
+    EXPECT_EQ(got->closest.s, want.closest.s);
+    ASSERT_EQ(got->num_minima, want.num_minima);
+    if (want.num_minima > 0) {
+      double g1[kMaxClearanceMinima * kMaxJoints], g2[kMaxClearanceMinima * kMaxJoints];
+      joint.gradients(q.data(), g1);
+      lfk.solve(q.data(), TipWrench{});
+      c.gradients(lfk, g2);
+      for (int j = 0; j < want.num_minima * nj; ++j) EXPECT_EQ(g1[j], g2[j]);
+    }
+  }
+  std::vector<double> smallest(6);
+  joint.smallest(rows.data(), 6, smallest.data());
+  for (int k = 0; k < 6; ++k) {
+    ASSERT_TRUE(fk.solve(rows.data() + k * nj).converged);
+    EXPECT_EQ(smallest[static_cast<size_t>(k)],
+              c.evaluate(fk, rows.data() + k * nj, std::numeric_limits<double>::infinity()).closest.clearance);
+  }
 }
 
 TEST(Clearance, RefusesWhatItCannotMeasure) {

@@ -16,6 +16,7 @@
 #include "comma_locale.hpp"
 #include "ctrkit/inverse_kinematics.hpp"
 #include "ctrkit/robot_json.hpp"
+#include "error_message.hpp"
 
 using namespace ctrkit;
 
@@ -109,12 +110,7 @@ const char* kGoodMap = R"({"matrix": [[1, 0], [1, -1]], "origin": [0, -0.04], "r
                             "inputs": ["l2", "l2 - l3"]})";
 
 std::string error_of(const std::string& bytes) {
-  try {
-    load_model_bytes(bytes, "m.ctrkmodel");
-  } catch (const ModelFileError& e) {
-    return e.what();
-  }
-  return "";
+  return ctrkit::testing::message_of<ModelFileError>([&] { load_model_bytes(bytes, "m.ctrkmodel"); }, "");
 }
 
 std::string replaced(std::string s, const std::string& from, const std::string& to) {
@@ -566,4 +562,26 @@ TEST(ModelFile, AModelThatCanOnlyGiveNaNIsRefused) {
   EXPECT_HAS(error_of(model_bytes(v3_header(big_origin), 36, 3)),
              "unusable model: its domain's point u = (-0.04, 0) m is at a translation of 1e+308 m, beyond any robot");
   EXPECT_NO_THROW(load_model_bytes(model_bytes(v3_header(kGoodMap), 36, 3), "m.ctrkmodel"));
+}
+
+TEST(ModelFile, ATranslationBasisReadsAsAFileEntryWithItsChecks) {
+  const TranslationBasis f =
+      translation_basis_from_json(R"({"basis": "fourier", "order": 3, "wavelength": 0.2, "origin": -0.1, "joint": "l2"})");
+  EXPECT_EQ(f.kind, TranslationBasis::Kind::kFourier);
+  EXPECT_EQ(f.order, 3);
+  EXPECT_EQ(f.wavelength, 0.2);
+  EXPECT_EQ(f.origin, -0.1);
+  const TranslationBasis s = translation_basis_from_json(R"({"basis": "spline", "pieces": [[-0.1, -0.05, 0.0]]})");
+  EXPECT_EQ(s.kind, TranslationBasis::Kind::kSpline);
+  ASSERT_EQ(s.pieces.size(), 1u);
+  EXPECT_EQ(s.pieces[0], (std::vector<double>{-0.1, -0.05, 0.0}));
+  auto message = [](const std::string& json) {
+    return ctrkit::testing::message_of<InputError>([&] { translation_basis_from_json(json); });
+  };
+  EXPECT_HAS(message(R"({"basis": "fourier", "order": 2.5, "wavelength": 0.2, "origin": 0})"), "translation basis.order");
+  EXPECT_HAS(message(R"({"basis": "fourier", "order": 1000, "wavelength": 0.2, "origin": 0})"), "order");
+  EXPECT_HAS(message(R"({"basis": "cubic"})"), "unknown translation basis 'cubic'");
+  EXPECT_HAS(message(R"({"basis": "spline", "pieces": [[0, "x"]]})"), "pieces[1]");
+  EXPECT_HAS(message("[1, 2]"), "must be a JSON object");
+  EXPECT_HAS(message("{"), "translation basis");  // not JSON at all: still named
 }

@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -17,7 +16,7 @@ using namespace ctrkit::testing;
 namespace {
 
 struct Grid {
-  std::vector<double> alpha, tip, det;
+  std::vector<double> alpha, tip, det, rotation;
 };
 
 Grid solve(const Robot& r, const std::vector<double>& psi, const std::vector<double>& tr, int threads) {
@@ -26,8 +25,9 @@ Grid solve(const Robot& r, const std::vector<double>& psi, const std::vector<dou
   g.alpha.resize(psi.size());
   g.tip.resize(static_cast<size_t>(rows) * 6);
   g.det.resize(static_cast<size_t>(rows));
+  g.rotation.resize(static_cast<size_t>(rows) * 9);
   solve_tip_grid(r, IntegrationSettings(), psi.data(), tr.data(), rows, threads,
-                 {g.alpha.data(), g.tip.data(), g.det.data()});
+                 {g.alpha.data(), g.tip.data(), g.det.data(), g.rotation.data()});
   return g;
 }
 
@@ -54,6 +54,7 @@ TEST(TipGrid, RowsEqualSingleSolvesWhateverTheThreadCount) {
     EXPECT_EQ(many.alpha, one.alpha) << threads << " threads";  // bit for bit
     EXPECT_EQ(many.tip, one.tip) << threads << " threads";
     EXPECT_EQ(many.det, one.det) << threads << " threads";
+    EXPECT_EQ(many.rotation, one.rotation) << threads << " threads";
   }
   TipSolver solver(r);
   TipSolution sol;
@@ -66,6 +67,7 @@ TEST(TipGrid, RowsEqualSingleSolvesWhateverTheThreadCount) {
     for (int k = 0; k < 3; ++k) {
       EXPECT_EQ(one.tip[6 * row + k], sol.tip.p[k]);
       EXPECT_EQ(one.tip[6 * row + 3 + k], sol.tip.R(k, 2));
+      for (int c = 0; c < 3; ++c) EXPECT_EQ(one.rotation[9 * row + 3 * k + c], sol.tip.R(k, c));  // row-major
     }
   }
 }
@@ -89,23 +91,4 @@ TEST(TipGrid, DeterminantIsThatOfTheFiniteDifferenceJacobian) {
             << "l3 " << l3 << " psi " << p2 << ", " << p3;
         EXPECT_GT(g.det[0], 0.0);  // dupont2010 cannot snap (its fit checks this on the whole grid)
       }
-}
-
-TEST(TipGrid, ParallelForCoversEveryIndexOnceAndRethrows) {
-  for (long count : {0L, 1L, 7L, 1000L})
-    for (int threads : {1, 2, 3, 8, 0}) {
-      std::vector<std::atomic<int>> hits(static_cast<size_t>(count));
-      parallel_for(count, threads, [&](long begin, long end) {
-        EXPECT_LE(0, begin);
-        EXPECT_LE(begin, end);
-        EXPECT_LE(end, count);
-        for (long i = begin; i < end; ++i) hits[static_cast<size_t>(i)]++;
-      });
-      for (long i = 0; i < count; ++i) EXPECT_EQ(hits[static_cast<size_t>(i)].load(), 1) << i;
-    }
-  EXPECT_THROW(parallel_for(100, 3,
-                            [](long begin, long) {
-                              if (begin > 0) throw std::runtime_error("chunk failed");
-                            }),
-               std::runtime_error);
 }

@@ -46,7 +46,9 @@ class ControlLoop {
   /// to `plant_wait_s` for its driver and the loop starts where the driver
   /// is), then starts the loop thread. Throws std::invalid_argument for bad q0,
   /// std::runtime_error when the plant cannot be prepared.
-  void start(const double* q0, double plant_wait_s = 5.0);
+  void start(const double* q0, double plant_wait_s = kDefaultPlantWait);
+  /// Seconds start() waits for an external plant's driver by default.
+  static constexpr double kDefaultPlantWait = 5.0;
   /// Stops and joins; safe to call twice.
   void stop();
   /// False once stopped, and also once the loop stopped itself on a fault

@@ -119,7 +119,7 @@ class Loop:
         """The scripted master the loop follows from its next start (while stopped only)."""
         trajectory.apply(self._loop)
 
-    def start(self, q0, plant_wait_s: float = 5.0) -> None:
+    def start(self, q0, plant_wait_s: float = _core.DEFAULT_PLANT_WAIT_S) -> None:
         """Starts from joints q0 (a simulated plant is put there; an external one is
         waited for up to `plant_wait_s` and the loop starts where its driver is)."""
         q = np.ascontiguousarray(q0, dtype=float)

@@ -9,13 +9,15 @@ from typing import Sequence
 import numpy as np
 
 from .. import _core
+from ..io import json_text
 
 __all__ = ["angle_design", "design_matrix", "node_operator", "tip_basis"]
 
 
 def tip_basis(orders: Sequence[int], bases: Sequence[dict] = ()) -> "_core.TipBasis":
     """The C++ basis of a model with these angle orders and translation bases (header dicts)."""
-    return _core.TipBasis([int(q) for q in orders], list(bases))
+    # The C++ reads the bases as a model file's entries (JSON), with the file's checks.
+    return _core.TipBasis([int(q) for q in orders], [json_text.dumps(b) for b in bases])
 
 
 def angle_design(alpha: np.ndarray, orders: Sequence[int]) -> np.ndarray:
@@ -35,4 +37,4 @@ def design_matrix(alpha: np.ndarray, translations: np.ndarray, orders: Sequence[
 def node_operator(basis: dict) -> np.ndarray:
     """(blocks, nodes): an interpolatory translation basis's block coefficients from its
     values at the nodes (spline: values, then the not-a-knot second derivatives)."""
-    return _core.translation_node_operator(basis)
+    return _core.translation_node_operator(json_text.dumps(basis))

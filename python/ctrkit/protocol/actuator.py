@@ -15,13 +15,14 @@ __all__ = ["PACKET_SIZE", "decode_command", "encode_state"]
 _P = _core.ACTUATOR_PROTOCOL
 MAGIC = _P["magic"]
 VERSION = _P["version"]
-STATE, COMMAND = 1, 2
+STATE, COMMAND = _P["type_state"], _P["type_command"]
 PACKET_SIZE = _P["packet_size"]
 MAX_JOINTS = _P["max_joints"]
 STATE_FAULT = _P["state_fault"]
 COMMAND_HOLD = _P["command_hold"]
 _HEADER = struct.Struct("<IBBBBIIIIQ")  # magic, version, type, joints, 0, session, sequence, flags, echo, timestamp
-_BODY = struct.Struct("<16d16ddQI")     # positions/q_desired, velocities/accelerations, dt, key, reserved
+# positions / q_desired, velocities / accelerations (MAX_JOINTS each), dt, key, reserved
+_BODY = struct.Struct(f"<{MAX_JOINTS}d{MAX_JOINTS}ddQI")
 assert _HEADER.size + _BODY.size + 4 == PACKET_SIZE
 
 
@@ -53,7 +54,7 @@ def decode_command(data: bytes, num_joints: int) -> dict:
     if n != num_joints:
         raise ValueError(f"command packet for {n} joints, the driver has {num_joints}")
     values = _BODY.unpack_from(data, _HEADER.size)
-    q, a, dt = values[:n], values[16:16 + n], values[32]
+    q, a, dt = values[:n], values[MAX_JOINTS:MAX_JOINTS + n], values[2 * MAX_JOINTS]
     if not all(math.isfinite(v) for v in (*q, *a, dt)):
         raise ValueError("command packet with non-finite values")
     return {"session": session, "sequence": seq, "hold": bool(flags & COMMAND_HOLD), "safety": safety,

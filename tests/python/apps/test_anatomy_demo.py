@@ -79,24 +79,21 @@ def test_teleop_inside_the_lumen_pushed_into_the_wall_keeps_the_clearance_and_pu
     import socket
     import time
 
+    from ports import free_port
+
     import ctrkit
     from ctrkit import _core
     from ctrkit.protocol.teleop import encode_pose, new_session
-
-    def free(kind):
-        with socket.socket(socket.AF_INET, kind) as s:
-            s.bind(("127.0.0.1", 0))
-            return s.getsockname()[1]
 
     robot = ctrkit.load_robot("niti6")
     home = robot.fk(robot.home())
     p0, t0 = np.asarray(home.position), np.asarray(home.tangent)
     side = np.cross(t0, [0.0, 0.0, 1.0])
     side /= np.linalg.norm(side)
-    udp = free(socket.SOCK_DGRAM)
+    udp = free_port(socket.SOCK_DGRAM)
     env = dict(os.environ, CTRKIT_CACHE=str(tmp_path), MPLBACKEND="Agg")
     proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", "niti6", "--scene", "lumen_niti6",
-                             "--port", str(free(socket.SOCK_STREAM)), "--udp-port", str(udp), "--record",
+                             "--port", str(free_port()), "--udp-port", str(udp), "--record",
                              str(tmp_path / "rec"), "--duration", "6"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)
     try:

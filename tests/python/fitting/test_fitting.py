@@ -1,5 +1,7 @@
 """Fitting: knots, the paper's model, the default model's accuracy, and refusals."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -61,7 +63,7 @@ def test_fit_and_evaluation_agree_to_round_off(dupont, basis):
     # At a translation node the model is the slice's own least-squares fit: its
     # residual is orthogonal to the angle design of that slice.
     psi = ctrkit.fitting.grid.angle_grid(2, 12, False)
-    node = ctrkit._core.translation_nodes(model.translations[0])[5]
+    node = ctrkit._core.translation_nodes(json.dumps(model.translations[0]))[5]
     data = ctrkit._core.tip_ivp_grid(dupont.core, ctrkit.IntegrationSettings(), psi, np.full((len(psi), 1), node), 0,
                                      False)
     fitted = model.design_matrix(data["alpha"], np.full((len(psi), 1), node)) @ model.core.get_coefficients().reshape(-1, 6)
@@ -179,7 +181,7 @@ def test_the_model_claims_nothing_outside_its_domain(dupont):
 def test_the_linear_basis_is_linear_between_translation_nodes(dupont):
     res = fit_model(dupont, FitOptions(grid=12, angle_orders=[3, 3], translation_basis="linear",
                                        enforce_targets=False, random_samples=20))
-    nodes = ctrkit._core.translation_nodes(res.model.translations[0])
+    nodes = ctrkit._core.translation_nodes(json.dumps(res.model.translations[0]))
     alpha = np.random.default_rng(2).uniform(-3, 3, (50, 2))
     a, b = (res.model.evaluate_reduced(alpha, np.full((50, 1), x)).position for x in nodes[3:5])
     mid = res.model.evaluate_reduced(alpha, np.full((50, 1), 0.25 * nodes[3] + 0.75 * nodes[4])).position
@@ -212,7 +214,7 @@ def test_a_robot_that_snaps_in_part_of_its_range_gets_the_stable_part_as_domain(
     assert fit["stable_domain"]["box"] == [[-0.12, 0.0]] and fit["stable_domain"]["min_det"] < 0
     assert 0.0 < res.domain_fraction < 1.0 and fit["domain_fraction"] == res.domain_fraction
     # Every node of the domain is snap-free by the margin, the node past its edge is not.
-    nodes = ctrkit._core.translation_nodes(res.model.translations[0])
+    nodes = ctrkit._core.translation_nodes(json.dumps(res.model.translations[0]))
     psi = np.linspace(-np.pi, np.pi, 48, endpoint=False)[:, None]
     det = [ctrkit._core.tip_ivp_grid(robot.core, ctrkit.IntegrationSettings(), psi, np.full((48, 1), x), 1,
                                      True)["det"].min() for x in (*nodes, dom["upper"] + 0.012)]

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -69,6 +70,7 @@ void run(const char* name, int cold_count) {
   cycle.solve(pos[0], tan[0], seed.data(), budget);
   long evals = 0, jacs = 0;
   int within = 0, converged = 0, max_evals = 0;
+  std::map<std::string, int> unconverged;  // status -> cycles, of those not converged
   for (int k = 0; k < cycles; ++k) {
     const IKResult& res = cycle.solve(pos[static_cast<size_t>(k)], tan[static_cast<size_t>(k)], seed.data(), budget);
     us.push_back(res.microseconds);
@@ -76,6 +78,7 @@ void run(const char* name, int cold_count) {
     jacs += res.jacobians;
     max_evals = std::max(max_evals, res.evaluations);
     converged += res.status == IKStatus::kConverged;
+    if (res.status != IKStatus::kConverged) ++unconverged[to_string(res.status)];
     within += res.position_error <= 1e-6 && res.angle_error <= 1e-6;
     if (res.status != IKStatus::kInvalid)
       for (int j = 0; j < nj; ++j) seed[static_cast<size_t>(j)] = res.q[j];
@@ -85,6 +88,11 @@ void run(const char* name, int cold_count) {
               "evaluations mean %.2f (Jacobian passes %.2f) max %d; converged %d/%d, within 1e-6 m/rad %d/%d\n",
               name, s.median_us, s.p99_us, *std::max_element(us.begin(), us.end()), double(evals) / cycles,
               double(jacs) / cycles, max_evals, converged, cycles, within, cycles);
+  if (!unconverged.empty()) {
+    std::printf("%-10s   not converged by status:", name);
+    for (const auto& [status, count] : unconverged) std::printf(" %s %d", status.c_str(), count);
+    std::printf("\n");
+  }
 
   // --- cold targets --------------------------------------------------------------
   if (cold_count <= 0) return;

@@ -69,6 +69,7 @@ struct ExactIKState::Data {
   bool have_warm = false;
   double stability = 0.0;
   IKResult result;
+  ExactIK::StepAhead ahead;
 };
 
 ExactIKState::ExactIKState() : data_(new Data) {}
@@ -85,6 +86,7 @@ void ExactIK::save(ExactIKState& state) const {
   d.have_warm = have_warm_;
   d.stability = stability_;
   d.result = result_;
+  d.ahead = ahead_;
 }
 
 void ExactIK::restore(const ExactIKState& state) {
@@ -93,6 +95,7 @@ void ExactIK::restore(const ExactIKState& state) {
   have_warm_ = d.have_warm;
   stability_ = d.stability;
   result_ = d.result;
+  ahead_ = d.ahead;
 }
 
 ExactIK::ExactIK(const Robot& robot, ExactIKSettings settings)
@@ -175,6 +178,7 @@ bool ExactIK::warm_start(const double* q, const double* twist) {
   for (int j = 0; j < robot_->num_joints(); ++j) x[j] = q[j];
   robot_->project_joints(x);
   have_warm_ = twist != nullptr && evaluate(x, *current_, twist);
+  ahead_ = StepAhead();  // a new start: nothing to continue
   return have_warm_;
 }
 
@@ -707,17 +711,41 @@ void ExactIK::run(const Vec3& pd, const Vec3& td, const double* seed, int max_ev
   run_clearance_ = current_->closest;
 }
 
+bool ExactIK::step_ahead(const double* seed, double* ahead) const {
+  const int nj = robot_->num_joints();
+  const StepAhead& a = ahead_;
+  if (!settings_.step_ahead || !a.ahead_ok || !have_warm_ || nj > task_dimension()) return false;
+  for (int j = 0; j < nj; ++j)
+    if (seed[j] != a.answer[j] || current_->q[j] != a.answer[j]) return false;  // not a continuation
+  for (int j = 0; j < nj; ++j) ahead[j] = 2.0 * a.answer[j] - a.before[j];
+  double projected[kMaxJoints];
+  std::copy(ahead, ahead + nj, projected);
+  robot_->project_joints(projected);
+  for (int j = 0; j < nj; ++j)
+    if (projected[j] != ahead[j]) return false;  // the step ahead leaves the limits: from the answer
+  return true;
+}
+
 const IKResult& ExactIK::solve(const Vec3& position, const Vec3& tangent, const double* seed) {
   const double start = clock_->now_us();
   Vec3 td;
   null_report_ = NullSpaceReport();
   if (detail::prepare_ik_request(*robot_, position, tangent, seed, td, result_)) {
-    run(position, td, seed, settings_.max_evaluations, result_, start, settings_.secant_updates);
+    double ahead[kMaxJoints];
+    run(position, td, step_ahead(seed, ahead) ? ahead : seed, settings_.max_evaluations, result_, start,
+        settings_.secant_updates);
     if (have_warm_) {
       null_space(position, td, result_.q, result_, start);
       run_clearance_ = current_->closest;
     }
   }
+  const int nj = robot_->num_joints();
+  const bool converged = result_.status == IKStatus::kConverged;
+  StepAhead& a = ahead_;
+  a.ahead_ok = converged && a.answer_ok;
+  if (a.ahead_ok) std::copy(a.answer, a.answer + nj, a.before);
+  if (converged) std::copy(result_.q, result_.q + nj, a.answer);
+  a.answer_ok = converged;
   last_clearance_ = run_clearance_;
   result_.microseconds = detail::elapsed_us(clock_, start);
   return result_;
@@ -733,6 +761,7 @@ const IKResult& ExactIK::solve_cold(const Vec3& position, const Vec3& tangent, c
     return result_;
   }
   null_report_ = NullSpaceReport();
+  ahead_ = StepAhead();  // a new start: nothing to continue
   const int budget = settings_.max_evaluations;
   IKResult best;
   best.status = IKStatus::kInvalid;

@@ -108,6 +108,16 @@ struct ExactIKSettings : LMSettings {
   /// 0.1), a step it proposes fails, or progress stalls. Cold solves always use the
   /// analytic Jacobian. false: analytic at every accepted point.
   bool secant_updates = true;
+  /// Warm solves (solve()) that continue from the last answer (the seed is it) after
+  /// two converged calls start one step ahead, at 2 q_last - q_before, on a robot
+  /// with no more joints than the task has dimensions (5, or 3 for position alone)
+  /// and when that point is inside the limits. At a singular point of the task two
+  /// solution branches meet; seeded from the answer alone the IK may leave on the
+  /// other one (and later stop at a joint limit the target's own branch never
+  /// reaches), seeded ahead it continues along the branch it came on. Redundant
+  /// robots are not extrapolated: that would carry the drift of their free joints
+  /// into the limits. The loop's IK (ExactCycleIK::loop_settings) turns it on.
+  bool step_ahead = false;
   /// Reject iterates whose stability measure is below this (NaN: no check).
   double min_stability = std::numeric_limits<double>::quiet_NaN();
   /// The exact model's integration settings and the shooting tolerance.
@@ -209,6 +219,8 @@ class ExactIK {
   double secant_update(const Point& from, Point& to) const;
   void run(const Vec3& pd, const Vec3& td, const double* seed, int max_evaluations,
            IKResult& res, double start_us, bool secant);
+  // ExactIKSettings::step_ahead: the seed one step ahead into `ahead`, or false.
+  bool step_ahead(const double* seed, double* ahead) const;
   // The current point moved clear of the anatomy (at least clearance + a quarter
   // of the activation), within `max_evaluations`; false if it cannot be.
   bool move_clear(double* x, int max_evaluations, IKResult& res, double start_us);
@@ -241,6 +253,14 @@ class ExactIK {
   IKResult result_;
   double stability_ = 0.0;
   double lo_[kMaxJoints], hi_[kMaxJoints];
+  // ExactIKSettings::step_ahead: the last solve()'s answer and the one before, and
+  // whether they are converged answers of consecutive solve() calls (saved and
+  // restored with the rest of the state, ExactIKState).
+  struct StepAhead {
+    double answer[kMaxJoints] = {}, before[kMaxJoints] = {};
+    bool answer_ok = false, ahead_ok = false;
+  };
+  StepAhead ahead_;
   IKClock* clock_;
 };
 

@@ -68,6 +68,7 @@ class ExactCycleIK final : public CycleIK {
   static ExactIKSettings loop_settings() {
     ExactIKSettings s;
     s.min_stability = kLoopStabilityMargin;
+    s.step_ahead = true;
     return s;
   }
   explicit ExactCycleIK(const Robot& robot, ExactIKSettings settings = loop_settings()) : ik_(robot, settings) {}

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -169,6 +170,114 @@ TEST(ExactCycleIK, WarmCyclesFollowAMovingTargetCheckedByAnIndependentFK) {
       for (int j = 0; j < nj; ++j) seed[static_cast<size_t>(j)] = res.q[j];
     }
     EXPECT_GE(converged, cycles - 3) << r.name();
+  }
+}
+
+namespace {
+
+// dupont2010 along bench_exact_ik's joint-space motion, cycles first..last: its exact
+// tips, and the joints that give them. The motion crosses a singular point of the
+// five-joint, five-dimensional task at cycle 1302 (the task Jacobian's smallest
+// singular value about 3e-6 there, 1.4e-3 at cycle 1200).
+struct SingularCrossing {
+  std::vector<std::vector<double>> q;
+  std::vector<Vec3> p, t;
+};
+
+SingularCrossing dupont_singular_crossing(const Robot& r, int first, int last) {
+  const int n = r.num_tubes(), nj = r.num_joints();
+  SingularCrossing path;
+  ForwardKinematics fk(r);
+  for (int k = first; k <= last; ++k) {
+    const double t = 1e-3 * k;
+    std::vector<double> q(static_cast<size_t>(nj));
+    for (int i = 0; i < n; ++i) q[static_cast<size_t>(i)] = 1.5 * std::sin(2 * M_PI * (0.1 + 0.05 * i) * t + i);
+    for (int j = n; j < nj; ++j) {
+      const TranslationJoint& tj = r.description().translations[static_cast<size_t>(j - n)];
+      q[static_cast<size_t>(j)] = 0.5 * (tj.lower + tj.upper) +
+                                  0.45 * (tj.upper - tj.lower) * std::sin(2 * M_PI * (0.13 + 0.04 * j) * t + 0.5 * j);
+    }
+    const FKResult& res = fk.solve_warm(q.data());
+    path.q.push_back(q);
+    path.p.push_back(res.position());
+    path.t.push_back(res.tangent());
+  }
+  return path;
+}
+
+// Cycles along the path, each seeded with the last answer; returns the cycles that
+// did not converge, and the largest joint distance of a converged answer from the path.
+int unconverged_cycles(ExactCycleIK& ik, const SingularCrossing& path, double& max_joint_distance) {
+  IKBudget budget;
+  budget.max_microseconds = 0.0;  // evaluations alone: deterministic
+  std::vector<double> seed = path.q.front();
+  int missed = 0;
+  max_joint_distance = 0.0;
+  for (size_t k = 0; k < path.q.size(); ++k) {
+    const IKResult& res = ik.solve(path.p[k], path.t[k], seed.data(), budget);
+    if (res.status != IKStatus::kConverged) ++missed;
+    else
+      for (size_t j = 0; j < seed.size(); ++j)
+        max_joint_distance = std::max(max_joint_distance, std::fabs(res.q[j] - path.q[k][j]));
+    for (size_t j = 0; j < seed.size(); ++j) seed[j] = res.q[j];
+  }
+  return missed;
+}
+
+}  // namespace
+
+TEST(ExactCycleIK, StaysOnItsBranchThroughASingularPoint) {
+  // Seeded from its last answer alone, the IK leaves the singular point on the other
+  // branch, which meets l1's lower limit at cycle 1967 while the target's branch stays
+  // 2.7 mm above it: from there every cycle stops at that limit, unconverged. The loop's
+  // settings start each cycle one step ahead (ExactIKSettings::step_ahead) and stay on
+  // the target's own branch.
+  const Robot r = dupont2010();
+  const SingularCrossing path = dupont_singular_crossing(r, 1150, 2150);
+  double distance = 0.0;
+  ExactCycleIK ahead(r);
+  EXPECT_EQ(unconverged_cycles(ahead, path, distance), 0);
+  EXPECT_LT(distance, 1e-4);  // the path's own joints: no other branch
+  ExactIKSettings plain = ExactCycleIK::loop_settings();
+  plain.step_ahead = false;
+  ExactCycleIK from_answer(r, plain);
+  EXPECT_GT(unconverged_cycles(from_answer, path, distance), 100);
+  EXPECT_GT(distance, 0.5);
+}
+
+TEST(ExactCycleIK, SavedStateCarriesTheStepAhead) {
+  // The planner simulates the loop from saved IK states: restoring one must continue
+  // exactly as the uninterrupted run did, the step ahead included (bit for bit: a
+  // restore that lost it would start elsewhere and end elsewhere within the
+  // tolerance). Saved after the first cycle (one answer: no step ahead yet) and in
+  // the middle (two answers to step from).
+  const Robot r = dupont2010();
+  const SingularCrossing path = dupont_singular_crossing(r, 1250, 1350);
+  const int nj = r.num_joints();
+  IKBudget budget;
+  budget.max_microseconds = 0.0;
+  for (const size_t save_at : {size_t(1), size_t(50)}) {
+    ExactCycleIK ik(r);
+    std::vector<double> seed = path.q.front(), seed_at_save;
+    ExactIKState state;
+    std::vector<std::vector<double>> answers;
+    for (size_t k = 0; k < path.q.size(); ++k) {
+      if (k == save_at) {
+        ik.save(state);
+        seed_at_save = seed;
+      }
+      const IKResult& res = ik.solve(path.p[k], path.t[k], seed.data(), budget);
+      ASSERT_EQ(res.status, IKStatus::kConverged) << "cycle " << k;
+      seed.assign(res.q, res.q + nj);
+      if (k >= save_at) answers.push_back(seed);
+    }
+    ik.restore(state);
+    seed = seed_at_save;
+    for (size_t k = save_at; k < path.q.size(); ++k) {
+      const IKResult& res = ik.solve(path.p[k], path.t[k], seed.data(), budget);
+      seed.assign(res.q, res.q + nj);
+      EXPECT_EQ(seed, answers[k - save_at]) << "saved at " << save_at << ", cycle " << k;
+    }
   }
 }
 

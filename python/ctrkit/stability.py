@@ -22,9 +22,22 @@ Two samplings, both on the exact model:
 
 A robot with coupled limits (carriage spacing, distal extension) can never
 reach the grid nodes that break them, and those are often where it would snap.
-They are not solved: they count neither as snap-free nor as snapping, the box
-is the largest one whose *reachable* nodes are all snap-free (it contains at
-least one), and ``worst_stability`` is the minimum over reachable nodes.
+They are not solved: they count neither as snap-free nor as snapping, and
+``worst_stability`` is the minimum over reachable nodes. Two boxes then answer
+two questions:
+
+- ``stable_translation_box``: a box the operator can command freely, every
+  point of it inside the coupled limits (all its nodes reachable: the coupled
+  limits are linear, so its corners suffice) and every node snap-free;
+- ``stable_translation_bounds``: the largest box whose *reachable* nodes are all
+  snap-free, shrunk to them. With the coupled limits it describes more of the
+  stable joint space than any box inside them, which is why the real-time
+  model's fit (``ctrkit fit --translations stable``) takes it as its domain.
+
+The map (:func:`snap_share_grid`, :func:`plot_stability_map`) is drawn from the
+same random joint vectors as ``stable_fraction``: each cell the share of those
+with that relative angle and translation that can snap, so the cells, weighted
+by their samples, average to ``1 - stable_fraction`` exactly.
 """
 
 from __future__ import annotations
@@ -41,7 +54,7 @@ from . import _core
 from .errors import InputError
 from .robot import Robot
 
-__all__ = ["StabilityMap", "stability_map", "plot_stability_map"]
+__all__ = ["StabilityMap", "stability_map", "snap_share_grid", "stability_figure", "plot_stability_map"]
 
 #: Joint-space samples: at least / at most.
 MIN_SAMPLES, MAX_SAMPLES = 10, 1_000_000
@@ -63,12 +76,18 @@ class StabilityMap:
     nodes: list  #: per grid translation: (m,) node values, m
     snap_free: np.ndarray  #: bool grid over the nodes: reachable and every equilibrium stable
     worst: np.ndarray  #: min stability measure over the distal-angle grid, per node (NaN: unreachable)
-    stable_translation_box: Optional[dict]  #: name -> [lo, hi] m (all translations), None if none
+    #: name -> [lo, hi] m (all translations): inside the coupled limits, every node snap-free; None if none
+    stable_translation_box: Optional[dict]
+    #: name -> [lo, hi] m: the largest box whose reachable nodes are snap-free (the fit's domain
+    #: with the coupled limits); the same as the box without coupled limits; None if none
+    stable_translation_bounds: Optional[dict]
     reachable: np.ndarray  #: bool grid over the nodes: inside the coupled limits
     equilibria: int  #: tip passes of the grid (distal angles x reachable nodes)
     alpha: np.ndarray  #: (nodes, P, n-1) input angles of the grid equilibria, wrapped to [-pi, pi)
     measure: np.ndarray  #: (nodes, P) their stability measure
     seconds: float  #: wall time
+    sample_joints: Optional[np.ndarray] = None  #: (samples, num_joints) the random joint vectors
+    sample_status: Optional[np.ndarray] = None  #: (samples,) their FK status (str)
 
     def to_json(self) -> dict:
         """JSON-ready summary: stable_fraction, unstable_examples, stable_translation_box and counts."""
@@ -79,6 +98,7 @@ class StabilityMap:
             "status_counts": {k: int(v) for k, v in self.status_counts.items()},
             "unstable_examples": self.unstable_examples,
             "stable_translation_box": self.stable_translation_box,
+            "stable_translation_bounds": self.stable_translation_bounds,
             "translation_grid": {name: [float(v) for v in nodes]
                                  for name, nodes in zip(self.translation_names, self.nodes)},
             "snap_free_nodes": int(self.snap_free.sum()),
@@ -282,87 +302,168 @@ def stability_map(robot: Robot, samples: int = 2000, rng: Optional[np.random.Gen
             worst = np.array(w)
         tick(len(psi))
     snap_free = reachable & (np.nan_to_num(worst, nan=-1.0) > 0.0)
-    box_idx = _largest_box(np.atleast_1d(snap_free), nodes, np.atleast_1d(reachable)) if trans else None
-    box: Optional[dict] = None
-    if not trans:
-        box = {} if bool(snap_free) else None
-    elif box_idx is not None:
-        box = {}
-    if box is not None:
-        for j in range(n, robot.num_joints):
-            box[names[j]] = [float(lim[j, 0]), float(lim[j, 1])]
-        if box_idx is not None:
-            lo, hi = box_idx
+
+    def as_box(index_box):
+        """name -> [lo, hi] m for every translation (tube 1's rigid one: its limits), or None."""
+        if (trans and index_box is None) or (not trans and not bool(snap_free)):
+            return None
+        out = {names[j]: [float(lim[j, 0]), float(lim[j, 1])] for j in range(n, robot.num_joints)}
+        if index_box is not None:
+            lo, hi = index_box
             for d, j in enumerate(trans):
-                box[names[j]] = [float(nodes[d][lo[d]]), float(nodes[d][hi[d]])]
+                out[names[j]] = [float(nodes[d][lo[d]]), float(nodes[d][hi[d]])]
+        return out
+
+    # Every node of the box snap-free (so reachable): the box lies inside the coupled limits.
+    box = as_box(_largest_box(np.atleast_1d(snap_free), nodes) if trans else None)
+    bounds = as_box(_largest_box(np.atleast_1d(snap_free), nodes, np.atleast_1d(reachable))
+                    if trans else None)
     return StabilityMap(
         robot=robot.name, joint_names=names, samples=samples,
         stable_fraction=float(np.mean(unique)) if samples else 1.0, status_counts=counts,
         unstable_examples=examples, translation_names=[names[j] for j in trans], nodes=nodes,
         snap_free=np.atleast_1d(snap_free), worst=np.atleast_1d(worst), stable_translation_box=box,
+        stable_translation_bounds=bounds,
         reachable=np.atleast_1d(reachable), equilibria=int(np.sum(reachable)) * len(psi), alpha=alpha, measure=meas,
-        seconds=time.perf_counter() - t0,
+        seconds=time.perf_counter() - t0, sample_joints=q, sample_status=status.astype(str),
     )
 
 
+def map_bins(samples: int) -> int:
+    """Bins per axis of the map: about 20 samples a cell on average, 6 to 36."""
+    return int(min(36, max(6, round(math.sqrt(samples / 20.0)))))
+
+
+def _axis_label(robot: Robot, name: str) -> str:
+    """The label of a map axis: a rotation is relative to tube 1's, in degrees."""
+    j = robot.joint_names.index(name)
+    return f"{name} - {robot.joint_names[0]} (deg)" if j < robot.num_tubes else f"{name} (mm)"
+
+
+def _map_axis(robot: Robot, smap: StabilityMap, name: str, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """Values of the samples along one map axis and its bin edges."""
+    if smap.sample_joints is None:
+        raise InputError("the stability map carries no joint samples to draw")
+    names = robot.joint_names
+    if name not in names:
+        raise InputError(f"{name!r} is not a joint of {robot.name} (joints: {', '.join(names)})")
+    j = names.index(name)
+    q = smap.sample_joints
+    if j < robot.num_tubes:
+        if j == 0:
+            raise InputError(f"{name!r}: the map's angles are relative to tube 1's; name another rotation")
+        rel = np.remainder(q[:, j] - q[:, 0] + math.pi, 2.0 * math.pi) - math.pi
+        return rel, np.linspace(-math.pi, math.pi, bins + 1)
+    lo, hi = map(float, robot.joint_limits[j])
+    edges = np.linspace(lo, hi, bins + 1) if hi > lo else np.array([lo - 5e-4, lo + 5e-4])
+    return q[:, j], edges
+
+
+def snap_share_grid(robot: Robot, smap: StabilityMap, x: str, y: str,
+                    bins: Optional[int] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One panel of the map, from the random joint vectors of ``smap``.
+
+    ``x``, ``y``: joint names; a translation is its value, a rotation theta_k
+    (k > 1) the relative angle theta_k - theta_1 wrapped to [-pi, pi) (its bins
+    symmetric about 0). Returns (share, count, x_edges, y_edges), radians or
+    metres: ``share[i, j]`` is the fraction of the samples in the cell whose
+    status is not ``stable`` (they can snap, or have no equilibrium), NaN where
+    the cell holds none; ``count[i, j]`` the samples in it.
+    """
+    bins = bins or map_bins(smap.samples)
+    xv, x_edges = _map_axis(robot, smap, x, bins)
+    yv, y_edges = _map_axis(robot, smap, y, bins)
+    snaps = np.asarray(smap.sample_status) != "stable"
+    count, _, _ = np.histogram2d(xv, yv, bins=[x_edges, y_edges])
+    bad, _, _ = np.histogram2d(xv[snaps], yv[snaps], bins=[x_edges, y_edges])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(count > 0, bad / count, np.nan)
+    return share, count.astype(int), x_edges, y_edges
+
+
 def plot_stability_map(path, robot: Robot, smap: StabilityMap) -> None:
-    """PNG: for each relative angle (tube k to tube 1) and translation joint, the
-    worst stability measure of the equilibria at that angle and translation (min
-    over the other translations), red below 0 (snaps), with the stable box."""
+    """Writes :func:`stability_figure` to ``path`` (.png, .pdf or .svg from the suffix)."""
+    import matplotlib.pyplot as plt
+
+    from .io.atomic import atomic_savefig
+
+    fig = stability_figure(robot, smap)
+    atomic_savefig(fig, path, dpi=110)
+    plt.close(fig)
+
+
+def stability_figure(robot: Robot, smap: StabilityMap):
+    """The map as a matplotlib figure, each panel the
+    share of the random joint vectors there that can snap (:func:`snap_share_grid`:
+    white none, red all, grey where no sample fell, e.g. outside the coupled
+    limits): a row per relative angle (tube k to tube 1) against each translation,
+    and a last row of translation pairs over all rotations, where the stable box
+    is exact (dashed; the bounds the fit takes, dotted)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     n = robot.num_tubes
-    nt = len(smap.translation_names)
-    rows, cols = max(n - 1, 1), max(nt, 1)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols + 1.2, 3.6 * rows), squeeze=False)
-    # Angle bins: a third of the distal-angle points per tube, so that few bins
-    # are empty where the tip map stretches.
-    per_tube = round(smap.measure.shape[1] ** (1.0 / max(n - 1, 1))) if smap.measure.size else 36
-    bins = int(min(72, max(12, per_tube // 3)))
-    edges = np.linspace(-math.pi, math.pi, bins + 1)
-    node_list = list(itertools.product(*[range(len(v)) for v in smap.nodes])) if nt else [()]
+    tnames = smap.translation_names
+    angles = robot.joint_names[1:n]
+    pairs = list(itertools.combinations(tnames, 2))[:max(len(tnames), 1)]
+    rows, cols = len(angles) + (1 if pairs else 0), max(len(tnames), 1)
+    if rows == 0:
+        rows = 1
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.4 * cols + 1.4, 6.4), 3.3 * rows + 0.4), squeeze=False,
+                             layout="constrained")
+    cmap = plt.get_cmap("Reds").with_extremes(bad="0.75")  # grey: no sample, apart from white (none snaps)
+    coupled = robot.coupled_constraints[1].size > 0
+    boxes = [(smap.stable_translation_box, "--", "stable box" + (" (inside the coupled limits)" if coupled else ""))]
+    if smap.stable_translation_bounds != smap.stable_translation_box:
+        boxes.append((smap.stable_translation_bounds, ":", "stable bounds (the fit's, with the coupled limits)"))
     image = None
-    for k in range(n - 1):
-        for d in range(cols):
-            ax = axes[k][d]
-            if nt == 0:
-                ax.text(0.5, 0.5, "no shape-changing translation", ha="center", transform=ax.transAxes)
-                continue
-            values = smap.nodes[d]
-            img = np.full((bins, len(values)), np.nan)
-            reach = smap.reachable.ravel()  # node_list runs in the grid's C order
-            for e, idx in enumerate(node_list):
-                if not reach[e]:
-                    continue  # outside the coupled limits: nothing solved
-                col = idx[d]
-                b = np.clip(np.searchsorted(edges, smap.alpha[e, :, k], side="right") - 1, 0, bins - 1)
-                cur = img[:, col]
-                for bb, v in zip(b, smap.measure[e]):
-                    if not (cur[bb] <= v):  # NaN or larger
-                        cur[bb] = v
-            step = (values[1] - values[0]) if len(values) > 1 else 1e-3
-            extent = [1e3 * (values[0] - step / 2), 1e3 * (values[-1] + step / 2),
-                      -180.0, 180.0]
-            image = ax.imshow(np.clip(img, -1.0, 1.0), origin="lower", aspect="auto", extent=extent,
-                              cmap="RdBu", vmin=-1.0, vmax=1.0, interpolation="nearest")
-            box = smap.stable_translation_box
-            if box is not None:
-                lo, hi = box[smap.translation_names[d]]
-                ax.axvspan(1e3 * lo - 1e3 * step / 2, 1e3 * hi + 1e3 * step / 2, color="none",
-                           ec="k", lw=1.5, ls="--", label="stable box")
-            ax.set_xlabel(f"{smap.translation_names[d]} (mm)")
-            if d == 0:  # one label a row (the panels of a row share the angle): in the next column's place it overlaps
-                ax.set_ylabel(f"relative angle {robot.joint_names[k + 1]} - {robot.joint_names[0]} (deg)")
-            if k == 0 and d == 0 and box is not None:
-                ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{robot.name}: worst stability measure of the equilibria\n"
-                 f"(< 0, red: snaps; stable fraction {smap.stable_fraction:.3f})", fontsize=10)
-    if image is not None:
-        fig.colorbar(image, ax=axes.ravel().tolist(), label="stability measure (min over s of det X)")
-    from .io.atomic import atomic_savefig
 
-    atomic_savefig(fig, path, dpi=110)  # the format from the suffix: .png, .pdf, .svg
-    plt.close(fig)
+    def panel(ax, x, y):
+        share, _, xe, ye = snap_share_grid(robot, smap, x, y)
+        scale = [1e3 if name in tnames else 180.0 / math.pi for name in (x, y)]
+        im = ax.pcolormesh(scale[0] * xe, scale[1] * ye, np.ma.masked_invalid(share).T,
+                           cmap=cmap, vmin=0.0, vmax=1.0, shading="flat")
+        for box, style, label in boxes:
+            if box is None:
+                continue
+            if y in tnames:  # both translations: the box itself
+                (x0, x1), (y0, y1) = box[x], box[y]
+                ax.add_patch(plt.Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0),
+                                           fill=False, ec="k", lw=1.5, ls=style, label=label))
+            else:
+                lo, hi = box[x]
+                ax.axvspan(1e3 * lo, 1e3 * hi, color="none", ec="k", lw=1.5, ls=style, label=label)
+        ax.set_xlabel(_axis_label(robot, x))
+        ax.set_ylabel(_axis_label(robot, y))
+        if y not in tnames:
+            ax.set_yticks(np.arange(-180, 181, 90))
+        return im
+
+    for k, angle in enumerate(angles):
+        for d in range(cols):
+            if not tnames:
+                axes[k][d].text(0.5, 0.5, "no shape-changing translation", ha="center",
+                                transform=axes[k][d].transAxes)
+                continue
+            image = panel(axes[k][d], tnames[d], angle)
+            if not pairs and k == 0 and d == 0 and any(b is not None for b, _, _ in boxes):
+                axes[k][d].legend(loc="upper right", fontsize=7, framealpha=0.9)
+    for d in range(cols):
+        if not pairs:
+            break
+        ax = axes[rows - 1][d]
+        if d >= len(pairs):
+            ax.set_axis_off()
+            continue
+        image = panel(ax, *pairs[d])
+        if d == 0 and any(b is not None for b, _, _ in boxes):
+            ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    if n < 2:
+        axes[0][0].text(0.5, 0.5, "one tube: nothing snaps", ha="center", transform=axes[0][0].transAxes)
+    fig.suptitle(f"{robot.name}: share of {smap.samples} random joint vectors that can snap\n"
+                 f"(1 - stable fraction = {1.0 - smap.stable_fraction:.3f}; grey: no sample there)", fontsize=10)
+    if image is not None:
+        fig.colorbar(image, ax=axes.ravel().tolist(), label="share that can snap")
+    return fig

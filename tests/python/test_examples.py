@@ -105,7 +105,8 @@ def test_stability_finds_the_snap_of_the_overlapping_curves(tmp_path):
     box = data["stable_translation_box"]
     assert set(box) == {"l2", "l3"}
     assert -0.200 <= box["l2"][0] <= box["l2"][1] <= -0.120
-    assert box["l3"][0] > -0.22  # not with the curves overlapping
+    # The bounds (with the coupled limits, the fit's domain) start where the curves stop overlapping.
+    assert data["stable_translation_bounds"]["l3"][0] > -0.22
     assert 0 < data["reachable_nodes"] < data["grid_nodes"]  # distal_extension: 0 cuts the grid diagonally
     # Snap-free exactly where the inner curve is out beyond the middle tube's: every
     # snap-free node has l3 - l2 above every reachable node that snaps.

@@ -1,6 +1,7 @@
 """Elastic stability in Python (docs/stability.md): the fields of robot.fk and
 fk_batch, the cold start's branch search on a snapping robot, and the maps."""
 
+import itertools
 import math
 from pathlib import Path
 
@@ -109,3 +110,109 @@ def test_map_counts_only_what_the_coupled_limits_let_the_robot_reach(tmp_path):
     lo, hi = smap.stable_translation_box["l2"]
     assert lo == -0.1 and hi <= -0.095 + 1e-12
     assert np.all(np.isnan(smap.worst[~smap.reachable]))
+
+
+# --- the map drawn from the same joint vectors as the stable fraction -------
+
+LAB3 = Path(__file__).resolve().parents[2] / "examples" / "my_robot" / "lab3.yaml"
+
+
+def _snap2_lambda(l2: float) -> float:
+    """snap2's two-tube number over its curved overlap at translation l2 (tests/robots/snap2.yaml:
+    both curves 0.1 m of radius 50 mm from 0.1 m on, the inner tube retracted by -l2, nu = 0.3)."""
+    overlap = max(0.0, 0.1 + l2)
+    return overlap * math.sqrt(1.3) / 0.05
+
+
+def test_the_map_is_snap_free_where_the_closed_form_says_and_snaps_beyond_pi_over_2(snap2):
+    from ctrkit.stability import snap_share_grid
+
+    smap = stability_map(snap2, 4000, np.random.default_rng(5))
+    share, count, l2_edges, angle_edges = snap_share_grid(snap2, smap, "l2", "theta2", bins=20)
+    assert count.sum() == 4000
+    # Below lambda = 0.2 the untwisted state's det X stays above 0.5 even with the whole 0.1 m of
+    # straight tube behind the curve as a transmission (cos(l) - beta (k_eff/k_z) (l/L) sin(l),
+    # docs/stability.md): no rotation snaps, every sample there is stable.
+    quiet = [i for i in range(20) if _snap2_lambda(l2_edges[i + 1]) < 0.2]
+    assert quiet and np.all(share[quiet] == 0.0)
+    # Beyond lambda = pi/2 the anti-aligned state is unstable whatever the transmission: near a half
+    # turn (either side) most samples can snap.
+    loud = [i for i in range(20) if _snap2_lambda(l2_edges[i]) > math.pi / 2]
+    half_turn = [0, len(angle_edges) - 2]
+    assert loud and np.all(share[np.ix_(loud, half_turn)] >= 0.5)
+
+
+def test_the_map_averages_to_one_minus_the_stable_fraction_and_is_symmetric(snap2):
+    from ctrkit.stability import snap_share_grid
+
+    smap = stability_map(snap2, 4000, np.random.default_rng(5))
+    for x, y in (("l2", "theta2"), ("l1", "theta2"), ("l1", "l2")):
+        share, count, _, _ = snap_share_grid(snap2, smap, x, y)
+        assert np.nansum(share * count) / count.sum() == pytest.approx(1.0 - smap.stable_fraction, abs=1e-12)
+    # A mirror image of the joints (every angle negated) is a mirror image of the robot: its
+    # stability is the same, so the map's angle bins, symmetric about 0, hold the same shares
+    # up to sampling noise (about 20 samples a cell).
+    share, count, _, angle_edges = snap_share_grid(snap2, smap, "l2", "theta2")
+    np.testing.assert_allclose(angle_edges, -angle_edges[::-1], atol=1e-15)
+    assert np.nanmean(np.abs(share - share[:, ::-1])) < 0.08
+    # Broken on purpose (the old grid from -pi in steps of 2 pi / p, one bin shifted) it is not.
+    assert np.nanmean(np.abs(share - np.roll(share[:, ::-1], 3, axis=1))) > 0.08
+
+
+def test_the_map_shows_no_sample_in_grey_not_as_stable(tmp_path):
+    from ctrkit.stability import snap_share_grid, stability_figure
+
+    robot = ctrkit.load_robot(LAB3)
+    smap = stability_map(robot, 600, np.random.default_rng(0))
+    share, count, l2e, l3e = snap_share_grid(robot, smap, "l2", "l3")
+    # Cells wholly outside the coupled limits (carriage spacing l2 - l3 >= 20 mm; the inner tube's
+    # curve not beyond the middle one's distal end, l2 - l3 <= 100 mm) hold no sample: NaN, not 0.
+    c2, c3 = np.meshgrid(l2e, l3e, indexing="ij")
+    corners = np.stack([c2[:-1, :-1] - c3[:-1, :-1], c2[1:, :-1] - c3[:-1, :-1],
+                        c2[:-1, :-1] - c3[:-1, 1:], c2[1:, 1:] - c3[:-1, 1:]])
+    outside = (corners.max(axis=0) < 0.02) | (corners.min(axis=0) > 0.1)
+    assert outside.any() and np.all(count[outside] == 0) and np.all(np.isnan(share[outside]))
+    fig = stability_figure(robot, smap)
+    import matplotlib.collections
+    import matplotlib.pyplot as plt
+
+    meshes = [c for ax in fig.axes if ax.get_xlabel().endswith("(mm)")  # not the colour bar's
+              for c in ax.collections if isinstance(c, matplotlib.collections.QuadMesh)]
+    assert len(meshes) == 5  # theta2, theta3 against l2 and l3, and the translation pair
+    pair = meshes[-1]
+    assert np.ma.getmaskarray(pair.get_array()).sum() == np.isnan(share).sum() > 0
+    bad = pair.get_cmap().get_bad()
+    assert bad[:3] != pytest.approx(pair.get_cmap()(0.0)[:3], abs=0.05)  # "none there" is not "never snaps"
+    plt.close(fig)
+    for suffix in (".png", ".pdf", ".svg"):
+        from ctrkit.stability import plot_stability_map
+
+        out = tmp_path / f"map{suffix}"
+        plot_stability_map(out, robot, smap)
+        assert out.stat().st_size > 5_000
+
+
+@pytest.mark.parametrize("name", [str(LAB3), "niti6"])
+def test_the_stable_box_lies_inside_the_coupled_limits(name):
+    robot = ctrkit.load_robot(name)
+    smap = stability_map(robot, 600, np.random.default_rng(0))
+    box, bounds = smap.stable_translation_box, smap.stable_translation_bounds
+    assert box is not None and bounds is not None
+    names = list(box)
+    idx = [robot.joint_names.index(nm) for nm in names]
+    corners = np.array(list(itertools.product(*[box[nm] for nm in names])))
+    q = np.broadcast_to(robot.home(), (len(corners), robot.num_joints)).copy()
+    q[:, idx] = corners
+    assert np.all(robot.within_coupled_limits(q)), corners[~robot.within_coupled_limits(q)]
+    # Every grid node inside it is reachable and snap-free.
+    inside = np.ones(smap.snap_free.shape, dtype=bool)
+    for d, nm in enumerate(smap.translation_names):
+        v = smap.nodes[d].reshape([-1 if k == d else 1 for k in range(len(smap.nodes))])
+        inside &= (v >= box[nm][0] - 1e-12) & (v <= box[nm][1] + 1e-12)
+    assert inside.any() and np.all(smap.snap_free[inside]) and np.all(smap.reachable[inside])
+    if name == str(LAB3):
+        # On lab3 the bounds reach corners the carriages cannot: why there are two boxes.
+        corners = np.array(list(itertools.product(*[bounds[nm] for nm in names])))
+        q = np.broadcast_to(robot.home(), (len(corners), robot.num_joints)).copy()
+        q[:, idx] = corners
+        assert not np.all(robot.within_coupled_limits(q))

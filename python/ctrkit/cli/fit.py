@@ -119,7 +119,8 @@ def _options_from_args(args, robot, progress=None):
 
 def _stable_box(robot, progress=None):
     """The stable sub-box of the translations (name -> [lo, hi] m), from the stability
-    map (ctrkit stability: every rotation snap-free at the grid's nodes), or None."""
+    map (ctrkit stability: every rotation snap-free at the grid's nodes), or None: its
+    bounds with the coupled limits, which the fit's domain keeps as well."""
     import numpy as np
 
     from ..stability import stability_map
@@ -127,7 +128,7 @@ def _stable_box(robot, progress=None):
     report = progress or (lambda what, frac: None)
     smap = stability_map(robot, rng=np.random.default_rng(2010),
                          progress=lambda done, total: report("stability map", done / max(total, 1)))
-    return smap.stable_translation_box if smap.stable_translation_box is not None else []
+    return smap.stable_translation_bounds if smap.stable_translation_bounds is not None else []
 
 
 def translation_box_from_args(text: str, robot, progress=None):

@@ -17,15 +17,15 @@ def add_parser(sub) -> None:
                                          "the largest snap-free translation box (docs/stability.md)")
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("-o", "--output", metavar="FILE",
-                   help="write the map: relative angle vs translation, coloured by the stability measure "
-                        "(.png, .pdf or .svg)")
+                   help="write the map: relative angles and translations, coloured by the share of the "
+                        "random joint vectors that can snap (.png, .pdf or .svg)")
     p.add_argument("--samples", type=int, default=2000, metavar="N",
                    help=f"random joint vectors (default 2000, at most {MAX_SAMPLES}); the translation "
                         "and distal-angle grids scale with it")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--json", action="store_true",
                    help="print {robot, samples, stable_fraction, status_counts, unstable_examples, "
-                        "stable_translation_box, translation_grid, ...}")
+                        "stable_translation_box, stable_translation_bounds, translation_grid, ...}")
     p.set_defaults(func=run)
 
 
@@ -68,7 +68,12 @@ def run(args: argparse.Namespace) -> int:
         con.print(f"[red]no translation is snap-free[/red] ({nodes})")
     else:
         text = ", ".join(f"{k} [{1e3 * lo:.1f}, {1e3 * hi:.1f}] mm" for k, (lo, hi) in box.items())
-        con.print(f"stable translation box (every rotation stable): {text} ({nodes})")
+        con.print(f"stable translation box (every rotation stable, inside the coupled limits): {text} ({nodes})")
+        bounds = smap.stable_translation_bounds
+        if bounds is not None and bounds != box:
+            text = ", ".join(f"{k} [{1e3 * lo:.1f}, {1e3 * hi:.1f}] mm" for k, (lo, hi) in bounds.items())
+            con.print(f"  with the coupled limits, every reachable node of {text} is snap-free "
+                      "(stable_translation_bounds: the domain of ctrkit fit --translations stable)")
     for ex in smap.unstable_examples[:5]:
         joints = ", ".join(f"{k}={v:.4g}" for k, v in ex["joints"].items())
         what = "no equilibrium found at" if ex["status"] == "not_converged" else "snaps near"

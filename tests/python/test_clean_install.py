@@ -4,7 +4,6 @@ good input, each exit 0. A module imported at run time but listed only in an ext
 (scipy, imported by calibrate, was in the test extra only)."""
 
 import os
-import socket
 import subprocess
 import sys
 import venv
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from ports import free_port
 import pytest
 
 import ctrkit
@@ -61,9 +61,7 @@ def test_every_command_runs_from_a_runtime_only_install(clean_ctrkit, tmp_path):
         f"{t},{tip.position[0]},{tip.position[1]},{tip.position[2]},{','.join(map(str, tip.tangent))}\n"
         for t in (0.0, 0.5)))
     model = tmp_path / "paper.ctrkmodel"
-    with socket.socket() as s:  # a free port for the viewer
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()  # for the viewer
     study = write_study(tmp_path, NARROW)  # every design niti6-like: feasible; a one-worker local cluster
     home = ",".join(map(str, robot.home()))
     phantoms.write_stl(tmp_path / "lumen.stl", *phantoms.robot_lumen(robot, robot.home(), 0.005))

@@ -96,6 +96,10 @@ def _beads_ok(robot, solver, model, c, rot, normals0, faces, rho, approach, near
     return True
 
 
+#: Joint vectors an FK call while sampling (progress between calls).
+_FK_SLICE = 1000
+
+
 def _slack(robot, q) -> float:
     """How far joints q are inside the coupled limits (m; inf without any)."""
     a, b = robot.coupled_constraints
@@ -104,7 +108,7 @@ def _slack(robot, q) -> float:
 
 def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius: float = 0.005,
                bead_diameter: float = 0.002, approach: float = 0.01, spacing: Optional[float] = None,
-               tries: int = 1000, progress: Optional[Callable[[int, int], None]] = None,
+               tries: int = 1000, progress: Optional[Callable[[str, float], None]] = None,
                samples: int = 20000, margin: float = 0.003, plan_rounds: int = 6, plan: bool = True) -> Scene:
     """Lays out dice whose beads the robot can touch along their normals and reach
     from `approach` back along them: three beads a die (the three faces around one
@@ -129,8 +133,10 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
     as the demo plans it (``bead_task.plan_visits``: the loop's IK simulated over every move);
     a die with a bead the loop would lose is dropped and another laid out elsewhere, up to
     `plan_rounds` times (``plan=False``: not planned, the dice as placed). `spacing` between die centres: m (None: from the
-    workspace's size). `progress(placed, tries_used)` after each try. A
-    :class:`SceneError` names the robot and why when the dice cannot be placed."""
+    workspace's size). `progress(phase, fraction)` (``apps/progress.py``'s ProgressReport)
+    through the steps that take the time: "sampling poses" (the exact FK of the samples),
+    "placing dice" (dice placed of `dice`, after each try) and "planning the visits" (beads
+    planned). A :class:`SceneError` names the robot and why when the dice cannot be placed."""
     if robot.num_joints < 5:
         raise SceneError(f"{robot.name} has {robot.num_joints} joints: touching a bead along its face normal sets "
                          "the tip's position and tangent (5 degrees of freedom), so no bead scene can be laid out for "
@@ -143,19 +149,30 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
     layouts = ((0, *pair), (0, pair[0]), (0,))
     r_b = bead_diameter / 2
     rho = inradius + r_b
+    report = progress if progress is not None else (lambda phase, fraction: None)
     model = getattr(solver, "model", None)
+    report("sampling poses", 0.0)
     if spacing is None:
         spacing = _spacing(robot, rng)
     qs = robot.random_joints(samples, rng)
-    fk = robot.fk_batch(qs)
-    usable = np.asarray(fk.stable, dtype=bool)
+    # In slices, to report on (each row is solved cold: the same solutions as in one call);
+    # 20000 samples of a three-tube robot with a front plate take ~10 s.
+    stable, tips, tans = [], [], []
+    for start in range(0, len(qs), _FK_SLICE):
+        report("sampling poses", start / len(qs))
+        fk = robot.fk_batch(qs[start:start + _FK_SLICE])
+        stable.append(np.asarray(fk.stable, dtype=bool))
+        tips.append(np.asarray(fk.position))
+        tans.append(np.asarray(fk.tangent))
+    report("sampling poses", 1.0)
+    usable, tips, tans = np.concatenate(stable), np.concatenate(tips), np.concatenate(tans)
     if model is not None:
         usable &= np.asarray(model.in_domain(qs), dtype=bool)
     if not usable.any():
         raise SceneError(f"{robot.name}: none of {samples} random joint vectors inside its limits is a converged, "
                          "stable pose" + (" inside the model's domain" if model is not None else "")
                          + "; give a scene file (--scene, docs/scene-format.md)")
-    qs, tips, tans = qs[usable], np.asarray(fk.position)[usable], np.asarray(fk.tangent)[usable]
+    qs, tips, tans = qs[usable], tips[usable], tans[usable]
     centres = tips + rho * tans
     near_radius = rho  # samples whose die centre is this close count as touching the same die
     rotations = _random_rotations(2000, rng)
@@ -174,8 +191,7 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
             top = np.einsum("rij,fj->rfi", rotations, normals0[list(faces)])[:, :, 2].max(axis=1) > 0.8
             misses = 0  # tries in a row that placed nothing: give this layout up after `tries` // 2
             for _ in range(tries):
-                if progress is not None:
-                    progress(len(placed), attempt)
+                report("placing dice", len(placed) / dice)
                 if len(placed) == dice or misses >= tries // 2:
                     break
                 attempt += 1
@@ -211,7 +227,9 @@ def make_scene(robot, solver, rng: np.random.Generator, dice: int = 3, inradius:
         if not plan:
             return Scene("beads", robot.name, bead_diameter, tuple(placed))
         try:
-            plan_visits(Scene("beads", robot.name, bead_diameter, tuple(placed)), kin, robot.home())
+            report("placing dice", 1.0)
+            plan_visits(Scene("beads", robot.name, bead_diameter, tuple(placed)), kin, robot.home(),
+                        progress=lambda fraction: report("planning the visits", fraction))
             return Scene("beads", robot.name, bead_diameter, tuple(placed))
         except PlanError as exc:
             die = Scene("beads", robot.name, bead_diameter, tuple(placed)).beads[exc.bead].die
@@ -233,12 +251,13 @@ def scene_cache_path(robot) -> Path:
 
 
 def default_scene(robot, model, on_make: Optional[Callable[[Path], None]] = None,
-                  solver=None) -> tuple[Scene, Path]:
+                  solver=None, progress: Optional[Callable[[str, float], None]] = None) -> tuple[Scene, Path]:
     """The bead scene of a robot: the shipped one for a built-in robot (unchanged), else
     one laid out by :func:`make_scene` (seed 7) on first use and cached
     (``scene_cache_path``). The IK is ``solver`` when given (e.g. an exact-model IK with
     the same ``solve(position, tangent, seed, exact=...)``), else the model's IKSolver.
-    ``on_make(path)`` is called before laying one out."""
+    ``on_make(path)`` is called before laying one out, ``progress(phase, fraction)`` while
+    it is laid out (:func:`make_scene`)."""
     from ..ik import IKSolver
     from ..robot import builtin_robots, load_robot
 
@@ -255,7 +274,8 @@ def default_scene(robot, model, on_make: Optional[Callable[[Path], None]] = None
             pass  # damaged: lay it out again
     if on_make is not None:
         on_make(path)
-    scene = make_scene(robot, solver if solver is not None else IKSolver(model), np.random.default_rng(DEFAULT_SEED))
+    scene = make_scene(robot, solver if solver is not None else IKSolver(model), np.random.default_rng(DEFAULT_SEED),
+                       progress=progress)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, (f"# Laid out for {robot.name} (hash {robot.hash[:16]}) by ctrkit.apps.bead_scene "
                             f"(seed {DEFAULT_SEED}). Format: docs/scene-format.md.\n" + scene.to_yaml()).encode())

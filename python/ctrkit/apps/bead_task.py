@@ -166,10 +166,13 @@ def _simulate_move(sims, kinds, move, p_touch, holds, dtype, score=(0, 0.0, 0.0)
     return score, forks, first
 
 
-def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[LoopSettings] = None) -> Plan:
+def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[LoopSettings] = None,
+                progress: Optional[Callable[[float], None]] = None) -> Plan:
     """Waypoints visiting every bead of `scene` from joints `q_start` (module docstring), for
     the loop with `settings` (its ``Loop.settings``; default: the defaults) on `model` (a
-    fitted model or the exact kinematics: the Kinematics protocol).
+    fitted model or the exact kinematics: the Kinematics protocol). ``progress(fraction)``:
+    the share of the beads planned, before each bead and at the end (each bead's moves are
+    simulated cycle by cycle: about a second a bead).
 
     Each visit's move is checked before it is kept by running the loop's IK stage over
     it as the loop will (every 1 ms command, rate-limited, solved from the last desired
@@ -227,6 +230,8 @@ def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[Loo
     t = 0.0
     home = robot.home()
     for k, bead in enumerate(scene.beads):
+        if progress is not None:
+            progress(k / len(scene.beads))
         p_touch, t_touch = bead.touch_pose(radius)
         p_app = p_touch + APPROACH * bead.normal
         kept, best, tried, deferred = None, None, 0, []
@@ -299,6 +304,8 @@ def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[Loo
             tan.append(tt)
         dwell_end = t - RETRACT_S
         touches.append((k, dwell_end - DWELL_S, dwell_end, p_touch, t_touch))
+    if progress is not None:
+        progress(1.0)
     times.append(t + 0.3)
     pos.append(pos[-1])
     tan.append(tan[-1])
@@ -306,10 +313,12 @@ def plan_visits(scene: Scene, model, q_start: np.ndarray, settings: Optional[Loo
 
 
 def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Callable[[float, float], None]] = None,
-                  on_waiting: Optional[Callable] = None) -> dict:
+                  on_waiting: Optional[Callable] = None,
+                  planning: Optional[Callable[[float], None]] = None) -> dict:
     """Plans the bead task for `loop` (its kinematics and settings), runs it in real time, writes
     `output` (summary.json, telemetry.csv, master.csv, recording.json, tip_path.png) and returns the summary.
-    ``progress(t, total)`` is called at 30 Hz; ``on_waiting(loop)`` before the loop waits for an
+    ``planning(fraction)`` as the visits are planned (about a second a bead, before the loop
+    starts), ``progress(t, total)`` at 30 Hz while it runs; ``on_waiting(loop)`` before the loop waits for an
     external actuator driver. A plant with a tip load (docs/plant-format.md) puts the modelled
     force on the tip in each bead's ``tip_force_n`` and the summary's ``load``. A fault that
     holds the robot for good (the plant's measurement not believed, ``faults``) ends the run
@@ -317,7 +326,7 @@ def run_bead_task(loop: Loop, scene: Scene, output: Path, progress: Optional[Cal
     robot = loop.robot
     plant = loop.plant_settings
     q_start = robot.home()
-    plan = plan_visits(scene, loop.kinematics, q_start, loop.settings)
+    plan = plan_visits(scene, loop.kinematics, q_start, loop.settings, planning)
     anatomy = loop.settings.anatomy.anatomy
     tel = loop.run_scripted(MasterTrajectory(plan.times, plan.positions, plan.tangents), q_start, progress,
                             on_waiting=on_waiting)

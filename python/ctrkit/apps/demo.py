@@ -37,30 +37,27 @@ def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Opt
     passes and no fault held the robot (inside an anatomy: and the measured joints kept the
     clearance on every cycle), else 1."""
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
     from ..control.loop import ExternalActuators, Loop
     from .bead_task import run_bead_task
+    from .progress import ProgressReport
 
     console = console or Console()
     robot = kinematics.robot
     actuators = ExternalActuators(port=actuator_port) if actuator_port is not None else None
     loop = Loop(kinematics, plant_settings, settings, actuators=actuators)
     out = Path(output)
-    with Progress(TextColumn("bead task, 1 kHz loop"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.1f} s"),
-                  TimeRemainingColumn(), console=console, transient=True) as progress:
-        task = progress.add_task("run", total=1.0)
-
-        def report(t, total):
-            progress.update(task, completed=t, total=total)
-
+    # Planning (about a second a bead) and the run itself each take long enough to show: a bar
+    # on a terminal, a line every few seconds elsewhere (apps/progress.py).
+    with ProgressReport(f"demo {robot.name}") as report:
         def waiting(lp):
             console.print(f"waiting for the actuator driver on 127.0.0.1:{lp.port} (docs/actuator-protocol.md); "
                           f"start it with the run's secret:")
             console.print(f"driver: {driver_command(lp)}", soft_wrap=True, highlight=False, markup=False)
 
-        summary = run_bead_task(loop, scene, out, report, on_waiting=waiting)
+        summary = run_bead_task(loop, scene, out, lambda t, total: report("bead task, 1 kHz loop", t / max(total, 1e-9)),
+                                on_waiting=waiting, planning=lambda f: report("planning the visits", f))
 
     table = Table(title=f"{robot.name}: bead task ({len(summary['beads'])} beads, {kinematics.label} IK, "
                         f"errors on the exact model)")

@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from .. import _core
     from ..apps.bead_scene import default_scene
     from ..apps.demo import run_demo
+    from ..apps.progress import ProgressReport
     from ..errors import PlantFileError, UsageError
     from ..ik import ik_solver_for
     from ..io.plant_file import load_plant
@@ -60,8 +61,11 @@ def run(args: argparse.Namespace) -> int:
         if scene.anatomy:
             kinematics, settings = _inside_anatomy(kinematics, scene, console)
     else:
-        scene, _ = default_scene(robot, kinematics, solver=ik_solver_for(kinematics), on_make=lambda p: console.print(
-            f"laying out a bead scene for {robot.name} once (checked on the exact model; cached in {p}) ..."))
+        # Laying one out takes from seconds to minutes: its progress on stderr, as a fit's.
+        with ProgressReport(f"bead scene {robot.name}") as report:
+            scene, _ = default_scene(robot, kinematics, solver=ik_solver_for(kinematics), progress=report,
+                                     on_make=lambda p: console.print(f"laying out a bead scene for {robot.name} once "
+                                                                     f"(checked on the exact model; cached in {p}) ..."))
     external = args.plant == "external"
     plant = load_plant(None if external else args.plant)
     if plant.load.active:  # a tip load the robot cannot carry is bad input, named before the run

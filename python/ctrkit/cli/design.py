@@ -59,7 +59,10 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out}: exists and is not a folder")
     err = Console(stderr=True)
-    with Progress(TextColumn("designs"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+    from ..apps.progress import ProgressReport
+
+    # The bar on a terminal; elsewhere (a log, CI) a line every few seconds.
+    with ProgressReport(f"design {problem.name}", bar=False, enabled=not err.is_terminal) as lines, Progress(TextColumn("designs"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
                   TextColumn("{task.fields[best]}"), TimeElapsedColumn(), console=err, transient=False,
                   disable=not err.is_terminal) as progress:
         task = progress.add_task("designs", total=args.budget, rate="", best="")
@@ -71,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
                 b = state.best
                 best = f"best: {b['reached']}/{b['targets']} targets, stability {b['min_stability']:.2f}"
             progress.update(task, completed=state.done, rate=rate, best=best)
+            lines(f"designs {state.done}/{args.budget}" + "".join(f", {x}" for x in (rate, best) if x),
+                  state.done / max(args.budget, 1))
 
         def connected(n):
             where = args.scheduler or "a local cluster"

@@ -61,10 +61,14 @@ def _scene_for(model, scene_arg=None):
             scene.check_bead_task("ctrkit teleop", anatomy=True)
         return scene
     try:
+        from ..apps.progress import ProgressReport
         from ..ik import ik_solver_for
 
-        return default_scene(model.robot, model, solver=ik_solver_for(model), on_make=lambda p: print(
-            f"laying out a bead scene for {model.robot.name} once (cached in {p}) ...", file=sys.stderr))[0]
+        # Laying one out takes from seconds to minutes: its progress on stderr, as a fit's.
+        with ProgressReport(f"bead scene {model.robot.name}") as report:
+            return default_scene(model.robot, model, solver=ik_solver_for(model), progress=report,
+                                 on_make=lambda p: print(f"laying out a bead scene for {model.robot.name} once "
+                                                         f"(cached in {p}) ...", file=sys.stderr))[0]
     except SceneError as exc:
         print(f"no bead task: {exc}", file=sys.stderr)
         return None

@@ -125,3 +125,23 @@ def test_the_shipped_scenes_of_the_built_in_robots_are_reached_on_the_exact_mode
         p, t = bead.touch_pose(scene.bead_diameter / 2)
         res = solver.solve(p, t, None)
         assert res.status == "converged" and exact_pose_ok(robot, res.joints)
+
+
+def test_the_layout_reports_its_progress_step_by_step(tmp_path):
+    """The layout took from seconds to minutes without a word: it reports each step (the
+    exact FK of the samples, slice by slice; the dice placed; the beads planned)."""
+    from importlib import resources
+
+    text = (resources.files("ctrkit") / "robots" / "dupont2010.yaml").read_text()
+    (tmp_path / "copy.yaml").write_text(text.replace("name: dupont2010", "name: dupont_copy", 1))
+    robot = ctrkit.load_robot(tmp_path / "copy.yaml")
+    calls = []
+    scene = make_scene(robot, _exact_solver(robot), np.random.default_rng(3), dice=1, samples=2500,
+                       progress=lambda phase, fraction: calls.append((phase, fraction)))
+    phases = [phase for phase, _ in calls]
+    assert sorted(set(phases), key=phases.index) == ["sampling poses", "placing dice", "planning the visits"]
+    assert phases == sorted(phases, key=["sampling poses", "placing dice", "planning the visits"].index)
+    assert [f for p, f in calls if p == "sampling poses"] == [0.0, 0.0, 0.4, 0.8, 1.0]  # slices of 1000
+    assert [f for p, f in calls if p == "placing dice"][-1] == 1.0
+    beads = len(scene.beads)
+    assert [f for p, f in calls if p == "planning the visits"] == [k / beads for k in range(beads)] + [1.0]

@@ -185,3 +185,66 @@ def test_json_output_is_always_valid_json():
 
     text = dumps({"a": float("inf"), "b": [float("nan"), 1.5], "c": __import__("numpy").float64("-inf")})
     assert strict_json(text) == {"a": None, "b": [None, 1.5], "c": None}
+
+
+@pytest.mark.parametrize("command", ["demo", "teleop"])
+def test_the_first_run_on_a_robot_file_shows_the_bead_scene_layouts_progress(tmp_path, command):
+    """The first demo or teleop on a robot file lays out its bead scene: a minute of silence
+    on lab3. With stderr not a terminal, a line every CTRKIT_PROGRESS_SECONDS names the step;
+    stopped once the layout reaches its last step (the rest of the run is not this test's)."""
+    import os
+    import re
+    from importlib import resources
+
+    text = (resources.files("ctrkit") / "robots" / "dupont2010.yaml").read_text()
+    (tmp_path / "copy.yaml").write_text(text.replace("name: dupont2010", "name: dupont_copy", 1))
+    from ports import free_port
+
+    port = free_port()
+    extra = ["--output", str(tmp_path / "report")] if command == "demo" else ["--port", str(port), "--duration", "1"]
+    env = dict(os.environ, CTRKIT_CACHE=str(tmp_path / "cache"), CTRKIT_PROGRESS_SECONDS="0.01")
+    lines = _progress_lines([command, str(tmp_path / "copy.yaml"), "--ik", "exact", *extra], env,
+                            "ctrkit: bead scene", "planning the visits")
+    pattern = r"ctrkit: bead scene dupont_copy: (sampling poses|placing dice|planning the visits) +\d+ % \(\d+ s\)"
+    assert lines and all(re.fullmatch(pattern, line) for line in lines), lines
+    steps = [re.fullmatch(pattern, line).group(1) for line in lines]
+    assert steps[0] == "sampling poses" and steps[-1] == "planning the visits", steps
+
+
+def _progress_lines(args, env, prefix, last, seconds=120):
+    """The progress lines starting with ``prefix`` of a CLI run, read until one holds ``last``
+    (the run is then stopped: the rest of it is not the caller's)."""
+    import threading
+
+    proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    timer = threading.Timer(seconds, proc.kill)  # a step that never reports ends the test, not the suite
+    timer.start()
+    lines = []
+    try:
+        for line in proc.stderr:
+            if line.startswith(prefix):
+                lines.append(line.rstrip("\n"))
+                if last in line:
+                    break
+    finally:
+        timer.cancel()
+        proc.kill()
+        proc.wait()
+        proc.stderr.close()
+    return lines
+
+
+def test_the_demo_shows_the_progress_of_its_planning_and_of_its_run(tmp_path):
+    """After any layout the demo plans the visits (about a second a bead) and then runs the loop:
+    both report, the planning first."""
+    import os
+    import re
+
+    env = dict(os.environ, CTRKIT_CACHE=str(tmp_path / "cache"), CTRKIT_PROGRESS_SECONDS="0.01")
+    lines = _progress_lines(["demo", "dupont2010", "--ik", "exact", "--output", str(tmp_path / "report")], env,
+                            "ctrkit: demo dupont2010:", "bead task")
+    pattern = r"ctrkit: demo dupont2010: (planning the visits|bead task, 1 kHz loop) +\d+ % \(\d+ s\)"
+    assert lines and all(re.fullmatch(pattern, line) for line in lines), lines
+    steps = [re.fullmatch(pattern, line).group(1) for line in lines]
+    assert steps[0] == "planning the visits" and steps[-1] == "bead task, 1 kHz loop", steps

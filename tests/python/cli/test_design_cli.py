@@ -5,6 +5,7 @@ resumed, and refused input (docs/design-format.md)."""
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -23,8 +24,8 @@ def ctrkit_cmd(*args):
     return [sys.executable, "-m", "ctrkit.cli", *args]
 
 
-def run(*args, timeout=300):
-    return subprocess.run(ctrkit_cmd(*args), capture_output=True, text=True, timeout=timeout)
+def run(*args, timeout=300, env=None):
+    return subprocess.run(ctrkit_cmd(*args), capture_output=True, text=True, timeout=timeout, env=env)
 
 
 def rows(path: Path) -> list:
@@ -85,8 +86,13 @@ def cluster2(tmp_path):
 def test_on_an_existing_cluster_end_to_end(tmp_path, cluster2):
     study = write_study(tmp_path)
     out = tmp_path / "out"
-    r = run("design", str(study), "-o", str(out), "--scheduler", cluster2.address, "--budget", "16", "--seed", "1", "--json")
+    env = dict(os.environ, CTRKIT_PROGRESS_SECONDS="0.01")
+    r = run("design", str(study), "-o", str(out), "--scheduler", cluster2.address, "--budget", "16", "--seed", "1", "--json",
+            env=env)
     assert r.returncode in (0, 1), r.stderr
+    # stderr is not a terminal here: progress comes as lines (the bar is for terminals).
+    progress = [line for line in r.stderr.splitlines() if line.startswith("ctrkit: design ")]
+    assert progress and all(re.search(r": designs \d+/16.* +\d+ % \(\d+ s\)$", line) for line in progress), progress
     summary = json.loads(r.stdout)
     assert summary["workers"] == 2 and summary["scheduler"] == cluster2.address
     assert summary["designs_evaluated"] == 16 and summary["evaluated_this_run"] == 16

@@ -19,7 +19,10 @@ which=${CTRKIT_SANITIZERS:-all}  # all, asan or tsan
 jobs=${CTRKIT_JOBS:-2}
 eigen_prefix=$(python -m cmeel cmake 2>/dev/null)
 launcher=()
-if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  export CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime  # the tests' precompiled header
+fi
 
 configure() {  # preset (CMakePresets.json: asan, tsan)
   cmake --preset "$1" -DCMAKE_PREFIX_PATH="$eigen_prefix" -DPython_EXECUTABLE="$(command -v python)" \

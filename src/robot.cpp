@@ -287,7 +287,7 @@ bool Robot::project_joints(double* q) const {
     qp.add_row(row, k.bound);
   }
   JointMatrix H = JointMatrix::Identity(nt, nt);
-  double g[kMaxJoints];
+  double g[kMaxJoints] = {};  // only nt entries are read; zeroed for the compiler's flow analysis
   for (int j = 0; j < nt; ++j) g[j] = -q[n + j];
   if (qp.solve(H, g) != QPStatus::kSolved) return false;
   for (int j = 0; j < nt; ++j) {

@@ -29,23 +29,26 @@ def driver_command(loop) -> str:
 
 
 def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Optional[int] = None, console=None,
-             settings=None) -> int:
+             settings=None, driver_timeout_s: Optional[float] = None) -> int:
     """The bead task on `kinematics` (a fitted model or the exact kinematics) with `scene`
     and a plant file's settings; the simulated robot, or with `actuator_port` (0: any free
     port) a motor-driver process; `settings`: the loop's (``LoopSettings``; with the
-    scene's anatomy: ``clearance.loop_anatomy``). Prints the table; returns 0 when every bead
+    scene's anatomy: ``clearance.loop_anatomy``); `driver_timeout_s`: the driver's silence
+    after which the plant is lost (default ``DEFAULT_DRIVER_LOST_AFTER_S``). Prints the table; returns 0 when every bead
     passes and no fault held the robot (inside an anatomy: and the measured joints kept the
     clearance on every cycle), else 1."""
     from rich.console import Console
     from rich.table import Table
 
-    from ..control.loop import ExternalActuators, Loop
+    from ..control.loop import DEFAULT_DRIVER_LOST_AFTER_S, ExternalActuators, Loop
     from .bead_task import run_bead_task
     from .progress import ProgressReport
 
     console = console or Console()
     robot = kinematics.robot
-    actuators = ExternalActuators(port=actuator_port) if actuator_port is not None else None
+    actuators = None
+    if actuator_port is not None:
+        actuators = ExternalActuators(port=actuator_port, lost_after_s=driver_timeout_s or DEFAULT_DRIVER_LOST_AFTER_S)
     loop = Loop(kinematics, plant_settings, settings, actuators=actuators)
     out = Path(output)
     # Planning (about a second a bead) and the run itself each take long enough to show: a bar

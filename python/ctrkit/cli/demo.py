@@ -7,6 +7,8 @@ import argparse
 
 def add_parser(sub) -> None:
     """Adds ``ctrkit demo`` to the command parsers ``sub``."""
+    from ..control.loop import DEFAULT_DRIVER_LOST_AFTER_S
+
     p = sub.add_parser("demo", help="the paper's bead task on the simulated robot, in real time "
                                     "(writes demo-report/)")
     p.add_argument("robot_name", nargs="?", metavar="ROBOT",
@@ -22,6 +24,9 @@ def add_parser(sub) -> None:
                         "driver process over UDP (docs/actuator-protocol.md)")
     p.add_argument("--actuator-port", type=int, default=0, metavar="N",
                    help="with --plant external: the loop's UDP port on 127.0.0.1 (default 0: any free port, printed)")
+    p.add_argument("--driver-timeout", type=float, default=None, metavar="S",
+                   help="with --plant external: seconds of silence from the driver after which the plant is lost "
+                        f"and the robot held (default {DEFAULT_DRIVER_LOST_AFTER_S:g})")
     p.add_argument("--output", default="demo-report", metavar="DIR")
     p.set_defaults(func=run)
 
@@ -44,6 +49,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.actuator_port <= 65535:
         raise UsageError("--actuator-port must be in [0, 65535]")
+    if args.driver_timeout is not None:
+        if args.plant != "external":
+            raise UsageError("--driver-timeout needs --plant external")
+        if not 0 < args.driver_timeout <= 10:  # also refuses NaN
+            raise UsageError(f"--driver-timeout must be in (0, 10] s, got {args.driver_timeout}")
     if args.robot_name and args.robot and args.robot_name != args.robot:
         raise UsageError(f"two robots given: {args.robot_name} and --robot {args.robot}")
     robot_arg = args.robot_name or args.robot or "dupont2010"
@@ -74,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise PlantFileError(f"{args.plant}: {exc}") from None
     return run_demo(kinematics, scene, plant, Path(args.output), args.actuator_port if external else None, console,
-                    settings=settings)
+                    settings=settings, driver_timeout_s=args.driver_timeout)
 
 
 def _inside_anatomy(kinematics, scene, console):

@@ -19,6 +19,8 @@ import pytest
 from ctrkit import _core
 from ctrkit.control import ExternalActuators, Loop, sinusoid
 
+pytestmark = pytest.mark.realtime  # every test here runs the loop on a driver over UDP, in real time
+
 DRIVER = Path(__file__).parents[3] / "examples" / "actuator_driver" / "emulate_motors.py"
 Q0 = np.array([0.0, 1.5, 2.5, 0.02, -0.05])
 LOST = _core.SAFETY_FLAGS["plant_lost"]
@@ -32,8 +34,11 @@ def _driver(loop, *extra):
 def _demo(model_file, tmp_path, *extra, scene=None):
     """`ctrkit demo --plant external` (on `scene`, default the shipped one), and the driver
     started as its `driver: ` line says, with `extra` arguments."""
+    # A longer silence than the default before the driver counts as lost: a loaded test machine
+    # can stall a process for tens of ms, and these tests are about the other checks (the loss
+    # itself: test_killing_the_driver_holds_and_flags_within_the_plant_timeout).
     demo = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "demo", "--model", str(model_file), "--plant",
-                             "external", "--output", str(tmp_path / "report"),
+                             "external", "--driver-timeout", "0.5", "--output", str(tmp_path / "report"),
                              *(["--scene", str(scene)] if scene else [])],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "COLUMNS": "400"})

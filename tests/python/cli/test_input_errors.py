@@ -68,3 +68,14 @@ def test_eval_of_a_model_that_can_only_give_nan_exits_2(capsys, tmp_path, twotub
     capsys.readouterr()
     line = one_error_line(capsys, "eval", str(bad), "--joints", joints, "--json")
     assert f"{bad}: unusable model: it evaluates to a non-finite tip or Jacobian" in line
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--driver-timeout", "0.5"], "--driver-timeout needs --plant external"),
+    (["--plant", "external", "--driver-timeout", "0"], "--driver-timeout must be in (0, 10] s, got 0.0"),
+    (["--plant", "external", "--driver-timeout", "nan"], "--driver-timeout must be in (0, 10] s, got nan"),
+])
+def test_a_driver_timeout_out_of_range_or_without_a_driver_is_bad_input(capsys, tmp_path, args, message):
+    line = one_error_line(capsys, "demo", "twotube", "--ik", "exact", *args, "--output", str(tmp_path / "report"))
+    assert message in line
+    assert not (tmp_path / "report").exists()  # refused before anything runs

@@ -16,6 +16,16 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 import ctrkit  # noqa: E402
 
 
+def pytest_collection_modifyitems(config, items):
+    """The real-time tests run the loop against the wall clock and sleep most of it: one
+    worker takes them all, one after another (pytest-xdist's `--dist loadgroup`), while
+    the others run the compute-bound tests. So two loops never compete for the cores,
+    and a third worker on two cores fills the real-time tests' idle time."""
+    for item in items:
+        if item.get_closest_marker("realtime"):
+            item.add_marker(pytest.mark.xdist_group("realtime"))
+
+
 @pytest.fixture(scope="session")
 def dupont():
     return ctrkit.load_robot("dupont2010")

@@ -61,14 +61,15 @@ def test_straight_rod_under_a_tip_force_is_the_elastica(strength):
 
 @pytest.mark.parametrize("name", ["niti4", "twotube"])
 def test_loaded_model_matches_an_independent_reference(name, request):
-    """30 random configurations and loads: tip within 1e-6 m of a forward-shooting
-    DOP853 solution (reference.py), which shares no code or method with ctrkit's."""
+    """12 random configurations and loads: tip within 1e-6 m of a forward-shooting
+    DOP853 solution (reference.py), which shares no code or method with ctrkit's (each
+    reference solve is a shooting search over many DOP853 runs: seconds)."""
     robot = request.getfixturevalue(name)
     ref = LoadedReference(robot.spec.canonical)
     rng = np.random.default_rng(10)
-    q = robot.random_joints(30, rng)
-    forces = rng.uniform(-0.2, 0.2, (30, 3))
-    moments = rng.uniform(-2e-3, 2e-3, (30, 3))
+    q = robot.random_joints(12, rng)
+    forces = rng.uniform(-0.2, 0.2, (12, 3))
+    moments = rng.uniform(-2e-3, 2e-3, (12, 3))
     batch = robot.fk_batch(q, force=forces, moment=moments)
     assert batch.converged.all()
     worst_p = worst_t = 0.0

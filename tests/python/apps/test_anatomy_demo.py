@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from ctrkit.io.scene_file import builtin_scene_path
@@ -24,6 +25,7 @@ def run(*args, cache, cwd=None):
     return subprocess.run([sys.executable, "-m", "ctrkit.cli", *args], capture_output=True, text=True, env=env, cwd=cwd)
 
 
+@pytest.mark.realtime
 def test_the_demo_inside_the_lumen_touches_its_bead_and_keeps_the_clearance(tmp_path):
     out = run("demo", "niti6", "--scene", "lumen_niti6", "--output", str(tmp_path / "report"), cache=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -72,6 +74,7 @@ def test_make_phantom_writes_a_lumen_scene_the_planner_does(tmp_path):
     assert np.allclose(shipped["dice"][0]["center"], scene["dice"][0]["center"], atol=1e-9)
 
 
+@pytest.mark.realtime
 def test_teleop_inside_the_lumen_pushed_into_the_wall_keeps_the_clearance_and_pushes_back(tmp_path):
     """A scripted network master pushes 6 mm sideways through the lumen's wall for 3 s:
     the recording's clearance (every cycle) stays above the margin, the tip is held at

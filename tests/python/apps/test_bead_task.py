@@ -68,6 +68,7 @@ def test_the_dwell_outlasts_the_slaves_slowest_closed_loop_pole():
         assert bead_task.DWELL_S - bead_task.MEASURE_S >= 2.0 / slow
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("name", ["niti6"])
 def test_the_demo_on_a_short_scene_reaches_the_goal_with_the_exact_ik(tmp_path, name):
     """The first die of the built-in niti6 scene (two beads) through the real-time loop with the

@@ -10,6 +10,7 @@ import sys
 import textwrap
 from importlib import resources
 
+import pytest
 import yaml
 
 # A ctrkit demo whose report writing is killed with SIGKILL after summary.json
@@ -43,6 +44,7 @@ def _snapshot(folder):
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.realtime
 def test_a_demo_killed_while_writing_leaves_the_previous_report_whole(tmp_path, model_file):
     scene = _one_bead_scene(tmp_path)
     report = tmp_path / "demo-report"

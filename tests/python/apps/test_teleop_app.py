@@ -69,6 +69,7 @@ def test_websocket_needs_its_own_origin_and_the_token(app):
 
 
 @needs_chromium
+@pytest.mark.realtime
 def test_a_foreign_page_cannot_connect_and_the_right_one_can_drive(app):
     from playwright.sync_api import sync_playwright
 

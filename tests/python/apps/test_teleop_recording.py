@@ -30,6 +30,7 @@ def slow_display(monkeypatch):
     return writers
 
 
+@pytest.mark.realtime
 def test_one_thread_writes_the_recording_and_every_cycle_is_in_it(slow_display, tmp_path):
     from ctrkit.apps.teleop import TeleopApp
     from ctrkit.ik import ExactKinematics

@@ -96,6 +96,7 @@ def test_robot_file_path_works(tmp_path):
     assert main(["fk", str(path), "--joints", "0,0,0,0", "--json"]) == 0
 
 
+@pytest.mark.realtime
 def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
     """The README's main job: all nine beads within 1 mm and 5 degrees on the exact model, and
     within the issue's goal, 0.3 mm and 0.5 degrees (the operator dwells until the slave settles)."""

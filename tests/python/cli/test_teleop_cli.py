@@ -8,6 +8,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from ctrkit.control import from_csv
 from ports import free_port
 
@@ -21,6 +23,7 @@ def test_an_unroutable_udp_address_is_a_clear_error(model_file):
     assert "10.255.255.1" in res.stderr and "cannot bind" in res.stderr
 
 
+@pytest.mark.realtime
 def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_path):
     out = tmp_path / "rec"
     proc = subprocess.Popen([sys.executable, "-m", "ctrkit.cli", "teleop", str(model_file), "--port",
@@ -55,6 +58,7 @@ def test_record_streams_to_disk_and_is_complete_after_sigterm(model_file, tmp_pa
     assert traj.duration > 1.0
 
 
+@pytest.mark.realtime
 def test_a_headless_run_on_a_robot_file_stops_after_duration_with_a_recording(tmp_path):
     """A new user's robot file (examples/my_robot), the exact IK, a scene file, no browser:
     ``--duration`` stops it as SIGTERM does (exit 0), the recording whole, its columns the

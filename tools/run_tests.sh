@@ -69,11 +69,25 @@ block = re.search(r'\[build-system\]\s*requires\s*=\s*\[(.*?)\]', text, re.S).gr
 print('\n'.join(re.findall(r'\"([^\"]+)\"', block)))")
 python -m pip install --quiet "${requires[@]}" cmake ninja
 
+# ctrkit's run-time, test and docs dependencies are downloaded and installed while the C++
+# compiles (on a fresh machine that is 40 s of mostly waiting on the network).
+mapfile -t deps < <(python -c "
+import re
+text = re.sub(r'#[^\n]*', '', open('pyproject.toml').read())
+# Each list ends with a ']' on a line of its own (an entry may hold brackets: dask[distributed]).
+blocks = [re.search(r'^dependencies\s*=\s*\[(.*?)^\]', text, re.S | re.M).group(1)]
+blocks += [re.search(r'^' + extra + r'\s*=\s*\[(.*?)^\]', text, re.S | re.M).group(1) for extra in ('test', 'docs')]
+print('\n'.join(d for b in blocks for d in re.findall(r'\"([^\"]+)\"', b)))")
+mkdir -p build
+python -m pip install --quiet "${deps[@]}" > build/dependencies.log 2>&1 &
+deps_pid=$!
+
 say "the wheel, with the C++ tests, in build/release (the one C++ build)"
 rm -rf build/dist
 python -m pip wheel --quiet --no-deps --no-build-isolation -w build/dist . \
   -Cbuild-dir=build/release -Ccmake.define.CTRKIT_BUILD_TESTS=ON
 wheel=$(ls build/dist/ctrkit-*.whl)
+wait "$deps_pid" || { cat build/dependencies.log >&2; fail "installing ctrkit's dependencies failed (above)"; }
 python -m pip install --quiet --force-reinstall --no-deps "$wheel"
 python -m pip install --quiet "$wheel[test,docs]"
 eigen_prefix=$(python -m cmeel cmake)

@@ -16,14 +16,32 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 import ctrkit  # noqa: E402
 
 
+# Compute-bound tests run this much nicer than the real-time ones (tools/run_tests.sh runs a
+# worker more than there are cores: see pytest_collection_modifyitems).
+COMPUTE_NICENESS = 10
+
+
 def pytest_collection_modifyitems(config, items):
     """The real-time tests run the loop against the wall clock and sleep most of it: one
-    worker takes them all, one after another (pytest-xdist's `--dist loadgroup`), while
-    the others run the compute-bound tests. So two loops never compete for the cores,
-    and a third worker on two cores fills the real-time tests' idle time."""
-    for item in items:
-        if item.get_closest_marker("realtime"):
-            item.add_marker(pytest.mark.xdist_group("realtime"))
+    worker takes them all, one after another (pytest-xdist's `--dist loadgroup`), first,
+    while the others run the compute-bound tests. So two loops never compete, and a third
+    worker on two cores fills the real-time tests' idle time."""
+    realtime = [item for item in items if item.get_closest_marker("realtime")]
+    for item in realtime:
+        item.add_marker(pytest.mark.xdist_group("realtime"))
+    items[:] = realtime + [item for item in items if not item.get_closest_marker("realtime")]
+
+
+def pytest_runtest_setup(item):
+    """Under pytest-xdist, a worker's first compute-bound test makes it (and what it starts)
+    nicer, so the real-time tests' processes get a core whenever they wake: with two busy
+    workers at the same priority a loop was stalled 35-55 ms on two cores. The real-time
+    group runs first, so its worker is still at the default priority (raising it back
+    needs root)."""
+    if item.get_closest_marker("realtime") or "PYTEST_XDIST_WORKER" not in os.environ:
+        return
+    if os.getpriority(os.PRIO_PROCESS, 0) < COMPUTE_NICENESS:
+        os.setpriority(os.PRIO_PROCESS, 0, COMPUTE_NICENESS)
 
 
 @pytest.fixture(scope="session")

@@ -119,6 +119,7 @@ def test_a_foreign_page_cannot_connect_and_the_right_one_can_drive(app):
     assert (OUT / "teleop.png").stat().st_size > 20000
 
 
+@pytest.mark.realtime
 def test_sliders_are_clamped_and_nan_refused_and_the_display_survives(app):
     lo, hi = app.robot.joint_limits[3]
     s = app.sliders[3]  # l1, shown in mm

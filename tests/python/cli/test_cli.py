@@ -119,6 +119,7 @@ def test_demo_runs_the_bead_task_and_writes_its_report(tmp_path, model_file):
     assert master[0] == "time_s,x,y,z,tx,ty,tz" and len(master) > 20000  # a replayable recording
 
 
+@pytest.mark.realtime
 def test_replay_plays_a_recorded_trajectory_through_the_loop(tmp_path, model_file, default_fit):
     import numpy as np
 

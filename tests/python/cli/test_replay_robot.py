@@ -5,6 +5,7 @@ with --robot that is not the recording's is refused, exit 2."""
 import json
 
 import numpy as np
+import pytest
 
 import ctrkit
 from ctrkit.cli.main import main
@@ -28,6 +29,7 @@ def _status(capsys, *args):
     return status, capsys.readouterr()
 
 
+@pytest.mark.realtime
 def test_replay_takes_the_recorded_robot_and_refuses_another(tmp_path, capsys):
     twotube = ctrkit.load_robot("twotube")
     master = _session(tmp_path, twotube, "twotube")

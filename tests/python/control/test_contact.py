@@ -70,6 +70,7 @@ def test_a_relative_stiffness_robot_needs_the_stiffness_unit(dupont):
         load.feedback = "loud"
 
 
+@pytest.mark.realtime
 def test_the_loop_under_contact_deflects_the_tip_and_feeds_the_force_back(default_fit):
     """The master pushes the tip 3 mm into a wall the load-free IK knows nothing of."""
     dupont = default_fit.model.robot

@@ -27,6 +27,7 @@ def _tip(model, q):
     return out.position[0], out.tangent[0]
 
 
+@pytest.mark.realtime
 def test_holding_without_commands_then_following_them(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
@@ -46,6 +47,7 @@ def test_holding_without_commands_then_following_them(loop, default_fit):
     assert np.all(np.isfinite(d["force"])) and np.linalg.norm(d["force"], axis=1).max() <= 3.0 + 1e-12
 
 
+@pytest.mark.realtime
 def test_watchdog_trips_and_holds(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
@@ -61,6 +63,7 @@ def test_watchdog_trips_and_holds(loop, default_fit):
     assert np.abs(held - held[0]).max() == 0.0  # the target is held
 
 
+@pytest.mark.realtime
 def test_nan_and_out_of_workspace_commands_never_reach_the_actuators(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)
@@ -101,6 +104,7 @@ def test_starts_and_stops_cleanly_100_times(default_fit):
     lp.stop()  # a second stop is harmless
 
 
+@pytest.mark.realtime
 def test_telemetry_loses_nothing_when_drained_at_30_hz(loop, default_fit):
     model = default_fit.model
     p0, t0 = _tip(model, Q0)

@@ -22,6 +22,7 @@ def _run(model, trajectory, extra=0.1):
     return loop.drain()
 
 
+@pytest.mark.realtime
 def test_recorded_csv_trajectory_is_followed(tmp_path, default_fit):
     model = default_fit.model
     out = model.evaluate(Q0)
@@ -43,6 +44,7 @@ def test_recorded_csv_trajectory_is_followed(tmp_path, default_fit):
     assert err.max() < 0.6e-3
 
 
+@pytest.mark.realtime
 def test_point_to_point_moves_end_at_rest_on_target(default_fit):
     model = default_fit.model
     a = model.evaluate(Q0)

@@ -43,6 +43,7 @@ def _session(model, corrupt=None, seconds=2.5):
     return master.stats(), float(np.sqrt(np.mean(err ** 2))), answers, d
 
 
+@pytest.mark.realtime
 def test_clean_and_damaged_streams_track_alike(default_fit):
     model = default_fit.model
     clean, rms_clean, answers, d = _session(model)
@@ -81,6 +82,7 @@ def test_clean_and_damaged_streams_track_alike(default_fit):
     assert rms_bad <= 1.1 * rms_clean
 
 
+@pytest.mark.realtime
 def test_watchdog_holds_when_the_stream_stops(default_fit):
     model = default_fit.model
     loop = Loop(model, load_plant())
@@ -106,6 +108,7 @@ def test_binding_is_loopback_only_unless_asked(default_fit):
         loop.udp_master("localhost:80")
 
 
+@pytest.mark.realtime
 def test_a_restarted_master_reconnects_and_a_spoofer_cannot_lock_it_out(default_fit):
     """Issue 9 defect 5: a master restarting from sequence 1 was dropped as stale
     forever; one spoofed packet with a huge sequence locked the real master out."""

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import ctrkit
@@ -139,6 +139,7 @@ def _main(argv):
 @given(st.lists(st.one_of(st.text(max_size=12), st.sampled_from(
     ["fk", "dupont2010", "--joints", "--json", "0,0,0,0,-0.02", "robots", "niti4", "-1,2", "nan"])),
     max_size=5))
+@example(["robots", "\n0"])  # argparse quoted the newline: a usage error of two lines
 def test_random_command_lines_succeed_or_exit_2_with_a_usage_or_input_error(argv):
     """Nothing here is a failed solve (the only valid fk joints converge), so a
     command line either works (0) or is bad input (2) with one error line: never 1,

@@ -65,9 +65,24 @@ class _PrintCMakeDir(argparse.Action):
         parser.exit(0)
 
 
+def printable(text: str) -> str:
+    """`text` with every character that is not printable written as its escape (a newline
+    as \\n): a message quoting a user's argument stays one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser (the commands' too: subparsers take the parent's class) whose usage
+    error is one line, whatever the arguments it quotes hold."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {printable(message)}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``ctrkit`` argument parser with every command of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ctrkit",
         description="Kinematics and real-time control of concentric tube robots. "
         "ROBOT is a built-in name (see 'ctrkit robots') or a robot YAML file; "

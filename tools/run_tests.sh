@@ -10,8 +10,9 @@
 # with the C++ tests in it, then installed with its test and docs extras, and the
 # same wheel is what the clean-install test puts in a fresh venv. Then: the C++
 # tests (ctest), the C++ package of the wheel (through `ctrkit --cmake-dir`, the
-# README's C++ steps) with examples/cpp_fk built against it, the Python tests (pytest-xdist: one worker a core, compute-bound tests, and one more
-# for the tests marked realtime, one after another: they sleep most of the time) and the API
+# README's C++ steps) with examples/cpp_fk built against it, the Python tests (pytest-xdist: one worker a core for the compute-bound tests, niced, and
+# two more for the tests marked realtime, one group each, one test after another: they sleep
+# most of the time; tests/python/conftest.py) and the API
 # reference (tools/build_docs.sh, so a broken docstring fails the run).
 # The C++ package without Python (tools/check_cmake_install.sh) and the sanitizer
 # builds (tools/run_sanitizers.sh) are stages of their own, which .ci/run runs
@@ -103,7 +104,7 @@ cmake --build build/example-wheel
 ./build/example-wheel/cpp_fk
 
 say "Python tests (with the C++ example for the model-file round trip, the wheel for the clean install)"
-CTRKIT_CPP_EXAMPLE="$PWD/build/example-wheel/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n $((jobs + 1)) --dist loadgroup
+CTRKIT_CPP_EXAMPLE="$PWD/build/example-wheel/cpp_fk" CTRKIT_WHEEL="$PWD/$wheel" python -m pytest -q -n $((jobs + 2)) --dist loadgroup
 
 say "API reference (tools/build_docs.sh: Sphinx, warnings are errors)"
 tools/build_docs.sh

@@ -16,27 +16,39 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 import ctrkit  # noqa: E402
 
 
-# Compute-bound tests run this much nicer than the real-time ones (tools/run_tests.sh runs a
-# worker more than there are cores: see pytest_collection_modifyitems).
+# Compute-bound tests run this much nicer than the real-time ones (tools/run_tests.sh runs
+# more workers than there are cores: see pytest_collection_modifyitems).
 COMPUTE_NICENESS = 10
+# The real-time tests in two groups of about equal length (60-160 s each on a 2-core machine),
+# each run by one worker: the first the apps' own, the second the rest.
+REALTIME_GROUPS = ("realtime-apps", "realtime-loop")
+
+
+def _realtime_group(item) -> str:
+    path = item.nodeid.split("::")[0]
+    apps = path.startswith("tests/python/apps/") and not path.endswith("test_external_plant.py")
+    return REALTIME_GROUPS[0] if apps else REALTIME_GROUPS[1]
 
 
 def pytest_collection_modifyitems(config, items):
     """The real-time tests run the loop against the wall clock and sleep most of it: one
-    worker takes them all, one after another (pytest-xdist's `--dist loadgroup`), first,
-    while the others run the compute-bound tests. So two loops never compete, and a third
-    worker on two cores fills the real-time tests' idle time."""
+    worker takes each group of them, one test after another (pytest-xdist's `--dist
+    loadgroup`), first, while the others run the compute-bound tests. So no more than two
+    loops run at once, and the workers beyond the cores fill the real-time tests' idle time."""
     realtime = [item for item in items if item.get_closest_marker("realtime")]
     for item in realtime:
-        item.add_marker(pytest.mark.xdist_group("realtime"))
-    items[:] = realtime + [item for item in items if not item.get_closest_marker("realtime")]
+        item.add_marker(pytest.mark.xdist_group(_realtime_group(item)))
+    # Then the slow ones (a clean install: over a minute), so that none of them starts last.
+    rest = [item for item in items if not item.get_closest_marker("realtime")]
+    items[:] = realtime + [item for item in rest if item.get_closest_marker("slow")] + [
+        item for item in rest if not item.get_closest_marker("slow")]
 
 
 def pytest_runtest_setup(item):
     """Under pytest-xdist, a worker's first compute-bound test makes it (and what it starts)
     nicer, so the real-time tests' processes get a core whenever they wake: with two busy
     workers at the same priority a loop was stalled 35-55 ms on two cores. The real-time
-    group runs first, so its worker is still at the default priority (raising it back
+    groups run first, so their workers are still at the default priority (raising it back
     needs root)."""
     if item.get_closest_marker("realtime") or "PYTEST_XDIST_WORKER" not in os.environ:
         return

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -53,7 +54,9 @@ def test_a_bead_no_clear_backbone_touches_is_named_and_the_fitted_model_refused(
     path = tmp_path / "two.yaml"
     path.write_text(yaml.safe_dump(scene))
     out = run("demo", "niti6", "--ik", "exact", "--scene", str(path), "--output", str(tmp_path / "r"), cache=tmp_path)
-    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "bead 2" in out.stderr, out.stderr
+    # One error line; the planning before it may report its progress (every 5 s on a loaded machine).
+    lines = [line for line in out.stderr.splitlines() if not re.match(r"ctrkit: .*\d+ % \(\d+ s\)$", line)]
+    assert out.returncode == 2 and len(lines) == 1 and "bead 2" in lines[0], out.stderr
     out = run("demo", "niti6", "--ik", "model", "--scene", "lumen_niti6", "--output", str(tmp_path / "r"),
               cache=tmp_path)
     assert out.returncode == 2 and "needs the exact model's IK" in out.stderr

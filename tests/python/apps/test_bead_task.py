@@ -15,7 +15,7 @@ from ctrkit.io.plant_file import load_plant
 from ctrkit.io.scene_file import Scene
 
 
-@pytest.mark.parametrize("name", ["niti6", "examples/my_robot/lab3.yaml"])
+@pytest.mark.parametrize("name", ["niti6", pytest.param("examples/my_robot/lab3.yaml", marks=pytest.mark.slow)])
 def test_the_whole_plan_is_followed_by_the_loops_ik_stage_at_every_budget(name):
     """niti6 (6 joints for a 5-dof touch): the loop's IK drifts along the null space away
     from the planner's joints, and a joint-space move planned from the planner's joints lost

@@ -62,23 +62,29 @@ if command -v ccache >/dev/null 2>&1; then
 fi
 export CMAKE_BUILD_PARALLEL_LEVEL=$jobs
 
+# The strings of the list KEY in pyproject.toml's [SECTION], one a line (no TOML parser
+# before Python 3.11): the list is quoted strings, commas and space, which may span lines
+# and hold brackets (dask[distributed]).
+pyproject_list() {
+  python - "$1" "$2" <<'PY'
+import re, sys
+section, key = sys.argv[1:]
+text = re.sub(r"#[^\n]*", "", open("pyproject.toml").read())
+body = text.split("[" + section + "]\n", 1)[1].split("\n[", 1)[0]
+items = re.search(r"^" + re.escape(key) + r'\s*=\s*\[((?:\s|,|"[^"]*")*)\]', body, re.M).group(1)
+print("\n".join(re.findall(r'"([^"]+)"', items)))
+PY
+}
+
 say "the build requirements (pyproject.toml), for a build folder that is kept between runs"
-mapfile -t requires < <(python -c "
-import re
-text = open('pyproject.toml').read()
-block = re.search(r'\[build-system\]\s*requires\s*=\s*\[(.*?)\]', text, re.S).group(1)
-print('\n'.join(re.findall(r'\"([^\"]+)\"', block)))")
+mapfile -t requires < <(pyproject_list build-system requires)
 python -m pip install --quiet "${requires[@]}" cmake ninja
 
 # ctrkit's run-time, test and docs dependencies are downloaded and installed while the C++
 # compiles (on a fresh machine that is 40 s of mostly waiting on the network).
-mapfile -t deps < <(python -c "
-import re
-text = re.sub(r'#[^\n]*', '', open('pyproject.toml').read())
-# Each list ends with a ']' on a line of its own (an entry may hold brackets: dask[distributed]).
-blocks = [re.search(r'^dependencies\s*=\s*\[(.*?)^\]', text, re.S | re.M).group(1)]
-blocks += [re.search(r'^' + extra + r'\s*=\s*\[(.*?)^\]', text, re.S | re.M).group(1) for extra in ('test', 'docs')]
-print('\n'.join(d for b in blocks for d in re.findall(r'\"([^\"]+)\"', b)))")
+mapfile -t deps < <(pyproject_list project dependencies
+                    pyproject_list project.optional-dependencies test
+                    pyproject_list project.optional-dependencies docs)
 mkdir -p build
 python -m pip install --quiet "${deps[@]}" > build/dependencies.log 2>&1 &
 deps_pid=$!

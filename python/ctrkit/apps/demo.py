@@ -48,7 +48,8 @@ def run_demo(kinematics, scene, plant_settings, output: Path, actuator_port: Opt
     robot = kinematics.robot
     actuators = None
     if actuator_port is not None:
-        actuators = ExternalActuators(port=actuator_port, lost_after_s=driver_timeout_s or DEFAULT_DRIVER_LOST_AFTER_S)
+        lost_after_s = DEFAULT_DRIVER_LOST_AFTER_S if driver_timeout_s is None else driver_timeout_s
+        actuators = ExternalActuators(port=actuator_port, lost_after_s=lost_after_s)
     loop = Loop(kinematics, plant_settings, settings, actuators=actuators)
     out = Path(output)
     # Planning (about a second a bead) and the run itself each take long enough to show: a bar

@@ -71,3 +71,18 @@ def test_a_demo_killed_while_writing_leaves_the_previous_report_whole(tmp_path, 
     after = _snapshot(report)
     assert sorted(after) == sorted(before) and after["telemetry.csv"] != before["telemetry.csv"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demo-report", "one_bead.yaml"]
+
+
+def test_a_driver_timeout_of_zero_is_refused_not_taken_for_the_default(tmp_path):
+    """run_demo's driver_timeout_s reaches the external plant's own check (None: the default)."""
+    import ctrkit
+    from ctrkit.apps.demo import run_demo
+    from ctrkit.ik import ExactKinematics
+    from ctrkit.io.plant_file import load_plant
+    from ctrkit.io.scene_file import builtin_scene_path, load_scene
+
+    robot = ctrkit.load_robot("dupont2010")
+    with pytest.raises(ctrkit.InputError, match="lost_after_s must be finite and > 0 s, got 0"):
+        run_demo(ExactKinematics(robot), load_scene(builtin_scene_path()), load_plant(None), tmp_path / "report",
+                 actuator_port=0, driver_timeout_s=0.0)
+    assert not (tmp_path / "report").exists()

@@ -587,6 +587,8 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
   const long corners = static_cast<long>(n0 + 1) * (n1 + 1) * (n2 + 1);
   g->coarse.assign(static_cast<size_t>(corners), 0.0f);
   std::vector<float> centre(static_cast<size_t>(bricks));
+  // A row below is a plane of the grid (or a brick): worth a thread alone.
+  constexpr std::size_t kRowPerThread = 1;
   // Corners and centres, slab by slab (x index) on all threads.
   parallel_rows(static_cast<std::size_t>(n0 + 1), s.threads, [&](std::size_t first, std::size_t last) {
     const long begin = static_cast<long>(first), end = static_cast<long>(last);
@@ -597,7 +599,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
           const Vec3 x = g->origin + g->H * Vec3(static_cast<double>(i), j, k);
           g->coarse[static_cast<size_t>((i * (n1 + 1) + j) * (n2 + 1) + k)] = static_cast<float>(w.at(x));
         }
-  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
+  }, kRowPerThread);
   parallel_rows(static_cast<std::size_t>(n0), s.threads, [&](std::size_t first, std::size_t last) {
     const long begin = static_cast<long>(first), end = static_cast<long>(last);
     Walker w(meshes_);
@@ -607,7 +609,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
           const Vec3 x = g->origin + g->H * Vec3(i + 0.5, j + 0.5, k + 0.5);
           centre[static_cast<size_t>((i * n1 + j) * n2 + k)] = static_cast<float>(w.at(x));
         }
-  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
+  }, kRowPerThread);
   const double r = 0.5 * std::sqrt(3.0) * g->H;
   g->brick.assign(static_cast<size_t>(bricks), -1);
   std::vector<long> fine_bricks;
@@ -640,7 +642,7 @@ void Anatomy::build_field(const AnatomyFieldSettings& s) {
             v[(i * kBrickSide + j) * kBrickSide + kk] = static_cast<float>(w.at(base + g->h * Vec3(i, j, kk)));
           }
     }
-  }, 1);  // a row is a plane of the grid (or a brick): worth a thread alone
+  }, kRowPerThread);
   info_ = AnatomyFieldInfo();
   info_.built = true;
   info_.spacing = g->h;

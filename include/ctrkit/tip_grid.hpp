@@ -15,7 +15,7 @@ struct TipGridOutput {
 };
 
 /// Solves rows of (psi_2..n, free translations), split over `threads` threads
-/// (<= 0: all cores; batch.hpp's parallel_rows).
+/// (<= 0: all cores; parallel_rows.hpp).
 void solve_tip_grid(const Robot& robot, const IntegrationSettings& settings, const double* psi,
                     const double* translations, long rows, int threads, const TipGridOutput& out);
 

@@ -67,9 +67,10 @@ def test_loaded_model_matches_an_independent_reference(name, request):
     robot = request.getfixturevalue(name)
     ref = LoadedReference(robot.spec.canonical)
     rng = np.random.default_rng(10)
-    q = robot.random_joints(12, rng)
-    forces = rng.uniform(-0.2, 0.2, (12, 3))
-    moments = rng.uniform(-2e-3, 2e-3, (12, 3))
+    rows = 12
+    q = robot.random_joints(rows, rng)
+    forces = rng.uniform(-0.2, 0.2, (rows, 3))
+    moments = rng.uniform(-2e-3, 2e-3, (rows, 3))
     batch = robot.fk_batch(q, force=forces, moment=moments)
     assert batch.converged.all()
     worst_p = worst_t = 0.0

@@ -62,9 +62,10 @@ def run(args: argparse.Namespace) -> int:
     from ..apps.progress import ProgressReport
 
     # The bar on a terminal; elsewhere (a log, CI) a line every few seconds.
-    with ProgressReport(f"design {problem.name}", bar=False, enabled=not err.is_terminal) as lines, Progress(TextColumn("designs"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
-                  TextColumn("{task.fields[best]}"), TimeElapsedColumn(), console=err, transient=False,
-                  disable=not err.is_terminal) as progress:
+    bar = Progress(TextColumn("designs"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                   TextColumn("{task.fields[best]}"), TimeElapsedColumn(), console=err, transient=False,
+                   disable=not err.is_terminal)
+    with ProgressReport(f"design {problem.name}", bar=False, enabled=not err.is_terminal) as lines, bar as progress:
         task = progress.add_task("designs", total=args.budget, rate="", best="")
 
         def report(state):

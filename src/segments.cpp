@@ -34,6 +34,14 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
   if (!(settings.max_turn >= 1e-4 && settings.max_turn <= 2.0))
     throw InputError("max_turn must be in [1e-4, 2] rad, got " +
                      detail::format_g(settings.max_turn, 10));
+  if (settings.order != 4 && settings.order != 6)
+    throw InputError("integration order must be 4 or 6, got " + std::to_string(settings.order));
+  if (!(settings.tolerance == 0.0 || (settings.tolerance >= 1e-12 && settings.tolerance <= 1e-3)))
+    throw InputError("integration tolerance must be 0 or in [1e-12, 1e-3] m, got " +
+                     detail::format_g(settings.tolerance, 10));
+  // With a tolerance: the step scale of each order that meets it (error ~ C s^p).
+  const double scale4 = std::pow(settings.tolerance / kToleranceErrorConstant4, 0.25);
+  const double scale6 = std::pow(settings.tolerance / kToleranceErrorConstant6, 1.0 / 6.0);
   const Robot& robot = *robot_;
   const int n = robot.num_tubes();
   breaks_.clear();
@@ -107,10 +115,21 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
       double rate = coupling;
       for (int c = 0; c < seg.count; ++c)
         rate = std::max(rate, std::sqrt(std::fabs(seg.kk[c]) * coupling * seg.inv_kz[c]));
-      const double steps = std::max(std::ceil((b - a) / settings.max_step),
-                                    std::ceil((b - a) * rate / settings.max_turn));
       // The cap only guards against absurd curvatures; the bounds above rule.
-      seg.steps = static_cast<int>(std::min(std::max(1.0, steps), 1e6));
+      auto steps_for = [&](double max_step, double max_turn) {
+        const double steps = std::max(std::ceil((b - a) / max_step), std::ceil((b - a) * rate / max_turn));
+        return static_cast<int>(std::min(std::max(1.0, steps), 1e6));
+      };
+      if (settings.tolerance > 0.0) {
+        const IntegrationSettings unit;
+        const int n4 = steps_for(unit.max_step * scale4, std::min(2.0, unit.max_turn * scale4));
+        const int n6 = steps_for(unit.max_step * scale6, std::min(2.0, unit.max_turn * scale6));
+        seg.order = 2 * n6 < n4 ? 6 : 4;
+        seg.steps = seg.order == 6 ? n6 : n4;
+      } else {
+        seg.order = settings.order;
+        seg.steps = steps_for(settings.max_step, settings.max_turn);
+      }
     } else {
       seg.steps = 0;
       seg.curved = num_curved == 1 ? last_curved : -1;

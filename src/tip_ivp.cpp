@@ -41,6 +41,62 @@ double jacobi_det(const TipSolution& out, const Segment& seg, const TorsionSensi
   return small_determinant(X, n);
 }
 
+// Butcher's sixth-order explicit Runge-Kutta method with seven stages (1964):
+// nodes 0, 1/3, 2/3, 1/3, 1/2, 1/2, 1; stage i uses the first i stages.
+constexpr int kRK6Stages = 7;
+constexpr double kRK6A[kRK6Stages][kRK6Stages - 1] = {
+    {},
+    {1.0 / 3.0},
+    {0.0, 2.0 / 3.0},
+    {1.0 / 12.0, 1.0 / 3.0, -1.0 / 12.0},
+    {-1.0 / 16.0, 9.0 / 8.0, -3.0 / 16.0, -3.0 / 8.0},
+    {0.0, 9.0 / 8.0, -3.0 / 8.0, -3.0 / 4.0, 1.0 / 2.0},
+    {9.0 / 44.0, -9.0 / 11.0, 63.0 / 44.0, 18.0 / 11.0, 0.0, -16.0 / 11.0}};
+constexpr double kRK6B[kRK6Stages] = {11.0 / 120.0, 0.0, 27.0 / 40.0, 27.0 / 40.0,
+                                      -4.0 / 15.0, -4.0 / 15.0, 11.0 / 120.0};
+
+// y + hs sum_j coef[j] k[j] over `count` stages (and the same for the variations).
+template <bool kSens>
+inline void rk_point(int m, int columns, const TorsionState& y, const TorsionSensitivity& sy, double hs,
+                     const double* coef, int count, const TorsionState* k, const TorsionSensitivity* sk,
+                     TorsionState& out, TorsionSensitivity& sout) {
+  for (int c = 0; c < m; ++c) {
+    double th = y.theta[c], mo = y.moment[c];
+    for (int j = 0; j < count; ++j) {
+      th += hs * coef[j] * k[j].theta[c];
+      mo += hs * coef[j] * k[j].moment[c];
+    }
+    out.theta[c] = th;
+    out.moment[c] = mo;
+    if constexpr (kSens)
+      for (int col = 0; col < columns; ++col) {
+        double st = sy.theta[c][col], sm = sy.moment[c][col];
+        for (int j = 0; j < count; ++j) {
+          st += hs * coef[j] * sk[j].theta[c][col];
+          sm += hs * coef[j] * sk[j].moment[c][col];
+        }
+        sout.theta[c][col] = st;
+        sout.moment[c][col] = sm;
+      }
+  }
+}
+
+// The angles at fraction t of a step from its top (t = 0) to its bottom (t = 1), by
+// the quintic Hermite interpolant of the angle and its first two derivatives at
+// both ends (dtheta/ds = m / k_z, d2theta/ds2 = (dm/ds) / k_z): error O(h^6), which
+// the sixth-order Magnus step needs at its nodes.
+inline void hermite_angles(const Segment& seg, double hs, double t, const TorsionState& top,
+                           const TorsionState& dtop, const TorsionState& bot, const TorsionState& dbot,
+                           double* theta) {
+  const double t2 = t * t, t3 = t2 * t, t4 = t3 * t, t5 = t4 * t;
+  const double h0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5, h1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5;
+  const double h2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5), h3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5;
+  const double h4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5, h5 = 0.5 * (t3 - 2.0 * t4 + t5);
+  for (int c = 0; c < seg.count; ++c)
+    theta[c] = h0 * top.theta[c] + h1 * hs * dtop.theta[c] + h2 * hs * hs * dtop.moment[c] * seg.inv_kz[c] +
+               h3 * bot.theta[c] + h4 * hs * dbot.theta[c] + h5 * hs * hs * dbot.moment[c] * seg.inv_kz[c];
+}
+
 template <bool kShape, bool kSens>
 void integrate(const SegmentTable& table, int n, const double* psi, TipSolution& out,
                ShapeRecorder* recorder, bool stability) {
@@ -156,6 +212,47 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
         if constexpr (kSens)
           for (int col = 0; col < columns; ++col)
             sy.theta[c][col] -= sy.moment[c][col] * seg.inv_kz[c] * len;
+      }
+    } else if (seg.order == 6) {
+      const double h = len / seg.steps;
+      const double hs = -h;  // stepping toward smaller s
+      TorsionState k[kRK6Stages], top, dtop;
+      TorsionSensitivity sk[kRK6Stages], snew;
+      double scratch[2];
+      torsion_rhs<kSens>(seg, y, k[0], scratch, columns, &sy, &sk[0]);
+      for (int step = 0; step < seg.steps; ++step) {
+        for (int i = 1; i < kRK6Stages; ++i) {
+          rk_point<kSens>(m, columns, y, sy, hs, kRK6A[i], i, k, sk, tmp, stmp);
+          torsion_rhs<kSens>(seg, tmp, k[i], scratch, columns, &stmp, &sk[i]);
+        }
+        if constexpr (kShape) {
+          top = y;
+          dtop = k[0];
+        }
+        rk_point<kSens>(m, columns, y, sy, hs, kRK6B, kRK6Stages, k, sk, tmp, snew);
+        y = tmp;
+        if constexpr (kSens) sy = snew;
+        if constexpr (kSens)
+          if (stability) note(jacobi_det(out, seg, sy, n, 0.0), seg.s1 - (step + 1) * h);
+        torsion_rhs<kSens>(seg, y, k[0], scratch, columns, &sy, &sk[0]);
+        if constexpr (kShape) {
+          // Nodes in the direction of the step (g' = g xi from the bottom up): the
+          // first is nearest the bottom, t = 1 - node from the top.
+          double u[3][2], theta_node[kMaxTubes];
+          for (int q = 0; q < 3; ++q) {
+            hermite_angles(seg, hs, 1.0 - kGauss3Node[q], top, dtop, y, k[0], theta_node);
+            bending_curvature(seg, theta_node, u[q]);
+          }
+          Vec3 w, v;
+          magnus6_twist(u[0], u[1], u[2], h, w, v);
+          G = exp_se3(w, v) * G;
+          if (recorder != nullptr && step + 1 < seg.steps && recorder->node_spacing() > 0.0) {
+            double theta_now[kMaxTubes];
+            for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
+            for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c];
+            recorder->record(seg.s1 - (step + 1) * h, G, theta_now);
+          }
+        }
       }
     } else {
       const double h = len / seg.steps;
@@ -320,7 +417,10 @@ double TipSolver::convexity_measure() const {
             dx.moment[c][col] = sum;
           }
       };
-      const double hs = -len / seg.steps;  // toward smaller s
+      // RK4 here: a sixth-order segment's long steps are cut in four, so that the
+      // certificate's error stays that of the fourth-order steps it was sized for.
+      const int steps = seg.order == 6 ? 4 * seg.steps : seg.steps;
+      const double hs = -len / steps;  // toward smaller s
       auto stage = [&](const TorsionSensitivity& d, double f) {
         for (int c = 0; c < m; ++c)
           for (int col = 0; col < n; ++col) {
@@ -328,7 +428,7 @@ double TipSolver::convexity_measure() const {
             tmp.moment[c][col] = sy.moment[c][col] + f * hs * d.moment[c][col];
           }
       };
-      for (int step = 0; step < seg.steps; ++step) {
+      for (int step = 0; step < steps; ++step) {
         rhs(sy, k1);
         stage(k1, 0.5);
         rhs(tmp, k2);

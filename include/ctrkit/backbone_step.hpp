@@ -39,6 +39,42 @@ inline Transform magnus_step(const double ua[2], const double um[2], const doubl
   return exp_se3(w, v);
 }
 
+/// A twist (omega, v) of se(3) and its Lie bracket, the commutator of the 4 x 4
+/// matrices: [x, y] = (wx x wy, wx x vy - wy x vx).
+struct Twist {
+  Vec3 w, v;
+};
+inline Twist bracket(const Twist& x, const Twist& y) {
+  return {x.w.cross(y.w), x.w.cross(y.v) - y.w.cross(x.v)};
+}
+inline Twist operator+(const Twist& x, const Twist& y) { return {x.w + y.w, x.v + y.v}; }
+inline Twist operator*(double a, const Twist& x) { return {a * x.w, a * x.v}; }
+
+/// Nodes of the sixth-order Magnus step: Gauss-Legendre on [0, 1].
+inline constexpr double kGauss3Node[3] = {0.5 - 0.3872983346207416885, 0.5, 0.5 + 0.3872983346207416885};
+
+/// Sixth-order Magnus step for g' = g xi, xi = (omega = (u, 0), v = e_z), over a
+/// step of length h, with the curvature u given at the three Gauss nodes
+/// kGauss3Node (in the direction of the step). The method of Blanes, Casas, Oteo
+/// and Ros (Phys. Rep. 470, 2009, sec. 4) for Y' = A Y, applied as
+/// Omega[A] = -Omega_left[-A]: for a product on the right the single commutators
+/// change sign and the double ones do not.
+inline void magnus6_twist(const double u1[2], const double u2[2], const double u3[2], double h,
+                          Vec3& w, Vec3& v) {
+  const Vec3 ez(0.0, 0.0, 1.0);
+  const Twist a1{Vec3(-h * u2[0], -h * u2[1], 0.0), -h * ez};
+  const double c2 = -h * 1.2909944487358056284;  // -sqrt(15) h / 3
+  const Twist a2{Vec3(c2 * (u3[0] - u1[0]), c2 * (u3[1] - u1[1]), 0.0), Vec3::Zero()};
+  const double c3 = -h * 10.0 / 3.0;
+  const Twist a3{Vec3(c3 * (u3[0] - 2.0 * u2[0] + u1[0]), c3 * (u3[1] - 2.0 * u2[1] + u1[1]), 0.0),
+                 Vec3::Zero()};
+  const Twist k1 = bracket(a1, a2);
+  const Twist k2 = (-1.0 / 60.0) * bracket(a1, 2.0 * a3 + k1);
+  const Twist left = a1 + (1.0 / 12.0) * a3 + (1.0 / 240.0) * bracket((-20.0) * a1 + (-1.0) * a3 + k1, a2 + k2);
+  w = -left.w;
+  v = -left.v;
+}
+
 /// Closed-form backbone of a segment with one curved tube, whose angle rotates at
 /// the constant rate tau = m / k_z: in that tube's material frame the twist is
 /// constant, (omega = (0, kappa_b, tau), v = e_z). Angles at the segment's ends.

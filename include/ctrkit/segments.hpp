@@ -23,7 +23,37 @@ namespace ctrkit {
 struct IntegrationSettings {
   double max_step = 0.025;  ///< m
   double max_turn = 0.1;   ///< rad
+  /// Order of the unloaded tip pass (tip_ivp.hpp): 4 (classical RK4 and a
+  /// fourth-order Magnus step) or 6 (Butcher's sixth-order RK and the sixth-order
+  /// Magnus step on Gauss nodes: about twice the work per step, for tight
+  /// tolerances). The loaded solver is fourth order whatever this says.
+  int order = 4;
+  /// > 0: the requested worst-case tip position error, m. Each coupled segment
+  /// of the unloaded pass then gets the order and the step count that meet it at
+  /// the lower cost (IntegrationSettings::for_tolerance; `max_step`, `max_turn`
+  /// and `order` are not used there); the loaded solver still steps by
+  /// `max_step` and `max_turn`. 0: the steps and the order given.
+  double tolerance = 0.0;
+
+  /// Settings for a tip position error of at most `tolerance` (m, in [1e-12,
+  /// 1e-3]). The step needed by each order comes from the error constants of
+  /// kToleranceErrorConstant (error ~ C_p (h rate / 0.1 rad)^p, measured on the
+  /// shipped robots, worst case, with a factor 2 of margin); a segment takes order
+  /// 6 when it needs fewer than half the steps of order 4 (a step costs about
+  /// twice as much).
+  static IntegrationSettings for_tolerance(double tolerance) {
+    IntegrationSettings s;
+    s.tolerance = tolerance;
+    return s;
+  }
 };
+
+/// Worst-case tip error of one unit of step scale (max_step 25 mm, max_turn 0.1
+/// rad) for order 4 and 6: error ~ C (scale)^order. Measured by
+/// benchmarks/bench_tip_accuracy.cpp's robots (the worst: niti6 with 120/110/100
+/// mm curved sections, 3.2e-8 and 1.3e-11 m), doubled.
+inline constexpr double kToleranceErrorConstant4 = 6.4e-8;
+inline constexpr double kToleranceErrorConstant6 = 2.6e-11;
 
 /// Constant parameters of the tubes present on [s0, s1].
 struct Segment {
@@ -31,6 +61,7 @@ struct Segment {
   /// Integration steps; 0 when the segment has a closed-form solution (s < 0, or
   /// at most one curved tube: no torsional coupling, the shape is a helix).
   int steps = 0;
+  int order = 4;  ///< of the integration steps (IntegrationSettings::order, or chosen by its tolerance)
   bool bending = false;  ///< s0 >= 0: the tubes bend here (otherwise they only twist)
   int count = 0;         ///< number of tubes present
   int tube[kMaxTubes];   ///< their indices

@@ -147,7 +147,14 @@ void bind_kinematics(nb::module_& m) {
       .def(nb::init<>())
       .def_rw("max_step", &IntegrationSettings::max_step, "longest step, m")
       .def_rw("max_turn", &IntegrationSettings::max_turn,
-              "largest step * rate (backbone curvature or torsional frequency), rad");
+              "largest step * rate (backbone curvature or torsional frequency), rad")
+      .def_rw("order", &IntegrationSettings::order,
+              "order of the unloaded tip pass: 4 (RK4, fourth-order Magnus) or 6 (for tight tolerances)")
+      .def_rw("tolerance", &IntegrationSettings::tolerance,
+              "> 0: the tip position error asked for, m; each segment then gets the order and steps "
+              "that meet it (max_step, max_turn and order unused by the unloaded pass); 0: off")
+      .def_static("for_tolerance", &IntegrationSettings::for_tolerance, nb::arg("tolerance"),
+                  "settings for a worst-case tip position error of at most `tolerance` m");
 
   nb::enum_<JacobianMethod>(m, "JacobianMethod")
       .value("variational", JacobianMethod::kVariational)

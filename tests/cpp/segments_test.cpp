@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "test_robots.hpp"
 
@@ -88,6 +89,45 @@ TEST(Segments, RejectsBadSettings) {
   s = IntegrationSettings();
   s.max_turn = std::nan("");
   EXPECT_THROW(t.build(d, s), std::invalid_argument);
+  s = IntegrationSettings();
+  s.order = 5;
+  try {
+    t.build(d, s);
+    ADD_FAILURE() << "order 5 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("order must be 4 or 6, got 5"), std::string::npos) << e.what();
+  }
+  for (double tol : {-1e-9, 1e-13, 0.01, std::nan("")}) {
+    s = IntegrationSettings::for_tolerance(tol);
+    EXPECT_THROW(t.build(d, s), std::invalid_argument) << tol;
+  }
+}
+
+// A tolerance picks each coupled segment's order and steps: tighter ones get more
+// steps, and from some tolerance on the sixth order (fewer steps than the fourth).
+TEST(Segments, ToleranceChoosesTheOrderAndTheSteps) {
+  Robot r = dupont2010();
+  SegmentTable t(r);
+  const double d[3] = {0.0, 0.0, -0.075};
+  auto coupled = [&](int order) {
+    int steps = 0;
+    for (const Segment& seg : t.segments())
+      if (seg.steps > 0 && seg.order == order) steps += seg.steps;
+    return steps;
+  };
+  t.build(d, IntegrationSettings::for_tolerance(1e-5));
+  const int loose4 = coupled(4), loose6 = coupled(6);
+  EXPECT_GT(loose4, 0);
+  EXPECT_EQ(loose6, 0);
+  t.build(d, IntegrationSettings::for_tolerance(1e-11));
+  EXPECT_EQ(coupled(4), 0);
+  EXPECT_GT(coupled(6), loose4);
+  // The explicit order applies to every coupled segment.
+  IntegrationSettings six;
+  six.order = 6;
+  t.build(d, six);
+  EXPECT_EQ(coupled(4), 0);
+  EXPECT_GT(coupled(6), 0);
 }
 
 TEST(Segments, FullyRetractedTubeOnlyTwists) {

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
+#include <vector>
 
 #include "test_robots.hpp"
 
@@ -133,25 +136,116 @@ TEST(TipIVP, ConvergesAtFourthOrder) {
   }
 }
 
+// The same study at order 6 (Butcher's RK6 and the Gauss-node Magnus step): the
+// error falls by 64 per halving, for the angles and for the backbone; the
+// sensitivities, integrated by the same stages, converge with them.
+TEST(TipIVP, ConvergesAtSixthOrder) {
+  const double L = 0.128;
+  Robot r = two_arcs(L, 0.1, 1.0, L, 0.08, 1.2);
+  const double d[2] = {0.0, 0.0}, psi[2] = {0.0, 2.0};
+  IntegrationSettings ref;
+  ref.order = 6;
+  ref.max_turn = 2.0;
+  ref.max_step = L / 1024;
+  const TipSolution exact = solve(r, d, psi, ref, kTipShape | kTipSensitivity);
+  // Both orders converge to the same solution.
+  IntegrationSettings fine4;
+  fine4.max_turn = 2.0;
+  fine4.max_step = L / 2048;
+  const TipSolution exact4 = solve(r, d, psi, fine4);
+  EXPECT_LT((exact4.tip.p - exact.tip.p).norm(), 1e-12);
+  EXPECT_LT(std::fabs(exact4.alpha[1] - exact.alpha[1]), 1e-11);
+  double prev_p = 0, prev_a = 0, prev_s = 0;
+  std::printf("  steps   tip error (m)   ratio   alpha error (rad)   ratio   d alpha/d psi error   ratio\n");
+  for (int steps = 4; steps <= 32; steps *= 2) {
+    IntegrationSettings s = ref;
+    s.max_step = L / steps;
+    const TipSolution sol = solve(r, d, psi, s, kTipShape | kTipSensitivity);
+    const double ep = (sol.tip.p - exact.tip.p).norm();
+    const double ea = std::fabs(sol.alpha[1] - exact.alpha[1]);
+    const double es = std::fabs(sol.dproximal[1][1] - exact.dproximal[1][1]);
+    std::printf("  %5d   %.3e       %5.1f   %.3e           %5.1f   %.3e             %5.1f\n", steps, ep,
+                prev_p > 0 ? prev_p / ep : 0.0, ea, prev_a > 0 ? prev_a / ea : 0.0, es,
+                prev_s > 0 ? prev_s / es : 0.0);
+    if (prev_p > 0) {
+      EXPECT_GT(prev_p / ep, 45.0) << steps;
+      EXPECT_LT(prev_p / ep, 90.0) << steps;
+      EXPECT_GT(prev_a / ea, 45.0) << steps;
+      EXPECT_LT(prev_a / ea, 90.0) << steps;
+      EXPECT_GT(prev_s / es, 45.0) << steps;
+    }
+    prev_p = ep;
+    prev_a = ea;
+    prev_s = es;
+  }
+}
+
+// IntegrationSettings::for_tolerance meets the error it is asked for on the shipped
+// robots and on niti6 with long curved sections (always overlapping: the worst case
+// its constants were measured on), against order 6 at steps 32 times finer.
+TEST(TipIVP, ToleranceIsMetOnTheShippedRobots) {
+  RobotDescription long_curves = shipped_robot("niti6");
+  const double curved[3] = {0.120, 0.110, 0.100};
+  for (int i = 0; i < 3; ++i) long_curves.tubes[static_cast<size_t>(i)].sections.back().length = curved[i];
+  long_curves.name = "niti6-long";
+  const std::vector<Robot> robots = {dupont2010(), niti4(), Robot(shipped_robot("niti6")), Robot(long_curves)};
+  IntegrationSettings ref;
+  ref.order = 6;
+  ref.max_step /= 32;
+  ref.max_turn /= 32;
+  for (const Robot& r : robots) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> U(-M_PI, M_PI);
+    TipSolver exact(r, ref), loose(r, IntegrationSettings::for_tolerance(1e-6)),
+        tight(r, IntegrationSettings::for_tolerance(1e-9));
+    double worst_loose = 0.0, worst_tight = 0.0;
+    TubePlacement place;
+    for (int k = 0; k < 40; ++k) {
+      const std::vector<double> q = random_feasible_joints(r, rng);
+      r.place(q.data(), place);
+      double psi[kMaxTubes];
+      for (int i = 0; i < r.num_tubes(); ++i) psi[i] = U(rng);
+      TipSolution a, b, c;
+      exact.set_offsets(place.offset);
+      loose.set_offsets(place.offset);
+      tight.set_offsets(place.offset);
+      exact.solve(psi, kTipShape, a);
+      loose.solve(psi, kTipShape, b);
+      tight.solve(psi, kTipShape, c);
+      worst_loose = std::max(worst_loose, (b.tip.p - a.tip.p).norm());
+      worst_tight = std::max(worst_tight, (c.tip.p - a.tip.p).norm());
+    }
+    std::printf("  %s: worst tip error %.2e m asking 1e-6, %.2e m asking 1e-9\n", r.name().c_str(), worst_loose,
+                worst_tight);
+    EXPECT_LE(worst_loose, 1e-6) << r.name();
+    EXPECT_LE(worst_tight, 1e-9) << r.name();
+  }
+}
+
 TEST(TipIVP, SensitivitiesMatchFiniteDifferences) {
-  Robot r = dupont2010();
-  const double d[3] = {0.0, 0.0, -0.07};
-  const double psi[3] = {0.0, 1.1, -2.3};
-  TipSolver solver(r);
-  solver.set_offsets(d);
-  TipSolution sol;
-  solver.solve(psi, kTipSensitivity, sol);
-  const double h = 1e-6;
-  for (int k = 0; k < 3; ++k) {
-    double pp[3] = {psi[0], psi[1], psi[2]}, pm[3] = {psi[0], psi[1], psi[2]};
-    pp[k] += h;
-    pm[k] -= h;
-    TipSolution a, b;
-    solver.solve(pp, kTipTorsionOnly, a);
-    solver.solve(pm, kTipTorsionOnly, b);
-    for (int i = 0; i < 3; ++i)
-      EXPECT_NEAR(sol.dproximal[i][k], (a.proximal[i] - b.proximal[i]) / (2 * h), 1e-8)
-          << i << "," << k;
+  for (int order : {4, 6}) {
+    SCOPED_TRACE(order);
+    Robot r = dupont2010();
+    const double d[3] = {0.0, 0.0, -0.07};
+    const double psi[3] = {0.0, 1.1, -2.3};
+    IntegrationSettings settings;
+    settings.order = order;
+    TipSolver solver(r, settings);
+    solver.set_offsets(d);
+    TipSolution sol;
+    solver.solve(psi, kTipSensitivity, sol);
+    const double h = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      double pp[3] = {psi[0], psi[1], psi[2]}, pm[3] = {psi[0], psi[1], psi[2]};
+      pp[k] += h;
+      pm[k] -= h;
+      TipSolution a, b;
+      solver.solve(pp, kTipTorsionOnly, a);
+      solver.solve(pm, kTipTorsionOnly, b);
+      for (int i = 0; i < 3; ++i)
+        EXPECT_NEAR(sol.dproximal[i][k], (a.proximal[i] - b.proximal[i]) / (2 * h), 1e-8)
+            << i << "," << k;
+    }
   }
 }
 

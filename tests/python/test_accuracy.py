@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+import ctrkit
+
 from reference import Reference, tangent_angle
 
 
@@ -22,6 +24,22 @@ def test_forward_kinematics_matches_dop853_reference(name, request):
     # docs/design.md and docs/performance.md: below 1e-8 m and 1e-7 rad.
     assert worst_p < 1e-8
     assert worst_t < 1e-7
+
+
+@pytest.mark.parametrize("name", ["dupont2010", "niti4"])
+def test_a_requested_tolerance_is_met_against_the_dop853_reference(name, request):
+    """IntegrationSettings.for_tolerance(1e-10): the sixth order where it pays."""
+    robot = request.getfixturevalue({"dupont2010": "dupont", "niti4": "niti4"}[name])
+    ref = Reference(robot.spec.canonical)
+    q = robot.random_joints(15, np.random.default_rng(2011))
+    settings = ctrkit.FKSettings()
+    settings.integration = ctrkit.IntegrationSettings.for_tolerance(1e-10)
+    batch = robot.fk_batch(q, settings=settings)
+    assert batch.converged.all()
+    worst_p = max(float(np.linalg.norm(ref.forward_kinematics(q[k])[0] - batch.position[k]))
+                  for k in range(len(q)))
+    print(f"{name}: worst tip position error {worst_p:.2e} m asking 1e-10 m")
+    assert worst_p < 1e-10
 
 
 def test_closed_form_two_tube_robot_matches_reference(twotube):

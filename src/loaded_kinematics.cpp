@@ -19,6 +19,12 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr int L = kMaxLoadColumns;
 constexpr int kMaxUnknowns = kMaxTubes + 3;
+// Newton shooting: below this residual (rad) the trials skip the variational
+// equations and the Jacobian is updated by Broyden's formula (quadratic
+// convergence has set in: one or two more steps), as long as each step cuts the
+// squared residual by kSecantContraction.
+constexpr double kSecantResidual = 1e-3;
+constexpr double kSecantContraction = 1e-2;
 // A tube's own break lies within this of the merged break of the segment table
 // (which merges breaks closer than 1e-12 m).
 constexpr double kBreakMatch = 4e-12;
@@ -884,6 +890,11 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
   double rt[kMaxUnknowns], jt[kMaxUnknowns * kMaxUnknowns], trial[kMaxTubes];
   evaluate(psi, tip_bishop, load, r, jac);
   double rnorm = norm2(r, u);
+  // jac is the derivative at psi (a pass with the variational equations), or a
+  // Broyden update of one: near the solution a trial is a pass without them, about a
+  // third of the cost, and the Jacobian follows by the secant update while the
+  // residual contracts fast enough.
+  bool exact = true;
   bool converged = false;
   for (int it = 0;; ++it) {
     if (max_abs(r, u) < settings_.tolerance) {
@@ -897,13 +908,18 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     UnknownVector rhs(u);
     for (int i = 0; i < u; ++i) rhs[i] = -r[i];
     const Eigen::FullPivLU<UnknownMatrix> lu(a);
-    if (!lu.isInvertible()) break;
-    UnknownVector step = lu.solve(rhs);
-    if (!step.allFinite()) break;
+    UnknownVector step = lu.isInvertible() ? UnknownVector(lu.solve(rhs)) : UnknownVector();
+    if (!lu.isInvertible() || !step.allFinite()) {
+      if (exact) break;
+      evaluate(psi, tip_bishop, load, r, jac);  // the update went singular: the derivative here
+      exact = true;
+      continue;
+    }
     // At most 1.5 rad per unknown per step: beyond that the linear model is not
     // to be trusted; backtracking then keeps |r| decreasing.
     const double big = step.cwiseAbs().maxCoeff();
     if (big > 1.5) step *= 1.5 / big;
+    const bool secant = max_abs(r, u) < kSecantResidual;
     bool accepted = false;
     double t = 1.0;
     Mat3 trial_bishop;
@@ -911,19 +927,49 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
       for (int i = 0; i < n; ++i) trial[i] = psi[i] + t * step[i];
       trial_bishop = tip_bishop * exp_se3(t * Vec3(step[n], step[n + 1], step[n + 2]),
                                           Vec3::Zero()).R;
-      evaluate(trial, trial_bishop, load, rt, jt);
+      evaluate(trial, trial_bishop, load, rt, secant ? nullptr : jt);
       const double tn = norm2(rt, u);
       if (std::isfinite(tn) && tn < rnorm) {
         accepted = true;
-        rnorm = tn;
         for (int i = 0; i < n; ++i) psi[i] = trial[i];
         tip_bishop = trial_bishop;
+        if (!secant) {
+          for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
+          exact = true;
+        } else if (max_abs(rt, u) >= settings_.tolerance) {
+          if (tn > kSecantContraction * rnorm) {
+            // Slow progress: the derivative at the new point (its pass gives the residual too).
+            evaluate(psi, tip_bishop, load, rt, jac);
+            exact = true;
+          } else {
+            // Broyden: jac += (dr - jac ds) ds^T / (ds^T ds), ds the step taken.
+            double ds[kMaxUnknowns], ss = 0.0;
+            for (int i = 0; i < u; ++i) {
+              ds[i] = t * step[i];
+              ss += ds[i] * ds[i];
+            }
+            for (int i = 0; i < u; ++i) {
+              double pred = 0.0;
+              for (int c = 0; c < u; ++c) pred += jac[c * u + i] * ds[c];
+              const double miss = (rt[i] - r[i] - pred) / ss;
+              for (int c = 0; c < u; ++c) jac[c * u + i] += miss * ds[c];
+            }
+            exact = false;
+          }
+        }
+        rnorm = norm2(rt, u);
         for (int i = 0; i < u; ++i) r[i] = rt[i];
-        for (int i = 0; i < u * u; ++i) jac[i] = jt[i];
+      } else if (!exact) {
+        break;  // the update misled the step: the derivative here, then the step again
       }
     }
     ++last_.iterations;
-    if (!accepted) break;
+    if (!accepted) {
+      if (exact) break;
+      evaluate(psi, tip_bishop, load, r, jac);
+      rnorm = norm2(r, u);
+      exact = true;
+    }
   }
   last_.residual = max_abs(r, u);
   return converged;

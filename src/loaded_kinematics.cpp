@@ -25,6 +25,9 @@ constexpr int kMaxUnknowns = kMaxTubes + 3;
 // squared residual by kSecantContraction.
 constexpr double kSecantResidual = 1e-3;
 constexpr double kSecantContraction = 1e-2;
+// A cold solve tries the whole load from the unloaded solution with this many
+// Newton steps before it falls back to the zero-load solution and load levels.
+constexpr int kDirectLoadIterations = 8;
 // A tube's own break lies within this of the merged break of the segment table
 // (which merges breaks closer than 1e-12 m).
 constexpr double kBreakMatch = 4e-12;
@@ -377,9 +380,13 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     radius_[i] = 0.5 * robot.tube(i).outer_diameter;
     strain_known_ = strain_known_ || radius_[i] > 0.0;
   }
-  if (settings_.cold_search) {
+  {
+    // The unloaded solve starts every cold solve: it is the same boundary-value
+    // problem at zero load, several times cheaper than this solver's shooting there.
     FKSettings fk;
     fk.integration = settings_.integration;
+    fk.cold_search = settings_.cold_search;
+    fk.max_iterations = settings_.max_iterations;
     unloaded_ = std::make_unique<ForwardKinematics>(robot, fk);
   }
   const int n = robot.num_tubes();
@@ -884,7 +891,9 @@ void LoadedForwardKinematics::evaluate(const double* psi, const Mat3& tip_bishop
   }
 }
 
-bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& tip_bishop) {
+bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& tip_bishop,
+                                     int max_iterations) {
+  if (max_iterations < 0) max_iterations = settings_.max_iterations;
   const int n = robot_->num_tubes(), u = n + 3;
   double r[kMaxUnknowns], jac[kMaxUnknowns * kMaxUnknowns];
   double rt[kMaxUnknowns], jt[kMaxUnknowns * kMaxUnknowns], trial[kMaxTubes];
@@ -901,7 +910,7 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
       converged = true;
       break;
     }
-    if (it >= settings_.max_iterations || out_of_passes()) break;
+    if (it >= max_iterations || out_of_passes()) break;
     UnknownMatrix a(u, u);
     for (int c = 0; c < u; ++c)
       for (int i = 0; i < u; ++i) a(i, c) = jac[c * u + i];
@@ -1031,9 +1040,9 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
     last_.load_levels = 1;
   }
   if (!ok) {
-    // Cold: the unloaded solution, from ForwardKinematics' search (cold_search) or
-    // from the untwisted tubes and the tip orientation of their unloaded pass; Newton
-    // without load, then the load in levels.
+    // Cold: the unloaded solution (ForwardKinematics, with its branch search when
+    // cold_search is set), or if that fails the untwisted tubes and the tip
+    // orientation of their unloaded pass; Newton without load, then the load in levels.
     bool searched = false;
     if (unloaded_ != nullptr) {
       const FKResult& u = unloaded_->solve(q);
@@ -1052,9 +1061,25 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
       ++last_.passes;
       bishop = work_->out.G0.R;
     }
-    ok = newton(none, psi_, bishop);
-    last_.load_levels = 0;
-    if (ok && !load.is_zero()) {
+    // From the unloaded solution the whole load is tried at once: Newton there
+    // usually converges as fast as from the zero-load refinement would, whose
+    // passes are saved; otherwise the zero-load solution and the load in levels.
+    bool direct = false;
+    if (searched && !load.is_zero()) {
+      double psi0[kMaxTubes];
+      for (int i = 0; i < n; ++i) psi0[i] = psi_[i];
+      const Mat3 bishop0 = bishop;
+      direct = newton(load, psi_, bishop, std::min(kDirectLoadIterations, settings_.max_iterations));
+      if (!direct) {
+        for (int i = 0; i < n; ++i) psi_[i] = psi0[i];
+        bishop = bishop0;
+      }
+    }
+    ok = direct || newton(none, psi_, bishop);
+    last_.load_levels = direct ? 1 : 0;
+    if (direct) {
+      done = 1.0;
+    } else if (ok && !load.is_zero()) {
       double step = 1.0;
       double psi_ok[kMaxTubes];
       ok = false;

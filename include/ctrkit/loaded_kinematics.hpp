@@ -72,9 +72,10 @@ struct LoadedFKSettings {
   /// load's curvature sets the step). A solve that reaches it ends not converged.
   double max_steps = 2e6;
   /// A start without a previous solution (cold) takes the unloaded solution from
-  /// ForwardKinematics' cold solve (its branch search: the solution `ctrkit fk`
-  /// gives), then applies the load in levels. Off: the untwisted tubes and Newton,
-  /// cheaper, but it may miss a solution the search finds (calibration turns it on).
+  /// ForwardKinematics' cold solve, with its branch search here (the solution
+  /// `ctrkit fk` gives) or, off, its Newton solve from the untwisted tubes (cheaper,
+  /// but it may miss a solution the search finds; calibration turns it on); then
+  /// the whole load at once, or if that fails in 8 Newton steps, the load in levels.
   bool cold_search = false;
   /// Largest bending strain a loaded solution may have at a tube's outer surface
   /// (OD / 2 x the change of its curvature from its precurvature), in [0, 1]; 0: no
@@ -241,7 +242,8 @@ class LoadedForwardKinematics {
             ShapeRecorder* recorder = nullptr, bool stability = false, bool strain = false);
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
                 double* residual, double* jacobian);
-  bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop);
+  // Newton shooting from (psi, tip_bishop); max_iterations < 0: the settings'.
+  bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop, int max_iterations = -1);
   bool out_of_passes() const {
     return last_.passes >= settings_.max_passes || last_.steps >= settings_.max_steps;
   }
@@ -264,7 +266,7 @@ class LoadedForwardKinematics {
   bool strain_known_ = false;
   LoadedFKResult last_;
   std::unique_ptr<Work> work_;
-  std::unique_ptr<ForwardKinematics> unloaded_;  // settings_.cold_search only
+  std::unique_ptr<ForwardKinematics> unloaded_;  // the cold start (with the branch search: settings_.cold_search)
 };
 
 }  // namespace ctrkit

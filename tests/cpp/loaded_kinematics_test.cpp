@@ -256,8 +256,13 @@ TEST(LoadedKinematics, ColdSearchStartsFromTheForwardKinematicsSolution) {
   ForwardKinematics fk(robot);
   const FKResult& u = fk.solve(q);
   ASSERT_TRUE(u.converged && u.stable);
+  // Without the search the cold start is the unloaded Newton solve from the
+  // untwisted tubes; here it finds the same solution (this solver's own shooting
+  // from there, the start before, did not converge at these joints).
   LoadedForwardKinematics plain(robot);
-  EXPECT_FALSE(plain.solve(q, TipWrench{}).converged);
+  const LoadedFKResult& p = plain.solve(q, TipWrench{});
+  ASSERT_TRUE(p.converged);
+  EXPECT_LT((p.tip.p - u.tip.p).norm(), 1e-12);
   LoadedFKSettings settings;
   settings.cold_search = true;
   LoadedForwardKinematics searched(robot, settings);

@@ -25,6 +25,9 @@ constexpr int kMaxUnknowns = kMaxTubes + 3;
 // squared residual by kSecantContraction.
 constexpr double kSecantResidual = 1e-3;
 constexpr double kSecantContraction = 1e-2;
+// A Newton trial from a residual below this (rad) usually converges: it measures
+// the strain as well, which the final pass would otherwise repeat.
+constexpr double kLastTrialResidual = 1e-5;
 // A cold solve tries the whole load from the unloaded solution with this many
 // Newton steps before it falls back to the zero-load solution and load levels.
 constexpr int kDirectLoadIterations = 8;
@@ -147,6 +150,9 @@ struct LoadedForwardKinematics::Work {
       K3[kMaxLoadState * L], K4[kMaxLoadState * L], T[kMaxLoadState * L];
   double Stop[kMaxLoadState * L], K1top[kMaxLoadState * L], Smid[(kMaxTubes + 3) * L];
   PassOutput out;
+  // `out` is the pass at the solution Newton has just converged to (its load, no
+  // closed forms; with the strain when `out_strain`): the final pass need not repeat it.
+  bool out_at_solution = false, out_strain = false;
   Columns newton_columns, derivative_columns;
   std::vector<std::vector<double>> breaks;  // per tube: its breaks at the current offsets
   // Per boundary K (segs[K].s0; K = ns: the tip) and column: how far segs[K].s0
@@ -472,6 +478,7 @@ void LoadedForwardKinematics::pass(const SegmentTable& table, const double* psi,
                                    bool closed_form, const Columns* columns, PassOutput& out,
                                    ShapeRecorder* recorder, bool stability, bool strain) {
   Work& W = *work_;
+  W.out_at_solution = false;
   const int n = robot_->num_tubes();
   const std::vector<Segment>& segs = table.segments();
   const int ns = static_cast<int>(segs.size());
@@ -868,11 +875,12 @@ namespace {
 // to (psi, tip rotation update).
 void LoadedForwardKinematics::evaluate(const double* psi, const Mat3& tip_bishop,
                                        const TipWrench& load, double* residual,
-                                       double* jacobian) {
+                                       double* jacobian, bool strain) {
   Work& W = *work_;
   const int n = robot_->num_tubes(), u = n + 3;
   pass(table_, psi, tip_bishop, load, false, jacobian != nullptr ? &W.newton_columns : nullptr,
-       W.out);
+       W.out, nullptr, false, strain);
+  W.out_strain = strain;
   ++last_.passes;
   const PassOutput& o = W.out;
   for (int i = 0; i < n; ++i) residual[i] = o.proximal[i] - target_[i];
@@ -936,7 +944,9 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
       for (int i = 0; i < n; ++i) trial[i] = psi[i] + t * step[i];
       trial_bishop = tip_bishop * exp_se3(t * Vec3(step[n], step[n + 1], step[n + 2]),
                                           Vec3::Zero()).R;
-      evaluate(trial, trial_bishop, load, rt, secant ? nullptr : jt);
+      // A trial likely to converge also measures the strain: the final pass is then saved.
+      const bool last = secant && max_abs(r, u) < kLastTrialResidual && strain_known_;
+      evaluate(trial, trial_bishop, load, rt, secant ? nullptr : jt, last);
       const double tn = norm2(rt, u);
       if (std::isfinite(tn) && tn < rnorm) {
         accepted = true;
@@ -981,6 +991,8 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     }
   }
   last_.residual = max_abs(r, u);
+  // The last pass was at the converged point unless a Jacobian pass came after it.
+  work_->out_at_solution = converged;
   return converged;
 }
 
@@ -1124,8 +1136,11 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
 
   // The tip from a final pass at the solution: with no load the unloaded closed
   // forms, so that the unloaded solution is reproduced to rounding.
-  pass(table_, psi_, bishop, load, load.is_zero(), nullptr, work_->out, nullptr, false, strain_known_ && ok);
-  ++last_.passes;
+  const Work& W = *work_;
+  if (!(ok && !load.is_zero() && W.out_at_solution && (W.out_strain || !strain_known_))) {
+    pass(table_, psi_, bishop, load, load.is_zero(), nullptr, work_->out, nullptr, false, strain_known_ && ok);
+    ++last_.passes;
+  }
   const PassOutput& o = work_->out;
   last_.converged = ok;
   // The strain of the solution, or of the part of the load solved last.

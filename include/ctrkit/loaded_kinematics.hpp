@@ -241,7 +241,7 @@ class LoadedForwardKinematics {
             const TipWrench& load, bool closed_form, const Columns* columns, PassOutput& out,
             ShapeRecorder* recorder = nullptr, bool stability = false, bool strain = false);
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
-                double* residual, double* jacobian);
+                double* residual, double* jacobian, bool strain = false);
   // Newton shooting from (psi, tip_bishop); max_iterations < 0: the settings'.
   bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop, int max_iterations = -1);
   bool out_of_passes() const {

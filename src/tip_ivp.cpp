@@ -156,6 +156,15 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
       }
     }
     const double len = seg.s1 - seg.s0;
+    // A recorder that wants nodes inside a coupled segment gets the backbone after
+    // each integration step of length h but the last (the boundary records that).
+    [[maybe_unused]] auto record_step = [&](int step, double h) {
+      if (recorder == nullptr || step + 1 >= seg.steps || !(recorder->node_spacing() > 0.0)) return;
+      double theta_now[kMaxTubes];
+      for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
+      for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c];
+      recorder->record(seg.s1 - (step + 1) * h, G, theta_now);
+    };
 
     if (seg.steps == 0) {
       // No torsional coupling: moments are constant, angles linear in s.
@@ -246,12 +255,7 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
           Vec3 w, v;
           magnus6_twist(u[0], u[1], u[2], h, w, v);
           G = exp_se3(w, v) * G;
-          if (recorder != nullptr && step + 1 < seg.steps && recorder->node_spacing() > 0.0) {
-            double theta_now[kMaxTubes];
-            for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
-            for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c];
-            recorder->record(seg.s1 - (step + 1) * h, G, theta_now);
-          }
+          record_step(step, h);
         }
       }
     } else {
@@ -321,12 +325,7 @@ void integrate(const SegmentTable& table, int n, const double* psi, TipSolution&
           G = magnus_step(u_bot, u_mid, u_top, h) * G;
           u_top[0] = u_bot[0];
           u_top[1] = u_bot[1];
-          if (recorder != nullptr && step + 1 < seg.steps && recorder->node_spacing() > 0.0) {
-            double theta_now[kMaxTubes];
-            for (int i = 0; i < n; ++i) theta_now[i] = st.theta[i];
-            for (int c = 0; c < m; ++c) theta_now[seg.tube[c]] = y.theta[c];
-            recorder->record(seg.s1 - (step + 1) * h, G, theta_now);
-          }
+          record_step(step, h);
         }
       }
     }

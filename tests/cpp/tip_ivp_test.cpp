@@ -106,61 +106,34 @@ TEST(TipIVP, StraightTubesGiveAStraightLine) {
 }
 
 // Halving the step divides the error by about 2^4 (RK4 + fourth-order Magnus).
-TEST(TipIVP, ConvergesAtFourthOrder) {
-  const double L = 0.128;
-  Robot r = two_arcs(L, 0.1, 1.0, L, 0.08, 1.2);
-  const double d[2] = {0.0, 0.0}, psi[2] = {0.0, 2.0};
-  IntegrationSettings ref;
-  ref.max_turn = 2.0;
-  ref.max_step = L / 2048;
-  const TipSolution exact = solve(r, d, psi, ref);
-  double prev_p = 0, prev_a = 0;
-  std::printf("  steps   tip error (m)   ratio   alpha error (rad)   ratio\n");
-  for (int steps = 4; steps <= 64; steps *= 2) {
-    IntegrationSettings s;
-    s.max_turn = 2.0;
-    s.max_step = L / steps;
-    const TipSolution sol = solve(r, d, psi, s);
-    const double ep = (sol.tip.p - exact.tip.p).norm();
-    const double ea = std::fabs(sol.alpha[1] - exact.alpha[1]);
-    std::printf("  %5d   %.3e       %5.1f   %.3e           %5.1f\n", steps, ep,
-                prev_p > 0 ? prev_p / ep : 0.0, ea, prev_a > 0 ? prev_a / ea : 0.0);
-    if (prev_p > 0) {
-      EXPECT_GT(prev_p / ep, 12.0) << steps;
-      EXPECT_LT(prev_p / ep, 20.0) << steps;
-      EXPECT_GT(prev_a / ea, 12.0) << steps;
-      EXPECT_LT(prev_a / ea, 20.0) << steps;
-    }
-    prev_p = ep;
-    prev_a = ea;
-  }
+namespace {
+
+// Two curved tubes overlapping over 128 mm: one integrated segment.
+constexpr double kStudyLength = 0.128;
+const double kStudyOffsets[2] = {0.0, 0.0}, kStudyPsi[2] = {0.0, 2.0};
+Robot study_robot() { return two_arcs(kStudyLength, 0.1, 1.0, kStudyLength, 0.08, 1.2); }
+IntegrationSettings study_steps(int order, int steps) {
+  IntegrationSettings s;
+  s.order = order;
+  s.max_turn = 2.0;
+  s.max_step = kStudyLength / steps;
+  return s;
 }
 
-// The same study at order 6 (Butcher's RK6 and the Gauss-node Magnus step): the
-// error falls by 64 per halving, for the angles and for the backbone; the
-// sensitivities, integrated by the same stages, converge with them.
-TEST(TipIVP, ConvergesAtSixthOrder) {
-  const double L = 0.128;
-  Robot r = two_arcs(L, 0.1, 1.0, L, 0.08, 1.2);
-  const double d[2] = {0.0, 0.0}, psi[2] = {0.0, 2.0};
-  IntegrationSettings ref;
-  ref.order = 6;
-  ref.max_turn = 2.0;
-  ref.max_step = L / 1024;
-  const TipSolution exact = solve(r, d, psi, ref, kTipShape | kTipSensitivity);
-  // Both orders converge to the same solution.
-  IntegrationSettings fine4;
-  fine4.max_turn = 2.0;
-  fine4.max_step = L / 2048;
-  const TipSolution exact4 = solve(r, d, psi, fine4);
-  EXPECT_LT((exact4.tip.p - exact.tip.p).norm(), 1e-12);
-  EXPECT_LT(std::fabs(exact4.alpha[1] - exact.alpha[1]), 1e-11);
+// On the study robot, the step halved from 4 to `last_steps` steps against
+// `ref_steps` steps of the same order: the tip and the input angle fall by a ratio in
+// [lo, hi] per halving, and with `sensitivity` the input angle's sensitivity by at
+// least lo (at order 4 it is not yet asymptotic at 4 steps: 11.8 there, then 13-15).
+void convergence_study(int order, int ref_steps, int last_steps, double lo, double hi, bool sensitivity) {
+  const Robot r = study_robot();
+  const TipSolution exact =
+      solve(r, kStudyOffsets, kStudyPsi, study_steps(order, ref_steps), kTipShape | kTipSensitivity);
   double prev_p = 0, prev_a = 0, prev_s = 0;
-  std::printf("  steps   tip error (m)   ratio   alpha error (rad)   ratio   d alpha/d psi error   ratio\n");
-  for (int steps = 4; steps <= 32; steps *= 2) {
-    IntegrationSettings s = ref;
-    s.max_step = L / steps;
-    const TipSolution sol = solve(r, d, psi, s, kTipShape | kTipSensitivity);
+  std::printf("  order %d\n  steps   tip error (m)   ratio   alpha error (rad)   ratio   d alpha/d psi error   ratio\n",
+              order);
+  for (int steps = 4; steps <= last_steps; steps *= 2) {
+    const TipSolution sol =
+        solve(r, kStudyOffsets, kStudyPsi, study_steps(order, steps), kTipShape | kTipSensitivity);
     const double ep = (sol.tip.p - exact.tip.p).norm();
     const double ea = std::fabs(sol.alpha[1] - exact.alpha[1]);
     const double es = std::fabs(sol.dproximal[1][1] - exact.dproximal[1][1]);
@@ -168,16 +141,33 @@ TEST(TipIVP, ConvergesAtSixthOrder) {
                 prev_p > 0 ? prev_p / ep : 0.0, ea, prev_a > 0 ? prev_a / ea : 0.0, es,
                 prev_s > 0 ? prev_s / es : 0.0);
     if (prev_p > 0) {
-      EXPECT_GT(prev_p / ep, 45.0) << steps;
-      EXPECT_LT(prev_p / ep, 90.0) << steps;
-      EXPECT_GT(prev_a / ea, 45.0) << steps;
-      EXPECT_LT(prev_a / ea, 90.0) << steps;
-      EXPECT_GT(prev_s / es, 45.0) << steps;
+      EXPECT_GT(prev_p / ep, lo) << steps;
+      EXPECT_LT(prev_p / ep, hi) << steps;
+      EXPECT_GT(prev_a / ea, lo) << steps;
+      EXPECT_LT(prev_a / ea, hi) << steps;
+      if (sensitivity) EXPECT_GT(prev_s / es, lo) << steps;
     }
     prev_p = ep;
     prev_a = ea;
     prev_s = es;
   }
+}
+
+}  // namespace
+
+// RK4 and the fourth-order Magnus step: the error falls by 16 per halving.
+TEST(TipIVP, ConvergesAtFourthOrder) { convergence_study(4, 2048, 64, 12.0, 20.0, false); }
+
+// Order 6 (Butcher's RK6 and the Gauss-node Magnus step): by 64 per halving, for
+// the angles and for the backbone; the sensitivities, integrated by the same
+// stages, converge with them. Both orders converge to the same solution.
+TEST(TipIVP, ConvergesAtSixthOrder) {
+  convergence_study(6, 1024, 32, 45.0, 90.0, true);
+  const Robot r = study_robot();
+  const TipSolution exact = solve(r, kStudyOffsets, kStudyPsi, study_steps(6, 1024));
+  const TipSolution exact4 = solve(r, kStudyOffsets, kStudyPsi, study_steps(4, 2048));
+  EXPECT_LT((exact4.tip.p - exact.tip.p).norm(), 1e-12);
+  EXPECT_LT(std::fabs(exact4.alpha[1] - exact.alpha[1]), 1e-11);
 }
 
 // IntegrationSettings::for_tolerance meets the error it is asked for on the shipped

@@ -40,8 +40,12 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
     throw InputError("integration tolerance must be 0 or in [1e-12, 1e-3] m, got " +
                      detail::format_g(settings.tolerance, 10));
   // With a tolerance: the step scale of each order that meets it (error ~ C s^p).
-  const double scale4 = std::pow(settings.tolerance / kToleranceErrorConstant4, 0.25);
-  const double scale6 = std::pow(settings.tolerance / kToleranceErrorConstant6, 1.0 / 6.0);
+  // Not computed otherwise: a table is rebuilt whenever the translations change.
+  double scale4 = 0.0, scale6 = 0.0;
+  if (settings.tolerance > 0.0) {
+    scale4 = std::pow(settings.tolerance / kToleranceErrorConstant4, 0.25);
+    scale6 = std::pow(settings.tolerance / kToleranceErrorConstant6, 1.0 / 6.0);
+  }
   const Robot& robot = *robot_;
   const int n = robot.num_tubes();
   breaks_.clear();

@@ -905,13 +905,18 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
   const int n = robot_->num_tubes(), u = n + 3;
   double r[kMaxUnknowns], jac[kMaxUnknowns * kMaxUnknowns];
   double rt[kMaxUnknowns], jt[kMaxUnknowns * kMaxUnknowns], trial[kMaxTubes];
-  evaluate(psi, tip_bishop, load, r, jac);
-  double rnorm = norm2(r, u);
   // jac is the derivative at psi (a pass with the variational equations), or a
   // Broyden update of one: near the solution a trial is a pass without them, about a
   // third of the cost, and the Jacobian follows by the secant update while the
   // residual contracts fast enough.
   bool exact = true;
+  // The derivative at psi, and the residual there into `res`.
+  auto derivative_here = [&](double* res) {
+    evaluate(psi, tip_bishop, load, res, jac);
+    exact = true;
+  };
+  derivative_here(r);
+  double rnorm = norm2(r, u);
   bool converged = false;
   for (int it = 0;; ++it) {
     if (max_abs(r, u) < settings_.tolerance) {
@@ -928,8 +933,7 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     UnknownVector step = lu.isInvertible() ? UnknownVector(lu.solve(rhs)) : UnknownVector();
     if (!lu.isInvertible() || !step.allFinite()) {
       if (exact) break;
-      evaluate(psi, tip_bishop, load, r, jac);  // the update went singular: the derivative here
-      exact = true;
+      derivative_here(r);  // the update went singular
       continue;
     }
     // At most 1.5 rad per unknown per step: beyond that the linear model is not
@@ -937,6 +941,8 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     const double big = step.cwiseAbs().maxCoeff();
     if (big > 1.5) step *= 1.5 / big;
     const bool secant = max_abs(r, u) < kSecantResidual;
+    // A trial likely to converge also measures the strain: the final pass is then saved.
+    const bool last = secant && max_abs(r, u) < kLastTrialResidual && strain_known_;
     bool accepted = false;
     double t = 1.0;
     Mat3 trial_bishop;
@@ -944,8 +950,6 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
       for (int i = 0; i < n; ++i) trial[i] = psi[i] + t * step[i];
       trial_bishop = tip_bishop * exp_se3(t * Vec3(step[n], step[n + 1], step[n + 2]),
                                           Vec3::Zero()).R;
-      // A trial likely to converge also measures the strain: the final pass is then saved.
-      const bool last = secant && max_abs(r, u) < kLastTrialResidual && strain_known_;
       evaluate(trial, trial_bishop, load, rt, secant ? nullptr : jt, last);
       const double tn = norm2(rt, u);
       if (std::isfinite(tn) && tn < rnorm) {
@@ -957,9 +961,7 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
           exact = true;
         } else if (max_abs(rt, u) >= settings_.tolerance) {
           if (tn > kSecantContraction * rnorm) {
-            // Slow progress: the derivative at the new point (its pass gives the residual too).
-            evaluate(psi, tip_bishop, load, rt, jac);
-            exact = true;
+            derivative_here(rt);  // slow progress (its pass gives the residual too)
           } else {
             // Broyden: jac += (dr - jac ds) ds^T / (ds^T ds), ds the step taken.
             double ds[kMaxUnknowns], ss = 0.0;
@@ -985,9 +987,8 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     ++last_.iterations;
     if (!accepted) {
       if (exact) break;
-      evaluate(psi, tip_bishop, load, r, jac);
+      derivative_here(r);
       rnorm = norm2(r, u);
-      exact = true;
     }
   }
   last_.residual = max_abs(r, u);

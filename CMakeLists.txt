@@ -74,6 +74,7 @@ add_library(ctrkit
   src/loaded_kinematics.cpp
   src/shape.cpp
   src/tip_grid.cpp
+  src/tip_lanes.cpp
   src/batch.cpp
   src/number_text.cpp
   src/file_input.cpp

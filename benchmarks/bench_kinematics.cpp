@@ -3,6 +3,7 @@
 // Prints per-call medians: tip IVP (one pass with the tip frame), forward
 // kinematics from the joints cold (zero twist, one Newton solve: cold_search off) and warm (previous solution of a
 // nearby configuration), with both Jacobian methods.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -12,6 +13,7 @@
 
 #include "bench_common.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/tip_grid.hpp"
 #include "test_robots.hpp"
 
 using namespace ctrkit;
@@ -45,6 +47,38 @@ int main() {
     sink += sol.tip.p.x();
   };
   bench::print("tip IVP (angles + tip frame)", bench::time_calls(N, 1, tip_ivp));
+  SegmentTable table(robot);
+  auto rebuild = [&](int k) {
+    double offset[3];
+    robot.reduced_offsets(&q[k][4], offset);
+    table.build(offset, IntegrationSettings());
+    sink += table.segments().size();
+  };
+  bench::print("  of which: segment table rebuild", bench::time_calls(N, 1, rebuild));
+
+  // The same passes as one batch on one thread (solve_tip_grid: SIMD lanes), the
+  // rows as above and as a fit's slice (all rows at one translation); best of 5.
+  {
+    std::vector<double> psi(2 * N), tr(N), alpha(2 * N), tip(6 * N);
+    for (int k = 0; k < N; ++k) {
+      psi[2 * k] = q[k][1];
+      psi[2 * k + 1] = q[k][2];
+      tr[k] = q[k][4];
+    }
+    auto batch = [&](const char* name) {
+      double best = 1e300;
+      for (int rep = 0; rep < 5; ++rep) {
+        const auto t0 = std::chrono::steady_clock::now();
+        solve_tip_grid(robot, IntegrationSettings(), psi.data(), tr.data(), N, 1, {alpha.data(), tip.data()});
+        best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+        sink += tip[0];
+      }
+      std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", name, best / N, N / best * 1e3);
+    };
+    batch("tip IVP batch, random rows (1 thread)");
+    for (int k = 0; k < N; ++k) tr[k] = -0.05;
+    batch("tip IVP batch, one translation (1 thread)");
+  }
 
   for (JacobianMethod method : {JacobianMethod::kVariational, JacobianMethod::kFiniteDifference}) {
     FKSettings settings;

@@ -77,7 +77,10 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
   for (size_t k = 0; k + 1 < breaks_.size(); ++k) {
     const double a = breaks_[k], b = breaks_[k + 1];
     if (b > s_max_ + kBreakTolerance) break;
-    Segment seg;
+    // Built in place: a Segment is a few hundred bytes, and a batch of tip solves
+    // rebuilds a table per configuration.
+    segments_.emplace_back();
+    Segment& seg = segments_.back();
     seg.s0 = a;
     seg.s1 = b;
     seg.bending = a >= -kBreakTolerance;
@@ -138,7 +141,6 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
       seg.steps = 0;
       seg.curved = num_curved == 1 ? last_curved : -1;
     }
-    segments_.push_back(seg);
   }
 
   // Distal and proximal ends from presence in neighbouring segments.

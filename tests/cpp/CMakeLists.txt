@@ -31,7 +31,7 @@ endfunction()
 
 # One executable per source file under test, mirroring src/.
 foreach(name robot small_qp levenberg_marquardt exact_ik task_reach segments torsion_rhs lie_group tip_ivp forward_kinematics stability loaded_kinematics shape allocation
-             tip_grid tip_model model_file inverse_kinematics
+             tip_grid tip_lanes tip_model model_file inverse_kinematics
              number_text file_input sha256 json_input yaml_input robot_json robot_file
              scene_file anatomy clearance batch ik_batch)
   ctrkit_add_test(${name}_test ${name}_test.cpp)

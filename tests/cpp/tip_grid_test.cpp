@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -19,15 +21,16 @@ struct Grid {
   std::vector<double> alpha, tip, det, rotation;
 };
 
-Grid solve(const Robot& r, const std::vector<double>& psi, const std::vector<double>& tr, int threads) {
+Grid solve(const Robot& r, const std::vector<double>& psi, const std::vector<double>& tr, int threads,
+           bool det = true, const IntegrationSettings& settings = {}) {
   const long rows = static_cast<long>(psi.size()) / (r.num_tubes() - 1);
   Grid g;
   g.alpha.resize(psi.size());
   g.tip.resize(static_cast<size_t>(rows) * 6);
-  g.det.resize(static_cast<size_t>(rows));
+  g.det.resize(det ? static_cast<size_t>(rows) : 0);
   g.rotation.resize(static_cast<size_t>(rows) * 9);
-  solve_tip_grid(r, IntegrationSettings(), psi.data(), tr.data(), rows, threads,
-                 {g.alpha.data(), g.tip.data(), g.det.data(), g.rotation.data()});
+  solve_tip_grid(r, settings, psi.data(), tr.data(), rows, threads,
+                 {g.alpha.data(), g.tip.data(), det ? g.det.data() : nullptr, g.rotation.data()});
   return g;
 }
 
@@ -91,4 +94,85 @@ TEST(TipGrid, DeterminantIsThatOfTheFiniteDifferenceJacobian) {
             << "l3 " << l3 << " psi " << p2 << ", " << p3;
         EXPECT_GT(g.det[0], 0.0);  // dupont2010 cannot snap (its fit checks this on the whole grid)
       }
+}
+
+// Without the determinant the rows are solved in SIMD lanes, grouped by the
+// structure of their segment tables: random translations (many structures, and
+// step counts that differ between the lanes of a group), runs of equal
+// translations (a fit's slices) and a row count that leaves a partial group. Each
+// row agrees with its own single solve to rounding, and its result does not
+// depend on the rows it was grouped with (the thread count, the row order).
+TEST(TipGrid, ShapeRowsInLanesAgreeWithSingleSolves) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (const char* name : {"dupont2010", "niti6", "niti4", "twotube"}) {
+    const Robot r(shipped_robot(name));
+    const int n = r.num_tubes(), u = n - 1, nf = r.num_free_translations();
+    std::vector<double> psi, tr;
+    const int rows = 203;
+    std::vector<double> t(static_cast<size_t>(nf));
+    for (int row = 0; row < rows; ++row) {
+      if (row < 120 || row % 9 == 0)  // otherwise the row before's translations
+        for (int j = 0; j < nf; ++j) {
+          const TranslationJoint& tj = r.description().translations[static_cast<size_t>(r.free_translations()[j])];
+          t[static_cast<size_t>(j)] = tj.lower + (tj.upper - tj.lower) * U(rng);
+        }
+      for (int i = 0; i < u; ++i) psi.push_back(M_PI * (2.0 * U(rng) - 1.0));
+      tr.insert(tr.end(), t.begin(), t.end());
+    }
+    const Grid one = solve(r, psi, tr, 1, false);
+    TipSolver solver(r);
+    TipSolution sol;
+    double worst_position = 0.0, worst_angle = 0.0;
+    for (int row = 0; row < rows; ++row) {
+      solver.set_free_translations(&tr[static_cast<size_t>(row * nf)]);
+      double full[kMaxTubes] = {};
+      for (int i = 1; i < n; ++i) full[i] = psi[static_cast<size_t>(row * u + i - 1)];
+      solver.solve(full, kTipShape, sol);
+      for (int i = 1; i < n; ++i)
+        worst_angle = std::max(worst_angle, std::fabs(one.alpha[static_cast<size_t>(row * u + i - 1)] - sol.alpha[i]));
+      for (int k = 0; k < 3; ++k) {
+        worst_position = std::max(worst_position, std::fabs(one.tip[static_cast<size_t>(6 * row + k)] - sol.tip.p[k]));
+        for (int c = 0; c < 3; ++c)
+          worst_angle = std::max(worst_angle, std::fabs(one.rotation[static_cast<size_t>(9 * row + 3 * k + c)] -
+                                                        sol.tip.R(k, c)));
+      }
+    }
+    EXPECT_LT(worst_position, 1e-13) << name;  // m
+    EXPECT_LT(worst_angle, 1e-12) << name;
+    for (int threads : {2, 3}) {
+      const Grid many = solve(r, psi, tr, threads, false);
+      EXPECT_EQ(many.alpha, one.alpha) << name << ", " << threads << " threads";  // bit for bit
+      EXPECT_EQ(many.rotation, one.rotation) << name << ", " << threads << " threads";
+    }
+    // The rows in the reverse order: other groups, the same results.
+    std::vector<double> rpsi, rtr;
+    for (int row = rows; row-- > 0;) {
+      rpsi.insert(rpsi.end(), psi.begin() + row * u, psi.begin() + (row + 1) * u);
+      rtr.insert(rtr.end(), tr.begin() + row * nf, tr.begin() + (row + 1) * nf);
+    }
+    const Grid back = solve(r, rpsi, rtr, 1, false);
+    for (int row = 0; row < rows; ++row)
+      for (int k = 0; k < 6; ++k)
+        EXPECT_EQ(back.tip[static_cast<size_t>(6 * (rows - 1 - row) + k)], one.tip[static_cast<size_t>(6 * row + k)])
+            << name << " row " << row;
+  }
+}
+
+// Rows whose table has a sixth-order segment take the single-configuration pass.
+TEST(TipGrid, SixthOrderRowsAreSingleSolves) {
+  const Robot r = dupont2010();
+  std::vector<double> psi, tr;
+  rows(psi, tr);
+  IntegrationSettings s;
+  s.order = 6;
+  const Grid g = solve(r, psi, tr, 1, false, s);
+  TipSolver solver(r, s);
+  TipSolution sol;
+  for (size_t row = 0; row < tr.size(); row += 11) {
+    solver.set_free_translations(&tr[row]);
+    const double full[3] = {0.0, psi[2 * row], psi[2 * row + 1]};
+    solver.solve(full, kTipShape, sol);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(g.tip[6 * row + k], sol.tip.p[k]);
+  }
 }

@@ -1,0 +1,397 @@
+// The lockstep tip pass (detail/tip_lanes.hpp): the shape pass of tip_ivp.cpp,
+// written once for a vector of kTipLanes doubles (GCC / Clang vector extensions),
+// operation for operation, so that each lane computes what the one-configuration
+// pass computes. The pass is compiled for AVX-512 (x86-64-v4), AVX2 + FMA
+// (x86-64-v3) and the baseline, and the loader picks the best the CPU has; so
+// results agree with the scalar pass to rounding, not bit for bit, but each
+// configuration's result never depends on the other lanes or the thread count.
+#include "detail/tip_lanes.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ctrkit::detail {
+
+bool lanes_support(const SegmentTable& table) {
+  for (const Segment& seg : table.segments())
+    if (seg.steps > 0 && seg.order != 4) return false;
+  return true;
+}
+
+bool same_lane_structure(const SegmentTable& a, const SegmentTable& b) {
+  if (&a == &b) return true;
+  const std::vector<Segment>& x = a.segments();
+  const std::vector<Segment>& y = b.segments();
+  if (x.size() != y.size() || a.tip_tube() != b.tip_tube()) return false;
+  for (size_t k = 0; k < x.size(); ++k) {
+    const Segment& s = x[k];
+    const Segment& t = y[k];
+    if (s.count != t.count || s.bending != t.bending || (s.steps == 0) != (t.steps == 0) ||
+        s.order != t.order || s.curved != t.curved || s.distal_ends != t.distal_ends ||
+        s.proximal_ends != t.proximal_ends)
+      return false;
+    // The same sections give the same stiffness and precurvature parameters.
+    for (int c = 0; c < s.count; ++c)
+      if (s.tube[c] != t.tube[c] || s.section[c] != t.section[c]) return false;
+  }
+  return true;
+}
+
+}  // namespace ctrkit::detail
+
+#if defined(__GNUC__)
+
+#pragma GCC diagnostic ignored "-Wpsabi"  // the vector helpers are always inlined
+
+namespace ctrkit::detail {
+namespace {
+
+constexpr int W = kTipLanes;
+using vd = double __attribute__((vector_size(8 * W)));
+using vl = long long __attribute__((vector_size(8 * W)));
+
+#define CTRKIT_LANE inline __attribute__((always_inline))
+
+// Each clone of the pass inlines the helpers, so they are compiled for its target.
+#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__)
+#define CTRKIT_LANE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define CTRKIT_LANE_CLONES
+#endif
+
+CTRKIT_LANE vd splat(double a) { return vd{} + a; }
+CTRKIT_LANE vd pick(vl m, vd a, vd b) { return m ? a : b; }
+
+// fast_math.hpp's sincos, lane by lane (same reduction and polynomials).
+CTRKIT_LANE void lane_sincos(vd x, vd& s, vd& c) {
+  constexpr double kTwoOverPi = 0.63661977236758134308;
+  constexpr double P1 = 1.5707963267341256e+00;
+  constexpr double P2 = 6.07710050630396597660e-11;
+  constexpr double P3 = 2.02226624879595063154e-21;
+  constexpr double kShift = 6755399441055744.0;
+  const vd shifted = x * kTwoOverPi + kShift;
+  const vd k = shifted - kShift;
+  const vl bits = (vl)shifted;  // a bit cast between vector types
+  const vd r = ((x - k * P1) - k * P2) - k * P3;
+  const vd r2 = r * r;
+  vd ps = splat(-7.6471637318198164759e-13);
+  ps = ps * r2 + 1.6059043836821614599e-10;
+  ps = ps * r2 - 2.5052108385441718775e-08;
+  ps = ps * r2 + 2.7557319223985890653e-06;
+  ps = ps * r2 - 1.9841269841269841270e-04;
+  ps = ps * r2 + 8.3333333333333333333e-03;
+  ps = ps * r2 - 1.6666666666666666667e-01;
+  const vd sr = r + r * r2 * ps;
+  vd pc = splat(4.7794773323873852974e-14);
+  pc = pc * r2 - 1.1470745597729724714e-11;
+  pc = pc * r2 + 2.0876756987868098979e-09;
+  pc = pc * r2 - 2.7557319223985890653e-07;
+  pc = pc * r2 + 2.4801587301587301587e-05;
+  pc = pc * r2 - 1.3888888888888888889e-03;
+  pc = pc * r2 + 4.1666666666666666667e-02;
+  const vd cr = 1.0 - 0.5 * r2 + r2 * r2 * pc;
+  const vl q = bits & 3;
+  const vl odd = (q & 1) != 0;
+  const vd a = pick(odd, cr, sr), b = pick(odd, sr, cr);
+  s = pick((q & 2) != 0, -a, a);
+  c = pick(((q + 1) & 2) != 0, -b, b);
+  // Large or non-finite arguments: the library, as the scalar version does.
+  const vd ax = (vd)((vl)x & 0x7fffffffffffffffLL);
+  const vl bad = !(ax < 1e5);
+  bool any = false;
+  for (int l = 0; l < W; ++l) any |= bad[l] != 0;
+  if (any)
+    for (int l = 0; l < W; ++l)
+      if (bad[l]) {
+        s[l] = std::sin(x[l]);
+        c[l] = std::cos(x[l]);
+      }
+}
+
+CTRKIT_LANE vd lane_sqrt(vd x) {
+  vd r;
+  for (int l = 0; l < W; ++l) r[l] = std::sqrt(x[l]);
+  return r;
+}
+
+struct LaneTransform {
+  vd R[3][3];
+  vd p[3];
+};
+
+CTRKIT_LANE void identity(LaneTransform& t) {
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) t.R[a][b] = splat(a == b ? 1.0 : 0.0);
+    t.p[a] = splat(0.0);
+  }
+}
+
+// A * B, with the sums in the order of Eigen's 3 x 3 products.
+CTRKIT_LANE void compose(const LaneTransform& A, const LaneTransform& B, LaneTransform& out) {
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) out.R[a][b] = A.R[a][0] * B.R[0][b] + A.R[a][1] * B.R[1][b] + A.R[a][2] * B.R[2][b];
+    out.p[a] = A.R[a][0] * B.p[0] + A.R[a][1] * B.p[1] + A.R[a][2] * B.p[2] + A.p[a];
+  }
+}
+
+CTRKIT_LANE void pick(vl m, const LaneTransform& a, LaneTransform& b) {
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) b.R[r][k] = pick(m, a.R[r][k], b.R[r][k]);
+    b.p[r] = pick(m, a.p[r], b.p[r]);
+  }
+}
+
+// lie_group.hpp's exp_se3: both branches computed, the lane's one kept.
+CTRKIT_LANE void lane_exp_se3(const vd w[3], const vd v[3], LaneTransform& g) {
+  const vd t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+  const vl small = t2 < 1e-2;
+  const vd as = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)));
+  const vd bs = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0)));
+  const vd cs = 1.0 / 6.0 - t2 / 120.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0 * (1.0 - t2 / 110.0)));
+  const vd tc = pick(small, splat(1.0), t2);  // keeps the unused branch finite
+  const vd t = lane_sqrt(tc);
+  vd s, co;
+  lane_sincos(t, s, co);
+  const vd a = pick(small, as, s / t);
+  const vd b = pick(small, bs, (1.0 - co) / tc);
+  const vd c = pick(small, cs, (t - s) / (tc * t));
+  const vd d = 1.0 - b * t2;
+  const vd x = w[0], y = w[1], z = w[2];
+  const vd bxy = b * x * y, bxz = b * x * z, byz = b * y * z;
+  g.R[0][0] = d + b * x * x;
+  g.R[0][1] = bxy - a * z;
+  g.R[0][2] = bxz + a * y;
+  g.R[1][0] = bxy + a * z;
+  g.R[1][1] = d + b * y * y;
+  g.R[1][2] = byz - a * x;
+  g.R[2][0] = bxz - a * y;
+  g.R[2][1] = byz + a * x;
+  g.R[2][2] = d + b * z * z;
+  const vd wv[3] = {y * v[2] - z * v[1], z * v[0] - x * v[2], x * v[1] - y * v[0]};
+  const vd wwv[3] = {y * wv[2] - z * wv[1], z * wv[0] - x * wv[2], x * wv[1] - y * wv[0]};
+  for (int k = 0; k < 3; ++k) g.p[k] = v[k] + b * wv[k] + c * wwv[k];
+}
+
+// Rz(a) * T (a given by its sine and cosine).
+CTRKIT_LANE void rotate_z_left(vd sn, vd cs, LaneTransform& t) {
+  for (int k = 0; k < 3; ++k) {
+    const vd r0 = t.R[0][k], r1 = t.R[1][k];
+    t.R[0][k] = cs * r0 - sn * r1;
+    t.R[1][k] = sn * r0 + cs * r1;
+  }
+  const vd p0 = t.p[0], p1 = t.p[1];
+  t.p[0] = cs * p0 - sn * p1;
+  t.p[1] = sn * p0 + cs * p1;
+}
+
+// T * Rz(a).
+CTRKIT_LANE void rotate_z_right(const LaneTransform& t, vd sn, vd cs, LaneTransform& out) {
+  out = t;
+  for (int r = 0; r < 3; ++r) {
+    out.R[r][0] = t.R[r][0] * cs + t.R[r][1] * sn;
+    out.R[r][1] = -t.R[r][0] * sn + t.R[r][1] * cs;
+  }
+}
+
+struct LaneTorsion {
+  vd theta[kMaxTubes];
+  vd moment[kMaxTubes];
+};
+
+// torsion_rhs<false> lane by lane.
+CTRKIT_LANE void lane_rhs(const Segment& seg, const LaneTorsion& y, LaneTorsion& dy, vd ub[2]) {
+  vd sn[kMaxTubes], cs[kMaxTubes];
+  vd ubx = splat(0.0), uby = splat(0.0);
+  for (int c = 0; c < seg.count; ++c) {
+    lane_sincos(y.theta[c], sn[c], cs[c]);
+    ubx -= seg.kk_over_K[c] * sn[c];
+    uby += seg.kk_over_K[c] * cs[c];
+  }
+  ub[0] = ubx;
+  ub[1] = uby;
+  for (int c = 0; c < seg.count; ++c) {
+    dy.theta[c] = y.moment[c] * seg.inv_kz[c];
+    dy.moment[c] = seg.kk[c] * (cs[c] * ubx + sn[c] * uby);
+  }
+}
+
+CTRKIT_LANE void lane_curvature(const Segment& seg, const vd* theta, vd ub[2]) {
+  vd ubx = splat(0.0), uby = splat(0.0);
+  for (int c = 0; c < seg.count; ++c) {
+    vd sn, cs;
+    lane_sincos(theta[c], sn, cs);
+    ubx -= seg.kk_over_K[c] * sn;
+    uby += seg.kk_over_K[c] * cs;
+  }
+  ub[0] = ubx;
+  ub[1] = uby;
+}
+
+// magnus_step(ua, um, ub, h) * G.
+CTRKIT_LANE void lane_magnus_step(const vd ua[2], const vd um[2], const vd ub[2], vd h, const LaneTransform& G,
+                                  LaneTransform& out) {
+  const vd w6 = h / 6.0, c12 = h * h / 12.0;
+  const vd w[3] = {w6 * (ua[0] + 4.0 * um[0] + ub[0]), w6 * (ua[1] + 4.0 * um[1] + ub[1]),
+                   c12 * (ua[0] * ub[1] - ua[1] * ub[0])};
+  const vd v[3] = {c12 * (ua[1] - ub[1]), -c12 * (ua[0] - ub[0]), h};
+  LaneTransform g;
+  lane_exp_se3(w, v, g);
+  compose(g, G, out);
+}
+
+CTRKIT_LANE_CLONES
+void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  const SegmentTable& first = *in.table[0];
+  const std::vector<Segment>& segs = first.segments();
+  const int tip_tube = first.tip_tube();
+  // Lanes past in.lanes repeat lane 0 (their results are dropped).
+  const Segment* lane_segs[W];
+  vd psi[kMaxTubes];
+  for (int l = 0; l < W; ++l) {
+    const int from = l < in.lanes ? l : 0;
+    lane_segs[l] = in.table[from]->segments().data();
+    for (int i = 0; i < n; ++i) psi[i][l] = in.psi[from][i];
+  }
+  vd st_theta[kMaxTubes], st_moment[kMaxTubes], proximal[kMaxTubes];
+  for (int i = 0; i < n; ++i) {
+    st_theta[i] = psi[i];
+    st_moment[i] = splat(0.0);
+    proximal[i] = psi[i];
+  }
+  LaneTransform G, next;
+  identity(G);
+  LaneTorsion y, k1, k2, k3, k4, tmp, ynew, k1new;
+
+  for (size_t k = segs.size(); k-- > 0;) {
+    const Segment& seg = segs[k];
+    const int m = seg.count;
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      if (seg.distal_ends & (1u << i)) {
+        st_theta[i] = psi[i];
+        st_moment[i] = splat(0.0);
+      }
+      y.theta[c] = st_theta[i];
+      y.moment[c] = st_moment[i];
+    }
+    vd len;
+    for (int l = 0; l < W; ++l) len[l] = lane_segs[l][k].s1 - lane_segs[l][k].s0;
+
+    if (seg.steps == 0) {
+      if (seg.bending) {
+        if (seg.curved >= 0) {
+          int cc = 0;
+          while (seg.tube[cc] != seg.curved) ++cc;
+          // helix_segment(kappa, tau, theta_b - tau len, theta_b, len) * G.
+          const vd tau = y.moment[cc] * seg.inv_kz[cc];
+          const vd theta_b = y.theta[cc];
+          const vd w[3] = {splat(0.0), seg.kk_over_K[cc] * len, tau * len};
+          const vd v[3] = {splat(0.0), splat(0.0), len};
+          LaneTransform e;
+          lane_exp_se3(w, v, e);
+          vd sb, cb, sa, ca;
+          lane_sincos(-theta_b, sb, cb);
+          lane_sincos(theta_b - tau * len, sa, ca);
+          LaneTransform h;
+          rotate_z_right(e, sb, cb, h);
+          rotate_z_left(sa, ca, h);
+          compose(h, G, next);
+          G = next;
+        } else {
+          G.p[2] += len;
+        }
+      }
+      for (int c = 0; c < m; ++c) y.theta[c] -= y.moment[c] * seg.inv_kz[c] * len;
+    } else {
+      vd steps;
+      int most = 0;
+      for (int l = 0; l < W; ++l) {
+        steps[l] = lane_segs[l][k].steps;
+        most = std::max(most, lane_segs[l][k].steps);
+      }
+      bool uniform = true;
+      for (int l = 0; l < W; ++l) uniform &= steps[l] == most;
+      const vd h = len / steps;
+      const vd hs = -h;
+      const vd w6 = hs / 6.0;
+      vd u_top[2], u_bot[2], u_mid[2], scratch[2];
+      lane_rhs(seg, y, k1, u_top);
+      for (int step = 0; step < most; ++step) {
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + 0.5 * hs * k1.theta[c];
+          tmp.moment[c] = y.moment[c] + 0.5 * hs * k1.moment[c];
+        }
+        lane_rhs(seg, tmp, k2, scratch);
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + 0.5 * hs * k2.theta[c];
+          tmp.moment[c] = y.moment[c] + 0.5 * hs * k2.moment[c];
+        }
+        lane_rhs(seg, tmp, k3, scratch);
+        for (int c = 0; c < m; ++c) {
+          tmp.theta[c] = y.theta[c] + hs * k3.theta[c];
+          tmp.moment[c] = y.moment[c] + hs * k3.moment[c];
+        }
+        lane_rhs(seg, tmp, k4, scratch);
+        for (int c = 0; c < m; ++c) {
+          ynew.theta[c] = y.theta[c] + w6 * (k1.theta[c] + 2.0 * (k2.theta[c] + k3.theta[c]) + k4.theta[c]);
+          ynew.moment[c] = y.moment[c] + w6 * (k1.moment[c] + 2.0 * (k2.moment[c] + k3.moment[c]) + k4.moment[c]);
+        }
+        lane_rhs(seg, ynew, k1new, u_bot);
+        vd theta_mid[kMaxTubes];
+        for (int c = 0; c < m; ++c)
+          theta_mid[c] = 0.5 * (ynew.theta[c] + y.theta[c]) + 0.125 * h * (k1new.theta[c] - k1.theta[c]);
+        lane_curvature(seg, theta_mid, u_mid);
+        lane_magnus_step(u_bot, u_mid, u_top, h, G, next);
+        if (uniform) {
+          y = ynew;
+          k1 = k1new;
+          G = next;
+          u_top[0] = u_bot[0];
+          u_top[1] = u_bot[1];
+        } else {
+          // Lanes whose segment has no step `step` keep their state.
+          const vl active = splat(static_cast<double>(step)) < steps;
+          for (int c = 0; c < m; ++c) {
+            y.theta[c] = pick(active, ynew.theta[c], y.theta[c]);
+            y.moment[c] = pick(active, ynew.moment[c], y.moment[c]);
+            k1.theta[c] = pick(active, k1new.theta[c], k1.theta[c]);
+            k1.moment[c] = pick(active, k1new.moment[c], k1.moment[c]);
+          }
+          pick(active, next, G);
+          u_top[0] = pick(active, u_bot[0], u_top[0]);
+          u_top[1] = pick(active, u_bot[1], u_top[1]);
+        }
+      }
+    }
+    for (int c = 0; c < m; ++c) {
+      const int i = seg.tube[c];
+      st_theta[i] = y.theta[c];
+      st_moment[i] = y.moment[c];
+      if (seg.proximal_ends & (1u << i)) proximal[i] = y.theta[c];
+    }
+  }
+  // tip = Rz(-proximal_1) G Rz(psi_tip).
+  vd s0, c0, st, ct;
+  lane_sincos(-proximal[0], s0, c0);
+  lane_sincos(psi[tip_tube], st, ct);
+  rotate_z_right(G, st, ct, next);
+  rotate_z_left(s0, c0, next);
+  for (int l = 0; l < in.lanes; ++l) {
+    for (int i = 0; i < n; ++i) out.proximal[l][i] = proximal[i][l];
+    Transform& t = out.tip[l];
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) t.R(a, b) = next.R[a][b][l];
+      t.p[a] = next.p[a][l];
+    }
+  }
+}
+
+}  // namespace
+
+void solve_tip_lanes(const TipLanesInput& in, int num_tubes, TipLanesOutput& out) { lockstep_pass(in, num_tubes, out); }
+
+}  // namespace ctrkit::detail
+
+#else
+#error "tip_lanes.cpp needs the GCC / Clang vector extensions"
+#endif

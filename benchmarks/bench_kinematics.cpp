@@ -75,9 +75,30 @@ int main() {
       }
       std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", name, best / N, N / best * 1e3);
     };
+    std::vector<double> det;
     batch("tip IVP batch, random rows (1 thread)");
     for (int k = 0; k < N; ++k) tr[k] = -0.05;
     batch("tip IVP batch, one translation (1 thread)");
+    // A fit's slice: with the determinant of the angle map (the variations).
+    det.resize(N);
+    double best = 1e300;
+    for (int rep = 0; rep < 5; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      solve_tip_grid(robot, IntegrationSettings(), psi.data(), tr.data(), N, 1,
+                     {alpha.data(), tip.data(), det.data()});
+      best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      sink += det[0];
+    }
+    std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", "tip IVP + det batch, one translation", best / N,
+                N / best * 1e3);
+    const double l3 = -0.05;
+    tips.set_free_translations(&l3);
+    auto with_variations = [&](int k) {
+      const double p[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
+      tips.solve(p, kTipShape | kTipSensitivity, sol);
+      sink += sol.dproximal[1][1];
+    };
+    bench::print("tip IVP + variations, one at a time", bench::time_calls(N, 1, with_variations));
   }
 
   for (JacobianMethod method : {JacobianMethod::kVariational, JacobianMethod::kFiniteDifference}) {

@@ -13,8 +13,11 @@
 namespace ctrkit {
 namespace {
 
-void put_row(long r, int n, const double* proximal, const Transform& tip, const TipGridOutput& out) {
+// Row r of the outputs; `sol` carries dproximal when out.det is wanted.
+void put_row(long r, int n, const double* proximal, const Transform& tip, const TipSolution& sol,
+             const TipGridOutput& out) {
   const int u = n - 1;
+  if (out.det != nullptr) out.det[r] = u > 0 ? angle_map_jacobian(sol, n).partialPivLu().determinant() : 1.0;
   for (int i = 1; i < n; ++i) out.alpha[r * u + i - 1] = proximal[i] - proximal[0];
   const Vec3 t = tip.R.col(2);
   for (int k = 0; k < 3; ++k) {
@@ -26,7 +29,7 @@ void put_row(long r, int n, const double* proximal, const Transform& tip, const 
       for (int b = 0; b < 3; ++b) out.rotation[r * 9 + 3 * a + b] = tip.R(a, b);
 }
 
-// One thread's rows of a shape-only grid, solved kTipLanes at a time: each row's
+// One thread's rows of a grid, solved kTipLanes at a time: each row's
 // segment table goes to a group of tables of its structure, and a full group is
 // one lockstep pass (detail/tip_lanes.hpp). Rows with the translations of the row
 // before share its table (a fit's slices: every row of a slice). A row's result
@@ -34,7 +37,8 @@ void put_row(long r, int n, const double* proximal, const Transform& tip, const 
 class LaneGroups {
  public:
   LaneGroups(const Robot& robot, const IntegrationSettings& settings, const TipGridOutput& out)
-      : robot_(robot), settings_(settings), out_(out), fallback_(robot, settings) {
+      : robot_(robot), settings_(settings), out_(out), fallback_(robot, settings),
+        outputs_(kTipShape | (out.det != nullptr ? kTipSensitivity : 0u)) {
     tables_.reserve(kTables);  // never more: the groups point into it
   }
 
@@ -53,9 +57,8 @@ class LaneGroups {
     const SegmentTable& table = tables_[static_cast<std::size_t>(last_)];
     if (!detail::lanes_support(table)) {
       fallback_.set_free_translations(translations);
-      TipSolution sol;
-      fallback_.solve(psi, kTipShape, sol);
-      put_row(row, n, sol.proximal, sol.tip, out_);
+      fallback_.solve(psi, outputs_, sol_);
+      put_row(row, n, sol_.proximal, sol_.tip, sol_, out_);
       return;
     }
     Group* group = nullptr;
@@ -117,9 +120,14 @@ class LaneGroups {
       in.table[l] = &tables_[static_cast<std::size_t>(g.table[l])];
       in.psi[l] = g.psi[l];
     }
-    detail::solve_tip_lanes(in, robot_.num_tubes(), result_);
+    const int n = robot_.num_tubes();
+    const bool variations = outputs_ & kTipSensitivity;
+    detail::solve_tip_lanes(in, n, variations, result_);
     for (int l = 0; l < g.lanes; ++l) {
-      put_row(g.row[l], robot_.num_tubes(), result_.proximal[l], result_.tip[l], out_);
+      if (variations)
+        for (int i = 0; i < n; ++i)
+          for (int col = 0; col < n; ++col) sol_.dproximal[i][col] = result_.dproximal[l][i][col];
+      put_row(g.row[l], n, result_.proximal[l], result_.tip[l], sol_, out_);
       --refs_[g.table[l]];
     }
     g.lanes = 0;
@@ -129,6 +137,8 @@ class LaneGroups {
   const IntegrationSettings& settings_;
   const TipGridOutput& out_;
   TipSolver fallback_;
+  const unsigned outputs_;
+  TipSolution sol_;  // the fallback's solution, and the lanes' variations for the determinant
   std::vector<SegmentTable> tables_;
   int refs_[kTables] = {};
   int last_ = -1;
@@ -145,25 +155,12 @@ void solve_tip_grid(const Robot& robot, const IntegrationSettings& settings, con
   parallel_rows(static_cast<std::size_t>(std::max(rows, 0L)), threads, [&](std::size_t first, std::size_t last) {
     const long begin = static_cast<long>(first), end = static_cast<long>(last);
     double full[kMaxTubes] = {};
-    if (out.det == nullptr) {
-      // The shape alone: in SIMD lanes.
-      LaneGroups groups(robot, settings, out);
-      for (long r = begin; r < end; ++r) {
-        for (int i = 1; i < n; ++i) full[i] = psi[r * u + i - 1];
-        groups.add(r, translations + r * nf, full);
-      }
-      groups.finish();
-      return;
-    }
-    TipSolver solver(robot, settings);
-    TipSolution sol;
+    LaneGroups groups(robot, settings, out);
     for (long r = begin; r < end; ++r) {
-      solver.set_free_translations(translations + r * nf);
       for (int i = 1; i < n; ++i) full[i] = psi[r * u + i - 1];
-      solver.solve(full, kTipShape | kTipSensitivity, sol);
-      put_row(r, n, sol.proximal, sol.tip, out);
-      out.det[r] = u > 0 ? angle_map_jacobian(sol, n).partialPivLu().determinant() : 1.0;
+      groups.add(r, translations + r * nf, full);
     }
+    groups.finish();
   });
 }
 

@@ -193,13 +193,75 @@ CTRKIT_LANE void rotate_z_right(const LaneTransform& t, vd sn, vd cs, LaneTransf
   }
 }
 
+// The torsion state of the tubes present (indexed like Segment::tube), and with
+// kSens its variations d / d psi_k (columns k < num_tubes). Only the first `m`
+// rows and `n` columns are ever touched.
+template <bool kSens>
 struct LaneTorsion {
   vd theta[kMaxTubes];
   vd moment[kMaxTubes];
 };
+template <>
+struct LaneTorsion<true> {
+  vd theta[kMaxTubes];
+  vd moment[kMaxTubes];
+  vd dtheta[kMaxTubes][kMaxTubes];
+  vd dmoment[kMaxTubes][kMaxTubes];
+};
 
-// torsion_rhs<false> lane by lane.
-CTRKIT_LANE void lane_rhs(const Segment& seg, const LaneTorsion& y, LaneTorsion& dy, vd ub[2]) {
+// out = y + a k (the state and its variations).
+template <bool kSens>
+CTRKIT_LANE void lane_axpy(int m, int n, const LaneTorsion<kSens>& y, vd a, const LaneTorsion<kSens>& k,
+                           LaneTorsion<kSens>& out) {
+  for (int c = 0; c < m; ++c) {
+    out.theta[c] = y.theta[c] + a * k.theta[c];
+    out.moment[c] = y.moment[c] + a * k.moment[c];
+    if constexpr (kSens)
+      for (int col = 0; col < n; ++col) {
+        out.dtheta[c][col] = y.dtheta[c][col] + a * k.dtheta[c][col];
+        out.dmoment[c][col] = y.dmoment[c][col] + a * k.dmoment[c][col];
+      }
+  }
+}
+
+// The RK4 update y + w6 (k1 + 2 (k2 + k3) + k4).
+template <bool kSens>
+CTRKIT_LANE void lane_rk4(int m, int n, const LaneTorsion<kSens>& y, vd w6, const LaneTorsion<kSens>& k1,
+                          const LaneTorsion<kSens>& k2, const LaneTorsion<kSens>& k3, const LaneTorsion<kSens>& k4,
+                          LaneTorsion<kSens>& out) {
+  for (int c = 0; c < m; ++c) {
+    out.theta[c] = y.theta[c] + w6 * (k1.theta[c] + 2.0 * (k2.theta[c] + k3.theta[c]) + k4.theta[c]);
+    out.moment[c] = y.moment[c] + w6 * (k1.moment[c] + 2.0 * (k2.moment[c] + k3.moment[c]) + k4.moment[c]);
+    if constexpr (kSens)
+      for (int col = 0; col < n; ++col) {
+        out.dtheta[c][col] = y.dtheta[c][col] + w6 * (k1.dtheta[c][col] + 2.0 * (k2.dtheta[c][col] +
+                                                                              k3.dtheta[c][col]) +
+                                                   k4.dtheta[c][col]);
+        out.dmoment[c][col] = y.dmoment[c][col] + w6 * (k1.dmoment[c][col] + 2.0 * (k2.dmoment[c][col] +
+                                                                                k3.dmoment[c][col]) +
+                                                     k4.dmoment[c][col]);
+      }
+  }
+}
+
+// to = m ? from : to, row by row (all lanes when `m` is null).
+template <bool kSens>
+CTRKIT_LANE void lane_take(int m, int n, const vl* mask, const LaneTorsion<kSens>& from, LaneTorsion<kSens>& to) {
+  auto take = [&](vd a, vd& b) { b = mask != nullptr ? pick(*mask, a, b) : a; };
+  for (int c = 0; c < m; ++c) {
+    take(from.theta[c], to.theta[c]);
+    take(from.moment[c], to.moment[c]);
+    if constexpr (kSens)
+      for (int col = 0; col < n; ++col) {
+        take(from.dtheta[c][col], to.dtheta[c][col]);
+        take(from.dmoment[c][col], to.dmoment[c][col]);
+      }
+  }
+}
+
+// torsion_rhs lane by lane (with kSens its variational equations for n columns).
+template <bool kSens>
+CTRKIT_LANE void lane_rhs(const Segment& seg, int n, const LaneTorsion<kSens>& y, LaneTorsion<kSens>& dy, vd ub[2]) {
   vd sn[kMaxTubes], cs[kMaxTubes];
   vd ubx = splat(0.0), uby = splat(0.0);
   for (int c = 0; c < seg.count; ++c) {
@@ -212,6 +274,21 @@ CTRKIT_LANE void lane_rhs(const Segment& seg, const LaneTorsion& y, LaneTorsion&
   for (int c = 0; c < seg.count; ++c) {
     dy.theta[c] = y.moment[c] * seg.inv_kz[c];
     dy.moment[c] = seg.kk[c] * (cs[c] * ubx + sn[c] * uby);
+  }
+  if constexpr (kSens) {
+    vd uiy[kMaxTubes];
+    for (int c = 0; c < seg.count; ++c) uiy[c] = cs[c] * uby - sn[c] * ubx;
+    for (int k = 0; k < n; ++k) {
+      vd sum_c = splat(0.0), sum_s = splat(0.0);
+      for (int j = 0; j < seg.count; ++j) {
+        sum_c += seg.kk_over_K[j] * cs[j] * y.dtheta[j][k];
+        sum_s += seg.kk_over_K[j] * sn[j] * y.dtheta[j][k];
+      }
+      for (int c = 0; c < seg.count; ++c) {
+        dy.dtheta[c][k] = y.dmoment[c][k] * seg.inv_kz[c];
+        dy.dmoment[c][k] = seg.kk[c] * (uiy[c] * y.dtheta[c][k] - (cs[c] * sum_c + sn[c] * sum_s));
+      }
+    }
   }
 }
 
@@ -239,11 +316,12 @@ CTRKIT_LANE void lane_magnus_step(const vd ua[2], const vd um[2], const vd ub[2]
   compose(g, G, out);
 }
 
-CTRKIT_LANE_CLONES
-void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+template <bool kSens>
+CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
   const SegmentTable& first = *in.table[0];
   const std::vector<Segment>& segs = first.segments();
   const int tip_tube = first.tip_tube();
+  const int columns = kSens ? n : 0;
   // Lanes past in.lanes repeat lane 0 (their results are dropped).
   const Segment* lane_segs[W];
   vd psi[kMaxTubes];
@@ -252,15 +330,18 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
     lane_segs[l] = in.table[from]->segments().data();
     for (int i = 0; i < n; ++i) psi[i][l] = in.psi[from][i];
   }
-  vd st_theta[kMaxTubes], st_moment[kMaxTubes], proximal[kMaxTubes];
+  // Per tube (the state of a tube between segments), as in tip_ivp.cpp.
+  LaneTorsion<kSens> st, proximal;
   for (int i = 0; i < n; ++i) {
-    st_theta[i] = psi[i];
-    st_moment[i] = splat(0.0);
-    proximal[i] = psi[i];
+    st.theta[i] = psi[i];
+    st.moment[i] = splat(0.0);
+    proximal.theta[i] = psi[i];
+    if constexpr (kSens)
+      for (int col = 0; col < n; ++col) proximal.dtheta[i][col] = splat(col == i ? 1.0 : 0.0);
   }
   LaneTransform G, next;
   identity(G);
-  LaneTorsion y, k1, k2, k3, k4, tmp, ynew, k1new;
+  LaneTorsion<kSens> y, k1, k2, k3, k4, tmp, ynew, k1new;
 
   for (size_t k = segs.size(); k-- > 0;) {
     const Segment& seg = segs[k];
@@ -268,11 +349,21 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
     for (int c = 0; c < m; ++c) {
       const int i = seg.tube[c];
       if (seg.distal_ends & (1u << i)) {
-        st_theta[i] = psi[i];
-        st_moment[i] = splat(0.0);
+        st.theta[i] = psi[i];
+        st.moment[i] = splat(0.0);
+        if constexpr (kSens)
+          for (int col = 0; col < n; ++col) {
+            st.dtheta[i][col] = splat(col == i ? 1.0 : 0.0);
+            st.dmoment[i][col] = splat(0.0);
+          }
       }
-      y.theta[c] = st_theta[i];
-      y.moment[c] = st_moment[i];
+      y.theta[c] = st.theta[i];
+      y.moment[c] = st.moment[i];
+      if constexpr (kSens)
+        for (int col = 0; col < n; ++col) {
+          y.dtheta[c][col] = st.dtheta[i][col];
+          y.dmoment[c][col] = st.dmoment[i][col];
+        }
     }
     vd len;
     for (int l = 0; l < W; ++l) len[l] = lane_segs[l][k].s1 - lane_segs[l][k].s0;
@@ -301,7 +392,11 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
           G.p[2] += len;
         }
       }
-      for (int c = 0; c < m; ++c) y.theta[c] -= y.moment[c] * seg.inv_kz[c] * len;
+      for (int c = 0; c < m; ++c) {
+        y.theta[c] -= y.moment[c] * seg.inv_kz[c] * len;
+        if constexpr (kSens)
+          for (int col = 0; col < columns; ++col) y.dtheta[c][col] -= y.dmoment[c][col] * seg.inv_kz[c] * len;
+      }
     } else {
       vd steps;
       int most = 0;
@@ -315,48 +410,31 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
       const vd hs = -h;
       const vd w6 = hs / 6.0;
       vd u_top[2], u_bot[2], u_mid[2], scratch[2];
-      lane_rhs(seg, y, k1, u_top);
+      lane_rhs<kSens>(seg, columns, y, k1, u_top);
       for (int step = 0; step < most; ++step) {
-        for (int c = 0; c < m; ++c) {
-          tmp.theta[c] = y.theta[c] + 0.5 * hs * k1.theta[c];
-          tmp.moment[c] = y.moment[c] + 0.5 * hs * k1.moment[c];
-        }
-        lane_rhs(seg, tmp, k2, scratch);
-        for (int c = 0; c < m; ++c) {
-          tmp.theta[c] = y.theta[c] + 0.5 * hs * k2.theta[c];
-          tmp.moment[c] = y.moment[c] + 0.5 * hs * k2.moment[c];
-        }
-        lane_rhs(seg, tmp, k3, scratch);
-        for (int c = 0; c < m; ++c) {
-          tmp.theta[c] = y.theta[c] + hs * k3.theta[c];
-          tmp.moment[c] = y.moment[c] + hs * k3.moment[c];
-        }
-        lane_rhs(seg, tmp, k4, scratch);
-        for (int c = 0; c < m; ++c) {
-          ynew.theta[c] = y.theta[c] + w6 * (k1.theta[c] + 2.0 * (k2.theta[c] + k3.theta[c]) + k4.theta[c]);
-          ynew.moment[c] = y.moment[c] + w6 * (k1.moment[c] + 2.0 * (k2.moment[c] + k3.moment[c]) + k4.moment[c]);
-        }
-        lane_rhs(seg, ynew, k1new, u_bot);
+        lane_axpy<kSens>(m, columns, y, 0.5 * hs, k1, tmp);
+        lane_rhs<kSens>(seg, columns, tmp, k2, scratch);
+        lane_axpy<kSens>(m, columns, y, 0.5 * hs, k2, tmp);
+        lane_rhs<kSens>(seg, columns, tmp, k3, scratch);
+        lane_axpy<kSens>(m, columns, y, hs, k3, tmp);
+        lane_rhs<kSens>(seg, columns, tmp, k4, scratch);
+        lane_rk4<kSens>(m, columns, y, w6, k1, k2, k3, k4, ynew);
+        lane_rhs<kSens>(seg, columns, ynew, k1new, u_bot);
         vd theta_mid[kMaxTubes];
         for (int c = 0; c < m; ++c)
           theta_mid[c] = 0.5 * (ynew.theta[c] + y.theta[c]) + 0.125 * h * (k1new.theta[c] - k1.theta[c]);
         lane_curvature(seg, theta_mid, u_mid);
         lane_magnus_step(u_bot, u_mid, u_top, h, G, next);
+        // Lanes whose segment has no step `step` keep their state.
+        const vl active = splat(static_cast<double>(step)) < steps;
+        const vl* mask = uniform ? nullptr : &active;
+        lane_take<kSens>(m, columns, mask, ynew, y);
+        lane_take<kSens>(m, columns, mask, k1new, k1);
         if (uniform) {
-          y = ynew;
-          k1 = k1new;
           G = next;
           u_top[0] = u_bot[0];
           u_top[1] = u_bot[1];
         } else {
-          // Lanes whose segment has no step `step` keep their state.
-          const vl active = splat(static_cast<double>(step)) < steps;
-          for (int c = 0; c < m; ++c) {
-            y.theta[c] = pick(active, ynew.theta[c], y.theta[c]);
-            y.moment[c] = pick(active, ynew.moment[c], y.moment[c]);
-            k1.theta[c] = pick(active, k1new.theta[c], k1.theta[c]);
-            k1.moment[c] = pick(active, k1new.moment[c], k1.moment[c]);
-          }
           pick(active, next, G);
           u_top[0] = pick(active, u_bot[0], u_top[0]);
           u_top[1] = pick(active, u_bot[1], u_top[1]);
@@ -365,19 +443,32 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
     }
     for (int c = 0; c < m; ++c) {
       const int i = seg.tube[c];
-      st_theta[i] = y.theta[c];
-      st_moment[i] = y.moment[c];
-      if (seg.proximal_ends & (1u << i)) proximal[i] = y.theta[c];
+      st.theta[i] = y.theta[c];
+      st.moment[i] = y.moment[c];
+      if constexpr (kSens)
+        for (int col = 0; col < n; ++col) {
+          st.dtheta[i][col] = y.dtheta[c][col];
+          st.dmoment[i][col] = y.dmoment[c][col];
+        }
+      if (seg.proximal_ends & (1u << i)) {
+        proximal.theta[i] = y.theta[c];
+        if constexpr (kSens)
+          for (int col = 0; col < n; ++col) proximal.dtheta[i][col] = y.dtheta[c][col];
+      }
     }
   }
   // tip = Rz(-proximal_1) G Rz(psi_tip).
-  vd s0, c0, st, ct;
-  lane_sincos(-proximal[0], s0, c0);
-  lane_sincos(psi[tip_tube], st, ct);
-  rotate_z_right(G, st, ct, next);
+  vd s0, c0, st_, ct;
+  lane_sincos(-proximal.theta[0], s0, c0);
+  lane_sincos(psi[tip_tube], st_, ct);
+  rotate_z_right(G, st_, ct, next);
   rotate_z_left(s0, c0, next);
   for (int l = 0; l < in.lanes; ++l) {
-    for (int i = 0; i < n; ++i) out.proximal[l][i] = proximal[i][l];
+    for (int i = 0; i < n; ++i) {
+      out.proximal[l][i] = proximal.theta[i][l];
+      if constexpr (kSens)
+        for (int col = 0; col < n; ++col) out.dproximal[l][i][col] = proximal.dtheta[i][col][l];
+    }
     Transform& t = out.tip[l];
     for (int a = 0; a < 3; ++a) {
       for (int b = 0; b < 3; ++b) t.R(a, b) = next.R[a][b][l];
@@ -386,9 +477,22 @@ void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
   }
 }
 
+// One clone set per variant: each inlines the whole pass for its target.
+CTRKIT_LANE_CLONES void shape_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  lockstep_pass<false>(in, n, out);
+}
+CTRKIT_LANE_CLONES void shape_and_variation_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  lockstep_pass<true>(in, n, out);
+}
+
 }  // namespace
 
-void solve_tip_lanes(const TipLanesInput& in, int num_tubes, TipLanesOutput& out) { lockstep_pass(in, num_tubes, out); }
+void solve_tip_lanes(const TipLanesInput& in, int num_tubes, bool variations, TipLanesOutput& out) {
+  if (variations)
+    shape_and_variation_pass(in, num_tubes, out);
+  else
+    shape_pass(in, num_tubes, out);
+}
 
 }  // namespace ctrkit::detail
 

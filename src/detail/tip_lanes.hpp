@@ -33,10 +33,13 @@ struct TipLanesInput {
 
 struct TipLanesOutput {
   double proximal[kTipLanes][kMaxTubes];  ///< theta_i at each tube's proximal end
-  Transform tip[kTipLanes];               ///< TipSolution::tip of each lane
+  /// With variations: TipSolution::dproximal of each lane.
+  double dproximal[kTipLanes][kMaxTubes][kMaxTubes];
+  Transform tip[kTipLanes];  ///< TipSolution::tip of each lane
 };
 
-/// The shape pass (kTipShape, no variations) of every lane. Allocates nothing.
-void solve_tip_lanes(const TipLanesInput& in, int num_tubes, TipLanesOutput& out);
+/// The shape pass (kTipShape) of every lane, with `variations` also
+/// kTipSensitivity (d proximal / d psi). Allocates nothing.
+void solve_tip_lanes(const TipLanesInput& in, int num_tubes, bool variations, TipLanesOutput& out);
 
 }  // namespace ctrkit::detail

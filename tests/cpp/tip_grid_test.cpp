@@ -59,18 +59,20 @@ TEST(TipGrid, RowsEqualSingleSolvesWhateverTheThreadCount) {
     EXPECT_EQ(many.det, one.det) << threads << " threads";
     EXPECT_EQ(many.rotation, one.rotation) << threads << " threads";
   }
+  // The rows run in SIMD lanes (tip_lanes.cpp): the single solve's numbers to rounding.
   TipSolver solver(r);
   TipSolution sol;
   for (size_t row = 0; row < tr.size(); row += 37) {
     solver.set_free_translations(&tr[row]);
     const double full[3] = {0.0, psi[2 * row], psi[2 * row + 1]};
-    solver.solve(full, kTipShape, sol);
-    EXPECT_EQ(one.alpha[2 * row], sol.alpha[1]);
-    EXPECT_EQ(one.alpha[2 * row + 1], sol.alpha[2]);
+    solver.solve(full, kTipShape | kTipSensitivity, sol);
+    EXPECT_NEAR(one.alpha[2 * row], sol.alpha[1], 1e-14);
+    EXPECT_NEAR(one.alpha[2 * row + 1], sol.alpha[2], 1e-14);
+    EXPECT_NEAR(one.det[row], angle_map_jacobian(sol, 3).partialPivLu().determinant(), 1e-13);
     for (int k = 0; k < 3; ++k) {
-      EXPECT_EQ(one.tip[6 * row + k], sol.tip.p[k]);
-      EXPECT_EQ(one.tip[6 * row + 3 + k], sol.tip.R(k, 2));
-      for (int c = 0; c < 3; ++c) EXPECT_EQ(one.rotation[9 * row + 3 * k + c], sol.tip.R(k, c));  // row-major
+      EXPECT_NEAR(one.tip[6 * row + k], sol.tip.p[k], 1e-15);
+      EXPECT_NEAR(one.tip[6 * row + 3 + k], sol.tip.R(k, 2), 1e-14);
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(one.rotation[9 * row + 3 * k + c], sol.tip.R(k, c), 1e-14);  // row-major
     }
   }
 }

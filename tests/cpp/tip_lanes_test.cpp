@@ -79,7 +79,7 @@ TEST(TipLanes, EachLaneIsItsSingleSolve) {
       }
       if (count == 8) EXPECT_TRUE(steps_differ);  // the held lanes are exercised
       detail::TipLanesOutput out;
-      detail::solve_tip_lanes(in, r.num_tubes(), out);
+      detail::solve_tip_lanes(in, r.num_tubes(), false, out);
       TipSolver solver(r);
       TipSolution sol;
       for (int k = 0; k < count; ++k) {
@@ -108,7 +108,7 @@ TEST(TipLanes, ANaNLaneLeavesTheOthersAlone) {
     in.psi[k] = l.psi[static_cast<size_t>(k)].data();
   }
   detail::TipLanesOutput out;
-  detail::solve_tip_lanes(in, r.num_tubes(), out);
+  detail::solve_tip_lanes(in, r.num_tubes(), false, out);
   EXPECT_TRUE(std::isnan(out.tip[2].p[0]));
   TipSolver solver(r);
   TipSolution sol;
@@ -116,5 +116,46 @@ TEST(TipLanes, ANaNLaneLeavesTheOthersAlone) {
     solver.set_offsets(l.offsets[static_cast<size_t>(k)].data());
     solver.solve(l.psi[static_cast<size_t>(k)].data(), kTipShape, sol);
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(out.tip[k].p[i], sol.tip.p[i], 1e-13) << "lane " << k;
+  }
+}
+
+// The variations d proximal / d psi of each lane: the single solve's, on robots of
+// two to four tubes.
+TEST(TipLanes, VariationsAreTheSingleSolves) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (const char* name : {"twotube", "dupont2010", "niti4"}) {
+    const Robot r(shipped_robot(name));
+    const int n = r.num_tubes(), nf = r.num_free_translations();
+    std::vector<double> t(static_cast<size_t>(nf)), offset(static_cast<size_t>(n));
+    for (int j = 0; j < nf; ++j) {
+      const TranslationJoint& tj = r.description().translations[static_cast<size_t>(r.free_translations()[j])];
+      t[static_cast<size_t>(j)] = 0.5 * (tj.lower + tj.upper);
+    }
+    r.reduced_offsets(t.data(), offset.data());
+    SegmentTable table(r);
+    table.build(offset.data(), IntegrationSettings());
+    std::vector<std::vector<double>> psi(5, std::vector<double>(static_cast<size_t>(n), 0.0));
+    detail::TipLanesInput in;
+    in.lanes = 5;
+    for (int k = 0; k < 5; ++k) {
+      for (int i = 1; i < n; ++i) psi[static_cast<size_t>(k)][static_cast<size_t>(i)] = M_PI * (2 * U(rng) - 1);
+      in.table[k] = &table;
+      in.psi[k] = psi[static_cast<size_t>(k)].data();
+    }
+    detail::TipLanesOutput out;
+    detail::solve_tip_lanes(in, n, true, out);
+    TipSolver solver(r);
+    solver.set_offsets(offset.data());
+    TipSolution sol;
+    for (int k = 0; k < 5; ++k) {
+      solver.solve(psi[static_cast<size_t>(k)].data(), kTipShape | kTipSensitivity, sol);
+      for (int i = 0; i < n; ++i) {
+        EXPECT_NEAR(out.proximal[k][i], sol.proximal[i], 1e-14) << name;
+        for (int col = 0; col < n; ++col)
+          EXPECT_NEAR(out.dproximal[k][i][col], sol.dproximal[i][col], 1e-13) << name << " " << i << ", " << col;
+      }
+      EXPECT_NEAR(out.tip[k].p[0], sol.tip.p[0], 1e-15) << name;
+    }
   }
 }

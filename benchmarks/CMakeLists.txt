@@ -1,4 +1,4 @@
-foreach(name bench_kinematics bench_tip_accuracy bench_model bench_trajectory bench_loads bench_stability bench_exact_ik bench_clearance bench_cold_fk)
+foreach(name bench_kinematics bench_tip_accuracy bench_model bench_trajectory bench_loads bench_stability bench_exact_ik bench_clearance bench_cold_fk bench_scaling)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/cpp)
   target_link_libraries(${name} PRIVATE ctrkit)

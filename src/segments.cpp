@@ -74,6 +74,8 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
   breaks_.resize(m);
 
   segments_.clear();
+  size_t cursor[kMaxTubes] = {};  // per tube: the section of the last segment's middle
+  double start[kMaxTubes] = {};   // and where it starts, from the tube's proximal end
   for (size_t k = 0; k + 1 < breaks_.size(); ++k) {
     const double a = breaks_[k], b = breaks_[k + 1];
     if (b > s_max_ + kBreakTolerance) break;
@@ -88,17 +90,15 @@ void SegmentTable::build(const double* offset, const IntegrationSettings& settin
     double ksum = 0.0;
     int num_curved = 0, last_curved = -1;
     for (int i = 0; i < n; ++i) {
-      double x = mid - offset[i];
+      const double x = mid - offset[i];
       if (x < 0.0) continue;
-      const Section* found = nullptr;
-      for (const Section& sec : robot.tube(i).sections) {
-        if (x < sec.length) {
-          found = &sec;
-          break;
-        }
-        x -= sec.length;
-      }
-      if (found == nullptr) continue;
+      // The segments run up the tube, so its section here is at or after the
+      // last one found: the table costs time linear in the sections.
+      const std::vector<Section>& secs = robot.tube(i).sections;
+      size_t& j = cursor[i];
+      while (j < secs.size() && x >= start[i] + secs[j].length) start[i] += secs[j++].length;
+      if (j == secs.size()) continue;
+      const Section* found = &secs[j];
       const int c = seg.count++;
       seg.tube[c] = i;
       seg.section[c] = found;

@@ -13,6 +13,10 @@ namespace ctrkit {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
+// A Newton trial from a residual below this (rad) usually converges (quadratic
+// convergence: the next residual is about its square): it computes the final
+// pass's backbone and Jacobi fields as well, which the final pass would repeat.
+constexpr double kLastTrialResidual = 1e-5;
 
 }  // namespace
 
@@ -28,12 +32,18 @@ ForwardKinematics::ForwardKinematics(const Robot& robot, FKSettings settings)
 
 // residual[k-1] = alpha_k(psi) - target_k for k = 1..n-1 (0-based tubes);
 // jacobian[r][c] = d residual[r] / d psi[c+1] when non-null.
-void ForwardKinematics::evaluate(const double* psi, double* residual, double* jacobian) {
+void ForwardKinematics::evaluate(const double* psi, double* residual, double* jacobian, bool final) {
   const int n = robot().num_tubes();
   const int u = n - 1;
   const bool variational = settings_.jacobian == JacobianMethod::kVariational;
-  tips_.solve(psi, jacobian != nullptr && variational ? kTipSensitivity : kTipTorsionOnly, sol_);
+  // The final pass's outputs include the variations, so they serve the Jacobian too.
+  const unsigned outputs = final ? kTipShape | kTipStability
+                                 : (jacobian != nullptr && variational ? kTipSensitivity : kTipTorsionOnly);
+  tips_.solve(psi, outputs, sol_);
   ++last_.passes;
+  final_ready_ = final;
+  if (final)
+    for (int i = 0; i < n; ++i) final_psi_[i] = psi[i];
   for (int k = 1; k < n; ++k) residual[k - 1] = sol_.alpha[k] - target_[k];
   if (jacobian == nullptr) return;
   if (variational) {
@@ -75,6 +85,8 @@ bool ForwardKinematics::newton(double* psi, double* residual_max, int max_iterat
   evaluate(psi, r, jac);
   double rnorm = norm2(r, u);
   bool converged = false;
+  // A trial that carries the final pass's outputs is kept only if it converges.
+  auto keep_final = [&](const double* rt) { final_ready_ = final_ready_ && max_abs(rt, u) < settings_.tolerance; };
   for (int it = 0;; ++it) {
     if (max_abs(r, u) < settings_.tolerance) {
       converged = true;
@@ -100,11 +112,14 @@ bool ForwardKinematics::newton(double* psi, double* residual_max, int max_iterat
     // Backtracking: accept the first step length that lowers |r|.
     double t = 1.0, trial[kMaxTubes], rt[kMaxTubes], jt[kMaxTubes * kMaxTubes];
     bool accepted = false;
+    const bool near = max_abs(r, u) < kLastTrialResidual;
     for (int ls = 0; ls < 12 && !accepted; ++ls, t *= 0.5) {
       trial[0] = 0.0;
       for (int i = 0; i < u; ++i) trial[i + 1] = psi[i + 1] + t * step[i];
-      evaluate(trial, rt, jt);
+      evaluate(trial, rt, jt, near && ls == 0);
+      keep_final(rt);
       const double tn = norm2(rt, u);
+      if (!(std::isfinite(tn) && tn < rnorm)) final_ready_ = false;
       if (std::isfinite(tn) && tn < rnorm) {
         accepted = true;
         rnorm = tn;
@@ -137,6 +152,7 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
   for (int i = 1; i < n; ++i)
     target_[i] = std::remainder(std::remainder(place.theta[i], kTwoPi) - theta1, kTwoPi);
 
+  final_ready_ = false;
   last_.passes = 0;
   last_.iterations = 0;
   last_.converged = false;
@@ -154,9 +170,15 @@ const FKResult& ForwardKinematics::solve(const double* q, const double* twist_gu
     cold_start();
   }
 
-  // Final pass with the backbone and the Jacobi fields, at the distal angles found.
-  tips_.solve(psi_, kTipShape | kTipStability, sol_);
-  ++last_.passes;
+  // Final pass with the backbone and the Jacobi fields, at the distal angles found
+  // (done already when the last Newton trial converged there).
+  bool done = final_ready_;
+  for (int i = 0; i < n && done; ++i) done = final_psi_[i] == psi_[i];
+  if (!done) {
+    tips_.solve(psi_, kTipShape | kTipStability, sol_);
+    ++last_.passes;
+  }
+  final_ready_ = false;
   last_.rotation = q[0] - sol_.proximal[0];
   Transform base;
   base.R = rot_z(q[0]);

@@ -99,7 +99,9 @@ class ForwardKinematics {
   const double* psi() const { return psi_; }
 
  private:
-  void evaluate(const double* psi, double* residual, double* jacobian);
+  /// `final`: the pass also computes the backbone and the Jacobi fields (the
+  /// final pass's outputs), for a trial that is likely to converge.
+  void evaluate(const double* psi, double* residual, double* jacobian, bool final = false);
   /// Newton from psi (in place) on the current targets; true when converged.
   /// max_iterations < 0: the settings' limit.
   bool newton(double* psi, double* residual_max, int max_iterations = -1);
@@ -109,6 +111,9 @@ class ForwardKinematics {
   TipSolver tips_;
   FKResult last_;
   TipSolution sol_;
+  /// sol_ holds the final pass's outputs at final_psi_ (the last trial converged).
+  bool final_ready_ = false;
+  double final_psi_[kMaxTubes] = {};
   double psi_[kMaxTubes] = {};
   double target_[kMaxTubes] = {};
   /// TipSolver::has_unique_solution at unique_offsets_, once unique_known_.

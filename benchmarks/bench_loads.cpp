@@ -6,7 +6,10 @@
 // unloaded solution, then the load) and warm (previous solution of a nearby
 // configuration and load: a 1 kHz step), and the derivatives after a solve
 // (compliance; compliance + joint Jacobian + stability), and the simulated
-// plant's contact plane solved per loop cycle (control/tip_load.hpp).
+// plant's contact plane solved per loop cycle (control/tip_load.hpp). Another
+// shipped robot by name as the first argument. Then niti6 at 0.05 N along x, the
+// case compared with other libraries (docs/performance.md), with the passes a warm
+// solve takes and the integration steps a pass.
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -21,8 +24,48 @@
 using namespace ctrkit;
 using namespace ctrkit::control;
 
-int main() {
-  Robot robot = ctrkit::testing::niti4();
+// niti6 with 0.05 N along x, the case of the side-by-side comparison with other
+// libraries (docs/performance.md): random feasible joints; warm from the solution at
+// a configuration 1 mrad and 10 um away. Passes a solve and integration steps a pass.
+void niti6_at_the_peers_load() {
+  const Robot robot(ctrkit::testing::shipped_robot("niti6"));
+  const int nj = robot.num_joints(), N = 2000;
+  std::mt19937 rng(7);
+  std::vector<std::vector<double>> q, near;
+  for (int k = 0; k < N; ++k) {
+    q.push_back(ctrkit::testing::random_feasible_joints(robot, rng));
+    std::vector<double> p = q.back();
+    for (int j = 0; j < nj; ++j) p[static_cast<size_t>(j)] -= j < robot.num_tubes() ? 1e-3 : 1e-5;
+    robot.project_joints(p.data());
+    near.push_back(p);
+  }
+  TipWrench w;
+  w.force = Vec3(0.05, 0.0, 0.0);
+  LoadedForwardKinematics fk(robot);
+  std::vector<LoadedFKResult> start;
+  for (int k = 0; k < N; ++k) start.push_back(fk.solve(near[static_cast<size_t>(k)].data(), w));
+  double sink = 0, passes = 0, steps = 0;
+  int failed = 0;
+  std::printf("niti6, 0.05 N along x, %d random feasible configurations\n", N);
+  bench::print("loaded FK cold", bench::time_calls(N, 1, [&](int k) {
+                 const LoadedFKResult& r = fk.solve(q[static_cast<size_t>(k)].data(), w);
+                 failed += r.converged ? 0 : 1;
+                 sink += r.tip.p.x();
+               }));
+  bench::print("loaded FK warm (from the solution 1 mrad, 10 um away)", bench::time_calls(N, 1, [&](int k) {
+                 const LoadedFKResult& r = fk.solve(q[static_cast<size_t>(k)].data(), w, &start[static_cast<size_t>(k)]);
+                 failed += r.converged ? 0 : 1;
+                 passes += r.passes;
+                 steps += r.steps;
+                 sink += r.tip.p.x();
+               }));
+  std::printf("    warm: %.2f passes a solve, %.1f integration steps a pass; not converged %d (checksum %.6g)\n",
+              passes / N, steps / passes, failed, sink);
+}
+
+int main(int argc, char** argv) {
+  // A shipped robot by name (default niti4).
+  Robot robot = argc > 1 ? Robot(ctrkit::testing::shipped_robot(argv[1])) : ctrkit::testing::niti4();
   const int nj = robot.num_joints();
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> U(0.0, 1.0);
@@ -38,7 +81,7 @@ int main() {
     load[k].force = 0.2 * Vec3(2 * U(rng) - 1, 2 * U(rng) - 1, 2 * U(rng) - 1);
     load[k].moment = 2e-3 * Vec3(2 * U(rng) - 1, 2 * U(rng) - 1, 2 * U(rng) - 1);
   }
-  std::printf("niti4, default settings, %d random configurations and tip wrenches\n", N);
+  std::printf("%s, default settings, %d random configurations and tip wrenches\n", robot.name().c_str(), N);
   double sink = 0;
   ForwardKinematics unloaded(robot);
   bench::print("unloaded FK cold", bench::time_calls(N, 1, [&](int k) {
@@ -131,4 +174,5 @@ int main() {
                 "not converged %d\n", M, solves / M, contact / M, not_converged);
   }
   std::printf("(checksum %.3g)\n", sink);
+  niti6_at_the_peers_load();
 }

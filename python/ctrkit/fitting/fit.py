@@ -237,20 +237,20 @@ class Fitter:
         return coef.reshape(-1, size, 6)
 
     # Fourier translation basis: tall-skinny QR over the slices, on the C++ design rows.
+    # The triangle is that of [design | tip], so its last columns carry Q^T tip and Q is
+    # never formed.
     def _fit_fourier(self, orders):
-        r = None
-        z = None
+        tri = None
         basis = tip_basis(orders, self.bases)
+        k = 0
         for s in range(len(self.data)):
             d, alpha, tip = self.data.get(s)
             rows = basis.design_matrix(np.ascontiguousarray(alpha), np.ascontiguousarray(np.tile(d, (len(alpha), 1))))
-            tip = self._basis_part(d, tip)
-            stack = rows if r is None else np.vstack([r, rows])
-            rhs = tip if z is None else np.vstack([z, tip])
-            q_, r = np.linalg.qr(stack)
-            z = q_.T @ rhs
+            k = rows.shape[1]
+            aug = np.hstack([rows, self._basis_part(d, tip)])
+            tri = np.linalg.qr(aug if tri is None else np.vstack([tri, aug]), mode="r")
             self.progress("fit", (s + 1) / len(self.data))
-        coef = solve_triangular_or_lstsq(r, z)
+        coef = solve_triangular_or_lstsq(tri[:k, :k], tri[:k, k:])
         size = int(np.prod([2 * q + 1 for q in orders]))
         return coef.reshape(-1, size, 6)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 __all__ = ["RCOND", "format_errors", "lstsq", "solve_triangular_or_lstsq", "tip_errors"]
 
@@ -29,11 +30,18 @@ def lstsq(design: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, int]:
     """Least squares (coefficients, numerical rank). Householder QR when the problem is
     clearly of full rank (the usual case, and the cheapest), else the SVD solve that drops
     singular values below RCOND: the minimum-norm solution, never a failure. With fewer
-    samples than functions it is the minimum-norm one too (the order search never asks)."""
-    if design.shape[0] >= design.shape[1]:
-        q, r = np.linalg.qr(design)
+    samples than functions it is the minimum-norm one too (the order search never asks).
+
+    The QR is of [design | rhs]: its last columns are Q^T rhs, so Q is never formed (half
+    the work of the QR with Q, which is most of a fit's time)."""
+    rhs2 = rhs.reshape(len(rhs), -1)
+    k = design.shape[1]
+    if design.shape[0] >= k + rhs2.shape[1]:
+        r_aug = np.linalg.qr(np.hstack([design, rhs2]), mode="r")
+        r = r_aug[:k, :k]
         if _full_rank(r):
-            return np.linalg.solve(r, q.T @ rhs), design.shape[1]
+            coef = scipy.linalg.solve_triangular(r, r_aug[:k, k:])
+            return coef.reshape((k,) + rhs.shape[1:]), k
     coef, _, rank, _ = np.linalg.lstsq(design, rhs, rcond=RCOND)
     return coef, int(rank)
 
@@ -42,7 +50,7 @@ def solve_triangular_or_lstsq(r: np.ndarray, z: np.ndarray) -> np.ndarray:
     """The solution of the accumulated triangular system r x = z (a tall-skinny QR's),
     by the SVD solve of the same system when r is numerically singular."""
     if r.shape[0] == r.shape[1] and _full_rank(r):
-        return np.linalg.solve(r, z)
+        return scipy.linalg.solve_triangular(r, z)
     return np.linalg.lstsq(r, z, rcond=RCOND)[0]
 
 

@@ -13,6 +13,7 @@
 
 #include "bench_common.hpp"
 #include "ctrkit/forward_kinematics.hpp"
+#include "ctrkit/batch.hpp"
 #include "ctrkit/tip_grid.hpp"
 #include "test_robots.hpp"
 
@@ -99,6 +100,28 @@ int main() {
       sink += sol.dproximal[1][1];
     };
     bench::print("tip IVP + variations, one at a time", bench::time_calls(N, 1, with_variations));
+    // A stability map's translation node: the Jacobi measure of every row.
+    std::vector<double> qrows(5 * N), measure(N), where(N);
+    for (int k = 0; k < N; ++k) {
+      for (int j = 0; j < 5; ++j) qrows[5 * k + j] = q[k][j];
+      qrows[5 * k + 3] = 0.02;
+      qrows[5 * k + 4] = -0.05;
+    }
+    best = 1e300;
+    for (int rep = 0; rep < 5; ++rep) {
+      const auto t0 = std::chrono::steady_clock::now();
+      stability_rows(robot, IntegrationSettings(), qrows.data(), psi.data(), N, 1,
+                     {alpha.data(), measure.data(), where.data()});
+      best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+      sink += measure[0];
+    }
+    std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", "stability measure batch, one translation", best / N,
+                N / best * 1e3);
+    bench::print("stability measure, one at a time", bench::time_calls(N, 1, [&](int k) {
+                   const double p[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
+                   tips.solve(p, kTipStability, sol);
+                   sink += sol.stability;
+                 }));
   }
 
   for (JacobianMethod method : {JacobianMethod::kVariational, JacobianMethod::kFiniteDifference}) {

@@ -1,6 +1,7 @@
 #include "ctrkit/batch.hpp"
 
 #include "ctrkit/stability.hpp"
+#include "detail/tip_lanes.hpp"
 
 namespace ctrkit {
 namespace {
@@ -72,21 +73,30 @@ void loaded_fk_rows(const Robot& robot, const LoadedFKSettings& settings, const 
 void stability_rows(const Robot& robot, const IntegrationSettings& settings, const double* q, const double* psi,
                     std::size_t rows, int threads, const StabilityRowsOutput& out) {
   const int n = robot.num_tubes(), nj = robot.num_joints(), u = n - 1;
+  // The passes in SIMD lanes (detail/tip_lanes.hpp); each row as stability_measure gives it.
+  struct Sink final : detail::TipRowSink {
+    Sink(int n, const StabilityRowsOutput& out) : n(n), out(out) {}
+    void row(long r, const TipSolution& sol) override {
+      const StabilityMeasure m = stability_measure(sol);
+      if (out.alpha != nullptr)
+        for (int i = 1; i < n; ++i) out.alpha[r * (n - 1) + i - 1] = sol.alpha[i];
+      if (out.stability != nullptr) out.stability[r] = m.value;
+      if (out.arc_length != nullptr) out.arc_length[r] = m.arc_length;
+    }
+    int n;
+    const StabilityRowsOutput& out;
+  };
   parallel_rows(rows, threads, [&](std::size_t begin, std::size_t end) {
-    TipSolver solver(robot, settings);
-    TipSolution sol;
+    Sink sink(n, out);
+    detail::TipLaneBatch batch(robot, settings, kTipStability, sink);
     TubePlacement place;
     double full[kMaxTubes] = {};
     for (std::size_t r = begin; r < end; ++r) {
       robot.place(q + r * nj, place);
-      solver.set_offsets(place.offset);
       for (int i = 1; i < n; ++i) full[i] = psi[r * u + i - 1];
-      const StabilityMeasure m = stability_measure(solver, full, sol);
-      if (out.alpha != nullptr)
-        for (int i = 1; i < n; ++i) out.alpha[r * u + i - 1] = sol.alpha[i];
-      if (out.stability != nullptr) out.stability[r] = m.value;
-      if (out.arc_length != nullptr) out.arc_length[r] = m.arc_length;
+      batch.add(static_cast<long>(r), place.offset, full);
     }
+    batch.finish();
   });
 }
 

@@ -21,10 +21,6 @@ struct PassState {
   double dmoment[kMaxTubes][kMaxTubes];
 };
 
-// Samples of the Jacobi determinant inside a segment whose angles are linear in
-// s (twisting only, or at most one curved tube): there the determinant is a
-// polynomial of degree <= n in s.
-constexpr int kStabilitySamples = 8;
 
 // det X(s): rows out.dproximal (identity for a tube not yet reached, its
 // proximal value for a tube already passed), the present tubes' rows from the

@@ -7,6 +7,8 @@
 // configuration's result never depends on the other lanes or the thread count.
 #include "detail/tip_lanes.hpp"
 
+#include "ctrkit/tip_ivp.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -16,6 +18,95 @@ bool lanes_support(const SegmentTable& table) {
   for (const Segment& seg : table.segments())
     if (seg.steps > 0 && seg.order != 4) return false;
   return true;
+}
+
+TipLaneBatch::TipLaneBatch(const Robot& robot, const IntegrationSettings& settings, unsigned outputs,
+                           TipRowSink& sink)
+    : robot_(robot), settings_(settings), outputs_(outputs), sink_(sink), fallback_(robot, settings) {
+  tables_.reserve(kTables);
+}
+
+// A table no lane and no next row can use (made on first need: a short batch makes
+// one or two).
+int TipLaneBatch::free_table() {
+  const int made = static_cast<int>(tables_.size());
+  for (int t = 0; t < made; ++t)
+    if (refs_[t] == 0 && t != last_) return t;
+  tables_.emplace_back(robot_);  // made < kTables: at most kTables - 1 are in use
+  return made;
+}
+
+void TipLaneBatch::add(long row, const double* offset, const double* psi) {
+  const int n = robot_.num_tubes();
+  bool same = last_ >= 0;
+  for (int i = 0; i < n && same; ++i) same = last_offset_[i] == offset[i];
+  if (!same) {
+    const int t = free_table();
+    tables_[static_cast<std::size_t>(t)].build(offset, settings_);
+    last_ = t;
+    for (int i = 0; i < n; ++i) last_offset_[i] = offset[i];
+  }
+  const SegmentTable& table = tables_[static_cast<std::size_t>(last_)];
+  if (!lanes_support(table)) {
+    fallback_.set_offsets(offset);
+    fallback_.solve(psi, outputs_, sol_);
+    sink_.row(row, sol_);
+    return;
+  }
+  Group* group = nullptr;
+  for (Group& g : groups_)
+    if (g.lanes > 0 && same_lane_structure(tables_[static_cast<std::size_t>(g.table[0])], table)) {
+      group = &g;
+      break;
+    }
+  if (group == nullptr) {
+    for (Group& g : groups_)
+      if (g.lanes == 0) group = &g;
+    if (group == nullptr) {
+      // Every group holds another structure: the fullest goes now.
+      group = &groups_[0];
+      for (Group& g : groups_)
+        if (g.lanes > group->lanes) group = &g;
+      run(*group);
+    }
+  }
+  const int l = group->lanes++;
+  group->table[l] = last_;
+  ++refs_[last_];
+  group->row[l] = row;
+  for (int i = 0; i < n; ++i) group->psi[l][i] = psi[i];
+  if (group->lanes == kTipLanes) run(*group);
+}
+
+void TipLaneBatch::finish() {
+  for (Group& g : groups_)
+    if (g.lanes > 0) run(g);
+}
+
+void TipLaneBatch::run(Group& g) {
+  TipLanesInput in;
+  in.lanes = g.lanes;
+  for (int l = 0; l < g.lanes; ++l) {
+    in.table[l] = &tables_[static_cast<std::size_t>(g.table[l])];
+    in.psi[l] = g.psi[l];
+  }
+  const int n = robot_.num_tubes();
+  solve_tip_lanes(in, n, outputs_, result_);
+  const bool variations = outputs_ & (kTipSensitivity | kTipStability);
+  for (int l = 0; l < g.lanes; ++l) {
+    for (int i = 0; i < n; ++i) {
+      sol_.proximal[i] = result_.proximal[l][i];
+      sol_.alpha[i] = result_.proximal[l][i] - result_.proximal[l][0];
+      if (variations)
+        for (int col = 0; col < n; ++col) sol_.dproximal[i][col] = result_.dproximal[l][i][col];
+    }
+    if (outputs_ & kTipShape) sol_.tip = result_.tip[l];
+    sol_.stability = result_.stability[l];
+    sol_.stability_s = result_.stability_s[l];
+    sink_.row(g.row[l], sol_);
+    --refs_[g.table[l]];
+  }
+  g.lanes = 0;
 }
 
 bool same_lane_structure(const SegmentTable& a, const SegmentTable& b) {
@@ -316,8 +407,43 @@ CTRKIT_LANE void lane_magnus_step(const vd ua[2], const vd um[2], const vd ub[2]
   compose(g, G, out);
 }
 
-template <bool kSens>
+// small_determinant lane by lane: the same partial pivoting (the first largest
+// |entry|), row swaps by selection.
+CTRKIT_LANE vd lane_determinant(vd (*a)[kMaxTubes], int n) {
+  vd det = splat(1.0);
+  vl zero = splat(0.0) != splat(0.0);  // no lane yet
+  for (int k = 0; k < n; ++k) {
+    vd best = a[k][k], p = splat(k);
+    vd best_abs = (vd)((vl)best & 0x7fffffffffffffffLL);
+    for (int i = k + 1; i < n; ++i) {
+      const vd v = (vd)((vl)a[i][k] & 0x7fffffffffffffffLL);
+      const vl bigger = v > best_abs;
+      best_abs = pick(bigger, v, best_abs);
+      p = pick(bigger, splat(i), p);
+    }
+    zero |= best_abs == 0.0;
+    for (int i = k + 1; i < n; ++i) {
+      const vl swap = p == static_cast<double>(i);
+      for (int j = k; j < n; ++j) {
+        const vd t = a[k][j];
+        a[k][j] = pick(swap, a[i][j], t);
+        a[i][j] = pick(swap, t, a[i][j]);
+      }
+    }
+    det = pick(p != static_cast<double>(k), -det, det);
+    det *= a[k][k];
+    const vd inv = 1.0 / pick(zero, splat(1.0), a[k][k]);  // lanes already at 0 stay finite
+    for (int i = k + 1; i < n; ++i) {
+      const vd f = a[i][k] * inv;
+      for (int j = k + 1; j < n; ++j) a[i][j] -= f * a[k][j];
+    }
+  }
+  return pick(zero, splat(0.0), det);
+}
+
+template <bool kShape, bool kSens, bool kStab>
 CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  static_assert(kSens || !kStab, "the stability measure needs the variations");
   const SegmentTable& first = *in.table[0];
   const std::vector<Segment>& segs = first.segments();
   const int tip_tube = first.tip_tube();
@@ -342,6 +468,26 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
   LaneTransform G, next;
   identity(G);
   LaneTorsion<kSens> y, k1, k2, k3, k4, tmp, ynew, k1new;
+  // The Jacobi measure (tip_ivp.cpp's jacobi_det and note): the smallest det X(s)
+  // and where, per lane; lanes held past their segment's steps note nothing.
+  vd stability = splat(1.0), stability_s;
+  for (int l = 0; l < W; ++l) stability_s[l] = in.table[l < in.lanes ? l : 0]->s_max();
+  [[maybe_unused]] auto note = [&](const Segment& seg, const LaneTorsion<kSens>& z, vd t, vd s, const vl* mask) {
+    if constexpr (kStab) {
+      vd X[kMaxTubes][kMaxTubes];
+      for (int i = 0; i < n; ++i)
+        for (int col = 0; col < n; ++col) X[i][col] = proximal.dtheta[i][col];
+      for (int c = 0; c < seg.count; ++c)
+        for (int col = 0; col < n; ++col)
+          X[seg.tube[c]][col] = z.dtheta[c][col] - t * z.dmoment[c][col] * seg.inv_kz[c];
+      const vd det = lane_determinant(X, n);
+      const vl finite = det - det == 0.0;
+      vl lower = (det < stability) | ~finite;
+      if (mask != nullptr) lower &= *mask;
+      stability = pick(lower, pick(finite, det, splat(-1.0)), stability);
+      stability_s = pick(lower, s, stability_s);
+    }
+  };
 
   for (size_t k = segs.size(); k-- > 0;) {
     const Segment& seg = segs[k];
@@ -369,7 +515,14 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
     for (int l = 0; l < W; ++l) len[l] = lane_segs[l][k].s1 - lane_segs[l][k].s0;
 
     if (seg.steps == 0) {
-      if (seg.bending) {
+      if constexpr (kStab)
+        for (int q = 1; q <= kStabilitySamples; ++q) {
+          const vd t = len * q / kStabilitySamples;
+          vd s1;
+          for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
+          note(seg, y, t, s1 - t, nullptr);
+        }
+      if (kShape && seg.bending) {
         if (seg.curved >= 0) {
           int cc = 0;
           while (seg.tube[cc] != seg.curved) ++cc;
@@ -419,25 +572,36 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
         lane_axpy<kSens>(m, columns, y, hs, k3, tmp);
         lane_rhs<kSens>(seg, columns, tmp, k4, scratch);
         lane_rk4<kSens>(m, columns, y, w6, k1, k2, k3, k4, ynew);
-        lane_rhs<kSens>(seg, columns, ynew, k1new, u_bot);
-        vd theta_mid[kMaxTubes];
-        for (int c = 0; c < m; ++c)
-          theta_mid[c] = 0.5 * (ynew.theta[c] + y.theta[c]) + 0.125 * h * (k1new.theta[c] - k1.theta[c]);
-        lane_curvature(seg, theta_mid, u_mid);
-        lane_magnus_step(u_bot, u_mid, u_top, h, G, next);
         // Lanes whose segment has no step `step` keep their state.
-        const vl active = splat(static_cast<double>(step)) < steps;
+        // (Built lane by lane: GCC 12 fails on this vector comparison in one clone.)
+        vl active;
+        for (int l = 0; l < W; ++l) active[l] = step < lane_segs[l][k].steps ? -1 : 0;
         const vl* mask = uniform ? nullptr : &active;
+        if constexpr (kStab) {
+          vd s1;
+          for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
+          note(seg, ynew, splat(0.0), s1 - (step + 1) * h, mask);
+        }
+        lane_rhs<kSens>(seg, columns, ynew, k1new, u_bot);
+        if constexpr (kShape) {
+          vd theta_mid[kMaxTubes];
+          for (int c = 0; c < m; ++c)
+            theta_mid[c] = 0.5 * (ynew.theta[c] + y.theta[c]) + 0.125 * h * (k1new.theta[c] - k1.theta[c]);
+          lane_curvature(seg, theta_mid, u_mid);
+          lane_magnus_step(u_bot, u_mid, u_top, h, G, next);
+        }
         lane_take<kSens>(m, columns, mask, ynew, y);
         lane_take<kSens>(m, columns, mask, k1new, k1);
-        if (uniform) {
-          G = next;
-          u_top[0] = u_bot[0];
-          u_top[1] = u_bot[1];
-        } else {
-          pick(active, next, G);
-          u_top[0] = pick(active, u_bot[0], u_top[0]);
-          u_top[1] = pick(active, u_bot[1], u_top[1]);
+        if constexpr (kShape) {
+          if (uniform) {
+            G = next;
+            u_top[0] = u_bot[0];
+            u_top[1] = u_bot[1];
+          } else {
+            pick(active, next, G);
+            u_top[0] = pick(active, u_bot[0], u_top[0]);
+            u_top[1] = pick(active, u_bot[1], u_top[1]);
+          }
         }
       }
     }
@@ -457,38 +621,49 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
       }
     }
   }
-  // tip = Rz(-proximal_1) G Rz(psi_tip).
-  vd s0, c0, st_, ct;
-  lane_sincos(-proximal.theta[0], s0, c0);
-  lane_sincos(psi[tip_tube], st_, ct);
-  rotate_z_right(G, st_, ct, next);
-  rotate_z_left(s0, c0, next);
+  if constexpr (kShape) {
+    // tip = Rz(-proximal_1) G Rz(psi_tip).
+    vd s0, c0, st_, ct;
+    lane_sincos(-proximal.theta[0], s0, c0);
+    lane_sincos(psi[tip_tube], st_, ct);
+    rotate_z_right(G, st_, ct, next);
+    rotate_z_left(s0, c0, next);
+  }
   for (int l = 0; l < in.lanes; ++l) {
     for (int i = 0; i < n; ++i) {
       out.proximal[l][i] = proximal.theta[i][l];
       if constexpr (kSens)
         for (int col = 0; col < n; ++col) out.dproximal[l][i][col] = proximal.dtheta[i][col][l];
     }
-    Transform& t = out.tip[l];
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) t.R(a, b) = next.R[a][b][l];
-      t.p[a] = next.p[a][l];
+    out.stability[l] = stability[l];
+    out.stability_s[l] = stability_s[l];
+    if constexpr (kShape) {
+      Transform& t = out.tip[l];
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) t.R(a, b) = next.R[a][b][l];
+        t.p[a] = next.p[a][l];
+      }
     }
   }
 }
 
 // One clone set per variant: each inlines the whole pass for its target.
 CTRKIT_LANE_CLONES void shape_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
-  lockstep_pass<false>(in, n, out);
+  lockstep_pass<true, false, false>(in, n, out);
 }
 CTRKIT_LANE_CLONES void shape_and_variation_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
-  lockstep_pass<true>(in, n, out);
+  lockstep_pass<true, true, false>(in, n, out);
+}
+CTRKIT_LANE_CLONES void stability_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  lockstep_pass<false, true, true>(in, n, out);
 }
 
 }  // namespace
 
-void solve_tip_lanes(const TipLanesInput& in, int num_tubes, bool variations, TipLanesOutput& out) {
-  if (variations)
+void solve_tip_lanes(const TipLanesInput& in, int num_tubes, unsigned outputs, TipLanesOutput& out) {
+  if (outputs & kTipStability)
+    stability_pass(in, num_tubes, out);
+  else if (outputs & kTipSensitivity)
     shape_and_variation_pass(in, num_tubes, out);
   else
     shape_pass(in, num_tubes, out);

@@ -29,6 +29,11 @@ enum TipOutput : unsigned {
   kTipStability = 1u << 2,
 };
 
+/// Samples of the Jacobi determinant (kTipStability) inside a segment whose angles
+/// are linear in s (twisting only, or at most one curved tube): there the
+/// determinant is a polynomial of degree <= n in s.
+inline constexpr int kStabilitySamples = 8;
+
 struct TipSolution {
   /// theta_i at each tube's proximal end (s = d_i), for the given psi.
   double proximal[kMaxTubes];

@@ -9,8 +9,11 @@
 // agrees with it to rounding, whatever the other lanes hold.
 #pragma once
 
+#include <vector>
+
 #include "ctrkit/lie_group.hpp"
 #include "ctrkit/segments.hpp"
+#include "ctrkit/tip_ivp.hpp"
 
 namespace ctrkit::detail {
 
@@ -35,11 +38,66 @@ struct TipLanesOutput {
   double proximal[kTipLanes][kMaxTubes];  ///< theta_i at each tube's proximal end
   /// With variations: TipSolution::dproximal of each lane.
   double dproximal[kTipLanes][kMaxTubes][kMaxTubes];
-  Transform tip[kTipLanes];  ///< TipSolution::tip of each lane
+  Transform tip[kTipLanes];  ///< TipSolution::tip of each lane (with kTipShape)
+  /// With kTipStability: TipSolution::stability and stability_s of each lane.
+  double stability[kTipLanes], stability_s[kTipLanes];
 };
 
-/// The shape pass (kTipShape) of every lane, with `variations` also
-/// kTipSensitivity (d proximal / d psi). Allocates nothing.
-void solve_tip_lanes(const TipLanesInput& in, int num_tubes, bool variations, TipLanesOutput& out);
+/// The pass of every lane for `outputs` (TipOutput): kTipShape, kTipShape |
+/// kTipSensitivity, or kTipStability (with the variations, without the shape).
+/// Allocates nothing.
+void solve_tip_lanes(const TipLanesInput& in, int num_tubes, unsigned outputs, TipLanesOutput& out);
+
+/// Receives the rows a TipLaneBatch has solved.
+struct TipRowSink {
+  virtual ~TipRowSink() = default;
+  /// Row `row`: proximal and alpha, and what the batch's outputs ask for (tip,
+  /// dproximal, stability and stability_s).
+  virtual void row(long row, const TipSolution& solution) = 0;
+};
+
+/// One thread's rows of tip passes, solved kTipLanes at a time. Each row's segment
+/// table joins an open group of its structure (up to four are open); a full group
+/// is one lockstep pass, and a row that matches no open group sends the fullest on
+/// its way. A row at the offsets of the row before shares its table (every row of
+/// a fit's slice or of a stability map's translation node). Rows whose table the
+/// lanes do not cover take the single pass. A row's result depends only on the row,
+/// whichever group it lands in; rows reach the sink out of order.
+class TipLaneBatch {
+ public:
+  /// `outputs`: as solve_tip_lanes takes them.
+  TipLaneBatch(const Robot& robot, const IntegrationSettings& settings, unsigned outputs, TipRowSink& sink);
+  /// Queues row `row` at tube offsets `offset` (num_tubes values) with distal
+  /// angles `psi` (num_tubes values, psi_1 = 0).
+  void add(long row, const double* offset, const double* psi);
+  /// Solves the rows still queued.
+  void finish();
+
+ private:
+  static constexpr int kGroups = 4;
+  // Every lane of every group can hold its own table, and one more is the last row's.
+  static constexpr int kTables = kGroups * kTipLanes + 2;
+  struct Group {
+    int lanes = 0;
+    int table[kTipLanes];
+    long row[kTipLanes];
+    double psi[kTipLanes][kMaxTubes];
+  };
+  int free_table();
+  void run(Group& g);
+
+  const Robot& robot_;
+  const IntegrationSettings& settings_;
+  const unsigned outputs_;
+  TipRowSink& sink_;
+  TipSolver fallback_;
+  TipSolution sol_;
+  std::vector<SegmentTable> tables_;  // reserved for kTables: the groups point into it
+  int refs_[kTables] = {};
+  int last_ = -1;
+  double last_offset_[kMaxTubes] = {};
+  Group groups_[kGroups];
+  TipLanesOutput result_;
+};
 
 }  // namespace ctrkit::detail

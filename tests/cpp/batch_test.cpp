@@ -177,6 +177,7 @@ TEST(Batch, StabilityRowsAreSinglePassesWhateverTheThreads) {
   EXPECT_EQ(a1, a2);
   EXPECT_EQ(s1, s2);
   EXPECT_EQ(w1, w2);
+  // The rows run in SIMD lanes (tip_lanes.cpp): the single pass's numbers to rounding.
   TipSolver solver(r);
   TipSolution sol;
   TubePlacement place;
@@ -185,9 +186,9 @@ TEST(Batch, StabilityRowsAreSinglePassesWhateverTheThreads) {
     solver.set_offsets(place.offset);
     const double full[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
     const StabilityMeasure m = stability_measure(solver, full, sol);
-    EXPECT_EQ(s1[k], m.value);
-    EXPECT_EQ(w1[k], m.arc_length);
-    for (int i = 1; i < n; ++i) EXPECT_EQ(a1[2 * k + i - 1], sol.alpha[i]);
+    EXPECT_NEAR(s1[k], m.value, 1e-13);
+    EXPECT_NEAR(w1[k], m.arc_length, 1e-15);
+    for (int i = 1; i < n; ++i) EXPECT_NEAR(a1[2 * k + i - 1], sol.alpha[i], 1e-14);
     EXPECT_GT(m.value, 0.0);  // dupont2010 does not snap
   }
 }

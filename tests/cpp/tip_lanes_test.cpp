@@ -79,7 +79,7 @@ TEST(TipLanes, EachLaneIsItsSingleSolve) {
       }
       if (count == 8) EXPECT_TRUE(steps_differ);  // the held lanes are exercised
       detail::TipLanesOutput out;
-      detail::solve_tip_lanes(in, r.num_tubes(), false, out);
+      detail::solve_tip_lanes(in, r.num_tubes(), kTipShape, out);
       TipSolver solver(r);
       TipSolution sol;
       for (int k = 0; k < count; ++k) {
@@ -108,7 +108,7 @@ TEST(TipLanes, ANaNLaneLeavesTheOthersAlone) {
     in.psi[k] = l.psi[static_cast<size_t>(k)].data();
   }
   detail::TipLanesOutput out;
-  detail::solve_tip_lanes(in, r.num_tubes(), false, out);
+  detail::solve_tip_lanes(in, r.num_tubes(), kTipShape, out);
   EXPECT_TRUE(std::isnan(out.tip[2].p[0]));
   TipSolver solver(r);
   TipSolution sol;
@@ -144,7 +144,7 @@ TEST(TipLanes, VariationsAreTheSingleSolves) {
       in.psi[k] = psi[static_cast<size_t>(k)].data();
     }
     detail::TipLanesOutput out;
-    detail::solve_tip_lanes(in, n, true, out);
+    detail::solve_tip_lanes(in, n, kTipShape | kTipSensitivity, out);
     TipSolver solver(r);
     solver.set_offsets(offset.data());
     TipSolution sol;
@@ -158,4 +158,52 @@ TEST(TipLanes, VariationsAreTheSingleSolves) {
       EXPECT_NEAR(out.tip[k].p[0], sol.tip.p[0], 1e-15) << name;
     }
   }
+}
+
+// The Jacobi stability measure in lanes (TipLaneBatch with kTipStability): the
+// single pass's value and arc length, on robots that can and cannot snap, with
+// random translations (many structures, different step counts). Without the
+// coupled limits, so that the tubes overlap enough to snap somewhere.
+TEST(TipLanes, StabilityIsTheSinglePass) {
+  struct Rows final : detail::TipRowSink {
+    std::vector<TipSolution> got;
+    void row(long r, const TipSolution& s) override { got[static_cast<size_t>(r)] = s; }
+  };
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int negative = 0;
+  for (const char* name : {"dupont2010", "niti6", "niti4", "twotube"}) {
+    const Robot r = without_coupled_limits(Robot(shipped_robot(name)));
+    const int n = r.num_tubes();
+    const int count = 150;
+    std::vector<std::vector<double>> q, psi;
+    for (int k = 0; k < count; ++k) {
+      q.push_back(random_feasible_joints(r, rng));
+      std::vector<double> p(static_cast<size_t>(n), 0.0);
+      for (int i = 1; i < n; ++i) p[static_cast<size_t>(i)] = M_PI * (2 * U(rng) - 1);
+      psi.push_back(p);
+    }
+    Rows sink;
+    sink.got.resize(count);
+    detail::TipLaneBatch batch(r, IntegrationSettings(), kTipStability, sink);
+    TubePlacement place;
+    for (int k = 0; k < count; ++k) {
+      r.place(q[static_cast<size_t>(k)].data(), place);
+      batch.add(k, place.offset, psi[static_cast<size_t>(k)].data());
+    }
+    batch.finish();
+    TipSolver solver(r);
+    TipSolution sol;
+    for (int k = 0; k < count; ++k) {
+      r.place(q[static_cast<size_t>(k)].data(), place);
+      solver.set_offsets(place.offset);
+      solver.solve(psi[static_cast<size_t>(k)].data(), kTipStability, sol);
+      const TipSolution& got = sink.got[static_cast<size_t>(k)];
+      EXPECT_NEAR(got.stability, sol.stability, 1e-12 * std::max(1.0, std::fabs(sol.stability))) << name << " row " << k;
+      EXPECT_NEAR(got.stability_s, sol.stability_s, 1e-12) << name << " row " << k;
+      for (int i = 1; i < n; ++i) EXPECT_NEAR(got.alpha[i], sol.alpha[i], 1e-13) << name << " row " << k;
+      negative += sol.stability <= 0.0;
+    }
+  }
+  EXPECT_GT(negative, 0);  // unstable rows too: the measure's sign is exercised
 }

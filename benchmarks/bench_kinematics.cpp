@@ -57,66 +57,53 @@ int main() {
   };
   bench::print("  of which: segment table rebuild", bench::time_calls(N, 1, rebuild));
 
-  // The same passes as one batch on one thread (solve_tip_grid: SIMD lanes), the
-  // rows as above and as a fit's slice (all rows at one translation); best of 5.
+  // The same passes as one batch on one thread (SIMD lanes), the rows as above and
+  // as a fit's slice (all rows at one translation); best of 5.
   {
-    std::vector<double> psi(2 * N), tr(N), alpha(2 * N), tip(6 * N);
+    std::vector<double> psi(2 * N), tr(N), alpha(2 * N), tip(6 * N), det(N), qrows(5 * N), measure(N), where(N);
     for (int k = 0; k < N; ++k) {
       psi[2 * k] = q[k][1];
       psi[2 * k + 1] = q[k][2];
       tr[k] = q[k][4];
     }
-    auto batch = [&](const char* name) {
+    auto best_of_5 = [&](const char* name, auto&& call) {
       double best = 1e300;
       for (int rep = 0; rep < 5; ++rep) {
         const auto t0 = std::chrono::steady_clock::now();
-        solve_tip_grid(robot, IntegrationSettings(), psi.data(), tr.data(), N, 1, {alpha.data(), tip.data()});
+        call();
         best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-        sink += tip[0];
       }
+      sink += tip[0] + det[0] + measure[0];
       std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", name, best / N, N / best * 1e3);
     };
-    std::vector<double> det;
-    batch("tip IVP batch, random rows (1 thread)");
+    auto grid = [&](double* d) {
+      solve_tip_grid(robot, IntegrationSettings(), psi.data(), tr.data(), N, 1, {alpha.data(), tip.data(), d});
+    };
+    best_of_5("tip IVP batch, random rows (1 thread)", [&] { grid(nullptr); });
     for (int k = 0; k < N; ++k) tr[k] = -0.05;
-    batch("tip IVP batch, one translation (1 thread)");
+    best_of_5("tip IVP batch, one translation (1 thread)", [&] { grid(nullptr); });
     // A fit's slice: with the determinant of the angle map (the variations).
-    det.resize(N);
-    double best = 1e300;
-    for (int rep = 0; rep < 5; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-      solve_tip_grid(robot, IntegrationSettings(), psi.data(), tr.data(), N, 1,
-                     {alpha.data(), tip.data(), det.data()});
-      best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-      sink += det[0];
-    }
-    std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", "tip IVP + det batch, one translation", best / N,
-                N / best * 1e3);
+    best_of_5("tip IVP + det batch, one translation", [&] { grid(det.data()); });
     const double l3 = -0.05;
     tips.set_free_translations(&l3);
-    auto with_variations = [&](int k) {
-      const double p[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
-      tips.solve(p, kTipShape | kTipSensitivity, sol);
-      sink += sol.dproximal[1][1];
-    };
-    bench::print("tip IVP + variations, one at a time", bench::time_calls(N, 1, with_variations));
+    bench::print("tip IVP + variations, one at a time", bench::time_calls(N, 1, [&](int k) {
+                   const double p[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
+                   tips.solve(p, kTipShape | kTipSensitivity, sol);
+                   sink += sol.dproximal[1][1];
+                 }));
     // A stability map's translation node: the Jacobi measure of every row.
-    std::vector<double> qrows(5 * N), measure(N), where(N);
     for (int k = 0; k < N; ++k) {
       for (int j = 0; j < 5; ++j) qrows[5 * k + j] = q[k][j];
       qrows[5 * k + 3] = 0.02;
       qrows[5 * k + 4] = -0.05;
     }
-    best = 1e300;
-    for (int rep = 0; rep < 5; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
+    best_of_5("stability measure batch, one translation", [&] {
       stability_rows(robot, IntegrationSettings(), qrows.data(), psi.data(), N, 1,
                      {alpha.data(), measure.data(), where.data()});
-      best = std::min(best, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-      sink += measure[0];
-    }
-    std::printf("%-44s %8.3f us/config   %6.0f k configs/s\n", "stability measure batch, one translation", best / N,
-                N / best * 1e3);
+    });
+    TubePlacement place;
+    robot.place(qrows.data(), place);
+    tips.set_offsets(place.offset);
     bench::print("stability measure, one at a time", bench::time_calls(N, 1, [&](int k) {
                    const double p[3] = {0.0, psi[2 * k], psi[2 * k + 1]};
                    tips.solve(p, kTipStability, sol);

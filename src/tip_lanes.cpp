@@ -1,10 +1,12 @@
-// The lockstep tip pass (detail/tip_lanes.hpp): the shape pass of tip_ivp.cpp,
-// written once for a vector of kTipLanes doubles (GCC / Clang vector extensions),
-// operation for operation, so that each lane computes what the one-configuration
-// pass computes. The pass is compiled for AVX-512 (x86-64-v4), AVX2 + FMA
-// (x86-64-v3) and the baseline, and the loader picks the best the CPU has; so
-// results agree with the scalar pass to rounding, not bit for bit, but each
-// configuration's result never depends on the other lanes or the thread count.
+// The lockstep tip pass (detail/tip_lanes.hpp): the fourth-order pass of
+// tip_ivp.cpp (the shape, the variations, the Jacobi measure), written once for a
+// vector of kTipLanes doubles (GCC / Clang vector extensions), operation for
+// operation, so that each lane computes what the one-configuration pass computes.
+// The pass is compiled for AVX-512 (x86-64-v4), AVX2 + FMA (x86-64-v3) and the
+// baseline, and the loader picks the best the CPU has (a build that targets
+// AVX-512 already compiles it once); so results agree with the scalar pass to
+// rounding, not bit for bit, but each configuration's result never depends on the
+// other lanes or the thread count.
 #include "detail/tip_lanes.hpp"
 
 #include "ctrkit/tip_ivp.hpp"

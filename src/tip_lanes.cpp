@@ -339,17 +339,21 @@ CTRKIT_LANE void lane_rk4(int m, int n, const LaneTorsion<kSens>& y, vd w6, cons
   }
 }
 
-// to = m ? from : to, row by row (all lanes when `m` is null).
+// to = mask ? from : to (all lanes when `mask` is null). The lane helpers are
+// functions that are always inlined, never lambdas: a lambda is compiled for the
+// baseline, and a vector passed to it from an AVX clone would arrive garbled.
+CTRKIT_LANE void lane_take(const vl* mask, vd from, vd& to) { to = mask != nullptr ? pick(*mask, from, to) : from; }
+
+// to = mask ? from : to, row by row (all lanes when `mask` is null).
 template <bool kSens>
 CTRKIT_LANE void lane_take(int m, int n, const vl* mask, const LaneTorsion<kSens>& from, LaneTorsion<kSens>& to) {
-  auto take = [&](vd a, vd& b) { b = mask != nullptr ? pick(*mask, a, b) : a; };
   for (int c = 0; c < m; ++c) {
-    take(from.theta[c], to.theta[c]);
-    take(from.moment[c], to.moment[c]);
+    lane_take(mask, from.theta[c], to.theta[c]);
+    lane_take(mask, from.moment[c], to.moment[c]);
     if constexpr (kSens)
       for (int col = 0; col < n; ++col) {
-        take(from.dtheta[c][col], to.dtheta[c][col]);
-        take(from.dmoment[c][col], to.dmoment[c][col]);
+        lane_take(mask, from.dtheta[c][col], to.dtheta[c][col]);
+        lane_take(mask, from.dmoment[c][col], to.dmoment[c][col]);
       }
   }
 }
@@ -445,6 +449,27 @@ CTRKIT_LANE vd lane_determinant(vd (*a)[kMaxTubes], int n) {
   return pick(zero, splat(0.0), det);
 }
 
+// The Jacobi determinant at one point (tip_ivp.cpp's jacobi_det): the frozen rows
+// of the tubes already passed, the present tubes' rows moved by t along their rate;
+// a lower (or non-finite) value is noted with its arc length s, in the lanes of `mask`.
+template <bool kSens>
+CTRKIT_LANE void lane_note(const Segment& seg, int n, const LaneTorsion<kSens>& frozen, const LaneTorsion<kSens>& z,
+                           vd t, vd s, const vl* mask, vd& stability, vd& stability_s) {
+  if constexpr (kSens) {
+    vd X[kMaxTubes][kMaxTubes];
+    for (int i = 0; i < n; ++i)
+      for (int col = 0; col < n; ++col) X[i][col] = frozen.dtheta[i][col];
+    for (int c = 0; c < seg.count; ++c)
+      for (int col = 0; col < n; ++col) X[seg.tube[c]][col] = z.dtheta[c][col] - t * z.dmoment[c][col] * seg.inv_kz[c];
+    const vd det = lane_determinant(X, n);
+    const vl finite = det - det == 0.0;
+    vl lower = (det < stability) | ~finite;
+    if (mask != nullptr) lower &= *mask;
+    stability = pick(lower, pick(finite, det, splat(-1.0)), stability);
+    stability_s = pick(lower, s, stability_s);
+  }
+}
+
 template <bool kShape, bool kSens, bool kStab>
 CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
   static_assert(kSens || !kStab, "the stability measure needs the variations");
@@ -476,22 +501,6 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
   // and where, per lane; lanes held past their segment's steps note nothing.
   vd stability = splat(1.0), stability_s;
   for (int l = 0; l < W; ++l) stability_s[l] = in.table[l < in.lanes ? l : 0]->s_max();
-  [[maybe_unused]] auto note = [&](const Segment& seg, const LaneTorsion<kSens>& z, vd t, vd s, const vl* mask) {
-    if constexpr (kStab) {
-      vd X[kMaxTubes][kMaxTubes];
-      for (int i = 0; i < n; ++i)
-        for (int col = 0; col < n; ++col) X[i][col] = proximal.dtheta[i][col];
-      for (int c = 0; c < seg.count; ++c)
-        for (int col = 0; col < n; ++col)
-          X[seg.tube[c]][col] = z.dtheta[c][col] - t * z.dmoment[c][col] * seg.inv_kz[c];
-      const vd det = lane_determinant(X, n);
-      const vl finite = det - det == 0.0;
-      vl lower = (det < stability) | ~finite;
-      if (mask != nullptr) lower &= *mask;
-      stability = pick(lower, pick(finite, det, splat(-1.0)), stability);
-      stability_s = pick(lower, s, stability_s);
-    }
-  };
 
   for (size_t k = segs.size(); k-- > 0;) {
     const Segment& seg = segs[k];
@@ -524,7 +533,7 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
           const vd t = len * q / kStabilitySamples;
           vd s1;
           for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
-          note(seg, y, t, s1 - t, nullptr);
+          lane_note<kSens>(seg, n, proximal, y, t, s1 - t, nullptr, stability, stability_s);
         }
       if (kShape && seg.bending) {
         if (seg.curved >= 0) {
@@ -584,7 +593,7 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
         if constexpr (kStab) {
           vd s1;
           for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
-          note(seg, ynew, splat(0.0), s1 - (step + 1) * h, mask);
+          lane_note<kSens>(seg, n, proximal, ynew, splat(0.0), s1 - (step + 1) * h, mask, stability, stability_s);
         }
         lane_rhs<kSens>(seg, columns, ynew, k1new, u_bot);
         if constexpr (kShape) {

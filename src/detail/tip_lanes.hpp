@@ -87,7 +87,7 @@ class TipLaneBatch {
   void run(Group& g);
 
   const Robot& robot_;
-  const IntegrationSettings& settings_;
+  const IntegrationSettings settings_;
   const unsigned outputs_;
   TipRowSink& sink_;
   TipSolver fallback_;

@@ -90,7 +90,9 @@ def test_ik_json_and_errors(model_file):
 
 
 def test_fit_with_stderr_not_a_terminal_prints_progress_lines(tmp_path):
-    env = dict(os.environ, CTRKIT_PROGRESS_SECONDS="0.02")
+    # A line every millisecond: this whole fit takes a few tenths of a second (its phases
+    # a few milliseconds each), and a phase shorter than the interval prints nothing.
+    env = dict(os.environ, CTRKIT_PROGRESS_SECONDS="0.001")
     out = subprocess.run([sys.executable, "-m", "ctrkit.cli", "fit", "twotube", "--grid", "16", "--order", "3",
                           "--no-enforce", "-o", "t.ctrkmodel"], capture_output=True, text=True, cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr

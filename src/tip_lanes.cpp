@@ -147,8 +147,11 @@ using vl = long long __attribute__((vector_size(8 * W)));
 
 // Each clone of the pass inlines the helpers, so they are compiled for its target.
 // A build for AVX-512 already (-march=native on such a CPU) needs no clones; GCC 12
-// also fails to compile the AVX2 clone there.
-#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+// also fails to compile the AVX2 clone there. Under ThreadSanitizer the clones'
+// resolver runs (instrumented) before the sanitizer's runtime is up, and the
+// program dies at load: that build has the baseline pass only.
+#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__) && \
+    !defined(__SANITIZE_THREAD__)
 #define CTRKIT_LANE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define CTRKIT_LANE_CLONES

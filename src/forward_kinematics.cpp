@@ -85,8 +85,6 @@ bool ForwardKinematics::newton(double* psi, double* residual_max, int max_iterat
   evaluate(psi, r, jac);
   double rnorm = norm2(r, u);
   bool converged = false;
-  // A trial that carries the final pass's outputs is kept only if it converges.
-  auto keep_final = [&](const double* rt) { final_ready_ = final_ready_ && max_abs(rt, u) < settings_.tolerance; };
   for (int it = 0;; ++it) {
     if (max_abs(r, u) < settings_.tolerance) {
       converged = true;
@@ -117,10 +115,11 @@ bool ForwardKinematics::newton(double* psi, double* residual_max, int max_iterat
       trial[0] = 0.0;
       for (int i = 0; i < u; ++i) trial[i + 1] = psi[i + 1] + t * step[i];
       evaluate(trial, rt, jt, near && ls == 0);
-      keep_final(rt);
       const double tn = norm2(rt, u);
-      if (!(std::isfinite(tn) && tn < rnorm)) final_ready_ = false;
-      if (std::isfinite(tn) && tn < rnorm) {
+      const bool lower = std::isfinite(tn) && tn < rnorm;
+      // A trial that carries the final pass's outputs counts only if taken and converged.
+      final_ready_ = final_ready_ && lower && max_abs(rt, u) < settings_.tolerance;
+      if (lower) {
         accepted = true;
         rnorm = tn;
         for (int i = 0; i < u; ++i) {

@@ -21,7 +21,6 @@ struct PassState {
   double dmoment[kMaxTubes][kMaxTubes];
 };
 
-
 // det X(s): rows out.dproximal (identity for a tube not yet reached, its
 // proximal value for a tube already passed), the present tubes' rows from the
 // compact variations `rows` (tube seg.tube[c] -> rows[c]) moved by `t` along

@@ -46,10 +46,11 @@ void TipLaneBatch::add(long row, const double* offset, const double* psi) {
     const int t = free_table();
     tables_[static_cast<std::size_t>(t)].build(offset, settings_);
     last_ = t;
+    last_in_lanes_ = lanes_support(tables_[static_cast<std::size_t>(t)]);
     for (int i = 0; i < n; ++i) last_offset_[i] = offset[i];
   }
   const SegmentTable& table = tables_[static_cast<std::size_t>(last_)];
-  if (!lanes_support(table)) {
+  if (!last_in_lanes_) {
     fallback_.set_offsets(offset);
     fallback_.solve(psi, outputs_, sol_);
     sink_.row(row, sol_);
@@ -527,15 +528,22 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
           y.dmoment[c][col] = st.dmoment[i][col];
         }
     }
-    vd len;
-    for (int l = 0; l < W; ++l) len[l] = lane_segs[l][k].s1 - lane_segs[l][k].s0;
+    // Each lane's ends and steps of this segment, gathered once.
+    vd s0, s1, steps;
+    int lane_steps[W], most = 0;
+    for (int l = 0; l < W; ++l) {
+      s0[l] = lane_segs[l][k].s0;
+      s1[l] = lane_segs[l][k].s1;
+      lane_steps[l] = lane_segs[l][k].steps;
+      steps[l] = lane_steps[l];
+      most = std::max(most, lane_steps[l]);
+    }
+    const vd len = s1 - s0;
 
     if (seg.steps == 0) {
       if constexpr (kStab)
         for (int q = 1; q <= kStabilitySamples; ++q) {
           const vd t = len * q / kStabilitySamples;
-          vd s1;
-          for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
           lane_note<kSens>(seg, n, proximal, y, t, s1 - t, nullptr, stability, stability_s);
         }
       if (kShape && seg.bending) {
@@ -567,14 +575,8 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
           for (int col = 0; col < columns; ++col) y.dtheta[c][col] -= y.dmoment[c][col] * seg.inv_kz[c] * len;
       }
     } else {
-      vd steps;
-      int most = 0;
-      for (int l = 0; l < W; ++l) {
-        steps[l] = lane_segs[l][k].steps;
-        most = std::max(most, lane_segs[l][k].steps);
-      }
       bool uniform = true;
-      for (int l = 0; l < W; ++l) uniform &= steps[l] == most;
+      for (int l = 0; l < W; ++l) uniform &= lane_steps[l] == most;
       const vd h = len / steps;
       const vd hs = -h;
       const vd w6 = hs / 6.0;
@@ -591,13 +593,10 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
         // Lanes whose segment has no step `step` keep their state.
         // (Built lane by lane: GCC 12 fails on this vector comparison in one clone.)
         vl active;
-        for (int l = 0; l < W; ++l) active[l] = step < lane_segs[l][k].steps ? -1 : 0;
+        for (int l = 0; l < W; ++l) active[l] = step < lane_steps[l] ? -1 : 0;
         const vl* mask = uniform ? nullptr : &active;
-        if constexpr (kStab) {
-          vd s1;
-          for (int l = 0; l < W; ++l) s1[l] = lane_segs[l][k].s1;
+        if constexpr (kStab)
           lane_note<kSens>(seg, n, proximal, ynew, splat(0.0), s1 - (step + 1) * h, mask, stability, stability_s);
-        }
         lane_rhs<kSens>(seg, columns, ynew, k1new, u_bot);
         if constexpr (kShape) {
           vd theta_mid[kMaxTubes];

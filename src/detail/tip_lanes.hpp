@@ -94,7 +94,8 @@ class TipLaneBatch {
   TipSolution sol_;
   std::vector<SegmentTable> tables_;  // reserved for kTables: the groups point into it
   int refs_[kTables] = {};
-  int last_ = -1;
+  int last_ = -1;                  // the table of the last row's offsets
+  bool last_in_lanes_ = false;     // lanes_support of that table
   double last_offset_[kMaxTubes] = {};
   Group groups_[kGroups];
   TipLanesOutput result_;

@@ -161,34 +161,11 @@ using vl = long long __attribute__((vector_size(8 * W)));
 CTRKIT_LANE vd splat(double a) { return vd{} + a; }
 CTRKIT_LANE vd pick(vl m, vd a, vd b) { return m ? a : b; }
 
-// fast_math.hpp's sincos, lane by lane (same reduction and polynomials).
+// fast_math.hpp's sincos, lane by lane (the same reduction and polynomials).
 CTRKIT_LANE void lane_sincos(vd x, vd& s, vd& c) {
-  constexpr double kTwoOverPi = 0.63661977236758134308;
-  constexpr double P1 = 1.5707963267341256e+00;
-  constexpr double P2 = 6.07710050630396597660e-11;
-  constexpr double P3 = 2.02226624879595063154e-21;
-  constexpr double kShift = 6755399441055744.0;
-  const vd shifted = x * kTwoOverPi + kShift;
-  const vd k = shifted - kShift;
+  vd sr, cr, shifted;
+  sincos_reduced(x, sr, cr, shifted);
   const vl bits = (vl)shifted;  // a bit cast between vector types
-  const vd r = ((x - k * P1) - k * P2) - k * P3;
-  const vd r2 = r * r;
-  vd ps = splat(-7.6471637318198164759e-13);
-  ps = ps * r2 + 1.6059043836821614599e-10;
-  ps = ps * r2 - 2.5052108385441718775e-08;
-  ps = ps * r2 + 2.7557319223985890653e-06;
-  ps = ps * r2 - 1.9841269841269841270e-04;
-  ps = ps * r2 + 8.3333333333333333333e-03;
-  ps = ps * r2 - 1.6666666666666666667e-01;
-  const vd sr = r + r * r2 * ps;
-  vd pc = splat(4.7794773323873852974e-14);
-  pc = pc * r2 - 1.1470745597729724714e-11;
-  pc = pc * r2 + 2.0876756987868098979e-09;
-  pc = pc * r2 - 2.7557319223985890653e-07;
-  pc = pc * r2 + 2.4801587301587301587e-05;
-  pc = pc * r2 - 1.3888888888888888889e-03;
-  pc = pc * r2 + 4.1666666666666666667e-02;
-  const vd cr = 1.0 - 0.5 * r2 + r2 * r2 * pc;
   const vl q = bits & 3;
   const vl odd = (q & 1) != 0;
   const vd a = pick(odd, cr, sr), b = pick(odd, sr, cr);

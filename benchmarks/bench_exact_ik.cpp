@@ -11,6 +11,9 @@
 //    exact tip -> ExactIK::solve_cold from the home (400 evaluations at most);
 //    reached when the independent unloaded FK at the answer is within 1e-6 m and
 //    1e-6 rad.
+// The cycles that did not converge are solved again from the same start with 200
+// evaluations: converged there means the budget was short, unreachable a local minimum of the
+// task error (a larger budget would not help).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -71,8 +74,18 @@ void run(const char* name, int cold_count) {
   long evals = 0, jacs = 0;
   int within = 0, converged = 0, max_evals = 0;
   std::map<std::string, int> unconverged;  // status -> cycles, of those not converged
+  // The unconverged cycles' starts (joints and the exact solution's twists there), to solve
+  // again below with a large budget.
+  struct Miss {
+    int cycle;
+    std::vector<double> seed, twist;
+  };
+  std::vector<Miss> missed;
   for (int k = 0; k < cycles; ++k) {
+    const double* twist = cycle.ik().current_twist();
+    std::vector<double> start_twist = twist != nullptr ? std::vector<double>(twist, twist + n) : std::vector<double>();
     const IKResult& res = cycle.solve(pos[static_cast<size_t>(k)], tan[static_cast<size_t>(k)], seed.data(), budget);
+    if (res.status != IKStatus::kConverged && !start_twist.empty()) missed.push_back({k, seed, start_twist});
     us.push_back(res.microseconds);
     evals += res.evaluations;
     jacs += res.jacobians;
@@ -91,6 +104,30 @@ void run(const char* name, int cold_count) {
   if (!unconverged.empty()) {
     std::printf("%-10s   not converged by status:", name);
     for (const auto& [status, count] : unconverged) std::printf(" %s %d", status.c_str(), count);
+    std::printf("\n");
+    // Would a larger budget have done it? Each unconverged cycle again, from the same start,
+    // with 200 evaluations and no clock; and how many of its starts sat on limits (a box side
+    // or a coupled limit within 1 um), which take joints from the task.
+    ExactIKSettings big = ExactCycleIK::loop_settings();
+    big.max_evaluations = 200;
+    ExactIK again(robot, big);
+    int fixed = 0, local_minimum = 0;
+    std::map<int, int> on_limits;  // limits the start sat on -> cycles
+    for (const Miss& m : missed) {
+      int active = 0;
+      for (int j = n; j < nj; ++j)
+        active += m.seed[static_cast<size_t>(j)] - lo[static_cast<size_t>(j)] < 1e-6 ||
+                  hi[static_cast<size_t>(j)] - m.seed[static_cast<size_t>(j)] < 1e-6;
+      for (const CoupledConstraint& c : robot.coupled_constraints()) active += c.value(m.seed.data()) - c.bound < 1e-6;
+      ++on_limits[active];
+      if (!again.warm_start(m.seed.data(), m.twist.data())) continue;
+      const IKResult& r = again.solve(pos[static_cast<size_t>(m.cycle)], tan[static_cast<size_t>(m.cycle)], m.seed.data());
+      fixed += r.status == IKStatus::kConverged;
+      local_minimum += r.status == IKStatus::kUnreachable;
+    }
+    std::printf("%-10s   the same %zu cycles with 200 evaluations: converged %d, local minimum (unreachable) %d; "
+                "their starts on limits:", name, missed.size(), fixed, local_minimum);
+    for (const auto& [active, count] : on_limits) std::printf(" %d limits %d", active, count);
     std::printf("\n");
   }
 

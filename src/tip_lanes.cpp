@@ -3,16 +3,18 @@
 // vector of kTipLanes doubles (GCC / Clang vector extensions), operation for
 // operation, so that each lane computes what the one-configuration pass computes.
 // The pass is compiled for AVX-512 (x86-64-v4), AVX2 + FMA (x86-64-v3) and the
-// baseline, and the loader picks the best the CPU has (a build that targets
-// AVX-512 already compiles it once); so results agree with the scalar pass to
-// rounding, not bit for bit, but each configuration's result never depends on the
-// other lanes or the thread count.
+// baseline, and the best the CPU has runs (a build that targets AVX-512 already
+// compiles it once); so results agree with the scalar pass to rounding, not bit
+// for bit, but each configuration's result never depends on the other lanes or the
+// thread count.
 #include "detail/tip_lanes.hpp"
 
 #include "ctrkit/tip_ivp.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
 namespace ctrkit::detail {
 
@@ -146,16 +148,19 @@ using vl = long long __attribute__((vector_size(8 * W)));
 
 #define CTRKIT_LANE inline __attribute__((always_inline))
 
-// Each clone of the pass inlines the helpers, so they are compiled for its target.
-// A build for AVX-512 already (-march=native on such a CPU) needs no clones; GCC 12
-// also fails to compile the AVX2 clone there. Under ThreadSanitizer the clones'
-// resolver runs (instrumented) before the sanitizer's runtime is up, and the
-// program dies at load: that build has the baseline pass only.
-#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__) && \
-    !defined(__SANITIZE_THREAD__)
-#define CTRKIT_LANE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+// The pass is compiled three times, each variant inlining every helper for its
+// target: AVX-512 (x86-64-v4), AVX2 + FMA (x86-64-v3) and the baseline, and the
+// first the CPU has is called (kernel_index(), decided once). The baseline is for CPUs
+// older than AVX2 only: it is built at -O1, which spares half of the file's build
+// time; the same operations in the same order give it the same results. A build
+// for AVX-512 already (-march=native on such a CPU) compiles the pass once.
+#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+#define CTRKIT_LANE_VARIANTS 1
+#define CTRKIT_LANE_V4 __attribute__((target("arch=x86-64-v4")))
+#define CTRKIT_LANE_V3 __attribute__((target("arch=x86-64-v3")))
+#define CTRKIT_LANE_BASELINE __attribute__((optimize("O1")))
 #else
-#define CTRKIT_LANE_CLONES
+#define CTRKIT_LANE_VARIANTS 0
 #endif
 
 CTRKIT_LANE vd splat(double a) { return vd{} + a; }
@@ -639,26 +644,86 @@ CTRKIT_LANE void lockstep_pass(const TipLanesInput& in, int n, TipLanesOutput& o
   }
 }
 
-// One clone set per variant: each inlines the whole pass for its target.
-CTRKIT_LANE_CLONES void shape_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
-  lockstep_pass<true, false, false>(in, n, out);
+using Pass = void (*)(const TipLanesInput&, int, TipLanesOutput&);
+struct Kernel {
+  Pass shape, shape_and_variation, stability;
+};
+
+#if CTRKIT_LANE_VARIANTS
+// One function a variant and target: each inlines the whole pass for its target.
+#define CTRKIT_LANE_KERNEL(ATTR, SUFFIX)                                                            \
+  ATTR void shape_##SUFFIX(const TipLanesInput& in, int n, TipLanesOutput& out) {                   \
+    lockstep_pass<true, false, false>(in, n, out);                                                  \
+  }                                                                                                 \
+  ATTR void shape_and_variation_##SUFFIX(const TipLanesInput& in, int n, TipLanesOutput& out) {     \
+    lockstep_pass<true, true, false>(in, n, out);                                                   \
+  }                                                                                                 \
+  ATTR void stability_##SUFFIX(const TipLanesInput& in, int n, TipLanesOutput& out) {               \
+    lockstep_pass<false, true, true>(in, n, out);                                                   \
+  }
+CTRKIT_LANE_KERNEL(CTRKIT_LANE_V4, v4)
+CTRKIT_LANE_KERNEL(CTRKIT_LANE_V3, v3)
+CTRKIT_LANE_KERNEL(CTRKIT_LANE_BASELINE, baseline)
+#undef CTRKIT_LANE_KERNEL
+
+const Kernel kKernels[] = {{shape_v4, shape_and_variation_v4, stability_v4},
+                           {shape_v3, shape_and_variation_v3, stability_v3},
+                           {shape_baseline, shape_and_variation_baseline, stability_baseline}};
+const char* const kKernelNames[] = {"x86-64-v4", "x86-64-v3", "baseline"};
+
+// The first variant from `from` on that this CPU runs (3: none).
+int runnable(int from) {
+  __builtin_cpu_init();
+  if (from <= 0 && __builtin_cpu_supports("x86-64-v4")) return 0;
+  if (from <= 1 && __builtin_cpu_supports("x86-64-v3")) return 1;
+  return from <= 2 ? 2 : 3;
 }
-CTRKIT_LANE_CLONES void shape_and_variation_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
-  lockstep_pass<true, true, false>(in, n, out);
+#else
+template <bool kShape, bool kSens, bool kStab>
+void pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
+  lockstep_pass<kShape, kSens, kStab>(in, n, out);
 }
-CTRKIT_LANE_CLONES void stability_pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
-  lockstep_pass<false, true, true>(in, n, out);
+const Kernel kKernels[] = {{pass<true, false, false>, pass<true, true, false>, pass<false, true, true>}};
+const char* const kKernelNames[] = {"portable"};
+int runnable(int from) { return from; }
+#endif
+constexpr int kNumKernels = static_cast<int>(sizeof kKernels / sizeof kKernels[0]);
+
+// The variant in use: the best, decided on first use (a function-local static:
+// thread-safe, and never in a loader's resolver); written again only by
+// use_lane_variant (the tests, while no lane pass runs).
+int& kernel_index() {
+  static int k = runnable(0);
+  return k;
 }
 
 }  // namespace
 
 void solve_tip_lanes(const TipLanesInput& in, int num_tubes, unsigned outputs, TipLanesOutput& out) {
+  const Kernel& k = kKernels[kernel_index()];
   if (outputs & kTipStability)
-    stability_pass(in, num_tubes, out);
+    k.stability(in, num_tubes, out);
   else if (outputs & kTipSensitivity)
-    shape_and_variation_pass(in, num_tubes, out);
+    k.shape_and_variation(in, num_tubes, out);
   else
-    shape_pass(in, num_tubes, out);
+    k.shape(in, num_tubes, out);
+}
+
+std::vector<const char*> lane_variants() {
+  std::vector<const char*> out;
+  for (int k = runnable(0); k < kNumKernels; k = runnable(k + 1)) out.push_back(kKernelNames[k]);
+  return out;
+}
+
+const char* lane_variant() { return kKernelNames[kernel_index()]; }
+
+bool use_lane_variant(const std::string& name) {
+  for (int k = runnable(0); k < kNumKernels; k = runnable(k + 1))
+    if (name == kKernelNames[k]) {
+      kernel_index() = k;
+      return true;
+    }
+  return false;
 }
 
 }  // namespace ctrkit::detail

@@ -9,6 +9,7 @@
 // agrees with it to rounding, whatever the other lanes hold.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "ctrkit/lie_group.hpp"
@@ -24,6 +25,17 @@ inline constexpr int kTipLanes = 8;
 /// True when the lockstep pass covers this table: every numerically integrated
 /// segment is of order 4 (the order-6 steps are not written in lanes).
 bool lanes_support(const SegmentTable& table);
+
+/// The builds of the lockstep pass this CPU runs, best first: "x86-64-v4",
+/// "x86-64-v3", "baseline" (x86-64 Linux with GCC), or "portable" (the one build
+/// of another compiler or target, or of -march with AVX-512).
+std::vector<const char*> lane_variants();
+/// The build solve_tip_lanes uses: the best, unless use_lane_variant chose another.
+const char* lane_variant();
+/// Makes solve_tip_lanes use `name` (one of lane_variants()); false if it is not
+/// one. For the tests, which run the lanes in each build: call it from one thread
+/// while no lane pass runs.
+bool use_lane_variant(const std::string& name);
 
 /// True when two tables can share a lockstep pass (same structure, see above).
 bool same_lane_structure(const SegmentTable& a, const SegmentTable& b);

@@ -4,6 +4,9 @@
 # `cmake --install` into build/install, and examples/cpp_fk built and run
 # against that install. Run from an activated virtual environment (Eigen and
 # yaml-cpp come from its cmeel packages); .ci/run runs it after tools/run_tests.sh.
+# Then src/tip_lanes.cpp compiled as a build for an AVX-512 CPU (-march=native on one)
+# compiles it: once, without the per-target builds of the portable one (compile only;
+# GCC 12 once crashed on that combination).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${CTRKIT_JOBS:-2}
@@ -20,3 +23,6 @@ cmake -S examples/cpp_fk -B build/example -G Ninja "${launcher[@]}" \
   -DCMAKE_PREFIX_PATH="$PWD/build/install;$eigen_prefix" >/dev/null
 cmake --build build/example
 ./build/example/cpp_fk
+echo "== src/tip_lanes.cpp for an AVX-512 baseline (-march=x86-64-v4), compile only"
+c++ -std=c++17 -O3 -DNDEBUG -march=x86-64-v4 -Wno-psabi -Iinclude -Isrc -isystem "$eigen_prefix/include/eigen3" \
+  -c src/tip_lanes.cpp -o build/tip_lanes_x86-64-v4.o

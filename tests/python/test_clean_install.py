@@ -45,7 +45,9 @@ def clean_ctrkit(tmp_path_factory):
     env_dir = base / "venv"
     venv.EnvBuilder(with_pip=True, system_site_packages=False, clear=True).create(env_dir)
     py = env_dir / "bin" / "python"
-    pip(str(py), "install", str(wheel))
+    # --no-compile: byte-compiling every file of numpy, scipy, matplotlib, dask... was half of
+    # this install's minute, and is not what the test checks (imports compile what they use).
+    pip(str(py), "install", "--no-compile", str(wheel))
     return env_dir / "bin" / "ctrkit"
 
 

@@ -915,6 +915,11 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     evaluate(psi, tip_bishop, load, res, jac);
     exact = true;
   };
+  if (out_of_passes()) {  // not even the first pass: the budget is spent
+    work_->out_at_solution = false;
+    last_.residual = std::numeric_limits<double>::infinity();
+    return false;
+  }
   derivative_here(r);
   double rnorm = norm2(r, u);
   bool converged = false;
@@ -1110,6 +1115,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
             ok = true;
             break;
           }
+          if (out_of_passes()) break;  // no pass left for its strain: the budget ends the solve
           if (strain_known_) {
             pass(table_, psi_, bishop, partial, false, nullptr, work_->out, nullptr, false, true);
             ++last_.passes;

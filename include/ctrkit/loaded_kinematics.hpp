@@ -55,8 +55,9 @@ inline constexpr double kNiTiRecoverableStrain = 0.08;
 struct LoadedFKSettings {
   IntegrationSettings integration;
   /// Converged when every residual (rad: the joint angles, the base orientation)
-  /// is below this.
-  double tolerance = 1e-12;
+  /// is below this: the unloaded FK's default. It moves the tip by a few 1e-12 m,
+  /// a thousandth of the integration's error; each 10x tighter costs most of a pass.
+  double tolerance = 1e-10;
   /// Newton steps per load level.
   int max_iterations = 30;
   /// Load levels of the continuation (0 -> full load) used when Newton from the

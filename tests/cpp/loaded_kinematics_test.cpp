@@ -218,7 +218,8 @@ TEST(LoadedKinematics, RefusesNonFiniteInput) {
   EXPECT_THROW(fk.solve(q.data(), TipWrench{}), std::invalid_argument);
 }
 
-// With no load the loaded solver is the unloaded model: the same tip to 1e-12 m.
+// With no load the loaded solver is the unloaded model: the same tip to 1e-12 m (both
+// shooting to 1e-13 rad).
 TEST(LoadedKinematics, ZeroLoadReproducesTheUnloadedSolution) {
   std::mt19937 rng(5);
   // dupont2010's file gives relative stiffnesses, which a load refuses; at zero
@@ -228,8 +229,10 @@ TEST(LoadedKinematics, ZeroLoadReproducesTheUnloadedSolution) {
   for (const Robot& r : {niti4(), twotube(), Robot(dupont_as_absolute)}) {
     FKSettings tight;
     tight.tolerance = 1e-13;
+    LoadedFKSettings tight_loaded;
+    tight_loaded.tolerance = 1e-13;
     ForwardKinematics unloaded(r, tight);
-    LoadedForwardKinematics loaded(r);
+    LoadedForwardKinematics loaded(r, tight_loaded);
     double worst_p = 0.0, worst_r = 0.0;
     for (int k = 0; k < 100; ++k) {
       const std::vector<double> q = random_joints(r, rng);

@@ -9,6 +9,8 @@
 // thread count.
 #include "detail/tip_lanes.hpp"
 
+#include "detail/cpu_levels.hpp"
+
 #include "ctrkit/tip_ivp.hpp"
 
 #include <algorithm>
@@ -150,14 +152,14 @@ using vl = long long __attribute__((vector_size(8 * W)));
 
 // The pass is compiled three times, each variant inlining every helper for its
 // target: AVX-512 (x86-64-v4), AVX2 + FMA (x86-64-v3) and the baseline, and the
-// first the CPU has is called (kernel_index(), decided once). The baseline is for CPUs
-// older than AVX2 only: it is built at -O1, which spares half of the file's build
-// time; the same operations in the same order give it the same results. A build
-// for AVX-512 already (-march=native on such a CPU) compiles the pass once.
-#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+// first the CPU runs is called (kernel_index(), decided once; detail/cpu_levels.hpp).
+// The baseline is for CPUs older than AVX2 only: it is built at -O1, which spares
+// half of the file's build time; the same operations in the same order give it the
+// same results.
+#if CTRKIT_X86_LEVELS
 #define CTRKIT_LANE_VARIANTS 1
-#define CTRKIT_LANE_V4 __attribute__((target("arch=x86-64-v4")))
-#define CTRKIT_LANE_V3 __attribute__((target("arch=x86-64-v3")))
+#define CTRKIT_LANE_V4 CTRKIT_TARGET_X86_64_V4
+#define CTRKIT_LANE_V3 CTRKIT_TARGET_X86_64_V3
 #define CTRKIT_LANE_BASELINE __attribute__((optimize("O1")))
 #else
 #define CTRKIT_LANE_VARIANTS 0
@@ -673,9 +675,8 @@ const char* const kKernelNames[] = {"x86-64-v4", "x86-64-v3", "baseline"};
 
 // The first variant from `from` on that this CPU runs (3: none).
 int runnable(int from) {
-  __builtin_cpu_init();
-  if (from <= 0 && __builtin_cpu_supports("x86-64-v4")) return 0;
-  if (from <= 1 && __builtin_cpu_supports("x86-64-v3")) return 1;
+  if (from <= 0 && cpu_runs_x86_64_level(4)) return 0;
+  if (from <= 1 && cpu_runs_x86_64_level(3)) return 1;
   return from <= 2 ? 2 : 3;
 }
 #else

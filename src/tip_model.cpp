@@ -14,15 +14,8 @@
 
 #include "ctrkit/fast_math.hpp"
 
-// The two inner kernels are compiled twice, for AVX2/FMA (x86-64-v3) and for the
-// baseline, and the loader picks one for the running CPU. The build stays portable.
-// (Not under ThreadSanitizer: its runtime is not up yet when the loader runs the
-// ifunc resolvers, and the instrumented resolver crashes.)
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
-#define CTRKIT_MULTIVERSION __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define CTRKIT_MULTIVERSION
-#endif
+#include "detail/cpu_levels.hpp"
+#include "detail/tip_model_kernel.hpp"
 
 namespace ctrkit {
 namespace {
@@ -37,23 +30,25 @@ constexpr double kTwoPi = 6.283185307179586476925286766559;
 typedef double v4 __attribute__((vector_size(32)));
 typedef double v2 __attribute__((vector_size(16)));
 
-inline v4 load4(const double* p) {
+// Always inlined: each build of the kernel compiles them for its own target.
+#define CTRKIT_KERNEL_INLINE inline __attribute__((always_inline))
+CTRKIT_KERNEL_INLINE v4 load4(const double* p) {
   v4 v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline v2 load2(const double* p) {
+CTRKIT_KERNEL_INLINE v2 load2(const double* p) {
   v2 v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
 // By reference: a 32-byte vector passed by value draws GCC's psABI note.
-inline void store4(double* p, const v4& v) { std::memcpy(p, &v, sizeof v); }
-inline void store2(double* p, const v2& v) { std::memcpy(p, &v, sizeof v); }
+CTRKIT_KERNEL_INLINE void store4(double* p, const v4& v) { std::memcpy(p, &v, sizeof v); }
+CTRKIT_KERNEL_INLINE void store2(double* p, const v2& v) { std::memcpy(p, &v, sizeof v); }
 
-CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, int len,
-                                       const double* __restrict f, const double* __restrict df,
-                                       double* __restrict out0, double* __restrict out1) {
+CTRKIT_KERNEL_INLINE void contract_last_body(const double* __restrict in, int outer, int len,
+                                             const double* __restrict f, const double* __restrict df,
+                                             double* __restrict out0, double* __restrict out1) {
   static_assert(kModelOutputs == 6, "a 4-wide and a 2-wide vector per entry");
   constexpr int S = kModelOutputs;
   for (int i = 0; i < outer; ++i) {
@@ -109,6 +104,37 @@ CTRKIT_MULTIVERSION void contract_last(const double* __restrict in, int outer, i
     store4(out0 + i * S, a0 + b0);
     store2(out0 + i * S + 4, a1 + b1);
   }
+}
+
+// The kernel compiled for AVX2 + FMA (x86-64-v3) and for the baseline; the first the
+// CPU runs is used (detail/cpu_levels.hpp), or another for the tests
+// (use_model_kernel).
+using ContractFn = void (*)(const double*, int, int, const double*, const double*, double*, double*);
+#define CTRKIT_CONTRACT_LAST(ATTR, NAME)                                                               \
+  ATTR void NAME(const double* __restrict in, int outer, int len, const double* __restrict f,         \
+                 const double* __restrict df, double* __restrict out0, double* __restrict out1) {    \
+    contract_last_body(in, outer, len, f, df, out0, out1);                                            \
+  }
+#if CTRKIT_X86_LEVELS
+CTRKIT_CONTRACT_LAST(CTRKIT_TARGET_X86_64_V3, contract_last_v3)
+CTRKIT_CONTRACT_LAST(, contract_last_baseline)
+const ContractFn kContract[] = {contract_last_v3, contract_last_baseline};
+const char* const kContractNames[] = {"x86-64-v3", "baseline"};
+int runnable_contract(int from) { return from <= 0 && detail::cpu_runs_x86_64_level(3) ? 0 : from <= 1 ? 1 : 2; }
+#else
+CTRKIT_CONTRACT_LAST(, contract_last_portable)
+const ContractFn kContract[] = {contract_last_portable};
+const char* const kContractNames[] = {"portable"};
+int runnable_contract(int from) { return from; }
+#endif
+#undef CTRKIT_CONTRACT_LAST
+constexpr int kNumContract = static_cast<int>(sizeof kContract / sizeof kContract[0]);
+
+// The build in use: the best, decided on first use (thread-safe); written again only by
+// use_model_kernel (the tests, while no evaluation runs).
+int& contract_index() {
+  static int k = runnable_contract(0);
+  return k;
 }
 
 // dst[k] += w * src[k].
@@ -580,6 +606,7 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
   const int size = m.angle_basis_size();
   const auto& orders = m.spec().angle_orders;
   const bool want_jac = jac != nullptr;
+  const ContractFn contract = kContract[contract_index()];
 
   double* fb = fourier_.data();  // per angle: f (len), then f' (len)
   int offsets[kMaxTubes] = {}, lens[kMaxTubes] = {};
@@ -617,7 +644,7 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
     const double* u0 = src;
     if (na > 0) {
       const double* f = fb + offsets[na - 1];
-      contract_last(src, outer, inner, f, want_jac ? f + inner : nullptr, big_.data(),
+      contract(src, outer, inner, f, want_jac ? f + inner : nullptr, big_.data(),
                     big_.data() + slot_len_);
       u0 = big_.data();
     }
@@ -649,7 +676,7 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
       const double* in = slots_.data() + static_cast<long>(sl) * slot_len_;
       double* o0 = spare_.data() + static_cast<long>(sl) * slot_len_;
       const bool value = sl == 0 && want_jac;
-      contract_last(in, rows, len, f, value ? f + len : nullptr, o0,
+      contract(in, rows, len, f, value ? f + len : nullptr, o0,
                     value ? spare_.data() + static_cast<long>(1 + k) * slot_len_ : nullptr);
     }
     std::swap(slots_, spare_);
@@ -753,5 +780,26 @@ void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
       for (int k = 0; k < 3; ++k) jac[(r0 + k) * nj + base_joint] += dl1[k];
   }
 }
+
+namespace detail {
+
+std::vector<const char*> model_kernel_variants() {
+  std::vector<const char*> out;
+  for (int k = runnable_contract(0); k < kNumContract; k = runnable_contract(k + 1)) out.push_back(kContractNames[k]);
+  return out;
+}
+
+const char* model_kernel() { return kContractNames[contract_index()]; }
+
+bool use_model_kernel(const std::string& name) {
+  for (int k = runnable_contract(0); k < kNumContract; k = runnable_contract(k + 1))
+    if (name == kContractNames[k]) {
+      contract_index() = k;
+      return true;
+    }
+  return false;
+}
+
+}  // namespace detail
 
 }  // namespace ctrkit

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "ctrkit/inverse_kinematics.hpp"
+#include "detail/tip_model_kernel.hpp"
 #include "test_robots.hpp"
 
 using namespace ctrkit;
@@ -135,6 +136,43 @@ TEST(TipModel, MatchesADirectSumOfTheTensorProduct) {
     EXPECT_NEAR(out[o], raw[o], 1e-14);
     EXPECT_NEAR(out[3 + o], raw[3 + o] / tn, 1e-14);
   }
+}
+
+// Each build of the inner kernel the CPU runs (AVX2 + FMA, baseline) gives the same
+// values and Jacobians, to rounding: the tests above see only the best one.
+TEST(TipModel, EveryKernelBuildGivesTheSameModel) {
+  const std::vector<const char*> variants = detail::model_kernel_variants();
+  ASSERT_FALSE(variants.empty());
+  EXPECT_STREQ(detail::model_kernel(), variants.front());
+  EXPECT_FALSE(detail::use_model_kernel("x86-64-v9"));
+#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+  EXPECT_STREQ(variants.back(), "baseline");
+#endif
+  Robot r = dupont2010();
+  TipModel m = random_model(r, {5, 6}, {fourier(3, 0.114, -0.075)}, 3);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> U(-3.0, 3.0);
+  std::vector<std::vector<double>> points;
+  for (int k = 0; k < 20; ++k) points.push_back({U(rng), U(rng), -0.07 + 0.05 * (U(rng) + 3.0) / 6.0});
+  std::vector<std::vector<double>> first;
+  for (const char* v : variants) {
+    ASSERT_TRUE(detail::use_model_kernel(v)) << v;
+    EXPECT_STREQ(detail::model_kernel(), v);
+    TipModelEvaluator ev(m);
+    for (size_t k = 0; k < points.size(); ++k) {
+      double out[6], jac[6 * 3];
+      ev.reduced(points[k].data(), &points[k][2], out, jac);
+      std::vector<double> all(out, out + 6);
+      all.insert(all.end(), jac, jac + 18);
+      if (first.size() < points.size()) {
+        first.push_back(all);
+        continue;
+      }
+      for (size_t i = 0; i < all.size(); ++i)
+        EXPECT_NEAR(all[i], first[k][i], 1e-13 * std::max(1.0, std::fabs(first[k][i]))) << v << " point " << k << " entry " << i;
+    }
+  }
+  ASSERT_TRUE(detail::use_model_kernel(variants.front()));
 }
 
 TEST(TipModel, SplineBasisInterpolatesAndIsContinuousAtKnots) {

@@ -671,30 +671,23 @@ CTRKIT_LANE_KERNEL(CTRKIT_LANE_BASELINE, baseline)
 const Kernel kKernels[] = {{shape_v4, shape_and_variation_v4, stability_v4},
                            {shape_v3, shape_and_variation_v3, stability_v3},
                            {shape_baseline, shape_and_variation_baseline, stability_baseline}};
-const char* const kKernelNames[] = {"x86-64-v4", "x86-64-v3", "baseline"};
-
-// The first variant from `from` on that this CPU runs (3: none).
-int runnable(int from) {
-  if (from <= 0 && cpu_runs_x86_64_level(4)) return 0;
-  if (from <= 1 && cpu_runs_x86_64_level(3)) return 1;
-  return from <= 2 ? 2 : 3;
-}
+constexpr LevelBuild kBuilds[] = {{"x86-64-v4", 4}, {"x86-64-v3", 3}, {"baseline", 0}};
 #else
 template <bool kShape, bool kSens, bool kStab>
 void pass(const TipLanesInput& in, int n, TipLanesOutput& out) {
   lockstep_pass<kShape, kSens, kStab>(in, n, out);
 }
 const Kernel kKernels[] = {{pass<true, false, false>, pass<true, true, false>, pass<false, true, true>}};
-const char* const kKernelNames[] = {"portable"};
-int runnable(int from) { return from; }
+constexpr LevelBuild kBuilds[] = {{"portable", 0}};
 #endif
 constexpr int kNumKernels = static_cast<int>(sizeof kKernels / sizeof kKernels[0]);
+static_assert(sizeof kBuilds / sizeof kBuilds[0] == kNumKernels, "a name and level for each build");
 
 // The variant in use: the best, decided on first use (a function-local static:
 // thread-safe, and never in a loader's resolver); written again only by
 // use_lane_variant (the tests, while no lane pass runs).
 int& kernel_index() {
-  static int k = runnable(0);
+  static int k = best_build(kBuilds, kNumKernels);
   return k;
 }
 
@@ -710,22 +703,11 @@ void solve_tip_lanes(const TipLanesInput& in, int num_tubes, unsigned outputs, T
     k.shape(in, num_tubes, out);
 }
 
-std::vector<const char*> lane_variants() {
-  std::vector<const char*> out;
-  for (int k = runnable(0); k < kNumKernels; k = runnable(k + 1)) out.push_back(kKernelNames[k]);
-  return out;
-}
+std::vector<const char*> lane_variants() { return runnable_builds(kBuilds, kNumKernels); }
 
-const char* lane_variant() { return kKernelNames[kernel_index()]; }
+const char* lane_variant() { return kBuilds[kernel_index()].name; }
 
-bool use_lane_variant(const std::string& name) {
-  for (int k = runnable(0); k < kNumKernels; k = runnable(k + 1))
-    if (name == kKernelNames[k]) {
-      kernel_index() = k;
-      return true;
-    }
-  return false;
-}
+bool use_lane_variant(const std::string& name) { return choose_build(kBuilds, kNumKernels, name, kernel_index()); }
 
 }  // namespace ctrkit::detail
 

@@ -119,21 +119,20 @@ using ContractFn = void (*)(const double*, int, int, const double*, const double
 CTRKIT_CONTRACT_LAST(CTRKIT_TARGET_X86_64_V3, contract_last_v3)
 CTRKIT_CONTRACT_LAST(, contract_last_baseline)
 const ContractFn kContract[] = {contract_last_v3, contract_last_baseline};
-const char* const kContractNames[] = {"x86-64-v3", "baseline"};
-int runnable_contract(int from) { return from <= 0 && detail::cpu_runs_x86_64_level(3) ? 0 : from <= 1 ? 1 : 2; }
+constexpr detail::LevelBuild kContractBuilds[] = {{"x86-64-v3", 3}, {"baseline", 0}};
 #else
 CTRKIT_CONTRACT_LAST(, contract_last_portable)
 const ContractFn kContract[] = {contract_last_portable};
-const char* const kContractNames[] = {"portable"};
-int runnable_contract(int from) { return from; }
+constexpr detail::LevelBuild kContractBuilds[] = {{"portable", 0}};
 #endif
 #undef CTRKIT_CONTRACT_LAST
 constexpr int kNumContract = static_cast<int>(sizeof kContract / sizeof kContract[0]);
+static_assert(sizeof kContractBuilds / sizeof kContractBuilds[0] == kNumContract, "a name and level for each build");
 
 // The build in use: the best, decided on first use (thread-safe); written again only by
 // use_model_kernel (the tests, while no evaluation runs).
 int& contract_index() {
-  static int k = runnable_contract(0);
+  static int k = detail::best_build(kContractBuilds, kNumContract);
   return k;
 }
 
@@ -783,21 +782,12 @@ void TipModelEvaluator::joints(const double* q, double* out, double* jac) {
 
 namespace detail {
 
-std::vector<const char*> model_kernel_variants() {
-  std::vector<const char*> out;
-  for (int k = runnable_contract(0); k < kNumContract; k = runnable_contract(k + 1)) out.push_back(kContractNames[k]);
-  return out;
-}
+std::vector<const char*> model_kernel_variants() { return runnable_builds(kContractBuilds, kNumContract); }
 
-const char* model_kernel() { return kContractNames[contract_index()]; }
+const char* model_kernel() { return kContractBuilds[contract_index()].name; }
 
 bool use_model_kernel(const std::string& name) {
-  for (int k = runnable_contract(0); k < kNumContract; k = runnable_contract(k + 1))
-    if (name == kContractNames[k]) {
-      contract_index() = k;
-      return true;
-    }
-  return false;
+  return choose_build(kContractBuilds, kNumContract, name, contract_index());
 }
 
 }  // namespace detail

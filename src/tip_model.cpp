@@ -643,8 +643,7 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
     const double* u0 = src;
     if (na > 0) {
       const double* f = fb + offsets[na - 1];
-      contract(src, outer, inner, f, want_jac ? f + inner : nullptr, big_.data(),
-                    big_.data() + slot_len_);
+      contract(src, outer, inner, f, want_jac ? f + inner : nullptr, big_.data(), big_.data() + slot_len_);
       u0 = big_.data();
     }
     axpy(slots_.data(), u0, w, slot_len_);
@@ -676,7 +675,7 @@ void TipModelEvaluator::reduced(const double* alpha, const double* translation, 
       double* o0 = spare_.data() + static_cast<long>(sl) * slot_len_;
       const bool value = sl == 0 && want_jac;
       contract(in, rows, len, f, value ? f + len : nullptr, o0,
-                    value ? spare_.data() + static_cast<long>(1 + k) * slot_len_ : nullptr);
+               value ? spare_.data() + static_cast<long>(1 + k) * slot_len_ : nullptr);
     }
     std::swap(slots_, spare_);
   }

@@ -5,8 +5,8 @@
 # against that install. Run from an activated virtual environment (Eigen and
 # yaml-cpp come from its cmeel packages); .ci/run runs it after tools/run_tests.sh.
 # Then src/tip_lanes.cpp compiled as a build for an AVX-512 CPU (-march=native on one)
-# compiles it: once, without the per-target builds of the portable one (compile only;
-# GCC 12 once crashed on that combination).
+# compiles it: once, without the per-level builds of the portable build (compile only;
+# GCC 12 once crashed there).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${CTRKIT_JOBS:-2}

@@ -4,6 +4,8 @@
 // beside good ones; in each build of the pass the CPU runs (AVX-512, AVX2, baseline).
 #include "detail/tip_lanes.hpp"
 
+#include "detail/cpu_levels.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -66,7 +68,7 @@ TEST(TipLanes, VariantsAreTheCPUsBestFirst) {
   EXPECT_STREQ(detail::lane_variant(), variants.front());
   EXPECT_FALSE(detail::use_lane_variant("x86-64-v9"));
   EXPECT_STREQ(detail::lane_variant(), variants.front());
-#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+#if CTRKIT_X86_LEVELS
   EXPECT_STREQ(variants.back(), "baseline");  // every x86-64 CPU runs the baseline
 #endif
 }

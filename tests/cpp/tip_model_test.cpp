@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "ctrkit/inverse_kinematics.hpp"
+#include "detail/cpu_levels.hpp"
 #include "detail/tip_model_kernel.hpp"
 #include "test_robots.hpp"
 
@@ -145,7 +146,7 @@ TEST(TipModel, EveryKernelBuildGivesTheSameModel) {
   ASSERT_FALSE(variants.empty());
   EXPECT_STREQ(detail::model_kernel(), variants.front());
   EXPECT_FALSE(detail::use_model_kernel("x86-64-v9"));
-#if defined(__x86_64__) && defined(__linux__) && !defined(__clang__) && !defined(__AVX512F__)
+#if CTRKIT_X86_LEVELS
   EXPECT_STREQ(variants.back(), "baseline");
 #endif
   Robot r = dupont2010();

@@ -18,7 +18,7 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr int L = kMaxLoadColumns;
-constexpr int kMaxUnknowns = kMaxTubes + 3;
+constexpr int kMaxUnknowns = kMaxLoadedUnknowns;
 // Newton shooting: below this residual (rad) the trials skip the variational
 // equations and the Jacobian is updated by Broyden's formula (quadratic
 // convergence has set in: one or two more steps), as long as each step cuts the
@@ -900,7 +900,7 @@ void LoadedForwardKinematics::evaluate(const double* psi, const Mat3& tip_bishop
 }
 
 bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& tip_bishop,
-                                     int max_iterations) {
+                                     int max_iterations, const double* start_jacobian) {
   if (max_iterations < 0) max_iterations = settings_.max_iterations;
   const int n = robot_->num_tubes(), u = n + 3;
   double r[kMaxUnknowns], jac[kMaxUnknowns * kMaxUnknowns];
@@ -920,7 +920,19 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     last_.residual = std::numeric_limits<double>::infinity();
     return false;
   }
-  derivative_here(r);
+  if (start_jacobian != nullptr) {
+    // A nearby solution's Jacobian: a plain pass for the residual, and if it is in the
+    // secant range, the steps from that Jacobian (updated by Broyden's formula).
+    evaluate(psi, tip_bishop, load, r, nullptr);
+    if (all_finite(r, u) && max_abs(r, u) < kSecantResidual) {
+      for (int i = 0; i < u * u; ++i) jac[i] = start_jacobian[i];
+      exact = false;
+    } else if (!out_of_passes()) {
+      derivative_here(r);  // too far from that solution for its Jacobian
+    }
+  } else {
+    derivative_here(r);
+  }
   double rnorm = norm2(r, u);
   bool converged = false;
   for (int it = 0;; ++it) {
@@ -999,6 +1011,9 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
   last_.residual = max_abs(r, u);
   // The last pass was at the converged point unless a Jacobian pass came after it.
   work_->out_at_solution = converged;
+  last_.newton_size = converged ? u : 0;
+  if (converged)
+    for (int i = 0; i < u * u; ++i) last_.newton_jacobian[i] = jac[i];
   return converged;
 }
 
@@ -1017,12 +1032,18 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   double twist[kMaxTubes] = {};
   Mat3 bishop = Mat3::Identity();
   double start_theta1 = 0.0;
+  const int u = n + 3;
+  double start_jacobian[kMaxUnknowns * kMaxUnknowns];
+  bool start_jacobian_known = false;
   if (warm) {
     for (int i = 0; i < n; ++i) twist[i] = start->twist[i];
     bishop = start->tip_bishop;
     start_theta1 = start->theta1;
     warm = bishop.allFinite();
     for (int i = 0; i < n; ++i) warm = warm && std::isfinite(twist[i]);
+    start_jacobian_known = start->newton_size == u && all_finite(start->newton_jacobian, u * u);
+    if (start_jacobian_known)
+      for (int i = 0; i < u * u; ++i) start_jacobian[i] = start->newton_jacobian[i];
   }
 
   TubePlacement place;
@@ -1037,6 +1058,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
   last_.load_levels = 0;
   last_.converged = false;
   last_.overstrained = false;
+  last_.newton_size = 0;
   const TipWrench none;
   bool ok = false;
   // The strain limit applies to loads (the unloaded robot is what its files say).
@@ -1054,7 +1076,21 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
     const Mat3 turn = rot_z(c);
     bishop = turn * bishop * turn.transpose();
     for (int i = 0; i < n; ++i) psi_[i] = target_[i] - twist[i];
-    ok = newton(load, psi_, bishop);
+    if (start_jacobian_known) {
+      // The same turn in the Jacobian: the orientation residual turns with it
+      // (rows n..n+2 by T), and a rotation update w of the turned frame is T^T w of
+      // the start's (columns n..n+2 by T^T).
+      double* J = start_jacobian;
+      for (int c = 0; c < u; ++c) {
+        const Vec3 row = turn * Vec3(J[c * u + n], J[c * u + n + 1], J[c * u + n + 2]);
+        for (int k = 0; k < 3; ++k) J[c * u + n + k] = row[k];
+      }
+      for (int i = 0; i < u; ++i) {
+        const Vec3 col = turn * Vec3(J[n * u + i], J[(n + 1) * u + i], J[(n + 2) * u + i]);
+        for (int k = 0; k < 3; ++k) J[(n + k) * u + i] = col[k];
+      }
+    }
+    ok = newton(load, psi_, bishop, -1, start_jacobian_known ? start_jacobian : nullptr);
     last_.load_levels = 1;
   }
   if (!ok) {
@@ -1419,6 +1455,7 @@ void LoadedForwardKinematics::adopt_unloaded(const double* q, const double* psi,
   last_.tip_bishop = tip_bishop;
   last_.load = TipWrench{};
   last_.theta1 = q[0];
+  last_.newton_size = 0;
 }
 
 void LoadedForwardKinematics::parameter_derivatives(const SectionChange* directions, int count,

@@ -36,6 +36,9 @@ class ForwardKinematics;
 /// Most arc lengths LoadedForwardKinematics::backbone_jacobians takes in one call.
 inline constexpr int kMaxBackbonePoints = 8;
 
+/// Most unknowns of the loaded shooting: a distal angle per tube and the tip orientation.
+inline constexpr int kMaxLoadedUnknowns = kMaxTubes + 3;
+
 /// A wrench at the tip: force (N) and moment about the tip point (N m), base frame.
 struct TipWrench {
   Vec3 force = Vec3::Zero();
@@ -102,6 +105,13 @@ struct LoadedFKResult {
   double distal_angle[kMaxTubes] = {};
   /// The tip's Bishop frame in the base frame (the orientation unknown).
   Mat3 tip_bishop = Mat3::Identity();
+  /// The shooting residual's derivative with respect to the unknowns (distal angles,
+  /// tip rotation) at or near the solution, newton_size x newton_size column-major
+  /// (newton_size = tubes + 3; 0: none kept). A warm start near this solution takes
+  /// its first Newton steps with it and the secant update, saving the pass with the
+  /// variational equations that costs three plain passes.
+  int newton_size = 0;
+  double newton_jacobian[kMaxLoadedUnknowns * kMaxLoadedUnknowns] = {};
   /// Internal moment at s = 0 (base frame): what the base must hold.
   Vec3 base_moment = Vec3::Zero();
   /// The load this solves, and tube 1's joint rotation (warm starts turn the
@@ -177,7 +187,8 @@ class LoadedForwardKinematics {
   const LoadedFKSettings& settings() const { return settings_; }
 
   /// Solves for joints q (num_joints values) under `load`. `start` (a previous
-  /// result, e.g. last()) warm-starts Newton from its twists and tip orientation;
+  /// result, e.g. last()) warm-starts Newton from its twists and tip orientation,
+  /// and from its Newton Jacobian when it has one and the start's residual is small;
   /// nullptr starts from the unloaded solution. When Newton from the start fails,
   /// the load is applied in levels (continuation). Throws InputError
   /// for non-finite joints or load. Allocates nothing.
@@ -244,7 +255,11 @@ class LoadedForwardKinematics {
   void evaluate(const double* psi, const Mat3& tip_bishop, const TipWrench& load,
                 double* residual, double* jacobian, bool strain = false);
   // Newton shooting from (psi, tip_bishop); max_iterations < 0: the settings'.
-  bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop, int max_iterations = -1);
+  // `start_jacobian` (column-major, or null): the residual's derivative near the
+  // start, used instead of a pass with the variational equations when the start's
+  // residual is small. A converged solve leaves its Jacobian in last_.
+  bool newton(const TipWrench& load, double* psi, Mat3& tip_bishop, int max_iterations = -1,
+              const double* start_jacobian = nullptr);
   bool out_of_passes() const {
     return last_.passes >= settings_.max_passes || last_.steps >= settings_.max_steps;
   }

@@ -53,12 +53,22 @@ nb::dict result_to_dict(const Robot& robot, const LoadedFKResult& res) {
     base_moment.data()[r] = res.base_moment[r];
     for (int c = 0; c < 3; ++c) bishop.data()[3 * r + c] = res.tip_bishop(r, c);
   }
+  // The kept Newton Jacobian (row-major here, column-major in the result), or None.
+  nb::object newton = nb::none();
+  if (res.newton_size > 0) {
+    const size_t u = static_cast<size_t>(res.newton_size);
+    OutArray jac = new_array({u, u});
+    for (size_t i = 0; i < u; ++i)
+      for (size_t c = 0; c < u; ++c) jac.data()[i * u + c] = res.newton_jacobian[c * u + i];
+    newton = nb::cast(jac);
+  }
   return dict_of("position", position, "rotation", rotation, "converged", res.converged,
                  "iterations", res.iterations, "passes", res.passes, "steps", res.steps,
                  "load_levels", res.load_levels, "residual", res.residual, "twist", twist,
                  "distal_angle", distal, "tip_bishop", bishop, "base_moment", base_moment,
                  "max_strain", res.max_strain, "strain_tube", res.strain_tube, "strain_s", res.strain_s,
-                 "overstrained", res.overstrained, "load_fraction", res.load_fraction);
+                 "overstrained", res.overstrained, "load_fraction", res.load_fraction,
+                 "newton_jacobian", newton);
 }
 
 nb::dict derivatives_to_dict(const Robot& robot, const LoadedDerivatives& der, unsigned what) {
@@ -167,7 +177,8 @@ void bind_loaded(nb::module_& m) {
           "solve",
           [](LoadedForwardKinematics& fk, InVector q, InVector force, InVector moment,
              bool warm, std::optional<InVector> start_twist,
-             std::optional<InMatrix> start_tip_bishop, double start_theta1) {
+             std::optional<InMatrix> start_tip_bishop, double start_theta1,
+             std::optional<InMatrix> start_newton_jacobian) {
             const Robot& r = fk.robot();
             check_q(r, q.data(), q.shape(0), false);
             require_three(force, "force");
@@ -189,16 +200,27 @@ void bind_loaded(nb::module_& m) {
                 for (int b = 0; b < 3; ++b) start.tip_bishop(a, b) = start_tip_bishop->data()[3 * a + b];
               start.theta1 = start_theta1;
               start.converged = true;
+              if (start_newton_jacobian) {
+                const int u = n + 3;
+                if (static_cast<int>(start_newton_jacobian->shape(0)) != u ||
+                    static_cast<int>(start_newton_jacobian->shape(1)) != u)
+                  throw InputError("start Newton Jacobian must be " + std::to_string(u) + " x " +
+                                   std::to_string(u) + " (tubes + 3)");
+                for (int i = 0; i < u; ++i)
+                  for (int c = 0; c < u; ++c)
+                    start.newton_jacobian[c * u + i] = start_newton_jacobian->data()[i * u + c];
+                start.newton_size = u;  // a non-finite one is not used (the solver checks)
+              }
               return result_to_dict(r, fk.solve(q.data(), w, &start));
             }
             return result_to_dict(r, fk.solve(q.data(), w, warm ? &fk.last() : nullptr));
           },
           nb::arg("q"), nb::arg("force"), nb::arg("moment"), nb::arg("warm") = false,
           nb::arg("start_twist") = nb::none(), nb::arg("start_tip_bishop") = nb::none(),
-          nb::arg("start_theta1") = 0.0,
+          nb::arg("start_theta1") = 0.0, nb::arg("start_newton_jacobian") = nb::none(),
           "Solves joints q under a tip force (N) and moment (N m), base frame; `warm` "
-          "starts from the last solution, a start (twist, tip orientation, theta1) from a "
-          "previous result.")
+          "starts from the last solution, a start (twist, tip orientation, theta1, and "
+          "optionally the Newton Jacobian it kept) from a previous result.")
       .def(
           "derivatives",
           [](LoadedForwardKinematics& fk, bool joint_jacobian, bool compliance, bool stability) {

@@ -139,6 +139,9 @@ class LoadedFKResult(FKResult):
     overstrained: bool = False
     #: the part of the load solved: 1 when converged, else the continuation's last level
     load_fraction: float = 1.0
+    #: the shooting's Newton Jacobian the solve ended with (tubes + 3 square: distal angles
+    #: and tip rotation), which a warm start from this result steps with; None when not kept
+    newton_jacobian: Optional[np.ndarray] = None
     # stability (min over s of the Jacobi determinant, > 0 stable) is inherited;
     # here None unless asked for.
 
@@ -540,8 +543,10 @@ class Robot:
         # The loaded solver refuses bad input with an InputError: joints, a non-finite load,
         # a load beyond any tube (a unit mistake).
         if start is not None:
+            kept = getattr(start, "newton_jacobian", None)
             out = solver.solve(q, f, m, False, np.ascontiguousarray(start.twist, dtype=float),
-                               np.ascontiguousarray(start.tip_bishop, dtype=float), float(start.theta1))
+                               np.ascontiguousarray(start.tip_bishop, dtype=float), float(start.theta1),
+                               None if kept is None else np.ascontiguousarray(kept, dtype=float))
         else:
             out = solver.solve(q, f, m)
         der = {}
@@ -564,6 +569,7 @@ class Robot:
             joint_jacobian=der.get("joint_jacobian"),
             stability=der.get("stability"),
             status=_loaded_status(bool(out["converged"]), der.get("stability"), bool(out["overstrained"])),
+            newton_jacobian=out["newton_jacobian"],
             **self._strain(out),
         )
 
@@ -698,7 +704,8 @@ class Robot:
             iterations=int(res["iterations"]), residual=float(res["residual"]), twist=res["twist"],
             force=f, moment=m, load_levels=int(res["load_levels"]), base_moment=res["base_moment"],
             tip_bishop=res["tip_bishop"], theta1=float(q[0]),
-            status=_loaded_status(bool(res["converged"]), None, bool(res["overstrained"])), **self._strain(res),
+            status=_loaded_status(bool(res["converged"]), None, bool(res["overstrained"])),
+            newton_jacobian=res["newton_jacobian"], **self._strain(res),
         )
         return Shape(s=s, position=out["position"], rotation=out["rotation"], theta=out["theta"],
                      present=out["present"], offsets=offsets, fk=fk)

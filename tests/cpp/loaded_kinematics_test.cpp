@@ -28,6 +28,23 @@ Robot single_tube(double length, double kappa, double ei, double gj, double od =
   return Robot(d);
 }
 
+// Central differences of solves need them converged far below the default
+// tolerance: a residual e moves a difference quotient by about e / h. Probes start
+// from a solution without its kept Jacobian (probe_start), so that every step is a
+// full Newton step and the last one lands at the rounding floor, not just under
+// the tolerance as the secant steps do.
+LoadedFKSettings tight_solves() {
+  LoadedFKSettings s;
+  s.tolerance = 1e-14;
+  return s;
+}
+
+LoadedFKResult probe_start(const LoadedFKResult& solution) {
+  LoadedFKResult start = solution;
+  start.newton_size = 0;
+  return start;
+}
+
 std::vector<double> random_joints(const Robot& r, std::mt19937& rng) {
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::vector<double> q(static_cast<size_t>(r.num_joints()));
@@ -168,7 +185,7 @@ TEST(LoadedKinematics, SectionParameterDerivativesMatchCentralDifferences) {
       const std::vector<double> q = random_joints(r, rng);
       const TipWrench w = loaded ? random_wrench(rng, 0.2, 2e-3) : TipWrench{};
       LoadedForwardKinematics fk(r);
-      const LoadedFKResult base = fk.solve(q.data(), w);
+      const LoadedFKResult base = fk.solve(q.data(), w), start = probe_start(base);
       ASSERT_TRUE(base.converged);
       std::vector<double> dtip(static_cast<size_t>(6 * count));
       fk.parameter_derivatives(dirs.data(), count, dtip.data());
@@ -187,8 +204,8 @@ TEST(LoadedKinematics, SectionParameterDerivativesMatchCentralDifferences) {
           Section& x = changed.tubes[static_cast<size_t>(tube)].sections[static_cast<size_t>(sec)];
           (kind == 0 ? x.bending_stiffness : kind == 1 ? x.torsional_stiffness : x.curvature) += e;
           Robot rc(changed);
-          LoadedForwardKinematics probe(rc);
-          return LoadedFKResult(probe.solve(q.data(), w, &base));
+          LoadedForwardKinematics probe(rc, tight_solves());
+          return LoadedFKResult(probe.solve(q.data(), w, &start));
         };
         Eigen::Matrix<double, 6, 1> a;
         for (int row = 0; row < 6; ++row) a[row] = dtip[static_cast<size_t>(row * count + k)];
@@ -384,6 +401,72 @@ TEST(LoadedKinematics, WarmStartsConvergeFast) {
   }
 }
 
+// A warm start steps with the start's kept Newton Jacobian: the solution is the one
+// a start without it finds, whether that Jacobian is good or garbage.
+TEST(LoadedKinematics, AWarmStartWithTheKeptJacobianFindsTheSameSolution) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r), plain(r);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> N01(0.0, 1.0);
+  const int u = r.num_tubes() + 3;
+  for (int k = 0; k < 40; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    const TipWrench w = random_wrench(rng, 0.1, 1e-3);
+    std::vector<double> near = q;
+    for (int j = 0; j < r.num_joints(); ++j) near[static_cast<size_t>(j)] += j < r.num_tubes() ? 2e-3 : 2e-5;
+    r.project_joints(near.data());
+    const LoadedFKResult start = fk.solve(near.data(), w);
+    ASSERT_TRUE(start.converged);
+    ASSERT_EQ(start.newton_size, u);
+    LoadedFKResult stripped = start, garbage = start;
+    stripped.newton_size = 0;
+    for (int i = 0; i < u * u; ++i) garbage.newton_jacobian[i] = N01(rng);
+    const LoadedFKResult ref = plain.solve(q.data(), w, &stripped);
+    ASSERT_TRUE(ref.converged);
+    for (const LoadedFKResult* from : {&start, static_cast<const LoadedFKResult*>(&garbage)}) {
+      const LoadedFKResult& res = fk.solve(q.data(), w, from);
+      ASSERT_TRUE(res.converged) << k;
+      EXPECT_LT((res.position() - ref.position()).norm(), 1e-9) << k;
+      EXPECT_LT((res.tip.R - ref.tip.R).norm(), 1e-8) << k;
+      EXPECT_EQ(res.newton_size, u);
+    }
+  }
+}
+
+// Without load, turning every tube by the same angle is a rigid rotation about z:
+// the kept Jacobian of a solution turned so is the start's, turned (T J T^T in the
+// orientation's rows and columns). A warm start from the unturned solution
+// converges at its first pass and keeps the turned Jacobian; a cold solve of the
+// turned joints finds it afresh.
+TEST(LoadedKinematics, TheKeptJacobianTurnsWithTheRobot) {
+  Robot r = niti4();
+  LoadedForwardKinematics fk(r), cold(r);
+  std::mt19937 rng(12);
+  const int n = r.num_tubes(), u = n + 3;
+  const TipWrench none;
+  for (int k = 0; k < 10; ++k) {
+    const std::vector<double> q = random_joints(r, rng);
+    std::vector<double> turned = q;
+    for (int i = 0; i < n; ++i) turned[static_cast<size_t>(i)] = std::remainder(q[static_cast<size_t>(i)] + 1.0, 2 * M_PI);
+    const LoadedFKResult start = fk.solve(q.data(), none);
+    const LoadedFKResult fresh = cold.solve(turned.data(), none);
+    ASSERT_TRUE(start.converged && fresh.converged);
+    const LoadedFKResult& warm = fk.solve(turned.data(), none, &start);
+    ASSERT_TRUE(warm.converged);
+    EXPECT_EQ(warm.iterations, 0);
+    ASSERT_EQ(warm.newton_size, u);
+    ASSERT_EQ(fresh.newton_size, u);
+    double scale = 0.0, diff = 0.0, unturned = 0.0;
+    for (int i = 0; i < u * u; ++i) {
+      scale = std::max(scale, std::fabs(fresh.newton_jacobian[i]));
+      diff = std::max(diff, std::fabs(warm.newton_jacobian[i] - fresh.newton_jacobian[i]));
+      unturned = std::max(unturned, std::fabs(start.newton_jacobian[i] - fresh.newton_jacobian[i]));
+    }
+    EXPECT_LT(diff, 1e-5 * scale) << k;
+    EXPECT_GT(unturned, 1e-2 * scale) << k;  // the turn matters: the test can fail
+  }
+}
+
 // A load far beyond the tubes' bending scale (niti4 with E in GPa written as
 // 70, i.e. 1e9 times too soft) is refused at once with a message about units;
 // it ran for over 10 minutes from the CLI before (up to 1e6 steps a segment,
@@ -566,13 +649,13 @@ TEST(LoadedKinematics, EverySolveEndsWithinItsStepBudget) {
 TEST(LoadedKinematics, DerivativesMatchCentralDifferences) {
   std::mt19937 rng(11);
   for (const Robot& r : {niti4(), twotube()}) {
-    LoadedForwardKinematics fk(r), probe(r);
+    LoadedForwardKinematics fk(r), probe(r, tight_solves());
     const int nj = r.num_joints();
     double worst = 0.0;
     for (int trial = 0; trial < 6; ++trial) {
       const std::vector<double> q = random_joints(r, rng);
       const TipWrench w = random_wrench(rng, 0.2, 2e-3);
-      const LoadedFKResult base = fk.solve(q.data(), w);
+      const LoadedFKResult base = fk.solve(q.data(), w), start = probe_start(base);
       ASSERT_TRUE(base.converged);
       LoadedDerivatives d;
       fk.derivatives(kJointJacobian | kCompliance, d);
@@ -584,7 +667,7 @@ TEST(LoadedKinematics, DerivativesMatchCentralDifferences) {
             we.force[k] += e;
           else
             we.moment[k - 3] += e;
-          return probe.solve(q.data(), we, &base);
+          return probe.solve(q.data(), we, &start);
         };
         Eigen::Matrix<double, 6, 1> a;
         for (int row = 0; row < 6; ++row) a[row] = d.compliance[row * 6 + k];
@@ -597,7 +680,7 @@ TEST(LoadedKinematics, DerivativesMatchCentralDifferences) {
         auto solve = [&](double e) {
           std::vector<double> qe = q;
           qe[static_cast<size_t>(j)] += e;
-          return probe.solve(qe.data(), w, &base);
+          return probe.solve(qe.data(), w, &start);
         };
         Eigen::Matrix<double, 6, 1> a;
         for (int row = 0; row < 6; ++row) a[row] = d.joint_jacobian[row * nj + j];

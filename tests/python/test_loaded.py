@@ -130,6 +130,26 @@ def test_results_derivatives_and_warm_start(niti4):
     assert batch.compliance.shape == (5, 6, 6) and batch.stability.shape == (5,)
 
 
+def test_a_warm_start_carries_the_newton_jacobian(niti4):
+    """A result keeps the shooting's Newton Jacobian; a warm start steps with it and
+    finds the solution a start without it finds. A malformed one is refused by name."""
+    import dataclasses
+    rng = np.random.default_rng(4)
+    q = niti4.random_joints(1, rng)[0]
+    res = niti4.fk(q, force=[0.05, 0.0, 0.0])
+    u = niti4.num_tubes + 3
+    assert res.newton_jacobian.shape == (u, u) and np.isfinite(res.newton_jacobian).all()
+    near = q.copy()
+    near[:niti4.num_tubes] += 1e-3
+    with_jac = niti4.fk(near, force=[0.05, 0.0, 0.0], start=res)
+    without = niti4.fk(near, force=[0.05, 0.0, 0.0], start=dataclasses.replace(res, newton_jacobian=None))
+    assert with_jac.converged and without.converged
+    assert np.linalg.norm(with_jac.position - without.position) < 1e-9
+    with pytest.raises(ValueError, match="Newton Jacobian must be"):
+        niti4.fk(near, force=[0.05, 0.0, 0.0],
+                 start=dataclasses.replace(res, newton_jacobian=np.zeros((u - 1, u - 1))))
+
+
 def test_compliance_is_symmetric_where_the_load_is_conservative(niti4):
     """A dead force has a potential (-F . p_tip), so d p / d F is symmetric at any
     force (Maxwell-Betti); with no load the whole 6 x 6 is (moment and rotation are

@@ -26,16 +26,19 @@ using namespace ctrkit::control;
 
 // niti6 with 0.05 N along x, the case of the side-by-side comparison with other
 // libraries (docs/performance.md): random feasible joints; warm from the solution at
-// a configuration 1 mrad and 10 um away. Passes a solve and integration steps a pass.
+// a configuration 1 mrad and 10 um away, each joint in a random direction (the
+// relative angles change by up to 2 mrad). Passes a solve and integration steps a pass.
 void niti6_at_the_peers_load() {
   const Robot robot(ctrkit::testing::shipped_robot("niti6"));
   const int nj = robot.num_joints(), N = 2000;
   std::mt19937 rng(7);
+  std::uniform_int_distribution<int> sign(0, 1);
   std::vector<std::vector<double>> q, near;
   for (int k = 0; k < N; ++k) {
     q.push_back(ctrkit::testing::random_feasible_joints(robot, rng));
     std::vector<double> p = q.back();
-    for (int j = 0; j < nj; ++j) p[static_cast<size_t>(j)] -= j < robot.num_tubes() ? 1e-3 : 1e-5;
+    for (int j = 0; j < nj; ++j)
+      p[static_cast<size_t>(j)] += (sign(rng) ? 1.0 : -1.0) * (j < robot.num_tubes() ? 1e-3 : 1e-5);
     robot.project_joints(p.data());
     near.push_back(p);
   }
@@ -52,7 +55,7 @@ void niti6_at_the_peers_load() {
                  failed += r.converged ? 0 : 1;
                  sink += r.tip.p.x();
                }));
-  bench::print("loaded FK warm (from the solution 1 mrad, 10 um away)", bench::time_calls(N, 1, [&](int k) {
+  bench::print("loaded FK warm (from 1 mrad, 10 um away)", bench::time_calls(N, 1, [&](int k) {
                  const LoadedFKResult& r = fk.solve(q[static_cast<size_t>(k)].data(), w, &start[static_cast<size_t>(k)]);
                  failed += r.converged ? 0 : 1;
                  passes += r.passes;

@@ -25,6 +25,11 @@ constexpr int kMaxUnknowns = kMaxLoadedUnknowns;
 // squared residual by kSecantContraction.
 constexpr double kSecantResidual = 1e-3;
 constexpr double kSecantContraction = 1e-2;
+// A warm start steps with the previous solution's Jacobian (and Broyden's update)
+// while its residual is below this (rad): a start 1-2 mrad from that solution begins
+// at 3e-4 to 2e-3 rad, and the first chord step cuts that 1000-fold; the contraction
+// check above catches a Jacobian from too far away.
+constexpr double kKeptJacobianResidual = 1e-2;
 // A Newton trial from a residual below this (rad) usually converges: it measures
 // the strain as well, which the final pass would otherwise repeat.
 constexpr double kLastTrialResidual = 1e-5;
@@ -921,10 +926,10 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     return false;
   }
   if (start_jacobian != nullptr) {
-    // A nearby solution's Jacobian: a plain pass for the residual, and if it is in the
-    // secant range, the steps from that Jacobian (updated by Broyden's formula).
+    // A nearby solution's Jacobian: a plain pass for the residual, and if it is small
+    // enough, the steps from that Jacobian (updated by Broyden's formula).
     evaluate(psi, tip_bishop, load, r, nullptr);
-    if (all_finite(r, u) && max_abs(r, u) < kSecantResidual) {
+    if (all_finite(r, u) && max_abs(r, u) < kKeptJacobianResidual) {
       for (int i = 0; i < u * u; ++i) jac[i] = start_jacobian[i];
       exact = false;
     } else if (!out_of_passes()) {
@@ -957,7 +962,9 @@ bool LoadedForwardKinematics::newton(const TipWrench& load, double* psi, Mat3& t
     // to be trusted; backtracking then keeps |r| decreasing.
     const double big = step.cwiseAbs().maxCoeff();
     if (big > 1.5) step *= 1.5 / big;
-    const bool secant = max_abs(r, u) < kSecantResidual;
+    // With an updated (not exact) Jacobian the trial is a plain pass too: that is the
+    // secant range, or a warm start from a kept Jacobian.
+    const bool secant = !exact || max_abs(r, u) < kSecantResidual;
     // A trial likely to converge also measures the strain: the final pass is then saved.
     const bool last = secant && max_abs(r, u) < kLastTrialResidual && strain_known_;
     bool accepted = false;

@@ -387,6 +387,8 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
   bending_scale(robot, scale_ei_, scale_length_);
   if (!(settings_.max_strain >= 0.0 && settings_.max_strain <= 1.0))
     throw InputError("loaded FK max_strain must be in [0, 1] (0: no limit)");
+  if (settings_.cold_coarsening < 1 || settings_.cold_coarsening > 64)
+    throw InputError("loaded FK cold_coarsening must be in [1, 64] (1: off)");
   for (int i = 0; i < robot.num_tubes(); ++i) {
     radius_[i] = 0.5 * robot.tube(i).outer_diameter;
     strain_known_ = strain_known_ || radius_[i] > 0.0;
@@ -399,6 +401,18 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     fk.cold_search = settings_.cold_search;
     fk.max_iterations = settings_.max_iterations;
     unloaded_ = std::make_unique<ForwardKinematics>(robot, fk);
+  }
+  // Not with the branch search: its choice of branch is the fine grid's to make.
+  if (settings_.cold_coarsening > 1 && !settings_.cold_search && !robot.description().relative_stiffness) {
+    LoadedFKSettings coarse = settings_;
+    const double c = settings_.cold_coarsening;
+    coarse.cold_coarsening = 1;
+    coarse.integration.max_step *= c;
+    coarse.integration.max_turn *= c;
+    if (coarse.integration.tolerance > 0.0)
+      coarse.integration.tolerance = std::min(1e-3, coarse.integration.tolerance * c * c * c * c);
+    coarse_ = std::make_unique<LoadedForwardKinematics>(robot, coarse);
+    coarse_->direct_only_ = true;  // where the load needs levels, the fine grid's own
   }
   const int n = robot.num_tubes();
   Work& W = *work_;
@@ -1100,7 +1114,24 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
     ok = newton(load, psi_, bishop, -1, start_jacobian_known ? start_jacobian : nullptr);
     last_.load_levels = 1;
   }
-  if (!ok) {
+  if (!ok && coarse_ != nullptr && !load.is_zero() && !out_of_passes()) {
+    // Cold, first on the coarse grid; its solution and Newton Jacobian start the
+    // fine grid's Newton, which needs only a few plain passes from there. The coarse
+    // solve spends this solve's budget (what is left of it).
+    coarse_->settings_.max_passes = settings_.max_passes - last_.passes;
+    coarse_->settings_.max_steps = settings_.max_steps - last_.steps;
+    const LoadedFKResult& c = coarse_->solve(q, load);
+    last_.passes += c.passes;
+    last_.steps += c.steps;
+    if (c.converged && c.newton_size == u) {
+      for (int i = 0; i < n; ++i) psi_[i] = target_[i] - c.twist[i];
+      bishop = c.tip_bishop;
+      ok = newton(load, psi_, bishop, -1, c.newton_jacobian);
+      last_.load_levels = c.load_levels;
+      done = ok ? 1.0 : 0.0;
+    }
+  }
+  if (!ok && !out_of_passes()) {
     // Cold: the unloaded solution (ForwardKinematics, with its branch search when
     // cold_search is set), or if that fails the untwisted tubes and the tip
     // orientation of their unloaded pass; Newton without load, then the load in levels.
@@ -1136,7 +1167,7 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
         bishop = bishop0;
       }
     }
-    ok = direct || newton(none, psi_, bishop);
+    ok = direct || (!direct_only_ && newton(none, psi_, bishop));
     last_.load_levels = direct ? 1 : 0;
     if (direct) {
       done = 1.0;

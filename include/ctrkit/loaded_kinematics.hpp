@@ -88,6 +88,16 @@ struct LoadedFKSettings {
   /// continuation level beyond it ends the solve (overstrained, not converged): the
   /// whole load strains further. Tubes without an outer diameter have no strain.
   double max_strain = kNiTiRecoverableStrain;
+  /// A cold start under load first solves on an integration grid this many times
+  /// coarser (`max_step` and `max_turn` times it; a requested `tolerance` times its
+  /// fourth power), where a pass costs a fraction, then refines that solution on the
+  /// settings' grid from the coarse Newton Jacobian (a few plain passes: the grids'
+  /// solutions differ by the coarse integration error). The solution is the fine
+  /// grid's, to the same tolerance. The coarse grid only tries the whole load from the
+  /// unloaded solution (at most 8 Newton steps); where that or the refinement fails,
+  /// the cold start runs on the fine grid as without it. Not used with cold_search
+  /// (the branch search chooses on the fine grid). 1: off. In [1, 64].
+  int cold_coarsening = 8;
 };
 
 struct LoadedFKResult {
@@ -283,6 +293,10 @@ class LoadedForwardKinematics {
   LoadedFKResult last_;
   std::unique_ptr<Work> work_;
   std::unique_ptr<ForwardKinematics> unloaded_;  // the cold start (with the branch search: settings_.cold_search)
+  std::unique_ptr<LoadedForwardKinematics> coarse_;  // the coarse grid's solver (cold_coarsening > 1)
+  // The coarse grid's solver only tries the whole load from the unloaded solution: a load
+  // that needs levels is the fine grid's to solve, and a failed coarse try costs little.
+  bool direct_only_ = false;
 };
 
 }  // namespace ctrkit

@@ -168,7 +168,10 @@ void bind_loaded(nb::module_& m) {
       .def_rw("cold_search", &LoadedFKSettings::cold_search,
               "a cold start takes the unloaded solution from ForwardKinematics' branch search (ctrkit fk's)")
       .def_rw("max_strain", &LoadedFKSettings::max_strain,
-              "largest bending strain a loaded solution may have (0: no limit); default NiTi's 8 %");
+              "largest bending strain a loaded solution may have (0: no limit); default NiTi's 8 %")
+      .def_rw("cold_coarsening", &LoadedFKSettings::cold_coarsening,
+              "a cold start under load solves first on an integration grid this many times coarser, "
+              "then refines on the fine one (1: off; default 8)");
 
   nb::class_<LoadedForwardKinematics>(m, "LoadedForwardKinematics")
       .def(nb::init<const Robot&, LoadedFKSettings>(), nb::arg("robot"),

@@ -467,6 +467,30 @@ TEST(LoadedKinematics, TheKeptJacobianTurnsWithTheRobot) {
   }
 }
 
+// A cold start under load solves on a coarse grid first and refines on the fine one:
+// the solution is the fine grid's (the same as without the coarse stage, to the
+// tolerance). (Its speed is bench_loads'.)
+TEST(LoadedKinematics, ACoarseColdStartFindsTheFineGridsSolution) {
+  for (const Robot& r : {niti4(), Robot(shipped_robot("niti6"))}) {
+    LoadedFKSettings off;
+    off.cold_coarsening = 1;
+    LoadedForwardKinematics coarse_first(r), fine_only(r, off);
+    std::mt19937 rng(13);
+    for (int k = 0; k < 40; ++k) {
+      const std::vector<double> q = random_feasible_joints(r, rng);
+      const TipWrench w = random_wrench(rng, 0.1, 1e-3);
+      const LoadedFKResult& a = coarse_first.solve(q.data(), w);
+      const LoadedFKResult& b = fine_only.solve(q.data(), w);
+      ASSERT_TRUE(a.converged && b.converged) << r.name() << " " << k;
+      EXPECT_LT((a.position() - b.position()).norm(), 1e-10) << r.name() << " " << k;
+      EXPECT_LT((a.tip.R - b.tip.R).norm(), 1e-9) << r.name() << " " << k;
+    }
+  }
+  LoadedFKSettings bad;
+  bad.cold_coarsening = 0;
+  EXPECT_THROW(LoadedForwardKinematics(niti4(), bad), InputError);
+}
+
 // A load far beyond the tubes' bending scale (niti4 with E in GPa written as
 // 70, i.e. 1e9 times too soft) is refused at once with a message about units;
 // it ran for over 10 minutes from the CLI before (up to 1e6 steps a segment,

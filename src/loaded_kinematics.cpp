@@ -407,12 +407,18 @@ LoadedForwardKinematics::LoadedForwardKinematics(const Robot& robot, LoadedFKSet
     LoadedFKSettings coarse = settings_;
     const double c = settings_.cold_coarsening;
     coarse.cold_coarsening = 1;
-    coarse.integration.max_step *= c;
-    coarse.integration.max_turn *= c;
+    // Within the settings' valid ranges: a grid already near the coarsest gains
+    // little from a coarser one, and below 2x none is made.
+    coarse.integration.max_step = std::min(kMaxIntegrationStep, c * settings_.integration.max_step);
+    coarse.integration.max_turn = std::min(kMaxIntegrationTurn, c * settings_.integration.max_turn);
+    const double gained = std::min(coarse.integration.max_step / settings_.integration.max_step,
+                                   coarse.integration.max_turn / settings_.integration.max_turn);
     if (coarse.integration.tolerance > 0.0)
       coarse.integration.tolerance = std::min(1e-3, coarse.integration.tolerance * c * c * c * c);
-    coarse_ = std::make_unique<LoadedForwardKinematics>(robot, coarse);
-    coarse_->direct_only_ = true;  // where the load needs levels, the fine grid's own
+    if (gained >= 2.0) {
+      coarse_ = std::make_unique<LoadedForwardKinematics>(robot, coarse);
+      coarse_->direct_only_ = true;  // where the load needs levels, the fine grid's own
+    }
   }
   const int n = robot.num_tubes();
   Work& W = *work_;

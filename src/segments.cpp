@@ -28,11 +28,11 @@ int SegmentTable::total_steps() const {
 
 void SegmentTable::build(const double* offset, const IntegrationSettings& settings,
                          const double* extra, int num_extra) {
-  if (!(settings.max_step >= 1e-6 && settings.max_step <= 1.0))
-    throw InputError("max_step must be in [1e-6, 1] m, got " +
+  if (!(settings.max_step >= 1e-6 && settings.max_step <= kMaxIntegrationStep))
+    throw InputError("max_step must be in [1e-6, " + detail::format_g(kMaxIntegrationStep, 10) + "] m, got " +
                      detail::format_g(settings.max_step, 10));
-  if (!(settings.max_turn >= 1e-4 && settings.max_turn <= 2.0))
-    throw InputError("max_turn must be in [1e-4, 2] rad, got " +
+  if (!(settings.max_turn >= 1e-4 && settings.max_turn <= kMaxIntegrationTurn))
+    throw InputError("max_turn must be in [1e-4, " + detail::format_g(kMaxIntegrationTurn, 10) + "] rad, got " +
                      detail::format_g(settings.max_turn, 10));
   if (settings.order != 4 && settings.order != 6)
     throw InputError("integration order must be 4 or 6, got " + std::to_string(settings.order));

@@ -489,6 +489,16 @@ TEST(LoadedKinematics, ACoarseColdStartFindsTheFineGridsSolution) {
   LoadedFKSettings bad;
   bad.cold_coarsening = 0;
   EXPECT_THROW(LoadedForwardKinematics(niti4(), bad), InputError);
+  // A grid already near the coarsest the settings allow: the coarse one stays within
+  // them (it is nothing the user asked for, so it must not fail on its own).
+  LoadedFKSettings coarse_already;
+  coarse_already.integration.max_step = 0.5;
+  coarse_already.integration.max_turn = 0.8;
+  const Robot robot = niti4();  // the solver keeps a reference to it
+  LoadedForwardKinematics fk(robot, coarse_already);
+  std::mt19937 rng(14);
+  const std::vector<double> q = random_feasible_joints(robot, rng);
+  EXPECT_TRUE(fk.solve(q.data(), random_wrench(rng, 0.1, 1e-3)).converged);
 }
 
 // A load far beyond the tubes' bending scale (niti4 with E in GPa written as

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include "../number_text.hpp"
@@ -108,9 +109,22 @@ void SimulatedJoints::measured(double* q) const noexcept {
 void SimulatedPlant::prepare(const double* q0, double, double* q_now) {
   joints_.reset(q0);
   joints_.measured(q_now);
+  time_ = std::numeric_limits<double>::quiet_NaN();
+  for (double& a : acceleration_) a = 0.0;
+}
+
+void SimulatedPlant::advance(const double* acceleration, double duration) noexcept {
+  if (!(duration > 0.0)) return;
+  // Bounded work whatever the gap (a clock far ahead runs coarser steps, not forever).
+  const double steps = std::min(std::ceil(duration / kMaxSimulatedStep - 1e-9), 1e5);
+  const int count = static_cast<int>(std::max(1.0, steps));
+  for (int k = 0; k < count; ++k) joints_.step(acceleration, duration / count);
 }
 
 void SimulatedPlant::read(double time, PlantState& out) {
+  // Catch up with loop time after skipped cycles (gaps under a microsecond are rounding).
+  if (std::isfinite(time_) && time > time_ + 1e-6) advance(acceleration_, time - time_);
+  if (std::isfinite(time)) time_ = std::isfinite(time_) ? std::max(time_, time) : time;
   joints_.measured(out.q);
   for (int j = 0; j < joints_.num_joints(); ++j) out.v[j] = joints_.velocity()[j];
   out.valid = true;
@@ -119,8 +133,10 @@ void SimulatedPlant::read(double time, PlantState& out) {
   out.fresh = true;
 }
 
-void SimulatedPlant::write(double, double dt, const ActuatorCommand& command) {
-  joints_.step(command.acceleration, dt);
+void SimulatedPlant::write(double time, double dt, const ActuatorCommand& command) {
+  for (int j = 0; j < joints_.num_joints(); ++j) acceleration_[j] = command.acceleration[j];
+  advance(acceleration_, dt);
+  if (std::isfinite(time) && std::isfinite(dt)) time_ = std::max(std::isfinite(time_) ? time_ : time, time + dt);
 }
 
 }  // namespace ctrkit::control

@@ -63,8 +63,16 @@ class SimulatedJoints {
   std::vector<CoupledConstraint> coupled_;
 };
 
+/// The simulated joints as the loop's plant. The joints move in loop time: write()
+/// applies the command for dt, and a read() at a later time than the motion has
+/// reached (the loop skipped cycles it was late for) first runs the last command on
+/// to it, in steps of at most kMaxSimulatedStep, as motors keep executing their last
+/// command while the controller stalls. So each sample's time stamp is the time of
+/// its positions and velocities, which the loop's velocity check compares.
 class SimulatedPlant final : public Plant {
  public:
+  /// Longest integration step of the simulated joints, s.
+  static constexpr double kMaxSimulatedStep = 1e-3;
   SimulatedPlant(const Robot& robot, PlantSettings settings) : joints_(robot, settings) {}
   int num_joints() const override { return joints_.num_joints(); }
   void prepare(const double* q0, double timeout_s, double* q_now) override;
@@ -73,7 +81,11 @@ class SimulatedPlant final : public Plant {
   const SimulatedJoints& joints() const { return joints_; }
 
  private:
+  // Runs the joints for `duration` s under `acceleration`, in steps of at most kMaxSimulatedStep.
+  void advance(const double* acceleration, double duration) noexcept;
   SimulatedJoints joints_;
+  double time_ = 0.0;  // loop time the motion has reached (NaN: not yet known)
+  double acceleration_[kMaxJoints] = {};  // the last command's
 };
 
 }  // namespace ctrkit::control

@@ -197,6 +197,33 @@ TEST(SimulatedPlant, PreparesReadsAndWrites) {
   EXPECT_DOUBLE_EQ(st.q[0], 0.1 + kDt * kDt);
 }
 
+// A loop that skipped cycles (late on a loaded machine) reads the plant at a later
+// time than its last write reached: the joints have run the last command on to that
+// time, so the sample's positions, velocities and time stamp agree (the loop's
+// velocity check compares them; before, the joints had moved one period and the
+// stamp 27, and a 27 ms stall tripped it).
+TEST(SimulatedPlant, AReadAfterSkippedCyclesFindsTheJointsAtThatTime) {
+  Robot robot = dupont2010();
+  SimulatedPlant plant(robot, frictionless());
+  const double q0[5] = {0.1, 0.2, 0.3, 0.0, -0.05};
+  double now[5];
+  plant.prepare(q0, 1.0, now);
+  PlantState st;
+  plant.read(kDt, st);  // the first cycle
+  ActuatorCommand c;
+  c.acceleration[0] = 1.0;
+  plant.write(kDt, kDt, c);  // the motion reaches 2 kDt
+  plant.read(28 * kDt, st);  // 26 cycles skipped
+  const double t = 27 * kDt;  // the command has run this long
+  EXPECT_NEAR(st.v[0], t, 1e-12);
+  EXPECT_NEAR(st.q[0], 0.1 + 0.5 * t * t, 0.5 * kDt * t);  // semi-implicit Euler in 1 ms steps
+  EXPECT_EQ(st.sample_time_s, 28 * kDt);
+  // A read at the time the motion has reached moves nothing.
+  PlantState again;
+  plant.read(28 * kDt, again);
+  EXPECT_EQ(again.q[0], st.q[0]);
+}
+
 TEST(PlantSettings, BadValuesNameTheirField) {
   Robot robot = dupont2010();
   auto message = [&](PlantSettings s) -> std::string {

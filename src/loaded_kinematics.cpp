@@ -1108,9 +1108,9 @@ const LoadedFKResult& LoadedForwardKinematics::solve(const double* q, const TipW
       // (rows n..n+2 by T), and a rotation update w of the turned frame is T^T w of
       // the start's (columns n..n+2 by T^T).
       double* J = start_jacobian;
-      for (int c = 0; c < u; ++c) {
-        const Vec3 row = turn * Vec3(J[c * u + n], J[c * u + n + 1], J[c * u + n + 2]);
-        for (int k = 0; k < 3; ++k) J[c * u + n + k] = row[k];
+      for (int col = 0; col < u; ++col) {
+        const Vec3 row = turn * Vec3(J[col * u + n], J[col * u + n + 1], J[col * u + n + 2]);
+        for (int k = 0; k < 3; ++k) J[col * u + n + k] = row[k];
       }
       for (int i = 0; i < u; ++i) {
         const Vec3 col = turn * Vec3(J[n * u + i], J[(n + 1) * u + i], J[(n + 2) * u + i]);

@@ -913,14 +913,24 @@ void LoadedForwardKinematics::evaluate(const double* psi, const Mat3& tip_bishop
   const Vec3 phi = log_so3(tip_bishop * A.transpose());
   for (int k = 0; k < 3; ++k) residual[n + k] = phi[k];
   if (jacobian == nullptr) return;
+  residual_columns(W.newton_columns, tip_bishop, u, jacobian);
+}
+
+// d(residual)/d(column) for the first `count` columns of the last pass (from the tip
+// orientation `tip_bishop`), column-major with leading dimension n + 3.
+void LoadedForwardKinematics::residual_columns(const Columns& cols, const Mat3& tip_bishop, int count,
+                                               double* out) const {
+  const int n = robot_->num_tubes(), u = n + 3;
+  const PassOutput& o = work_->out;
+  const Mat3 A = o.G0.R;
+  const Vec3 phi = log_so3(tip_bishop * A.transpose());
   const Mat3 JR = so3_left_jacobian_inverse(phi) * tip_bishop;
-  for (int col = 0; col < u; ++col) {
-    for (int i = 0; i < n; ++i) jacobian[col * u + i] = o.dproximal[i][col];
+  for (int col = 0; col < count; ++col) {
+    for (int i = 0; i < n; ++i) out[col * u + i] = o.dproximal[i][col];
     const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 rot(W.newton_columns.drot[col][0], W.newton_columns.drot[col][1],
-                   W.newton_columns.drot[col][2]);
+    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
     const Vec3 d = JR * (rot - A.transpose() * eta);
-    for (int k = 0; k < 3; ++k) jacobian[col * u + n + k] = d[k];
+    for (int k = 0; k < 3; ++k) out[col * u + n + k] = d[k];
   }
 }
 
@@ -1272,20 +1282,11 @@ struct LoadedForwardKinematics::Implicit {
 };
 
 void LoadedForwardKinematics::implicit_system(const Columns& cols, Implicit& sys) const {
-  const int n = robot_->num_tubes(), u = n + 3;
+  const int u = robot_->num_tubes() + 3;
   const PassOutput& o = work_->out;
-  const Mat3 bishop = last_.tip_bishop;
   const Mat3 A = o.G0.R;
-  const Vec3 phi = log_so3(bishop * A.transpose());
-  const Mat3 JR = so3_left_jacobian_inverse(phi) * bishop;
   sys.dres.resize(u, cols.count);
-  for (int col = 0; col < cols.count; ++col) {
-    for (int i = 0; i < n; ++i) sys.dres(i, col) = o.dproximal[i][col];
-    const Vec3 eta(o.eta0[0][col], o.eta0[1][col], o.eta0[2][col]);
-    const Vec3 rot(cols.drot[col][0], cols.drot[col][1], cols.drot[col][2]);
-    const Vec3 r = JR * (rot - A.transpose() * eta);
-    for (int k = 0; k < 3; ++k) sys.dres(n + k, col) = r[k];
-  }
+  residual_columns(cols, last_.tip_bishop, cols.count, sys.dres.data());  // leading dimension u
   // Tip change for every column: position eta_w x p + eta_v, rotation
   // eta_w + t dpsi_tip (the material frame is the Bishop frame turned by psi_tip).
   const int tip = table_.tip_tube();
@@ -1385,6 +1386,11 @@ void LoadedForwardKinematics::derivatives(unsigned what, LoadedDerivatives& d) {
   if (want_joints) joint_columns(cols, c_trans, dl1);
   pass(table_, psi_, last_.tip_bishop, last_.load, false, &cols, W.out, nullptr,
        what & kStability);
+  // The exact Newton Jacobian at the solution, for the next warm start (its first u columns).
+  if (last_.converged) {
+    residual_columns(cols, last_.tip_bishop, u, last_.newton_jacobian);
+    last_.newton_size = u;
+  }
   d.stability = W.out.stability;
   d.stability_s = W.out.stability_s;
   d.base_determinant = W.out.base_det;

@@ -119,7 +119,8 @@ struct LoadedFKResult {
   /// tip rotation) at or near the solution, newton_size x newton_size column-major
   /// (newton_size = tubes + 3; 0: none kept). A warm start near this solution takes
   /// its first Newton steps with it and the secant update, saving the pass with the
-  /// variational equations that costs three plain passes.
+  /// variational equations that costs three plain passes. derivatives() replaces it
+  /// with the exact one at the solution (its pass has those columns).
   int newton_size = 0;
   double newton_jacobian[kMaxLoadedUnknowns * kMaxLoadedUnknowns] = {};
   /// Internal moment at s = 0 (base frame): what the base must hold.
@@ -255,6 +256,7 @@ class LoadedForwardKinematics {
   struct PassOutput;
   struct Implicit;
   void implicit_system(const Columns& cols, Implicit& sys) const;
+  void residual_columns(const Columns& cols, const Mat3& tip_bishop, int count, double* out) const;
   void joint_columns(Columns& cols, int first, double* dl1) const;
   void emit_joint_jacobian(const Columns& cols, int first, const double* dl1, LoadedDerivatives& d);
   void set_offsets(const double* offset);

@@ -423,7 +423,13 @@ TEST(LoadedKinematics, AWarmStartWithTheKeptJacobianFindsTheSameSolution) {
     for (int i = 0; i < u * u; ++i) garbage.newton_jacobian[i] = N01(rng);
     const LoadedFKResult ref = plain.solve(q.data(), w, &stripped);
     ASSERT_TRUE(ref.converged);
-    for (const LoadedFKResult* from : {&start, static_cast<const LoadedFKResult*>(&garbage)}) {
+    // derivatives() keeps the exact Jacobian at the solution instead of Newton's last one.
+    LoadedDerivatives d;
+    fk.solve(near.data(), w);
+    fk.derivatives(kCompliance, d);
+    const LoadedFKResult exact_kept = fk.last();
+    ASSERT_EQ(exact_kept.newton_size, u);
+    for (const LoadedFKResult* from : {&start, static_cast<const LoadedFKResult*>(&garbage), &exact_kept}) {
       const LoadedFKResult& res = fk.solve(q.data(), w, from);
       ASSERT_TRUE(res.converged) << k;
       EXPECT_LT((res.position() - ref.position()).norm(), 1e-9) << k;

@@ -1,8 +1,8 @@
 """Translation coordinates of a fit: u = A (d - d0) for robots with coupled carriages.
 
 On a robot whose coupled limits bound the differences of neighbouring carriages
-(carriage spacing, distal extension: niti6, niti4), the reachable translations
-are a thin slanted slab in the joints (l1, l2, ...), and the tip's kinks, where
+(carriage spacing, distal extension: niti6, examples/my_robot/lab3.yaml), the reachable
+translations are a thin slanted slab in the joints (l1, l2, ...), and the tip's kinks, where
 a section boundary of one tube passes one of its neighbour, lie on diagonal
 planes l_i - l_j = c. In the coordinates u = (l1, l1 - l2, l2 - l3, ...) the
 coupled limits are a box and those kinks are coordinate planes, where spline

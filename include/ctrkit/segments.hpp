@@ -12,6 +12,10 @@
 
 namespace ctrkit {
 
+/// The coarsest steps IntegrationSettings may ask for (SegmentTable::build refuses more).
+inline constexpr double kMaxIntegrationStep = 1.0;  ///< m
+inline constexpr double kMaxIntegrationTurn = 2.0;  ///< rad
+
 /// Step-size settings of the integrators.
 ///
 /// Only segments where two or more curved tubes interact are integrated
@@ -20,10 +24,6 @@ namespace ctrkit {
 /// largest of the bound sum_j |k_xy,j kappa_j| / sum_j k_xy,j on the backbone
 /// curvature and the torsional frequencies sqrt(|d(dm_i/ds)/d theta_i| / k_z,i).
 /// The second bound is scale-free: tighter or softer tubes get shorter steps.
-/// The coarsest steps IntegrationSettings may ask for (SegmentTable::build refuses more).
-inline constexpr double kMaxIntegrationStep = 1.0;  ///< m
-inline constexpr double kMaxIntegrationTurn = 2.0;  ///< rad
-
 struct IntegrationSettings {
   double max_step = 0.025;  ///< m
   double max_turn = 0.1;   ///< rad

@@ -543,7 +543,7 @@ class Robot:
         # The loaded solver refuses bad input with an InputError: joints, a non-finite load,
         # a load beyond any tube (a unit mistake).
         if start is not None:
-            kept = getattr(start, "newton_jacobian", None)
+            kept = start.newton_jacobian
             out = solver.solve(q, f, m, False, np.ascontiguousarray(start.twist, dtype=float),
                                np.ascontiguousarray(start.tip_bishop, dtype=float), float(start.theta1),
                                None if kept is None else np.ascontiguousarray(kept, dtype=float))

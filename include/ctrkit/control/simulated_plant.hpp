@@ -4,6 +4,7 @@
 // each joint's PID (plant files, docs/plant-format.md).
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include "ctrkit/control/plant.hpp"
@@ -84,7 +85,7 @@ class SimulatedPlant final : public Plant {
   // Runs the joints for `duration` s under `acceleration`, in steps of at most kMaxSimulatedStep.
   void advance(const double* acceleration, double duration) noexcept;
   SimulatedJoints joints_;
-  double time_ = 0.0;  // loop time the motion has reached (NaN: not yet known)
+  double time_ = std::numeric_limits<double>::quiet_NaN();  // loop time the motion has reached (NaN: not yet known)
   double acceleration_[kMaxJoints] = {};  // the last command's
 };
 
